@@ -1,0 +1,17 @@
+//! lightprobe: image-based lighting from real-world light.
+//!
+//! The library is the product; the binaries in `src/bin/` only parse
+//! arguments, call it, show progress and map errors to exit codes.
+//!
+//! - [`sphere`]: directions, the equirect and cube grids, exact solid angles.
+//! - [`envmap`]: the linear-RGB map types, bilinear lookups, resampling.
+//! - [`io`]: reading and writing maps (`.hdr`, `.exr`, `.png`, `.jpg`),
+//!   layouts on disk, atomic writes, the prefilter manifest.
+//! - [`prefilter`]: irradiance and Phong reflection maps.
+#![deny(unsafe_code)]
+#![warn(missing_docs)]
+
+pub mod envmap;
+pub mod io;
+pub mod prefilter;
+pub mod sphere;
