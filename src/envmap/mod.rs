@@ -129,7 +129,9 @@ impl Grid {
             Grid::Equirect { width, height } => {
                 equirect_row_solid_angle(index / width, width, height)
             }
-            Grid::Cube { size } => cube_texel_solid_angle(index % size, (index / size) % size, size),
+            Grid::Cube { size } => {
+                cube_texel_solid_angle(index % size, (index / size) % size, size)
+            }
         }
     }
 

@@ -31,7 +31,10 @@ pub fn resample(map: &EnvMap, grid: Grid) -> EnvMap {
 
 impl EnvMap {
     /// A map whose texel `t` holds `f(t)`, computed in parallel.
-    pub(crate) fn from_texels_fn(grid: Grid, f: impl Fn(usize) -> super::Rgb + Sync + Send) -> EnvMap {
+    pub(crate) fn from_texels_fn(
+        grid: Grid,
+        f: impl Fn(usize) -> super::Rgb + Sync + Send,
+    ) -> EnvMap {
         use rayon::prelude::*;
         let texels = (0..grid.len()).into_par_iter().map(f).collect();
         EnvMap { grid, texels }
@@ -45,7 +48,13 @@ mod tests {
 
     #[test]
     fn round_trip_through_a_cube_keeps_a_smooth_field() {
-        let field = |d: DVec3| [(1.0 + d.x) as f32, (2.0 + d.y) as f32, (3.0 + d.z * d.x) as f32];
+        let field = |d: DVec3| {
+            [
+                (1.0 + d.x) as f32,
+                (2.0 + d.y) as f32,
+                (3.0 + d.z * d.x) as f32,
+            ]
+        };
         let eq = EnvMap::from_fn(Grid::equirect(64), field);
         let cube = resample(&eq, Grid::Cube { size: 48 });
         let back = resample(&cube, Grid::equirect(64));

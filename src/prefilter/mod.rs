@@ -1,0 +1,124 @@
+//! Prefiltered environment maps: irradiance and Phong reflection maps.
+//!
+//! Every method has the one signature of [`prefilter`]: an input map, a
+//! [`Lobe`], the output [`Grid`] and the method's [`Options`] give a map on
+//! that grid, so the binary dispatches on the method and the tests compare
+//! any method with the accurate one.
+
+mod accurate;
+mod bounds;
+mod kernel;
+mod lobe;
+
+pub use lobe::Lobe;
+
+use crate::envmap::{EnvMap, Grid};
+
+/// How a map is prefiltered.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Method {
+    /// Every input texel with its exact solid angle (the reference).
+    Accurate,
+}
+
+impl Method {
+    /// The name the CLI and the manifest use.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Accurate => "accurate",
+        }
+    }
+}
+
+/// The accurate method's bounds optimisation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Bounds {
+    /// Skip input texels whose lobe weight `c^e` is below this tolerance
+    /// (in both sums). The result differs from [`Bounds::Off`] by at most
+    /// about `2 eps max(L)` (THEORY section 3).
+    Tolerance(f64),
+    /// Sum over every texel.
+    Off,
+}
+
+/// The default bounds tolerance.
+pub const DEFAULT_BOUNDS_TOLERANCE: f64 = 1e-5;
+
+/// Settings shared by every method.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Options {
+    /// The method.
+    pub method: Method,
+    /// Bounds of the accurate method.
+    pub bounds: Bounds,
+}
+
+impl Default for Options {
+    fn default() -> Options {
+        Options {
+            method: Method::Accurate,
+            bounds: Bounds::Tolerance(DEFAULT_BOUNDS_TOLERANCE),
+        }
+    }
+}
+
+/// Work counters of one prefilter run.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Stats {
+    /// Lobe evaluations done (input texels looked at over all output texels).
+    pub evaluated: u64,
+    /// Of those, how many were inside the lobe's cone (weight kept).
+    pub in_cone: u64,
+    /// Output texels whose lobe was narrower than the input's texels and
+    /// were summed in `f64` relative to the nearest texel.
+    pub narrow_fallbacks: u64,
+}
+
+impl Stats {
+    fn plus(&self, other: &Stats) -> Stats {
+        Stats {
+            evaluated: self.evaluated + other.evaluated,
+            in_cone: self.in_cone + other.in_cone,
+            narrow_fallbacks: self.narrow_fallbacks + other.narrow_fallbacks,
+        }
+    }
+}
+
+/// Told how far a run has got; called from worker threads.
+pub trait Progress: Sync {
+    /// `rows` more output rows are done (of [`Grid::rows`]).
+    fn advance(&self, rows: u64);
+}
+
+/// A [`Progress`] that ignores everything.
+pub struct NoProgress;
+
+impl Progress for NoProgress {
+    fn advance(&self, _rows: u64) {}
+}
+
+/// A prefiltered map and what it cost.
+#[derive(Clone, Debug)]
+pub struct Filtered {
+    /// The map, on the requested grid.
+    pub map: EnvMap,
+    /// Work counters.
+    pub stats: Stats,
+}
+
+/// `input` filtered with `lobe` onto `grid`.
+pub fn prefilter(
+    input: &EnvMap,
+    lobe: Lobe,
+    grid: Grid,
+    options: &Options,
+    progress: &dyn Progress,
+) -> Filtered {
+    match options.method {
+        Method::Accurate => {
+            let source = accurate::Source::new(input);
+            let (map, stats) = accurate::filter(&source, lobe, grid, options.bounds, progress);
+            Filtered { map, stats }
+        }
+    }
+}

@@ -157,7 +157,11 @@ mod tests {
                     face += cube_texel_solid_angle(i, j, n);
                 }
             }
-            assert!((6.0 * face - 4.0 * PI).abs() < 1e-11, "N={n}: {}", 6.0 * face);
+            assert!(
+                (6.0 * face - 4.0 * PI).abs() < 1e-11,
+                "N={n}: {}",
+                6.0 * face
+            );
         }
     }
 

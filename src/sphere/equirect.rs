@@ -58,7 +58,9 @@ mod tests {
     fn solid_angles_sum_to_4pi() {
         for h in [1usize, 2, 8, 64, 256] {
             let w = 2 * h;
-            let total: f64 = (0..h).map(|j| equirect_row_solid_angle(j, w, h) * w as f64).sum();
+            let total: f64 = (0..h)
+                .map(|j| equirect_row_solid_angle(j, w, h) * w as f64)
+                .sum();
             assert!((total - 4.0 * PI).abs() < 1e-12, "H={h}: {total}");
         }
     }

@@ -1,0 +1,334 @@
+//! The accurate method: every input texel, its exact solid angle, and the
+//! discrete weight-sum normalisation of CONVENTIONS.md section 4,
+//! `R(r) = sum_t L_t k(r.w_t) dw_t / sum_t k(r.w_t) dw_t`.
+//!
+//! The input is laid out once as structure-of-arrays rows, so that the cosine
+//! of texel `t` to the lobe axis `r` is `c = p a_t + q b_t + r0` with
+//! per-row constants (the kernel's form):
+//!
+//! - equirect row `j` (polar angle `theta_j`), column `i` (azimuth `phi_i`):
+//!   `c = (r_x sin theta_j) cos phi_i + (r_z sin theta_j) sin phi_i +
+//!   r_y cos theta_j`; `a = cos phi`, `b = sin phi` are shared by every
+//!   row and the row's one solid angle scales its weights;
+//! - cube face `(S, T, N)`, row `t_j`, column `s_i`, `len = |(s, t, 1)|`:
+//!   `c = (r.S) (s / len) + (r.T t_j + r.N) (1 / len)`, with per-texel
+//!   `a = s / len`, `b = 1 / len` and solid angle.
+//!
+//! Each output texel's sum runs over the rows in a fixed order (span sums in
+//! `f32` lanes, rows accumulated in `f64`), and output rows are spread over
+//! threads, so the output bits do not depend on the thread count.
+
+use super::bounds::{face_row_columns, face_rows, Columns, EquirectCap, COS_MARGIN};
+use super::kernel::{self, Accumulator, Power, Span};
+use super::{Bounds, Lobe, Progress, Stats};
+use crate::envmap::{EnvMap, Grid, Rgb};
+use crate::sphere::{cube_texel_solid_angle, equirect_row_solid_angle, Face};
+use glam::DVec3;
+use rayon::prelude::*;
+
+/// One equirect input row.
+struct Row {
+    cos_t: f64,
+    sin_t: f64,
+    solid_angle: f64,
+}
+
+enum Shape {
+    Equirect {
+        width: usize,
+        cos_phi: Vec<f32>,
+        sin_phi: Vec<f32>,
+        rows: Vec<Row>,
+    },
+    Cube {
+        size: usize,
+        a: Vec<f32>,
+        b: Vec<f32>,
+        solid_angle: Vec<f32>,
+    },
+}
+
+/// An input map laid out for the kernel.
+pub(crate) struct Source<'a> {
+    map: &'a EnvMap,
+    shape: Shape,
+    red: Vec<f32>,
+    green: Vec<f32>,
+    blue: Vec<f32>,
+}
+
+/// The values followed by the [`kernel::LANES`] texels of padding that a
+/// span's last chunk may read.
+fn padded(values: impl IntoIterator<Item = f32>) -> Vec<f32> {
+    let mut v: Vec<f32> = values.into_iter().collect();
+    v.extend([0.0; kernel::LANES]);
+    v
+}
+
+/// Face coordinate of texel centre `i` of `n`.
+fn centre(i: usize, n: usize) -> f64 {
+    2.0 * (i as f64 + 0.5) / n as f64 - 1.0
+}
+
+impl<'a> Source<'a> {
+    pub(crate) fn new(map: &'a EnvMap) -> Source<'a> {
+        let texels = map.texels();
+        let shape = match map.grid() {
+            Grid::Equirect { width, height } => {
+                let phi =
+                    |i: usize| 2.0 * std::f64::consts::PI * ((i as f64 + 0.5) / width as f64 - 0.5);
+                Shape::Equirect {
+                    width,
+                    cos_phi: padded((0..width).map(|i| phi(i).cos() as f32)),
+                    sin_phi: padded((0..width).map(|i| phi(i).sin() as f32)),
+                    rows: (0..height)
+                        .map(|j| {
+                            let theta = std::f64::consts::PI * (j as f64 + 0.5) / height as f64;
+                            Row {
+                                cos_t: theta.cos(),
+                                sin_t: theta.sin(),
+                                solid_angle: equirect_row_solid_angle(j, width, height),
+                            }
+                        })
+                        .collect(),
+                }
+            }
+            Grid::Cube { size } => {
+                let count = 6 * size * size;
+                let (mut a, mut b, mut solid_angle) = (
+                    Vec::with_capacity(count),
+                    Vec::with_capacity(count),
+                    Vec::with_capacity(count),
+                );
+                for _face in 0..6 {
+                    for j in 0..size {
+                        for i in 0..size {
+                            let (s, t) = (centre(i, size), centre(j, size));
+                            let len = (s * s + t * t + 1.0).sqrt();
+                            a.push((s / len) as f32);
+                            b.push((1.0 / len) as f32);
+                            solid_angle.push(cube_texel_solid_angle(i, j, size) as f32);
+                        }
+                    }
+                }
+                Shape::Cube {
+                    size,
+                    a: padded(a),
+                    b: padded(b),
+                    solid_angle: padded(solid_angle),
+                }
+            }
+        };
+        Source {
+            map,
+            shape,
+            red: padded(texels.iter().map(|t| t[0])),
+            green: padded(texels.iter().map(|t| t[1])),
+            blue: padded(texels.iter().map(|t| t[2])),
+        }
+    }
+
+    /// The span of `len` texels from texel `first`, whose cosine factors
+    /// start at `a` and `b` (see [`Span`] for the padding it reads).
+    fn span<'s>(
+        &'s self,
+        a: &'s [f32],
+        b: &'s [f32],
+        dw: Option<&'s [f32]>,
+        first: usize,
+        len: usize,
+    ) -> Span<'s> {
+        Span {
+            len,
+            a,
+            b,
+            dw,
+            red: &self.red[first..],
+            green: &self.green[first..],
+            blue: &self.blue[first..],
+        }
+    }
+
+    /// The weight sum and weighted radiance sums for lobe axis `r`.
+    fn sums(&self, r: DVec3, cut: &Cut) -> Accumulator {
+        let mut acc = Accumulator::new();
+        match &self.shape {
+            Shape::Equirect {
+                width,
+                cos_phi,
+                sin_phi,
+                rows,
+            } => {
+                let width = *width;
+                let cap = cut.span_cos.map(|k| EquirectCap::new(r, k));
+                let row_range = cap.map_or(0..=rows.len() - 1, |c| c.rows(rows.len()));
+                for j in row_range {
+                    let row = &rows[j];
+                    let columns =
+                        cap.map_or(Columns::All, |c| c.columns(row.cos_t, row.sin_t, width));
+                    let lobe = cut.lobe(r.x * row.sin_t, r.z * row.sin_t, r.y * row.cos_t);
+                    for range in columns.ranges(width) {
+                        if range.is_empty() {
+                            continue;
+                        }
+                        let span = self.span(
+                            &cos_phi[range.start..],
+                            &sin_phi[range.start..],
+                            None,
+                            j * width + range.start,
+                            range.len(),
+                        );
+                        acc.add(&lobe, &span, row.solid_angle as f32);
+                    }
+                }
+            }
+            Shape::Cube {
+                size,
+                a,
+                b,
+                solid_angle,
+            } => {
+                let size = *size;
+                for face in Face::ALL {
+                    let (sa, ta, na) = face.axes();
+                    let (rs, rt, rn) = (r.dot(sa), r.dot(ta), r.dot(na));
+                    let rows = cut
+                        .span_cos
+                        .map_or(Columns::All, |k| face_rows(rt, rn, k, size));
+                    for j in rows.ranges(size).into_iter().flatten() {
+                        let t = centre(j, size);
+                        let (p, q) = (rs, rt * t + rn);
+                        let columns = cut.span_cos.map_or(Columns::All, |k| {
+                            face_row_columns(p, q, 1.0 + t * t, k, size)
+                        });
+                        let lobe = cut.lobe(p, q, 0.0);
+                        let row_start = (face.index() * size + j) * size;
+                        for range in columns.ranges(size) {
+                            if range.is_empty() {
+                                continue;
+                            }
+                            let first = row_start + range.start;
+                            let span = self.span(
+                                &a[first..],
+                                &b[first..],
+                                Some(&solid_angle[first..]),
+                                first,
+                                range.len(),
+                            );
+                            acc.add(&lobe, &span, 1.0);
+                        }
+                    }
+                }
+            }
+        }
+        acc.flush();
+        acc
+    }
+
+    /// The exact `f64` value for a lobe narrower than the input's texels,
+    /// where no `f32` weight is representable: every weight is taken
+    /// relative to the largest, `(c_t / c_max)^e`, which the normalisation
+    /// allows, so the sum tends to the nearest texel as `e` grows.
+    fn narrow_lobe_value(&self, r: DVec3, exponent: f64) -> Rgb {
+        let grid = self.map.grid();
+        let cos: Vec<f64> = (0..grid.len()).map(|t| grid.texel_dir(t).dot(r)).collect();
+        let c_max = cos.iter().cloned().fold(f64::MIN, f64::max);
+        let mut weight = 0.0;
+        let mut rgb = [0.0f64; 3];
+        for (t, &c) in cos.iter().enumerate() {
+            if c > 0.0 {
+                let w = (exponent * (c / c_max).ln()).exp() * grid.texel_solid_angle(t);
+                weight += w;
+                for (k, sum) in rgb.iter_mut().enumerate() {
+                    *sum += w * self.map.texels()[t][k] as f64;
+                }
+            }
+        }
+        rgb.map(|v| (v / weight) as f32)
+    }
+}
+
+/// The cut-off of one filter run.
+struct Cut {
+    /// Cosine below which the kernel drops a texel.
+    cmin: f32,
+    /// Cosine of the cap the spans must enclose, or `None` for every texel.
+    span_cos: Option<f64>,
+    power: Power,
+}
+
+impl Cut {
+    fn new(lobe: Lobe, bounds: Bounds) -> Cut {
+        let e = lobe.exponent();
+        let power = if e == 1.0 {
+            Power::Linear
+        } else {
+            Power::Real(e as f32)
+        };
+        match bounds {
+            Bounds::Tolerance(eps) => {
+                let cmin = lobe.cutoff_cos(eps);
+                Cut {
+                    cmin: cmin as f32,
+                    span_cos: Some(cmin - COS_MARGIN),
+                    power,
+                }
+            }
+            // Any positive cosine: the clamp max(0, c) of the lobe.
+            Bounds::Off => Cut {
+                cmin: f32::MIN_POSITIVE,
+                span_cos: None,
+                power,
+            },
+        }
+    }
+
+    fn lobe(&self, p: f64, q: f64, r: f64) -> kernel::Lobe {
+        kernel::Lobe {
+            p: p as f32,
+            q: q as f32,
+            r: r as f32,
+            cmin: self.cmin,
+            power: self.power,
+        }
+    }
+}
+
+/// The accurate method on a prepared source.
+pub(crate) fn filter(
+    source: &Source,
+    lobe: Lobe,
+    grid: Grid,
+    bounds: Bounds,
+    progress: &dyn Progress,
+) -> (EnvMap, Stats) {
+    let cut = Cut::new(lobe, bounds);
+    let row_len = grid.row_len();
+    let mut texels = vec![[0.0f32; 3]; grid.len()];
+    let row_stats: Vec<Stats> = texels
+        .par_chunks_mut(row_len)
+        .enumerate()
+        .map(|(row, out)| {
+            let mut stats = Stats::default();
+            for (x, texel) in out.iter_mut().enumerate() {
+                let r = grid.texel_dir(row * row_len + x);
+                let acc = source.sums(r, &cut);
+                stats.evaluated += acc.evaluated;
+                stats.in_cone += acc.in_cone;
+                *texel = if acc.weight > 0.0 {
+                    acc.rgb.map(|v| (v / acc.weight) as f32)
+                } else {
+                    stats.narrow_fallbacks += 1;
+                    source.narrow_lobe_value(r, lobe.exponent())
+                };
+            }
+            progress.advance(1);
+            stats
+        })
+        .collect();
+    let stats = row_stats.iter().fold(Stats::default(), |a, b| a.plus(b));
+    (
+        EnvMap::new(grid, texels).expect("grid and texels agree"),
+        stats,
+    )
+}

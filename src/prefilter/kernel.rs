@@ -1,0 +1,568 @@
+//! The inner loop of the accurate method: the lobe-weighted sums over one
+//! contiguous run ("span") of input texels.
+//!
+//! Input texels are stored as structure-of-arrays. A texel's cosine to the
+//! lobe axis is written as `c = p a + q b + r` with per-texel `a`, `b` and
+//! per-span constants `p`, `q`, `r` (see `accurate.rs` for what they are on
+//! each layout), so a span streams five or six `f32` arrays and nothing else.
+//!
+//! The loop runs over [`LANES`] independent accumulators and the span's tail
+//! goes through the same per-lane arithmetic, so the result depends only on
+//! the span and the instruction set, never on threads or scheduling. The
+//! AVX2 and AVX-512 builds (chosen at run time, both with fused
+//! multiply-adds) give identical bits; the portable build, without fused
+//! multiply-adds, differs from them in the last bits only.
+//!
+//! `c^e` is `exp2(e log2 c)` with both functions written out in plain
+//! arithmetic so that the compiler vectorises them; their error is below
+//! 1e-7 relative (series derived in the comments, checked in the tests).
+
+/// Independent accumulators per span: one AVX-512 register, two AVX2 ones.
+pub(crate) const LANES: usize = 16;
+
+/// One span of `len` texels: the per-texel factors of the cosine,
+/// optionally each texel's solid angle, and the radiance channels.
+///
+/// Every slice starts at the span's first texel and runs at least
+/// [`padded_len`]`(len)` texels: the last chunk is loaded whole and its
+/// lanes past `len` are masked off, so the arrays the spans come from carry
+/// [`LANES`] texels of padding at their end.
+pub(crate) struct Span<'a> {
+    pub len: usize,
+    pub a: &'a [f32],
+    pub b: &'a [f32],
+    /// Per-texel solid angle, or `None` when the caller applies one solid
+    /// angle to the whole span (an equirect row).
+    pub dw: Option<&'a [f32]>,
+    pub red: &'a [f32],
+    pub green: &'a [f32],
+    pub blue: &'a [f32],
+}
+
+/// `len` rounded up to whole chunks of [`LANES`].
+pub(crate) fn padded_len(len: usize) -> usize {
+    len.div_ceil(LANES) * LANES
+}
+
+/// The per-span constants of the cosine `c = p a + q b + r`, the cut-off
+/// cosine (`c < cmin` is skipped) and the lobe's power.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Lobe {
+    pub p: f32,
+    pub q: f32,
+    pub r: f32,
+    pub cmin: f32,
+    pub power: Power,
+}
+
+/// The lobe's cosine power.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) enum Power {
+    /// `k(c) = c`: irradiance and `s = 1`, no transcendental work.
+    Linear,
+    /// `k(c) = c^e` for any real `e > 0`.
+    Real(f32),
+}
+
+/// Sums of many spans: [`LANES`] `f32` accumulators per quantity, folded
+/// into `f64` totals every [`FLUSH_TEXELS`] texels (a fixed schedule that
+/// depends only on the spans, so the result stays deterministic), which
+/// bounds the `f32` rounding to about 1e-6 relative whatever the map size.
+pub(crate) struct Accumulator {
+    lanes: Lanes,
+    pending: usize,
+    /// Weight sum, weighted radiance sums.
+    pub weight: f64,
+    pub rgb: [f64; 3],
+    /// Texels looked at and texels inside the cone.
+    pub evaluated: u64,
+    pub in_cone: u64,
+}
+
+/// Texels summed in `f32` lanes before they are folded into `f64`.
+pub(crate) const FLUSH_TEXELS: usize = 2048;
+
+impl Accumulator {
+    pub(crate) fn new() -> Accumulator {
+        Accumulator {
+            lanes: Lanes::ZERO,
+            pending: 0,
+            weight: 0.0,
+            rgb: [0.0; 3],
+            evaluated: 0,
+            in_cone: 0,
+        }
+    }
+
+    /// Adds the lobe-weighted sums over `span`, each weight multiplied by
+    /// `scale` (the solid angle of a span without per-texel ones).
+    pub(crate) fn add(&mut self, lobe: &Lobe, span: &Span, scale: f32) {
+        add_span(&mut self.lanes, lobe, span, scale);
+        self.evaluated += span.len as u64;
+        self.pending += span.len;
+        if self.pending >= FLUSH_TEXELS {
+            self.flush();
+        }
+    }
+
+    /// Folds the lanes into the `f64` totals; call before reading them.
+    pub(crate) fn flush(&mut self) {
+        let l = &self.lanes;
+        self.weight += reduce(&l.weight) as f64;
+        self.rgb[0] += reduce(&l.red) as f64;
+        self.rgb[1] += reduce(&l.green) as f64;
+        self.rgb[2] += reduce(&l.blue) as f64;
+        self.in_cone += l.in_cone.iter().map(|&n| n as u64).sum::<u64>();
+        self.lanes = Lanes::ZERO;
+        self.pending = 0;
+    }
+}
+
+fn add_span(lanes: &mut Lanes, lobe: &Lobe, span: &Span, scale: f32) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        let fma = std::arch::is_x86_feature_detected!("fma");
+        if fma && std::arch::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the CPU has just been checked for the features the
+            // function is compiled for.
+            #[allow(unsafe_code)]
+            return unsafe { add_span_avx512(lanes, lobe, span, scale) };
+        }
+        if fma && std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: as above.
+            #[allow(unsafe_code)]
+            return unsafe { add_span_avx2(lanes, lobe, span, scale) };
+        }
+    }
+    add_span_portable(lanes, lobe, span, scale)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,fma")]
+fn add_span_avx512(lanes: &mut Lanes, lobe: &Lobe, span: &Span, scale: f32) {
+    add_span_with::<true>(lanes, lobe, span, scale)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn add_span_avx2(lanes: &mut Lanes, lobe: &Lobe, span: &Span, scale: f32) {
+    add_span_with::<true>(lanes, lobe, span, scale)
+}
+
+/// The same loop for any CPU, with separate multiplies and adds (a
+/// software fused multiply-add would be slower than either).
+fn add_span_portable(lanes: &mut Lanes, lobe: &Lobe, span: &Span, scale: f32) {
+    add_span_with::<false>(lanes, lobe, span, scale)
+}
+
+#[inline(always)]
+fn add_span_with<const FMA: bool>(lanes: &mut Lanes, lobe: &Lobe, span: &Span, scale: f32) {
+    match (lobe.power, span.dw) {
+        (Power::Linear, None) => sums::<FMA, false, false>(lanes, lobe, span, 0.0, &[], scale),
+        (Power::Linear, Some(dw)) => sums::<FMA, false, true>(lanes, lobe, span, 0.0, dw, scale),
+        (Power::Real(e), None) => sums::<FMA, true, false>(lanes, lobe, span, e, &[], scale),
+        (Power::Real(e), Some(dw)) => sums::<FMA, true, true>(lanes, lobe, span, e, dw, scale),
+    }
+}
+
+/// `a b + c`, fused when the instruction set has it.
+#[inline(always)]
+fn madd<const FMA: bool>(a: f32, b: f32, c: f32) -> f32 {
+    if FMA {
+        a.mul_add(b, c)
+    } else {
+        a * b + c
+    }
+}
+
+#[derive(Clone, Copy)]
+struct Lanes {
+    weight: [f32; LANES],
+    red: [f32; LANES],
+    green: [f32; LANES],
+    blue: [f32; LANES],
+    in_cone: [u32; LANES],
+}
+
+impl Lanes {
+    const ZERO: Lanes = Lanes {
+        weight: [0.0; LANES],
+        red: [0.0; LANES],
+        green: [0.0; LANES],
+        blue: [0.0; LANES],
+        in_cone: [0; LANES],
+    };
+}
+
+/// One chunk of [`LANES`] texels into the lane accumulators: the only
+/// place the sums are formed. With `MASKED`, lanes at or past `valid`
+/// contribute nothing (the span's last chunk).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn accumulate<const FMA: bool, const POW: bool, const DW: bool, const MASKED: bool>(
+    acc: &mut Lanes,
+    lobe: &Lobe,
+    e: f32,
+    scale: f32,
+    valid: usize,
+    a: &[f32],
+    b: &[f32],
+    dw: &[f32],
+    rgb: [&[f32]; 3],
+) {
+    let (a, b) = (&a[..LANES], &b[..LANES]);
+    let dw = if DW { &dw[..LANES] } else { dw };
+    let (red, green, blue) = (&rgb[0][..LANES], &rgb[1][..LANES], &rgb[2][..LANES]);
+    for l in 0..LANES {
+        let c = madd::<FMA>(lobe.p, a[l], madd::<FMA>(lobe.q, b[l], lobe.r));
+        let keep = c >= lobe.cmin && (!MASKED || l < valid);
+        // Outside the cone the power is evaluated on 1 and then dropped,
+        // which keeps log2 in its domain without a branch.
+        let safe = if keep { c } else { 1.0 };
+        let k = if POW { pow::<FMA>(safe, e) } else { safe };
+        let w = if keep { k } else { 0.0 };
+        let w = if DW { w * dw[l] } else { w * scale };
+        acc.weight[l] += w;
+        acc.red[l] = madd::<FMA>(w, red[l], acc.red[l]);
+        acc.green[l] = madd::<FMA>(w, green[l], acc.green[l]);
+        acc.blue[l] = madd::<FMA>(w, blue[l], acc.blue[l]);
+        acc.in_cone[l] += keep as u32;
+    }
+}
+
+#[inline(always)]
+fn sums<const FMA: bool, const POW: bool, const DW: bool>(
+    acc: &mut Lanes,
+    lobe: &Lobe,
+    span: &Span,
+    e: f32,
+    dw: &[f32],
+    scale: f32,
+) {
+    let len = span.len;
+    let whole = len - len % LANES;
+    let padded = padded_len(len);
+    let (a, b) = (&span.a[..padded], &span.b[..padded]);
+    let (red, green, blue) = (
+        &span.red[..padded],
+        &span.green[..padded],
+        &span.blue[..padded],
+    );
+    let dw = if DW { &dw[..padded] } else { dw };
+    let mut o = 0;
+    while o < whole {
+        let dw = if DW { &dw[o..] } else { dw };
+        accumulate::<FMA, POW, DW, false>(
+            acc,
+            lobe,
+            e,
+            scale,
+            LANES,
+            &a[o..],
+            &b[o..],
+            dw,
+            [&red[o..], &green[o..], &blue[o..]],
+        );
+        o += LANES;
+    }
+    if whole < len {
+        let dw = if DW { &dw[o..] } else { dw };
+        accumulate::<FMA, POW, DW, true>(
+            acc,
+            lobe,
+            e,
+            scale,
+            len - whole,
+            &a[o..],
+            &b[o..],
+            dw,
+            [&red[o..], &green[o..], &blue[o..]],
+        );
+    }
+}
+
+/// Pairwise sum of the lanes in a fixed order.
+#[inline(always)]
+fn reduce(v: &[f32; LANES]) -> f32 {
+    let mut h = *v;
+    let mut width = LANES / 2;
+    while width > 0 {
+        for l in 0..width {
+            h[l] += h[l + width];
+        }
+        width /= 2;
+    }
+    h[0]
+}
+
+/// `x^e` for `x` in `(0, 1]` (a little above 1 is fine) and `e > 0`.
+#[inline(always)]
+pub(crate) fn pow<const FMA: bool>(x: f32, e: f32) -> f32 {
+    exp2::<FMA>(e * log2::<FMA>(x))
+}
+
+/// Bits of `sqrt(1/2)`: subtracting them splits `x = 2^k m` with
+/// `m` in `[sqrt(1/2), sqrt(2))` using integer arithmetic only.
+const SQRT_HALF_BITS: i32 = 0x3f35_04f3;
+
+/// `log2 x` for positive normal `x`.
+///
+/// With `x = 2^k m`, `log2 x = k + log2 m`, and with `t = (m - 1) / (m + 1)`
+/// (|t| <= 0.1716 on our range), `ln m = 2 atanh t = 2 (t + t^3/3 + t^5/5 +
+/// ...)`. Stopping after `t^9/9` leaves `t^11/11 < 4e-10` relative to t.
+#[inline(always)]
+pub(crate) fn log2<const FMA: bool>(x: f32) -> f32 {
+    const C1: f32 = 2.0 / std::f32::consts::LN_2;
+    const C3: f32 = C1 / 3.0;
+    const C5: f32 = C1 / 5.0;
+    const C7: f32 = C1 / 7.0;
+    const C9: f32 = C1 / 9.0;
+    let bits = x.to_bits() as i32;
+    let offset = bits.wrapping_sub(SQRT_HALF_BITS);
+    let k = offset >> 23;
+    let m = f32::from_bits(bits.wrapping_sub(k << 23) as u32);
+    let t = (m - 1.0) / (m + 1.0);
+    let t2 = t * t;
+    let series = madd::<FMA>(
+        t2,
+        madd::<FMA>(t2, madd::<FMA>(t2, madd::<FMA>(t2, C9, C7), C5), C3),
+        C1,
+    );
+    madd::<FMA>(t, series, k as f32)
+}
+
+/// `1.5 * 2^23`: adding and subtracting it rounds an `f32` of magnitude
+/// below `2^22` to the nearest integer, and leaves that integer in the low
+/// mantissa bits of the sum.
+const ROUNDER: f32 = 12_582_912.0;
+
+/// `2^y` for `y` in `[-126, 126]` (clamped there).
+///
+/// With `y = n + f`, `n` the nearest integer and `|f| <= 1/2`,
+/// `2^f = e^(f ln 2)` by its Taylor series to `x^7/7!`: the remainder
+/// `x^8/8! < 6e-9` for `|x| <= ln(2)/2`. `2^n` is built in the exponent bits.
+#[inline(always)]
+pub(crate) fn exp2<const FMA: bool>(y: f32) -> f32 {
+    const LN2: f32 = std::f32::consts::LN_2;
+    let y = y.clamp(-126.0, 126.0);
+    let shifted = y + ROUNDER;
+    let n = shifted - ROUNDER;
+    let n_bits = (shifted.to_bits() as i32).wrapping_sub(ROUNDER.to_bits() as i32);
+    let x = (y - n) * LN2;
+    let mut poly = 1.0 / 5040.0;
+    for coefficient in [
+        1.0 / 720.0,
+        1.0 / 120.0,
+        1.0 / 24.0,
+        1.0 / 6.0,
+        0.5,
+        1.0,
+        1.0,
+    ] {
+        poly = madd::<FMA>(poly, x, coefficient);
+    }
+    poly * f32::from_bits(((n_bits + 127) << 23) as u32)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn log2_and_exp2_match_the_library_to_1e7() {
+        let mut x = 1e-30f32;
+        while x < 1.5 {
+            let want = (x as f64).log2();
+            let got = log2::<false>(x) as f64;
+            assert!(
+                (got - want).abs() <= 1.5e-7 * want.abs().max(1.0) + 1e-7 * want.abs(),
+                "log2({x}) = {got}, want {want}"
+            );
+            x *= 1.0173;
+        }
+        let mut y = -126.0f32;
+        while y < 2.0 {
+            let want = (y as f64).exp2();
+            let got = exp2::<false>(y) as f64;
+            assert!(
+                ((got - want) / want).abs() < 3e-7,
+                "exp2({y}) = {got}, want {want}"
+            );
+            y += 0.01234;
+        }
+    }
+
+    #[test]
+    fn pow_is_accurate_where_the_lobes_live() {
+        // Relative error of c^e over the bounded cone (c^e >= 1e-7): the
+        // f32 rounding of e log2 c dominates, about 1e-7 * |log2 c^e| <= 3e-6.
+        for e in [1.0f32, 2.5, 10.0, 80.0, 320.0, 1000.0, 5000.0] {
+            let cmin = 1e-7f64.powf(1.0 / e as f64) as f32;
+            for k in 0..=1000 {
+                let c = cmin + (1.0 - cmin) * k as f32 / 1000.0;
+                let want = (c as f64).powf(e as f64);
+                let got = pow::<false>(c, e) as f64;
+                assert!(((pow::<true>(c, e) as f64 - want) / want).abs() < 3e-6);
+                assert!(
+                    ((got - want) / want).abs() < 3e-6,
+                    "{c}^{e}: {got} vs {want}"
+                );
+            }
+        }
+        assert_eq!(pow::<false>(1.0, 80.0), 1.0);
+    }
+
+    fn plain_sums(lobe: &Lobe, span: &Span, scale: f64) -> (f64, [f64; 3], u64) {
+        let mut w = 0.0;
+        let mut rgb = [0.0; 3];
+        let mut n = 0;
+        for t in 0..span.len {
+            let c = (lobe.p * span.a[t] + lobe.q * span.b[t] + lobe.r) as f64;
+            if c >= lobe.cmin as f64 {
+                let e = match lobe.power {
+                    Power::Linear => 1.0,
+                    Power::Real(e) => e as f64,
+                };
+                let k = c.powf(e) * span.dw.map_or(scale, |d| d[t] as f64);
+                w += k;
+                rgb[0] += k * span.red[t] as f64;
+                rgb[1] += k * span.green[t] as f64;
+                rgb[2] += k * span.blue[t] as f64;
+                n += 1;
+            }
+        }
+        (w, rgb, n)
+    }
+
+    fn run(
+        add: fn(&mut Lanes, &Lobe, &Span, f32),
+        lobe: &Lobe,
+        span: &Span,
+        scale: f32,
+    ) -> Accumulator {
+        let mut acc = Accumulator::new();
+        // Twice, so that the lanes carry over between spans.
+        for _ in 0..2 {
+            add(&mut acc.lanes, lobe, span, scale);
+            acc.evaluated += span.len as u64;
+        }
+        acc.flush();
+        acc
+    }
+
+    #[test]
+    fn avx2_and_avx512_agree_bit_for_bit_and_with_the_plain_sum() {
+        // Pseudo-random spans of every length round a lane multiple.
+        let mut seed = 12345u32;
+        let mut next = move || {
+            seed = seed.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+            (seed >> 8) as f32 / (1u32 << 24) as f32
+        };
+        for n in [0usize, 1, 5, 15, 16, 17, 33, 100, 1000] {
+            let v: Vec<Vec<f32>> = (0..6)
+                .map(|_| (0..n + LANES).map(|_| next()).collect())
+                .collect();
+            for (power, cmin, dw) in [
+                (Power::Linear, 0.1, None),
+                (Power::Real(7.5), 0.3, Some(&v[2][..])),
+                (Power::Real(300.0), 0.9, None),
+            ] {
+                let lobe = Lobe {
+                    p: 0.6,
+                    q: 0.5,
+                    r: 0.1,
+                    cmin,
+                    power,
+                };
+                let span = Span {
+                    len: n,
+                    a: &v[0],
+                    b: &v[1],
+                    dw,
+                    red: &v[3],
+                    green: &v[4],
+                    blue: &v[5],
+                };
+                let fast = run(add_span, &lobe, &span, 0.25);
+                #[cfg(target_arch = "x86_64")]
+                if std::arch::is_x86_feature_detected!("avx512f")
+                    && std::arch::is_x86_feature_detected!("fma")
+                {
+                    // SAFETY: the features were just checked (AVX-512F implies AVX2).
+                    #[allow(unsafe_code)]
+                    let avx2 = run(
+                        |l, lobe, span, scale| unsafe { add_span_avx2(l, lobe, span, scale) },
+                        &lobe,
+                        &span,
+                        0.25,
+                    );
+                    assert_eq!((fast.weight, fast.rgb), (avx2.weight, avx2.rgb), "n = {n}");
+                }
+                let portable = run(add_span_portable, &lobe, &span, 0.25);
+                let (w, rgb, cnt) = plain_sums(&lobe, &span, 0.25);
+                // A cosine differs from the plain sum's by a rounding or two
+                // (fused or not), which the power e amplifies: allow
+                // 1e-6 + e * 2.4e-7 relative.
+                let e = match power {
+                    Power::Linear => 1.0,
+                    Power::Real(e) => e as f64,
+                };
+                let tol = 1e-6 + e * 2.4e-7;
+                for acc in [&fast, &portable] {
+                    assert_eq!(acc.in_cone, 2 * cnt);
+                    assert!(
+                        (acc.weight - 2.0 * w).abs() <= tol * 2.0 * w + 1e-30,
+                        "{} vs {w}",
+                        acc.weight
+                    );
+                    for (got, want) in acc.rgb.iter().zip(rgb) {
+                        assert!((got - 2.0 * want).abs() <= tol * 2.0 * want + 1e-30);
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod speed {
+    use super::*;
+    #[test]
+    #[ignore]
+    fn kernel_throughput() {
+        for n in [1024usize, 100, 40] {
+            let v: Vec<f32> = (0..n + LANES)
+                .map(|i| 0.5 + 0.4 * (i as f32 / n as f32))
+                .collect();
+            let lobe = Lobe {
+                p: 0.6,
+                q: 0.5,
+                r: 0.1,
+                cmin: 0.2,
+                power: Power::Real(80.0),
+            };
+            let span = Span {
+                len: n,
+                a: &v,
+                b: &v,
+                dw: None,
+                red: &v,
+                green: &v,
+                blue: &v,
+            };
+            let reps = 200_000_000 / n;
+            let t = std::time::Instant::now();
+            let mut acc = Accumulator::new();
+            for _ in 0..reps {
+                acc.add(&lobe, std::hint::black_box(&span), 1.0);
+            }
+            acc.flush();
+            let acc = acc.weight;
+            let dt = t.elapsed().as_secs_f64();
+            eprintln!(
+                "n={n}: {:.2} G/s single thread ({acc})",
+                (reps * n) as f64 / dt / 1e9
+            );
+        }
+    }
+}
