@@ -18,11 +18,11 @@
 //! `f32` lanes, rows accumulated in `f64`), and output rows are spread over
 //! threads, so the output bits do not depend on the thread count.
 
-use super::bounds::{face_row_columns, face_rows, Columns, EquirectCap, COS_MARGIN};
+use super::bounds::{face_row_columns, face_rows, BoundingCap, Columns, EquirectCap, COS_MARGIN};
 use super::kernel::{self, Accumulator, Power, Span};
 use super::{Bounds, Lobe, Progress, Stats};
 use crate::envmap::{EnvMap, Grid, Rgb};
-use crate::sphere::{cube_texel_solid_angle, equirect_row_solid_angle, Face};
+use crate::sphere::{cube_texel_solid_angle, equirect_row_solid_angle, face_texel_dir, Face};
 use glam::DVec3;
 use rayon::prelude::*;
 
@@ -45,6 +45,8 @@ enum Shape {
         a: Vec<f32>,
         b: Vec<f32>,
         solid_angle: Vec<f32>,
+        /// A bounding cap of each face row's texel centres, face-major.
+        row_caps: Vec<BoundingCap>,
     },
 }
 
@@ -111,11 +113,24 @@ impl<'a> Source<'a> {
                         }
                     }
                 }
+                let row_caps = Face::ALL
+                    .iter()
+                    .flat_map(|&face| {
+                        (0..size).map(move |j| {
+                            let t = centre(j, size);
+                            BoundingCap::around(
+                                face.point_dir(0.0, t).normalize(),
+                                (0..size).map(|i| face_texel_dir(face, i, j, size)),
+                            )
+                        })
+                    })
+                    .collect();
                 Shape::Cube {
                     size,
                     a: padded(a),
                     b: padded(b),
                     solid_angle: padded(solid_angle),
+                    row_caps,
                 }
             }
         };
@@ -187,8 +202,10 @@ impl<'a> Source<'a> {
                 a,
                 b,
                 solid_angle,
+                row_caps,
             } => {
                 let size = *size;
+                let sin_k = cut.span_cos.map(|k| (1.0 - k * k).max(0.0).sqrt());
                 for face in Face::ALL {
                     let (sa, ta, na) = face.axes();
                     let (rs, rt, rn) = (r.dot(sa), r.dot(ta), r.dot(na));
@@ -196,6 +213,11 @@ impl<'a> Source<'a> {
                         .span_cos
                         .map_or(Columns::All, |k| face_rows(rt, rn, k, size));
                     for j in rows.ranges(size).into_iter().flatten() {
+                        if let (Some(k), Some(sin_k)) = (cut.span_cos, sin_k) {
+                            if !row_caps[face.index() * size + j].may_meet(r, k, sin_k) {
+                                continue;
+                            }
+                        }
                         let t = centre(j, size);
                         let (p, q) = (rs, rt * t + rn);
                         let columns = cut.span_cos.map_or(Columns::All, |k| {

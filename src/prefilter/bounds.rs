@@ -161,6 +161,47 @@ pub(crate) fn face_rows(r_t: f64, r_n: f64, k: f64, size: usize) -> Columns {
     )
 }
 
+/// A cap holding a set of directions: its centre and its angular radius
+/// as cosine and sine. The cap `{w : r.w >= cos a}` can reach the set only
+/// if `angle(r, centre) <= a + radius` (triangle inequality on the sphere).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct BoundingCap {
+    pub centre: glam::DVec3,
+    pub cos_radius: f64,
+    pub sin_radius: f64,
+}
+
+impl BoundingCap {
+    /// The cap around `centre` (unit) holding every one of `points` (unit),
+    /// widened by 1e-9 rad against rounding.
+    pub(crate) fn around(
+        centre: glam::DVec3,
+        points: impl IntoIterator<Item = glam::DVec3>,
+    ) -> BoundingCap {
+        let cos_min = points
+            .into_iter()
+            .map(|p| p.dot(centre))
+            .fold(1.0f64, f64::min);
+        let radius = cos_min.clamp(-1.0, 1.0).acos() + 1e-9;
+        BoundingCap {
+            centre,
+            cos_radius: radius.cos(),
+            sin_radius: radius.sin(),
+        }
+    }
+
+    /// Can the cap `{w : r.w >= k}` reach this set? `sin_k = sqrt(1 - k^2)`.
+    #[inline]
+    pub(crate) fn may_meet(&self, r: glam::DVec3, k: f64, sin_k: f64) -> bool {
+        // cos(a + radius) = cos a cos radius - sin a sin radius, and the
+        // sum of the angles stays below pi as long as that is decreasing:
+        // when a + radius >= pi every direction can be reached.
+        let cos_sum = k * self.cos_radius - sin_k * self.sin_radius;
+        let sum_below_pi = k * self.sin_radius + sin_k * self.cos_radius > 0.0;
+        !sum_below_pi || r.dot(self.centre) >= cos_sum
+    }
+}
+
 /// Columns of a cube-face row of `size` texels whose centres can be in the
 /// cap `c(s) = (p s + q) / sqrt(s^2 + cc) >= k` (`cc = 1 + t^2`, see the
 /// module doc). For `k <= 0` the cap is not convex and the whole row is
@@ -169,8 +210,13 @@ pub(crate) fn face_row_columns(p: f64, q: f64, cc: f64, k: f64, size: usize) -> 
     if k <= 0.0 {
         return Columns::All;
     }
-    // (p s + q)^2 = k^2 (s^2 + cc): alpha s^2 + beta s + gamma = 0.
-    let inside = |s: f64| p * s + q - k * (s * s + cc).sqrt() >= 0.0;
+    // (p s + q)^2 = k^2 (s^2 + cc): alpha s^2 + beta s + gamma = 0. A point
+    // is inside when p s + q >= k sqrt(s^2 + cc), i.e. (k > 0) when
+    // p s + q >= 0 and its square is at least k^2 (s^2 + cc).
+    let inside = |s: f64| {
+        let c = p * s + q;
+        c >= 0.0 && c * c >= k * k * (s * s + cc)
+    };
     interval_to_texels(
         feasible_interval(p * p - k * k, 2.0 * p * q, q * q - k * k * cc, inside, size),
         size,
@@ -276,6 +322,14 @@ mod tests {
                 let t = 2.0 * (j as f64 + 0.5) / size as f64 - 1.0;
                 let rows = face_rows(r.dot(ta), r.dot(na), k, size);
                 if !rows.ranges(size).iter().any(|range| range.contains(&j)) {
+                    return false;
+                }
+                let row_cap = BoundingCap::around(
+                    face.point_dir(0.0, 2.0 * (j as f64 + 0.5) / size as f64 - 1.0)
+                        .normalize(),
+                    (0..size).map(|i| crate::sphere::face_texel_dir(face, i, j, size)),
+                );
+                if !row_cap.may_meet(r, k, (1.0 - k * k).max(0.0).sqrt()) {
                     return false;
                 }
                 let cols =

@@ -14,8 +14,9 @@
 //! multiply-adds, differs from them in the last bits only.
 //!
 //! `c^e` is `exp2(e log2 c)` with both functions written out in plain
-//! arithmetic so that the compiler vectorises them; their error is below
-//! 1e-7 relative (series derived in the comments, checked in the tests).
+//! arithmetic so that the compiler vectorises them; their error is about
+//! 1e-7 relative (fits derived by `scripts/fit_pow.py`, checked in the
+//! tests against the standard library).
 
 /// Independent accumulators per span: one AVX-512 register, two AVX2 ones.
 pub(crate) const LANES: usize = 16;
@@ -305,30 +306,50 @@ pub(crate) fn pow<const FMA: bool>(x: f32, e: f32) -> f32 {
 /// `m` in `[sqrt(1/2), sqrt(2))` using integer arithmetic only.
 const SQRT_HALF_BITS: i32 = 0x3f35_04f3;
 
-/// `log2 x` for positive normal `x`.
-///
-/// With `x = 2^k m`, `log2 x = k + log2 m`, and with `t = (m - 1) / (m + 1)`
-/// (|t| <= 0.1716 on our range), `ln m = 2 atanh t = 2 (t + t^3/3 + t^5/5 +
-/// ...)`. Stopping after `t^9/9` leaves `t^11/11 < 4e-10` relative to t.
+/// `log2(1 + x) / x` on `1 + x` in `[sqrt(1/2), sqrt(2))`, highest power
+/// first: a near-minimax fit of relative error (`scripts/fit_pow.py`
+/// derives it), worst 1.0e-7 in `f32` arithmetic.
+const LOG2_POLY: [f32; 9] = [
+    0.125_837_01,
+    -0.207_269_74,
+    0.215_715_6,
+    -0.238_944_83,
+    0.287_916_24,
+    -0.360_703_68,
+    0.480_910_63,
+    -0.721_347_33,
+    1.442_695_0,
+];
+
+/// `2^f` on `f` in `[-1/2, 1/2]`, highest power first; derived like
+/// [`LOG2_POLY`], worst 7.6e-8 relative, and exactly 1 at `f = 0`.
+const EXP2_POLY: [f32; 7] = [
+    1.534_581_2e-4,
+    1.339_993_1e-3,
+    9.618_489e-3,
+    5.550_328_6e-2,
+    0.240_226_46,
+    0.693_147_2,
+    1.0,
+];
+
+#[inline(always)]
+fn horner<const FMA: bool, const N: usize>(poly: &[f32; N], x: f32) -> f32 {
+    let mut acc = poly[0];
+    for &c in &poly[1..] {
+        acc = madd::<FMA>(acc, x, c);
+    }
+    acc
+}
+
+/// `log2 x` for positive normal `x`: with `x = 2^k (1 + m)`,
+/// `log2 x = k + m P(m)`. No division, so it leaves the multiply ports free.
 #[inline(always)]
 pub(crate) fn log2<const FMA: bool>(x: f32) -> f32 {
-    const C1: f32 = 2.0 / std::f32::consts::LN_2;
-    const C3: f32 = C1 / 3.0;
-    const C5: f32 = C1 / 5.0;
-    const C7: f32 = C1 / 7.0;
-    const C9: f32 = C1 / 9.0;
     let bits = x.to_bits() as i32;
-    let offset = bits.wrapping_sub(SQRT_HALF_BITS);
-    let k = offset >> 23;
-    let m = f32::from_bits(bits.wrapping_sub(k << 23) as u32);
-    let t = (m - 1.0) / (m + 1.0);
-    let t2 = t * t;
-    let series = madd::<FMA>(
-        t2,
-        madd::<FMA>(t2, madd::<FMA>(t2, madd::<FMA>(t2, C9, C7), C5), C3),
-        C1,
-    );
-    madd::<FMA>(t, series, k as f32)
+    let k = bits.wrapping_sub(SQRT_HALF_BITS) >> 23;
+    let m = f32::from_bits(bits.wrapping_sub(k << 23) as u32) - 1.0;
+    madd::<FMA>(m, horner::<FMA, 9>(&LOG2_POLY, m), k as f32)
 }
 
 /// `1.5 * 2^23`: adding and subtracting it rounds an `f32` of magnitude
@@ -336,32 +357,16 @@ pub(crate) fn log2<const FMA: bool>(x: f32) -> f32 {
 /// mantissa bits of the sum.
 const ROUNDER: f32 = 12_582_912.0;
 
-/// `2^y` for `y` in `[-126, 126]` (clamped there).
-///
-/// With `y = n + f`, `n` the nearest integer and `|f| <= 1/2`,
-/// `2^f = e^(f ln 2)` by its Taylor series to `x^7/7!`: the remainder
-/// `x^8/8! < 6e-9` for `|x| <= ln(2)/2`. `2^n` is built in the exponent bits.
+/// `2^y` for `y <= 126`, flushed towards 0 below `-126`: with `y = n + f`,
+/// `n` the nearest integer, `2^f` from [`EXP2_POLY`] and `2^n` built in the
+/// exponent bits.
 #[inline(always)]
 pub(crate) fn exp2<const FMA: bool>(y: f32) -> f32 {
-    const LN2: f32 = std::f32::consts::LN_2;
-    let y = y.clamp(-126.0, 126.0);
+    let y = y.max(-126.0);
     let shifted = y + ROUNDER;
     let n = shifted - ROUNDER;
     let n_bits = (shifted.to_bits() as i32).wrapping_sub(ROUNDER.to_bits() as i32);
-    let x = (y - n) * LN2;
-    let mut poly = 1.0 / 5040.0;
-    for coefficient in [
-        1.0 / 720.0,
-        1.0 / 120.0,
-        1.0 / 24.0,
-        1.0 / 6.0,
-        0.5,
-        1.0,
-        1.0,
-    ] {
-        poly = madd::<FMA>(poly, x, coefficient);
-    }
-    poly * f32::from_bits(((n_bits + 127) << 23) as u32)
+    horner::<FMA, 7>(&EXP2_POLY, y - n) * f32::from_bits(((n_bits + 127) << 23) as u32)
 }
 
 #[cfg(test)]
@@ -373,21 +378,24 @@ mod tests {
         let mut x = 1e-30f32;
         while x < 1.5 {
             let want = (x as f64).log2();
-            let got = log2::<false>(x) as f64;
-            assert!(
-                (got - want).abs() <= 1.5e-7 * want.abs().max(1.0) + 1e-7 * want.abs(),
-                "log2({x}) = {got}, want {want}"
-            );
+            // Relative, also near x = 1 where m - 1 is exact (Sterbenz).
+            for got in [log2::<false>(x) as f64, log2::<true>(x) as f64] {
+                assert!(
+                    (got - want).abs() <= 2e-7 * want.abs() + 1e-12,
+                    "log2({x}) = {got}, want {want}"
+                );
+            }
             x *= 1.0173;
         }
         let mut y = -126.0f32;
         while y < 2.0 {
             let want = (y as f64).exp2();
-            let got = exp2::<false>(y) as f64;
-            assert!(
-                ((got - want) / want).abs() < 3e-7,
-                "exp2({y}) = {got}, want {want}"
-            );
+            for got in [exp2::<false>(y) as f64, exp2::<true>(y) as f64] {
+                assert!(
+                    ((got - want) / want).abs() < 2e-7,
+                    "exp2({y}) = {got}, want {want}"
+                );
+            }
             y += 0.01234;
         }
     }
