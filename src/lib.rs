@@ -8,10 +8,13 @@
 //! - [`io`]: reading and writing maps (`.hdr`, `.exr`, `.png`, `.jpg`),
 //!   layouts on disk, atomic writes, the prefilter manifest.
 //! - [`prefilter`]: irradiance and Phong reflection maps.
+//! - [`pipeline`]: each tool's job from a typed configuration, files in,
+//!   files out; the binaries only parse arguments and show progress.
 #![deny(unsafe_code)]
 #![warn(missing_docs)]
 
 pub mod envmap;
 pub mod io;
+pub mod pipeline;
 pub mod prefilter;
 pub mod sphere;

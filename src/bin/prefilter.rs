@@ -1,1 +1,232 @@
-fn main() {}
+//! `prefilter`: an HDR environment map in, an irradiance map and Phong
+//! reflection maps out (see the README and `prefilter --help`).
+
+mod cli;
+
+use clap::{Parser, ValueEnum};
+use lightprobe::io::{Format, Layout};
+use lightprobe::pipeline::{run_prefilter, PrefilterJob, Shininess};
+use lightprobe::prefilter::{Bounds, Method, Options, DEFAULT_BOUNDS_TOLERANCE};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// Largest output side accepted (an equirect map of 32768 x 16384).
+const MAX_SIZE: usize = 16384;
+
+/// Prefilter an HDR environment map into an irradiance map and Phong
+/// reflection maps (CONVENTIONS.md section 4), written with a
+/// manifest.json into OUTDIR.
+#[derive(Parser, Debug)]
+#[command(version, about, long_about = None)]
+struct Args {
+    /// The environment map: .hdr, .exr, .png or .jpg; 2:1 equirect or 4:3
+    /// horizontal cross (detected), or see --input-layout.
+    input: PathBuf,
+
+    /// Output folder (created if missing; files in it are replaced only
+    /// once every output is written).
+    #[arg(short = 'o', long = "output", value_name = "OUTDIR")]
+    out_dir: PathBuf,
+
+    /// Prefilter method: accurate sums every input texel with its exact
+    /// solid angle.
+    #[arg(long, value_enum, default_value_t = MethodArg::Accurate)]
+    method: MethodArg,
+
+    /// Phong shininess of each reflection map, comma-separated; any real
+    /// number > 0. The file name keeps the number as typed
+    /// (reflection_s2.5.exr).
+    #[arg(long, value_delimiter = ',', value_parser = parse_shininess, default_value = "10,80,320")]
+    shininess: Vec<Shininess>,
+
+    /// Do not write the irradiance map.
+    #[arg(long)]
+    no_irradiance: bool,
+
+    /// Output side N for every map: equirect maps are 2N x N, cube faces N x N.
+    /// Default: 32 for irradiance; for a reflection map the smallest power
+    /// of two whose texels are at most half the lobe's half-width, never
+    /// finer than the input.
+    #[arg(long, value_parser = parse_size, value_name = "N")]
+    size: Option<usize>,
+
+    /// Layout of the written maps: equirect, cross (horizontal 4N x 3N), or
+    /// faces (six files _px _nx _py _ny _pz _nz).
+    #[arg(long, value_enum, default_value_t = LayoutArg::Equirect)]
+    layout: LayoutArg,
+
+    /// Layout of the input, when it cannot be detected from the aspect
+    /// (faces: INPUT is name.ext or one of name_px.ext ... name_nz.ext).
+    #[arg(long, value_enum)]
+    input_layout: Option<LayoutArg>,
+
+    /// File format of the written maps.
+    #[arg(long, value_enum, default_value_t = FormatArg::Exr)]
+    format: FormatArg,
+
+    /// Write EXR as half floats instead of float32.
+    #[arg(long)]
+    half: bool,
+
+    /// Skip input texels whose lobe weight is below EPS (0 < EPS < 1);
+    /// results differ from --no-bounds by at most about 2 EPS max(L).
+    #[arg(long, value_name = "EPS", value_parser = parse_tolerance, default_value_t = DEFAULT_BOUNDS_TOLERANCE)]
+    bounds_tolerance: f64,
+
+    /// Sum over every input texel (no bounds optimisation).
+    #[arg(long, conflicts_with = "bounds_tolerance")]
+    no_bounds: bool,
+
+    /// Replace NaN, infinite and negative input values by 0 (otherwise NaN
+    /// and infinity are an error and negative values a warning).
+    #[arg(long)]
+    sanitize: bool,
+
+    /// Also write a tone-mapped PNG preview beside every map.
+    #[arg(long)]
+    preview: bool,
+
+    /// Worker threads [default: one per core]. Output bytes do not depend on it.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u16).range(1..))]
+    threads: Option<u16>,
+
+    /// No progress bars and no summary lines.
+    #[arg(short, long)]
+    quiet: bool,
+
+    /// Print the manifest as JSON on stdout.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum MethodArg {
+    Accurate,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum LayoutArg {
+    Equirect,
+    Cross,
+    Faces,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum FormatArg {
+    Exr,
+    Hdr,
+}
+
+impl From<LayoutArg> for Layout {
+    fn from(arg: LayoutArg) -> Layout {
+        match arg {
+            LayoutArg::Equirect => Layout::Equirect,
+            LayoutArg::Cross => Layout::Cross,
+            LayoutArg::Faces => Layout::Faces,
+        }
+    }
+}
+
+fn parse_shininess(text: &str) -> Result<Shininess, String> {
+    let text = text.trim();
+    let value: f64 = text.parse().map_err(|_| format!("{text:?} is not a number"))?;
+    if !(value.is_finite() && value > 0.0) {
+        return Err(format!("{text} is not a shininess above 0"));
+    }
+    Ok(Shininess {
+        value,
+        text: text.to_string(),
+    })
+}
+
+fn parse_size(text: &str) -> Result<usize, String> {
+    match text.parse::<usize>() {
+        Ok(n) if (1..=MAX_SIZE).contains(&n) => Ok(n),
+        _ => Err(format!("{text:?} is not a size from 1 to {MAX_SIZE}")),
+    }
+}
+
+fn parse_tolerance(text: &str) -> Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(eps) if eps > 0.0 && eps < 1.0 => Ok(eps),
+        _ => Err(format!("{text:?} is not a tolerance between 0 and 1")),
+    }
+}
+
+/// Second level of argument checking: combinations clap cannot express.
+fn job_from(args: Args) -> Result<PrefilterJob, clap::Error> {
+    use clap::error::ErrorKind;
+    let usage = |message: &str| clap::Error::raw(ErrorKind::ArgumentConflict, format!("{message}\n"));
+    if args.no_irradiance && args.shininess.is_empty() {
+        return Err(usage("nothing to do: --no-irradiance and no --shininess"));
+    }
+    let format = match args.format {
+        FormatArg::Exr => Format::Exr,
+        FormatArg::Hdr => Format::Hdr,
+    };
+    if args.half && format != Format::Exr {
+        return Err(usage("--half needs --format exr"));
+    }
+    let mut shininess: Vec<Shininess> = Vec::new();
+    for s in args.shininess {
+        if !shininess.iter().any(|seen| seen.text == s.text) {
+            shininess.push(s);
+        }
+    }
+    Ok(PrefilterJob {
+        input: args.input,
+        input_layout: args.input_layout.map(Layout::from),
+        out_dir: args.out_dir,
+        options: Options {
+            method: match args.method {
+                MethodArg::Accurate => Method::Accurate,
+            },
+            bounds: if args.no_bounds {
+                Bounds::Off
+            } else {
+                Bounds::Tolerance(args.bounds_tolerance)
+            },
+        },
+        irradiance: !args.no_irradiance,
+        shininess,
+        size: args.size,
+        layout: args.layout.into(),
+        format,
+        half: args.half,
+        sanitize: args.sanitize,
+        preview: args.preview,
+        threads: args.threads.map_or_else(rayon::current_num_threads, usize::from),
+    })
+}
+
+fn main() -> ExitCode {
+    let args = Args::try_parse().unwrap_or_else(|e| e.exit());
+    let (quiet, json, threads) = (args.quiet, args.json, args.threads);
+    let job = job_from(args).unwrap_or_else(|e| e.exit());
+    if let Some(n) = threads {
+        if let Err(e) = rayon::ThreadPoolBuilder::new().num_threads(n.into()).build_global() {
+            return cli::fail(&e);
+        }
+    }
+    let reporter = cli::Reporter::new(quiet);
+    match run_prefilter(&job, &reporter) {
+        Ok(manifest) => {
+            if json {
+                print!("{}", manifest.to_json());
+            } else if !quiet {
+                for out in &manifest.outputs {
+                    println!(
+                        "{}: {} x {} {}, {:.2} s",
+                        job.out_dir.join(&out.path).display(),
+                        out.width,
+                        out.height,
+                        out.layout,
+                        out.seconds
+                    );
+                }
+            }
+            ExitCode::SUCCESS
+        }
+        Err(e) => cli::fail(&e),
+    }
+}

@@ -7,8 +7,10 @@
 //! `u` and crosses a pole onto the opposite meridian, a cube lookup reads
 //! across a face edge into the neighbouring face.
 
+mod hygiene;
 mod resample;
 
+pub use hygiene::{check_radiance, describe_texel, sanitize, RadianceReport};
 pub use resample::resample;
 
 use crate::sphere::{

@@ -10,6 +10,7 @@
 //! are skipped: those outside the cone `c < eps^(1 / e)`, i.e. beyond
 //! `theta_max = acos(eps^(1 / e))` (THEORY section 3).
 
+use crate::envmap::Grid;
 use std::f64::consts::PI;
 
 /// What a prefiltered map holds.
@@ -43,22 +44,32 @@ impl Lobe {
         0.5f64.powf(1.0 / self.exponent()).acos()
     }
 
-    /// The side length (`N` of CONVENTIONS: equirect height, cube face
-    /// size) an output needs when none is asked for.
+    /// The output grid a lobe gets when no size is asked for, on an
+    /// equirect (`cube == false`) or cube grid, for an input on `input`.
     ///
-    /// Irradiance is 32. A reflection map gets the smallest power of two
-    /// whose texels are at most half the lobe's half-width,
-    /// `pi / N <= half_angle / 2`, at least 8, and never more than the
-    /// input's own side: s = 10 -> 32, 80 -> 64, 320 -> 128, 1000 -> 256.
-    pub fn default_side(&self, input_side: usize) -> usize {
+    /// Irradiance is 32 (`64 x 32` equirect, `32 x 32` faces). A reflection
+    /// map gets the smallest power of two `N` whose texels are at most half
+    /// the lobe's half-width (texel angle `pi / N` on equirect maps,
+    /// `pi / (2 N)` on cube faces), at least 8: on equirect maps s = 10 ->
+    /// 32, 80 -> 64, 320 -> 128, 1000 -> 256 (cube faces half that). Never
+    /// finer than the input: `N` is capped where the output's texel angle
+    /// would drop below the input's.
+    pub fn default_grid(&self, cube: bool, input: Grid) -> Grid {
+        let per_texel = if cube { PI / 2.0 } else { PI };
         let wanted = match self {
             Lobe::Irradiance => IRRADIANCE_SIDE,
             Lobe::Phong { .. } => {
-                let needed = (2.0 * PI / self.half_angle()).ceil() as usize;
+                let needed = (per_texel / (self.half_angle() / 2.0)).ceil() as usize;
                 needed.next_power_of_two().max(MIN_REFLECTION_SIDE)
             }
         };
-        wanted.min(input_side.max(1))
+        let finest = ((per_texel / input.texel_angle()).round() as usize).max(1);
+        let side = wanted.min(finest);
+        if cube {
+            Grid::Cube { size: side }
+        } else {
+            Grid::equirect(side)
+        }
     }
 }
 
@@ -94,13 +105,19 @@ mod tests {
 
     #[test]
     fn default_sizes_follow_the_documented_rule() {
-        let side = |s: f64| Lobe::Phong { shininess: s }.default_side(512);
-        assert_eq!(Lobe::Irradiance.default_side(512), 32);
-        assert_eq!(
-            (side(1.0), side(10.0), side(80.0), side(320.0), side(1000.0)),
-            (8, 32, 64, 128, 256)
-        );
-        assert_eq!(Lobe::Phong { shininess: 1e5 }.default_side(128), 128);
-        assert_eq!(Lobe::Irradiance.default_side(16), 16);
+        let big = Grid::equirect(512);
+        let side = |s: f64, cube: bool| Lobe::Phong { shininess: s }.default_grid(cube, big).side();
+        assert_eq!(Lobe::Irradiance.default_grid(false, big), Grid::equirect(32));
+        assert_eq!(Lobe::Irradiance.default_grid(true, big), Grid::Cube { size: 32 });
+        let eq: Vec<usize> = [1.0, 10.0, 80.0, 320.0, 1000.0].iter().map(|&s| side(s, false)).collect();
+        assert_eq!(eq, [8, 32, 64, 128, 256]);
+        let cube: Vec<usize> = [1.0, 10.0, 80.0, 320.0, 1000.0].iter().map(|&s| side(s, true)).collect();
+        assert_eq!(cube, [8, 16, 32, 64, 128]);
+        // Capped by the input: a 256 x 128 map holds at most 128 rows, or
+        // cube faces of 64.
+        let small = Grid::equirect(128);
+        assert_eq!(Lobe::Phong { shininess: 1e5 }.default_grid(false, small), Grid::equirect(128));
+        assert_eq!(Lobe::Phong { shininess: 1e5 }.default_grid(true, small), Grid::Cube { size: 64 });
+        assert_eq!(Lobe::Irradiance.default_grid(false, Grid::equirect(16)), Grid::equirect(16));
     }
 }

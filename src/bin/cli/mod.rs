@@ -1,0 +1,95 @@
+//! What every lightprobe binary shares: progress bars, warnings and the
+//! mapping from errors to exit codes (CONVENTIONS.md section 7).
+
+use indicatif::{ProgressBar, ProgressStyle};
+use lightprobe::pipeline::JobReport;
+use lightprobe::prefilter::Progress;
+use std::io::IsTerminal;
+use std::process::ExitCode;
+use std::sync::Mutex;
+
+/// Exit status of a run that failed for a reason other than usage.
+pub const EXIT_ERROR: u8 = 1;
+
+/// Prints an error as the one line CONVENTIONS asks for: `error: ` and the
+/// whole cause chain joined by `: `.
+pub fn fail(error: &dyn std::error::Error) -> ExitCode {
+    let mut line = error.to_string();
+    let mut cause = error.source();
+    while let Some(c) = cause {
+        let text = c.to_string();
+        if !line.ends_with(&text) {
+            line.push_str(": ");
+            line.push_str(&text);
+        }
+        cause = c.source();
+    }
+    eprintln!("error: {line}");
+    ExitCode::from(EXIT_ERROR)
+}
+
+/// Progress on stderr: one bar per output, only when stderr is a terminal
+/// and the user did not ask for quiet; warnings always.
+pub struct Reporter {
+    show_bars: bool,
+    bar: Mutex<Option<ProgressBar>>,
+}
+
+impl Reporter {
+    pub fn new(quiet: bool) -> Reporter {
+        Reporter {
+            show_bars: !quiet && std::io::stderr().is_terminal(),
+            bar: Mutex::new(None),
+        }
+    }
+
+    fn with_bar(&self, f: impl FnOnce(&ProgressBar)) {
+        if let Ok(guard) = self.bar.lock() {
+            if let Some(bar) = guard.as_ref() {
+                f(bar);
+            }
+        }
+    }
+}
+
+impl Progress for Reporter {
+    fn advance(&self, rows: u64) {
+        self.with_bar(|bar| bar.inc(rows));
+    }
+}
+
+impl JobReport for Reporter {
+    fn output_started(&self, name: &str, rows: u64) {
+        if !self.show_bars {
+            return;
+        }
+        let bar = ProgressBar::new(rows);
+        let style = ProgressStyle::with_template("{prefix:>16} [{bar:30}] {pos}/{len} rows, {elapsed} elapsed, {eta} left")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> ");
+        bar.set_style(style);
+        bar.set_prefix(name.to_string());
+        if let Ok(mut guard) = self.bar.lock() {
+            *guard = Some(bar);
+        }
+    }
+
+    fn output_finished(&self) {
+        if let Ok(mut guard) = self.bar.lock() {
+            if let Some(bar) = guard.take() {
+                bar.finish();
+            }
+        }
+    }
+
+    fn warn(&self, message: &str) {
+        let print = || eprintln!("warning: {message}");
+        match self.bar.lock() {
+            Ok(guard) => match guard.as_ref() {
+                Some(bar) => bar.suspend(print),
+                None => print(),
+            },
+            Err(_) => print(),
+        }
+    }
+}

@@ -1,0 +1,121 @@
+//! `manifest.json`, the index `prefilter` writes into its output folder
+//! (CONVENTIONS.md section 5). Paths are relative to the folder. Keys may be
+//! added over time; the ones of the convention are never removed or
+//! renamed.
+
+use serde::{Deserialize, Serialize, Serializer};
+use std::path::Path;
+
+/// The whole manifest.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Manifest {
+    /// Always `"prefilter"`.
+    pub tool: String,
+    /// The tool's version.
+    pub version: String,
+    /// The input file, as given.
+    pub input: String,
+    /// The method asked for.
+    pub method: String,
+    /// The settings of the run.
+    pub params: serde_json::Map<String, serde_json::Value>,
+    /// The input map's grid: `{"layout": "equirect", "width": .., "height": ..}`.
+    #[serde(default)]
+    pub input_grid: serde_json::Value,
+    /// One entry per output map.
+    pub outputs: Vec<ManifestOutput>,
+}
+
+/// One output map.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ManifestOutput {
+    /// `"irradiance"` or `"reflection"`.
+    pub kind: String,
+    /// The shininess of a reflection map, `null` for irradiance; whole
+    /// numbers are written without a fraction (`80`, `2.5`).
+    #[serde(serialize_with = "whole_as_integer")]
+    pub shininess: Option<f64>,
+    /// The file (the first face for the faces layout).
+    pub path: String,
+    /// The six faces in order `+X, -X, +Y, -Y, +Z, -Z`, for the faces layout.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub faces: Option<Vec<String>>,
+    /// The method that made it.
+    pub method: String,
+    /// `"equirect"`, `"cross"` or `"faces"`.
+    pub layout: String,
+    /// Width of the written image (an equirect map, a cross, a face).
+    pub width: usize,
+    /// Height of the written image.
+    pub height: usize,
+    /// Wall-clock seconds spent filtering (file writing excluded).
+    pub seconds: f64,
+    /// The bounds tolerance used, `null` when bounds were off.
+    #[serde(default)]
+    pub bounds_tolerance: Option<f64>,
+    /// Lobe evaluations done (input texels looked at).
+    #[serde(default)]
+    pub evaluations: u64,
+    /// Of those, inside the lobe's cone.
+    #[serde(default)]
+    pub in_cone: u64,
+}
+
+fn whole_as_integer<S: Serializer>(value: &Option<f64>, serializer: S) -> Result<S::Ok, S::Error> {
+    match value {
+        Some(v) if v.fract() == 0.0 && v.abs() < 9.0e15 => serializer.serialize_i64(*v as i64),
+        Some(v) => serializer.serialize_f64(*v),
+        None => serializer.serialize_none(),
+    }
+}
+
+impl Manifest {
+    /// Pretty JSON with a final newline.
+    pub fn to_json(&self) -> String {
+        let mut text = serde_json::to_string_pretty(self).expect("a manifest always serialises");
+        text.push('\n');
+        text
+    }
+
+    /// Reads a manifest back.
+    pub fn read(path: &Path) -> Result<Manifest, super::IoError> {
+        let text = std::fs::read_to_string(path).map_err(|source| super::IoError::Open {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        serde_json::from_str(&text).map_err(|e| super::IoError::Decode {
+            path: path.to_path_buf(),
+            detail: format!("not a prefilter manifest: {e}"),
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shininess_is_written_as_typed_numbers() {
+        let out = |s: Option<f64>| ManifestOutput {
+            kind: "reflection".into(),
+            shininess: s,
+            path: "reflection_s80.exr".into(),
+            faces: None,
+            method: "accurate".into(),
+            layout: "equirect".into(),
+            width: 128,
+            height: 64,
+            seconds: 0.5,
+            bounds_tolerance: Some(1e-5),
+            evaluations: 10,
+            in_cone: 9,
+        };
+        let text = |s| serde_json::to_string(&out(s)).unwrap();
+        assert!(text(Some(80.0)).contains("\"shininess\":80,"), "{}", text(Some(80.0)));
+        assert!(text(Some(2.5)).contains("\"shininess\":2.5,"));
+        assert!(text(None).contains("\"shininess\":null,"));
+        assert!(!text(None).contains("faces"));
+        let back: ManifestOutput = serde_json::from_str(&text(Some(80.0))).unwrap();
+        assert_eq!(back, out(Some(80.0)));
+    }
+}

@@ -1,0 +1,339 @@
+//! `prefilter`: read a probe, check it, filter every requested output and
+//! write them with their manifest, all or nothing.
+//!
+//! Outputs are staged in a hidden folder inside the output folder and only
+//! renamed into place once every map and the manifest are written, so a bad
+//! input or a full disk leaves the folder as it was.
+
+use crate::envmap::{check_radiance, describe_texel, sanitize, EnvMap, Grid};
+use crate::io::{self, Format, IoError, Layout, Manifest, ManifestOutput, ReadOptions, WriteOptions};
+use crate::prefilter::{prefilter, Bounds, Lobe, Method, Options, Progress};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// A shininess as the user typed it (the text names the file) and its value.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Shininess {
+    /// The value, `> 0`.
+    pub value: f64,
+    /// As typed, e.g. `80` or `2.5`: the file is `reflection_s<text>`.
+    pub text: String,
+}
+
+/// Everything one `prefilter` run needs.
+#[derive(Clone, Debug)]
+pub struct PrefilterJob {
+    /// The probe.
+    pub input: PathBuf,
+    /// Its layout, or `None` to detect it from the aspect.
+    pub input_layout: Option<Layout>,
+    /// Where the outputs go (created if missing).
+    pub out_dir: PathBuf,
+    /// The method and its bounds.
+    pub options: Options,
+    /// Whether to write the irradiance map.
+    pub irradiance: bool,
+    /// The reflection maps to write.
+    pub shininess: Vec<Shininess>,
+    /// Output side `N` for every map, or `None` for each lobe's default.
+    pub size: Option<usize>,
+    /// Layout of the written maps.
+    pub layout: Layout,
+    /// `.exr` or `.hdr`.
+    pub format: Format,
+    /// Half-float EXR.
+    pub half: bool,
+    /// Replace NaN, infinite and negative input values by 0 instead of
+    /// refusing (NaN, infinite) or warning (negative).
+    pub sanitize: bool,
+    /// Also write a tone-mapped `.png` beside every map.
+    pub preview: bool,
+    /// Worker threads in use (recorded in the manifest).
+    pub threads: usize,
+}
+
+/// What a running job tells its caller; called from worker threads.
+pub trait JobReport: Progress {
+    /// An output of `rows` rows starts.
+    fn output_started(&self, name: &str, rows: u64);
+    /// The output started last is done.
+    fn output_finished(&self);
+    /// A warning worth a line on stderr.
+    fn warn(&self, message: &str);
+}
+
+/// Why a job failed. Every message is one line naming the file.
+#[derive(Debug, thiserror::Error)]
+pub enum JobError {
+    /// Reading or writing a file.
+    #[error(transparent)]
+    Io(#[from] IoError),
+    /// The input has NaN or infinite values.
+    #[error(
+        "{}: {count} texels are NaN or infinite (the first at {first}); --sanitize replaces them by 0",
+        path.display()
+    )]
+    NonFinite {
+        /// The input.
+        path: PathBuf,
+        /// Texels affected.
+        count: usize,
+        /// Where the first one is.
+        first: String,
+    },
+    /// The output folder cannot be made or used.
+    #[error("{}: cannot create the output folder: {source}", path.display())]
+    OutDir {
+        /// The folder.
+        path: PathBuf,
+        /// What the system said.
+        source: std::io::Error,
+    },
+}
+
+/// Runs the job; returns the manifest it wrote.
+pub fn run_prefilter(job: &PrefilterJob, report: &dyn JobReport) -> Result<Manifest, JobError> {
+    let input = read_clean_input(job, report)?;
+    std::fs::create_dir_all(&job.out_dir).map_err(|source| JobError::OutDir {
+        path: job.out_dir.clone(),
+        source,
+    })?;
+    let staging = Staging::new(&job.out_dir)?;
+    let mut outputs = Vec::new();
+    let lobes = job
+        .irradiance
+        .then_some((Lobe::Irradiance, "irradiance".to_string()))
+        .into_iter()
+        .chain(job.shininess.iter().map(|s| {
+            (
+                Lobe::Phong { shininess: s.value },
+                format!("reflection_s{}", s.text),
+            )
+        }));
+    for (lobe, name) in lobes {
+        outputs.push(filter_one(job, &input, lobe, &name, &staging, report)?);
+    }
+    let manifest = manifest(job, &input, outputs);
+    let manifest_path = staging.dir.join("manifest.json");
+    io::write_atomic(&manifest_path, |w| {
+        use std::io::Write;
+        w.write_all(manifest.to_json().as_bytes())
+            .map_err(|source| IoError::Write {
+                path: job.out_dir.join("manifest.json"),
+                source,
+            })
+    })?;
+    staging.commit()?;
+    Ok(manifest)
+}
+
+fn read_clean_input(job: &PrefilterJob, report: &dyn JobReport) -> Result<EnvMap, JobError> {
+    let options = ReadOptions {
+        layout: job.input_layout,
+        ..ReadOptions::default()
+    };
+    let mut input = io::read_map(&job.input, &options)?;
+    let found = check_radiance(&input);
+    let path = job.input.display();
+    if job.sanitize {
+        let changed = sanitize(&mut input);
+        if changed > 0 {
+            report.warn(&format!(
+                "{path}: --sanitize set {changed} texels with NaN, infinite or negative values to 0"
+            ));
+        }
+    } else if let Some(first) = found.first_non_finite {
+        return Err(JobError::NonFinite {
+            path: job.input.clone(),
+            count: found.non_finite,
+            first: describe_texel(input.grid(), first),
+        });
+    } else if let Some(first) = found.first_negative {
+        report.warn(&format!(
+            "{path}: {} texels have negative values (the first at {}); they are used as they are, --sanitize sets them to 0",
+            found.negative,
+            describe_texel(input.grid(), first)
+        ));
+    }
+    Ok(input)
+}
+
+fn output_grid(job: &PrefilterJob, lobe: Lobe, input: Grid) -> Grid {
+    let cube = job.layout != Layout::Equirect;
+    match job.size {
+        Some(n) if cube => Grid::Cube { size: n },
+        Some(n) => Grid::equirect(n),
+        None => lobe.default_grid(cube, input),
+    }
+}
+
+fn filter_one(
+    job: &PrefilterJob,
+    input: &EnvMap,
+    lobe: Lobe,
+    name: &str,
+    staging: &Staging,
+    report: &dyn JobReport,
+) -> Result<ManifestOutput, JobError> {
+    let grid = output_grid(job, lobe, input.grid());
+    report.output_started(name, grid.rows() as u64);
+    let start = Instant::now();
+    let filtered = prefilter(input, lobe, grid, &job.options, report);
+    let seconds = start.elapsed().as_secs_f64();
+    report.output_finished();
+
+    let file = format!("{name}.{}", job.format.extension());
+    let write = WriteOptions {
+        layout: job.layout,
+        half: job.half,
+        ..WriteOptions::default()
+    };
+    let written = io::write_map(&filtered.map, &staging.dir.join(&file), &write)
+        .map_err(|e| staging.rename_error(e))?;
+    if job.preview {
+        let preview = WriteOptions {
+            layout: job.layout,
+            ..WriteOptions::default()
+        };
+        io::write_map(&filtered.map, &staging.dir.join(format!("{name}.png")), &preview)
+            .map_err(|e| staging.rename_error(e))?;
+    }
+    let names: Vec<String> = written
+        .iter()
+        .map(|p| p.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default())
+        .collect();
+    let n = grid.side();
+    let (width, height) = match job.layout {
+        Layout::Equirect => (2 * n, n),
+        Layout::Cross => (4 * n, 3 * n),
+        Layout::Faces => (n, n),
+    };
+    Ok(ManifestOutput {
+        kind: match lobe {
+            Lobe::Irradiance => "irradiance",
+            Lobe::Phong { .. } => "reflection",
+        }
+        .to_string(),
+        shininess: match lobe {
+            Lobe::Irradiance => None,
+            Lobe::Phong { shininess } => Some(shininess),
+        },
+        path: names[0].clone(),
+        faces: (job.layout == Layout::Faces).then(|| names.clone()),
+        method: job.options.method.name().to_string(),
+        layout: layout_name(job.layout).to_string(),
+        width,
+        height,
+        seconds,
+        bounds_tolerance: match job.options.bounds {
+            Bounds::Tolerance(eps) => Some(eps),
+            Bounds::Off => None,
+        },
+        evaluations: filtered.stats.evaluated,
+        in_cone: filtered.stats.in_cone,
+    })
+}
+
+fn layout_name(layout: Layout) -> &'static str {
+    match layout {
+        Layout::Equirect => "equirect",
+        Layout::Cross => "cross",
+        Layout::Faces => "faces",
+    }
+}
+
+fn manifest(job: &PrefilterJob, input: &EnvMap, outputs: Vec<ManifestOutput>) -> Manifest {
+    use serde_json::{json, Value};
+    let mut params = serde_json::Map::new();
+    let shininess: Vec<Value> = job.shininess.iter().map(|s| json!(s.value)).collect();
+    params.insert("irradiance".into(), json!(job.irradiance));
+    params.insert("shininess".into(), Value::Array(shininess));
+    params.insert("size".into(), json!(job.size));
+    params.insert("layout".into(), json!(layout_name(job.layout)));
+    params.insert("format".into(), json!(job.format.extension()));
+    params.insert("half".into(), json!(job.half));
+    params.insert(
+        "bounds_tolerance".into(),
+        match job.options.bounds {
+            Bounds::Tolerance(eps) => json!(eps),
+            Bounds::Off => Value::Null,
+        },
+    );
+    params.insert("sanitize".into(), json!(job.sanitize));
+    params.insert("threads".into(), json!(job.threads));
+    let input_grid = match input.grid() {
+        Grid::Equirect { width, height } => json!({"layout": "equirect", "width": width, "height": height}),
+        Grid::Cube { size } => json!({"layout": "cube", "size": size}),
+    };
+    Manifest {
+        tool: "prefilter".into(),
+        version: env!("CARGO_PKG_VERSION").into(),
+        input: job.input.display().to_string(),
+        method: match job.options.method {
+            Method::Accurate => "accurate".into(),
+        },
+        params,
+        input_grid,
+        outputs,
+    }
+}
+
+/// A hidden folder inside the output folder that collects a run's files;
+/// [`Staging::commit`] renames them into place, dropping it without a
+/// commit removes them.
+struct Staging {
+    out_dir: PathBuf,
+    dir: PathBuf,
+}
+
+impl Staging {
+    fn new(out_dir: &Path) -> Result<Staging, JobError> {
+        let dir = out_dir.join(format!(".prefilter-{}.tmp", std::process::id()));
+        std::fs::create_dir_all(&dir).map_err(|source| JobError::OutDir {
+            path: out_dir.to_path_buf(),
+            source,
+        })?;
+        Ok(Staging {
+            out_dir: out_dir.to_path_buf(),
+            dir,
+        })
+    }
+
+    /// An error about a staged file, re-pointed at its final name.
+    fn rename_error(&self, error: IoError) -> IoError {
+        match error {
+            IoError::Write { path, source } => IoError::Write {
+                path: self.final_path(&path),
+                source,
+            },
+            other => other,
+        }
+    }
+
+    fn final_path(&self, staged: &Path) -> PathBuf {
+        staged
+            .file_name()
+            .map_or_else(|| self.out_dir.clone(), |name| self.out_dir.join(name))
+    }
+
+    fn commit(self) -> Result<(), JobError> {
+        let entries = std::fs::read_dir(&self.dir).map_err(|source| IoError::Write {
+            path: self.out_dir.clone(),
+            source,
+        })?;
+        let mut staged: Vec<PathBuf> = entries.filter_map(|e| e.ok().map(|e| e.path())).collect();
+        // The manifest last: a folder whose manifest is new has all its maps.
+        staged.sort_by_key(|p| p.file_name().is_some_and(|n| n == "manifest.json"));
+        for path in staged {
+            let target = self.final_path(&path);
+            std::fs::rename(&path, &target).map_err(|source| IoError::Write { path: target, source })?;
+        }
+        Ok(())
+    }
+}
+
+impl Drop for Staging {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.dir);
+    }
+}
