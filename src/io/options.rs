@@ -1,0 +1,195 @@
+//! What callers choose: layouts, formats, size limits, read and write options.
+
+use super::IoError;
+use std::path::Path;
+
+/// On-disk layout of a map.
+///
+/// See the [module documentation](super) for the cross diagram and the
+/// face file names.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Layout {
+    /// One `2H x H` equirectangular image (CONVENTIONS section 2).
+    Equirect,
+    /// One `4N x 3N` horizontal cross of unrotated faces, unused cells black.
+    Cross,
+    /// Six `N x N` files with suffixes `_px _nx _py _ny _pz _nz`.
+    Faces,
+}
+
+/// File format, chosen by the extension (case-insensitive): .hdr .exr .png .jpg/.jpeg
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Format {
+    /// Radiance RGBE (`.hdr`), read and written.
+    Hdr,
+    /// OpenEXR (`.exr`), read and written.
+    Exr,
+    /// 8- or 16-bit sRGB PNG (`.png`), read; written as an 8-bit preview.
+    Png,
+    /// sRGB JPEG (`.jpg`, `.jpeg`), read only.
+    Jpeg,
+}
+
+impl Format {
+    /// The format the extension of `path` names, ignoring case;
+    /// [`IoError::Extension`] for any other extension or none.
+    pub fn from_path(path: &Path) -> Result<Format, IoError> {
+        let ext = path.extension().map(|e| e.to_string_lossy().into_owned());
+        let format = match ext.as_deref().map(str::to_ascii_lowercase).as_deref() {
+            Some("hdr") => Some(Format::Hdr),
+            Some("exr") => Some(Format::Exr),
+            Some("png") => Some(Format::Png),
+            Some("jpg" | "jpeg") => Some(Format::Jpeg),
+            _ => None,
+        };
+        format.ok_or_else(|| IoError::Extension {
+            path: path.to_path_buf(),
+            extension: ext,
+        })
+    }
+
+    /// The usual extension, without the dot: `hdr`, `exr`, `png`, `jpg`
+    /// (fit for [`Path::with_extension`]).
+    pub fn extension(self) -> &'static str {
+        match self {
+            Format::Hdr => "hdr",
+            Format::Exr => "exr",
+            Format::Png => "png",
+            Format::Jpeg => "jpg",
+        }
+    }
+}
+
+/// Largest image a reader accepts, checked against the file's header
+/// before any pixel memory is allocated (per file: each of six faces is
+/// checked on its own).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Limits {
+    /// Largest width in pixels.
+    pub max_width: usize,
+    /// Largest height in pixels.
+    pub max_height: usize,
+    /// Largest `width * height`.
+    pub max_pixels: usize,
+}
+
+impl Default for Limits {
+    /// 65536 x 65536 and 2^28 pixels (3 GiB of `f32` RGB).
+    fn default() -> Limits {
+        Limits {
+            max_width: 65536,
+            max_height: 65536,
+            max_pixels: 1 << 28,
+        }
+    }
+}
+
+impl Limits {
+    /// [`IoError::Limits`] when a `width x height` image is too large.
+    pub(crate) fn check(&self, path: &Path, width: usize, height: usize) -> Result<(), IoError> {
+        let pixels = width.checked_mul(height);
+        let fits = width <= self.max_width
+            && height <= self.max_height
+            && pixels.is_some_and(|p| p <= self.max_pixels);
+        if fits {
+            Ok(())
+        } else {
+            Err(IoError::Limits {
+                path: path.to_path_buf(),
+                width,
+                height,
+                max_width: self.max_width,
+                max_height: self.max_height,
+                max_pixels: self.max_pixels,
+            })
+        }
+    }
+}
+
+/// How to read a map.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct ReadOptions {
+    /// The layout on disk; `None` detects it from the image's aspect
+    /// (2:1 is equirect, 4:3 a cross). Faces are never detected.
+    pub layout: Option<Layout>,
+    /// Size limits, checked before allocating.
+    pub limits: Limits,
+}
+
+/// How to write a map.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WriteOptions {
+    /// The layout on disk; the map is resampled when its grid differs.
+    pub layout: Layout,
+    /// EXR only: 16-bit half floats instead of 32-bit floats.
+    pub half: bool,
+    /// PNG only: the preview shows the map scaled by `2^exposure_ev`.
+    pub exposure_ev: f32,
+}
+
+impl Default for WriteOptions {
+    /// Equirect, float32, no exposure change.
+    fn default() -> WriteOptions {
+        WriteOptions {
+            layout: Layout::Equirect,
+            half: false,
+            exposure_ev: 0.0,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn extensions_choose_the_format_ignoring_case() {
+        let cases = [
+            ("a.hdr", Format::Hdr),
+            ("dir/b.HDR", Format::Hdr),
+            ("c.Exr", Format::Exr),
+            ("d.png", Format::Png),
+            ("e.jpg", Format::Jpeg),
+            ("f.JPEG", Format::Jpeg),
+        ];
+        for (p, want) in cases {
+            assert_eq!(Format::from_path(Path::new(p)).unwrap(), want, "{p}");
+        }
+        let err = Format::from_path(Path::new("x.tga")).unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "x.tga: unknown extension .tga (expected .hdr, .exr, .png, .jpg)"
+        );
+        assert!(matches!(
+            Format::from_path(Path::new("noext")),
+            Err(IoError::Extension {
+                extension: None,
+                ..
+            })
+        ));
+        for f in [Format::Hdr, Format::Exr, Format::Png, Format::Jpeg] {
+            let p = Path::new("x").with_extension(f.extension());
+            assert_eq!(Format::from_path(&p).unwrap(), f);
+        }
+    }
+
+    #[test]
+    fn limits_refuse_each_bound_and_overflow() {
+        let l = Limits {
+            max_width: 100,
+            max_height: 50,
+            max_pixels: 1000,
+        };
+        let p = Path::new("x.hdr");
+        assert!(l.check(p, 100, 10).is_ok());
+        assert!(l.check(p, 101, 1).is_err());
+        assert!(l.check(p, 1, 51).is_err());
+        assert!(l.check(p, 40, 40).is_err());
+        let huge = Limits {
+            max_width: usize::MAX,
+            max_height: usize::MAX,
+            max_pixels: usize::MAX,
+        };
+        assert!(huge.check(p, usize::MAX, 2).is_err());
+    }
+}
