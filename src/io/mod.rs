@@ -3,8 +3,36 @@
 
 mod atomic;
 mod error;
+mod hdr;
 mod options;
+mod raster;
 
 pub use atomic::write_atomic;
 pub use error::IoError;
 pub use options::{Format, Layout, Limits, ReadOptions, WriteOptions};
+
+use raster::{Raster, View};
+use std::fs::File;
+use std::path::Path;
+
+/// Opens a file to read: [`IoError::Open`] if it cannot be opened or is a
+/// directory, [`IoError::Empty`] if it has no bytes.
+fn open_for_read(path: &Path) -> Result<File, IoError> {
+    let open_error = |source| IoError::Open {
+        path: path.to_path_buf(),
+        source,
+    };
+    let file = File::open(path).map_err(open_error)?;
+    let meta = file.metadata().map_err(|e| IoError::read(path, e))?;
+    if meta.is_dir() {
+        return Err(open_error(std::io::Error::from(
+            std::io::ErrorKind::IsADirectory,
+        )));
+    }
+    if meta.is_file() && meta.len() == 0 {
+        return Err(IoError::Empty {
+            path: path.to_path_buf(),
+        });
+    }
+    Ok(file)
+}
