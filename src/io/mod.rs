@@ -4,6 +4,7 @@
 mod atomic;
 mod error;
 mod hdr;
+mod openexr;
 mod options;
 mod raster;
 
@@ -35,4 +36,15 @@ fn open_for_read(path: &Path) -> Result<File, IoError> {
         });
     }
     Ok(file)
+}
+
+/// Runs a third-party decoder so that a panic on malformed bytes becomes
+/// an error instead of ending the program.
+fn guard_decoder<T>(path: &Path, f: impl FnOnce() -> Result<T, IoError>) -> Result<T, IoError> {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)).unwrap_or_else(|_| {
+        Err(IoError::decode(
+            path,
+            "the decoder failed on malformed data",
+        ))
+    })
 }
