@@ -4,6 +4,7 @@
 mod atomic;
 mod error;
 mod hdr;
+mod ldr;
 mod openexr;
 mod options;
 mod raster;
