@@ -1,9 +1,70 @@
-//! Reading and writing environment maps (being built: formats first,
-//! then layouts and the `read_map` / `write_map` entry points).
+//! Reading and writing environment maps: every file format and on-disk
+//! layout becomes one [`EnvMap`] (linear RGB `f32`) here, at the boundary,
+//! and nothing outside this module sees a file (CONVENTIONS section 5).
+//!
+//! # Formats
+//! The extension chooses the format, ignoring case ([`Format::from_path`]):
+//!
+//! | extension | read | write |
+//! |---|---|---|
+//! | `.hdr` | Radiance RGBE: flat, old- and new-style run-length; `-Y` and `+Y` | new-style run-length, `-Y H +X W` |
+//! | `.exr` | first layer with `R, G, B` (else `Y` as grey); half, float, uint; every compression `exr` decodes | RGB, float32 or half, ZIP |
+//! | `.png` | 8/16-bit sRGB, grey or colour, alpha ignored | 8-bit sRGB preview, `2^exposure_ev`, clamped |
+//! | `.jpg` `.jpeg` | 8-bit sRGB | refused |
+//!
+//! Decisions callers must know (details in the format's file):
+//! - RGBE decodes with Radiance's own rule, `(m + 0.5) 2^(e - 136)`, and
+//!   the values are divided by the product of the header's `EXPOSURE`s.
+//! - PNG and JPEG are decoded with the exact piecewise sRGB curve.
+//! - Values are passed through as found: NaN, infinities and negatives
+//!   are not checked here. Written RGBE clamps negatives and NaN to 0; a
+//!   preview maps NaN to 0 and clamps to `[0, 1]`.
+//!
+//! # Layouts
+//! [`Layout::Equirect`]: one `2H x H` image (CONVENTIONS section 2).
+//! [`Layout::Cross`]: one `4N x 3N` image of unrotated `N x N` faces,
+//! unused cells black:
+//! ```text
+//!          +----+
+//!          | +Y |
+//!     +----+----+----+----+
+//!     | -X | +Z | +X | -Z |
+//!     +----+----+----+----+
+//!          | -Y |
+//!          +----+
+//! ```
+//! [`Layout::Faces`]: six `N x N` files named by [`face_paths`]
+//! (`name_px.exr`, `name_nx.exr`, `name_py.exr`, `name_ny.exr`,
+//! `name_pz.exr`, `name_nz.exr`); a reader accepts the base path or any of
+//! the six.
+//!
+//! Reading detects the layout from the aspect when none is given (2:1
+//! equirect, 4:3 cross; anything else is an [`IoError::Layout`]); faces are
+//! never detected. Writing converts a map whose grid does not match the
+//! layout with [`crate::envmap::resample`]: a cube of face `N` becomes a
+//! `4N x 2N` equirect map (height `2N`, which keeps the texel size near
+//! the cube's at the equator), and an equirect map of height `H` becomes a
+//! cube of face `H / 2` (at least 1).
+//!
+//! # Safety of files
+//! - Reading never modifies anything. Sizes are checked against [`Limits`]
+//!   from the header, before pixel memory is allocated; no input bytes
+//!   make a reader panic (a panic inside the `exr` or `image` decoders is
+//!   caught and reported as [`IoError::Decode`]).
+//! - Every write goes through [`write_atomic`]: a temporary beside the
+//!   target, fsynced, then renamed. For the faces layout all six
+//!   temporaries are written and synced before the first rename, so an
+//!   encoding or disk error leaves no face behind; only a failure between
+//!   renames (rare: same directory) can leave some faces new and some old.
+//!
+//! # Errors
+//! One enum, [`IoError`], split by cause; every message is one line that
+//! starts with the file's path.
 
 mod atomic;
 mod error;
 mod hdr;
+mod layout;
 mod ldr;
 mod openexr;
 mod options;
@@ -11,11 +72,146 @@ mod raster;
 
 pub use atomic::write_atomic;
 pub use error::IoError;
+pub use layout::face_paths;
 pub use options::{Format, Layout, Limits, ReadOptions, WriteOptions};
 
+use crate::envmap::{resample, EnvMap, Grid};
+use atomic::Staged;
 use raster::{Raster, View};
+use std::borrow::Cow;
 use std::fs::File;
-use std::path::Path;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+
+/// Reads the map at `path`: the format from the extension, the layout from
+/// `opts.layout` (detected from the aspect when `None`), sizes checked
+/// against `opts.limits` before allocating.
+///
+/// For [`Layout::Faces`], `path` is the base path or any one of the six
+/// face paths; all six must exist, be square and have one size.
+pub fn read_map(path: &Path, opts: &ReadOptions) -> Result<EnvMap, IoError> {
+    let format = Format::from_path(path)?;
+    if opts.layout == Some(Layout::Faces) {
+        let paths = face_paths(&layout::faces_base(path));
+        let mut faces = Vec::with_capacity(paths.len());
+        for p in &paths {
+            faces.push(read_raster(p, format, &opts.limits)?);
+        }
+        return layout::cube_from_faces(&paths, faces);
+    }
+    let raster = read_raster(path, format, &opts.limits)?;
+    match layout::single_file_layout(path, raster.width, raster.height, opts.layout)? {
+        Layout::Cross => layout::cube_from_cross(path, &raster),
+        Layout::Equirect | Layout::Faces => layout::equirect_from_raster(path, raster),
+    }
+}
+
+/// Writes `map` in `layout`, returns the paths written (one file, or six for Faces).
+///
+/// The extension of `path` chooses the format (`.jpg` is refused); for
+/// [`Layout::Faces`], `path` is the base of [`face_paths`]. The map is
+/// resampled when its grid does not match the layout (see the module
+/// documentation). `opts.half` only affects EXR, `opts.exposure_ev` only
+/// PNG.
+pub fn write_map(map: &EnvMap, path: &Path, opts: &WriteOptions) -> Result<Vec<PathBuf>, IoError> {
+    let format = Format::from_path(path)?;
+    if format == Format::Jpeg {
+        return Err(IoError::unsupported(
+            path,
+            "writing JPEG (write .exr or .hdr, or .png for a preview)",
+        ));
+    }
+    match opts.layout {
+        Layout::Equirect => {
+            let map = as_equirect(map);
+            let view = View {
+                width: map.grid().row_len(),
+                height: map.grid().rows(),
+                texels: map.texels(),
+            };
+            write_atomic(path, |w| encode(format, w, view, opts, path))?;
+            Ok(vec![path.to_path_buf()])
+        }
+        Layout::Cross => {
+            let map = as_cube(map);
+            let cross = layout::cross_from_cube(map.grid().side(), map.texels());
+            write_atomic(path, |w| encode(format, w, cross.view(), opts, path))?;
+            Ok(vec![path.to_path_buf()])
+        }
+        Layout::Faces => {
+            let map = as_cube(map);
+            let n = map.grid().side();
+            let paths = face_paths(path);
+            let mut staged = Vec::with_capacity(paths.len());
+            for (k, p) in paths.iter().enumerate() {
+                let mut s = Staged::create(p)?;
+                encode(
+                    format,
+                    s.writer()?,
+                    layout::face_view(n, map.texels(), k),
+                    opts,
+                    p,
+                )?;
+                s.finish()?;
+                staged.push(s);
+            }
+            // Dropping the rest on an error removes their temporaries.
+            for s in staged {
+                s.commit()?;
+            }
+            Ok(paths.to_vec())
+        }
+    }
+}
+
+/// `map` on an equirect grid: itself, or a cube of face `N` resampled to
+/// height `2N`.
+fn as_equirect(map: &EnvMap) -> Cow<'_, EnvMap> {
+    match map.grid() {
+        Grid::Equirect { .. } => Cow::Borrowed(map),
+        Grid::Cube { size } => Cow::Owned(resample(map, Grid::equirect(2 * size))),
+    }
+}
+
+/// `map` on a cube grid: itself, or an equirect map of height `H`
+/// resampled to faces of `H / 2` (at least 1).
+fn as_cube(map: &EnvMap) -> Cow<'_, EnvMap> {
+    match map.grid() {
+        Grid::Cube { .. } => Cow::Borrowed(map),
+        Grid::Equirect { height, .. } => Cow::Owned(resample(
+            map,
+            Grid::Cube {
+                size: (height / 2).max(1),
+            },
+        )),
+    }
+}
+
+/// One image file, decoded to linear RGB, layout not yet interpreted.
+fn read_raster(path: &Path, format: Format, limits: &Limits) -> Result<Raster, IoError> {
+    match format {
+        Format::Hdr => hdr::read(path, limits),
+        Format::Exr => openexr::read(path, limits),
+        Format::Png => ldr::read(path, ldr::Ldr::Png, limits),
+        Format::Jpeg => ldr::read(path, ldr::Ldr::Jpeg, limits),
+    }
+}
+
+/// Encodes one image; errors name `path`, the target.
+fn encode(
+    format: Format,
+    w: &mut BufWriter<File>,
+    img: View<'_>,
+    opts: &WriteOptions,
+    path: &Path,
+) -> Result<(), IoError> {
+    match format {
+        Format::Hdr => hdr::encode(w, img).map_err(|e| IoError::write(path, e)),
+        Format::Exr => openexr::encode(w, img, opts.half, path),
+        Format::Png => ldr::encode_png(w, img, opts.exposure_ev, path),
+        Format::Jpeg => Err(IoError::unsupported(path, "writing JPEG")),
+    }
+}
 
 /// Opens a file to read: [`IoError::Open`] if it cannot be opened or is a
 /// directory, [`IoError::Empty`] if it has no bytes.
@@ -49,3 +245,6 @@ fn guard_decoder<T>(path: &Path, f: impl FnOnce() -> Result<T, IoError>) -> Resu
         ))
     })
 }
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,281 @@
+//! Layouts on disk: detecting them, the horizontal cross, six face files.
+
+use super::{IoError, Layout, Raster, View};
+use crate::envmap::{EnvMap, Grid, Rgb};
+use crate::sphere::Face;
+use std::path::{Path, PathBuf};
+
+/// Cell `(column, row)` of each face in the `4 x 3` cross, in face order
+/// `+X, -X, +Y, -Y, +Z, -Z` (CONVENTIONS section 3).
+const CROSS_CELLS: [(usize, usize); 6] = [(2, 1), (0, 1), (1, 0), (1, 2), (1, 1), (3, 1)];
+
+/// For the Faces layout: the six file paths for a base path (`dir/name.exr` -> `dir/name_px.exr` ... `_nz`, in face order +X,-X,+Y,-Y,+Z,-Z).
+///
+/// The suffix goes between the stem and the extension (`dir/name` without
+/// an extension gives `dir/name_px`); the base path itself is used as
+/// given, so a base `sky_px.exr` gives `sky_px_px.exr`.
+pub fn face_paths(path: &Path) -> [PathBuf; 6] {
+    let stem = path.file_stem().unwrap_or_default();
+    Face::ALL.map(|face| {
+        let mut name = stem.to_os_string();
+        name.push("_");
+        name.push(face.suffix());
+        if let Some(ext) = path.extension() {
+            name.push(".");
+            name.push(ext);
+        }
+        path.with_file_name(name)
+    })
+}
+
+/// The base of a faces path given to a reader: `dir/name_pz.exr` (any of
+/// the six suffixes) becomes `dir/name.exr`; any other path is the base.
+pub(crate) fn faces_base(path: &Path) -> PathBuf {
+    let Some(stem) = path.file_stem().and_then(|s| s.to_str()) else {
+        return path.to_path_buf();
+    };
+    for face in Face::ALL {
+        if let Some(base) = stem.strip_suffix(&format!("_{}", face.suffix())) {
+            let mut name = std::ffi::OsString::from(base);
+            if let Some(ext) = path.extension() {
+                name.push(".");
+                name.push(ext);
+            }
+            return path.with_file_name(name);
+        }
+    }
+    path.to_path_buf()
+}
+
+/// The layout of a single `width x height` image: `requested` checked, or
+/// detected from the aspect when `None` (2:1 equirect, 4:3 cross).
+pub(crate) fn single_file_layout(
+    path: &Path,
+    width: usize,
+    height: usize,
+    requested: Option<Layout>,
+) -> Result<Layout, IoError> {
+    let two_to_one = width == 2 * height;
+    // 3 W = 4 H makes W a multiple of 4 and H of 3: W = 4N, H = 3N.
+    let four_to_three = 3 * width == 4 * height;
+    match requested {
+        None if two_to_one => Ok(Layout::Equirect),
+        None if four_to_three => Ok(Layout::Cross),
+        None => Err(IoError::layout(
+            path,
+            format!(
+                "width {width} is not twice the height {height} (equirect) \
+                 nor 4/3 of it (horizontal cross); use --input-layout"
+            ),
+        )),
+        Some(Layout::Equirect) if two_to_one => Ok(Layout::Equirect),
+        Some(Layout::Equirect) => Err(IoError::layout(
+            path,
+            format!("width {width} is not twice the height {height} (equirect)"),
+        )),
+        Some(Layout::Cross) if four_to_three => Ok(Layout::Cross),
+        Some(Layout::Cross) => Err(IoError::layout(
+            path,
+            format!("width {width} and height {height} are not 4N x 3N (horizontal cross)"),
+        )),
+        Some(Layout::Faces) => Err(IoError::layout(
+            path,
+            "the faces layout needs six files, not one image".to_string(),
+        )),
+    }
+}
+
+fn map_from(path: &Path, grid: Grid, texels: Vec<Rgb>) -> Result<EnvMap, IoError> {
+    EnvMap::new(grid, texels).map_err(|e| IoError::layout(path, e.to_string()))
+}
+
+/// An equirect map from a 2:1 image.
+pub(crate) fn equirect_from_raster(path: &Path, raster: Raster) -> Result<EnvMap, IoError> {
+    let grid = Grid::Equirect {
+        width: raster.width,
+        height: raster.height,
+    };
+    map_from(path, grid, raster.texels)
+}
+
+/// A cube map from a `4N x 3N` cross; the unused cells are not read.
+pub(crate) fn cube_from_cross(path: &Path, raster: &Raster) -> Result<EnvMap, IoError> {
+    let n = raster.width / 4;
+    if raster.width != 4 * n || raster.height != 3 * n {
+        return Err(IoError::layout(
+            path,
+            format!(
+                "width {} and height {} are not 4N x 3N (horizontal cross)",
+                raster.width, raster.height
+            ),
+        ));
+    }
+    let mut texels = Vec::with_capacity(6 * n * n);
+    for (col, row) in CROSS_CELLS {
+        for j in 0..n {
+            let start = (row * n + j) * raster.width + col * n;
+            texels.extend_from_slice(&raster.texels[start..start + n]);
+        }
+    }
+    map_from(path, Grid::Cube { size: n }, texels)
+}
+
+/// The `4N x 3N` cross of a cube map of face size `n` whose texels are
+/// `texels` (six faces in order), unused cells black.
+pub(crate) fn cross_from_cube(n: usize, texels: &[Rgb]) -> Raster {
+    let mut cross = Raster::black(4 * n, 3 * n);
+    for (face, (col, row)) in texels.chunks_exact(n * n).zip(CROSS_CELLS) {
+        for (j, src) in face.chunks_exact(n).enumerate() {
+            let start = (row * n + j) * cross.width + col * n;
+            cross.texels[start..start + n].copy_from_slice(src);
+        }
+    }
+    cross
+}
+
+/// Face `k` of a cube map's texels, as an image.
+pub(crate) fn face_view(n: usize, texels: &[Rgb], k: usize) -> View<'_> {
+    View {
+        width: n,
+        height: n,
+        texels: &texels[k * n * n..(k + 1) * n * n],
+    }
+}
+
+/// A cube map from six square images of one size, `paths` naming them.
+pub(crate) fn cube_from_faces(paths: &[PathBuf; 6], faces: Vec<Raster>) -> Result<EnvMap, IoError> {
+    let mut texels = Vec::new();
+    let mut size = None;
+    for (path, face) in paths.iter().zip(faces) {
+        if face.width != face.height {
+            return Err(IoError::layout(
+                path,
+                format!(
+                    "face is {}x{}, not square (faces layout)",
+                    face.width, face.height
+                ),
+            ));
+        }
+        match size {
+            None => {
+                size = Some(face.width);
+                texels.reserve_exact(6 * face.texels.len());
+            }
+            Some(n) if n != face.width => {
+                return Err(IoError::layout(
+                    path,
+                    format!(
+                        "face is {0}x{0} but {1} is {n}x{n} (faces layout)",
+                        face.width,
+                        paths[0].display()
+                    ),
+                ))
+            }
+            Some(_) => {}
+        }
+        texels.extend(face.texels);
+    }
+    map_from(
+        &paths[0],
+        Grid::Cube {
+            size: size.unwrap_or(0),
+        },
+        texels,
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn face_paths_put_the_suffix_before_the_extension() {
+        let p = face_paths(Path::new("dir/name.exr"));
+        let want = ["px", "nx", "py", "ny", "pz", "nz"]
+            .map(|s| PathBuf::from(format!("dir/name_{s}.exr")));
+        assert_eq!(p, want);
+        assert_eq!(face_paths(Path::new("out"))[5], PathBuf::from("out_nz"));
+        assert_eq!(
+            faces_base(Path::new("dir/name_ny.exr")),
+            PathBuf::from("dir/name.exr")
+        );
+        assert_eq!(
+            faces_base(Path::new("dir/name.exr")),
+            PathBuf::from("dir/name.exr")
+        );
+        assert_eq!(
+            faces_base(Path::new("a_pxx.hdr")),
+            PathBuf::from("a_pxx.hdr")
+        );
+        for q in face_paths(Path::new("x/sky.hdr")) {
+            assert_eq!(faces_base(&q), PathBuf::from("x/sky.hdr"));
+        }
+    }
+
+    #[test]
+    fn layout_detection() {
+        let p = Path::new("probe.hdr");
+        let e = single_file_layout(p, 1000, 512, None).unwrap_err();
+        assert!(matches!(e, IoError::Layout { .. }));
+        assert_eq!(
+            e.to_string(),
+            "probe.hdr: width 1000 is not twice the height 512 (equirect) nor 4/3 of it \
+             (horizontal cross); use --input-layout"
+        );
+        assert_eq!(
+            single_file_layout(p, 1024, 512, None).unwrap(),
+            Layout::Equirect
+        );
+        assert_eq!(
+            single_file_layout(p, 256, 192, None).unwrap(),
+            Layout::Cross
+        );
+        assert_eq!(
+            single_file_layout(p, 4, 3, Some(Layout::Cross)).unwrap(),
+            Layout::Cross
+        );
+        let e = single_file_layout(p, 1000, 512, Some(Layout::Equirect)).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "probe.hdr: width 1000 is not twice the height 512 (equirect)"
+        );
+        assert!(single_file_layout(p, 1024, 512, Some(Layout::Cross)).is_err());
+        assert!(single_file_layout(p, 256, 192, Some(Layout::Equirect)).is_err());
+    }
+
+    #[test]
+    fn cross_cells_follow_the_diagram() {
+        // Face k's texel (i, j) holds (k, i, j); it must land in cell
+        // CROSS_CELLS[k] of the diagram
+        //         +Y
+        //    -X   +Z   +X   -Z
+        //         -Y
+        let n = 3;
+        let texels: Vec<Rgb> = (0..6 * n * n)
+            .map(|t| [(t / (n * n)) as f32, (t % n) as f32, ((t / n) % n) as f32])
+            .collect();
+        let cross = cross_from_cube(n, &texels);
+        let diagram = [
+            (Face::PosY, 1, 0),
+            (Face::NegX, 0, 1),
+            (Face::PosZ, 1, 1),
+            (Face::PosX, 2, 1),
+            (Face::NegZ, 3, 1),
+            (Face::NegY, 1, 2),
+        ];
+        for (face, col, row) in diagram {
+            for j in 0..n {
+                for i in 0..n {
+                    let got = cross.texels[(row * n + j) * 4 * n + col * n + i];
+                    assert_eq!(got, [face.index() as f32, i as f32, j as f32], "{face:?}");
+                }
+            }
+        }
+        for (col, row) in [(0, 0), (2, 0), (3, 0), (0, 2), (2, 2), (3, 2)] {
+            assert_eq!(cross.texels[(row * n + 1) * 4 * n + col * n + 1], [0.0; 3]);
+        }
+        let back = cube_from_cross(Path::new("c.exr"), &cross).unwrap();
+        assert_eq!(back.grid(), Grid::Cube { size: n });
+        assert_eq!(back.texels(), &texels[..]);
+    }
+}
