@@ -18,7 +18,10 @@ use std::path::Path;
 use std::time::Instant;
 
 fn main() {
-    let args: Vec<String> = std::env::args().skip(1).filter(|a| a != "--bench").collect();
+    let args: Vec<String> = std::env::args()
+        .skip(1)
+        .filter(|a| a != "--bench")
+        .collect();
     let quick = args.iter().any(|a| a == "--quick");
     let filter = args.iter().find(|a| !a.starts_with("--")).cloned();
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("samples/venice_sunset_1k.hdr");
@@ -29,7 +32,9 @@ fn main() {
         rayon::current_num_threads(),
         path.file_name().unwrap().to_string_lossy()
     );
-    println!("| input | output | lobe | bounds | seconds | in-cone G/s | evaluated G/s | evaluations |");
+    println!(
+        "| input | output | lobe | bounds | seconds | in-cone G/s | evaluated G/s | evaluations |"
+    );
     println!("|---|---|---|---|---:|---:|---:|---:|");
     let mut cases: Vec<(&str, &EnvMap, Grid, Lobe)> = Vec::new();
     for size in [128, 256] {
@@ -46,7 +51,12 @@ fn main() {
             }
         }
     }
-    cases.push(("cube 256", &cube_input, Grid::Cube { size: 256 }, Lobe::Phong { shininess: 80.0 }));
+    cases.push((
+        "cube 256",
+        &cube_input,
+        Grid::Cube { size: 256 },
+        Lobe::Phong { shininess: 80.0 },
+    ));
     for bounds in [Bounds::Tolerance(1e-5), Bounds::Off] {
         for &(name, map, grid, lobe) in &cases {
             let label = format!("{name} {grid:?} {lobe:?} {bounds:?}");

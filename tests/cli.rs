@@ -22,7 +22,10 @@ fn stderr(out: &Output) -> String {
 fn assert_one_line_error(out: &Output, code: i32, file: &str) -> String {
     let err = stderr(out);
     assert_eq!(out.status.code(), Some(code), "stderr: {err}");
-    assert!(!err.contains("panicked") && !err.contains("RUST_BACKTRACE"), "{err}");
+    assert!(
+        !err.contains("panicked") && !err.contains("RUST_BACKTRACE"),
+        "{err}"
+    );
     assert_eq!(err.lines().count(), 1, "not one line: {err:?}");
     assert!(err.starts_with("error: "), "{err}");
     assert!(err.contains(file), "{err:?} does not name {file}");
@@ -31,7 +34,11 @@ fn assert_one_line_error(out: &Output, code: i32, file: &str) -> String {
 
 fn files_in(dir: &Path) -> Vec<String> {
     let mut names: Vec<String> = std::fs::read_dir(dir)
-        .map(|rd| rd.filter_map(|e| e.ok()).map(|e| e.file_name().to_string_lossy().into_owned()).collect())
+        .map(|rd| {
+            rd.filter_map(|e| e.ok())
+                .map(|e| e.file_name().to_string_lossy().into_owned())
+                .collect()
+        })
         .unwrap_or_default();
     names.sort();
     names
@@ -40,8 +47,16 @@ fn files_in(dir: &Path) -> Vec<String> {
 /// A small smooth probe with a bright spot, written as `.exr`.
 fn small_probe(dir: &Path) -> PathBuf {
     let map = EnvMap::from_fn(Grid::equirect(32), |d| {
-        let sun = if d.dot(glam::DVec3::new(0.6, 0.6, 0.5).normalize()) > 0.97 { 50.0 } else { 0.0 };
-        [(1.0 + d.x + sun) as f32, (1.0 + 0.5 * d.y) as f32, (1.5 + 0.2 * d.z) as f32]
+        let sun = if d.dot(glam::DVec3::new(0.6, 0.6, 0.5).normalize()) > 0.97 {
+            50.0
+        } else {
+            0.0
+        };
+        [
+            (1.0 + d.x + sun) as f32,
+            (1.0 + 0.5 * d.y) as f32,
+            (1.5 + 0.2 * d.z) as f32,
+        ]
     });
     let path = dir.join("probe.exr");
     write_map(&map, &path, &WriteOptions::default()).expect("writes");
@@ -53,16 +68,41 @@ fn a_run_writes_every_output_and_the_manifest() {
     let tmp = tempfile::tempdir().unwrap();
     let input = small_probe(tmp.path());
     let out = tmp.path().join("out");
-    let run = prefilter(&[input.to_str().unwrap(), "-o", out.to_str().unwrap(), "--shininess", "10,2.5", "--size", "8", "--quiet"]);
+    let run = prefilter(&[
+        input.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--shininess",
+        "10,2.5",
+        "--size",
+        "8",
+        "--quiet",
+    ]);
     assert!(run.status.success(), "{}", stderr(&run));
-    assert_eq!(files_in(&out), ["irradiance.exr", "manifest.json", "reflection_s10.exr", "reflection_s2.5.exr"]);
+    assert_eq!(
+        files_in(&out),
+        [
+            "irradiance.exr",
+            "manifest.json",
+            "reflection_s10.exr",
+            "reflection_s2.5.exr"
+        ]
+    );
     let manifest = Manifest::read(&out.join("manifest.json")).unwrap();
     assert_eq!(manifest.tool, "prefilter");
     assert_eq!(manifest.method, "accurate");
     let kinds: Vec<(&str, Option<f64>, &str, usize, usize)> = manifest
         .outputs
         .iter()
-        .map(|o| (o.kind.as_str(), o.shininess, o.path.as_str(), o.width, o.height))
+        .map(|o| {
+            (
+                o.kind.as_str(),
+                o.shininess,
+                o.path.as_str(),
+                o.width,
+                o.height,
+            )
+        })
         .collect();
     assert_eq!(
         kinds,
@@ -83,7 +123,16 @@ fn json_summary_on_stdout_is_the_manifest() {
     let tmp = tempfile::tempdir().unwrap();
     let input = small_probe(tmp.path());
     let out = tmp.path().join("out");
-    let run = prefilter(&[input.to_str().unwrap(), "-o", out.to_str().unwrap(), "--shininess", "4", "--size", "4", "--json"]);
+    let run = prefilter(&[
+        input.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--shininess",
+        "4",
+        "--size",
+        "4",
+        "--json",
+    ]);
     assert!(run.status.success(), "{}", stderr(&run));
     let printed: Manifest = serde_json::from_slice(&run.stdout).expect("stdout is JSON");
     assert_eq!(printed, Manifest::read(&out.join("manifest.json")).unwrap());
@@ -94,21 +143,59 @@ fn cube_layouts_on_disk() {
     let tmp = tempfile::tempdir().unwrap();
     let input = small_probe(tmp.path());
     let cross = tmp.path().join("cross");
-    let run = prefilter(&[input.to_str().unwrap(), "-o", cross.to_str().unwrap(), "--shininess", "10", "--size", "4", "--layout", "cross", "--format", "hdr", "-q"]);
+    let run = prefilter(&[
+        input.to_str().unwrap(),
+        "-o",
+        cross.to_str().unwrap(),
+        "--shininess",
+        "10",
+        "--size",
+        "4",
+        "--layout",
+        "cross",
+        "--format",
+        "hdr",
+        "-q",
+    ]);
     assert!(run.status.success(), "{}", stderr(&run));
     let manifest = Manifest::read(&cross.join("manifest.json")).unwrap();
-    assert_eq!((manifest.outputs[1].path.as_str(), manifest.outputs[1].width, manifest.outputs[1].height), ("reflection_s10.hdr", 16, 12));
+    assert_eq!(
+        (
+            manifest.outputs[1].path.as_str(),
+            manifest.outputs[1].width,
+            manifest.outputs[1].height
+        ),
+        ("reflection_s10.hdr", 16, 12)
+    );
     let back = read_map(&cross.join("reflection_s10.hdr"), &ReadOptions::default()).unwrap();
     assert_eq!(back.grid(), Grid::Cube { size: 4 });
 
     let faces = tmp.path().join("faces");
-    let run = prefilter(&[input.to_str().unwrap(), "-o", faces.to_str().unwrap(), "--no-irradiance", "--shininess", "10", "--size", "4", "--layout", "faces", "-q"]);
+    let run = prefilter(&[
+        input.to_str().unwrap(),
+        "-o",
+        faces.to_str().unwrap(),
+        "--no-irradiance",
+        "--shininess",
+        "10",
+        "--size",
+        "4",
+        "--layout",
+        "faces",
+        "-q",
+    ]);
     assert!(run.status.success(), "{}", stderr(&run));
     let manifest = Manifest::read(&faces.join("manifest.json")).unwrap();
     let out = &manifest.outputs[0];
-    let want: Vec<String> = ["px", "nx", "py", "ny", "pz", "nz"].iter().map(|f| format!("reflection_s10_{f}.exr")).collect();
+    let want: Vec<String> = ["px", "nx", "py", "ny", "pz", "nz"]
+        .iter()
+        .map(|f| format!("reflection_s10_{f}.exr"))
+        .collect();
     assert_eq!(out.faces.as_ref(), Some(&want));
-    assert_eq!((out.path.as_str(), out.width, out.height), ("reflection_s10_px.exr", 4, 4));
+    assert_eq!(
+        (out.path.as_str(), out.width, out.height),
+        ("reflection_s10_px.exr", 4, 4)
+    );
     assert_eq!(files_in(&faces).len(), 7);
 }
 
@@ -119,11 +206,32 @@ fn output_bytes_do_not_depend_on_the_thread_count() {
     let mut bytes = Vec::new();
     for threads in ["1", "2"] {
         let out = tmp.path().join(format!("t{threads}"));
-        let run = prefilter(&[input.to_str().unwrap(), "-o", out.to_str().unwrap(), "--shininess", "80,2.5", "--size", "16", "--threads", threads, "-q"]);
+        let run = prefilter(&[
+            input.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--shininess",
+            "80,2.5",
+            "--size",
+            "16",
+            "--threads",
+            threads,
+            "-q",
+        ]);
         assert!(run.status.success(), "{}", stderr(&run));
-        bytes.push(["irradiance.exr", "reflection_s80.exr", "reflection_s2.5.exr"].map(|f| std::fs::read(out.join(f)).unwrap()));
+        bytes.push(
+            [
+                "irradiance.exr",
+                "reflection_s80.exr",
+                "reflection_s2.5.exr",
+            ]
+            .map(|f| std::fs::read(out.join(f)).unwrap()),
+        );
     }
-    assert!(bytes[0] == bytes[1], "1 and 2 threads wrote different bytes");
+    assert!(
+        bytes[0] == bytes[1],
+        "1 and 2 threads wrote different bytes"
+    );
 }
 
 #[test]
@@ -131,10 +239,26 @@ fn help_and_version() {
     let help = prefilter(&["--help"]);
     assert_eq!(help.status.code(), Some(0));
     let text = String::from_utf8_lossy(&help.stdout);
-    for flag in ["--shininess", "--size", "--layout", "--format", "--half", "--bounds-tolerance", "--no-bounds", "--threads", "--quiet", "--json", "--sanitize"] {
+    for flag in [
+        "--shininess",
+        "--size",
+        "--layout",
+        "--format",
+        "--half",
+        "--bounds-tolerance",
+        "--no-bounds",
+        "--threads",
+        "--quiet",
+        "--json",
+        "--sanitize",
+    ] {
         assert!(text.contains(flag), "--help lacks {flag}");
     }
-    assert!(text.contains("[default: 10,80,320]") && text.contains("[default: 1e-5]") || text.contains("[default: 0.00001]"), "{text}");
+    assert!(
+        text.contains("[default: 10,80,320]") && text.contains("[default: 1e-5]")
+            || text.contains("[default: 0.00001]"),
+        "{text}"
+    );
     let version = prefilter(&["--version"]);
     assert_eq!(version.status.code(), Some(0));
     assert!(String::from_utf8_lossy(&version.stdout).contains(env!("CARGO_PKG_VERSION")));
@@ -189,7 +313,10 @@ fn missing_and_empty_files() {
 fn truncated_files() {
     let tmp = tempfile::tempdir().unwrap();
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    for (source, name) in [("samples/venice_sunset_1k.hdr", "cut.hdr"), ("tests/data/sunset.exr", "cut.exr")] {
+    for (source, name) in [
+        ("samples/venice_sunset_1k.hdr", "cut.hdr"),
+        ("tests/data/sunset.exr", "cut.exr"),
+    ] {
         let bytes = std::fs::read(root.join(source)).unwrap();
         let path = tmp.path().join(name);
         std::fs::write(&path, &bytes[..bytes.len() / 2]).unwrap();
@@ -205,9 +332,15 @@ fn a_1000_by_512_equirect_is_refused() {
     bytes.extend(std::iter::repeat_n([128u8, 128, 128, 128], 1000 * 512).flatten());
     std::fs::write(&path, bytes).unwrap();
     let err = bad_input(&path, &[], "probe.hdr");
-    assert!(err.contains("width 1000 is not twice the height 512"), "{err}");
+    assert!(
+        err.contains("width 1000 is not twice the height 512"),
+        "{err}"
+    );
     let err = bad_input(&path, &["--input-layout", "equirect"], "probe.hdr");
-    assert!(err.contains("width 1000 is not twice the height 512"), "{err}");
+    assert!(
+        err.contains("width 1000 is not twice the height 512"),
+        "{err}"
+    );
 }
 
 #[test]
@@ -215,14 +348,13 @@ fn an_exr_without_rgb_is_unsupported() {
     use exr::prelude::*;
     let tmp = tempfile::tempdir().unwrap();
     let path = tmp.path().join("depth.exr");
-    let channel = AnyChannel::new("Z", FlatSamples::F32(vec![1.0f32; 16 * 8]));
-    let image = Image::from_layer(Layer::new(
-        (16, 8),
-        LayerAttributes::named("depth"),
-        Encoding::FAST_LOSSLESS,
-        AnyChannels::sort(smallvec::smallvec![channel]),
-    ));
-    image.write().to_file(&path).unwrap();
+    let channels = SpecificChannels::build()
+        .with_channel("Z")
+        .with_pixel_fn(|_: Vec2<usize>| (1.0f32,));
+    Image::from_channels((16, 8), channels)
+        .write()
+        .to_file(&path)
+        .unwrap();
     let err = bad_input(&path, &[], "depth.exr");
     assert!(err.contains("unsupported") && err.contains('Z'), "{err}");
 }
@@ -236,12 +368,29 @@ fn nan_pixels_are_an_error_unless_sanitized() {
     let path = tmp.path().join("nan.exr");
     write_map(&map, &path, &WriteOptions::default()).unwrap();
     let err = bad_input(&path, &[], "nan.exr");
-    assert!(err.contains("2 texels are NaN or infinite") && err.contains("column 3, row 1"), "{err}");
+    assert!(
+        err.contains("2 texels are NaN or infinite") && err.contains("column 3, row 1"),
+        "{err}"
+    );
 
     let out = tmp.path().join("clean");
-    let run = prefilter(&[path.to_str().unwrap(), "-o", out.to_str().unwrap(), "--sanitize", "--size", "4", "--shininess", "10", "-q"]);
+    let run = prefilter(&[
+        path.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--sanitize",
+        "--size",
+        "4",
+        "--shininess",
+        "10",
+        "-q",
+    ]);
     assert!(run.status.success(), "{}", stderr(&run));
-    assert!(stderr(&run).contains("--sanitize set 2 texels"), "{}", stderr(&run));
+    assert!(
+        stderr(&run).contains("--sanitize set 2 texels"),
+        "{}",
+        stderr(&run)
+    );
     let irr = read_map(&out.join("irradiance.exr"), &ReadOptions::default()).unwrap();
     assert!(irr.texels().iter().flatten().all(|v| v.is_finite()));
 }
@@ -252,11 +401,23 @@ fn negative_values_warn_with_their_count() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("out");
     let input = root.join("tests/data/park.exr");
-    let run = prefilter(&[input.to_str().unwrap(), "-o", out.to_str().unwrap(), "--size", "4", "--shininess", "10", "-q"]);
+    let run = prefilter(&[
+        input.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--size",
+        "4",
+        "--shininess",
+        "10",
+        "-q",
+    ]);
     assert!(run.status.success(), "{}", stderr(&run));
     let err = stderr(&run);
     assert_eq!(err.lines().count(), 1, "{err}");
-    assert!(err.starts_with("warning: ") && err.contains("park.exr") && err.contains("negative"), "{err}");
+    assert!(
+        err.starts_with("warning: ") && err.contains("park.exr") && err.contains("negative"),
+        "{err}"
+    );
 }
 
 #[test]
@@ -268,7 +429,13 @@ fn an_unwritable_output_folder_fails_cleanly() {
     let blocker = tmp.path().join("blocker");
     std::fs::write(&blocker, b"x").unwrap();
     let out = blocker.join("out");
-    let run = prefilter(&[input.to_str().unwrap(), "-o", out.to_str().unwrap(), "--size", "4"]);
+    let run = prefilter(&[
+        input.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--size",
+        "4",
+    ]);
     assert_one_line_error(&run, 1, "blocker");
     assert_eq!(std::fs::read(&blocker).unwrap(), b"x");
 }

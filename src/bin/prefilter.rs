@@ -129,7 +129,9 @@ impl From<LayoutArg> for Layout {
 
 fn parse_shininess(text: &str) -> Result<Shininess, String> {
     let text = text.trim();
-    let value: f64 = text.parse().map_err(|_| format!("{text:?} is not a number"))?;
+    let value: f64 = text
+        .parse()
+        .map_err(|_| format!("{text:?} is not a number"))?;
     if !(value.is_finite() && value > 0.0) {
         return Err(format!("{text} is not a shininess above 0"));
     }
@@ -156,7 +158,8 @@ fn parse_tolerance(text: &str) -> Result<f64, String> {
 /// Second level of argument checking: combinations clap cannot express.
 fn job_from(args: Args) -> Result<PrefilterJob, clap::Error> {
     use clap::error::ErrorKind;
-    let usage = |message: &str| clap::Error::raw(ErrorKind::ArgumentConflict, format!("{message}\n"));
+    let usage =
+        |message: &str| clap::Error::raw(ErrorKind::ArgumentConflict, format!("{message}\n"));
     if args.no_irradiance && args.shininess.is_empty() {
         return Err(usage("nothing to do: --no-irradiance and no --shininess"));
     }
@@ -195,7 +198,9 @@ fn job_from(args: Args) -> Result<PrefilterJob, clap::Error> {
         half: args.half,
         sanitize: args.sanitize,
         preview: args.preview,
-        threads: args.threads.map_or_else(rayon::current_num_threads, usize::from),
+        threads: args
+            .threads
+            .map_or_else(rayon::current_num_threads, usize::from),
     })
 }
 
@@ -204,7 +209,10 @@ fn main() -> ExitCode {
     let (quiet, json, threads) = (args.quiet, args.json, args.threads);
     let job = job_from(args).unwrap_or_else(|e| e.exit());
     if let Some(n) = threads {
-        if let Err(e) = rayon::ThreadPoolBuilder::new().num_threads(n.into()).build_global() {
+        if let Err(e) = rayon::ThreadPoolBuilder::new()
+            .num_threads(n.into())
+            .build_global()
+        {
             return cli::fail(&e);
         }
     }

@@ -45,7 +45,12 @@ pub fn sanitize(map: &mut EnvMap) -> usize {
                 *v = 0.0;
             }
         }
-        changed += usize::from(before.iter().zip(texel.iter()).any(|(a, b)| a.to_bits() != b.to_bits()));
+        changed += usize::from(
+            before
+                .iter()
+                .zip(texel.iter())
+                .any(|(a, b)| a.to_bits() != b.to_bits()),
+        );
     }
     changed
 }
@@ -57,7 +62,11 @@ pub fn describe_texel(grid: Grid, index: usize) -> String {
         Grid::Equirect { width, .. } => format!("column {}, row {}", index % width, index / width),
         Grid::Cube { size } => {
             let face = ["+X", "-X", "+Y", "-Y", "+Z", "-Z"][index / (size * size)];
-            format!("face {face}, column {}, row {}", index % size, (index / size) % size)
+            format!(
+                "face {face}, column {}, row {}",
+                index % size,
+                (index / size) % size
+            )
         }
     }
 }
@@ -88,6 +97,9 @@ mod tests {
         assert_eq!(check_radiance(&map), RadianceReport::default());
         assert_eq!(map.texels()[5], [0.0, 0.0, 0.0]);
         assert_eq!(map.texels()[0], [1.0, 2.0, 3.0]);
-        assert_eq!(describe_texel(Grid::Cube { size: 2 }, 13), "face -Y, column 1, row 0");
+        assert_eq!(
+            describe_texel(Grid::Cube { size: 2 }, 13),
+            "face -Y, column 1, row 0"
+        );
     }
 }

@@ -111,7 +111,11 @@ mod tests {
             in_cone: 9,
         };
         let text = |s| serde_json::to_string(&out(s)).unwrap();
-        assert!(text(Some(80.0)).contains("\"shininess\":80,"), "{}", text(Some(80.0)));
+        assert!(
+            text(Some(80.0)).contains("\"shininess\":80,"),
+            "{}",
+            text(Some(80.0))
+        );
         assert!(text(Some(2.5)).contains("\"shininess\":2.5,"));
         assert!(text(None).contains("\"shininess\":null,"));
         assert!(!text(None).contains("faces"));

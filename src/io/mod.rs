@@ -66,6 +66,7 @@ mod error;
 mod hdr;
 mod layout;
 mod ldr;
+mod manifest;
 mod openexr;
 mod options;
 mod raster;

@@ -6,7 +6,9 @@
 //! input or a full disk leaves the folder as it was.
 
 use crate::envmap::{check_radiance, describe_texel, sanitize, EnvMap, Grid};
-use crate::io::{self, Format, IoError, Layout, Manifest, ManifestOutput, ReadOptions, WriteOptions};
+use crate::io::{
+    self, Format, IoError, Layout, Manifest, ManifestOutput, ReadOptions, WriteOptions,
+};
 use crate::prefilter::{prefilter, Bounds, Lobe, Method, Options, Progress};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -195,12 +197,20 @@ fn filter_one(
             layout: job.layout,
             ..WriteOptions::default()
         };
-        io::write_map(&filtered.map, &staging.dir.join(format!("{name}.png")), &preview)
-            .map_err(|e| staging.rename_error(e))?;
+        io::write_map(
+            &filtered.map,
+            &staging.dir.join(format!("{name}.png")),
+            &preview,
+        )
+        .map_err(|e| staging.rename_error(e))?;
     }
     let names: Vec<String> = written
         .iter()
-        .map(|p| p.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default())
+        .map(|p| {
+            p.file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default()
+        })
         .collect();
     let n = grid.side();
     let (width, height) = match job.layout {
@@ -245,7 +255,14 @@ fn layout_name(layout: Layout) -> &'static str {
 fn manifest(job: &PrefilterJob, input: &EnvMap, outputs: Vec<ManifestOutput>) -> Manifest {
     use serde_json::{json, Value};
     let mut params = serde_json::Map::new();
-    let shininess: Vec<Value> = job.shininess.iter().map(|s| json!(s.value)).collect();
+    let shininess: Vec<Value> = job
+        .shininess
+        .iter()
+        .map(|s| match s.value {
+            v if v.fract() == 0.0 && v.abs() < 9.0e15 => json!(v as i64),
+            v => json!(v),
+        })
+        .collect();
     params.insert("irradiance".into(), json!(job.irradiance));
     params.insert("shininess".into(), Value::Array(shininess));
     params.insert("size".into(), json!(job.size));
@@ -262,7 +279,9 @@ fn manifest(job: &PrefilterJob, input: &EnvMap, outputs: Vec<ManifestOutput>) ->
     params.insert("sanitize".into(), json!(job.sanitize));
     params.insert("threads".into(), json!(job.threads));
     let input_grid = match input.grid() {
-        Grid::Equirect { width, height } => json!({"layout": "equirect", "width": width, "height": height}),
+        Grid::Equirect { width, height } => {
+            json!({"layout": "equirect", "width": width, "height": height})
+        }
         Grid::Cube { size } => json!({"layout": "cube", "size": size}),
     };
     Manifest {
@@ -326,7 +345,10 @@ impl Staging {
         staged.sort_by_key(|p| p.file_name().is_some_and(|n| n == "manifest.json"));
         for path in staged {
             let target = self.final_path(&path);
-            std::fs::rename(&path, &target).map_err(|source| IoError::Write { path: target, source })?;
+            std::fs::rename(&path, &target).map_err(|source| IoError::Write {
+                path: target,
+                source,
+            })?;
         }
         Ok(())
     }

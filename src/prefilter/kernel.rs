@@ -318,7 +318,8 @@ const LOG2_POLY: [f32; 9] = [
     -0.360_703_68,
     0.480_910_63,
     -0.721_347_33,
-    1.442_695_0,
+    // The fit's constant term rounds to log2(e) in f32, as it must.
+    std::f32::consts::LOG2_E,
 ];
 
 /// `2^f` on `f` in `[-1/2, 1/2]`, highest power first; derived like
@@ -329,7 +330,8 @@ const EXP2_POLY: [f32; 7] = [
     9.618_489e-3,
     5.550_328_6e-2,
     0.240_226_46,
-    0.693_147_2,
+    // Rounds to ln 2 in f32, the Taylor coefficient.
+    std::f32::consts::LN_2,
     1.0,
 ];
 

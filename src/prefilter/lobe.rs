@@ -107,17 +107,38 @@ mod tests {
     fn default_sizes_follow_the_documented_rule() {
         let big = Grid::equirect(512);
         let side = |s: f64, cube: bool| Lobe::Phong { shininess: s }.default_grid(cube, big).side();
-        assert_eq!(Lobe::Irradiance.default_grid(false, big), Grid::equirect(32));
-        assert_eq!(Lobe::Irradiance.default_grid(true, big), Grid::Cube { size: 32 });
-        let eq: Vec<usize> = [1.0, 10.0, 80.0, 320.0, 1000.0].iter().map(|&s| side(s, false)).collect();
+        assert_eq!(
+            Lobe::Irradiance.default_grid(false, big),
+            Grid::equirect(32)
+        );
+        assert_eq!(
+            Lobe::Irradiance.default_grid(true, big),
+            Grid::Cube { size: 32 }
+        );
+        let eq: Vec<usize> = [1.0, 10.0, 80.0, 320.0, 1000.0]
+            .iter()
+            .map(|&s| side(s, false))
+            .collect();
         assert_eq!(eq, [8, 32, 64, 128, 256]);
-        let cube: Vec<usize> = [1.0, 10.0, 80.0, 320.0, 1000.0].iter().map(|&s| side(s, true)).collect();
+        let cube: Vec<usize> = [1.0, 10.0, 80.0, 320.0, 1000.0]
+            .iter()
+            .map(|&s| side(s, true))
+            .collect();
         assert_eq!(cube, [8, 16, 32, 64, 128]);
         // Capped by the input: a 256 x 128 map holds at most 128 rows, or
         // cube faces of 64.
         let small = Grid::equirect(128);
-        assert_eq!(Lobe::Phong { shininess: 1e5 }.default_grid(false, small), Grid::equirect(128));
-        assert_eq!(Lobe::Phong { shininess: 1e5 }.default_grid(true, small), Grid::Cube { size: 64 });
-        assert_eq!(Lobe::Irradiance.default_grid(false, Grid::equirect(16)), Grid::equirect(16));
+        assert_eq!(
+            Lobe::Phong { shininess: 1e5 }.default_grid(false, small),
+            Grid::equirect(128)
+        );
+        assert_eq!(
+            Lobe::Phong { shininess: 1e5 }.default_grid(true, small),
+            Grid::Cube { size: 64 }
+        );
+        assert_eq!(
+            Lobe::Irradiance.default_grid(false, Grid::equirect(16)),
+            Grid::equirect(16)
+        );
     }
 }

@@ -64,9 +64,11 @@ impl JobReport for Reporter {
             return;
         }
         let bar = ProgressBar::new(rows);
-        let style = ProgressStyle::with_template("{prefix:>16} [{bar:30}] {pos}/{len} rows, {elapsed} elapsed, {eta} left")
-            .unwrap_or_else(|_| ProgressStyle::default_bar())
-            .progress_chars("=> ");
+        let style = ProgressStyle::with_template(
+            "{prefix:>16} [{bar:30}] {pos}/{len} rows, {elapsed} elapsed, {eta} left",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar())
+        .progress_chars("=> ");
         bar.set_style(style);
         bar.set_prefix(name.to_string());
         if let Ok(mut guard) = self.bar.lock() {
