@@ -233,13 +233,17 @@ fn accumulate<const FMA: bool, const POW: bool, const DW: bool, const MASKED: bo
 
 #[inline(always)]
 fn sums<const FMA: bool, const POW: bool, const DW: bool>(
-    acc: &mut Lanes,
+    lanes: &mut Lanes,
     lobe: &Lobe,
     span: &Span,
     e: f32,
     dw: &[f32],
     scale: f32,
 ) {
+    // A local copy stays in registers; through the reference the compiler
+    // stored every accumulator back on every chunk.
+    let mut local = *lanes;
+    let acc = &mut local;
     let len = span.len;
     let whole = len - len % LANES;
     let padded = padded_len(len);
@@ -280,6 +284,7 @@ fn sums<const FMA: bool, const POW: bool, const DW: bool>(
             [&red[o..], &green[o..], &blue[o..]],
         );
     }
+    *lanes = local;
 }
 
 /// Pairwise sum of the lanes in a fixed order.
