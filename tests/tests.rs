@@ -1,1 +1,3 @@
+mod common;
 mod geometry;
+mod prefilter_accuracy;
