@@ -1,1 +1,6 @@
+//! The one integration-test binary: every module below runs in it.
+
 mod cli;
+mod common;
+mod geometry;
+mod prefilter_accuracy;
