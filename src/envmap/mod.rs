@@ -279,15 +279,33 @@ impl EnvMap {
         let (x0, y0) = (x.floor(), y.floor());
         let (fx, fy) = ((x - x0) as f32, (y - y0) as f32);
         let (x0, y0) = (x0 as i64, y0 as i64);
+        let n = size as i64;
+        let off = |k: i64| !(0..n).contains(&k);
         let texel = |i: i64, j: i64| self.texels[cube_texel_across_edges(fc.face, i, j, size)];
-        bilerp(
+        let mut quad = [
             texel(x0, y0),
             texel(x0 + 1, y0),
             texel(x0, y0 + 1),
             texel(x0 + 1, y0 + 1),
-            fx,
-            fy,
-        )
+        ];
+        // Near a cube corner only three faces meet: the texel off the face
+        // in both directions does not exist. Standing in for it with the
+        // mean of the other three gives the same value from all three faces.
+        let corner = [(x0, y0), (x0 + 1, y0), (x0, y0 + 1), (x0 + 1, y0 + 1)]
+            .iter()
+            .position(|&(i, j)| off(i) && off(j));
+        if let Some(missing) = corner {
+            let mut mean = [0.0f32; 3];
+            for (k, value) in quad.iter().enumerate() {
+                if k != missing {
+                    for c in 0..3 {
+                        mean[c] += value[c] / 3.0;
+                    }
+                }
+            }
+            quad[missing] = mean;
+        }
+        bilerp(quad[0], quad[1], quad[2], quad[3], fx, fy)
     }
 }
 

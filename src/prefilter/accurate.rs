@@ -53,6 +53,8 @@ enum Shape {
 /// An input map laid out for the kernel.
 pub(crate) struct Source<'a> {
     map: &'a EnvMap,
+    /// See [`max_texel_radius`].
+    max_texel_radius: f64,
     shape: Shape,
     red: Vec<f32>,
     green: Vec<f32>,
@@ -136,6 +138,7 @@ impl<'a> Source<'a> {
         };
         Source {
             map,
+            max_texel_radius: max_texel_radius(map.grid()),
             shape,
             red: padded(texels.iter().map(|t| t[0])),
             green: padded(texels.iter().map(|t| t[1])),
@@ -247,18 +250,22 @@ impl<'a> Source<'a> {
         acc
     }
 
-    /// The exact `f64` value for a lobe narrower than the input's texels,
-    /// where no `f32` weight is representable: every weight is taken
-    /// relative to the largest, `(c_t / c_max)^e`, which the normalisation
-    /// allows, so the sum tends to the nearest texel as `e` grows.
-    fn narrow_lobe_value(&self, r: DVec3, exponent: f64) -> Rgb {
+    /// The exact `f64` value for a lobe whose `f32` weights would underflow
+    /// (narrower than the input's texels): every weight is taken relative to
+    /// the largest, `(c_t / c_max)^e`, which the normalisation allows, so
+    /// the sum tends to the nearest texel as `e` grows. With a cut-off, only
+    /// texels at or above it count, unless none is.
+    /// Also says whether the cut-off left no texel (an empty cone).
+    fn narrow_lobe_value(&self, r: DVec3, exponent: f64, cmin: Option<f64>) -> (Rgb, bool) {
         let grid = self.map.grid();
         let cos: Vec<f64> = (0..grid.len()).map(|t| grid.texel_dir(t).dot(r)).collect();
         let c_max = cos.iter().cloned().fold(f64::MIN, f64::max);
+        let empty = cmin.is_some_and(|k| c_max < k);
+        let cut = cmin.filter(|_| !empty).unwrap_or(0.0);
         let mut weight = 0.0;
         let mut rgb = [0.0f64; 3];
         for (t, &c) in cos.iter().enumerate() {
-            if c > 0.0 {
+            if c > 0.0 && c >= cut {
                 let w = (exponent * (c / c_max).ln()).exp() * grid.texel_solid_angle(t);
                 weight += w;
                 for (k, sum) in rgb.iter_mut().enumerate() {
@@ -266,8 +273,34 @@ impl<'a> Source<'a> {
                 }
             }
         }
-        rgb.map(|v| (v / weight) as f32)
+        (rgb.map(|v| (v / weight) as f32), empty)
     }
+}
+
+/// Smallest guaranteed peak weight for which the `f32` kernel is used.
+const NARROW_PEAK: f64 = 1.0 / (1u64 << 60) as f64;
+
+/// The largest angle between a texel's centre and its corners, over `grid`
+/// (its texels are largest on the equator rows of an equirect map and in
+/// the middle of a cube face, so one column or one face is enough).
+fn max_texel_radius(grid: Grid) -> f64 {
+    let texels: Vec<usize> = match grid {
+        Grid::Equirect { width, height } => (0..height).map(|j| j * width).collect(),
+        Grid::Cube { size } => (0..size * size).collect(),
+    };
+    let corners = [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0)];
+    texels
+        .into_iter()
+        .flat_map(|t| {
+            let centre = grid.texel_dir(t);
+            corners.map(|(ox, oy)| {
+                grid.texel_point_dir(t, ox, oy)
+                    .dot(centre)
+                    .clamp(-1.0, 1.0)
+                    .acos()
+            })
+        })
+        .fold(0.0, f64::max)
 }
 
 /// The cut-off of one filter run.
@@ -325,6 +358,15 @@ pub(crate) fn filter(
     progress: &dyn Progress,
 ) -> (EnvMap, Stats) {
     let cut = Cut::new(lobe, bounds);
+    let cmin = match bounds {
+        Bounds::Tolerance(eps) => Some(lobe.cutoff_cos(eps)),
+        Bounds::Off => None,
+    };
+    // Every output direction has an input texel centre within the largest
+    // texel radius, so the lobe's peak weight is at least cos(radius)^e.
+    // While that is above 2^-60, weights the kernel flushes to 0 (below
+    // 2^-126) are under 2^-66 of the peak; below it, sum in f64.
+    let narrow = source.max_texel_radius.cos().powf(lobe.exponent()) < NARROW_PEAK;
     let row_len = grid.row_len();
     let mut texels = vec![[0.0f32; 3]; grid.len()];
     let row_stats: Vec<Stats> = texels
@@ -334,14 +376,23 @@ pub(crate) fn filter(
             let mut stats = Stats::default();
             for (x, texel) in out.iter_mut().enumerate() {
                 let r = grid.texel_dir(row * row_len + x);
+                if narrow {
+                    let (value, empty) = source.narrow_lobe_value(r, lobe.exponent(), cmin);
+                    stats.f64_texels += 1;
+                    stats.empty_cones += u64::from(empty);
+                    *texel = value;
+                    continue;
+                }
                 let acc = source.sums(r, &cut);
                 stats.evaluated += acc.evaluated;
                 stats.in_cone += acc.in_cone;
                 *texel = if acc.weight > 0.0 {
                     acc.rgb.map(|v| (v / acc.weight) as f32)
                 } else {
-                    stats.narrow_fallbacks += 1;
-                    source.narrow_lobe_value(r, lobe.exponent())
+                    let (value, empty) = source.narrow_lobe_value(r, lobe.exponent(), cmin);
+                    stats.f64_texels += 1;
+                    stats.empty_cones += u64::from(empty);
+                    value
                 };
             }
             progress.advance(1);

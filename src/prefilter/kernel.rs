@@ -364,16 +364,23 @@ pub(crate) fn log2<const FMA: bool>(x: f32) -> f32 {
 /// mantissa bits of the sum.
 const ROUNDER: f32 = 12_582_912.0;
 
-/// `2^y` for `y <= 126`, flushed towards 0 below `-126`: with `y = n + f`,
-/// `n` the nearest integer, `2^f` from [`EXP2_POLY`] and `2^n` built in the
-/// exponent bits.
+/// `2^y` for `y <= 126`, and exactly 0 below `-126` (no subnormals): with
+/// `y = n + f`, `n` the nearest integer, `2^f` from [`EXP2_POLY`] and `2^n`
+/// built in the exponent bits. The caller makes sure a flushed weight is
+/// negligible next to the lobe's peak (see `accurate.rs`).
 #[inline(always)]
 pub(crate) fn exp2<const FMA: bool>(y: f32) -> f32 {
+    let flushed = y < -126.0;
     let y = y.max(-126.0);
     let shifted = y + ROUNDER;
     let n = shifted - ROUNDER;
     let n_bits = (shifted.to_bits() as i32).wrapping_sub(ROUNDER.to_bits() as i32);
-    horner::<FMA, 7>(&EXP2_POLY, y - n) * f32::from_bits(((n_bits + 127) << 23) as u32)
+    let value = horner::<FMA, 7>(&EXP2_POLY, y - n) * f32::from_bits(((n_bits + 127) << 23) as u32);
+    if flushed {
+        0.0
+    } else {
+        value
+    }
 }
 
 #[cfg(test)]
@@ -394,6 +401,7 @@ mod tests {
             }
             x *= 1.0173;
         }
+        assert_eq!((exp2::<false>(-126.5), exp2::<true>(-1000.0)), (0.0, 0.0));
         let mut y = -126.0f32;
         while y < 2.0 {
             let want = (y as f64).exp2();

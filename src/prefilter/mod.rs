@@ -69,9 +69,13 @@ pub struct Stats {
     pub evaluated: u64,
     /// Of those, how many were inside the lobe's cone (weight kept).
     pub in_cone: u64,
-    /// Output texels whose lobe was narrower than the input's texels and
-    /// were summed in `f64` relative to the nearest texel.
-    pub narrow_fallbacks: u64,
+    /// Output texels whose bounded cone held no input texel centre (their
+    /// value is the unbounded sum, which tends to the nearest texel).
+    pub empty_cones: u64,
+    /// Output texels summed in `f64` relative to the nearest texel, because
+    /// the lobe is so narrow next to the input's texels that `f32` weights
+    /// could underflow, or because the cone was empty.
+    pub f64_texels: u64,
 }
 
 impl Stats {
@@ -79,7 +83,8 @@ impl Stats {
         Stats {
             evaluated: self.evaluated + other.evaluated,
             in_cone: self.in_cone + other.in_cone,
-            narrow_fallbacks: self.narrow_fallbacks + other.narrow_fallbacks,
+            empty_cones: self.empty_cones + other.empty_cones,
+            f64_texels: self.f64_texels + other.f64_texels,
         }
     }
 }

@@ -95,7 +95,7 @@ pub struct TwinValue {
     /// side of a rounding a texel exactly at the cut-off falls).
     pub slack: [f64; 3],
     /// True when the bounds kept no texel and the value is the unbounded
-    /// one (the documented narrow-lobe fallback, `Stats::narrow_fallbacks`).
+    /// one (the documented narrow-lobe fallback, `Stats::empty_cones`).
     pub fallback: bool,
 }
 

@@ -87,7 +87,7 @@ fn check_against_twin(inputs: &[EnvMap], outputs: &[Grid], lobes: &[Lobe], bound
                 }
                 if eps_of(bounds).is_some() {
                     assert_eq!(
-                        filtered.stats.narrow_fallbacks,
+                        filtered.stats.empty_cones,
                         twin_fallbacks,
                         "{:?} -> {grid:?}, {lobe:?}, {bounds:?}: empty cones",
                         input.grid()
@@ -160,7 +160,7 @@ const NARROW: [f64; 2] = [1e4, 1e5];
 // f64 without the twin's c / c_max scaling). The definition (CONVENTIONS
 // section 4) is still a well-defined ratio, which tends to the nearest
 // texel's radiance as s grows, and the library documents that it computes
-// exactly that where f32 weights cannot (`Stats::narrow_fallbacks`).
+// exactly that where f32 weights cannot (`Stats::f64_texels`).
 
 #[test]
 fn lobes_narrower_than_a_texel_match_the_f64_twin_with_bounds() {
