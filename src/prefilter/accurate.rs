@@ -19,7 +19,7 @@
 //! threads, so the output bits do not depend on the thread count.
 
 use super::bounds::{face_row_columns, face_rows, BoundingCap, Columns, EquirectCap, COS_MARGIN};
-use super::kernel::{self, Accumulator, Power, Span};
+use super::kernel::{self, Accumulator, Power, Span, Texels};
 use super::{Bounds, Lobe, Progress, Stats};
 use crate::envmap::{EnvMap, Grid, Rgb};
 use crate::sphere::{cube_texel_solid_angle, equirect_row_solid_angle, face_texel_dir, Face};
@@ -146,37 +146,46 @@ impl<'a> Source<'a> {
         }
     }
 
-    /// The span of `len` texels from texel `first`, whose cosine factors
-    /// start at `a` and `b` (see [`Span`] for the padding it reads).
-    fn span<'s>(
-        &'s self,
-        a: &'s [f32],
-        b: &'s [f32],
-        dw: Option<&'s [f32]>,
-        first: usize,
-        len: usize,
-    ) -> Span<'s> {
-        Span {
-            len,
+    /// The arrays the kernel reads.
+    fn texels(&self) -> Texels<'_> {
+        let (a, b, dw) = match &self.shape {
+            Shape::Equirect {
+                cos_phi, sin_phi, ..
+            } => (cos_phi, sin_phi, None),
+            Shape::Cube {
+                a, b, solid_angle, ..
+            } => (a, b, Some(&solid_angle[..])),
+        };
+        Texels {
             a,
             b,
             dw,
-            red: &self.red[first..],
-            green: &self.green[first..],
-            blue: &self.blue[first..],
+            red: &self.red,
+            green: &self.green,
+            blue: &self.blue,
         }
     }
 
-    /// The weight sum and weighted radiance sums for lobe axis `r`.
-    fn sums(&self, r: DVec3, cut: &Cut) -> Accumulator {
-        let mut acc = Accumulator::new();
+    /// The spans the lobe around `r` reaches, appended to `spans` (cleared
+    /// first), in a fixed order: rows top to bottom, faces in order.
+    fn spans(&self, r: DVec3, cut: &Cut, spans: &mut Vec<Span>) {
+        spans.clear();
+        let mut push =
+            |p: f64, q: f64, r0: f64, scale: f64, ab: usize, first: usize, len: usize| {
+                if len > 0 {
+                    spans.push(Span {
+                        p: p as f32,
+                        q: q as f32,
+                        r: r0 as f32,
+                        scale: scale as f32,
+                        ab,
+                        first,
+                        len,
+                    });
+                }
+            };
         match &self.shape {
-            Shape::Equirect {
-                width,
-                cos_phi,
-                sin_phi,
-                rows,
-            } => {
+            Shape::Equirect { width, rows, .. } => {
                 let width = *width;
                 let cap = cut.span_cos.map(|k| EquirectCap::new(r, k));
                 let row_range = cap.map_or(0..=rows.len() - 1, |c| c.rows(rows.len()));
@@ -184,29 +193,14 @@ impl<'a> Source<'a> {
                     let row = &rows[j];
                     let columns =
                         cap.map_or(Columns::All, |c| c.columns(row.cos_t, row.sin_t, width));
-                    let lobe = cut.lobe(r.x * row.sin_t, r.z * row.sin_t, r.y * row.cos_t);
+                    let (p, q, r0) = (r.x * row.sin_t, r.z * row.sin_t, r.y * row.cos_t);
                     for range in columns.ranges(width) {
-                        if range.is_empty() {
-                            continue;
-                        }
-                        let span = self.span(
-                            &cos_phi[range.start..],
-                            &sin_phi[range.start..],
-                            None,
-                            j * width + range.start,
-                            range.len(),
-                        );
-                        acc.add(&lobe, &span, row.solid_angle as f32);
+                        let first = j * width + range.start;
+                        push(p, q, r0, row.solid_angle, range.start, first, range.len());
                     }
                 }
             }
-            Shape::Cube {
-                size,
-                a,
-                b,
-                solid_angle,
-                row_caps,
-            } => {
+            Shape::Cube { size, row_caps, .. } => {
                 let size = *size;
                 let sin_k = cut.span_cos.map(|k| (1.0 - k * k).max(0.0).sqrt());
                 for face in Face::ALL {
@@ -226,28 +220,15 @@ impl<'a> Source<'a> {
                         let columns = cut.span_cos.map_or(Columns::All, |k| {
                             face_row_columns(p, q, 1.0 + t * t, k, size)
                         });
-                        let lobe = cut.lobe(p, q, 0.0);
                         let row_start = (face.index() * size + j) * size;
                         for range in columns.ranges(size) {
-                            if range.is_empty() {
-                                continue;
-                            }
                             let first = row_start + range.start;
-                            let span = self.span(
-                                &a[first..],
-                                &b[first..],
-                                Some(&solid_angle[first..]),
-                                first,
-                                range.len(),
-                            );
-                            acc.add(&lobe, &span, 1.0);
+                            push(p, q, 0.0, 1.0, first, first, range.len());
                         }
                     }
                 }
             }
         }
-        acc.flush();
-        acc
     }
 
     /// The exact `f64` value for a lobe whose `f32` weights would underflow
@@ -305,46 +286,39 @@ fn max_texel_radius(grid: Grid) -> f64 {
 
 /// The cut-off of one filter run.
 struct Cut {
-    /// Cosine below which the kernel drops a texel.
-    cmin: f32,
+    /// What the kernel drops and how it weighs the rest.
+    kernel: kernel::Cut,
     /// Cosine of the cap the spans must enclose, or `None` for every texel.
     span_cos: Option<f64>,
-    power: Power,
 }
 
 impl Cut {
     fn new(lobe: Lobe, bounds: Bounds) -> Cut {
         let e = lobe.exponent();
-        let power = if e == 1.0 {
-            Power::Linear
-        } else {
-            Power::Real(e as f32)
-        };
+        let power = Power::of(e);
+        // Weights below 2^-126 are flushed to 0 on every path (see
+        // `kernel::exp2`): c^e < 2^-126 exactly when c < 2^(-126 / e). Cutting
+        // there also keeps repeated squaring out of subnormal numbers.
+        let flush = (-126.0 / e).exp2();
         match bounds {
             Bounds::Tolerance(eps) => {
                 let cmin = lobe.cutoff_cos(eps);
                 Cut {
-                    cmin: cmin as f32,
+                    kernel: kernel::Cut {
+                        cmin: cmin.max(flush) as f32,
+                        power,
+                    },
                     span_cos: Some(cmin - COS_MARGIN),
-                    power,
                 }
             }
             // Any positive cosine: the clamp max(0, c) of the lobe.
             Bounds::Off => Cut {
-                cmin: f32::MIN_POSITIVE,
+                kernel: kernel::Cut {
+                    cmin: flush.max(f32::MIN_POSITIVE as f64) as f32,
+                    power,
+                },
                 span_cos: None,
-                power,
             },
-        }
-    }
-
-    fn lobe(&self, p: f64, q: f64, r: f64) -> kernel::Lobe {
-        kernel::Lobe {
-            p: p as f32,
-            q: q as f32,
-            r: r as f32,
-            cmin: self.cmin,
-            power: self.power,
         }
     }
 }
@@ -374,6 +348,8 @@ pub(crate) fn filter(
         .enumerate()
         .map(|(row, out)| {
             let mut stats = Stats::default();
+            let texels_in = source.texels();
+            let mut spans = Vec::new();
             for (x, texel) in out.iter_mut().enumerate() {
                 let r = grid.texel_dir(row * row_len + x);
                 if narrow {
@@ -383,7 +359,10 @@ pub(crate) fn filter(
                     *texel = value;
                     continue;
                 }
-                let acc = source.sums(r, &cut);
+                source.spans(r, &cut, &mut spans);
+                let mut acc = Accumulator::new();
+                acc.add_spans(&cut.kernel, &texels_in, &spans);
+                acc.flush();
                 stats.evaluated += acc.evaluated;
                 stats.in_cone += acc.in_cone;
                 *texel = if acc.weight > 0.0 {

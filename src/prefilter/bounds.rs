@@ -28,6 +28,19 @@ use std::f64::consts::PI;
 /// How much wider (in cosine) the cap the spans enclose is than the cut-off.
 pub(crate) const COS_MARGIN: f64 = 4e-6;
 
+/// `floor(x)` as an integer, without the library call that `f64::floor`
+/// is on x86-64's baseline instruction set (it showed in profiles).
+fn floor(x: f64) -> i64 {
+    let t = x as i64;
+    t - i64::from(t as f64 > x)
+}
+
+/// `ceil(x)` as an integer; see [`floor`].
+fn ceil(x: f64) -> i64 {
+    let t = x as i64;
+    t + i64::from((t as f64) < x)
+}
+
 /// The texel columns of one row that the cap can reach.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(crate) enum Columns {
@@ -90,8 +103,8 @@ impl EquirectCap {
         let theta_c = self.cos_tc.clamp(-1.0, 1.0).acos();
         let h = height as f64;
         let row = |theta: f64| theta * h / PI - 0.5;
-        let lo = (row(theta_c - self.radius).floor() - 1.0).max(0.0) as usize;
-        let hi = (row(theta_c + self.radius).ceil() + 1.0).min(h - 1.0) as usize;
+        let lo = (floor(row(theta_c - self.radius)) - 1).max(0) as usize;
+        let hi = (ceil(row(theta_c + self.radius)) + 1).min(height as i64 - 1) as usize;
         lo..=hi
     }
 
@@ -118,8 +131,8 @@ impl EquirectCap {
         let dphi = x.acos();
         let w = width as f64;
         let column = |phi: f64| (phi / (2.0 * PI) + 0.5) * w - 0.5;
-        let lo = column(self.phi_c - dphi).floor() as i64 - 1;
-        let hi = column(self.phi_c + dphi).ceil() as i64 + 1;
+        let lo = floor(column(self.phi_c - dphi)) - 1;
+        let hi = ceil(column(self.phi_c + dphi)) + 1;
         Columns::Range(lo, hi)
     }
 }
@@ -217,10 +230,31 @@ pub(crate) fn face_row_columns(p: f64, q: f64, cc: f64, k: f64, size: usize) -> 
         let c = p * s + q;
         c >= 0.0 && c * c >= k * k * (s * s + cc)
     };
-    interval_to_texels(
-        feasible_interval(p * p - k * k, 2.0 * p * q, q * q - k * k * cc, inside, size),
-        size,
-    )
+    let (alpha, beta, gamma) = (p * p - k * k, 2.0 * p * q, q * q - k * k * cc);
+    if alpha < -1e-12 {
+        // The common case (the row's direction S is outside the cone, |p| < k): the
+        // squared condition holds between the two roots only, where p s + q
+        // keeps one sign (it cannot vanish there); one test of that sign
+        // replaces the general classification.
+        let disc = beta * beta - 4.0 * alpha * gamma;
+        if disc < 0.0 {
+            return Columns::None;
+        }
+        let m = -0.5 * (beta + beta.signum() * disc.sqrt());
+        let (r1, r2) = if m != 0.0 {
+            (m / alpha, gamma / m)
+        } else {
+            (0.0, 0.0)
+        };
+        let (lo, hi) = (r1.min(r2), r1.max(r2));
+        if p * 0.5 * (lo + hi) + q < 0.0 {
+            return Columns::None;
+        }
+        let reach = 1.0 + 2.0 / size as f64;
+        let (lo, hi) = (lo.max(-reach), hi.min(reach));
+        return interval_to_texels((lo <= hi).then_some((lo, hi)), size);
+    }
+    interval_to_texels(feasible_interval(alpha, beta, gamma, inside, size), size)
 }
 
 /// The smallest interval of face coordinates, within one texel beyond the
@@ -282,8 +316,8 @@ fn interval_to_texels(interval: Option<(f64, f64)>, size: usize) -> Columns {
     };
     let n = size as f64;
     let texel = |s: f64| (s + 1.0) * 0.5 * n - 0.5;
-    let first = (texel(lo).floor() as i64 - 1).max(0);
-    let last = (texel(hi).ceil() as i64 + 1).min(size as i64 - 1);
+    let first = (floor(texel(lo)) - 1).max(0);
+    let last = (ceil(texel(hi)) + 1).min(size as i64 - 1);
     if first > last {
         Columns::None
     } else {
@@ -390,6 +424,17 @@ mod tests {
                 check_cover(Grid::Cube { size: 16 }, r, cmin).unwrap();
                 check_cover(Grid::equirect(16), r, cmin).unwrap();
             }
+        }
+    }
+
+    #[test]
+    fn integer_floor_and_ceil() {
+        for x in [-2.5, -2.0, -0.5, 0.0, 0.5, 1.0, 3.7, 1e9 + 0.5] {
+            assert_eq!(
+                (floor(x), ceil(x)),
+                (x.floor() as i64, x.ceil() as i64),
+                "{x}"
+            );
         }
     }
 

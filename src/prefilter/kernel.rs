@@ -21,49 +21,79 @@
 /// Independent accumulators per span: one AVX-512 register, two AVX2 ones.
 pub(crate) const LANES: usize = 16;
 
-/// One span of `len` texels: the per-texel factors of the cosine,
-/// optionally each texel's solid angle, and the radiance channels.
+/// The whole input as the kernel reads it: the per-texel factors of the
+/// cosine, optionally each texel's solid angle, and the radiance channels.
 ///
-/// Every slice starts at the span's first texel and runs at least
-/// [`padded_len`]`(len)` texels: the last chunk is loaded whole and its
-/// lanes past `len` are masked off, so the arrays the spans come from carry
-/// [`LANES`] texels of padding at their end.
-pub(crate) struct Span<'a> {
-    pub len: usize,
+/// A span's last chunk is loaded whole and its lanes past the span's end
+/// are masked off, so every array carries [`LANES`] texels of padding at
+/// its end.
+#[derive(Clone, Copy)]
+pub(crate) struct Texels<'a> {
     pub a: &'a [f32],
     pub b: &'a [f32],
-    /// Per-texel solid angle, or `None` when the caller applies one solid
-    /// angle to the whole span (an equirect row).
+    /// Per-texel solid angles, or `None` when every span has one
+    /// ([`Span::scale`], an equirect row).
     pub dw: Option<&'a [f32]>,
     pub red: &'a [f32],
     pub green: &'a [f32],
     pub blue: &'a [f32],
 }
 
-/// `len` rounded up to whole chunks of [`LANES`].
-pub(crate) fn padded_len(len: usize) -> usize {
-    len.div_ceil(LANES) * LANES
-}
-
-/// The per-span constants of the cosine `c = p a + q b + r`, the cut-off
-/// cosine (`c < cmin` is skipped) and the lobe's power.
-#[derive(Clone, Copy, Debug)]
-pub(crate) struct Lobe {
+/// One run of `len` texels: the cosine `c = p a + q b + r` with `a`, `b`
+/// read from index `ab` on, radiance and solid angles from index `first`
+/// on, every weight multiplied by `scale`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Span {
     pub p: f32,
     pub q: f32,
     pub r: f32,
+    pub scale: f32,
+    pub ab: usize,
+    pub first: usize,
+    pub len: usize,
+}
+
+/// The cut-off cosine (`c < cmin` is skipped) and the lobe's power.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Cut {
     pub cmin: f32,
     pub power: Power,
 }
 
-/// The lobe's cosine power.
+/// The lobe's cosine power, by how the kernel evaluates it.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) enum Power {
     /// `k(c) = c`: irradiance and `s = 1`, no transcendental work.
     Linear,
-    /// `k(c) = c^e` for any real `e > 0`.
+    /// `k(c) = c^n` for a whole `n` in `2..=`[`MAX_INTEGER_POWER`], by
+    /// repeated squaring: at most 24 multiplies instead of a logarithm and
+    /// an exponential (about 30 operations), and as accurate (the rounding
+    /// of `c` itself, amplified `n` times, dominates both).
+    Integer(u32),
+    /// `k(c) = c^e` for any real `e > 0`, as `exp2(e log2 c)`.
     Real(f32),
 }
+
+/// Largest exponent evaluated by repeated squaring.
+pub(crate) const MAX_INTEGER_POWER: u32 = 4096;
+
+impl Power {
+    /// How the kernel evaluates `c^e`.
+    pub(crate) fn of(e: f64) -> Power {
+        if e == 1.0 {
+            Power::Linear
+        } else if e.fract() == 0.0 && (2.0..=MAX_INTEGER_POWER as f64).contains(&e) {
+            Power::Integer(e as u32)
+        } else {
+            Power::Real(e as f32)
+        }
+    }
+}
+
+/// The kernel's power evaluation modes, as const generic parameters.
+const LINEAR: u8 = 0;
+const INTEGER: u8 = 1;
+const REAL: u8 = 2;
 
 /// Sums of many spans: [`LANES`] `f32` accumulators per quantity, folded
 /// into `f64` totals every [`FLUSH_TEXELS`] texels (a fixed schedule that
@@ -95,15 +125,24 @@ impl Accumulator {
         }
     }
 
-    /// Adds the lobe-weighted sums over `span`, each weight multiplied by
-    /// `scale` (the solid angle of a span without per-texel ones).
-    pub(crate) fn add(&mut self, lobe: &Lobe, span: &Span, scale: f32) {
-        add_span(&mut self.lanes, lobe, span, scale);
-        self.evaluated += span.len as u64;
-        self.pending += span.len;
-        if self.pending >= FLUSH_TEXELS {
-            self.flush();
+    /// Adds the lobe-weighted sums over every span, in order.
+    pub(crate) fn add_spans(&mut self, cut: &Cut, texels: &Texels, spans: &[Span]) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            let fma = std::arch::is_x86_feature_detected!("fma");
+            if fma && std::arch::is_x86_feature_detected!("avx512f") {
+                // SAFETY: the CPU has just been checked for the features the
+                // function is compiled for.
+                #[allow(unsafe_code)]
+                return unsafe { add_spans_avx512(self, cut, texels, spans) };
+            }
+            if fma && std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: as above.
+                #[allow(unsafe_code)]
+                return unsafe { add_spans_avx2(self, cut, texels, spans) };
+            }
         }
+        add_spans_portable(self, cut, texels, spans)
     }
 
     /// Folds the lanes into the `f64` totals; call before reading them.
@@ -119,51 +158,95 @@ impl Accumulator {
     }
 }
 
-fn add_span(lanes: &mut Lanes, lobe: &Lobe, span: &Span, scale: f32) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        let fma = std::arch::is_x86_feature_detected!("fma");
-        if fma && std::arch::is_x86_feature_detected!("avx512f") {
-            // SAFETY: the CPU has just been checked for the features the
-            // function is compiled for.
-            #[allow(unsafe_code)]
-            return unsafe { add_span_avx512(lanes, lobe, span, scale) };
-        }
-        if fma && std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: as above.
-            #[allow(unsafe_code)]
-            return unsafe { add_span_avx2(lanes, lobe, span, scale) };
-        }
-    }
-    add_span_portable(lanes, lobe, span, scale)
-}
-
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,fma")]
-fn add_span_avx512(lanes: &mut Lanes, lobe: &Lobe, span: &Span, scale: f32) {
-    add_span_with::<true>(lanes, lobe, span, scale)
+fn add_spans_avx512(acc: &mut Accumulator, cut: &Cut, texels: &Texels, spans: &[Span]) {
+    add_spans_with::<true>(acc, cut, texels, spans)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn add_span_avx2(lanes: &mut Lanes, lobe: &Lobe, span: &Span, scale: f32) {
-    add_span_with::<true>(lanes, lobe, span, scale)
+fn add_spans_avx2(acc: &mut Accumulator, cut: &Cut, texels: &Texels, spans: &[Span]) {
+    add_spans_with::<true>(acc, cut, texels, spans)
 }
 
 /// The same loop for any CPU, with separate multiplies and adds (a
 /// software fused multiply-add would be slower than either).
-fn add_span_portable(lanes: &mut Lanes, lobe: &Lobe, span: &Span, scale: f32) {
-    add_span_with::<false>(lanes, lobe, span, scale)
+fn add_spans_portable(acc: &mut Accumulator, cut: &Cut, texels: &Texels, spans: &[Span]) {
+    add_spans_with::<false>(acc, cut, texels, spans)
 }
 
 #[inline(always)]
-fn add_span_with<const FMA: bool>(lanes: &mut Lanes, lobe: &Lobe, span: &Span, scale: f32) {
-    match (lobe.power, span.dw) {
-        (Power::Linear, None) => sums::<FMA, false, false>(lanes, lobe, span, 0.0, &[], scale),
-        (Power::Linear, Some(dw)) => sums::<FMA, false, true>(lanes, lobe, span, 0.0, dw, scale),
-        (Power::Real(e), None) => sums::<FMA, true, false>(lanes, lobe, span, e, &[], scale),
-        (Power::Real(e), Some(dw)) => sums::<FMA, true, true>(lanes, lobe, span, e, dw, scale),
+fn add_spans_with<const FMA: bool>(
+    acc: &mut Accumulator,
+    cut: &Cut,
+    texels: &Texels,
+    spans: &[Span],
+) {
+    let (cmin, t) = (cut.cmin, texels);
+    match (cut.power, texels.dw) {
+        (Power::Linear, None) => spans_loop::<FMA, LINEAR, false>(acc, cmin, 0.0, 0, t, &[], spans),
+        (Power::Linear, Some(dw)) => {
+            spans_loop::<FMA, LINEAR, true>(acc, cmin, 0.0, 0, t, dw, spans)
+        }
+        (Power::Integer(n), None) => {
+            spans_loop::<FMA, INTEGER, false>(acc, cmin, 0.0, n, t, &[], spans)
+        }
+        (Power::Integer(n), Some(dw)) => {
+            spans_loop::<FMA, INTEGER, true>(acc, cmin, 0.0, n, t, dw, spans)
+        }
+        (Power::Real(e), None) => spans_loop::<FMA, REAL, false>(acc, cmin, e, 0, t, &[], spans),
+        (Power::Real(e), Some(dw)) => spans_loop::<FMA, REAL, true>(acc, cmin, e, 0, t, dw, spans),
     }
+}
+
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn spans_loop<const FMA: bool, const MODE: u8, const DW: bool>(
+    acc: &mut Accumulator,
+    cmin: f32,
+    e: f32,
+    n: u32,
+    texels: &Texels,
+    dw: &[f32],
+    spans: &[Span],
+) {
+    // A local copy stays in registers; through the reference the compiler
+    // stored every accumulator back on every chunk.
+    let mut lanes = acc.lanes;
+    for span in spans {
+        let padded = padded_len(span.len);
+        let ab = span.ab..span.ab + padded;
+        let first = span.first..span.first + padded;
+        sums::<FMA, MODE, DW>(
+            &mut lanes,
+            span,
+            cmin,
+            e,
+            n,
+            &texels.a[ab.clone()],
+            &texels.b[ab],
+            if DW { &dw[first.clone()] } else { dw },
+            [
+                &texels.red[first.clone()],
+                &texels.green[first.clone()],
+                &texels.blue[first],
+            ],
+        );
+        acc.evaluated += span.len as u64;
+        acc.pending += span.len;
+        if acc.pending >= FLUSH_TEXELS {
+            acc.lanes = lanes;
+            acc.flush();
+            lanes = Lanes::ZERO;
+        }
+    }
+    acc.lanes = lanes;
+}
+
+/// `len` rounded up to whole chunks of [`LANES`].
+pub(crate) fn padded_len(len: usize) -> usize {
+    len.div_ceil(LANES) * LANES
 }
 
 /// `a b + c`, fused when the instruction set has it.
@@ -197,14 +280,16 @@ impl Lanes {
 
 /// One chunk of [`LANES`] texels into the lane accumulators: the only
 /// place the sums are formed. With `MASKED`, lanes at or past `valid`
-/// contribute nothing (the span's last chunk).
+/// contribute nothing (the span's last chunk). Each stage is a loop over
+/// the lanes, which the compiler turns into one vector operation each.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn accumulate<const FMA: bool, const POW: bool, const DW: bool, const MASKED: bool>(
+fn accumulate<const FMA: bool, const MODE: u8, const DW: bool, const MASKED: bool>(
     acc: &mut Lanes,
-    lobe: &Lobe,
+    span: &Span,
+    cmin: f32,
     e: f32,
-    scale: f32,
+    n: u32,
     valid: usize,
     a: &[f32],
     b: &[f32],
@@ -214,77 +299,99 @@ fn accumulate<const FMA: bool, const POW: bool, const DW: bool, const MASKED: bo
     let (a, b) = (&a[..LANES], &b[..LANES]);
     let dw = if DW { &dw[..LANES] } else { dw };
     let (red, green, blue) = (&rgb[0][..LANES], &rgb[1][..LANES], &rgb[2][..LANES]);
+    let mut keep = [false; LANES];
+    // Outside the cone the power is evaluated on 1 and then dropped, which
+    // keeps log2 in its domain without a branch.
+    let mut safe = [1.0f32; LANES];
     for l in 0..LANES {
-        let c = madd::<FMA>(lobe.p, a[l], madd::<FMA>(lobe.q, b[l], lobe.r));
-        let keep = c >= lobe.cmin && (!MASKED || l < valid);
-        // Outside the cone the power is evaluated on 1 and then dropped,
-        // which keeps log2 in its domain without a branch.
-        let safe = if keep { c } else { 1.0 };
-        let k = if POW { pow::<FMA>(safe, e) } else { safe };
-        let w = if keep { k } else { 0.0 };
-        let w = if DW { w * dw[l] } else { w * scale };
+        let c = madd::<FMA>(span.p, a[l], madd::<FMA>(span.q, b[l], span.r));
+        keep[l] = c >= cmin && (!MASKED || l < valid);
+        safe[l] = if keep[l] { c } else { 1.0 };
+    }
+    let k = match MODE {
+        LINEAR => safe,
+        INTEGER => {
+            // Binary exponentiation; the bits of n are the same in every
+            // lane, so the control flow is scalar and the multiplies are
+            // whole vectors.
+            let mut power = [1.0f32; LANES];
+            let (mut x, mut m) = (safe, n);
+            loop {
+                if m & 1 == 1 {
+                    for l in 0..LANES {
+                        power[l] *= x[l];
+                    }
+                }
+                m >>= 1;
+                if m == 0 {
+                    break power;
+                }
+                for l in 0..LANES {
+                    x[l] *= x[l];
+                }
+            }
+        }
+        _ => {
+            // A loop, not `map`: a closure would not inherit the caller's
+            // target features and would call a software fused multiply-add.
+            let mut power = safe;
+            for p in &mut power {
+                *p = pow::<FMA>(*p, e);
+            }
+            power
+        }
+    };
+    for l in 0..LANES {
+        let w = if keep[l] { k[l] } else { 0.0 };
+        let w = if DW { w * dw[l] } else { w * span.scale };
         acc.weight[l] += w;
         acc.red[l] = madd::<FMA>(w, red[l], acc.red[l]);
         acc.green[l] = madd::<FMA>(w, green[l], acc.green[l]);
         acc.blue[l] = madd::<FMA>(w, blue[l], acc.blue[l]);
-        acc.in_cone[l] += keep as u32;
+        acc.in_cone[l] += keep[l] as u32;
     }
 }
 
+/// One span's texels into the lanes. The slices start at the span's first
+/// texel and hold its padded length.
 #[inline(always)]
-fn sums<const FMA: bool, const POW: bool, const DW: bool>(
-    lanes: &mut Lanes,
-    lobe: &Lobe,
+#[allow(clippy::too_many_arguments)]
+fn sums<const FMA: bool, const MODE: u8, const DW: bool>(
+    acc: &mut Lanes,
     span: &Span,
+    cmin: f32,
     e: f32,
+    n: u32,
+    a: &[f32],
+    b: &[f32],
     dw: &[f32],
-    scale: f32,
+    rgb: [&[f32]; 3],
 ) {
-    // A local copy stays in registers; through the reference the compiler
-    // stored every accumulator back on every chunk.
-    let mut local = *lanes;
-    let acc = &mut local;
     let len = span.len;
     let whole = len - len % LANES;
-    let padded = padded_len(len);
-    let (a, b) = (&span.a[..padded], &span.b[..padded]);
-    let (red, green, blue) = (
-        &span.red[..padded],
-        &span.green[..padded],
-        &span.blue[..padded],
-    );
-    let dw = if DW { &dw[..padded] } else { dw };
     let mut o = 0;
     while o < whole {
         let dw = if DW { &dw[o..] } else { dw };
-        accumulate::<FMA, POW, DW, false>(
-            acc,
-            lobe,
-            e,
-            scale,
-            LANES,
-            &a[o..],
-            &b[o..],
-            dw,
-            [&red[o..], &green[o..], &blue[o..]],
-        );
+        let rgb = [&rgb[0][o..], &rgb[1][o..], &rgb[2][o..]];
+        accumulate::<FMA, MODE, DW, false>(acc, span, cmin, e, n, LANES, &a[o..], &b[o..], dw, rgb);
         o += LANES;
     }
     if whole < len {
         let dw = if DW { &dw[o..] } else { dw };
-        accumulate::<FMA, POW, DW, true>(
+        let rgb = [&rgb[0][o..], &rgb[1][o..], &rgb[2][o..]];
+        accumulate::<FMA, MODE, DW, true>(
             acc,
-            lobe,
+            span,
+            cmin,
             e,
-            scale,
+            n,
             len - whole,
             &a[o..],
             &b[o..],
             dw,
-            [&red[o..], &green[o..], &blue[o..]],
+            rgb,
         );
     }
-    *lanes = local;
 }
 
 /// Pairwise sum of the lanes in a fixed order.
@@ -435,78 +542,82 @@ mod tests {
         assert_eq!(pow::<false>(1.0, 80.0), 1.0);
     }
 
-    fn plain_sums(lobe: &Lobe, span: &Span, scale: f64) -> (f64, [f64; 3], u64) {
+    /// The plain `f64` sums over one span, for the pseudo-random arrays.
+    fn plain_sums(cut: &Cut, texels: &Texels, span: &Span) -> (f64, [f64; 3], u64) {
         let mut w = 0.0;
         let mut rgb = [0.0; 3];
         let mut n = 0;
         for t in 0..span.len {
-            let c = (lobe.p * span.a[t] + lobe.q * span.b[t] + lobe.r) as f64;
-            if c >= lobe.cmin as f64 {
-                let e = match lobe.power {
+            let (i, k) = (span.ab + t, span.first + t);
+            let c = (span.p * texels.a[i] + span.q * texels.b[i] + span.r) as f64;
+            if c >= cut.cmin as f64 {
+                let e = match cut.power {
                     Power::Linear => 1.0,
+                    Power::Integer(n) => n as f64,
                     Power::Real(e) => e as f64,
                 };
-                let k = c.powf(e) * span.dw.map_or(scale, |d| d[t] as f64);
-                w += k;
-                rgb[0] += k * span.red[t] as f64;
-                rgb[1] += k * span.green[t] as f64;
-                rgb[2] += k * span.blue[t] as f64;
+                let weight = c.powf(e) * texels.dw.map_or(span.scale as f64, |d| d[k] as f64);
+                w += weight;
+                rgb[0] += weight * texels.red[k] as f64;
+                rgb[1] += weight * texels.green[k] as f64;
+                rgb[2] += weight * texels.blue[k] as f64;
                 n += 1;
             }
         }
         (w, rgb, n)
     }
 
-    fn run(
-        add: fn(&mut Lanes, &Lobe, &Span, f32),
-        lobe: &Lobe,
-        span: &Span,
-        scale: f32,
-    ) -> Accumulator {
+    type AddSpans = fn(&mut Accumulator, &Cut, &Texels, &[Span]);
+
+    fn run(add: AddSpans, cut: &Cut, texels: &Texels, spans: &[Span]) -> Accumulator {
         let mut acc = Accumulator::new();
-        // Twice, so that the lanes carry over between spans.
-        for _ in 0..2 {
-            add(&mut acc.lanes, lobe, span, scale);
-            acc.evaluated += span.len as u64;
-        }
+        add(&mut acc, cut, texels, spans);
         acc.flush();
         acc
     }
 
     #[test]
     fn avx2_and_avx512_agree_bit_for_bit_and_with_the_plain_sum() {
-        // Pseudo-random spans of every length round a lane multiple.
+        // Pseudo-random arrays, spans of every length round a lane
+        // multiple, and the same spans twice so that lanes carry over.
         let mut seed = 12345u32;
         let mut next = move || {
             seed = seed.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
             (seed >> 8) as f32 / (1u32 << 24) as f32
         };
-        for n in [0usize, 1, 5, 15, 16, 17, 33, 100, 1000] {
-            let v: Vec<Vec<f32>> = (0..6)
-                .map(|_| (0..n + LANES).map(|_| next()).collect())
-                .collect();
-            for (power, cmin, dw) in [
-                (Power::Linear, 0.1, None),
-                (Power::Real(7.5), 0.3, Some(&v[2][..])),
-                (Power::Real(300.0), 0.9, None),
+        let n = 3000;
+        let v: Vec<Vec<f32>> = (0..6)
+            .map(|_| (0..n + LANES).map(|_| next()).collect())
+            .collect();
+        for len in [0usize, 1, 5, 15, 16, 17, 33, 100, 1000] {
+            for (power, cmin, per_texel) in [
+                (Power::Linear, 0.1, false),
+                (Power::Real(7.5), 0.3, true),
+                (Power::Real(300.0), 0.9, false),
+                (Power::Integer(80), 0.5, true),
+                (Power::Integer(1000), 0.95, false),
             ] {
-                let lobe = Lobe {
-                    p: 0.6,
-                    q: 0.5,
-                    r: 0.1,
-                    cmin,
-                    power,
-                };
-                let span = Span {
-                    len: n,
+                let cut = Cut { cmin, power };
+                let texels = Texels {
                     a: &v[0],
                     b: &v[1],
-                    dw,
+                    dw: per_texel.then_some(&v[2][..]),
                     red: &v[3],
                     green: &v[4],
                     blue: &v[5],
                 };
-                let fast = run(add_span, &lobe, &span, 0.25);
+                // Cosines in [0.1, 1), as on the sphere.
+                let span = |ab, first| Span {
+                    p: 0.5,
+                    q: 0.4,
+                    r: 0.1,
+                    scale: 0.25,
+                    ab,
+                    first,
+                    len,
+                };
+                let spans = [span(3, 1000), span(0, 7)];
+                let fast = run(Accumulator::add_spans, &cut, &texels, &spans);
                 #[cfg(target_arch = "x86_64")]
                 if std::arch::is_x86_feature_detected!("avx512f")
                     && std::arch::is_x86_feature_detected!("fma")
@@ -514,32 +625,46 @@ mod tests {
                     // SAFETY: the features were just checked (AVX-512F implies AVX2).
                     #[allow(unsafe_code)]
                     let avx2 = run(
-                        |l, lobe, span, scale| unsafe { add_span_avx2(l, lobe, span, scale) },
-                        &lobe,
-                        &span,
-                        0.25,
+                        |acc, cut, t, s| unsafe { add_spans_avx2(acc, cut, t, s) },
+                        &cut,
+                        &texels,
+                        &spans,
                     );
-                    assert_eq!((fast.weight, fast.rgb), (avx2.weight, avx2.rgb), "n = {n}");
+                    assert_eq!(
+                        (fast.weight, fast.rgb),
+                        (avx2.weight, avx2.rgb),
+                        "len = {len}"
+                    );
                 }
-                let portable = run(add_span_portable, &lobe, &span, 0.25);
-                let (w, rgb, cnt) = plain_sums(&lobe, &span, 0.25);
+                let portable = run(add_spans_portable, &cut, &texels, &spans);
+                let (mut w, mut rgb, mut cnt) = (0.0, [0.0; 3], 0);
+                for s in &spans {
+                    let (sw, srgb, scnt) = plain_sums(&cut, &texels, s);
+                    w += sw;
+                    cnt += scnt;
+                    for c in 0..3 {
+                        rgb[c] += srgb[c];
+                    }
+                }
                 // A cosine differs from the plain sum's by a rounding or two
                 // (fused or not), which the power e amplifies: allow
                 // 1e-6 + e * 2.4e-7 relative.
                 let e = match power {
                     Power::Linear => 1.0,
+                    Power::Integer(n) => n as f64,
                     Power::Real(e) => e as f64,
                 };
                 let tol = 1e-6 + e * 2.4e-7;
                 for acc in [&fast, &portable] {
-                    assert_eq!(acc.in_cone, 2 * cnt);
+                    assert_eq!(acc.in_cone, cnt);
+                    assert_eq!(acc.evaluated, 2 * len as u64);
                     assert!(
-                        (acc.weight - 2.0 * w).abs() <= tol * 2.0 * w + 1e-30,
+                        (acc.weight - w).abs() <= tol * w + 1e-30,
                         "{} vs {w}",
                         acc.weight
                     );
                     for (got, want) in acc.rgb.iter().zip(rgb) {
-                        assert!((got - 2.0 * want).abs() <= tol * 2.0 * want + 1e-30);
+                        assert!((got - want).abs() <= tol * want + 1e-30);
                     }
                 }
             }
@@ -557,15 +682,11 @@ mod speed {
             let v: Vec<f32> = (0..n + LANES)
                 .map(|i| 0.5 + 0.4 * (i as f32 / n as f32))
                 .collect();
-            let lobe = Lobe {
-                p: 0.6,
-                q: 0.5,
-                r: 0.1,
+            let cut = Cut {
                 cmin: 0.2,
                 power: Power::Real(80.0),
             };
-            let span = Span {
-                len: n,
+            let texels = Texels {
                 a: &v,
                 b: &v,
                 dw: None,
@@ -573,18 +694,27 @@ mod speed {
                 green: &v,
                 blue: &v,
             };
-            let reps = 200_000_000 / n;
+            let span = Span {
+                p: 0.6,
+                q: 0.5,
+                r: 0.1,
+                scale: 1.0,
+                ab: 0,
+                first: 0,
+                len: n,
+            };
+            let spans = vec![span; 200_000_000 / n / 100];
             let t = std::time::Instant::now();
             let mut acc = Accumulator::new();
-            for _ in 0..reps {
-                acc.add(&lobe, std::hint::black_box(&span), 1.0);
+            for _ in 0..100 {
+                acc.add_spans(&cut, &texels, std::hint::black_box(&spans));
             }
             acc.flush();
-            let acc = acc.weight;
             let dt = t.elapsed().as_secs_f64();
             eprintln!(
-                "n={n}: {:.2} G/s single thread ({acc})",
-                (reps * n) as f64 / dt / 1e9
+                "n={n}: {:.2} G/s single thread ({})",
+                acc.evaluated as f64 / dt / 1e9,
+                acc.weight
             );
         }
     }
