@@ -326,8 +326,8 @@ fn accumulate<const FMA: bool, const MODE: u8, const DW: bool, const MASKED: boo
                 if m == 0 {
                     break power;
                 }
-                for l in 0..LANES {
-                    x[l] *= x[l];
+                for v in &mut x {
+                    *v *= *v;
                 }
             }
         }
