@@ -166,24 +166,32 @@ impl<'a> Source<'a> {
         }
     }
 
-    /// The spans the lobe around `r` reaches, appended to `spans` (cleared
-    /// first), in a fixed order: rows top to bottom, faces in order.
-    fn spans(&self, r: DVec3, cut: &Cut, spans: &mut Vec<Span>) {
+    /// The spans that the cap `{w : r.w >= k}` reaches (every texel for
+    /// `k = None`), in a fixed order (rows top to bottom, faces in order),
+    /// each with its row's [`Geometry`]; `spans` is cleared first.
+    fn spans(&self, r: DVec3, span_cos: Option<f64>, spans: &mut Vec<(Span, Geometry)>) {
         spans.clear();
-        let mut push =
-            |p: f64, q: f64, r0: f64, scale: f64, ab: usize, first: usize, len: usize| {
-                if len > 0 {
-                    spans.push(Span {
-                        p: p as f32,
-                        q: q as f32,
-                        r: r0 as f32,
-                        scale: scale as f32,
-                        ab,
-                        first,
-                        len,
-                    });
-                }
-            };
+        let mut push = |geometry: Geometry, scale: f64, ab: usize, first: usize, len: usize| {
+            if len > 0 {
+                let span = Span {
+                    p: 0.0,
+                    q: 0.0,
+                    r: 0.0,
+                    scale: scale as f32,
+                    ab,
+                    first,
+                    len,
+                };
+                spans.push((span, geometry));
+            }
+        };
+        let cut = Cut {
+            kernel: kernel::Cut {
+                cmin: 0.0,
+                power: Power::Linear,
+            },
+            span_cos,
+        };
         match &self.shape {
             Shape::Equirect { width, rows, .. } => {
                 let width = *width;
@@ -193,10 +201,14 @@ impl<'a> Source<'a> {
                     let row = &rows[j];
                     let columns =
                         cap.map_or(Columns::All, |c| c.columns(row.cos_t, row.sin_t, width));
-                    let (p, q, r0) = (r.x * row.sin_t, r.z * row.sin_t, r.y * row.cos_t);
+                    let geometry = Geometry {
+                        p: DVec3::new(row.sin_t, 0.0, 0.0),
+                        q: DVec3::new(0.0, 0.0, row.sin_t),
+                        r: DVec3::new(0.0, row.cos_t, 0.0),
+                    };
                     for range in columns.ranges(width) {
                         let first = j * width + range.start;
-                        push(p, q, r0, row.solid_angle, range.start, first, range.len());
+                        push(geometry, row.solid_angle, range.start, first, range.len());
                     }
                 }
             }
@@ -221,9 +233,14 @@ impl<'a> Source<'a> {
                             face_row_columns(p, q, 1.0 + t * t, k, size)
                         });
                         let row_start = (face.index() * size + j) * size;
+                        let geometry = Geometry {
+                            p: sa,
+                            q: ta * t + na,
+                            r: DVec3::ZERO,
+                        };
                         for range in columns.ranges(size) {
                             let first = row_start + range.start;
-                            push(p, q, 0.0, 1.0, first, first, range.len());
+                            push(geometry, 1.0, first, first, range.len());
                         }
                     }
                 }
@@ -258,8 +275,41 @@ impl<'a> Source<'a> {
     }
 }
 
+/// How a span's cosine constants follow from the lobe axis `r`:
+/// `p = r.P`, `q = r.Q`, `r0 = r.R` (see the module documentation), so one
+/// span list serves every output texel of a block.
+#[derive(Clone, Copy, Debug)]
+struct Geometry {
+    p: DVec3,
+    q: DVec3,
+    r: DVec3,
+}
+
+/// Most output texels that share one span list.
+const MAX_BLOCK: usize = 16;
+
+/// Output texels are grouped into blocks no wider than this many times
+/// `sqrt(input texel angle * output texel angle)`. A block's span list is
+/// computed once for the cap widened by the block's radius `delta`: that
+/// costs about `2 delta / a` more (masked) evaluations for a cone of
+/// radius `a`, and saves all but one span computation per block. With a
+/// span computation costing about 40 evaluations per row (measured), the
+/// total is least near this width, whatever `a` is.
+const BLOCK_WIDTH: f64 = 5.0;
+
 /// Smallest guaranteed peak weight for which the `f32` kernel is used.
 const NARROW_PEAK: f64 = 1.0 / (1u64 << 60) as f64;
+
+/// The end of the block of output texels that starts at `start`: at most
+/// [`MAX_BLOCK`] texels within `width` radians of the first.
+fn block_end(dirs: &[DVec3], start: usize, width: f64) -> usize {
+    let cos_width = width.min(std::f64::consts::PI).cos();
+    let mut end = start + 1;
+    while end < dirs.len() && end - start < MAX_BLOCK && dirs[end].dot(dirs[start]) >= cos_width {
+        end += 1;
+    }
+    end
+}
 
 /// The largest angle between a texel's centre and its corners, over `grid`
 /// (its texels are largest on the equator rows of an equirect map and in
@@ -341,6 +391,11 @@ pub(crate) fn filter(
     // While that is above 2^-60, weights the kernel flushes to 0 (below
     // 2^-126) are under 2^-66 of the peak; below it, sum in f64.
     let narrow = source.max_texel_radius.cos().powf(lobe.exponent()) < NARROW_PEAK;
+    let block_width = match cut.span_cos {
+        Some(_) => BLOCK_WIDTH * (source.map.grid().texel_angle() * grid.texel_angle()).sqrt(),
+        // Whole rows whatever the axis: any block shares them.
+        None => f64::INFINITY,
+    };
     let row_len = grid.row_len();
     let mut texels = vec![[0.0f32; 3]; grid.len()];
     let row_stats: Vec<Stats> = texels
@@ -349,30 +404,61 @@ pub(crate) fn filter(
         .map(|(row, out)| {
             let mut stats = Stats::default();
             let texels_in = source.texels();
+            let dirs: Vec<DVec3> = (0..row_len)
+                .map(|x| grid.texel_dir(row * row_len + x))
+                .collect();
             let mut spans = Vec::new();
-            for (x, texel) in out.iter_mut().enumerate() {
-                let r = grid.texel_dir(row * row_len + x);
-                if narrow {
-                    let (value, empty) = source.narrow_lobe_value(r, lobe.exponent(), cmin);
-                    stats.f64_texels += 1;
-                    stats.empty_cones += u64::from(empty);
-                    *texel = value;
-                    continue;
+            let mut kernel_spans: Vec<Span> = Vec::new();
+            let mut start = 0;
+            while start < row_len {
+                let end = block_end(&dirs, start, block_width);
+                let block = &dirs[start..end];
+                if !narrow {
+                    // The union of the block's caps lies in the cap around
+                    // its centre widened by its radius (triangle inequality).
+                    let centre = block.iter().sum::<DVec3>().normalize();
+                    let radius = block
+                        .iter()
+                        .map(|d| d.dot(centre).clamp(-1.0, 1.0).acos())
+                        .fold(0.0, f64::max)
+                        + 1e-9;
+                    let span_cos = cut.span_cos.and_then(|k| {
+                        let a = k.clamp(-1.0, 1.0).acos() + radius;
+                        (a < std::f64::consts::PI).then(|| a.cos())
+                    });
+                    source.spans(centre, span_cos, &mut spans);
                 }
-                source.spans(r, &cut, &mut spans);
-                let mut acc = Accumulator::new();
-                acc.add_spans(&cut.kernel, &texels_in, &spans);
-                acc.flush();
-                stats.evaluated += acc.evaluated;
-                stats.in_cone += acc.in_cone;
-                *texel = if acc.weight > 0.0 {
-                    acc.rgb.map(|v| (v / acc.weight) as f32)
-                } else {
-                    let (value, empty) = source.narrow_lobe_value(r, lobe.exponent(), cmin);
-                    stats.f64_texels += 1;
-                    stats.empty_cones += u64::from(empty);
-                    value
-                };
+                for (x, &r) in block.iter().enumerate() {
+                    let texel = &mut out[start + x];
+                    if narrow {
+                        let (value, empty) = source.narrow_lobe_value(r, lobe.exponent(), cmin);
+                        stats.f64_texels += 1;
+                        stats.empty_cones += u64::from(empty);
+                        *texel = value;
+                        continue;
+                    }
+                    kernel_spans.clear();
+                    kernel_spans.extend(spans.iter().map(|(span, g)| Span {
+                        p: r.dot(g.p) as f32,
+                        q: r.dot(g.q) as f32,
+                        r: r.dot(g.r) as f32,
+                        ..*span
+                    }));
+                    let mut acc = Accumulator::new();
+                    acc.add_spans(&cut.kernel, &texels_in, &kernel_spans);
+                    acc.flush();
+                    stats.evaluated += acc.evaluated;
+                    stats.in_cone += acc.in_cone;
+                    *texel = if acc.weight > 0.0 {
+                        acc.rgb.map(|v| (v / acc.weight) as f32)
+                    } else {
+                        let (value, empty) = source.narrow_lobe_value(r, lobe.exponent(), cmin);
+                        stats.f64_texels += 1;
+                        stats.empty_cones += u64::from(empty);
+                        value
+                    };
+                }
+                start = end;
             }
             progress.advance(1);
             stats

@@ -279,12 +279,12 @@ impl Lanes {
 }
 
 /// One chunk of [`LANES`] texels into the lane accumulators: the only
-/// place the sums are formed. With `MASKED`, lanes at or past `valid`
-/// contribute nothing (the span's last chunk). Each stage is a loop over
-/// the lanes, which the compiler turns into one vector operation each.
+/// place the sums are formed. Lanes at or past `valid` contribute nothing
+/// (the padding of a span's last chunk). Each stage is a loop over the
+/// lanes, which the compiler turns into one vector operation each.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn accumulate<const FMA: bool, const MODE: u8, const DW: bool, const MASKED: bool>(
+fn accumulate<const FMA: bool, const MODE: u8, const DW: bool>(
     acc: &mut Lanes,
     span: &Span,
     cmin: f32,
@@ -305,7 +305,7 @@ fn accumulate<const FMA: bool, const MODE: u8, const DW: bool, const MASKED: boo
     let mut safe = [1.0f32; LANES];
     for l in 0..LANES {
         let c = madd::<FMA>(span.p, a[l], madd::<FMA>(span.q, b[l], span.r));
-        keep[l] = c >= cmin && (!MASKED || l < valid);
+        keep[l] = c >= cmin && l < valid;
         safe[l] = if keep[l] { c } else { 1.0 };
     }
     let k = match MODE {
@@ -367,30 +367,18 @@ fn sums<const FMA: bool, const MODE: u8, const DW: bool>(
     dw: &[f32],
     rgb: [&[f32]; 3],
 ) {
-    let len = span.len;
-    let whole = len - len % LANES;
-    let mut o = 0;
-    while o < whole {
-        let dw = if DW { &dw[o..] } else { dw };
-        let rgb = [&rgb[0][o..], &rgb[1][o..], &rgb[2][o..]];
-        accumulate::<FMA, MODE, DW, false>(acc, span, cmin, e, n, LANES, &a[o..], &b[o..], dw, rgb);
-        o += LANES;
-    }
-    if whole < len {
-        let dw = if DW { &dw[o..] } else { dw };
-        let rgb = [&rgb[0][o..], &rgb[1][o..], &rgb[2][o..]];
-        accumulate::<FMA, MODE, DW, true>(
-            acc,
-            span,
-            cmin,
-            e,
-            n,
-            len - whole,
-            &a[o..],
-            &b[o..],
-            dw,
-            rgb,
-        );
+    let chunks = a
+        .chunks_exact(LANES)
+        .zip(b.chunks_exact(LANES))
+        .zip(rgb[0].chunks_exact(LANES))
+        .zip(rgb[1].chunks_exact(LANES))
+        .zip(rgb[2].chunks_exact(LANES));
+    let mut dws = dw.chunks_exact(LANES);
+    let mut left = span.len;
+    for ((((a, b), red), green), blue) in chunks {
+        let dw = if DW { dws.next().unwrap_or(&[]) } else { dw };
+        accumulate::<FMA, MODE, DW>(acc, span, cmin, e, n, left, a, b, dw, [red, green, blue]);
+        left = left.saturating_sub(LANES);
     }
 }
 
@@ -678,44 +666,43 @@ mod speed {
     #[test]
     #[ignore]
     fn kernel_throughput() {
-        for n in [1024usize, 100, 40] {
-            let v: Vec<f32> = (0..n + LANES)
-                .map(|i| 0.5 + 0.4 * (i as f32 / n as f32))
-                .collect();
-            let cut = Cut {
-                cmin: 0.2,
-                power: Power::Real(80.0),
-            };
-            let texels = Texels {
-                a: &v,
-                b: &v,
-                dw: None,
-                red: &v,
-                green: &v,
-                blue: &v,
-            };
-            let span = Span {
-                p: 0.6,
-                q: 0.5,
-                r: 0.1,
-                scale: 1.0,
-                ab: 0,
-                first: 0,
-                len: n,
-            };
-            let spans = vec![span; 200_000_000 / n / 100];
-            let t = std::time::Instant::now();
-            let mut acc = Accumulator::new();
-            for _ in 0..100 {
-                acc.add_spans(&cut, &texels, std::hint::black_box(&spans));
+        // cargo test --release --lib kernel_throughput -- --ignored --nocapture
+        for power in [Power::Real(80.5), Power::Integer(80)] {
+            for (n, per_texel) in [(1024usize, false), (100, false), (100, true), (40, false)] {
+                // Cosines in [0.87, 1): inside the s = 80 cone at eps = 1e-5,
+                // as the real cut keeps weights far from subnormal numbers.
+                let v: Vec<f32> = (0..n + LANES)
+                    .map(|i| 0.87 + 0.13 * (i as f32 / (n + LANES) as f32))
+                    .collect();
+                let cut = Cut { cmin: 0.87, power };
+                let texels = Texels {
+                    a: &v,
+                    b: &v,
+                    dw: per_texel.then_some(&v[..]),
+                    red: &v,
+                    green: &v,
+                    blue: &v,
+                };
+                let span = Span {
+                    p: 0.5,
+                    q: 0.5,
+                    r: 0.0,
+                    scale: 1.0,
+                    ab: 0,
+                    first: 0,
+                    len: n,
+                };
+                let spans = vec![span; 2_000_000 / n];
+                let t = std::time::Instant::now();
+                let mut acc = Accumulator::new();
+                for _ in 0..100 {
+                    acc.add_spans(&cut, &texels, std::hint::black_box(&spans));
+                }
+                acc.flush();
+                let dt = t.elapsed().as_secs_f64();
+                let rate = acc.evaluated as f64 / dt / 1e9;
+                eprintln!("{power:?}, spans of {n}, per-texel dw {per_texel}: {rate:.2} G/s on one thread ({})", acc.weight);
             }
-            acc.flush();
-            let dt = t.elapsed().as_secs_f64();
-            eprintln!(
-                "n={n}: {:.2} G/s single thread ({})",
-                acc.evaluated as f64 / dt / 1e9,
-                acc.weight
-            );
         }
     }
 }
