@@ -4,3 +4,4 @@ mod cli;
 mod common;
 mod geometry;
 mod prefilter_accuracy;
+mod real_probes;

@@ -479,10 +479,11 @@ fn dwab_decodes_close_to_the_reference_decoder() {
     // decoder's output for dwab/studio_dwab.exr, rewritten losslessly; the
     // exr crate's DWAB decoder differs by at most about 0.44, with a mean
     // absolute difference of about 6e-7.
-    let Some(data) = shared_data() else { return };
+    // Both files are bundled in tests/data.
+    let data = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data"));
     let opts = ReadOptions::default();
-    let dwab = read_map(&data.join("probes/dwab/studio_dwab.exr"), &opts).unwrap();
-    let zip = read_map(&data.join("probes/blender_world_1k/studio.exr"), &opts).unwrap();
+    let dwab = read_map(&data.join("studio_dwab.exr"), &opts).unwrap();
+    let zip = read_map(&data.join("studio.exr"), &opts).unwrap();
     assert_eq!(dwab.grid(), zip.grid());
     let (mut max, mut sum) = (0.0f64, 0.0f64);
     for (a, b) in dwab.texels().iter().zip(zip.texels()) {
@@ -506,10 +507,11 @@ fn the_hdr_and_exr_sunsets_agree() {
     // within 0.5 %, median per-channel relative difference 0.46 % (the
     // EXR's maker decoded RGBE without the + 0.5, biasing it low), and the
     // image flipped upside down differs over 100 times more.
-    let Some(data) = shared_data() else { return };
+    // Both files are bundled (samples/ and tests/data).
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     let o = ReadOptions::default();
-    let hdr = read_map(&data.join("probes/polyhaven_1k/venice_sunset_1k.hdr"), &o).unwrap();
-    let exr = read_map(&data.join("probes/blender_world_1k/sunset.exr"), &o).unwrap();
+    let hdr = read_map(&root.join("samples/venice_sunset_1k.hdr"), &o).unwrap();
+    let exr = read_map(&root.join("tests/data/sunset.exr"), &o).unwrap();
     assert_eq!(hdr.grid(), exr.grid());
     let (w, h) = (hdr.grid().row_len(), hdr.grid().rows());
     let (mut total_hdr, mut total_exr) = (0.0f64, 0.0f64);

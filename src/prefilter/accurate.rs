@@ -297,8 +297,15 @@ const MAX_BLOCK: usize = 16;
 /// total is least near this width, whatever `a` is.
 const BLOCK_WIDTH: f64 = 5.0;
 
-/// Smallest guaranteed peak weight for which the `f32` kernel is used.
-const NARROW_PEAK: f64 = 1.0 / (1u64 << 60) as f64;
+/// Lobe weights below this are dropped (`2^-80`).
+const FLUSH_WEIGHT: f64 = 1.0 / (1u128 << 80) as f64;
+
+/// Smallest guaranteed peak weight for which the `f32` kernel is used
+/// (`2^-20`): the weights flushed below [`FLUSH_WEIGHT`], at most `4 pi` of
+/// solid angle in all, then stay under `2^-60 4 pi / dw` of the peak
+/// texel's weight, below 1e-11 for texels of `dw > 1e-6` (maps up to
+/// 4096 x 2048).
+const NARROW_PEAK: f64 = 1.0 / (1u64 << 20) as f64;
 
 /// The end of the block of output texels that starts at `start`: at most
 /// [`MAX_BLOCK`] texels within `width` radians of the first.
@@ -346,10 +353,13 @@ impl Cut {
     fn new(lobe: Lobe, bounds: Bounds) -> Cut {
         let e = lobe.exponent();
         let power = Power::of(e);
-        // Weights below 2^-126 are flushed to 0 on every path (see
-        // `kernel::exp2`): c^e < 2^-126 exactly when c < 2^(-126 / e). Cutting
-        // there also keeps repeated squaring out of subnormal numbers.
-        let flush = (-126.0 / e).exp2();
+        // Weights below 2^-80 are flushed to 0 on every path: c^e < 2^-80
+        // exactly when c < 2^(-80 / e). That keeps the powers, and their
+        // products with solid angles (down to about 2^-38 on the largest
+        // maps) and radiance, out of subnormal numbers, which cost a
+        // microcode assist each (unbounded s = 80 ran at a third of the
+        // speed of s = 10 with the cut at 2^-126).
+        let flush = FLUSH_WEIGHT.powf(1.0 / e);
         match bounds {
             Bounds::Tolerance(eps) => {
                 let cmin = lobe.cutoff_cos(eps);
@@ -388,8 +398,8 @@ pub(crate) fn filter(
     };
     // Every output direction has an input texel centre within the largest
     // texel radius, so the lobe's peak weight is at least cos(radius)^e.
-    // While that is above 2^-60, weights the kernel flushes to 0 (below
-    // 2^-126) are under 2^-66 of the peak; below it, sum in f64.
+    // While that is above NARROW_PEAK the flushed weights are negligible;
+    // below it, sum in f64.
     let narrow = source.max_texel_radius.cos().powf(lobe.exponent()) < NARROW_PEAK;
     let block_width = match cut.span_cos {
         Some(_) => BLOCK_WIDTH * (source.map.grid().texel_angle() * grid.texel_angle()).sqrt(),
