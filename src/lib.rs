@@ -8,11 +8,13 @@
 //! - [`io`]: reading and writing maps (`.hdr`, `.exr`, `.png`, `.jpg`),
 //!   layouts on disk, atomic writes, the prefilter manifest.
 //! - [`prefilter`]: irradiance and Phong reflection maps.
+//! - [`compare`]: solid-angle weighted errors of one map against another.
 //! - [`pipeline`]: each tool's job from a typed configuration, files in,
 //!   files out; the binaries only parse arguments and show progress.
 #![deny(unsafe_code)]
 #![warn(missing_docs)]
 
+pub mod compare;
 pub mod envmap;
 pub mod io;
 pub mod pipeline;
