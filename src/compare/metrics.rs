@@ -19,7 +19,7 @@
 //! The candidate is looked up bilinearly at the reference's texel centres
 //! when the grids differ.
 
-use crate::envmap::{EnvMap, Grid};
+use crate::envmap::EnvMap;
 
 /// Rec. 709 luminance weights of R, G, B.
 pub const LUMINANCE_WEIGHTS: [f64; 3] = [0.2126, 0.7152, 0.0722];
@@ -174,6 +174,7 @@ pub fn compare_maps(reference: &EnvMap, candidate: &EnvMap) -> Comparison {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::envmap::Grid;
     use std::f64::consts::PI;
 
     #[test]
