@@ -6,9 +6,14 @@
 //! texel coordinates, and gives each texel its *exact* solid angle (in
 //! steradians), so that image-wide sums over a grid are integrals over the
 //! sphere with no midpoint-rule error.
+//!
+//! [`sh`] is the real spherical-harmonic basis: index, sign convention,
+//! recurrences (a public module, so that its documentation of the sign
+//! convention is part of the API).
 
 mod cube;
 mod equirect;
+pub mod sh;
 
 pub use cube::{cube_texel_solid_angle, face_texel_dir, Face, FaceCoord};
 pub use equirect::{
