@@ -69,6 +69,7 @@ fn main() {
             let options = Options {
                 method: Method::Accurate,
                 bounds,
+                ..Options::default()
             };
             let start = Instant::now();
             let out = prefilter(map, lobe, grid, &options, &NoProgress);

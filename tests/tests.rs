@@ -5,3 +5,4 @@ mod common;
 mod geometry;
 mod prefilter_accuracy;
 mod real_probes;
+mod sh_method;

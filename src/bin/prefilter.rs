@@ -189,6 +189,7 @@ fn job_from(args: Args) -> Result<PrefilterJob, clap::Error> {
             } else {
                 Bounds::Tolerance(args.bounds_tolerance)
             },
+            ..Options::default()
         },
         irradiance: !args.no_irradiance,
         shininess,

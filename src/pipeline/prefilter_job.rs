@@ -9,7 +9,7 @@ use crate::envmap::{check_radiance, describe_texel, sanitize, EnvMap, Grid};
 use crate::io::{
     self, Format, IoError, Layout, Manifest, ManifestOutput, ReadOptions, WriteOptions,
 };
-use crate::prefilter::{prefilter, Bounds, Lobe, Method, Options, Progress};
+use crate::prefilter::{prefilter, Bounds, Lobe, Options, Progress};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -288,9 +288,7 @@ fn manifest(job: &PrefilterJob, input: &EnvMap, outputs: Vec<ManifestOutput>) ->
         tool: "prefilter".into(),
         version: env!("CARGO_PKG_VERSION").into(),
         input: job.input.display().to_string(),
-        method: match job.options.method {
-            Method::Accurate => "accurate".into(),
-        },
+        method: job.options.method.name().into(),
         params,
         input_grid,
         outputs,

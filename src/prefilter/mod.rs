@@ -9,8 +9,13 @@ mod accurate;
 mod bounds;
 mod kernel;
 mod lobe;
+mod sh;
 
 pub use lobe::Lobe;
+pub use sh::{
+    sh_project, sh_truncation_error, ParseShWindowError, ShCoefficients, ShOptions, ShWindow,
+    DEFAULT_SH_BANDS, DEFAULT_SLOAN_GAMMA, WINDOW_MIN_TRUNCATION,
+};
 
 use crate::envmap::{EnvMap, Grid};
 
@@ -19,6 +24,9 @@ use crate::envmap::{EnvMap, Grid};
 pub enum Method {
     /// Every input texel with its exact solid angle (the reference).
     Accurate,
+    /// Spherical harmonics: project, scale each band by the lobe's kernel,
+    /// reconstruct (THEORY section 4; [`ShOptions`]).
+    Sh,
 }
 
 impl Method {
@@ -26,6 +34,7 @@ impl Method {
     pub fn name(self) -> &'static str {
         match self {
             Method::Accurate => "accurate",
+            Method::Sh => "sh",
         }
     }
 }
@@ -51,6 +60,8 @@ pub struct Options {
     pub method: Method,
     /// Bounds of the accurate method.
     pub bounds: Bounds,
+    /// Settings of the SH method.
+    pub sh: ShOptions,
 }
 
 impl Default for Options {
@@ -58,6 +69,7 @@ impl Default for Options {
         Options {
             method: Method::Accurate,
             bounds: Bounds::Tolerance(DEFAULT_BOUNDS_TOLERANCE),
+            sh: ShOptions::default(),
         }
     }
 }
@@ -125,5 +137,9 @@ pub fn prefilter(
             let (map, stats) = accurate::filter(&source, lobe, grid, options.bounds, progress);
             Filtered { map, stats }
         }
+        Method::Sh => Filtered {
+            map: sh::filter(input, lobe, grid, &options.sh, progress),
+            stats: Stats::default(),
+        },
     }
 }

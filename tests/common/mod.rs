@@ -74,6 +74,7 @@ pub fn accurate(input: &EnvMap, lobe: Lobe, grid: Grid, bounds: Bounds) -> EnvMa
     let options = Options {
         method: Method::Accurate,
         bounds,
+        ..Options::default()
     };
     prefilter(input, lobe, grid, &options, &NoProgress).map
 }

@@ -58,6 +58,7 @@ fn check_against_twin(inputs: &[EnvMap], outputs: &[Grid], lobes: &[Lobe], bound
                 let options = Options {
                     method: Method::Accurate,
                     bounds,
+                    ..Options::default()
                 };
                 let filtered = prefilter(input, lobe, grid, &options, &NoProgress);
                 let got = &filtered.map;

@@ -1,0 +1,1229 @@
+//! The spherical-harmonics method (THEORY section 4): project the input on
+//! `B` bands, scale band `l` by the lobe's zonal kernel `rho_l` (and a
+//! window `w_l`), and evaluate the series on the output grid:
+//!
+//! ```text
+//!   L_lm = sum_t L_t Y_lm(w_t) dw_t              (f64, exact texel solid angles)
+//!   f(r) = sum_lm rho_l w_l L_lm Y_lm(r)
+//! ```
+//!
+//! The basis and its sign convention (real, `i = l (l + 1) + m`, **no
+//! Condon-Shortley phase**) are those of [`crate::sphere::sh`].
+//!
+//! Unlike the accurate method this one uses the analytic constants (`rho_0
+//! = 1` for every lobe), not the discrete weight sum: a constant map `c`
+//! projects to `L_00 = c sqrt(4 pi)` and the other coefficients to the
+//! quadrature error of the input grid. On an equirect input of `H` rows
+//! (`h = pi / H`) that error is, to `O(h^4)`, two faint point lights of
+//! `c pi h^2 / 12` on the poles (`L_l0 = c pi h^2 K_l / 6` for even `l`,
+//! 7.5e-4 c at `l = 34` on a 256 x 128 map; derived in the tests), so a
+//! white furnace comes back `c` except for a bump of the lobe's shape on
+//! each pole: from a 256 x 128 map +0.003 % for irradiance, +0.025 % at
+//! `s = 10`, +0.25 % at `s = 100`, +0.7 % at `s = 320` (16 times less
+//! from 1024 x 512). The accurate method's weight-sum normalisation
+//! divides the same bias away.
+//!
+//! - Kernels: the clamped cosine over `pi` for [`Lobe::Irradiance`]
+//!   (closed form), the exact normalised Phong recurrence
+//!   `rho_{l+2} = rho_l (s - l) / (s + l + 3)` for [`Lobe::Phong`]; at
+//!   `s = 1` the two agree.
+//! - Windows ([`ShWindow`]) only blur, so they are applied only to lobes
+//!   that the bands cannot hold: those whose series, truncated to `B`
+//!   bands, misses more than [`WINDOW_MIN_TRUNCATION`] of the lobe (the
+//!   relative L2 error for a point light, [`sh_truncation_error`]; at 35
+//!   bands that is `s` above 134). [`ShOptions::window_applies`] says
+//!   whether it did.
+//! - Work: on an equirect grid the polar factors are shared by a row and
+//!   `cos / sin (m phi)` by a column, so projection and reconstruction
+//!   separate into per-row Fourier sums (`W B` per row) and per-row
+//!   Legendre sums (`B^2 / 2` per row); a cube grid evaluates the basis per
+//!   texel, a few texels at a time in vectorised lanes.
+//! - Determinism: the projection sums fixed blocks of input rows in
+//!   parallel and adds the blocks in order; the reconstruction computes
+//!   every output texel on its own. The bits do not depend on the thread
+//!   count.
+//! - [`Stats`](super::Stats) stay zero: the method evaluates no lobe.
+
+use super::{Lobe, Progress};
+use crate::envmap::{EnvMap, Grid, Rgb};
+use crate::sphere::sh::{
+    sh_angles, sh_azimuth, sh_count, sh_index, sh_polar_count, sh_polar_index, ShPolar, SH_Y00,
+};
+use crate::sphere::{
+    cube_texel_solid_angle, equirect_row_solid_angle, equirect_texel_dir, face_texel_dir, Face,
+};
+use glam::DVec3;
+use rayon::prelude::*;
+use serde_json::{json, Value};
+use std::f64::consts::{PI, SQRT_2};
+use std::fmt;
+use std::str::FromStr;
+
+/// The default number of bands: `l < 35`, 1225 coefficients, enough for
+/// Phong lobes up to `s ~ 100` (THEORY section 4).
+pub const DEFAULT_SH_BANDS: usize = 35;
+
+/// Sloan's `gamma` when the CLI says `sloan` without a value. It halves
+/// the last band of the default 35 (`w_34 = 0.41`, `w_20 = 0.85`,
+/// `w_10 = 0.99`; `1 / (34 * 35)^2 = 7.1e-7` would make `w_34` exactly
+/// 1/2). For a point light at `s = 320` that halves the negative ringing
+/// (lowest value -2.4 % -> -1.2 % of the peak) and raises the relative L2
+/// error against the exact lobe from 14.8 % to 22.5 %; larger values
+/// blur more without ringing less (at 1e-5: -1.6 %, 50 %), because the
+/// window's own `l^-4` tail rings. Hann (-0.18 %, 51 %) and Lanczos
+/// (-0.14 %, 41 %) suppress ringing far better; Sloan's window is the
+/// gentle option.
+pub const DEFAULT_SLOAN_GAMMA: f64 = 1e-6;
+
+/// A requested window is applied to a lobe only when [`sh_truncation_error`]
+/// of the lobe at the run's bands exceeds this (1 %).
+pub const WINDOW_MIN_TRUNCATION: f64 = 0.01;
+
+/// A window against ringing: band `l` of `B` is multiplied by `w_l`, for
+/// the lobes that exceed the band limit ([`ShOptions::window_applies`]).
+///
+/// A window never lowers the L2 error (the plain truncated series is the
+/// best `B`-band approximation); it trades blur for less negative
+/// ringing. For a point light at `s = 320` and 35 bands (lowest value /
+/// peak, relative L2 error against the exact lobe): none -2.4 %, 14.8 %;
+/// Hann -0.18 %, 51 %; Lanczos -0.14 %, 41 %; Sloan 1e-6 -1.2 %, 22 %.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub enum ShWindow {
+    /// `w_l = 1`.
+    #[default]
+    None,
+    /// `w_l = (1 + cos(pi l / B)) / 2`.
+    Hann,
+    /// `w_l = sinc(pi l / B) = sin(pi l / B) / (pi l / B)`.
+    Lanczos,
+    /// Sloan's `w_l = 1 / (1 + gamma (l (l + 1))^2)` (THEORY section 4):
+    /// the `g` that minimises `|f - g|^2 + gamma |Laplacian g|^2`, since
+    /// the Laplacian scales band `l` by `-l (l + 1)`. `gamma` does not
+    /// depend on `B`; the CLI's `sloan` is [`DEFAULT_SLOAN_GAMMA`].
+    Sloan {
+        /// The roughness penalty, `>= 0`.
+        gamma: f64,
+    },
+}
+
+impl ShWindow {
+    /// `w_l` for band `l` of `bands`.
+    pub fn factor(&self, l: usize, bands: usize) -> f64 {
+        let x = PI * l as f64 / bands as f64;
+        match *self {
+            ShWindow::None => 1.0,
+            ShWindow::Hann => 0.5 * (1.0 + x.cos()),
+            ShWindow::Lanczos => {
+                if l == 0 {
+                    1.0
+                } else {
+                    x.sin() / x
+                }
+            }
+            ShWindow::Sloan { gamma } => {
+                let ll = (l * (l + 1)) as f64;
+                1.0 / (1.0 + gamma * ll * ll)
+            }
+        }
+    }
+}
+
+/// Why a window's name did not parse.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum ParseShWindowError {
+    /// Not one of the names.
+    #[error("unknown SH window \"{0}\": expected none, hann, lanczos, sloan or sloan:GAMMA")]
+    Unknown(String),
+    /// `sloan:GAMMA` with a `GAMMA` that is not a finite number `>= 0`.
+    #[error("SH window \"{0}\": GAMMA must be a finite number >= 0 (e.g. sloan:1e-6)")]
+    BadGamma(String),
+}
+
+impl FromStr for ShWindow {
+    type Err = ParseShWindowError;
+
+    /// `none`, `hann`, `lanczos`, `sloan` (gamma [`DEFAULT_SLOAN_GAMMA`]) or
+    /// `sloan:GAMMA`.
+    fn from_str(s: &str) -> Result<ShWindow, ParseShWindowError> {
+        match s {
+            "none" => Ok(ShWindow::None),
+            "hann" => Ok(ShWindow::Hann),
+            "lanczos" => Ok(ShWindow::Lanczos),
+            "sloan" => Ok(ShWindow::Sloan {
+                gamma: DEFAULT_SLOAN_GAMMA,
+            }),
+            _ => match s.strip_prefix("sloan:") {
+                Some(value) => match value.parse::<f64>() {
+                    Ok(gamma) if gamma.is_finite() && gamma >= 0.0 => Ok(ShWindow::Sloan { gamma }),
+                    _ => Err(ParseShWindowError::BadGamma(s.to_string())),
+                },
+                None => Err(ParseShWindowError::Unknown(s.to_string())),
+            },
+        }
+    }
+}
+
+impl fmt::Display for ShWindow {
+    /// The form [`FromStr`] reads back (`sloan:GAMMA` always with its value).
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ShWindow::None => f.write_str("none"),
+            ShWindow::Hann => f.write_str("hann"),
+            ShWindow::Lanczos => f.write_str("lanczos"),
+            ShWindow::Sloan { gamma } => write!(f, "sloan:{gamma:e}"),
+        }
+    }
+}
+
+/// Settings of the SH method.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ShOptions {
+    /// Number of bands `B` (degrees `l < B`, `B^2` coefficients).
+    pub bands: usize,
+    /// Window against ringing, for the lobes that need one (see
+    /// [`ShOptions::window_applies`]).
+    pub window: ShWindow,
+}
+
+impl Default for ShOptions {
+    fn default() -> ShOptions {
+        ShOptions {
+            bands: DEFAULT_SH_BANDS,
+            window: ShWindow::None,
+        }
+    }
+}
+
+impl ShOptions {
+    /// The settings for the manifest:
+    /// `{"bands": 35, "window": "hann", "window_min_truncation": 0.01}`.
+    pub fn describe(&self) -> Value {
+        json!({
+            "bands": self.bands,
+            "window": self.window.to_string(),
+            "window_min_truncation": WINDOW_MIN_TRUNCATION,
+        })
+    }
+
+    /// Whether the window is applied to `lobe`: a window is asked for and
+    /// the lobe's truncation error exceeds [`WINDOW_MIN_TRUNCATION`].
+    pub fn window_applies(&self, lobe: Lobe) -> bool {
+        self.window != ShWindow::None
+            && sh_truncation_error(lobe, self.bands) > WINDOW_MIN_TRUNCATION
+    }
+
+    /// The factors `rho_l w_l` the run multiplies band `l` by.
+    fn band_factors(&self, lobe: Lobe) -> Vec<f64> {
+        let windowed = self.window_applies(lobe);
+        lobe_kernel(lobe, self.bands)
+            .into_iter()
+            .enumerate()
+            .map(|(l, rho)| {
+                if windowed {
+                    rho * self.window.factor(l, self.bands)
+                } else {
+                    rho
+                }
+            })
+            .collect()
+    }
+}
+
+/// The zonal kernel `rho_l`, `l < bands`, of the lobe normalised to
+/// `rho_0 = 1`: filtering multiplies `L_lm` by `rho_l` (the Funk-Hecke
+/// theorem, `rho_l = 2 pi integral k(t) P_l(t) dt`).
+fn lobe_kernel(lobe: Lobe, bands: usize) -> Vec<f64> {
+    match lobe {
+        Lobe::Irradiance => clamped_cosine_kernel(bands),
+        Lobe::Phong { shininess } => phong_kernel(shininess, bands),
+    }
+}
+
+/// The clamped cosine over `pi` (Ramamoorthi and Hanrahan 2001, eq. 8 over
+/// `pi`): `rho_0 = 1`, `rho_1 = 2/3`, odd `l > 1`: 0, even `l`:
+/// `2 (-1)^(l/2 - 1) / ((l + 2)(l - 1)) l! / (2^l ((l/2)!)^2)`, with the
+/// central binomial ratio `c_l = l! / (2^l ((l/2)!)^2)` by
+/// `c_{l+2} = c_l (l + 1) / (l + 2)` so that nothing overflows.
+fn clamped_cosine_kernel(bands: usize) -> Vec<f64> {
+    let mut central = 1.0;
+    (0..bands)
+        .map(|l| match l {
+            0 => 1.0,
+            1 => 2.0 / 3.0,
+            _ if l % 2 == 1 => 0.0,
+            _ => {
+                central *= (l - 1) as f64 / l as f64;
+                let sign = if (l / 2) % 2 == 1 { 1.0 } else { -1.0 };
+                2.0 * sign / ((l + 2) as f64 * (l - 1) as f64) * central
+            }
+        })
+        .collect()
+}
+
+/// The normalised Phong lobe `((s + 1) / (2 pi)) max(0, c)^s`:
+/// `rho_0 = 1`, `rho_1 = (s + 1) / (s + 2)`,
+/// `rho_{l+2} = rho_l (s - l) / (s + l + 3)` (exact for any real `s > 0`).
+fn phong_kernel(s: f64, bands: usize) -> Vec<f64> {
+    let mut rho = Vec::with_capacity(bands);
+    for l in 0..bands {
+        let value = match l {
+            0 => 1.0,
+            1 => (s + 1.0) / (s + 2.0),
+            _ => {
+                let k = (l - 2) as f64;
+                rho[l - 2] * (s - k) / (s + k + 3.0)
+            }
+        };
+        rho.push(value);
+    }
+    rho
+}
+
+/// The relative L2 error of the lobe's series truncated to `bands` bands,
+/// i.e. of a point light's filtered image:
+/// `sqrt(sum_{l >= B} (2l + 1) rho_l^2 / sum_l (2l + 1) rho_l^2)`, the total
+/// being the lobe's exact `4 pi integral k^2 dw = 2 (s + 1)^2 / (2 s + 1)`
+/// (`s = 1` for irradiance). THEORY section 4 at 35 bands: irradiance
+/// 0.27 %, `s = 100` 0.20 %, `s = 200` 4.7 %.
+pub fn sh_truncation_error(lobe: Lobe, bands: usize) -> f64 {
+    let s = lobe.exponent();
+    let total = 2.0 * (s + 1.0) * (s + 1.0) / (2.0 * s + 1.0);
+    let kept: f64 = lobe_kernel(lobe, bands)
+        .iter()
+        .enumerate()
+        .map(|(l, rho)| (2 * l + 1) as f64 * rho * rho)
+        .sum();
+    ((total - kept).max(0.0) / total).sqrt()
+}
+
+/// A map's SH coefficients, RGB, in `f64`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ShCoefficients {
+    /// Number of bands `B`.
+    pub bands: usize,
+    /// `B^2` coefficients by index `i = l (l + 1) + m`.
+    pub coefficients: Vec<[f64; 3]>,
+}
+
+impl ShCoefficients {
+    /// Coefficient `(l, m)`; panics unless `|m| <= l < bands`.
+    pub fn get(&self, l: usize, m: isize) -> [f64; 3] {
+        self.coefficients[sh_index(l, m)]
+    }
+
+    /// The JSON form the CLI writes for `--sh-coefficients`:
+    /// `{"bands", "basis", "frame", "coefficients": [[r, g, b], ...]}`.
+    pub fn to_json(&self) -> Value {
+        json!({
+            "bands": self.bands,
+            "basis": "real, i = l(l+1)+m, without Condon-Shortley phase",
+            "frame": "CONVENTIONS.md world axes",
+            "coefficients": self.coefficients,
+        })
+    }
+
+    /// Every coefficient of band `l` times `factors[l]`.
+    fn scaled(&self, factors: &[f64]) -> ShCoefficients {
+        let mut coefficients = self.coefficients.clone();
+        for (l, &f) in factors.iter().enumerate() {
+            for c in &mut coefficients[l * l..(l + 1) * (l + 1)] {
+                *c = c.map(|v| v * f);
+            }
+        }
+        ShCoefficients {
+            bands: self.bands,
+            coefficients,
+        }
+    }
+}
+
+/// Input rows per parallel projection task: fixed, so that the order of the
+/// additions (and the bits) does not depend on the thread count.
+const ROWS_PER_TASK: usize = 8;
+
+/// `L_lm = sum_t L_t Y_lm(w_t) dw_t` of `map` on `bands` bands, in `f64`
+/// with exact texel solid angles.
+pub fn sh_project(map: &EnvMap, bands: usize) -> ShCoefficients {
+    let polar = ShPolar::new(bands);
+    let rows: Vec<usize> = (0..map.grid().rows()).collect();
+    let blocks = rows.par_chunks(ROWS_PER_TASK);
+    let partial: Vec<Vec<[f64; 3]>> = match map.grid() {
+        Grid::Equirect { width, height } => {
+            let columns = ColumnTable::new(width, bands);
+            blocks
+                .map(|rows| {
+                    let mut acc = vec![[0.0; 3]; sh_count(bands)];
+                    let mut scratch = RowScratch::new(bands);
+                    for &j in rows {
+                        let texels = &map.texels()[j * width..(j + 1) * width];
+                        project_equirect_row(
+                            &polar,
+                            &columns,
+                            texels,
+                            j,
+                            height,
+                            &mut scratch,
+                            &mut acc,
+                        );
+                    }
+                    acc
+                })
+                .collect()
+        }
+        Grid::Cube { .. } => {
+            let recurrence = Recurrence::new(&polar);
+            blocks
+                .map(|rows| {
+                    let mut m_acc = vec![[0.0; 6]; sh_polar_count(bands)];
+                    for &row in rows {
+                        project_cube_row(&recurrence, map, row, &mut m_acc);
+                    }
+                    let mut acc = vec![[0.0; 3]; sh_count(bands)];
+                    for ((l, m), v) in recurrence.pairs().zip(&m_acc) {
+                        acc[sh_index(l, m as isize)] = [v[0], v[1], v[2]];
+                        if m > 0 {
+                            acc[sh_index(l, -(m as isize))] = [v[3], v[4], v[5]];
+                        }
+                    }
+                    acc
+                })
+                .collect()
+        }
+    };
+    // The blocks in order: the same additions whatever the thread count.
+    let mut coefficients = vec![[0.0; 3]; sh_count(bands)];
+    for block in &partial {
+        for (sum, v) in coefficients.iter_mut().zip(block) {
+            for (s, v) in sum.iter_mut().zip(v) {
+                *s += v;
+            }
+        }
+    }
+    ShCoefficients {
+        bands,
+        coefficients,
+    }
+}
+
+/// `cos(m phi_i)`, `sin(m phi_i)` for every column `i` of an equirect grid,
+/// column-major (`[i * bands + m]`).
+struct ColumnTable {
+    bands: usize,
+    cos: Vec<f64>,
+    sin: Vec<f64>,
+}
+
+impl ColumnTable {
+    fn new(width: usize, bands: usize) -> ColumnTable {
+        let (mut cos, mut sin) = (vec![0.0; width * bands], vec![0.0; width * bands]);
+        if bands > 0 {
+            for ((i, c), s) in cos
+                .chunks_exact_mut(bands)
+                .enumerate()
+                .zip(sin.chunks_exact_mut(bands))
+            {
+                let (_, _, cos_p, sin_p) = sh_angles(equirect_texel_dir(i, 0, width, 2));
+                sh_azimuth(cos_p, sin_p, c, s);
+            }
+        }
+        ColumnTable { bands, cos, sin }
+    }
+
+    fn column(&self, i: usize) -> (&[f64], &[f64]) {
+        let range = i * self.bands..(i + 1) * self.bands;
+        (&self.cos[range.clone()], &self.sin[range])
+    }
+}
+
+/// `(cos theta, sin theta)` of equirect row `j` of `height`.
+fn row_angles(j: usize, height: usize) -> (f64, f64) {
+    let (cos_t, sin_t, _, _) = sh_angles(equirect_texel_dir(0, j, 2 * height, height));
+    (cos_t, sin_t)
+}
+
+/// Per-row work arrays: the polar factors and, per channel and `m`, the
+/// row's Fourier sums (projection) or Legendre sums (reconstruction).
+struct RowScratch {
+    polar: Vec<f64>,
+    cos_sums: [Vec<f64>; 3],
+    sin_sums: [Vec<f64>; 3],
+}
+
+impl RowScratch {
+    fn new(bands: usize) -> RowScratch {
+        RowScratch {
+            polar: vec![0.0; sh_polar_count(bands)],
+            cos_sums: [0; 3].map(|_| vec![0.0; bands]),
+            sin_sums: [0; 3].map(|_| vec![0.0; bands]),
+        }
+    }
+
+    fn clear_sums(&mut self) {
+        for v in self.cos_sums.iter_mut().chain(self.sin_sums.iter_mut()) {
+            v.fill(0.0);
+        }
+    }
+}
+
+/// Adds equirect row `j`'s share to `acc`. With `C_m = sum_i L_i cos(m
+/// phi_i)` and `S_m` likewise, the row adds `dw Q_l^m C_m` to `(l, m)` and
+/// `dw Q_l^m S_m` to `(l, -m)`.
+fn project_equirect_row(
+    polar: &ShPolar,
+    columns: &ColumnTable,
+    texels: &[Rgb],
+    j: usize,
+    height: usize,
+    scratch: &mut RowScratch,
+    acc: &mut [[f64; 3]],
+) {
+    let bands = polar.bands();
+    scratch.clear_sums();
+    for (i, texel) in texels.iter().enumerate() {
+        let (cos_m, sin_m) = columns.column(i);
+        for ((&v, cos_sums), sin_sums) in texel
+            .iter()
+            .zip(&mut scratch.cos_sums)
+            .zip(&mut scratch.sin_sums)
+        {
+            let v = v as f64;
+            for (sum, &cm) in cos_sums.iter_mut().zip(cos_m) {
+                *sum += v * cm;
+            }
+            for (sum, &sm) in sin_sums.iter_mut().zip(sin_m) {
+                *sum += v * sm;
+            }
+        }
+    }
+    let (cos_t, sin_t) = row_angles(j, height);
+    polar.eval(cos_t, sin_t, &mut scratch.polar);
+    let dw = equirect_row_solid_angle(j, texels.len(), height);
+    for l in 0..bands {
+        for m in 0..=l {
+            let q = scratch.polar[sh_polar_index(l, m)] * dw;
+            for (a, sums) in acc[sh_index(l, m as isize)]
+                .iter_mut()
+                .zip(&scratch.cos_sums)
+            {
+                *a += q * sums[m];
+            }
+            if m > 0 {
+                for (a, sums) in acc[sh_index(l, -(m as isize))]
+                    .iter_mut()
+                    .zip(&scratch.sin_sums)
+                {
+                    *a += q * sums[m];
+                }
+            }
+        }
+    }
+}
+
+/// `input` filtered with `lobe` onto `grid` by the SH method.
+pub(crate) fn filter(
+    input: &EnvMap,
+    lobe: Lobe,
+    grid: Grid,
+    options: &ShOptions,
+    progress: &dyn Progress,
+) -> EnvMap {
+    let projection = sh_project(input, options.bands);
+    let filtered = projection.scaled(&options.band_factors(lobe));
+    reconstruct(&filtered, grid, progress)
+}
+
+/// `f(r) = sum_i c_i Y_i(r)` at every texel centre of `grid`, in parallel
+/// over output rows (each texel on its own, so thread-count independent).
+fn reconstruct(coefficients: &ShCoefficients, grid: Grid, progress: &dyn Progress) -> EnvMap {
+    let bands = coefficients.bands;
+    let polar = ShPolar::new(bands);
+    let row_len = grid.row_len();
+    let mut texels = vec![[0.0f32; 3]; grid.len()];
+    match grid {
+        Grid::Equirect { width, height } => {
+            let columns = ColumnTable::new(width, bands);
+            texels
+                .par_chunks_mut(row_len)
+                .enumerate()
+                .for_each(|(j, out)| {
+                    let mut scratch = RowScratch::new(bands);
+                    reconstruct_equirect_row(
+                        &polar,
+                        &columns,
+                        coefficients,
+                        j,
+                        height,
+                        &mut scratch,
+                        out,
+                    );
+                    progress.advance(1);
+                });
+        }
+        Grid::Cube { size } => {
+            let recurrence = Recurrence::new(&polar);
+            let ordered = m_major(&recurrence, coefficients);
+            texels
+                .par_chunks_mut(row_len)
+                .enumerate()
+                .for_each(|(row, out)| {
+                    let (face, j) = (Face::ALL[row / size], row % size);
+                    for (chunk, texels) in out.chunks_mut(LANES).enumerate() {
+                        let mut dirs = [DVec3::ZERO; LANES];
+                        for (k, d) in dirs.iter_mut().enumerate() {
+                            // A short last chunk repeats its last texel.
+                            let i = (chunk * LANES + k).min(size - 1);
+                            *d = face_texel_dir(face, i, j, size);
+                        }
+                        let mut visit = Reconstruct {
+                            coefficients: &ordered,
+                            sums: [[0.0; LANES]; 6],
+                            out: [[0.0; LANES]; 3],
+                        };
+                        recurrence.walk(&dirs, &mut visit);
+                        for (k, texel) in texels.iter_mut().enumerate() {
+                            *texel = [0, 1, 2].map(|c| visit.out[c][k] as f32);
+                        }
+                    }
+                    progress.advance(1);
+                });
+        }
+    }
+    EnvMap::new(grid, texels).expect("grid and texels agree")
+}
+
+/// Row `j` of an equirect output: per `m` the Legendre sums
+/// `A_m = sum_l Q_l^m c_{l,m}`, `B_m = sum_l Q_l^m c_{l,-m}`, then per
+/// column `f = sum_m A_m cos(m phi) + B_m sin(m phi)`.
+fn reconstruct_equirect_row(
+    polar: &ShPolar,
+    columns: &ColumnTable,
+    coefficients: &ShCoefficients,
+    j: usize,
+    height: usize,
+    scratch: &mut RowScratch,
+    out: &mut [Rgb],
+) {
+    let bands = polar.bands();
+    let (cos_t, sin_t) = row_angles(j, height);
+    polar.eval(cos_t, sin_t, &mut scratch.polar);
+    scratch.clear_sums();
+    for l in 0..bands {
+        for m in 0..=l {
+            let q = scratch.polar[sh_polar_index(l, m)];
+            let cos_c = coefficients.get(l, m as isize);
+            for (sums, c) in scratch.cos_sums.iter_mut().zip(cos_c) {
+                sums[m] += q * c;
+            }
+            if m > 0 {
+                let sin_c = coefficients.get(l, -(m as isize));
+                for (sums, c) in scratch.sin_sums.iter_mut().zip(sin_c) {
+                    sums[m] += q * c;
+                }
+            }
+        }
+    }
+    for (i, texel) in out.iter_mut().enumerate() {
+        let (cos_m, sin_m) = columns.column(i);
+        for ((value, cos_sums), sin_sums) in texel
+            .iter_mut()
+            .zip(&scratch.cos_sums)
+            .zip(&scratch.sin_sums)
+        {
+            let mut v = 0.0;
+            for m in 0..bands {
+                v += cos_sums[m] * cos_m[m] + sin_sums[m] * sin_m[m];
+            }
+            *value = v as f32;
+        }
+    }
+}
+
+/// Output texels evaluated together by the cube reconstruction: the
+/// recurrences run across texels in lanes the compiler vectorises, one
+/// vector register per lane array (more lanes than that spill the six
+/// sums: on SSE2, 2 lanes ran cube 256 outputs in 0.26 s, 4 in 0.39 s,
+/// 8 in 0.42 s; with AVX-512, 8 lanes in 0.20 s). Each texel's arithmetic
+/// is the same whatever the lane count, so the bits are too.
+const LANES: usize = if cfg!(target_feature = "avx512f") {
+    8
+} else if cfg!(target_feature = "avx") {
+    4
+} else {
+    2
+};
+
+/// Input texels projected together on cube grids: the accumulators are
+/// read and written once per chunk instead of once per texel (stores
+/// bounded the per-texel loop: a 256 cube took 0.45 s per texel, 0.37 s
+/// in chunks of 4, 0.19 s of 8, 0.18 s of 16).
+const PROJECT_LANES: usize = 8;
+
+/// The polar recurrence constants `m`-major (for each `m`, `l = m .. B`),
+/// the order in which [`Recurrence::walk`] visits the functions.
+struct Recurrence {
+    bands: usize,
+    /// `sqrt((2m + 1) / (2m))` by `m`.
+    diagonal: Vec<f64>,
+    /// `(a_lm, a_lm b_lm)` (for `l >= m + 2`; otherwise unused).
+    steps: Vec<(f64, f64)>,
+}
+
+/// What [`Recurrence::walk`] does with the values it computes.
+trait Visitor<const N: usize> {
+    /// Order `m` starts; `cos_m`, `sin_m` are `cos / sin (m phi)`.
+    fn begin(&mut self, cos_m: &[f64; N], sin_m: &[f64; N]);
+    /// The polar factors `Q_l^m` of the `at`-th `(l, m)` in `m`-major order.
+    fn band(&mut self, at: usize, q: &[f64; N]);
+    /// Order `m` is done.
+    fn end(&mut self, cos_m: &[f64; N], sin_m: &[f64; N]);
+}
+
+impl Recurrence {
+    fn new(polar: &ShPolar) -> Recurrence {
+        let bands = polar.bands();
+        let mut steps = Vec::with_capacity(sh_polar_count(bands));
+        for m in 0..bands {
+            for l in m..bands {
+                steps.push(if l >= m + 2 {
+                    polar.step(l, m)
+                } else {
+                    (0.0, 0.0)
+                });
+            }
+        }
+        Recurrence {
+            bands,
+            diagonal: (0..bands)
+                .map(|m| if m == 0 { 0.0 } else { polar.diagonal_step(m) })
+                .collect(),
+            steps,
+        }
+    }
+
+    /// The `(l, m)` pairs in `m`-major order.
+    fn pairs(&self) -> impl Iterator<Item = (usize, usize)> + '_ {
+        (0..self.bands).flat_map(move |m| (m..self.bands).map(move |l| (l, m)))
+    }
+
+    /// Runs the recurrences of [`ShPolar::eval`] and the azimuth's complex
+    /// multiplication for `N` directions at once, lane by lane.
+    #[inline(always)]
+    fn walk<const N: usize, V: Visitor<N>>(&self, dirs: &[DVec3; N], visit: &mut V) {
+        let (mut x, mut sin_t, mut cos_p, mut sin_p) = ([0.0; N], [0.0; N], [0.0; N], [0.0; N]);
+        for (k, d) in dirs.iter().enumerate() {
+            (x[k], sin_t[k], cos_p[k], sin_p[k]) = sh_angles(*d);
+        }
+        let mut diagonal = [SH_Y00; N];
+        let (mut cos_m, mut sin_m) = ([1.0; N], [0.0; N]);
+        let mut at = 0;
+        for m in 0..self.bands {
+            if m > 0 {
+                let step = self.diagonal[m];
+                for k in 0..N {
+                    diagonal[k] *= step * sin_t[k];
+                    let c = cos_m[k] * cos_p[k] - sin_m[k] * sin_p[k];
+                    sin_m[k] = sin_m[k] * cos_p[k] + cos_m[k] * sin_p[k];
+                    cos_m[k] = c;
+                }
+            }
+            visit.begin(&cos_m, &sin_m);
+            let scale = if m == 0 { 1.0 } else { SQRT_2 };
+            let mut p1: [f64; N] = diagonal.map(|v| v * scale);
+            visit.band(at, &p1);
+            at += 1;
+            if m + 1 < self.bands {
+                let f = ((2 * m + 3) as f64).sqrt();
+                let p: [f64; N] = std::array::from_fn(|k| f * x[k] * p1[k]);
+                visit.band(at, &p);
+                at += 1;
+                let mut p2 = p1;
+                p1 = p;
+                for _ in m + 2..self.bands {
+                    let (a, ab) = self.steps[at];
+                    let p: [f64; N] = std::array::from_fn(|k| a * x[k] * p1[k] - ab * p2[k]);
+                    visit.band(at, &p);
+                    at += 1;
+                    p2 = p1;
+                    p1 = p;
+                }
+            }
+            visit.end(&cos_m, &sin_m);
+        }
+    }
+}
+
+/// Coefficients `m`-major, `[c_{l,m} r g b, c_{l,-m} r g b]` (the second
+/// half zero for `m = 0`).
+fn m_major(recurrence: &Recurrence, coefficients: &ShCoefficients) -> Vec<[f64; 6]> {
+    recurrence
+        .pairs()
+        .map(|(l, m)| {
+            let cos_c = coefficients.get(l, m as isize);
+            let sin_c = if m > 0 {
+                coefficients.get(l, -(m as isize))
+            } else {
+                [0.0; 3]
+            };
+            [cos_c[0], cos_c[1], cos_c[2], sin_c[0], sin_c[1], sin_c[2]]
+        })
+        .collect()
+}
+
+/// The cube reconstruction: per `m`, `A = sum_l Q_l^m c_{l,m}` and
+/// `B = sum_l Q_l^m c_{l,-m}` per channel, then `f += A cos + B sin`.
+struct Reconstruct<'a> {
+    coefficients: &'a [[f64; 6]],
+    sums: [[f64; LANES]; 6],
+    out: [[f64; LANES]; 3],
+}
+
+impl Visitor<LANES> for Reconstruct<'_> {
+    fn begin(&mut self, _: &[f64; LANES], _: &[f64; LANES]) {
+        self.sums = [[0.0; LANES]; 6];
+    }
+
+    fn band(&mut self, at: usize, q: &[f64; LANES]) {
+        for (sum, &c) in self.sums.iter_mut().zip(&self.coefficients[at]) {
+            for k in 0..LANES {
+                sum[k] += q[k] * c;
+            }
+        }
+    }
+
+    fn end(&mut self, cos_m: &[f64; LANES], sin_m: &[f64; LANES]) {
+        for c in 0..3 {
+            for k in 0..LANES {
+                self.out[c][k] += self.sums[c][k] * cos_m[k] + self.sums[3 + c][k] * sin_m[k];
+            }
+        }
+    }
+}
+
+/// The cube projection of a chunk of texels with weights `L dw` per
+/// channel: adds `sum_k Q_l^m L_k cos (m phi_k)` (and `sin`) to the
+/// `m`-major accumulator.
+struct Project<'a> {
+    l: [[f64; PROJECT_LANES]; 3],
+    weights: [[f64; PROJECT_LANES]; 6],
+    acc: &'a mut [[f64; 6]],
+}
+
+impl Visitor<PROJECT_LANES> for Project<'_> {
+    fn begin(&mut self, cos_m: &[f64; PROJECT_LANES], sin_m: &[f64; PROJECT_LANES]) {
+        for c in 0..3 {
+            for k in 0..PROJECT_LANES {
+                self.weights[c][k] = self.l[c][k] * cos_m[k];
+                self.weights[3 + c][k] = self.l[c][k] * sin_m[k];
+            }
+        }
+    }
+
+    fn band(&mut self, at: usize, q: &[f64; PROJECT_LANES]) {
+        for (acc, w) in self.acc[at].iter_mut().zip(&self.weights) {
+            let mut sum = 0.0;
+            for k in 0..PROJECT_LANES {
+                sum += q[k] * w[k];
+            }
+            *acc += sum;
+        }
+    }
+
+    fn end(&mut self, _: &[f64; PROJECT_LANES], _: &[f64; PROJECT_LANES]) {}
+}
+
+/// Adds cube row `row` (face-major) of `map` to the `m`-major accumulator.
+fn project_cube_row(recurrence: &Recurrence, map: &EnvMap, row: usize, acc: &mut [[f64; 6]]) {
+    let size = map.grid().row_len();
+    let (face, j) = (Face::ALL[row / size], row % size);
+    for first in (0..size).step_by(PROJECT_LANES) {
+        let mut dirs = [DVec3::Y; PROJECT_LANES];
+        let mut l = [[0.0; PROJECT_LANES]; 3];
+        // A short last chunk is padded with texels of weight 0.
+        for k in 0..PROJECT_LANES.min(size - first) {
+            let i = first + k;
+            dirs[k] = face_texel_dir(face, i, j, size);
+            let dw = cube_texel_solid_angle(i, j, size);
+            let texel = map.texels()[row * size + i];
+            for c in 0..3 {
+                l[c][k] = texel[c] as f64 * dw;
+            }
+        }
+        let mut visit = Project {
+            l,
+            weights: [[0.0; PROJECT_LANES]; 6],
+            acc,
+        };
+        recurrence.walk(&dirs, &mut visit);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::prefilter::NoProgress;
+    use crate::sphere::sh::sh_eval;
+
+    /// Irradiance is the Phong lobe at s = 1 (THEORY section 1): the two
+    /// kernels are computed independently, one closed form, one recurrence.
+    #[test]
+    fn clamped_cosine_is_phong_at_one() {
+        let a = clamped_cosine_kernel(40);
+        let b = phong_kernel(1.0, 40);
+        for l in 0..40 {
+            assert!((a[l] - b[l]).abs() < 1e-15, "l = {l}: {} vs {}", a[l], b[l]);
+        }
+        let want = [
+            1.0,
+            2.0 / 3.0,
+            0.25,
+            0.0,
+            -1.0 / 24.0,
+            0.0,
+            1.0 / 64.0,
+            0.0,
+            -1.0 / 128.0,
+        ];
+        for (l, w) in want.iter().enumerate() {
+            assert!((a[l] - w).abs() < 1e-16, "l = {l}: {}", a[l]);
+        }
+    }
+
+    #[test]
+    fn phong_kernel_matches_theory_at_s_100() {
+        let rho = phong_kernel(100.0, 35);
+        for (l, want, tol) in [
+            (1, 0.990196, 5e-7),
+            (2, 0.970874, 5e-7),
+            (5, 0.862559, 5e-7),
+            (10, 0.581103, 5e-7),
+            (20, 0.124530, 5e-7),
+            (34, 2.528e-3, 5e-7),
+        ] {
+            assert!((rho[l] - want).abs() < tol, "rho_{l} = {}", rho[l]);
+        }
+    }
+
+    #[test]
+    fn phong_kernel_is_the_funk_hecke_integral() {
+        // rho_l = 2 pi int_0^1 ((s + 1) / (2 pi)) t^s P_l(t) dt
+        //       = (s + 1) int_0^1 t^s P_l(t) dt, by Simpson's rule on a
+        // fine grid with P_l from Bonnet's recurrence: an independent
+        // check of the recurrence for a non-integer s.
+        let s = 37.5;
+        let rho = phong_kernel(s, 12);
+        let n = 200_000;
+        for (l, &r) in rho.iter().enumerate() {
+            let f = |t: f64| t.powf(s) * legendre(l, t);
+            let h = 1.0 / n as f64;
+            let mut sum = f(0.0) + f(1.0);
+            for k in 1..n {
+                sum += f(k as f64 * h) * if k % 2 == 1 { 4.0 } else { 2.0 };
+            }
+            let integral = (s + 1.0) * sum * h / 3.0;
+            assert!((integral - r).abs() < 1e-9, "l = {l}: {integral} vs {r}");
+        }
+    }
+
+    fn legendre(l: usize, x: f64) -> f64 {
+        let (mut p0, mut p1) = (1.0, x);
+        if l == 0 {
+            return 1.0;
+        }
+        for n in 1..l {
+            let n = n as f64;
+            (p0, p1) = (p1, ((2.0 * n + 1.0) * x * p1 - n * p0) / (n + 1.0));
+        }
+        p1
+    }
+
+    #[test]
+    fn truncation_errors_match_theory() {
+        // THEORY section 4, 35 bands: s = 1: 0.27 %, s = 10-50: ~0,
+        // s = 100: 0.20 %, s = 200: 4.7 %, s = 500: 29 %, s = 1000: 54 %.
+        let err = |lobe| sh_truncation_error(lobe, 35);
+        let phong = |s| Lobe::Phong { shininess: s };
+        assert!((err(Lobe::Irradiance) - 0.0027).abs() < 0.0001);
+        assert!((err(phong(1.0)) - err(Lobe::Irradiance)).abs() < 1e-12);
+        assert!(err(phong(10.0)) < 1e-6 && err(phong(50.0)) < 1e-4);
+        assert!((err(phong(100.0)) - 0.0020).abs() < 0.0001);
+        assert!((err(phong(200.0)) - 0.047).abs() < 0.001);
+        assert!((err(phong(500.0)) - 0.29).abs() < 0.01);
+        assert!((err(phong(1000.0)) - 0.54).abs() < 0.01);
+    }
+
+    #[test]
+    fn windows_follow_their_formulas() {
+        let b = 35;
+        assert_eq!(ShWindow::None.factor(20, b), 1.0);
+        assert_eq!(ShWindow::Hann.factor(0, b), 1.0);
+        assert!((ShWindow::Hann.factor(35, b)).abs() < 1e-16);
+        assert!(
+            (ShWindow::Hann.factor(10, b) - 0.5 * (1.0 + (PI * 10.0 / 35.0).cos())).abs() < 1e-16
+        );
+        assert_eq!(ShWindow::Lanczos.factor(0, b), 1.0);
+        let x = PI * 7.0 / 35.0;
+        assert!((ShWindow::Lanczos.factor(7, b) - x.sin() / x).abs() < 1e-16);
+        let sloan = ShWindow::Sloan { gamma: 1e-4 };
+        assert!((sloan.factor(3, b) - 1.0 / (1.0 + 1e-4 * 144.0)).abs() < 1e-16);
+    }
+
+    #[test]
+    fn windows_apply_only_beyond_the_band_limit() {
+        let hann = ShOptions {
+            bands: 35,
+            window: ShWindow::Hann,
+        };
+        assert!(!hann.window_applies(Lobe::Irradiance));
+        assert!(!hann.window_applies(Lobe::Phong { shininess: 100.0 }));
+        assert!(hann.window_applies(Lobe::Phong { shininess: 320.0 }));
+        assert!(!ShOptions::default().window_applies(Lobe::Phong { shininess: 320.0 }));
+        // Three bands cannot hold irradiance to 1 % (rho_4 = -1/24 is lost).
+        let three = ShOptions { bands: 3, ..hann };
+        assert!(three.window_applies(Lobe::Irradiance));
+        let f = three.band_factors(Lobe::Irradiance);
+        assert!((f[1] - 2.0 / 3.0 * 0.5 * (1.0 + (PI / 3.0).cos())).abs() < 1e-16);
+    }
+
+    #[test]
+    fn windows_parse_and_print() {
+        for (text, window) in [
+            ("none", ShWindow::None),
+            ("hann", ShWindow::Hann),
+            ("lanczos", ShWindow::Lanczos),
+            (
+                "sloan",
+                ShWindow::Sloan {
+                    gamma: DEFAULT_SLOAN_GAMMA,
+                },
+            ),
+            ("sloan:2.5e-5", ShWindow::Sloan { gamma: 2.5e-5 }),
+            ("sloan:0.001", ShWindow::Sloan { gamma: 1e-3 }),
+        ] {
+            let parsed: ShWindow = text.parse().unwrap();
+            assert_eq!(parsed, window, "{text}");
+            assert_eq!(parsed.to_string().parse::<ShWindow>().unwrap(), window);
+        }
+        for gamma in [0.0, 1e-300, 3.7e-6, 123.456, f64::MAX] {
+            let w = ShWindow::Sloan { gamma };
+            assert_eq!(w.to_string().parse::<ShWindow>().unwrap(), w);
+        }
+        assert_eq!(ShWindow::Hann.to_string(), "hann");
+        assert_eq!(
+            "hamming".parse::<ShWindow>(),
+            Err(ParseShWindowError::Unknown("hamming".into()))
+        );
+        for bad in ["sloan:", "sloan:x", "sloan:-1", "sloan:inf", "sloan:NaN"] {
+            assert_eq!(
+                bad.parse::<ShWindow>(),
+                Err(ParseShWindowError::BadGamma(bad.into())),
+                "{bad}"
+            );
+        }
+        let message = "Hann".parse::<ShWindow>().unwrap_err().to_string();
+        assert!(
+            message.contains("\"Hann\"") && message.contains("sloan:GAMMA"),
+            "{message}"
+        );
+    }
+
+    #[test]
+    fn options_describe_themselves() {
+        let options = ShOptions {
+            bands: 12,
+            window: ShWindow::Lanczos,
+        };
+        let v = options.describe();
+        assert_eq!(v["bands"], 12);
+        assert_eq!(v["window"], "lanczos");
+        assert_eq!(ShOptions::default().describe()["bands"], 35);
+        assert_eq!(ShOptions::default().describe()["window"], "none");
+    }
+
+    /// The slow, obvious twin of [`sh_project`]: every texel, [`sh_eval`].
+    fn project_slowly(map: &EnvMap, bands: usize) -> Vec<[f64; 3]> {
+        let grid = map.grid();
+        let mut acc = vec![[0.0; 3]; sh_count(bands)];
+        for t in 0..grid.len() {
+            let y = sh_eval(bands, grid.texel_dir(t));
+            let dw = grid.texel_solid_angle(t);
+            for (a, yi) in acc.iter_mut().zip(&y) {
+                for (a, &l) in a.iter_mut().zip(&map.texels()[t]) {
+                    *a += l as f64 * yi * dw;
+                }
+            }
+        }
+        acc
+    }
+
+    /// A map with random values in [0, 1), deterministic (SplitMix64).
+    fn random_map(grid: Grid, seed: u64) -> EnvMap {
+        let mut state = seed;
+        let mut next = move || {
+            state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
+            let mut z = state;
+            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+            ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let texels = (0..grid.len())
+            .map(|_| [0; 3].map(|_| next() as f32))
+            .collect();
+        EnvMap::new(grid, texels).unwrap()
+    }
+
+    #[test]
+    fn fast_projection_matches_its_slow_twin() {
+        for grid in [Grid::equirect(24), Grid::Cube { size: 9 }] {
+            let map = random_map(grid, 7);
+            let bands = 13;
+            let fast = sh_project(&map, bands);
+            let slow = project_slowly(&map, bands);
+            for (i, (f, s)) in fast.coefficients.iter().zip(&slow).enumerate() {
+                for c in 0..3 {
+                    assert!((f[c] - s[c]).abs() < 1e-12, "{grid:?} i = {i}: {f:?} {s:?}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn fast_reconstruction_matches_its_slow_twin() {
+        let bands = 17;
+        let mut state = 3u64;
+        let coefficients = (0..sh_count(bands))
+            .map(|_| {
+                [0; 3].map(|_| {
+                    state = state
+                        .wrapping_mul(6364136223846793005)
+                        .wrapping_add(1442695040888963407);
+                    (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+                })
+            })
+            .collect();
+        let c = ShCoefficients {
+            bands,
+            coefficients,
+        };
+        // A cube side that is not a multiple of the lanes.
+        for grid in [Grid::equirect(20), Grid::Cube { size: 11 }] {
+            let fast = reconstruct(&c, grid, &NoProgress);
+            for t in 0..grid.len() {
+                let y = sh_eval(bands, grid.texel_dir(t));
+                for ch in 0..3 {
+                    let want: f64 = c.coefficients.iter().zip(&y).map(|(a, b)| a[ch] * b).sum();
+                    let got = fast.texels()[t][ch] as f64;
+                    assert!(
+                        (got - want).abs() < 1e-5 * (1.0 + want.abs()),
+                        "{grid:?} {t}: {got} vs {want}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn constant_map_projects_to_the_first_coefficient() {
+        // White furnace: sum_t c Y_00 dw = c sqrt(4 pi) exactly (the solid
+        // angles sum to 4 pi). Every other coefficient is the grid's
+        // quadrature error of int Y_lm dw = 0. On an equirect grid the
+        // columns sum cos / sin (m phi) to 0 for 0 < m < W, so m != 0 is 0
+        // to rounding; for m = 0, a row samples Y at its centre theta_j
+        // but weighs it by the exact band area. Expanding f sin(theta)
+        // about theta_j (h = pi / H) gives per row
+        // -(f' cos + f'' sin / 2) h^3 / 12, which sums (integrating by
+        // parts) to (pi h^2 / 12) (f(0) + f(pi)) times 2 pi / (2 pi): for
+        // f = Y_l^0, L_l0 = c (pi h^2 / 12) K_l (1 + (-1)^l) to O(h^4):
+        // c pi h^2 K_l / 6 for even l, 0 for odd l.
+        let c = 0.7f32 as f64;
+        let (h_rows, bands) = (128, 35);
+        let map = EnvMap::constant(Grid::equirect(h_rows), [c as f32; 3]);
+        let p = sh_project(&map, bands);
+        let l00 = p.get(0, 0)[0];
+        assert!((l00 - c * (4.0 * PI).sqrt()).abs() < 1e-12, "{l00}");
+        let h = PI / h_rows as f64;
+        for l in 1..bands {
+            for m in -(l as isize)..=l as isize {
+                let got = p.get(l, m)[0];
+                let k = ((2 * l + 1) as f64 / (4.0 * PI)).sqrt();
+                if m == 0 && l % 2 == 0 {
+                    let want = c * PI * h * h * k / 6.0;
+                    // The O(h^4) remainder grows like (l h)^2: 1 % at
+                    // l = 10, 20 % at l = 34 (measured).
+                    let tol = 0.003 + 0.2 * (l as f64 * h).powi(2);
+                    assert!(
+                        (got / want - 1.0).abs() < tol,
+                        "L_{l}0 = {got:e} vs {want:e}"
+                    );
+                } else {
+                    assert!(got.abs() < 1e-14, "L_{l},{m} = {got:e}");
+                }
+            }
+        }
+        // A cube grid has no such closed form; measured 4.1e-4 c at
+        // N = 64, 35 bands (the largest coefficient, l = 4, m = 0).
+        let cube = sh_project(
+            &EnvMap::constant(Grid::Cube { size: 64 }, [c as f32; 3]),
+            35,
+        );
+        assert!((cube.get(0, 0)[0] - c * (4.0 * PI).sqrt()).abs() < 1e-12);
+        let (at, worst) = cube.coefficients[1..]
+            .iter()
+            .map(|v| v[0].abs())
+            .enumerate()
+            .fold(
+                (0, 0.0f64),
+                |a, (i, v)| if v > a.1 { (i + 1, v) } else { a },
+            );
+        eprintln!(
+            "cube: largest other coefficient {:e} c at index {at}",
+            worst / c
+        );
+        assert!(worst < 5e-4 * c, "cube: {worst:e} at {at}");
+    }
+
+    #[test]
+    fn zero_and_one_bands() {
+        // No bands: the empty series, a black map. One band: the mean,
+        // L_00 Y_00 = (1 / 4 pi) sum_t L_t dw_t, for every lobe.
+        let map = random_map(Grid::equirect(16), 2);
+        let mean: [f64; 3] = [0, 1, 2].map(|c| {
+            (0..map.grid().len())
+                .map(|t| map.texels()[t][c] as f64 * map.grid().texel_solid_angle(t))
+                .sum::<f64>()
+                / (4.0 * PI)
+        });
+        let lobe = Lobe::Phong { shininess: 3.0 };
+        for grid in [Grid::equirect(4), Grid::Cube { size: 3 }] {
+            let zero = ShOptions {
+                bands: 0,
+                window: ShWindow::Hann,
+            };
+            let black = filter(&map, lobe, grid, &zero, &NoProgress);
+            assert!(black.texels().iter().flatten().all(|&v| v == 0.0));
+            let one = ShOptions { bands: 1, ..zero };
+            let flat = filter(&map, lobe, grid, &one, &NoProgress);
+            for texel in flat.texels() {
+                for c in 0..3 {
+                    assert!(
+                        (texel[c] as f64 - mean[c]).abs() < 1e-6,
+                        "{texel:?} {mean:?}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_json_form_names_the_convention() {
+        let map = EnvMap::constant(Grid::equirect(8), [1.0, 2.0, 3.0]);
+        let v = sh_project(&map, 2).to_json();
+        assert_eq!(v["bands"], 2);
+        assert_eq!(v["coefficients"].as_array().unwrap().len(), 4);
+        assert!((v["coefficients"][0][1].as_f64().unwrap() - 2.0 * (4.0 * PI).sqrt()).abs() < 1e-9);
+        assert!(v["basis"]
+            .as_str()
+            .unwrap()
+            .contains("without Condon-Shortley"));
+        assert_eq!(v["frame"], "CONVENTIONS.md world axes");
+    }
+}
