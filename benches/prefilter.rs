@@ -8,12 +8,19 @@
 //! cube job cmft is quoted for (a 256 cube input, s = 80). `--quick` skips
 //! the unbounded runs at size 256, which take minutes.
 //!
+//! The SH method (35 bands) then runs the same cases, in a second table
+//! with the projection timed on its own and the total of each output
+//! size's set from the 1024 x 512 input (irradiance at 32 and the three
+//! reflection maps, cube and equirect).
+//!
 //! Each case runs once (they take seconds; the machine is shared and noisy,
 //! so compare figures within one run).
 
 use lightprobe::envmap::{resample, EnvMap, Grid};
 use lightprobe::io::{read_map, ReadOptions};
-use lightprobe::prefilter::{prefilter, Bounds, Lobe, Method, NoProgress, Options};
+use lightprobe::prefilter::{
+    prefilter, sh_project, Bounds, Lobe, Method, NoProgress, Options, DEFAULT_SH_BANDS,
+};
 use std::path::Path;
 use std::time::Instant;
 
@@ -93,5 +100,80 @@ fn main() {
                 out.stats.evaluated as f64,
             );
         }
+    }
+    sh_cases(&input, &cube_input, &cases, filter.as_deref());
+}
+
+/// The SH method on the cases from the equirect input: a table of seconds
+/// per output, the projection alone, and the sum per output size.
+fn sh_cases(
+    input: &EnvMap,
+    cube_input: &EnvMap,
+    cases: &[(&str, &EnvMap, Grid, Lobe)],
+    filter: Option<&str>,
+) {
+    let bands = DEFAULT_SH_BANDS;
+    println!(
+        "\nSH, {bands} bands. Projection alone (best of 3; every output below projects again):"
+    );
+    for (name, map) in [("equirect 1024 x 512", input), ("cube 256", cube_input)] {
+        let best = (0..3)
+            .map(|_| {
+                let start = Instant::now();
+                let projection = sh_project(map, bands);
+                assert_eq!(projection.coefficients.len(), bands * bands);
+                start.elapsed().as_secs_f64()
+            })
+            .fold(f64::INFINITY, f64::min);
+        println!(
+            "- {name}: {best:.3} s, {:.2} G texels x B^2 / s",
+            (map.grid().len() * bands * bands) as f64 / best / 1e9
+        );
+    }
+    println!();
+    println!("| input | output | lobe | seconds | output texels x B^2 / s (G) |");
+    println!("|---|---|---|---:|---:|");
+    let options = Options {
+        method: Method::Sh,
+        ..Options::default()
+    };
+    let mut totals: Vec<(usize, f64)> = Vec::new();
+    for &(name, map, grid, lobe) in cases {
+        let label = format!("sh {name} {grid:?} {lobe:?}");
+        if filter.is_some_and(|f| !label.contains(f)) {
+            continue;
+        }
+        let start = Instant::now();
+        let out = prefilter(map, lobe, grid, &options, &NoProgress);
+        let seconds = start.elapsed().as_secs_f64();
+        assert_eq!(out.map.grid(), grid);
+        let out_name = match grid {
+            Grid::Cube { size } => format!("cube {size}"),
+            Grid::Equirect { width, height } => format!("equirect {width} x {height}"),
+        };
+        let lobe_name = match lobe {
+            Lobe::Irradiance => "irradiance".to_string(),
+            Lobe::Phong { shininess } => format!("s = {shininess}"),
+        };
+        println!(
+            "| {name} | {out_name} | {lobe_name} | {seconds:.3} | {:.2} |",
+            (grid.len() * bands * bands) as f64 / seconds / 1e9
+        );
+        // Irradiance (at 32) belongs to both sizes' sets; the cube input's
+        // case to none.
+        let sizes: Vec<usize> = match lobe {
+            _ if !std::ptr::eq(map, input) => vec![],
+            Lobe::Irradiance => vec![128, 256],
+            Lobe::Phong { .. } => vec![grid.side()],
+        };
+        for size in sizes {
+            match totals.iter_mut().find(|(s, _)| *s == size) {
+                Some((_, t)) => *t += seconds,
+                None => totals.push((size, seconds)),
+            }
+        }
+    }
+    for (size, seconds) in totals {
+        println!("\nSH set at size {size} (irradiance at 32, s = 10, 80, 320 as cube and equirect): {seconds:.2} s");
     }
 }
