@@ -6,9 +6,14 @@ mod cli;
 use clap::{Parser, ValueEnum};
 use lightprobe::io::{Format, Layout};
 use lightprobe::pipeline::{run_prefilter, PrefilterJob, Shininess};
-use lightprobe::prefilter::{Bounds, Method, Options, DEFAULT_BOUNDS_TOLERANCE};
+use lightprobe::prefilter::{
+    Bounds, Method, Options, ShOptions, ShWindow, DEFAULT_BOUNDS_TOLERANCE, DEFAULT_MAX_ERROR,
+};
 use std::path::PathBuf;
 use std::process::ExitCode;
+
+/// Most SH bands accepted (10000 coefficients).
+const MAX_SH_BANDS: i64 = 100;
 
 /// Largest output side accepted (an equirect map of 32768 x 16384).
 const MAX_SIZE: usize = 16384;
@@ -29,9 +34,31 @@ struct Args {
     out_dir: PathBuf,
 
     /// Prefilter method: accurate sums every input texel with its exact
-    /// solid angle.
+    /// solid angle; sh projects onto spherical harmonics (--sh-bands) and
+    /// convolves with the lobe's exact kernel; auto picks, per output, the
+    /// fastest method expected within --max-error.
     #[arg(long, value_enum, default_value_t = MethodArg::Accurate)]
     method: MethodArg,
+
+    /// SH bands B (l < B, B^2 coefficients) for --method sh and auto.
+    #[arg(long, value_name = "B", default_value_t = 35, value_parser = clap::value_parser!(u16).range(1..=MAX_SH_BANDS))]
+    sh_bands: u16,
+
+    /// SH ringing control: none, hann, lanczos, sloan or sloan:GAMMA
+    /// (applied only to lobes whose 35-band truncation error exceeds 1 %;
+    /// the manifest says when).
+    #[arg(long, value_name = "WINDOW", default_value = "none")]
+    sh_window: ShWindow,
+
+    /// Also write the input's SH coefficients (--sh-bands bands; real basis
+    /// without the Condon-Shortley phase, i = l(l+1)+m) to FILE.json.
+    #[arg(long, value_name = "FILE.json")]
+    sh_coefficients: Option<PathBuf>,
+
+    /// Error target of --method auto: relative RMSE against accurate
+    /// (0.01 = 1 %).
+    #[arg(long, value_name = "E", default_value_t = DEFAULT_MAX_ERROR, value_parser = parse_max_error)]
+    max_error: f64,
 
     /// Phong shininess of each reflection map, comma-separated; any real
     /// number > 0. The file name keeps the number as typed
@@ -102,6 +129,8 @@ struct Args {
 #[derive(Clone, Copy, Debug, ValueEnum)]
 enum MethodArg {
     Accurate,
+    Sh,
+    Auto,
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -148,6 +177,13 @@ fn parse_size(text: &str) -> Result<usize, String> {
     }
 }
 
+fn parse_max_error(text: &str) -> Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(e) if e > 0.0 && e.is_finite() => Ok(e),
+        _ => Err(format!("{text:?} is not an error target above 0")),
+    }
+}
+
 fn parse_tolerance(text: &str) -> Result<f64, String> {
     match text.parse::<f64>() {
         Ok(eps) if eps > 0.0 && eps < 1.0 => Ok(eps),
@@ -183,13 +219,19 @@ fn job_from(args: Args) -> Result<PrefilterJob, clap::Error> {
         options: Options {
             method: match args.method {
                 MethodArg::Accurate => Method::Accurate,
+                MethodArg::Sh => Method::Sh,
+                MethodArg::Auto => Method::Auto,
             },
+            sh: ShOptions {
+                bands: args.sh_bands.into(),
+                window: args.sh_window,
+            },
+            max_error: args.max_error,
             bounds: if args.no_bounds {
                 Bounds::Off
             } else {
                 Bounds::Tolerance(args.bounds_tolerance)
             },
-            ..Options::default()
         },
         irradiance: !args.no_irradiance,
         shininess,
@@ -202,6 +244,7 @@ fn job_from(args: Args) -> Result<PrefilterJob, clap::Error> {
         threads: args
             .threads
             .map_or_else(rayon::current_num_threads, usize::from),
+        sh_coefficients: args.sh_coefficients,
     })
 }
 

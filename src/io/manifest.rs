@@ -59,6 +59,12 @@ pub struct ManifestOutput {
     /// Of those, inside the lobe's cone.
     #[serde(default)]
     pub in_cone: u64,
+    /// Under `--method auto`, why this output's method was chosen.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub why: Option<String>,
+    /// For SH outputs: bands, window, and whether the window applied.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sh: Option<serde_json::Value>,
 }
 
 fn whole_as_integer<S: Serializer>(value: &Option<f64>, serializer: S) -> Result<S::Ok, S::Error> {
@@ -109,6 +115,8 @@ mod tests {
             bounds_tolerance: Some(1e-5),
             evaluations: 10,
             in_cone: 9,
+            why: None,
+            sh: None,
         };
         let text = |s| serde_json::to_string(&out(s)).unwrap();
         assert!(

@@ -9,7 +9,7 @@ use crate::envmap::{check_radiance, describe_texel, sanitize, EnvMap, Grid};
 use crate::io::{
     self, Format, IoError, Layout, Manifest, ManifestOutput, ReadOptions, WriteOptions,
 };
-use crate::prefilter::{prefilter, Bounds, Lobe, Options, Progress};
+use crate::prefilter::{prefilter, sh_project, Bounds, Lobe, Method, Options, Progress};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -52,6 +52,9 @@ pub struct PrefilterJob {
     pub preview: bool,
     /// Worker threads in use (recorded in the manifest).
     pub threads: usize,
+    /// Also write the input's SH coefficients (`--sh-coefficients`), with
+    /// the SH options' number of bands, to this file.
+    pub sh_coefficients: Option<PathBuf>,
 }
 
 /// What a running job tells its caller; called from worker threads.
@@ -114,6 +117,18 @@ pub fn run_prefilter(job: &PrefilterJob, report: &dyn JobReport) -> Result<Manif
         }));
     for (lobe, name) in lobes {
         outputs.push(filter_one(job, &input, lobe, &name, &staging, report)?);
+    }
+    if let Some(path) = &job.sh_coefficients {
+        let coefficients = sh_project(&input, job.options.sh.bands);
+        let text = serde_json::to_string_pretty(&coefficients.to_json()).expect("JSON") + "\n";
+        io::write_atomic(path, |w| {
+            use std::io::Write;
+            w.write_all(text.as_bytes())
+                .map_err(|source| IoError::Write {
+                    path: path.clone(),
+                    source,
+                })
+        })?;
     }
     let manifest = manifest(job, &input, outputs);
     let manifest_path = staging.dir.join("manifest.json");
@@ -230,7 +245,7 @@ fn filter_one(
         },
         path: names[0].clone(),
         faces: (job.layout == Layout::Faces).then(|| names.clone()),
-        method: job.options.method.name().to_string(),
+        method: filtered.method.name().to_string(),
         layout: layout_name(job.layout).to_string(),
         width,
         height,
@@ -241,6 +256,12 @@ fn filter_one(
         },
         evaluations: filtered.stats.evaluated,
         in_cone: filtered.stats.in_cone,
+        why: filtered.why.clone(),
+        sh: (filtered.method == Method::Sh).then(|| {
+            let mut described = job.options.sh.describe();
+            described["window_applied"] = serde_json::json!(job.options.sh.window_applies(lobe));
+            described
+        }),
     })
 }
 
@@ -278,6 +299,8 @@ fn manifest(job: &PrefilterJob, input: &EnvMap, outputs: Vec<ManifestOutput>) ->
     );
     params.insert("sanitize".into(), json!(job.sanitize));
     params.insert("threads".into(), json!(job.threads));
+    params.insert("sh".into(), job.options.sh.describe());
+    params.insert("max_error".into(), json!(job.options.max_error));
     let input_grid = match input.grid() {
         Grid::Equirect { width, height } => {
             json!({"layout": "equirect", "width": width, "height": height})

@@ -6,11 +6,13 @@
 //! any method with the accurate one.
 
 mod accurate;
+mod auto;
 mod bounds;
 mod kernel;
 mod lobe;
 mod sh;
 
+pub use auto::{choose, Choice, ACCURATE_RATE, SH_PROJECT_RATE, SH_RECONSTRUCT_RATE};
 pub use lobe::Lobe;
 pub use sh::{
     sh_project, sh_truncation_error, ParseShWindowError, ShCoefficients, ShOptions, ShWindow,
@@ -27,6 +29,9 @@ pub enum Method {
     /// Spherical harmonics: project, scale each band by the lobe's kernel,
     /// reconstruct (THEORY section 4; [`ShOptions`]).
     Sh,
+    /// Per output, the fastest method expected to stay within
+    /// [`Options::max_error`] (see [`choose`] for the rule).
+    Auto,
 }
 
 impl Method {
@@ -35,6 +40,7 @@ impl Method {
         match self {
             Method::Accurate => "accurate",
             Method::Sh => "sh",
+            Method::Auto => "auto",
         }
     }
 }
@@ -62,7 +68,13 @@ pub struct Options {
     pub bounds: Bounds,
     /// Settings of the SH method.
     pub sh: ShOptions,
+    /// The error target of [`Method::Auto`]: relative RMSE against the
+    /// accurate method.
+    pub max_error: f64,
 }
+
+/// The default error target of [`Method::Auto`], 1 %.
+pub const DEFAULT_MAX_ERROR: f64 = 0.01;
 
 impl Default for Options {
     fn default() -> Options {
@@ -70,6 +82,7 @@ impl Default for Options {
             method: Method::Accurate,
             bounds: Bounds::Tolerance(DEFAULT_BOUNDS_TOLERANCE),
             sh: ShOptions::default(),
+            max_error: DEFAULT_MAX_ERROR,
         }
     }
 }
@@ -121,6 +134,10 @@ pub struct Filtered {
     pub map: EnvMap,
     /// Work counters.
     pub stats: Stats,
+    /// The method that made the map (never [`Method::Auto`]).
+    pub method: Method,
+    /// Under [`Method::Auto`], why that method was chosen.
+    pub why: Option<String>,
 }
 
 /// `input` filtered with `lobe` onto `grid`.
@@ -135,11 +152,37 @@ pub fn prefilter(
         Method::Accurate => {
             let source = accurate::Source::new(input);
             let (map, stats) = accurate::filter(&source, lobe, grid, options.bounds, progress);
-            Filtered { map, stats }
+            Filtered {
+                map,
+                stats,
+                method: Method::Accurate,
+                why: None,
+            }
         }
         Method::Sh => Filtered {
             map: sh::filter(input, lobe, grid, &options.sh, progress),
             stats: Stats::default(),
+            method: Method::Sh,
+            why: None,
         },
+        Method::Auto => {
+            let threads = rayon::current_num_threads();
+            let choice = choose(
+                input.grid(),
+                lobe,
+                grid,
+                options,
+                options.max_error,
+                threads,
+            );
+            let chosen = Options {
+                method: choice.method,
+                ..*options
+            };
+            Filtered {
+                why: Some(choice.why),
+                ..prefilter(input, lobe, grid, &chosen, progress)
+            }
+        }
     }
 }

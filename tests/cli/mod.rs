@@ -439,3 +439,51 @@ fn an_unwritable_output_folder_fails_cleanly() {
     assert_one_line_error(&run, 1, "blocker");
     assert_eq!(std::fs::read(&blocker).unwrap(), b"x");
 }
+
+#[test]
+fn sh_and_auto_record_their_method_and_why() {
+    let tmp = tempfile::tempdir().unwrap();
+    let input = small_probe(tmp.path());
+    let out = tmp.path().join("out");
+    let coefficients = tmp.path().join("sh.json");
+    let run = prefilter(&[
+        input.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--method",
+        "auto",
+        "--shininess",
+        "10,1000",
+        "--size",
+        "8",
+        "--sh-bands",
+        "9",
+        "--max-error",
+        "0.05",
+        "--sh-coefficients",
+        coefficients.to_str().unwrap(),
+        "-q",
+    ]);
+    assert!(run.status.success(), "{}", stderr(&run));
+    let manifest = Manifest::read(&out.join("manifest.json")).unwrap();
+    assert_eq!(manifest.method, "auto");
+    let methods: Vec<&str> = manifest.outputs.iter().map(|o| o.method.as_str()).collect();
+    // 9 bands hold the clamped cosine and s = 10 within 5 % (point-light
+    // truncation 1.9 % and 1.4 %) but not s = 1000 (96 %).
+    assert_eq!(methods, ["sh", "sh", "accurate"], "{manifest:?}");
+    assert!(manifest.outputs.iter().all(|o| o.why.is_some()));
+    assert_eq!(manifest.outputs[0].sh.as_ref().unwrap()["bands"], 9);
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&coefficients).unwrap()).unwrap();
+    assert_eq!(json["bands"], 9);
+    assert_eq!(json["coefficients"].as_array().unwrap().len(), 81);
+    assert!(json["basis"]
+        .as_str()
+        .unwrap()
+        .contains("without Condon-Shortley"));
+
+    let bad = prefilter(&[input.to_str().unwrap(), "-o", "x", "--sh-window", "hamming"]);
+    assert_eq!(bad.status.code(), Some(2));
+    let bad = prefilter(&[input.to_str().unwrap(), "-o", "x", "--sh-bands", "0"]);
+    assert_eq!(bad.status.code(), Some(2));
+}
