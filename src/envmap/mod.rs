@@ -8,9 +8,11 @@
 //! across a face edge into the neighbouring face.
 
 mod hygiene;
+mod pyramid;
 mod resample;
 
 pub use hygiene::{check_radiance, describe_texel, sanitize, RadianceReport};
+pub use pyramid::Pyramid;
 pub use resample::resample;
 
 use crate::sphere::{
