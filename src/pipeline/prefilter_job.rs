@@ -290,6 +290,7 @@ fn manifest(job: &PrefilterJob, input: &EnvMap, outputs: Vec<ManifestOutput>) ->
         input: job.input.display().to_string(),
         method: match job.options.method {
             Method::Accurate => "accurate".into(),
+            Method::Mipmap => "mipmap".into(),
         },
         params,
         input_grid,

@@ -9,8 +9,10 @@ mod accurate;
 mod bounds;
 mod kernel;
 mod lobe;
+mod mipmap;
 
 pub use lobe::Lobe;
+pub use mipmap::{mipmap_level, prefilter_with_pyramid};
 
 use crate::envmap::{EnvMap, Grid};
 
@@ -19,6 +21,9 @@ use crate::envmap::{EnvMap, Grid};
 pub enum Method {
     /// Every input texel with its exact solid angle (the reference).
     Accurate,
+    /// One trilinear lookup per texel in a box-filtered pyramid (fast,
+    /// inaccurate; THEORY section 5).
+    Mipmap,
 }
 
 impl Method {
@@ -26,6 +31,7 @@ impl Method {
     pub fn name(self) -> &'static str {
         match self {
             Method::Accurate => "accurate",
+            Method::Mipmap => "mipmap",
         }
     }
 }
@@ -125,5 +131,6 @@ pub fn prefilter(
             let (map, stats) = accurate::filter(&source, lobe, grid, options.bounds, progress);
             Filtered { map, stats }
         }
+        Method::Mipmap => mipmap::filter(input, lobe, grid, progress),
     }
 }

@@ -1,0 +1,94 @@
+//! The MIP-map method (THEORY section 5): fast and inaccurate.
+//!
+//! Each output texel is one trilinear lookup, in the direction of its
+//! centre, in a box-filtered [`Pyramid`] of the input. The level is chosen
+//! by the lobe's width, as a side length in texels:
+//!
+//! ```text
+//!   n(s) = min(max(s / 2, 4), N)        N = input side (face size, or rows)
+//!   l(s) = l_max - log2 n(s)            level 0 = the input, l_max = log2 N
+//!
+//!   s  <  8  -> n = 4   (the 4 x 4 faces, the 8 x 4 equirect level)
+//!   s >= 2N  -> n = N   (level 0)
+//!   irradiance reads the n = 4 level, like s < 8
+//! ```
+//!
+//! Fractional levels blend the two levels around them linearly. On
+//! non-power-of-two inputs, whose pyramids step from an odd side to a power
+//! of two (see [`Pyramid`]), the level is the one of side `n(s)`,
+//! interpolated in octaves between the levels around it
+//! ([`Pyramid::level_of_side`]), which is the formula above whenever `N` is
+//! a power of two.
+//!
+//! A box is not a cosine lobe, and the formula's box narrows faster than
+//! the lobe: the level's texels are about `pi / s` wide on a cube (twice
+//! that on an equirect map), while a Phong lobe is about `1 / sqrt(s)`
+//! wide. So the box has the lobe's width only near `s = 10`; irradiance
+//! (the 4-texel level, for a lobe of a hemisphere) comes out too sharp, and
+//! from `s = 80` on the method nearly point-samples the input, which on a
+//! probe with a sun is far off (the sun is not spread). An equirect
+//! pyramid also smears near the poles, whose texels are thin. The
+//! integration tests measure the error against the accurate method and
+//! print it (`mipmap_method::error_against_the_accurate_method_on_a_real_probe`);
+//! nothing here hides it.
+//!
+//! The method evaluates no lobe, so its [`Stats`] stay zero. Output rows
+//! are spread over threads and every texel is one fixed computation, so
+//! the result does not depend on the thread count.
+
+use super::{Filtered, Lobe, Progress, Stats};
+use crate::envmap::{EnvMap, Grid, Pyramid, Rgb};
+use rayon::prelude::*;
+
+/// Side of the level that irradiance and the widest Phong lobes
+/// (`s < 8`) read: four texels across a cube face, or four equirect rows.
+const WIDEST_SIDE: f64 = 4.0;
+
+/// The fractional pyramid level the mipmap method reads for `lobe`:
+/// the level of side `min(max(s / 2, 4), N)`, or of side 4 for irradiance
+/// (see the module documentation). On a pyramid of side `N = 2^m` it is
+/// `m - log2(min(max(s / 2, 4), N))`.
+pub fn mipmap_level(pyramid: &Pyramid, lobe: Lobe) -> f64 {
+    let side = match lobe {
+        Lobe::Irradiance => WIDEST_SIDE,
+        // `max` also sends a NaN shininess to the widest level.
+        Lobe::Phong { shininess } => (shininess / 2.0).max(WIDEST_SIDE),
+    };
+    pyramid.level_of_side(side)
+}
+
+/// The mipmap method on a pyramid built beforehand, so that the outputs of
+/// one input share it ([`super::prefilter`] with [`super::Method::Mipmap`]
+/// builds one per call).
+pub fn prefilter_with_pyramid(
+    pyramid: &Pyramid,
+    lobe: Lobe,
+    grid: Grid,
+    progress: &dyn Progress,
+) -> Filtered {
+    let level = mipmap_level(pyramid, lobe);
+    let mut texels = vec![[0.0f32; 3]; grid.len()];
+    texels
+        .par_chunks_mut(grid.row_len())
+        .enumerate()
+        .for_each(|(row, out)| {
+            filter_row(pyramid, level, grid, row, out);
+            progress.advance(1);
+        });
+    Filtered {
+        map: EnvMap::new(grid, texels).expect("grid and texels agree"),
+        stats: Stats::default(),
+    }
+}
+
+/// Output row `row` of `grid`: the lookups at `level` in the directions of
+/// its texels' centres (serial; [`prefilter_with_pyramid`] spreads the rows
+/// over threads).
+fn filter_row(pyramid: &Pyramid, level: f64, grid: Grid, row: usize, out: &mut [Rgb]) {
+    pyramid.sample_row(level, grid, row, out);
+}
+
+/// The mipmap method with a pyramid of its own.
+pub(crate) fn filter(input: &EnvMap, lobe: Lobe, grid: Grid, progress: &dyn Progress) -> Filtered {
+    prefilter_with_pyramid(&Pyramid::new(input), lobe, grid, progress)
+}
