@@ -115,47 +115,67 @@ impl Pyramid {
     /// lookups across a cube's edges and corners go through
     /// [`EnvMap::sample`]. Equal to [`Pyramid::sample`] to rounding.
     pub fn sample_row(&self, level: f64, grid: Grid, row: usize, out: &mut [Rgb]) {
-        let (k, f) = self.split(level);
-        let fine = &self.levels[k];
-        let coarse = f.map(|f| (&self.levels[k + 1], f));
+        self.sample_rows(&[level], grid, row, &mut [out]);
+    }
+
+    /// [`Pyramid::sample_row`] at several levels at once, `outs[k]` at
+    /// `levels[k]`, each texel centre located once for all of them (the
+    /// same values, bit for bit, as one level at a time).
+    pub fn sample_rows(&self, levels: &[f64], grid: Grid, row: usize, outs: &mut [&mut [Rgb]]) {
+        assert_eq!(levels.len(), outs.len(), "one output row per level");
+        let reads: Vec<Read> = levels
+            .iter()
+            .map(|&level| {
+                let (k, f) = self.split(level);
+                (&self.levels[k], f.map(|f| (&self.levels[k + 1], f)))
+            })
+            .collect();
+        let mut sink = Rows {
+            reads: &reads,
+            outs,
+        };
+        self.locate_row(grid, row, &mut sink);
+    }
+
+    /// Hands `sink` each texel `x` of row `row` of `grid` with the lookup at
+    /// its centre, in the coordinates all levels share.
+    fn locate_row(&self, grid: Grid, row: usize, sink: &mut impl Sink) {
         match (self.levels[0].grid(), grid) {
             (Grid::Equirect { .. }, Grid::Equirect { width, height }) => {
                 let v = (row as f64 + 0.5) / height as f64;
-                for (x, texel) in out.iter_mut().enumerate() {
+                for x in 0..width {
                     let u = (x as f64 + 0.5) / width as f64;
-                    *texel = blend(fine, coarse, |m| equirect_at(m, u, v));
+                    sink.put(x, |m| equirect_at(m, u, v));
                 }
             }
             (Grid::Equirect { .. }, Grid::Cube { size }) => {
                 let (face, t) = (Face::ALL[row / size], face_centre(row % size, size));
-                for (x, texel) in out.iter_mut().enumerate() {
+                for x in 0..size {
                     let d = face.point_dir(face_centre(x, size), t);
                     // CONVENTIONS section 2's inverse for a `d` of any
                     // length, in the form twice as fast here as
-                    // `equirect_dir_to_uv` (no normalisation, and no acos,
-                    // which would need its argument clamped).
+                    // `equirect_dir_to_uv` (measured; no normalisation,
+                    // and no acos, which would need its argument clamped).
                     let u = 0.5 + d.z.atan2(d.x) / (2.0 * PI);
                     let v = (d.x * d.x + d.z * d.z).sqrt().atan2(d.y) / PI;
-                    *texel = blend(fine, coarse, |m| equirect_at(m, u, v));
+                    sink.put(x, |m| equirect_at(m, u, v));
                 }
             }
             (Grid::Cube { .. }, Grid::Cube { size }) => {
                 let (face, t) = (Face::ALL[row / size], face_centre(row % size, size));
-                for (x, texel) in out.iter_mut().enumerate() {
+                for x in 0..size {
                     let s = face_centre(x, size);
                     let fc = FaceCoord { face, s, t };
-                    *texel = blend(fine, coarse, |m| {
+                    sink.put(x, |m| {
                         cube_at(m, fc).unwrap_or_else(|| m.sample(face.point_dir(s, t)))
                     });
                 }
             }
             (Grid::Cube { .. }, Grid::Equirect { width, .. }) => {
-                for (x, texel) in out.iter_mut().enumerate() {
+                for x in 0..width {
                     let d = grid.texel_dir(row * width + x);
                     let fc = FaceCoord::from_dir(d);
-                    *texel = blend(fine, coarse, |m| {
-                        cube_at(m, fc).unwrap_or_else(|| m.sample(d))
-                    });
+                    sink.put(x, |m| cube_at(m, fc).unwrap_or_else(|| m.sample(d)));
                 }
             }
         }
@@ -170,6 +190,29 @@ impl Pyramid {
         let k = (level.floor() as usize).min(last);
         let f = (level - k as f64) as f32;
         (k, (f > 0.0 && k < last).then_some(f))
+    }
+}
+
+/// The level (or two levels and the blend factor) a lookup reads.
+type Read<'a> = (&'a EnvMap, Option<(&'a EnvMap, f32)>);
+
+/// Takes the lookups of a row: `fetch` reads one level at one texel's
+/// centre (generic, so that each layout's lookup is inlined).
+trait Sink {
+    fn put(&mut self, x: usize, fetch: impl Fn(&EnvMap) -> Rgb);
+}
+
+/// Output rows, one per [`Read`].
+struct Rows<'a, 'b> {
+    reads: &'a [Read<'a>],
+    outs: &'a mut [&'b mut [Rgb]],
+}
+
+impl Sink for Rows<'_, '_> {
+    fn put(&mut self, x: usize, fetch: impl Fn(&EnvMap) -> Rgb) {
+        for (out, &(fine, coarse)) in self.outs.iter_mut().zip(self.reads) {
+            out[x] = blend(fine, coarse, &fetch);
+        }
     }
 }
 
@@ -202,8 +245,7 @@ fn equirect_at(map: &EnvMap, u: f64, v: f64) -> Rgb {
     // u in [0, 1] puts x0 in -1..width, v in [0, 1] puts y0 in -1..height.
     let i0 = if x0 < 0 { width - 1 } else { x0 as usize };
     let i1 = if i0 + 1 == width { 0 } else { i0 + 1 };
-    // Row -1 is row 0 seen across the pole, half a turn round (phi + pi);
-    // likewise row H is row H - 1.
+    // Column i half a turn round (phi + pi), without a division.
     let turned = |i: usize| {
         if i >= width - width / 2 {
             i - (width - width / 2)
@@ -211,23 +253,22 @@ fn equirect_at(map: &EnvMap, u: f64, v: f64) -> Rgb {
             i + width / 2
         }
     };
-    let texels = map.texels();
-    let row = |j: i64| -> (&[Rgb], usize, usize) {
+    // Flat indices of the stencil's two texels in row j. Row -1 is row 0
+    // seen across the pole, half a turn round; likewise row H is row H - 1.
+    let row = |j: i64| -> (usize, usize) {
         if j < 0 {
-            (&texels[..width], turned(i0), turned(i1))
+            (turned(i0), turned(i1))
         } else if j >= height as i64 {
-            (
-                &texels[(height - 1) * width..][..width],
-                turned(i0),
-                turned(i1),
-            )
+            let start = (height - 1) * width;
+            (start + turned(i0), start + turned(i1))
         } else {
-            (&texels[j as usize * width..][..width], i0, i1)
+            let start = j as usize * width;
+            (start + i0, start + i1)
         }
     };
-    let (top, a0, a1) = row(y0);
-    let (bottom, b0, b1) = row(y0 + 1);
-    bilerp(top[a0], top[a1], bottom[b0], bottom[b1], fx, fy)
+    let ((a0, a1), (b0, b1)) = (row(y0), row(y0 + 1));
+    let texels = map.texels();
+    bilerp(texels[a0], texels[a1], texels[b0], texels[b1], fx, fy)
 }
 
 /// The bilinear lookup of a cube `map` at `fc`, with the arithmetic of

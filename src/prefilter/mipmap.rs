@@ -66,26 +66,45 @@ pub fn prefilter_with_pyramid(
     grid: Grid,
     progress: &dyn Progress,
 ) -> Filtered {
-    let level = mipmap_level(pyramid, lobe);
-    let mut texels = vec![[0.0f32; 3]; grid.len()];
-    texels
-        .par_chunks_mut(grid.row_len())
-        .enumerate()
-        .for_each(|(row, out)| {
-            filter_row(pyramid, level, grid, row, out);
-            progress.advance(1);
-        });
-    Filtered {
-        map: EnvMap::new(grid, texels).expect("grid and texels agree"),
-        stats: Stats::default(),
-    }
+    prefilter_lobes_with_pyramid(pyramid, &[lobe], grid, progress)
+        .pop()
+        .expect("one map per lobe")
 }
 
-/// Output row `row` of `grid`: the lookups at `level` in the directions of
-/// its texels' centres (serial; [`prefilter_with_pyramid`] spreads the rows
-/// over threads).
-fn filter_row(pyramid: &Pyramid, level: f64, grid: Grid, row: usize, out: &mut [Rgb]) {
-    pyramid.sample_row(level, grid, row, out);
+/// [`prefilter_with_pyramid`] for several lobes onto one grid in one pass:
+/// each output texel centre is located in the pyramid once for all lobes
+/// (for a cube grid on an equirect input that is two `atan2` per texel,
+/// as much as the lookups of two lobes). The maps, in the order of
+/// `lobes`, are bit for bit those of one lobe at a time. `progress` counts
+/// the grid's rows once.
+pub fn prefilter_lobes_with_pyramid(
+    pyramid: &Pyramid,
+    lobes: &[Lobe],
+    grid: Grid,
+    progress: &dyn Progress,
+) -> Vec<Filtered> {
+    let levels: Vec<f64> = lobes.iter().map(|&l| mipmap_level(pyramid, l)).collect();
+    let row_len = grid.row_len();
+    let mut maps: Vec<Vec<Rgb>> = lobes.iter().map(|_| vec![[0.0; 3]; grid.len()]).collect();
+    // Row r of every map, together, so that rows can go to threads.
+    let mut rows: Vec<Vec<&mut [Rgb]>> = (0..grid.rows()).map(|_| Vec::new()).collect();
+    for map in &mut maps {
+        for (row, chunk) in rows.iter_mut().zip(map.chunks_mut(row_len)) {
+            row.push(chunk);
+        }
+    }
+    rows.into_par_iter()
+        .enumerate()
+        .for_each(|(row, mut outs)| {
+            pyramid.sample_rows(&levels, grid, row, &mut outs);
+            progress.advance(1);
+        });
+    maps.into_iter()
+        .map(|texels| Filtered {
+            map: EnvMap::new(grid, texels).expect("grid and texels agree"),
+            stats: Stats::default(),
+        })
+        .collect()
 }
 
 /// The mipmap method with a pyramid of its own.

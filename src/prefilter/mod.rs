@@ -12,7 +12,7 @@ mod lobe;
 mod mipmap;
 
 pub use lobe::Lobe;
-pub use mipmap::{mipmap_level, prefilter_with_pyramid};
+pub use mipmap::{mipmap_level, prefilter_lobes_with_pyramid, prefilter_with_pyramid};
 
 use crate::envmap::{EnvMap, Grid};
 
