@@ -3,5 +3,6 @@
 mod cli;
 mod common;
 mod geometry;
+mod mipmap_method;
 mod prefilter_accuracy;
 mod real_probes;
