@@ -10,10 +10,22 @@
 //!
 //! Each case runs once (they take seconds; the machine is shared and noisy,
 //! so compare figures within one run).
+//!
+//! Then the mipmap method (issue: MIP-map prefilter) on the same input:
+//! the pyramid's build time, each output's lookups on a shared pyramid
+//! (irradiance and s = 10, 80, 320 at 128 and 256, cube faces and
+//! equirect), and the sets of equirect, cube and all outputs three ways:
+//! one pyramid built and shared, that and one pass per output grid for
+//! all its lobes (`prefilter_lobes_with_pyramid`), and `prefilter`
+//! building a pyramid per output. These take milliseconds, so each is the
+//! median of [`MIPMAP_RUNS`] runs. `-- mipmap` runs only them.
 
-use lightprobe::envmap::{resample, EnvMap, Grid};
+use lightprobe::envmap::{resample, EnvMap, Grid, Pyramid};
 use lightprobe::io::{read_map, ReadOptions};
-use lightprobe::prefilter::{prefilter, Bounds, Lobe, Method, NoProgress, Options};
+use lightprobe::prefilter::{
+    prefilter, prefilter_lobes_with_pyramid, prefilter_with_pyramid, Bounds, Lobe, Method,
+    NoProgress, Options,
+};
 use std::path::Path;
 use std::time::Instant;
 
@@ -92,5 +104,136 @@ fn main() {
                 out.stats.evaluated as f64,
             );
         }
+    }
+    if filter
+        .as_ref()
+        .is_none_or(|f| "mipmap".contains(f.as_str()))
+    {
+        mipmap_cases(&input);
+    }
+}
+
+/// Runs of each mipmap case; the table shows their median.
+const MIPMAP_RUNS: usize = 11;
+
+/// Median seconds of [`MIPMAP_RUNS`] runs of `f`.
+fn median_seconds(mut f: impl FnMut()) -> f64 {
+    let mut times: Vec<f64> = (0..MIPMAP_RUNS)
+        .map(|_| {
+            let start = Instant::now();
+            f();
+            start.elapsed().as_secs_f64()
+        })
+        .collect();
+    times.sort_by(f64::total_cmp);
+    times[MIPMAP_RUNS / 2]
+}
+
+fn mipmap_cases(input: &EnvMap) {
+    let mut outputs: Vec<(Grid, Lobe)> = Vec::new();
+    for size in [128, 256] {
+        for grid in [Grid::equirect(size), Grid::Cube { size }] {
+            outputs.push((grid, Lobe::Irradiance));
+            for s in [10.0, 80.0, 320.0] {
+                outputs.push((grid, Lobe::Phong { shininess: s }));
+            }
+        }
+    }
+    println!("\nmipmap, input equirect 1024 x 512, median of {MIPMAP_RUNS} runs\n");
+    println!("| case | ms | output texels / s |");
+    println!("|---|---:|---:|");
+    let build = median_seconds(|| {
+        std::hint::black_box(Pyramid::new(input));
+    });
+    println!("| pyramid build | {:.2} | |", build * 1e3);
+    let pyramid = Pyramid::new(input);
+    for &(grid, lobe) in &outputs {
+        let seconds = median_seconds(|| {
+            std::hint::black_box(prefilter_with_pyramid(&pyramid, lobe, grid, &NoProgress));
+        });
+        println!(
+            "| {} {} | {:.2} | {:.3e} |",
+            grid_name(grid),
+            lobe_name(lobe),
+            seconds * 1e3,
+            grid.len() as f64 / seconds
+        );
+    }
+    let options = Options {
+        method: Method::Mipmap,
+        ..Options::default()
+    };
+    let is_cube = |grid: Grid| matches!(grid, Grid::Cube { .. });
+    for (set, keep) in [
+        (
+            "equirect",
+            &(|g: Grid| !is_cube(g)) as &dyn Fn(Grid) -> bool,
+        ),
+        ("cube", &|g: Grid| is_cube(g)),
+        ("all", &|_: Grid| true),
+    ] {
+        let set_outputs: Vec<(Grid, Lobe)> =
+            outputs.iter().copied().filter(|&(g, _)| keep(g)).collect();
+        let shared = median_seconds(|| {
+            let pyramid = Pyramid::new(input);
+            for &(grid, lobe) in &set_outputs {
+                std::hint::black_box(prefilter_with_pyramid(&pyramid, lobe, grid, &NoProgress));
+            }
+        });
+        let batched = median_seconds(|| {
+            let pyramid = Pyramid::new(input);
+            for grid in [
+                Grid::equirect(128),
+                Grid::Cube { size: 128 },
+                Grid::equirect(256),
+                Grid::Cube { size: 256 },
+            ] {
+                let lobes: Vec<Lobe> = set_outputs
+                    .iter()
+                    .filter(|&&(g, _)| g == grid)
+                    .map(|&(_, lobe)| lobe)
+                    .collect();
+                if !lobes.is_empty() {
+                    std::hint::black_box(prefilter_lobes_with_pyramid(
+                        &pyramid,
+                        &lobes,
+                        grid,
+                        &NoProgress,
+                    ));
+                }
+            }
+        });
+        let each = median_seconds(|| {
+            for &(grid, lobe) in &set_outputs {
+                std::hint::black_box(prefilter(input, lobe, grid, &options, &NoProgress));
+            }
+        });
+        let n = set_outputs.len();
+        println!(
+            "| {set} {n} outputs, one pyramid built and shared | {:.2} | |",
+            shared * 1e3
+        );
+        println!(
+            "| {set} {n} outputs, one pyramid, one pass per grid for its lobes | {:.2} | |",
+            batched * 1e3
+        );
+        println!(
+            "| {set} {n} outputs, `prefilter` (a pyramid per output) | {:.2} | |",
+            each * 1e3
+        );
+    }
+}
+
+fn grid_name(grid: Grid) -> String {
+    match grid {
+        Grid::Cube { size } => format!("cube {size}"),
+        Grid::Equirect { width, height } => format!("equirect {width} x {height}"),
+    }
+}
+
+fn lobe_name(lobe: Lobe) -> String {
+    match lobe {
+        Lobe::Irradiance => "irradiance".to_string(),
+        Lobe::Phong { shininess } => format!("s = {shininess}"),
     }
 }
