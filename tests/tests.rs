@@ -3,6 +3,7 @@
 mod cli;
 mod common;
 mod geometry;
+mod mipmap_method;
 mod prefilter_accuracy;
 mod real_probes;
 mod sh_method;

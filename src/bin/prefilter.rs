@@ -34,7 +34,8 @@ struct Args {
     out_dir: PathBuf,
 
     /// Prefilter method: accurate sums every input texel with its exact
-    /// solid angle; sh projects onto spherical harmonics (--sh-bands) and
+    /// solid angle; mipmap reads a box-filtered pyramid at the level the
+    /// shininess picks (fast, inaccurate); sh projects onto spherical harmonics (--sh-bands) and
     /// convolves with the lobe's exact kernel; auto picks, per output, the
     /// fastest method expected within --max-error.
     #[arg(long, value_enum, default_value_t = MethodArg::Accurate)]
@@ -129,6 +130,7 @@ struct Args {
 #[derive(Clone, Copy, Debug, ValueEnum)]
 enum MethodArg {
     Accurate,
+    Mipmap,
     Sh,
     Auto,
 }
@@ -219,6 +221,7 @@ fn job_from(args: Args) -> Result<PrefilterJob, clap::Error> {
         options: Options {
             method: match args.method {
                 MethodArg::Accurate => Method::Accurate,
+                MethodArg::Mipmap => Method::Mipmap,
                 MethodArg::Sh => Method::Sh,
                 MethodArg::Auto => Method::Auto,
             },

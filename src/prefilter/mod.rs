@@ -10,10 +10,12 @@ mod auto;
 mod bounds;
 mod kernel;
 mod lobe;
+mod mipmap;
 mod sh;
 
 pub use auto::{choose, Choice, ACCURATE_RATE, SH_PROJECT_RATE, SH_RECONSTRUCT_RATE};
 pub use lobe::Lobe;
+pub use mipmap::{mipmap_level, prefilter_lobes_with_pyramid, prefilter_with_pyramid};
 pub use sh::{
     sh_project, sh_truncation_error, ParseShWindowError, ShCoefficients, ShOptions, ShWindow,
     DEFAULT_SH_BANDS, DEFAULT_SLOAN_GAMMA, WINDOW_MIN_TRUNCATION,
@@ -32,6 +34,9 @@ pub enum Method {
     /// Per output, the fastest method expected to stay within
     /// [`Options::max_error`] (see [`choose`] for the rule).
     Auto,
+    /// One trilinear lookup per texel in a box-filtered pyramid (fast,
+    /// inaccurate; THEORY section 5).
+    Mipmap,
 }
 
 impl Method {
@@ -41,6 +46,7 @@ impl Method {
             Method::Accurate => "accurate",
             Method::Sh => "sh",
             Method::Auto => "auto",
+            Method::Mipmap => "mipmap",
         }
     }
 }
@@ -184,5 +190,6 @@ pub fn prefilter(
                 ..prefilter(input, lobe, grid, &chosen, progress)
             }
         }
+        Method::Mipmap => mipmap::filter(input, lobe, grid, progress),
     }
 }
