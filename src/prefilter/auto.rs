@@ -22,6 +22,11 @@
 //!   measured with `cargo bench --bench prefilter` on this project's
 //!   two-core machine (see the README).
 //!
+//! - **Mipmap** is the fastest by far but its error has no useful bound:
+//!   on the bundled probe it measured 13 % to 207 % relative RMSE (and
+//!   grows with s, see the README), so auto only takes it when the target
+//!   is at least [`MIPMAP_MEASURED_WORST`].
+//!
 //! Among the methods expected to meet the target the fastest is chosen;
 //! the accurate method always qualifies.
 
@@ -38,6 +43,11 @@ pub const SH_PROJECT_RATE: f64 = 1.0e10;
 /// SH reconstruction multiply-adds per second and thread (bench: a 256
 /// cube at 35 bands, 4.8e8, in about 0.24 s).
 pub const SH_RECONSTRUCT_RATE: f64 = 1.0e9;
+
+/// The worst relative RMSE the mipmap method showed against accurate on
+/// the bundled probe (`samples/venice_sunset_1k.hdr`, irradiance and
+/// s = 10, 80, 320, both layouts): 207 % at s = 320.
+pub const MIPMAP_MEASURED_WORST: f64 = 2.1;
 
 /// What auto chose for one output, and why.
 #[derive(Clone, Debug, PartialEq)]
@@ -73,6 +83,16 @@ pub fn choose(
         / threads;
     let sh_error = sh_truncation_error(lobe, bands);
     let percent = |x: f64| format!("{:.3} %", 100.0 * x);
+    if max_error >= MIPMAP_MEASURED_WORST {
+        return Choice {
+            method: Method::Mipmap,
+            why: format!(
+                "mipmap: the target {} allows its worst measured error {}",
+                percent(max_error),
+                percent(MIPMAP_MEASURED_WORST)
+            ),
+        };
+    }
     if sh_error <= max_error && sh_s < accurate_s {
         Choice {
             method: Method::Sh,
@@ -133,5 +153,14 @@ mod tests {
         );
         assert_eq!(loose.method, Method::Sh, "{}", loose.why);
         assert!(loose.why.contains("14."), "{}", loose.why);
+        let anything = choose(
+            input,
+            Lobe::Phong { shininess: 80.0 },
+            Grid::equirect(64),
+            &options,
+            3.0,
+            2,
+        );
+        assert_eq!(anything.method, Method::Mipmap);
     }
 }

@@ -13,7 +13,9 @@ mod lobe;
 mod mipmap;
 mod sh;
 
-pub use auto::{choose, Choice, ACCURATE_RATE, SH_PROJECT_RATE, SH_RECONSTRUCT_RATE};
+pub use auto::{
+    choose, Choice, ACCURATE_RATE, MIPMAP_MEASURED_WORST, SH_PROJECT_RATE, SH_RECONSTRUCT_RATE,
+};
 pub use lobe::Lobe;
 pub use mipmap::{mipmap_level, prefilter_lobes_with_pyramid, prefilter_with_pyramid};
 pub use sh::{
