@@ -165,3 +165,12 @@ pub fn lobes(shininess: &[f64]) -> Vec<Lobe> {
         .chain(shininess.iter().map(|&s| Lobe::Phong { shininess: s }))
         .collect()
 }
+
+/// Relative RMSE of `candidate` against `reference`, solid-angle weighted
+/// with channels pooled, `sqrt(sum dw sum_c (x - y)^2 / sum dw sum_c y^2)`:
+/// the library's own metric, whose tests derive it on paper.
+pub fn rel_rmse(candidate: &EnvMap, reference: &EnvMap) -> f64 {
+    lightprobe::compare::compare_maps(reference, candidate)
+        .pooled
+        .rel_rmse
+}

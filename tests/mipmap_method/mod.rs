@@ -5,6 +5,7 @@
 //! method on a real probe, printed rather than hidden.
 
 use crate::common::hdr_map;
+use crate::common::rel_rmse;
 use glam::DVec3;
 use lightprobe::envmap::{resample, EnvMap, Grid, Pyramid, Rgb};
 use lightprobe::io::{read_map, ReadOptions};
@@ -400,22 +401,6 @@ fn output_bits_do_not_depend_on_the_thread_count() {
             }
         }
     }
-}
-
-/// Solid-angle weighted relative RMSE of `a` against the reference `b`
-/// (same grid), channels pooled: `sqrt(sum dw |a - b|^2 / sum dw |b|^2)`.
-fn rel_rmse(a: &EnvMap, b: &EnvMap) -> f64 {
-    let grid = b.grid();
-    let (mut num, mut den) = (0.0, 0.0);
-    for t in 0..grid.len() {
-        let dw = grid.texel_solid_angle(t);
-        for c in 0..3 {
-            let (x, y) = (a.texels()[t][c] as f64, b.texels()[t][c] as f64);
-            num += dw * (x - y) * (x - y);
-            den += dw * y * y;
-        }
-    }
-    (num / den).sqrt()
 }
 
 /// The columns of the error tables: input and output grids.

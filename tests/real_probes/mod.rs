@@ -1,5 +1,6 @@
 //! The accurate method on real probes bundled with the project.
 
+use crate::common::rel_rmse;
 use lightprobe::envmap::{EnvMap, Grid};
 use lightprobe::io::{read_map, ReadOptions};
 use lightprobe::prefilter::{prefilter, Lobe, NoProgress, Options};
@@ -8,22 +9,6 @@ use std::path::Path;
 fn read(relative: &str) -> EnvMap {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(relative);
     read_map(&path, &ReadOptions::default()).expect("bundled probe reads")
-}
-
-/// Solid-angle weighted relative RMSE of `a` against `b` (same grid),
-/// channels pooled: `sqrt(sum dw |a - b|^2 / sum dw |b|^2)`.
-fn rel_rmse(a: &EnvMap, b: &EnvMap) -> f64 {
-    let grid = b.grid();
-    let (mut num, mut den) = (0.0, 0.0);
-    for t in 0..grid.len() {
-        let dw = grid.texel_solid_angle(t);
-        for c in 0..3 {
-            let (x, y) = (a.texels()[t][c] as f64, b.texels()[t][c] as f64);
-            num += dw * (x - y) * (x - y);
-            den += dw * y * y;
-        }
-    }
-    (num / den).sqrt()
 }
 
 #[test]

@@ -3,6 +3,7 @@
 //! that do not depend on the thread count, and real probes against the
 //! accurate method and Probulator's published errors.
 
+use crate::common::rel_rmse;
 use crate::common::{accurate, hdr_map, Rng};
 use glam::DVec3;
 use lightprobe::envmap::{resample, EnvMap, Grid};
@@ -25,22 +26,6 @@ fn sh_options(bands: usize, window: ShWindow) -> Options {
 
 fn sh(input: &EnvMap, lobe: Lobe, grid: Grid, bands: usize, window: ShWindow) -> EnvMap {
     prefilter(input, lobe, grid, &sh_options(bands, window), &NoProgress).map
-}
-
-/// Solid-angle weighted relative RMSE, channels pooled:
-/// `sqrt(sum dw sum_c (x - y)^2 / sum dw sum_c y^2)`.
-fn rel_rmse(x: &EnvMap, y: &EnvMap) -> f64 {
-    let grid = y.grid();
-    let (mut num, mut den) = (0.0, 0.0);
-    for t in 0..grid.len() {
-        let dw = grid.texel_solid_angle(t);
-        for c in 0..3 {
-            let (a, b) = (x.texels()[t][c] as f64, y.texels()[t][c] as f64);
-            num += dw * (a - b) * (a - b);
-            den += dw * b * b;
-        }
-    }
-    (num / den).sqrt()
 }
 
 /// RMS over all texels and channels, unweighted (Probulator's metric).
