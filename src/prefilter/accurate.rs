@@ -256,13 +256,24 @@ impl<'a> Source<'a> {
     /// Also says whether the cut-off left no texel (an empty cone).
     fn narrow_lobe_value(&self, r: DVec3, exponent: f64, cmin: Option<f64>) -> (Rgb, bool) {
         let grid = self.map.grid();
-        let cos: Vec<f64> = (0..grid.len()).map(|t| grid.texel_dir(t).dot(r)).collect();
-        let c_max = cos.iter().cloned().fold(f64::MIN, f64::max);
+        // Only texels near the peak matter: the nearest centre is within the
+        // largest texel radius, so c_max >= cos(radius), and a texel with
+        // c < cos(radius) 2^(-80 / e) weighs under 2^-80 of it. The spans of
+        // that cap (conservative, see bounds.rs) hold every texel that counts.
+        let near = self.max_texel_radius.cos() * FLUSH_WEIGHT.powf(1.0 / exponent);
+        let mut spans = Vec::new();
+        self.spans(r, Some(near - COS_MARGIN), &mut spans);
+        let texels: Vec<(usize, f64)> = spans
+            .iter()
+            .flat_map(|(span, _)| span.first..span.first + span.len)
+            .map(|t| (t, grid.texel_dir(t).dot(r)))
+            .collect();
+        let c_max = texels.iter().map(|&(_, c)| c).fold(f64::MIN, f64::max);
         let empty = cmin.is_some_and(|k| c_max < k);
         let cut = cmin.filter(|_| !empty).unwrap_or(0.0);
         let mut weight = 0.0;
         let mut rgb = [0.0f64; 3];
-        for (t, &c) in cos.iter().enumerate() {
+        for &(t, c) in &texels {
             if c > 0.0 && c >= cut {
                 let w = (exponent * (c / c_max).ln()).exp() * grid.texel_solid_angle(t);
                 weight += w;
