@@ -2,6 +2,7 @@
 
 mod cli;
 mod common;
+mod compare_tool;
 mod geometry;
 mod mipmap_method;
 mod prefilter_accuracy;

@@ -5,6 +5,8 @@
 //! mapping errors to exit codes lives here, so it can be tested without a
 //! process.
 
+mod compare_job;
 mod prefilter_job;
 
+pub use compare_job::{check_gates, compare_dirs, compare_files, CompareError, Exceeded, Gates};
 pub use prefilter_job::{run_prefilter, JobError, JobReport, PrefilterJob, Shininess};

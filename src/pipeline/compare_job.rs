@@ -1,0 +1,237 @@
+//! `compare`: errors of maps against references, and the gates that fail a
+//! pipeline when they drift.
+//!
+//! - [`compare_files`]: two map files, any layouts and sizes `io` reads;
+//!   the candidate is looked up bilinearly at the reference's texels.
+//! - [`compare_dirs`]: two `prefilter` output folders, outputs paired by
+//!   the manifests' kind and shininess; outputs on one side only are
+//!   returned as [`Unmatched`], not an error, unless nothing pairs.
+//! - [`check_gates`]: the worst row over `--max-rel-rmse` / `--max-abs`,
+//!   both on the pooled RGB metrics.
+
+use crate::compare::{compare_maps, Report, Row, Unmatched};
+use crate::io::{self, IoError, Layout, Manifest, ManifestOutput, ReadOptions};
+use std::path::{Path, PathBuf};
+
+/// Why a comparison could not be made. Every message is one line naming
+/// the file.
+#[derive(Debug, thiserror::Error)]
+pub enum CompareError {
+    /// Reading a map or a manifest.
+    #[error(transparent)]
+    Io(#[from] IoError),
+    /// A manifest file with no bytes.
+    #[error("{}: empty manifest", path.display())]
+    EmptyManifest {
+        /// The manifest.
+        path: PathBuf,
+    },
+    /// A manifest that lists no outputs.
+    #[error("{}: the manifest lists no outputs", path.display())]
+    NoOutputs {
+        /// The manifest.
+        path: PathBuf,
+    },
+    /// A manifest output whose layout is not one `prefilter` writes.
+    #[error("{}: output {output}: unknown layout {layout:?} (expected equirect, cross or faces)", path.display())]
+    BadLayout {
+        /// The manifest.
+        path: PathBuf,
+        /// The output's file.
+        output: String,
+        /// The layout found.
+        layout: String,
+    },
+    /// Two folders without a single output in common.
+    #[error("{} and {}: no output of one folder has a kind and shininess found in the other", reference.display(), candidate.display())]
+    NothingPaired {
+        /// The reference folder.
+        reference: PathBuf,
+        /// The candidate folder.
+        candidate: PathBuf,
+    },
+}
+
+/// Compares the map file `candidate` with the map file `reference`
+/// (layouts detected from the aspect); `kind` and `shininess` are `None`.
+pub fn compare_files(reference: &Path, candidate: &Path) -> Result<Row, CompareError> {
+    let y = io::read_map(reference, &ReadOptions::default())?;
+    let x = io::read_map(candidate, &ReadOptions::default())?;
+    Ok(Row::new(
+        reference.display().to_string(),
+        candidate.display().to_string(),
+        &compare_maps(&y, &x),
+    ))
+}
+
+/// Compares every output of the `prefilter` folder `candidate` with the
+/// output of `reference` of the same kind and shininess; rows follow the
+/// reference manifest's order, then the unmatched outputs (reference side
+/// first).
+pub fn compare_dirs(reference: &Path, candidate: &Path) -> Result<Report, CompareError> {
+    let ref_manifest = read_manifest(reference)?;
+    let cand_manifest = read_manifest(candidate)?;
+    let same = |a: &ManifestOutput, b: &ManifestOutput| {
+        a.kind == b.kind && a.shininess.map(f64::to_bits) == b.shininess.map(f64::to_bits)
+    };
+    let mut rows = Vec::new();
+    let mut unmatched = Vec::new();
+    for out in &ref_manifest.outputs {
+        match cand_manifest.outputs.iter().find(|c| same(out, c)) {
+            Some(cand) => {
+                let ref_path = reference.join(&out.path);
+                let cand_path = candidate.join(&cand.path);
+                let y = read_output(reference, out)?;
+                let x = read_output(candidate, cand)?;
+                let mut row = Row::new(
+                    ref_path.display().to_string(),
+                    cand_path.display().to_string(),
+                    &compare_maps(&y, &x),
+                );
+                row.kind = Some(out.kind.clone());
+                row.shininess = out.shininess;
+                rows.push(row);
+            }
+            None => unmatched.push(unmatched_of("reference", reference, out)),
+        }
+    }
+    for out in &cand_manifest.outputs {
+        if !ref_manifest.outputs.iter().any(|r| same(r, out)) {
+            unmatched.push(unmatched_of("candidate", candidate, out));
+        }
+    }
+    if rows.is_empty() {
+        return Err(CompareError::NothingPaired {
+            reference: reference.to_path_buf(),
+            candidate: candidate.to_path_buf(),
+        });
+    }
+    Ok(Report::new(rows, unmatched))
+}
+
+fn unmatched_of(side: &str, dir: &Path, out: &ManifestOutput) -> Unmatched {
+    Unmatched {
+        side: side.into(),
+        kind: out.kind.clone(),
+        shininess: out.shininess,
+        path: dir.join(&out.path).display().to_string(),
+    }
+}
+
+fn read_manifest(dir: &Path) -> Result<Manifest, CompareError> {
+    let path = dir.join("manifest.json");
+    if std::fs::metadata(&path).is_ok_and(|m| m.is_file() && m.len() == 0) {
+        return Err(CompareError::EmptyManifest { path });
+    }
+    let manifest = Manifest::read(&path)?;
+    if manifest.outputs.is_empty() {
+        return Err(CompareError::NoOutputs { path });
+    }
+    Ok(manifest)
+}
+
+fn read_output(dir: &Path, out: &ManifestOutput) -> Result<crate::envmap::EnvMap, CompareError> {
+    let layout = match out.layout.as_str() {
+        "equirect" => Layout::Equirect,
+        "cross" => Layout::Cross,
+        "faces" => Layout::Faces,
+        other => {
+            return Err(CompareError::BadLayout {
+                path: dir.join("manifest.json"),
+                output: out.path.clone(),
+                layout: other.to_string(),
+            })
+        }
+    };
+    let options = ReadOptions {
+        layout: Some(layout),
+        ..ReadOptions::default()
+    };
+    Ok(io::read_map(&dir.join(&out.path), &options)?)
+}
+
+/// Upper limits on the pooled RGB metrics of every row.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Gates {
+    /// `--max-rel-rmse`: largest relative RMSE allowed.
+    pub max_rel_rmse: Option<f64>,
+    /// `--max-abs`: largest absolute error allowed.
+    pub max_abs: Option<f64>,
+}
+
+/// The row that exceeds a gate by the largest factor.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Exceeded {
+    /// The row's label and candidate.
+    pub output: String,
+    /// `rel_rmse` or `max_abs`.
+    pub metric: &'static str,
+    /// Its value.
+    pub value: f64,
+    /// The gate.
+    pub limit: f64,
+    /// Rows over a gate, this one included.
+    pub count: usize,
+}
+
+impl std::fmt::Display for Exceeded {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "over threshold: {}: {} {} > {} ({} output{} over)",
+            self.output,
+            self.metric,
+            self.value,
+            self.limit,
+            self.count,
+            if self.count == 1 { "" } else { "s" }
+        )
+    }
+}
+
+/// The worst row over a gate, if any: the largest `value / limit` over
+/// both gates. A NaN metric counts as over.
+pub fn check_gates(rows: &[Row], gates: &Gates) -> Option<Exceeded> {
+    let mut worst: Option<(f64, Exceeded)> = None;
+    let mut count = 0;
+    for row in rows {
+        let mut over_here = false;
+        for (metric, value, limit) in [
+            ("rel_rmse", row.pooled.rel_rmse, gates.max_rel_rmse),
+            ("max_abs", row.pooled.max_abs, gates.max_abs),
+        ] {
+            let Some(limit) = limit else { continue };
+            if value > limit || value.is_nan() {
+                over_here = true;
+                let factor = if value.is_nan() {
+                    f64::INFINITY
+                } else {
+                    value / limit
+                };
+                if worst.as_ref().is_none_or(|(f, _)| factor > *f) {
+                    let output = match (&row.kind, &row.method) {
+                        (_, Some(method)) => format!(
+                            "{} {method} s={}",
+                            row.probe.as_deref().unwrap_or(""),
+                            row.shininess.unwrap_or(f64::NAN)
+                        ),
+                        (Some(_), None) => format!("{} ({})", row.label(), row.candidate),
+                        (None, None) => row.candidate.clone(),
+                    };
+                    worst = Some((
+                        factor,
+                        Exceeded {
+                            output,
+                            metric,
+                            value,
+                            limit,
+                            count: 0,
+                        },
+                    ));
+                }
+            }
+        }
+        count += usize::from(over_here);
+    }
+    worst.map(|(_, e)| Exceeded { count, ..e })
+}

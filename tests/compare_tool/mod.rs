@@ -1,0 +1,262 @@
+//! The `compare` binary as a user runs it: reports, gates and exit codes
+//! (CONVENTIONS.md section 7), folders written by the real `prefilter`.
+
+use lightprobe::compare::Report;
+use lightprobe::envmap::{EnvMap, Grid};
+use lightprobe::io::{write_map, WriteOptions};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn compare(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_compare"))
+        .args(args)
+        .output()
+        .expect("the binary runs")
+}
+
+fn stderr(out: &Output) -> String {
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+fn json_report(out: &Output) -> Report {
+    serde_json::from_slice(&out.stdout).unwrap_or_else(|e| {
+        panic!(
+            "stdout is not a report ({e}): {}",
+            String::from_utf8_lossy(&out.stdout)
+        )
+    })
+}
+
+/// A failed run: the exit code, one `error: ` line naming `file`, no panic.
+fn assert_one_line_error(out: &Output, code: i32, file: &str) -> String {
+    let err = stderr(out);
+    assert_eq!(out.status.code(), Some(code), "stderr: {err}");
+    assert!(!err.contains("panicked"), "{err}");
+    assert_eq!(err.lines().count(), 1, "not one line: {err:?}");
+    assert!(err.starts_with("error: "), "{err}");
+    assert!(err.contains(file), "{err:?} does not name {file}");
+    err
+}
+
+fn constant(dir: &Path, name: &str, height: usize, value: f32) -> PathBuf {
+    let path = dir.join(name);
+    let map = EnvMap::constant(Grid::equirect(height), [value; 3]);
+    write_map(&map, &path, &WriteOptions::default()).expect("writes");
+    path
+}
+
+/// A smooth probe with a bright spot, 32 x 16.
+fn small_probe(dir: &Path) -> PathBuf {
+    let map = EnvMap::from_fn(Grid::equirect(16), |d| {
+        let sun = if d.dot(glam::DVec3::new(0.6, 0.6, 0.5).normalize()) > 0.95 {
+            20.0
+        } else {
+            0.0
+        };
+        [
+            (1.0 + d.x + sun) as f32,
+            (1.0 + 0.5 * d.y) as f32,
+            (1.5 + 0.2 * d.z) as f32,
+        ]
+    });
+    let path = dir.join("probe.exr");
+    write_map(&map, &path, &WriteOptions::default()).expect("writes");
+    path
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+#[test]
+fn ten_percent_brighter_map_is_ten_percent_off_in_json() {
+    let tmp = tempfile::tempdir().unwrap();
+    let y = constant(tmp.path(), "ref.exr", 8, 1.0);
+    // Another size: the candidate is resampled onto the reference's grid.
+    let x = constant(tmp.path(), "cand.exr", 4, 1.1);
+    let run = compare(&[s(&y), s(&x), "--json"]);
+    assert!(run.status.success(), "{}", stderr(&run));
+    let value: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+    assert_eq!(value["version"], 1);
+    let row = &value["rows"][0];
+    assert!(row["kind"].is_null() && row["shininess"].is_null(), "{row}");
+    assert_eq!(row["reference"], s(&y));
+    assert_eq!(row["candidate"], s(&x));
+    // 1.1 is not exact in f32: the error is that of 1.1f32.
+    let expected = (1.1f32 as f64 - 1.0).abs();
+    for r in [&row["rel_rmse"], &row["luminance"]["rel_rmse"]] {
+        assert!((r.as_f64().unwrap() - expected).abs() < 1e-9, "{r}");
+    }
+    assert!((row["bias"].as_f64().unwrap() - expected).abs() < 1e-9);
+    assert!(row["psnr_db"].is_number());
+}
+
+#[test]
+fn identical_maps_have_no_psnr_and_pass_the_gates() {
+    let tmp = tempfile::tempdir().unwrap();
+    let y = constant(tmp.path(), "a.exr", 4, 2.0);
+    let run = compare(&[
+        s(&y),
+        s(&y),
+        "--json",
+        "--max-rel-rmse",
+        "0",
+        "--max-abs",
+        "0",
+    ]);
+    assert_eq!(run.status.code(), Some(0), "{}", stderr(&run));
+    let report = json_report(&run);
+    assert_eq!(report.rows[0].pooled.rel_rmse, 0.0);
+    assert_eq!(report.rows[0].pooled.psnr_db, None);
+    let value: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+    assert!(value["rows"][0]["psnr_db"].is_null());
+}
+
+#[test]
+fn markdown_is_the_default_and_csv_on_request() {
+    let tmp = tempfile::tempdir().unwrap();
+    let y = constant(tmp.path(), "a.exr", 4, 1.0);
+    let x = constant(tmp.path(), "b.exr", 4, 1.5);
+    let md = compare(&[s(&y), s(&x)]);
+    assert!(md.status.success(), "{}", stderr(&md));
+    let text = String::from_utf8(md.stdout).unwrap();
+    // Header, separator, then R, G, B, RGB, Y.
+    assert_eq!(text.lines().count(), 7, "{text}");
+    assert!(text.lines().nth(5).unwrap().contains("| RGB | "), "{text}");
+    assert!(text.contains("0.5000"), "{text}");
+    let csv = compare(&[s(&y), s(&x), "--csv"]);
+    let text = String::from_utf8(csv.stdout).unwrap();
+    assert_eq!(text.lines().count(), 6, "{text}");
+    let pooled: Vec<&str> = text.lines().nth(4).unwrap().split(',').collect();
+    assert_eq!(pooled[4], "RGB");
+    assert_eq!(pooled[6], "0.5", "rel_rmse: {text}");
+}
+
+#[test]
+fn a_gate_exceeded_exits_3_naming_the_output() {
+    let tmp = tempfile::tempdir().unwrap();
+    let y = constant(tmp.path(), "ref.exr", 4, 1.0);
+    let x = constant(tmp.path(), "drifted.exr", 4, 1.5);
+    let run = compare(&[s(&y), s(&x), "--max-rel-rmse", "0.1", "--quiet"]);
+    assert_eq!(run.status.code(), Some(3), "{}", stderr(&run));
+    let err = stderr(&run);
+    assert_eq!(err.lines().count(), 1, "{err:?}");
+    assert!(err.starts_with("over threshold: "), "{err}");
+    assert!(
+        err.contains("drifted.exr") && err.contains("rel_rmse 0.5 > 0.1"),
+        "{err}"
+    );
+    assert!(run.stdout.is_empty());
+    let run = compare(&[s(&y), s(&x), "--max-abs", "0.6"]);
+    assert_eq!(run.status.code(), Some(0), "{}", stderr(&run));
+    let run = compare(&[s(&y), s(&x), "--max-abs", "0.4"]);
+    assert_eq!(run.status.code(), Some(3));
+    assert!(
+        stderr(&run).contains("max_abs 0.5 > 0.4"),
+        "{}",
+        stderr(&run)
+    );
+}
+
+#[test]
+fn help_documents_the_exit_codes() {
+    let run = compare(&["--help"]);
+    assert!(run.status.success());
+    let text = String::from_utf8(run.stdout).unwrap();
+    assert!(text.contains("3 a gate"), "{text}");
+}
+
+#[test]
+fn missing_and_unreadable_files_are_one_line_errors() {
+    let tmp = tempfile::tempdir().unwrap();
+    let y = constant(tmp.path(), "a.exr", 4, 1.0);
+    let missing = tmp.path().join("missing.exr");
+    assert_one_line_error(&compare(&[s(&y), s(&missing)]), 1, "missing.exr");
+    let garbage = tmp.path().join("garbage.exr");
+    std::fs::write(&garbage, b"not an exr file at all").unwrap();
+    assert_one_line_error(&compare(&[s(&garbage), s(&y)]), 1, "garbage.exr");
+    // A file against a folder is a usage error.
+    let run = compare(&[s(&y), s(tmp.path())]);
+    assert_eq!(run.status.code(), Some(2), "{}", stderr(&run));
+}
+
+fn prefilter(input: &Path, out: &Path, method: &str, shininess: &str) {
+    let run = Command::new(env!("CARGO_BIN_EXE_prefilter"))
+        .args([
+            s(input),
+            "-o",
+            s(out),
+            "--method",
+            method,
+            "--shininess",
+            shininess,
+            "--size",
+            "4",
+            "--quiet",
+        ])
+        .output()
+        .expect("prefilter runs");
+    assert!(run.status.success(), "{}", stderr(&run));
+}
+
+#[test]
+fn folders_pair_by_kind_and_shininess_and_list_the_unmatched() {
+    let tmp = tempfile::tempdir().unwrap();
+    let probe = small_probe(tmp.path());
+    let (reference, candidate) = (tmp.path().join("ref"), tmp.path().join("cand"));
+    prefilter(&probe, &reference, "accurate", "10,80");
+    // The candidate lacks s=80 and has s=3 instead.
+    prefilter(&probe, &candidate, "mipmap", "3,10");
+    let run = compare(&[s(&reference), s(&candidate), "--json"]);
+    assert!(run.status.success(), "{}", stderr(&run));
+    let report = json_report(&run);
+    let rows: Vec<(Option<&str>, Option<f64>)> = report
+        .rows
+        .iter()
+        .map(|r| (r.kind.as_deref(), r.shininess))
+        .collect();
+    assert_eq!(
+        rows,
+        [(Some("irradiance"), None), (Some("reflection"), Some(10.0))]
+    );
+    assert!(report.rows[1].candidate.ends_with("reflection_s10.exr"));
+    assert!(report.rows.iter().all(|r| r.pooled.rel_rmse > 0.0));
+    let unmatched: Vec<(&str, Option<f64>)> = report
+        .unmatched
+        .iter()
+        .map(|u| (u.side.as_str(), u.shininess))
+        .collect();
+    assert_eq!(
+        unmatched,
+        [("reference", Some(80.0)), ("candidate", Some(3.0))]
+    );
+    let err = stderr(&run);
+    assert_eq!(err.lines().count(), 2, "{err}");
+    assert!(
+        err.contains("reflection s=80 only in the reference"),
+        "{err}"
+    );
+
+    // A folder against itself: every output pairs, errors are 0.
+    let same = compare(&[s(&reference), s(&reference), "--json", "--max-abs", "0"]);
+    assert_eq!(same.status.code(), Some(0), "{}", stderr(&same));
+    assert_eq!(json_report(&same).rows.len(), 3);
+}
+
+#[test]
+fn empty_or_missing_manifests_are_errors() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (a, b) = (tmp.path().join("a"), tmp.path().join("b"));
+    std::fs::create_dir_all(&a).unwrap();
+    std::fs::create_dir_all(&b).unwrap();
+    let err = assert_one_line_error(&compare(&[s(&a), s(&b)]), 1, "manifest.json");
+    assert!(err.contains("cannot open"), "{err}");
+    std::fs::write(a.join("manifest.json"), b"").unwrap();
+    let err = assert_one_line_error(&compare(&[s(&a), s(&b)]), 1, "manifest.json");
+    assert!(err.contains("empty manifest"), "{err}");
+    let none = r#"{"tool": "prefilter", "version": "0.1.0", "input": "p.exr",
+        "method": "accurate", "params": {}, "outputs": []}"#;
+    std::fs::write(a.join("manifest.json"), none).unwrap();
+    let err = assert_one_line_error(&compare(&[s(&a), s(&b)]), 1, "manifest.json");
+    assert!(err.contains("lists no outputs"), "{err}");
+}
