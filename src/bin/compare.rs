@@ -3,12 +3,13 @@
 
 mod cli;
 
-use clap::{Args as ClapArgs, Parser};
+use clap::{Args as ClapArgs, Parser, Subcommand, ValueEnum};
 use lightprobe::compare::Report;
 use lightprobe::pipeline::{
-    check_gates, compare_dirs, compare_files, CompareError, Gates, JobReport,
+    check_gates, compare_dirs, compare_files, run_study, CompareError, Gates, JobReport, StudyJob,
 };
-use std::path::PathBuf;
+use lightprobe::prefilter::{Method, ShOptions, ShWindow};
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 /// Exit status when a gate (--max-rel-rmse, --max-abs) is exceeded.
@@ -22,28 +23,133 @@ const EXIT_OVER_THRESHOLD: u8 = 3;
 /// .jpg; equirect 2:1 or cross 4:3, any sizes: the candidate is looked up
 /// bilinearly at the reference's texels). compare REF_DIR CAND_DIR compares
 /// two prefilter output folders, pairing outputs by the manifests' kind and
-/// shininess.
+/// shininess. compare study INPUT... -o DIR times and compares every
+/// prefilter method against the accurate one (see compare study --help).
 #[derive(Parser, Debug)]
 #[command(
     version,
     about,
-    after_help = "Exit status: 0 ok, 1 error (unreadable or missing input, bad manifest), \
-                  2 usage error, 3 a gate (--max-rel-rmse, --max-abs) exceeded."
+    args_conflicts_with_subcommands = true,
+    subcommand_negates_reqs = true,
+    after_help = EXIT_CODES
 )]
 struct Args {
+    #[command(subcommand)]
+    command: Option<Command>,
+
     /// The reference: a map file, or a prefilter output folder.
-    reference: PathBuf,
+    #[arg(required = true)]
+    reference: Option<PathBuf>,
 
     /// The candidate: a map file, or a prefilter output folder (the same
     /// kind as REFERENCE).
-    candidate: PathBuf,
+    #[arg(required = true)]
+    candidate: Option<PathBuf>,
 
     #[command(flatten)]
     output: OutputArgs,
 }
 
-/// How results are shown and gated.
+const EXIT_CODES: &str = "Exit status: 0 ok, 1 error (unreadable or missing input, bad \
+                          manifest), 2 usage error, 3 a gate (--max-rel-rmse, --max-abs) exceeded.";
+
+/// Most SH bands accepted (10000 coefficients), as in prefilter.
+const MAX_SH_BANDS: i64 = 100;
+
+/// Largest output side accepted, as in prefilter.
+const MAX_SIZE: usize = 16384;
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Run the accurate method and every --methods on each probe and
+    /// shininess, time each (median of --repeat runs) and write report.md,
+    /// report.csv and report.json into DIR; the Markdown table is also
+    /// printed.
+    #[command(after_help = EXIT_CODES)]
+    Study(StudyArgs),
+}
+
 #[derive(ClapArgs, Debug)]
+struct StudyArgs {
+    /// The probes (.hdr, .exr, .png, .jpg; equirect 2:1 or cross 4:3).
+    #[arg(required = true)]
+    inputs: Vec<PathBuf>,
+
+    /// Output folder for report.md, report.csv and report.json (created if
+    /// missing).
+    #[arg(short = 'o', long = "output", value_name = "DIR")]
+    out_dir: PathBuf,
+
+    /// Methods compared with accurate, comma-separated (accurate adds its
+    /// own row: error 0, speed-up 1).
+    #[arg(
+        long,
+        value_enum,
+        value_delimiter = ',',
+        default_value = "mipmap,sh,accurate"
+    )]
+    methods: Vec<MethodArg>,
+
+    /// Phong shininess of each reflection map, comma-separated, > 0.
+    #[arg(long, value_delimiter = ',', value_parser = parse_shininess, default_value = "1,10,80,320,1000")]
+    shininess: Vec<f64>,
+
+    /// Output side N (equirect 2N x N). Default: each lobe's default size,
+    /// as prefilter chooses it.
+    #[arg(long, value_name = "N", value_parser = parse_size)]
+    size: Option<usize>,
+
+    /// SH bands B (l < B) of the sh method.
+    #[arg(long, value_name = "B", default_value_t = 35, value_parser = clap::value_parser!(u16).range(1..=MAX_SH_BANDS))]
+    sh_bands: u16,
+
+    /// Timed runs per method and output; the median is reported.
+    #[arg(long, value_name = "K", default_value_t = 3, value_parser = clap::value_parser!(u16).range(1..))]
+    repeat: u16,
+
+    /// Worker threads [default: one per core]; recorded in report.md.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u16).range(1..))]
+    threads: Option<u16>,
+
+    #[command(flatten)]
+    output: OutputArgs,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, ValueEnum)]
+enum MethodArg {
+    Accurate,
+    Mipmap,
+    Sh,
+    Auto,
+}
+
+impl From<MethodArg> for Method {
+    fn from(arg: MethodArg) -> Method {
+        match arg {
+            MethodArg::Accurate => Method::Accurate,
+            MethodArg::Mipmap => Method::Mipmap,
+            MethodArg::Sh => Method::Sh,
+            MethodArg::Auto => Method::Auto,
+        }
+    }
+}
+
+fn parse_shininess(text: &str) -> Result<f64, String> {
+    match text.trim().parse::<f64>() {
+        Ok(s) if s > 0.0 && s.is_finite() => Ok(s),
+        _ => Err(format!("{text:?} is not a shininess above 0")),
+    }
+}
+
+fn parse_size(text: &str) -> Result<usize, String> {
+    match text.parse::<usize>() {
+        Ok(n) if (1..=MAX_SIZE).contains(&n) => Ok(n),
+        _ => Err(format!("{text:?} is not a size from 1 to {MAX_SIZE}")),
+    }
+}
+
+/// How results are shown and gated.
+#[derive(ClapArgs, Clone, Copy, Debug)]
 struct OutputArgs {
     /// Print the report as JSON on stdout (instead of a Markdown table):
     /// {"version": 1, "rows": [...], "unmatched": [...]}.
@@ -84,14 +190,75 @@ fn usage(message: &str) -> clap::Error {
 }
 
 /// Compares two files or two folders.
-fn run_pair(args: &Args) -> Result<Report, CompareError> {
-    if args.reference.is_dir() {
-        compare_dirs(&args.reference, &args.candidate)
+fn run_pair(reference: &Path, candidate: &Path) -> Result<Report, CompareError> {
+    if reference.is_dir() {
+        compare_dirs(reference, candidate)
     } else {
         Ok(Report::new(
-            vec![compare_files(&args.reference, &args.candidate)?],
+            vec![compare_files(reference, candidate)?],
             Vec::new(),
         ))
+    }
+}
+
+fn study_job(args: &StudyArgs) -> StudyJob {
+    let mut methods: Vec<Method> = Vec::new();
+    for m in &args.methods {
+        if !methods.contains(&Method::from(*m)) {
+            methods.push(Method::from(*m));
+        }
+    }
+    let mut shininess: Vec<f64> = Vec::new();
+    for s in &args.shininess {
+        if !shininess.contains(s) {
+            shininess.push(*s);
+        }
+    }
+    StudyJob {
+        inputs: args.inputs.clone(),
+        out_dir: args.out_dir.clone(),
+        methods,
+        shininess,
+        size: args.size,
+        sh: ShOptions {
+            bands: args.sh_bands.into(),
+            window: ShWindow::None,
+        },
+        repeat: args.repeat.into(),
+        threads: args
+            .threads
+            .map_or_else(rayon::current_num_threads, usize::from),
+        command: std::env::args().collect::<Vec<_>>().join(" "),
+    }
+}
+
+fn study(args: &StudyArgs) -> ExitCode {
+    if let Some(n) = args.threads {
+        if let Err(e) = rayon::ThreadPoolBuilder::new()
+            .num_threads(n.into())
+            .build_global()
+        {
+            return cli::fail(&e);
+        }
+    }
+    let job = study_job(args);
+    let reporter = cli::Reporter::new(args.output.quiet);
+    match run_study(&job, &reporter) {
+        Ok(report) => {
+            if !(args.output.json || args.output.csv || args.output.quiet) {
+                print!("{}", report.to_study_markdown());
+                return finish(
+                    &report,
+                    &OutputArgs {
+                        quiet: true,
+                        ..args.output
+                    },
+                    &reporter,
+                );
+            }
+            finish(&report, &args.output, &reporter)
+        }
+        Err(e) => cli::fail(&e),
     }
 }
 
@@ -129,10 +296,15 @@ fn finish(report: &Report, output: &OutputArgs, reporter: &cli::Reporter) -> Exi
 
 fn main() -> ExitCode {
     let args = Args::try_parse().unwrap_or_else(|e| e.exit());
-    if args.reference.is_dir() != args.candidate.is_dir() && args.candidate.exists() {
+    let (reference, candidate) = match (&args.command, &args.reference, &args.candidate) {
+        (Some(Command::Study(study_args)), _, _) => return study(study_args),
+        (None, Some(r), Some(c)) => (r, c),
+        _ => usage("give REFERENCE and CANDIDATE, or the study subcommand").exit(),
+    };
+    if reference.is_dir() != candidate.is_dir() && candidate.exists() {
         usage("REFERENCE and CANDIDATE must both be map files or both be prefilter folders").exit();
     }
-    match run_pair(&args) {
+    match run_pair(reference, candidate) {
         Ok(report) => finish(
             &report,
             &args.output,

@@ -8,10 +8,18 @@
 //!   returned as [`Unmatched`], not an error, unless nothing pairs.
 //! - [`check_gates`]: the worst row over `--max-rel-rmse` / `--max-abs`,
 //!   both on the pooled RGB metrics.
+//! - [`run_study`]: every method against the accurate one on each probe
+//!   and shininess, timed in process (median of `repeat` runs of the
+//!   filtering alone, no file I/O), written as `report.md`, `report.csv`
+//!   and `report.json`.
 
+use super::JobReport;
 use crate::compare::{compare_maps, Report, Row, Unmatched};
+use crate::envmap::{check_radiance, describe_texel, EnvMap, Grid};
 use crate::io::{self, IoError, Layout, Manifest, ManifestOutput, ReadOptions};
+use crate::prefilter::{prefilter, Lobe, Method, Options, ShOptions};
 use std::path::{Path, PathBuf};
+use std::time::Instant;
 
 /// Why a comparison could not be made. Every message is one line naming
 /// the file.
@@ -41,6 +49,24 @@ pub enum CompareError {
         output: String,
         /// The layout found.
         layout: String,
+    },
+    /// A study probe with NaN or infinite values.
+    #[error("{}: {count} texels are NaN or infinite (the first at {first})", path.display())]
+    NonFinite {
+        /// The probe.
+        path: PathBuf,
+        /// Texels affected.
+        count: usize,
+        /// Where the first one is.
+        first: String,
+    },
+    /// The study's output folder cannot be made.
+    #[error("{}: cannot create the output folder: {source}", path.display())]
+    OutDir {
+        /// The folder.
+        path: PathBuf,
+        /// What the system said.
+        source: std::io::Error,
     },
     /// Two folders without a single output in common.
     #[error("{} and {}: no output of one folder has a kind and shininess found in the other", reference.display(), candidate.display())]
@@ -234,4 +260,170 @@ pub fn check_gates(rows: &[Row], gates: &Gates) -> Option<Exceeded> {
         count += usize::from(over_here);
     }
     worst.map(|(_, e)| Exceeded { count, ..e })
+}
+
+/// Everything one `compare study` run needs.
+#[derive(Clone, Debug)]
+pub struct StudyJob {
+    /// The probes.
+    pub inputs: Vec<PathBuf>,
+    /// Where `report.md`, `report.csv` and `report.json` go (created if
+    /// missing).
+    pub out_dir: PathBuf,
+    /// The methods compared with the accurate one (which is always run as
+    /// the reference; listing it adds its own row, error 0, speed-up 1).
+    pub methods: Vec<Method>,
+    /// The Phong shininess of each reflection map.
+    pub shininess: Vec<f64>,
+    /// Output side `N` (equirect `2N x N`), or `None` for each lobe's
+    /// default grid.
+    pub size: Option<usize>,
+    /// Settings of the SH method.
+    pub sh: ShOptions,
+    /// Runs timed per method and output; the median is reported.
+    pub repeat: usize,
+    /// Worker threads in use (recorded in the report's header).
+    pub threads: usize,
+    /// The command line, recorded in the report's header.
+    pub command: String,
+}
+
+/// Runs the study and writes its reports; returns the report.
+pub fn run_study(job: &StudyJob, report: &dyn JobReport) -> Result<Report, CompareError> {
+    let mut rows = Vec::new();
+    for path in &job.inputs {
+        let input = io::read_map(path, &ReadOptions::default())?;
+        let found = check_radiance(&input);
+        if let Some(first) = found.first_non_finite {
+            return Err(CompareError::NonFinite {
+                path: path.clone(),
+                count: found.non_finite,
+                first: describe_texel(input.grid(), first),
+            });
+        }
+        let probe = path.display().to_string();
+        for &s in &job.shininess {
+            rows.extend(study_one(job, &input, &probe, s, report));
+        }
+    }
+    let result = Report::new(rows, Vec::new());
+    std::fs::create_dir_all(&job.out_dir).map_err(|source| CompareError::OutDir {
+        path: job.out_dir.clone(),
+        source,
+    })?;
+    for (name, text) in [
+        ("report.md", study_markdown(job, &result)),
+        ("report.csv", result.to_csv()),
+        ("report.json", result.to_json()),
+    ] {
+        let path = job.out_dir.join(name);
+        io::write_atomic(&path, |w| {
+            use std::io::Write;
+            w.write_all(text.as_bytes())
+                .map_err(|source| IoError::Write {
+                    path: path.clone(),
+                    source,
+                })
+        })?;
+    }
+    Ok(result)
+}
+
+/// The rows of one probe and shininess: the accurate reference, then
+/// each method against it.
+fn study_one(
+    job: &StudyJob,
+    input: &EnvMap,
+    probe: &str,
+    s: f64,
+    report: &dyn JobReport,
+) -> Vec<Row> {
+    let lobe = Lobe::Phong { shininess: s };
+    let grid = match job.size {
+        Some(n) => Grid::equirect(n),
+        None => lobe.default_grid(false, input.grid()),
+    };
+    let (reference, accurate_seconds) =
+        timed(job, input, lobe, grid, Method::Accurate, probe, report);
+    let mut rows = Vec::new();
+    for &method in &job.methods {
+        let (map, seconds) = if method == Method::Accurate {
+            (reference.clone(), accurate_seconds)
+        } else {
+            timed(job, input, lobe, grid, method, probe, report)
+        };
+        let mut row = Row::new(
+            format!("{probe} accurate"),
+            format!("{probe} {}", method.name()),
+            &compare_maps(&reference, &map),
+        );
+        row.kind = Some("reflection".into());
+        row.shininess = Some(s);
+        row.probe = Some(probe.to_string());
+        row.method = Some(method.name().to_string());
+        row.seconds = Some(seconds);
+        row.speedup = (seconds > 0.0).then(|| accurate_seconds / seconds);
+        rows.push(row);
+    }
+    rows
+}
+
+/// The map of `method` and the median seconds of `job.repeat` runs.
+fn timed(
+    job: &StudyJob,
+    input: &EnvMap,
+    lobe: Lobe,
+    grid: Grid,
+    method: Method,
+    probe: &str,
+    report: &dyn JobReport,
+) -> (EnvMap, f64) {
+    let options = Options {
+        method,
+        sh: job.sh,
+        ..Options::default()
+    };
+    let repeat = job.repeat.max(1);
+    let name = format!("{probe} {} s={}", method.name(), lobe.exponent());
+    report.output_started(&name, (grid.rows() * repeat) as u64);
+    let mut seconds = Vec::with_capacity(repeat);
+    let mut map = None;
+    for _ in 0..repeat {
+        let start = Instant::now();
+        let filtered = prefilter(input, lobe, grid, &options, report);
+        seconds.push(start.elapsed().as_secs_f64());
+        map = Some(filtered.map);
+    }
+    report.output_finished();
+    seconds.sort_by(f64::total_cmp);
+    let median = if repeat % 2 == 1 {
+        seconds[repeat / 2]
+    } else {
+        0.5 * (seconds[repeat / 2 - 1] + seconds[repeat / 2])
+    };
+    (map.expect("at least one run"), median)
+}
+
+/// `report.md`: a header with the command and the machine, then the table.
+fn study_markdown(job: &StudyJob, report: &Report) -> String {
+    format!(
+        "# Prefilter study\n\n\
+         - command: `{}`\n\
+         - machine: {} worker threads, {} {}\n\
+         - seconds: median of {} run(s) of the filtering alone (no file I/O; \
+         mipmap builds its pyramid and sh projects in every run); speed-up: accurate seconds / method seconds\n\
+         - errors: against the accurate method (bounds tolerance {:e}), RGB pooled, \
+         solid-angle weighted; max relative error with a floor of {} x the mean; \
+         PSNR on Reinhard v / (1 + v)\n\
+         - SH: {} bands\n\n{}",
+        job.command,
+        job.threads,
+        std::env::consts::OS,
+        std::env::consts::ARCH,
+        job.repeat.max(1),
+        crate::prefilter::DEFAULT_BOUNDS_TOLERANCE,
+        crate::compare::MAX_REL_FLOOR,
+        job.sh.bands,
+        report.to_study_markdown()
+    )
 }

@@ -8,5 +8,7 @@
 mod compare_job;
 mod prefilter_job;
 
-pub use compare_job::{check_gates, compare_dirs, compare_files, CompareError, Exceeded, Gates};
+pub use compare_job::{
+    check_gates, compare_dirs, compare_files, run_study, CompareError, Exceeded, Gates, StudyJob,
+};
 pub use prefilter_job::{run_prefilter, JobError, JobReport, PrefilterJob, Shininess};

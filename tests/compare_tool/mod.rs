@@ -164,6 +164,8 @@ fn help_documents_the_exit_codes() {
     assert!(run.status.success());
     let text = String::from_utf8(run.stdout).unwrap();
     assert!(text.contains("3 a gate"), "{text}");
+    assert_eq!(compare(&[]).status.code(), Some(2));
+    assert_eq!(compare(&["study", "-o", "x"]).status.code(), Some(2));
 }
 
 #[test]
@@ -259,4 +261,91 @@ fn empty_or_missing_manifests_are_errors() {
     std::fs::write(a.join("manifest.json"), none).unwrap();
     let err = assert_one_line_error(&compare(&[s(&a), s(&b)]), 1, "manifest.json");
     assert!(err.contains("lists no outputs"), "{err}");
+}
+
+#[test]
+fn study_writes_the_three_reports_and_gates() {
+    let tmp = tempfile::tempdir().unwrap();
+    let probe = small_probe(tmp.path());
+    let out = tmp.path().join("study");
+    let args = [
+        "study",
+        s(&probe),
+        "-o",
+        s(&out),
+        "--size",
+        "8",
+        "--shininess",
+        "1,10",
+        "--repeat",
+        "1",
+        "--json",
+    ];
+    let run = compare(&args);
+    assert!(run.status.success(), "{}", stderr(&run));
+    let printed = json_report(&run);
+    let text = std::fs::read_to_string(out.join("report.json")).unwrap();
+    let report: Report = serde_json::from_str(&text).unwrap();
+    assert_eq!(report.version, 1);
+    assert_eq!(report.rows.len(), printed.rows.len());
+    // Default methods mipmap, sh, accurate, for s = 1 and 10.
+    let rows: Vec<(&str, f64)> = report
+        .rows
+        .iter()
+        .map(|r| (r.method.as_deref().unwrap(), r.shininess.unwrap()))
+        .collect();
+    assert_eq!(
+        rows,
+        [
+            ("mipmap", 1.0),
+            ("sh", 1.0),
+            ("accurate", 1.0),
+            ("mipmap", 10.0),
+            ("sh", 10.0),
+            ("accurate", 10.0)
+        ]
+    );
+    for r in &report.rows {
+        assert_eq!(r.probe.as_deref(), Some(s(&probe)));
+        assert_eq!(r.kind.as_deref(), Some("reflection"));
+        assert!(r.seconds.unwrap() > 0.0);
+        match r.method.as_deref() {
+            Some("accurate") => {
+                assert_eq!(r.pooled.rel_rmse, 0.0);
+                assert_eq!(r.speedup, Some(1.0));
+            }
+            // SH at 35 bands is within 1 % for these broad lobes; the
+            // mipmap's box filter is not.
+            Some("sh") => assert!(r.pooled.rel_rmse < 0.01, "{r:?}"),
+            _ => assert!(r.pooled.rel_rmse > 0.01, "{r:?}"),
+        }
+    }
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(
+        md.contains("worker threads") && md.contains("--shininess 1,10"),
+        "{md}"
+    );
+    assert!(md.contains("| probe | method | s | rel. RMSE |"), "{md}");
+    assert_eq!(md.lines().filter(|l| l.contains("| mipmap |")).count(), 2);
+    let csv = std::fs::read_to_string(out.join("report.csv")).unwrap();
+    assert!(csv.starts_with("probe,method,reference,"), "{csv}");
+    assert_eq!(csv.lines().count(), 1 + 6 * 5);
+
+    // The mipmap is far off: a 1 % gate fails naming it.
+    let mut gated = args.to_vec();
+    gated.pop();
+    gated.extend(["--quiet", "--max-rel-rmse", "0.01"]);
+    let run = compare(&gated);
+    assert_eq!(run.status.code(), Some(3), "{}", stderr(&run));
+    assert!(stderr(&run).contains(" mipmap s="), "{}", stderr(&run));
+}
+
+#[test]
+fn study_of_a_missing_probe_is_a_one_line_error() {
+    let tmp = tempfile::tempdir().unwrap();
+    let missing = tmp.path().join("nope.exr");
+    let out = tmp.path().join("o");
+    let run = compare(&["study", s(&missing), "-o", s(&out), "--size", "4"]);
+    assert_one_line_error(&run, 1, "nope.exr");
+    assert!(!out.exists());
 }
