@@ -63,8 +63,9 @@ const MAX_SIZE: usize = 16384;
 enum Command {
     /// Run the accurate method and every --methods on each probe and
     /// shininess, time each (median of --repeat runs) and write report.md,
-    /// report.csv and report.json into DIR; the Markdown table is also
-    /// printed.
+    /// report.csv, report.json and, in DIR/errors, a false-colour PNG of
+    /// each method's relative error (0.01 % to 100 %, log scale, legend
+    /// below); the Markdown table is also printed.
     #[command(after_help = EXIT_CODES)]
     Study(StudyArgs),
 }

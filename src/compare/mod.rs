@@ -1,8 +1,10 @@
 //! Errors of one map against another, weighted by exact texel solid angle,
-//! and their reports (Markdown, CSV, JSON).
+//! their reports (Markdown, CSV, JSON) and false-colour error images.
 
+mod error_image;
 mod metrics;
 mod report;
 
+pub use error_image::{error_colour, error_image, Image, MIN_WIDTH, SCALE_MIN};
 pub use metrics::{compare_maps, Comparison, Metrics, LUMINANCE_WEIGHTS, MAX_REL_FLOOR};
 pub use report::{Report, Row, Unmatched, REPORT_VERSION};

@@ -46,6 +46,10 @@ pub struct Row {
     /// Study rows: the accurate method's seconds over the candidate's.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub speedup: Option<f64>,
+    /// Study rows: the false-colour error image, relative to the study's
+    /// folder (none for the accurate method against itself).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub error_image: Option<String>,
 }
 
 impl Row {
@@ -63,6 +67,7 @@ impl Row {
             method: None,
             seconds: None,
             speedup: None,
+            error_image: None,
         }
     }
 

@@ -11,10 +11,12 @@
 //! - [`run_study`]: every method against the accurate one on each probe
 //!   and shininess, timed in process (median of `repeat` runs of the
 //!   filtering alone, no file I/O), written as `report.md`, `report.csv`
-//!   and `report.json`.
+//!   and `report.json`, with a false-colour relative error image per
+//!   method, probe and shininess in `errors/`
+//!   (`<probe stem>_<method>_s<s>.png`, see [`crate::compare::error_image`]).
 
 use super::JobReport;
-use crate::compare::{compare_maps, Report, Row, Unmatched};
+use crate::compare::{compare_maps, error_image, Image, Report, Row, Unmatched};
 use crate::envmap::{check_radiance, describe_texel, EnvMap, Grid};
 use crate::io::{self, IoError, Layout, Manifest, ManifestOutput, ReadOptions};
 use crate::prefilter::{prefilter, Lobe, Method, Options, ShOptions};
@@ -290,8 +292,9 @@ pub struct StudyJob {
 
 /// Runs the study and writes its reports; returns the report.
 pub fn run_study(job: &StudyJob, report: &dyn JobReport) -> Result<Report, CompareError> {
+    let errors_dir = job.out_dir.join(ERRORS_DIR);
     let mut rows = Vec::new();
-    for path in &job.inputs {
+    for (index, path) in job.inputs.iter().enumerate() {
         let input = io::read_map(path, &ReadOptions::default())?;
         let found = check_radiance(&input);
         if let Some(first) = found.first_non_finite {
@@ -301,16 +304,21 @@ pub fn run_study(job: &StudyJob, report: &dyn JobReport) -> Result<Report, Compa
                 first: describe_texel(input.grid(), first),
             });
         }
-        let probe = path.display().to_string();
+        if index == 0 {
+            std::fs::create_dir_all(&errors_dir).map_err(|source| CompareError::OutDir {
+                path: errors_dir.clone(),
+                source,
+            })?;
+        }
+        let probe = Probe {
+            name: path.display().to_string(),
+            stem: image_stem(&job.inputs, index),
+        };
         for &s in &job.shininess {
-            rows.extend(study_one(job, &input, &probe, s, report));
+            rows.extend(study_one(job, &input, &probe, s, report)?);
         }
     }
     let result = Report::new(rows, Vec::new());
-    std::fs::create_dir_all(&job.out_dir).map_err(|source| CompareError::OutDir {
-        path: job.out_dir.clone(),
-        source,
-    })?;
     for (name, text) in [
         ("report.md", study_markdown(job, &result)),
         ("report.csv", result.to_csv()),
@@ -329,15 +337,61 @@ pub fn run_study(job: &StudyJob, report: &dyn JobReport) -> Result<Report, Compa
     Ok(result)
 }
 
+/// Where the error images go, inside the study's folder.
+const ERRORS_DIR: &str = "errors";
+
+/// A probe as the report names it, and the stem of its image files.
+struct Probe {
+    name: String,
+    stem: String,
+}
+
+/// The file stem of input `index`, prefixed by its position when another
+/// input has the same stem (so that their images do not collide).
+fn image_stem(inputs: &[PathBuf], index: usize) -> String {
+    let stem = |p: &PathBuf| {
+        p.file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default()
+    };
+    let mine = stem(&inputs[index]);
+    if inputs.iter().filter(|p| stem(p) == mine).count() > 1 {
+        format!("{}-{mine}", index + 1)
+    } else {
+        mine
+    }
+}
+
+/// Writes `image` as an 8-bit RGB PNG.
+fn write_png(image: &Image, path: &Path) -> Result<(), IoError> {
+    use image::ImageEncoder;
+    let bytes: Vec<u8> = image.pixels.iter().flatten().copied().collect();
+    io::write_atomic(path, |w| {
+        image::codecs::png::PngEncoder::new(w)
+            .write_image(
+                &bytes,
+                image.width as u32,
+                image.height as u32,
+                image::ExtendedColorType::Rgb8,
+            )
+            .map_err(|e| IoError::Write {
+                path: path.to_path_buf(),
+                source: std::io::Error::other(e),
+            })
+    })
+}
+
 /// The rows of one probe and shininess: the accurate reference, then
-/// each method against it.
+/// each method against it, with their error images.
 fn study_one(
     job: &StudyJob,
     input: &EnvMap,
-    probe: &str,
+    probe: &Probe,
     s: f64,
     report: &dyn JobReport,
-) -> Vec<Row> {
+) -> Result<Vec<Row>, CompareError> {
+    let probe_stem = &probe.stem;
+    let probe = probe.name.as_str();
     let lobe = Lobe::Phong { shininess: s };
     let grid = match job.size {
         Some(n) => Grid::equirect(n),
@@ -363,9 +417,14 @@ fn study_one(
         row.method = Some(method.name().to_string());
         row.seconds = Some(seconds);
         row.speedup = (seconds > 0.0).then(|| accurate_seconds / seconds);
+        if method != Method::Accurate {
+            let name = format!("{ERRORS_DIR}/{probe_stem}_{}_s{s}.png", method.name());
+            write_png(&error_image(&reference, &map), &job.out_dir.join(&name))?;
+            row.error_image = Some(name);
+        }
         rows.push(row);
     }
-    rows
+    Ok(rows)
 }
 
 /// The map of `method` and the median seconds of `job.repeat` runs.

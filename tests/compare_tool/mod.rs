@@ -320,6 +320,25 @@ fn study_writes_the_three_reports_and_gates() {
             _ => assert!(r.pooled.rel_rmse > 0.01, "{r:?}"),
         }
     }
+    // One error image per method other than accurate: 16 x 8 texels
+    // scaled up, the legend below.
+    let accurate = report
+        .rows
+        .iter()
+        .find(|r| r.method.as_deref() == Some("accurate"));
+    assert_eq!(accurate.unwrap().error_image, None);
+    let sh = &report.rows[1];
+    assert_eq!(sh.error_image.as_deref(), Some("errors/probe_sh_s1.png"));
+    let png = image::open(out.join("errors/probe_mipmap_s10.png"))
+        .unwrap()
+        .to_rgb8();
+    let k = lightprobe::compare::MIN_WIDTH / 16;
+    assert_eq!(png.width() as usize, 16 * k);
+    assert!(png.height() as usize > 8 * k);
+    // Below the map, the bar starts with the colour of no error.
+    let bar = png.get_pixel(0, (8 * k + 6) as u32).0;
+    assert_eq!(bar, lightprobe::compare::error_colour(0.0));
+    assert_eq!(std::fs::read_dir(out.join("errors")).unwrap().count(), 4);
     let md = std::fs::read_to_string(out.join("report.md")).unwrap();
     assert!(
         md.contains("worker threads") && md.contains("--shininess 1,10"),
