@@ -65,7 +65,8 @@ enum Command {
     /// shininess, time each (median of --repeat runs) and write report.md,
     /// report.csv, report.json and, in DIR/errors, a false-colour PNG of
     /// each method's relative error (0.01 % to 100 %, log scale, legend
-    /// below); the Markdown table is also printed.
+    /// below) and contact_sheet.png (rows = methods, columns = shininess,
+    /// each cell the tone-mapped map); the Markdown table is also printed.
     #[command(after_help = EXIT_CODES)]
     Study(StudyArgs),
 }

@@ -52,11 +52,11 @@ const STOPS: [[f64; 3]; 5] = [
 const GAP: usize = 4;
 const BAR: usize = 12;
 /// Labels are drawn with 3 x 5 glyphs scaled by this factor.
-const GLYPH_SCALE: usize = 2;
-const GLYPH_W: usize = 3;
-const GLYPH_H: usize = 5;
+pub(super) const GLYPH_SCALE: usize = 2;
+pub(super) const GLYPH_W: usize = 3;
+pub(super) const GLYPH_H: usize = 5;
 
-const BACKGROUND: [u8; 3] = [255, 255, 255];
+pub(super) const BACKGROUND: [u8; 3] = [255, 255, 255];
 const INK: [u8; 3] = [0, 0, 0];
 
 /// The colour of relative error `e` on the legend's scale.
@@ -149,7 +149,9 @@ fn percent_label(e: f64) -> String {
     format!("{p:.decimals$}%")
 }
 
-/// 3 x 5 glyphs, one row per entry, the leftmost pixel in the high bit.
+/// 3 x 5 glyphs, one row per entry, the leftmost pixel in the high bit:
+/// digits, `. % =` and the capitals of the method names; other
+/// characters are blank.
 fn glyph(c: char) -> [u8; GLYPH_H] {
     match c {
         '0' => [0b111, 0b101, 0b101, 0b101, 0b111],
@@ -164,13 +166,27 @@ fn glyph(c: char) -> [u8; GLYPH_H] {
         '9' => [0b111, 0b101, 0b111, 0b001, 0b111],
         '.' => [0b000, 0b000, 0b000, 0b000, 0b010],
         '%' => [0b101, 0b001, 0b010, 0b100, 0b101],
+        '=' => [0b000, 0b111, 0b000, 0b111, 0b000],
+        'A' => [0b010, 0b101, 0b111, 0b101, 0b101],
+        'C' => [0b011, 0b100, 0b100, 0b100, 0b011],
+        'E' => [0b111, 0b100, 0b110, 0b100, 0b111],
+        'H' => [0b101, 0b101, 0b111, 0b101, 0b101],
+        'I' => [0b111, 0b010, 0b010, 0b010, 0b111],
+        'M' => [0b101, 0b111, 0b111, 0b101, 0b101],
+        'O' => [0b010, 0b101, 0b101, 0b101, 0b010],
+        'P' => [0b110, 0b101, 0b110, 0b100, 0b100],
+        'R' => [0b110, 0b101, 0b110, 0b101, 0b101],
+        'S' => [0b011, 0b100, 0b010, 0b001, 0b110],
+        'T' => [0b111, 0b010, 0b010, 0b010, 0b010],
+        'U' => [0b101, 0b101, 0b101, 0b101, 0b111],
         _ => [0; GLYPH_H],
     }
 }
 
-fn draw_text(image: &mut Image, text: &str, left: usize, top: usize) {
+/// Draws `text` in black with its top left corner at (`left`, `top`).
+pub(super) fn draw_text(image: &mut Image, text: &str, left: usize, top: usize) {
     for (n, c) in text.chars().enumerate() {
-        let rows = glyph(c);
+        let rows = glyph(c.to_ascii_uppercase());
         let x0 = left + n * (GLYPH_W + 1) * GLYPH_SCALE;
         for (gy, bits) in rows.iter().enumerate() {
             for gx in 0..GLYPH_W {

@@ -13,10 +13,13 @@
 //!   filtering alone, no file I/O), written as `report.md`, `report.csv`
 //!   and `report.json`, with a false-colour relative error image per
 //!   method, probe and shininess in `errors/`
-//!   (`<probe stem>_<method>_s<s>.png`, see [`crate::compare::error_image`]).
+//!   (`<probe stem>_<method>_s<s>.png`, see [`crate::compare::error_image`])
+//!   and a contact sheet per probe ([`crate::compare::contact_sheet`]:
+//!   `contact_sheet.png` for one probe, `contact_sheet_<probe stem>.png`
+//!   for several).
 
 use super::JobReport;
-use crate::compare::{compare_maps, error_image, Image, Report, Row, Unmatched};
+use crate::compare::{compare_maps, contact_sheet, error_image, Image, Report, Row, Unmatched};
 use crate::envmap::{check_radiance, describe_texel, EnvMap, Grid};
 use crate::io::{self, IoError, Layout, Manifest, ManifestOutput, ReadOptions};
 use crate::prefilter::{prefilter, Lobe, Method, Options, ShOptions};
@@ -310,13 +313,38 @@ pub fn run_study(job: &StudyJob, report: &dyn JobReport) -> Result<Report, Compa
                 source,
             })?;
         }
+        // Contact sheet rows: accurate first, then the methods in order.
+        let mut sheet_rows: Vec<(Method, Vec<EnvMap>)> = Vec::new();
         let probe = Probe {
             name: path.display().to_string(),
             stem: image_stem(&job.inputs, index),
         };
         for &s in &job.shininess {
-            rows.extend(study_one(job, &input, &probe, s, report)?);
+            let (new_rows, maps) = study_one(job, &input, &probe, s, report)?;
+            rows.extend(new_rows);
+            for (method, map) in maps {
+                match sheet_rows.iter_mut().find(|(m, _)| *m == method) {
+                    Some((_, row)) => row.push(map),
+                    None => sheet_rows.push((method, vec![map])),
+                }
+            }
         }
+        let sheet = contact_sheet(
+            &job.shininess
+                .iter()
+                .map(|s| format!("s={s}"))
+                .collect::<Vec<_>>(),
+            &sheet_rows
+                .into_iter()
+                .map(|(m, maps)| (m.name().to_string(), maps))
+                .collect::<Vec<_>>(),
+        );
+        let name = if job.inputs.len() == 1 {
+            "contact_sheet.png".to_string()
+        } else {
+            format!("contact_sheet_{}.png", probe.stem)
+        };
+        write_png(&sheet, &job.out_dir.join(name))?;
     }
     let result = Report::new(rows, Vec::new());
     for (name, text) in [
@@ -381,6 +409,10 @@ fn write_png(image: &Image, path: &Path) -> Result<(), IoError> {
     })
 }
 
+/// A probe and shininess' rows, and the maps of the contact sheet (the
+/// accurate one first).
+type StudyOutput = (Vec<Row>, Vec<(Method, EnvMap)>);
+
 /// The rows of one probe and shininess: the accurate reference, then
 /// each method against it, with their error images.
 fn study_one(
@@ -389,7 +421,7 @@ fn study_one(
     probe: &Probe,
     s: f64,
     report: &dyn JobReport,
-) -> Result<Vec<Row>, CompareError> {
+) -> Result<StudyOutput, CompareError> {
     let probe_stem = &probe.stem;
     let probe = probe.name.as_str();
     let lobe = Lobe::Phong { shininess: s };
@@ -400,6 +432,7 @@ fn study_one(
     let (reference, accurate_seconds) =
         timed(job, input, lobe, grid, Method::Accurate, probe, report);
     let mut rows = Vec::new();
+    let mut maps = vec![(Method::Accurate, reference.clone())];
     for &method in &job.methods {
         let (map, seconds) = if method == Method::Accurate {
             (reference.clone(), accurate_seconds)
@@ -421,10 +454,11 @@ fn study_one(
             let name = format!("{ERRORS_DIR}/{probe_stem}_{}_s{s}.png", method.name());
             write_png(&error_image(&reference, &map), &job.out_dir.join(&name))?;
             row.error_image = Some(name);
+            maps.push((method, map));
         }
         rows.push(row);
     }
-    Ok(rows)
+    Ok((rows, maps))
 }
 
 /// The map of `method` and the median seconds of `job.repeat` runs.

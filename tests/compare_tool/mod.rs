@@ -339,6 +339,11 @@ fn study_writes_the_three_reports_and_gates() {
     let bar = png.get_pixel(0, (8 * k + 6) as u32).0;
     assert_eq!(bar, lightprobe::compare::error_colour(0.0));
     assert_eq!(std::fs::read_dir(out.join("errors")).unwrap().count(), 4);
+    // The contact sheet: three method rows, two shininess columns.
+    let sheet = image::open(out.join("contact_sheet.png")).unwrap();
+    let cell = lightprobe::compare::CELL as u32;
+    assert!(sheet.width() > 2 * 2 * cell && sheet.width() < 3 * 2 * cell);
+    assert!(sheet.height() > 3 * cell && sheet.height() < 4 * cell);
     let md = std::fs::read_to_string(out.join("report.md")).unwrap();
     assert!(
         md.contains("worker threads") && md.contains("--shininess 1,10"),
