@@ -23,7 +23,9 @@ const EXIT_OVER_THRESHOLD: u8 = 3;
 /// .jpg; equirect 2:1 or cross 4:3, any sizes: the candidate is looked up
 /// bilinearly at the reference's texels). compare REF_DIR CAND_DIR compares
 /// two prefilter output folders, pairing outputs by the manifests' kind and
-/// shininess. compare study INPUT... -o DIR times and compares every
+/// shininess; outputs found on one side only are listed on stderr and in
+/// the JSON's "unmatched" and do not change the exit status (a folder pair
+/// with no output in common is an error). compare study INPUT... -o DIR times and compares every
 /// prefilter method against the accurate one (see compare study --help).
 #[derive(Parser, Debug)]
 #[command(

@@ -520,3 +520,38 @@ fn study_markdown(job: &StudyJob, report: &Report) -> String {
         report.to_study_markdown()
     )
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::envmap::{EnvMap, Grid};
+
+    fn row(name: &str, scale: f32) -> Row {
+        let y = EnvMap::constant(Grid::equirect(2), [1.0; 3]);
+        let x = EnvMap::constant(Grid::equirect(2), [scale; 3]);
+        Row::new("ref".into(), name.into(), &compare_maps(&y, &x))
+    }
+
+    #[test]
+    fn the_worst_row_over_either_gate_is_named() {
+        // a: 20 % off, b: 50 % off. With rel_rmse <= 0.1 and max_abs <= 0.4,
+        // b is over both, worst by 0.5 / 0.1 = 5 against a's 0.2 / 0.1 = 2.
+        let rows = [row("a", 1.2), row("b", 1.5), row("c", 1.0)];
+        let gates = Gates {
+            max_rel_rmse: Some(0.1),
+            max_abs: Some(0.4),
+        };
+        let worst = check_gates(&rows, &gates).unwrap();
+        assert_eq!((worst.output.as_str(), worst.metric), ("b", "rel_rmse"));
+        assert_eq!(worst.count, 2);
+        assert!(worst
+            .to_string()
+            .starts_with("over threshold: b: rel_rmse 0.5"));
+        assert_eq!(check_gates(&rows, &Gates::default()), None);
+        let loose = Gates {
+            max_rel_rmse: Some(0.5),
+            max_abs: None,
+        };
+        assert_eq!(check_gates(&rows, &loose), None);
+    }
+}
