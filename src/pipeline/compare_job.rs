@@ -1,0 +1,557 @@
+//! `compare`: errors of maps against references, and the gates that fail a
+//! pipeline when they drift.
+//!
+//! - [`compare_files`]: two map files, any layouts and sizes `io` reads;
+//!   the candidate is looked up bilinearly at the reference's texels.
+//! - [`compare_dirs`]: two `prefilter` output folders, outputs paired by
+//!   the manifests' kind and shininess; outputs on one side only are
+//!   returned as [`Unmatched`], not an error, unless nothing pairs.
+//! - [`check_gates`]: the worst row over `--max-rel-rmse` / `--max-abs`,
+//!   both on the pooled RGB metrics.
+//! - [`run_study`]: every method against the accurate one on each probe
+//!   and shininess, timed in process (median of `repeat` runs of the
+//!   filtering alone, no file I/O), written as `report.md`, `report.csv`
+//!   and `report.json`, with a false-colour relative error image per
+//!   method, probe and shininess in `errors/`
+//!   (`<probe stem>_<method>_s<s>.png`, see [`crate::compare::error_image`])
+//!   and a contact sheet per probe ([`crate::compare::contact_sheet`]:
+//!   `contact_sheet.png` for one probe, `contact_sheet_<probe stem>.png`
+//!   for several).
+
+use super::JobReport;
+use crate::compare::{compare_maps, contact_sheet, error_image, Image, Report, Row, Unmatched};
+use crate::envmap::{check_radiance, describe_texel, EnvMap, Grid};
+use crate::io::{self, IoError, Layout, Manifest, ManifestOutput, ReadOptions};
+use crate::prefilter::{prefilter, Lobe, Method, Options, ShOptions};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Why a comparison could not be made. Every message is one line naming
+/// the file.
+#[derive(Debug, thiserror::Error)]
+pub enum CompareError {
+    /// Reading a map or a manifest.
+    #[error(transparent)]
+    Io(#[from] IoError),
+    /// A manifest file with no bytes.
+    #[error("{}: empty manifest", path.display())]
+    EmptyManifest {
+        /// The manifest.
+        path: PathBuf,
+    },
+    /// A manifest that lists no outputs.
+    #[error("{}: the manifest lists no outputs", path.display())]
+    NoOutputs {
+        /// The manifest.
+        path: PathBuf,
+    },
+    /// A manifest output whose layout is not one `prefilter` writes.
+    #[error("{}: output {output}: unknown layout {layout:?} (expected equirect, cross or faces)", path.display())]
+    BadLayout {
+        /// The manifest.
+        path: PathBuf,
+        /// The output's file.
+        output: String,
+        /// The layout found.
+        layout: String,
+    },
+    /// A study probe with NaN or infinite values.
+    #[error("{}: {count} texels are NaN or infinite (the first at {first})", path.display())]
+    NonFinite {
+        /// The probe.
+        path: PathBuf,
+        /// Texels affected.
+        count: usize,
+        /// Where the first one is.
+        first: String,
+    },
+    /// The study's output folder cannot be made.
+    #[error("{}: cannot create the output folder: {source}", path.display())]
+    OutDir {
+        /// The folder.
+        path: PathBuf,
+        /// What the system said.
+        source: std::io::Error,
+    },
+    /// Two folders without a single output in common.
+    #[error("{} and {}: no output of one folder has a kind and shininess found in the other", reference.display(), candidate.display())]
+    NothingPaired {
+        /// The reference folder.
+        reference: PathBuf,
+        /// The candidate folder.
+        candidate: PathBuf,
+    },
+}
+
+/// Compares the map file `candidate` with the map file `reference`
+/// (layouts detected from the aspect); `kind` and `shininess` are `None`.
+pub fn compare_files(reference: &Path, candidate: &Path) -> Result<Row, CompareError> {
+    let y = io::read_map(reference, &ReadOptions::default())?;
+    let x = io::read_map(candidate, &ReadOptions::default())?;
+    Ok(Row::new(
+        reference.display().to_string(),
+        candidate.display().to_string(),
+        &compare_maps(&y, &x),
+    ))
+}
+
+/// Compares every output of the `prefilter` folder `candidate` with the
+/// output of `reference` of the same kind and shininess; rows follow the
+/// reference manifest's order, then the unmatched outputs (reference side
+/// first).
+pub fn compare_dirs(reference: &Path, candidate: &Path) -> Result<Report, CompareError> {
+    let ref_manifest = read_manifest(reference)?;
+    let cand_manifest = read_manifest(candidate)?;
+    let same = |a: &ManifestOutput, b: &ManifestOutput| {
+        a.kind == b.kind && a.shininess.map(f64::to_bits) == b.shininess.map(f64::to_bits)
+    };
+    let mut rows = Vec::new();
+    let mut unmatched = Vec::new();
+    for out in &ref_manifest.outputs {
+        match cand_manifest.outputs.iter().find(|c| same(out, c)) {
+            Some(cand) => {
+                let ref_path = reference.join(&out.path);
+                let cand_path = candidate.join(&cand.path);
+                let y = read_output(reference, out)?;
+                let x = read_output(candidate, cand)?;
+                let mut row = Row::new(
+                    ref_path.display().to_string(),
+                    cand_path.display().to_string(),
+                    &compare_maps(&y, &x),
+                );
+                row.kind = Some(out.kind.clone());
+                row.shininess = out.shininess;
+                rows.push(row);
+            }
+            None => unmatched.push(unmatched_of("reference", reference, out)),
+        }
+    }
+    for out in &cand_manifest.outputs {
+        if !ref_manifest.outputs.iter().any(|r| same(r, out)) {
+            unmatched.push(unmatched_of("candidate", candidate, out));
+        }
+    }
+    if rows.is_empty() {
+        return Err(CompareError::NothingPaired {
+            reference: reference.to_path_buf(),
+            candidate: candidate.to_path_buf(),
+        });
+    }
+    Ok(Report::new(rows, unmatched))
+}
+
+fn unmatched_of(side: &str, dir: &Path, out: &ManifestOutput) -> Unmatched {
+    Unmatched {
+        side: side.into(),
+        kind: out.kind.clone(),
+        shininess: out.shininess,
+        path: dir.join(&out.path).display().to_string(),
+    }
+}
+
+fn read_manifest(dir: &Path) -> Result<Manifest, CompareError> {
+    let path = dir.join("manifest.json");
+    if std::fs::metadata(&path).is_ok_and(|m| m.is_file() && m.len() == 0) {
+        return Err(CompareError::EmptyManifest { path });
+    }
+    let manifest = Manifest::read(&path)?;
+    if manifest.outputs.is_empty() {
+        return Err(CompareError::NoOutputs { path });
+    }
+    Ok(manifest)
+}
+
+fn read_output(dir: &Path, out: &ManifestOutput) -> Result<crate::envmap::EnvMap, CompareError> {
+    let layout = match out.layout.as_str() {
+        "equirect" => Layout::Equirect,
+        "cross" => Layout::Cross,
+        "faces" => Layout::Faces,
+        other => {
+            return Err(CompareError::BadLayout {
+                path: dir.join("manifest.json"),
+                output: out.path.clone(),
+                layout: other.to_string(),
+            })
+        }
+    };
+    let options = ReadOptions {
+        layout: Some(layout),
+        ..ReadOptions::default()
+    };
+    Ok(io::read_map(&dir.join(&out.path), &options)?)
+}
+
+/// Upper limits on the pooled RGB metrics of every row.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Gates {
+    /// `--max-rel-rmse`: largest relative RMSE allowed.
+    pub max_rel_rmse: Option<f64>,
+    /// `--max-abs`: largest absolute error allowed.
+    pub max_abs: Option<f64>,
+}
+
+/// The row that exceeds a gate by the largest factor.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Exceeded {
+    /// The row's label and candidate.
+    pub output: String,
+    /// `rel_rmse` or `max_abs`.
+    pub metric: &'static str,
+    /// Its value.
+    pub value: f64,
+    /// The gate.
+    pub limit: f64,
+    /// Rows over a gate, this one included.
+    pub count: usize,
+}
+
+impl std::fmt::Display for Exceeded {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "over threshold: {}: {} {} > {} ({} output{} over)",
+            self.output,
+            self.metric,
+            self.value,
+            self.limit,
+            self.count,
+            if self.count == 1 { "" } else { "s" }
+        )
+    }
+}
+
+/// The worst row over a gate, if any: the largest `value / limit` over
+/// both gates. A NaN metric counts as over.
+pub fn check_gates(rows: &[Row], gates: &Gates) -> Option<Exceeded> {
+    let mut worst: Option<(f64, Exceeded)> = None;
+    let mut count = 0;
+    for row in rows {
+        let mut over_here = false;
+        for (metric, value, limit) in [
+            ("rel_rmse", row.pooled.rel_rmse, gates.max_rel_rmse),
+            ("max_abs", row.pooled.max_abs, gates.max_abs),
+        ] {
+            let Some(limit) = limit else { continue };
+            if value > limit || value.is_nan() {
+                over_here = true;
+                let factor = if value.is_nan() {
+                    f64::INFINITY
+                } else {
+                    value / limit
+                };
+                if worst.as_ref().is_none_or(|(f, _)| factor > *f) {
+                    let output = match (&row.kind, &row.method) {
+                        (_, Some(method)) => format!(
+                            "{} {method} s={}",
+                            row.probe.as_deref().unwrap_or(""),
+                            row.shininess.unwrap_or(f64::NAN)
+                        ),
+                        (Some(_), None) => format!("{} ({})", row.label(), row.candidate),
+                        (None, None) => row.candidate.clone(),
+                    };
+                    worst = Some((
+                        factor,
+                        Exceeded {
+                            output,
+                            metric,
+                            value,
+                            limit,
+                            count: 0,
+                        },
+                    ));
+                }
+            }
+        }
+        count += usize::from(over_here);
+    }
+    worst.map(|(_, e)| Exceeded { count, ..e })
+}
+
+/// Everything one `compare study` run needs.
+#[derive(Clone, Debug)]
+pub struct StudyJob {
+    /// The probes.
+    pub inputs: Vec<PathBuf>,
+    /// Where `report.md`, `report.csv` and `report.json` go (created if
+    /// missing).
+    pub out_dir: PathBuf,
+    /// The methods compared with the accurate one (which is always run as
+    /// the reference; listing it adds its own row, error 0, speed-up 1).
+    pub methods: Vec<Method>,
+    /// The Phong shininess of each reflection map.
+    pub shininess: Vec<f64>,
+    /// Output side `N` (equirect `2N x N`), or `None` for each lobe's
+    /// default grid.
+    pub size: Option<usize>,
+    /// Settings of the SH method.
+    pub sh: ShOptions,
+    /// Runs timed per method and output; the median is reported.
+    pub repeat: usize,
+    /// Worker threads in use (recorded in the report's header).
+    pub threads: usize,
+    /// The command line, recorded in the report's header.
+    pub command: String,
+}
+
+/// Runs the study and writes its reports; returns the report.
+pub fn run_study(job: &StudyJob, report: &dyn JobReport) -> Result<Report, CompareError> {
+    let errors_dir = job.out_dir.join(ERRORS_DIR);
+    let mut rows = Vec::new();
+    for (index, path) in job.inputs.iter().enumerate() {
+        let input = io::read_map(path, &ReadOptions::default())?;
+        let found = check_radiance(&input);
+        if let Some(first) = found.first_non_finite {
+            return Err(CompareError::NonFinite {
+                path: path.clone(),
+                count: found.non_finite,
+                first: describe_texel(input.grid(), first),
+            });
+        }
+        if index == 0 {
+            std::fs::create_dir_all(&errors_dir).map_err(|source| CompareError::OutDir {
+                path: errors_dir.clone(),
+                source,
+            })?;
+        }
+        // Contact sheet rows: accurate first, then the methods in order.
+        let mut sheet_rows: Vec<(Method, Vec<EnvMap>)> = Vec::new();
+        let probe = Probe {
+            name: path.display().to_string(),
+            stem: image_stem(&job.inputs, index),
+        };
+        for &s in &job.shininess {
+            let (new_rows, maps) = study_one(job, &input, &probe, s, report)?;
+            rows.extend(new_rows);
+            for (method, map) in maps {
+                match sheet_rows.iter_mut().find(|(m, _)| *m == method) {
+                    Some((_, row)) => row.push(map),
+                    None => sheet_rows.push((method, vec![map])),
+                }
+            }
+        }
+        let sheet = contact_sheet(
+            &job.shininess
+                .iter()
+                .map(|s| format!("s={s}"))
+                .collect::<Vec<_>>(),
+            &sheet_rows
+                .into_iter()
+                .map(|(m, maps)| (m.name().to_string(), maps))
+                .collect::<Vec<_>>(),
+        );
+        let name = if job.inputs.len() == 1 {
+            "contact_sheet.png".to_string()
+        } else {
+            format!("contact_sheet_{}.png", probe.stem)
+        };
+        write_png(&sheet, &job.out_dir.join(name))?;
+    }
+    let result = Report::new(rows, Vec::new());
+    for (name, text) in [
+        ("report.md", study_markdown(job, &result)),
+        ("report.csv", result.to_csv()),
+        ("report.json", result.to_json()),
+    ] {
+        let path = job.out_dir.join(name);
+        io::write_atomic(&path, |w| {
+            use std::io::Write;
+            w.write_all(text.as_bytes())
+                .map_err(|source| IoError::Write {
+                    path: path.clone(),
+                    source,
+                })
+        })?;
+    }
+    Ok(result)
+}
+
+/// Where the error images go, inside the study's folder.
+const ERRORS_DIR: &str = "errors";
+
+/// A probe as the report names it, and the stem of its image files.
+struct Probe {
+    name: String,
+    stem: String,
+}
+
+/// The file stem of input `index`, prefixed by its position when another
+/// input has the same stem (so that their images do not collide).
+fn image_stem(inputs: &[PathBuf], index: usize) -> String {
+    let stem = |p: &PathBuf| {
+        p.file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default()
+    };
+    let mine = stem(&inputs[index]);
+    if inputs.iter().filter(|p| stem(p) == mine).count() > 1 {
+        format!("{}-{mine}", index + 1)
+    } else {
+        mine
+    }
+}
+
+/// Writes `image` as an 8-bit RGB PNG.
+fn write_png(image: &Image, path: &Path) -> Result<(), IoError> {
+    use image::ImageEncoder;
+    let bytes: Vec<u8> = image.pixels.iter().flatten().copied().collect();
+    io::write_atomic(path, |w| {
+        image::codecs::png::PngEncoder::new(w)
+            .write_image(
+                &bytes,
+                image.width as u32,
+                image.height as u32,
+                image::ExtendedColorType::Rgb8,
+            )
+            .map_err(|e| IoError::Write {
+                path: path.to_path_buf(),
+                source: std::io::Error::other(e),
+            })
+    })
+}
+
+/// A probe and shininess' rows, and the maps of the contact sheet (the
+/// accurate one first).
+type StudyOutput = (Vec<Row>, Vec<(Method, EnvMap)>);
+
+/// The rows of one probe and shininess: the accurate reference, then
+/// each method against it, with their error images.
+fn study_one(
+    job: &StudyJob,
+    input: &EnvMap,
+    probe: &Probe,
+    s: f64,
+    report: &dyn JobReport,
+) -> Result<StudyOutput, CompareError> {
+    let probe_stem = &probe.stem;
+    let probe = probe.name.as_str();
+    let lobe = Lobe::Phong { shininess: s };
+    let grid = match job.size {
+        Some(n) => Grid::equirect(n),
+        None => lobe.default_grid(false, input.grid()),
+    };
+    let (reference, accurate_seconds) =
+        timed(job, input, lobe, grid, Method::Accurate, probe, report);
+    let mut rows = Vec::new();
+    let mut maps = vec![(Method::Accurate, reference.clone())];
+    for &method in &job.methods {
+        let (map, seconds) = if method == Method::Accurate {
+            (reference.clone(), accurate_seconds)
+        } else {
+            timed(job, input, lobe, grid, method, probe, report)
+        };
+        let mut row = Row::new(
+            format!("{probe} accurate"),
+            format!("{probe} {}", method.name()),
+            &compare_maps(&reference, &map),
+        );
+        row.kind = Some("reflection".into());
+        row.shininess = Some(s);
+        row.probe = Some(probe.to_string());
+        row.method = Some(method.name().to_string());
+        row.seconds = Some(seconds);
+        row.speedup = (seconds > 0.0).then(|| accurate_seconds / seconds);
+        if method != Method::Accurate {
+            let name = format!("{ERRORS_DIR}/{probe_stem}_{}_s{s}.png", method.name());
+            write_png(&error_image(&reference, &map), &job.out_dir.join(&name))?;
+            row.error_image = Some(name);
+            maps.push((method, map));
+        }
+        rows.push(row);
+    }
+    Ok((rows, maps))
+}
+
+/// The map of `method` and the median seconds of `job.repeat` runs.
+fn timed(
+    job: &StudyJob,
+    input: &EnvMap,
+    lobe: Lobe,
+    grid: Grid,
+    method: Method,
+    probe: &str,
+    report: &dyn JobReport,
+) -> (EnvMap, f64) {
+    let options = Options {
+        method,
+        sh: job.sh,
+        ..Options::default()
+    };
+    let repeat = job.repeat.max(1);
+    let name = format!("{probe} {} s={}", method.name(), lobe.exponent());
+    report.output_started(&name, (grid.rows() * repeat) as u64);
+    let mut seconds = Vec::with_capacity(repeat);
+    let mut map = None;
+    for _ in 0..repeat {
+        let start = Instant::now();
+        let filtered = prefilter(input, lobe, grid, &options, report);
+        seconds.push(start.elapsed().as_secs_f64());
+        map = Some(filtered.map);
+    }
+    report.output_finished();
+    seconds.sort_by(f64::total_cmp);
+    let median = if repeat % 2 == 1 {
+        seconds[repeat / 2]
+    } else {
+        0.5 * (seconds[repeat / 2 - 1] + seconds[repeat / 2])
+    };
+    (map.expect("at least one run"), median)
+}
+
+/// `report.md`: a header with the command and the machine, then the table.
+fn study_markdown(job: &StudyJob, report: &Report) -> String {
+    format!(
+        "# Prefilter study\n\n\
+         - command: `{}`\n\
+         - machine: {} worker threads, {} {}\n\
+         - seconds: median of {} run(s) of the filtering alone (no file I/O; \
+         mipmap builds its pyramid and sh projects in every run); speed-up: accurate seconds / method seconds\n\
+         - errors: against the accurate method (bounds tolerance {:e}), RGB pooled, \
+         solid-angle weighted; max relative error with a floor of {} x the mean; \
+         PSNR on Reinhard v / (1 + v)\n\
+         - SH: {} bands\n\n{}",
+        job.command,
+        job.threads,
+        std::env::consts::OS,
+        std::env::consts::ARCH,
+        job.repeat.max(1),
+        crate::prefilter::DEFAULT_BOUNDS_TOLERANCE,
+        crate::compare::MAX_REL_FLOOR,
+        job.sh.bands,
+        report.to_study_markdown()
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::envmap::{EnvMap, Grid};
+
+    fn row(name: &str, scale: f32) -> Row {
+        let y = EnvMap::constant(Grid::equirect(2), [1.0; 3]);
+        let x = EnvMap::constant(Grid::equirect(2), [scale; 3]);
+        Row::new("ref".into(), name.into(), &compare_maps(&y, &x))
+    }
+
+    #[test]
+    fn the_worst_row_over_either_gate_is_named() {
+        // a: 20 % off, b: 50 % off. With rel_rmse <= 0.1 and max_abs <= 0.4,
+        // b is over both, worst by 0.5 / 0.1 = 5 against a's 0.2 / 0.1 = 2.
+        let rows = [row("a", 1.2), row("b", 1.5), row("c", 1.0)];
+        let gates = Gates {
+            max_rel_rmse: Some(0.1),
+            max_abs: Some(0.4),
+        };
+        let worst = check_gates(&rows, &gates).unwrap();
+        assert_eq!((worst.output.as_str(), worst.metric), ("b", "rel_rmse"));
+        assert_eq!(worst.count, 2);
+        assert!(worst
+            .to_string()
+            .starts_with("over threshold: b: rel_rmse 0.5"));
+        assert_eq!(check_gates(&rows, &Gates::default()), None);
+        let loose = Gates {
+            max_rel_rmse: Some(0.5),
+            max_abs: None,
+        };
+        assert_eq!(check_gates(&rows, &loose), None);
+    }
+}
