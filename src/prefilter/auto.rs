@@ -23,9 +23,9 @@
 //!   two-core machine (see the README).
 //!
 //! - **Mipmap** is the fastest by far but its error has no useful bound:
-//!   on the bundled probe it measured 13 % to 207 % relative RMSE (and
-//!   grows with s, see the README), so auto only takes it when the target
-//!   is at least [`MIPMAP_MEASURED_WORST`].
+//!   `compare study` on the bundled probes measured 13 % to 437 % relative
+//!   RMSE (growing with s, see the README), so auto only takes it when the
+//!   target is at least [`MIPMAP_MEASURED_WORST`].
 //!
 //! Among the methods expected to meet the target the fastest is chosen;
 //! the accurate method always qualifies.
@@ -44,10 +44,10 @@ pub const SH_PROJECT_RATE: f64 = 1.0e10;
 /// cube at 35 bands, 4.8e8, in about 0.24 s).
 pub const SH_RECONSTRUCT_RATE: f64 = 1.0e9;
 
-/// The worst relative RMSE the mipmap method showed against accurate on
-/// the bundled probe (`samples/venice_sunset_1k.hdr`, irradiance and
-/// s = 10, 80, 320, both layouts): 207 % at s = 320.
-pub const MIPMAP_MEASURED_WORST: f64 = 2.1;
+/// The worst relative RMSE the mipmap method showed against accurate in
+/// `compare study` on the bundled probes (`tests/data/sunset.exr` at
+/// s = 320, 32 x 64 outputs): 437 %.
+pub const MIPMAP_MEASURED_WORST: f64 = 4.4;
 
 /// What auto chose for one output, and why.
 #[derive(Clone, Debug, PartialEq)]
@@ -158,7 +158,7 @@ mod tests {
             Lobe::Phong { shininess: 80.0 },
             Grid::equirect(64),
             &options,
-            3.0,
+            5.0,
             2,
         );
         assert_eq!(anything.method, Method::Mipmap);
