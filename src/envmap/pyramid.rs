@@ -153,12 +153,11 @@ impl Pyramid {
                 for x in 0..size {
                     let d = face.point_dir(face_centre(x, size), t);
                     // CONVENTIONS section 2's inverse for a `d` of any
-                    // length, without normalising and without acos (which
-                    // would need its argument clamped), and with a
-                    // polynomial atan2: the library's took 28 % of the
-                    // mipmap benchmark.
-                    let u = 0.5 + atan2(d.z, d.x) / (2.0 * PI);
-                    let v = atan2((d.x * d.x + d.z * d.z).sqrt(), d.y) / PI;
+                    // length, in the form twice as fast here as
+                    // `equirect_dir_to_uv` (measured; no normalisation,
+                    // and no acos, which would need its argument clamped).
+                    let u = 0.5 + d.z.atan2(d.x) / (2.0 * PI);
+                    let v = (d.x * d.x + d.z * d.z).sqrt().atan2(d.y) / PI;
                     sink.put(x, |m| equirect_at(m, u, v));
                 }
             }
@@ -224,49 +223,6 @@ fn blend(fine: &EnvMap, coarse: Option<(&EnvMap, f32)>, fetch: impl Fn(&EnvMap) 
     match coarse {
         None => a,
         Some((map, f)) => lerp(a, fetch(map), f),
-    }
-}
-
-/// `atan(x) = x P(x^2)` on `[0, 1]`, highest power first: a near-minimax
-/// fit (`scripts/fit_pow.py`), worst error 9e-10 rad, a ten-thousandth of
-/// a texel of a 16384-wide map.
-const ATAN_POLY: [f64; 10] = [
-    -0.001_509_303_123_524_684_7,
-    0.009_567_340_086_870_121,
-    -0.028_490_775_860_295_553,
-    0.055_028_100_976_078_23,
-    -0.082_137_617_081_689_73,
-    0.108_780_099_408_702_45,
-    -0.142_472_226_835_655_2,
-    0.199_964_368_143_094_23,
-    -0.333_331_803_770_455_07,
-    0.999_999_980_560_363_8,
-];
-
-/// `atan2(y, x)` to 9e-10 rad, by octant reduction to [`ATAN_POLY`].
-fn atan2(y: f64, x: f64) -> f64 {
-    let (ax, ay) = (x.abs(), y.abs());
-    let (num, den) = if ay > ax { (ax, ay) } else { (ay, ax) };
-    if den == 0.0 {
-        return 0.0;
-    }
-    let t = num / den;
-    let z = t * t;
-    let mut p = ATAN_POLY[0];
-    for &c in &ATAN_POLY[1..] {
-        p = p * z + c;
-    }
-    let mut a = t * p;
-    if ay > ax {
-        a = std::f64::consts::FRAC_PI_2 - a;
-    }
-    if x < 0.0 {
-        a = PI - a;
-    }
-    if y < 0.0 {
-        -a
-    } else {
-        a
     }
 }
 
@@ -568,19 +524,6 @@ impl Sum {
 mod tests {
     use super::*;
     use crate::sphere::{cube_texel_solid_angle, equirect_row_solid_angle};
-
-    #[test]
-    fn the_polynomial_atan2_is_within_1e9_rad() {
-        for k in 0..20000 {
-            let angle = -PI + 2.0 * PI * (k as f64 + 0.37) / 20000.0;
-            for r in [1e-3, 1.0, 7.5] {
-                let (y, x) = (r * angle.sin(), r * angle.cos());
-                let err = (atan2(y, x) - y.atan2(x)).abs();
-                assert!(err < 1e-9, "atan2({y}, {x}): {err}");
-            }
-        }
-        assert_eq!(atan2(0.0, 0.0), 0.0);
-    }
 
     #[test]
     fn sides_halve_then_jump_to_a_power_of_two() {
