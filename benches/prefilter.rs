@@ -91,14 +91,7 @@ fn main() {
             let start = Instant::now();
             let out = prefilter(map, lobe, grid, &options, &NoProgress);
             let seconds = start.elapsed().as_secs_f64();
-            let out_name = match grid {
-                Grid::Cube { size } => format!("cube {size}"),
-                Grid::Equirect { width, height } => format!("equirect {width} x {height}"),
-            };
-            let lobe_name = match lobe {
-                Lobe::Irradiance => "irradiance".to_string(),
-                Lobe::Phong { shininess } => format!("s = {shininess}"),
-            };
+            let (out_name, lobe_name) = (grid_name(grid), lobe_name(lobe));
             let bounds_name = match bounds {
                 Bounds::Tolerance(eps) => format!("{eps:e}"),
                 Bounds::Off => "off".to_string(),
@@ -163,14 +156,7 @@ fn sh_cases(
         let out = prefilter(map, lobe, grid, &options, &NoProgress);
         let seconds = start.elapsed().as_secs_f64();
         assert_eq!(out.map.grid(), grid);
-        let out_name = match grid {
-            Grid::Cube { size } => format!("cube {size}"),
-            Grid::Equirect { width, height } => format!("equirect {width} x {height}"),
-        };
-        let lobe_name = match lobe {
-            Lobe::Irradiance => "irradiance".to_string(),
-            Lobe::Phong { shininess } => format!("s = {shininess}"),
-        };
+        let (out_name, lobe_name) = (grid_name(grid), lobe_name(lobe));
         println!(
             "| {name} | {out_name} | {lobe_name} | {seconds:.3} | {:.2} |",
             (grid.len() * bands * bands) as f64 / seconds / 1e9

@@ -20,7 +20,7 @@
 
 use super::JobReport;
 use crate::compare::{compare_maps, contact_sheet, error_image, Image, Report, Row, Unmatched};
-use crate::envmap::{check_radiance, describe_texel, EnvMap, Grid};
+use crate::envmap::{EnvMap, Grid};
 use crate::io::{self, IoError, Layout, Manifest, ManifestOutput, ReadOptions};
 use crate::prefilter::{prefilter, Lobe, Method, Options, ShOptions};
 use std::path::{Path, PathBuf};
@@ -299,12 +299,11 @@ pub fn run_study(job: &StudyJob, report: &dyn JobReport) -> Result<Report, Compa
     let mut rows = Vec::new();
     for (index, path) in job.inputs.iter().enumerate() {
         let input = io::read_map(path, &ReadOptions::default())?;
-        let found = check_radiance(&input);
-        if let Some(first) = found.first_non_finite {
+        if let Some((count, first)) = super::non_finite(&input) {
             return Err(CompareError::NonFinite {
                 path: path.clone(),
-                count: found.non_finite,
-                first: describe_texel(input.grid(), first),
+                count,
+                first,
             });
         }
         if index == 0 {

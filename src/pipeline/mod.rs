@@ -12,3 +12,16 @@ pub use compare_job::{
     check_gates, compare_dirs, compare_files, run_study, CompareError, Exceeded, Gates, StudyJob,
 };
 pub use prefilter_job::{run_prefilter, JobError, JobReport, PrefilterJob, Shininess};
+
+/// The count of NaN or infinite texels of `map` and where the first one is
+/// (`column 3, row 7`), or `None` when every texel is finite: what every
+/// job refuses before it filters.
+fn non_finite(map: &crate::envmap::EnvMap) -> Option<(usize, String)> {
+    let found = crate::envmap::check_radiance(map);
+    found.first_non_finite.map(|first| {
+        (
+            found.non_finite,
+            crate::envmap::describe_texel(map.grid(), first),
+        )
+    })
+}

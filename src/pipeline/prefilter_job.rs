@@ -159,11 +159,11 @@ fn read_clean_input(job: &PrefilterJob, report: &dyn JobReport) -> Result<EnvMap
                 "{path}: --sanitize set {changed} texels with NaN, infinite or negative values to 0"
             ));
         }
-    } else if let Some(first) = found.first_non_finite {
+    } else if let Some((count, first)) = super::non_finite(&input) {
         return Err(JobError::NonFinite {
             path: job.input.clone(),
-            count: found.non_finite,
-            first: describe_texel(input.grid(), first),
+            count,
+            first,
         });
     } else if let Some(first) = found.first_negative {
         report.warn(&format!(

@@ -46,21 +46,7 @@ fn files_in(dir: &Path) -> Vec<String> {
 
 /// A small smooth probe with a bright spot, written as `.exr`.
 fn small_probe(dir: &Path) -> PathBuf {
-    let map = EnvMap::from_fn(Grid::equirect(32), |d| {
-        let sun = if d.dot(glam::DVec3::new(0.6, 0.6, 0.5).normalize()) > 0.97 {
-            50.0
-        } else {
-            0.0
-        };
-        [
-            (1.0 + d.x + sun) as f32,
-            (1.0 + 0.5 * d.y) as f32,
-            (1.5 + 0.2 * d.z) as f32,
-        ]
-    });
-    let path = dir.join("probe.exr");
-    write_map(&map, &path, &WriteOptions::default()).expect("writes");
-    path
+    crate::common::write_small_probe(dir, 32, 0.97, 50.0)
 }
 
 #[test]

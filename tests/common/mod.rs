@@ -174,3 +174,27 @@ pub fn rel_rmse(candidate: &EnvMap, reference: &EnvMap) -> f64 {
         .pooled
         .rel_rmse
 }
+
+/// Writes `dir/probe.exr`: a smooth `2h x h` equirect field with a sun of
+/// `sun` added inside the cap `cos >= sun_cos` around (0.6, 0.6, 0.5),
+/// for the tests that run the real binaries.
+pub fn write_small_probe(
+    dir: &std::path::Path,
+    h: usize,
+    sun_cos: f64,
+    sun: f64,
+) -> std::path::PathBuf {
+    let axis = DVec3::new(0.6, 0.6, 0.5).normalize();
+    let map = EnvMap::from_fn(Grid::equirect(h), |d| {
+        let sun = if d.dot(axis) > sun_cos { sun } else { 0.0 };
+        [
+            (1.0 + d.x + sun) as f32,
+            (1.0 + 0.5 * d.y) as f32,
+            (1.5 + 0.2 * d.z) as f32,
+        ]
+    });
+    let path = dir.join("probe.exr");
+    lightprobe::io::write_map(&map, &path, &lightprobe::io::WriteOptions::default())
+        .expect("writes");
+    path
+}
