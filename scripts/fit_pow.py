@@ -1,8 +1,9 @@
 #!/usr/bin/env python3
 """Derives the polynomial coefficients of the accurate kernel's log2 and exp2
-(src/prefilter/kernel.rs): near-minimax fits of relative error by Lawson's
-iteratively reweighted least squares on a dense Chebyshev grid, then checked
-in f32 Horner arithmetic against mpmath. Run: python3 scripts/fit_pow.py
+(src/prefilter/kernel.rs) and of the pyramid's atan (src/envmap/pyramid.rs):
+near-minimax fits by Lawson's iteratively reweighted least squares on a
+dense Chebyshev grid, checked against mpmath (log2 and exp2 in f32 Horner
+arithmetic). Run: python3 scripts/fit_pow.py
 """
 import numpy as np
 import mpmath as mp
@@ -47,6 +48,30 @@ def check(name, f, c, lo, hi):
         print(f"    {k}: {float(v)!r}")
 
 
+def fit_atan(degree):
+    """atan(x) = x P(x^2) on [0, 1], absolute error in radians, f64."""
+    n = 4000
+    x = 0.5 + 0.5 * np.cos(np.pi * (np.arange(n) + 0.5) / n)
+    fx = np.array([float(mp.atan(mp.mpf(v))) for v in x])
+    a = np.vander(x * x, degree + 1, increasing=True) * x[:, None]
+    w = np.ones(n) / n
+    for _ in range(300):
+        sw = np.sqrt(w)
+        c, *_ = np.linalg.lstsq(a * sw[:, None], fx * sw, rcond=None)
+        err = np.abs(a @ c - fx)
+        w = w * err
+        w /= w.sum()
+    worst = 0.0
+    for v in np.linspace(0.0, 1.0, 20001):
+        p = 0.0
+        for k in reversed(c):
+            p = p * v * v + k
+        worst = max(worst, abs(p * v - float(mp.atan(mp.mpf(v)))))
+    print(f"atan(x) = x P(x^2): degree {degree} in x^2, worst error {worst:.2e} rad")
+    for k, v in enumerate(c):
+        print(f"    x^{2 * k + 1}: {v!r}")
+
+
 # log2(1 + x) = x P(x) for 1 + x in [sqrt(1/2), sqrt(2)).
 lo, hi = 2 ** -0.5 - 1, 2 ** 0.5 - 1
 g = lambda x: mp.log(1 + x, 2) / x if x != 0 else 1 / mp.log(2)
@@ -57,3 +82,7 @@ for degree in (8, 9):
 e = lambda x: mp.power(2, x)
 for degree in (5, 6):
     check("2^f", e, lawson(e, -0.5, 0.5, degree), -0.5, 0.5)
+
+# atan on [0, 1]; atan2 reduces to it by octant.
+for degree in (8, 9, 10):
+    fit_atan(degree)

@@ -290,25 +290,32 @@ impl EnvMap {
             texel(x0, y0 + 1),
             texel(x0 + 1, y0 + 1),
         ];
-        // Near a cube corner only three faces meet: the texel off the face
-        // in both directions does not exist. Standing in for it with the
-        // mean of the other three gives the same value from all three faces.
+        // Near a cube corner one texel of the quad is off the face in both
+        // directions.
         let corner = [(x0, y0), (x0 + 1, y0), (x0, y0 + 1), (x0 + 1, y0 + 1)]
             .iter()
             .position(|&(i, j)| off(i) && off(j));
         if let Some(missing) = corner {
-            let mut mean = [0.0f32; 3];
-            for (k, value) in quad.iter().enumerate() {
-                if k != missing {
-                    for c in 0..3 {
-                        mean[c] += value[c] / 3.0;
-                    }
-                }
-            }
-            quad[missing] = mean;
+            quad[missing] = corner_stand_in(&quad, missing);
         }
         bilerp(quad[0], quad[1], quad[2], quad[3], fx, fy)
     }
+}
+
+/// The value a cube lookup uses for the texel `quad[missing]` off a face in
+/// both directions, which does not exist (only three faces meet at a
+/// corner): the mean of the quad's other three, which gives the same value
+/// from all three faces.
+fn corner_stand_in(quad: &[Rgb; 4], missing: usize) -> Rgb {
+    let mut mean = [0.0f32; 3];
+    for (k, value) in quad.iter().enumerate() {
+        if k != missing {
+            for c in 0..3 {
+                mean[c] += value[c] / 3.0;
+            }
+        }
+    }
+    mean
 }
 
 /// Index of texel `(i, j)` of `face`, where `i` or `j` may be one texel

@@ -36,22 +36,30 @@
 //! `sum L dw / (4 pi)` is the same on every level (to rounding), and a
 //! constant map stays constant.
 //!
-//! **Seams**: every level is an ordinary [`EnvMap`], so its bilinear
-//! [`EnvMap::sample`] wraps and crosses the poles of an equirect level and
-//! reads across the face edges and corners of a cube level, as on level 0.
-//! No per-face border is stored (Filament keeps a one-texel border per face
-//! for GPU samplers that cannot read across faces; a CPU lookup can).
+//! **Seams and borders**: every level is stored with a one-texel border,
+//! filled by the rules of [`EnvMap::sample`]: an equirect level's border
+//! columns wrap round in `u` and its border rows are the first and last
+//! rows seen across the pole, half a turn round; a cube face's border is
+//! the neighbouring faces' texels its extended plane looks at, and each
+//! border corner (which no face has: only three meet there) the mean of
+//! the three texels beside it. A bilinear lookup therefore always reads
+//! four stored texels side by side, without a branch for wrapping, poles,
+//! edges or corners, and equals [`EnvMap::sample`] on the level (to
+//! rounding), so no level shows a seam (Filament keeps such a border per
+//! face for GPU samplers). Texels are stored as RGB and a zero, so that a
+//! lookup is four-lane arithmetic.
 
-use super::{bilerp, EnvMap, Grid, Rgb};
+use super::{corner_stand_in, cube_texel_across_edges, equirect_dir_to_uv, EnvMap, Grid, Rgb};
 use crate::sphere::{Face, FaceCoord};
 use glam::DVec3;
 use rayon::prelude::*;
-use std::f64::consts::PI;
+use std::f64::consts::{FRAC_1_PI, PI};
 
-/// A map and its box-filtered levels, finest first.
+/// A map and its box-filtered levels, finest first, each with a border
+/// (see the module documentation).
 #[derive(Clone, Debug)]
 pub struct Pyramid {
-    levels: Vec<EnvMap>,
+    levels: Vec<Level>,
 }
 
 impl Pyramid {
@@ -59,19 +67,30 @@ impl Pyramid {
     /// one texel per side (an equirect `2 x 1`, cube faces of `1 x 1`); see
     /// the module documentation for the filter and odd sides.
     pub fn new(map: &EnvMap) -> Pyramid {
-        let mut levels = vec![map.clone()];
-        let mut side = map.grid().side();
-        while let Some(next) = next_side(side) {
-            let coarser = downsample(levels.last().expect("level 0 exists"), next);
-            levels.push(coarser);
-            side = next;
+        let mut levels = vec![Level::new(map)];
+        let mut finer: Option<EnvMap> = None;
+        while let Some(next) = next_side(finer.as_ref().unwrap_or(map).grid().side()) {
+            let coarser = downsample(finer.as_ref().unwrap_or(map), next);
+            levels.push(Level::new(&coarser));
+            finer = Some(coarser);
         }
         Pyramid { levels }
     }
 
-    /// The levels, from the map itself (level 0) to the one-texel level.
-    pub fn levels(&self) -> &[EnvMap] {
-        &self.levels
+    /// Number of levels, from the map itself (level 0) to the one-texel
+    /// level.
+    pub fn level_count(&self) -> usize {
+        self.levels.len()
+    }
+
+    /// The grid of level `k` (level 0 has the map's).
+    pub fn grid(&self, k: usize) -> Grid {
+        self.levels[k].grid
+    }
+
+    /// Level `k` as a map of its own (a copy, without the border).
+    pub fn level(&self, k: usize) -> EnvMap {
+        self.levels[k].to_map()
     }
 
     /// The fractional level whose side (rows of an equirect level, face
@@ -81,7 +100,7 @@ impl Pyramid {
     /// Clamped to the pyramid: 0 for `side >= N`, the last level for
     /// `side <= 1`.
     pub fn level_of_side(&self, side: f64) -> f64 {
-        let sides: Vec<f64> = self.levels.iter().map(|l| l.grid().side() as f64).collect();
+        let sides: Vec<f64> = self.levels.iter().map(|l| l.grid.side() as f64).collect();
         // The first level no larger than `side`; none for `side < 1`.
         let Some(k) = sides.iter().position(|&n| n <= side) else {
             return (sides.len() - 1) as f64;
@@ -94,26 +113,36 @@ impl Pyramid {
     }
 
     /// Trilinear lookup in direction `d` (not zero, need not be unit) at
-    /// fractional `level` (clamped to the pyramid): bilinear lookups
-    /// ([`EnvMap::sample`]) in the two levels around it, blended linearly
-    /// in the level.
+    /// fractional `level` (clamped to the pyramid): bilinear lookups in the
+    /// two levels around it (each equal to [`EnvMap::sample`] on the level,
+    /// to rounding), blended linearly in the level.
     pub fn sample(&self, level: f64, d: DVec3) -> Rgb {
         let (k, f) = self.split(level);
-        let fine = self.levels[k].sample(d);
-        match f {
+        let (fine, coarse) = match self.levels[0].grid {
+            Grid::Equirect { .. } => {
+                let uv = equirect_dir_to_uv(d);
+                let at = |l: &Level| l.at(&uv);
+                (at(&self.levels[k]), f.map(|f| (at(&self.levels[k + 1]), f)))
+            }
+            Grid::Cube { .. } => {
+                let fc = FaceCoord::from_dir(d);
+                let at = |l: &Level| l.at(&fc);
+                (at(&self.levels[k]), f.map(|f| (at(&self.levels[k + 1]), f)))
+            }
+        };
+        let rgba = match coarse {
             None => fine,
-            Some(f) => lerp(fine, self.levels[k + 1].sample(d), f),
-        }
+            Some((coarse, f)) => lerp(fine, coarse, f),
+        };
+        [rgba[0], rgba[1], rgba[2]]
     }
 
     /// [`Pyramid::sample`] at `level` in the directions of the texel
     /// centres of row `row` of `grid` (`out` holds the row), faster: each
-    /// centre is located once for both levels (on an output grid of the
-    /// pyramid's own layout from its indices, without trigonometry), an
-    /// equirect level is read without divisions or library calls, and a
-    /// cube level directly where the four texels lie on one face; only
-    /// lookups across a cube's edges and corners go through
-    /// [`EnvMap::sample`]. Equal to [`Pyramid::sample`] to rounding.
+    /// centre is located once for both levels, on an output grid of the
+    /// pyramid's own layout from its indices (without trigonometry), on a
+    /// cube output grid of an equirect pyramid with a polynomial `atan2`.
+    /// Equal to [`Pyramid::sample`] to rounding.
     pub fn sample_row(&self, level: f64, grid: Grid, row: usize, out: &mut [Rgb]) {
         self.sample_rows(&[level], grid, row, &mut [out]);
     }
@@ -121,61 +150,41 @@ impl Pyramid {
     /// [`Pyramid::sample_row`] at several levels at once, `outs[k]` at
     /// `levels[k]`, each texel centre located once for all of them (the
     /// same values, bit for bit, as one level at a time).
+    ///
+    /// The row goes in chunks of [`CHUNK`] texels: their centres are
+    /// located into a buffer on the stack, then each level is read for the
+    /// whole chunk in a loop of its own, which keeps the lookup inlined and
+    /// the level's texels in cache.
     pub fn sample_rows(&self, levels: &[f64], grid: Grid, row: usize, outs: &mut [&mut [Rgb]]) {
         assert_eq!(levels.len(), outs.len(), "one output row per level");
-        let reads: Vec<Read> = levels
+        let reads: Vec<(usize, Option<(usize, f32)>)> = levels
             .iter()
             .map(|&level| {
                 let (k, f) = self.split(level);
-                (&self.levels[k], f.map(|f| (&self.levels[k + 1], f)))
+                (k, f.map(|f| (k + 1, f)))
             })
             .collect();
-        let mut sink = Rows {
-            reads: &reads,
-            outs,
-        };
-        self.locate_row(grid, row, &mut sink);
-    }
-
-    /// Hands `sink` each texel `x` of row `row` of `grid` with the lookup at
-    /// its centre, in the coordinates all levels share.
-    fn locate_row(&self, grid: Grid, row: usize, sink: &mut impl Sink) {
-        match (self.levels[0].grid(), grid) {
-            (Grid::Equirect { .. }, Grid::Equirect { width, height }) => {
-                let v = (row as f64 + 0.5) / height as f64;
-                for x in 0..width {
-                    let u = (x as f64 + 0.5) / width as f64;
-                    sink.put(x, |m| equirect_at(m, u, v));
+        let len = grid.row_len();
+        match self.levels[0].grid {
+            Grid::Equirect { .. } => {
+                let mut buffer = [(0.0, 0.0); CHUNK];
+                for start in (0..len).step_by(CHUNK) {
+                    let uv = &mut buffer[..CHUNK.min(len - start)];
+                    equirect_coords(grid, row, start, uv);
+                    read_chunk(&self.levels, &reads, outs, start, uv);
                 }
             }
-            (Grid::Equirect { .. }, Grid::Cube { size }) => {
-                let (face, t) = (Face::ALL[row / size], face_centre(row % size, size));
-                for x in 0..size {
-                    let d = face.point_dir(face_centre(x, size), t);
-                    // CONVENTIONS section 2's inverse for a `d` of any
-                    // length, in the form twice as fast here as
-                    // `equirect_dir_to_uv` (measured; no normalisation,
-                    // and no acos, which would need its argument clamped).
-                    let u = 0.5 + d.z.atan2(d.x) / (2.0 * PI);
-                    let v = (d.x * d.x + d.z * d.z).sqrt().atan2(d.y) / PI;
-                    sink.put(x, |m| equirect_at(m, u, v));
-                }
-            }
-            (Grid::Cube { .. }, Grid::Cube { size }) => {
-                let (face, t) = (Face::ALL[row / size], face_centre(row % size, size));
-                for x in 0..size {
-                    let s = face_centre(x, size);
-                    let fc = FaceCoord { face, s, t };
-                    sink.put(x, |m| {
-                        cube_at(m, fc).unwrap_or_else(|| m.sample(face.point_dir(s, t)))
-                    });
-                }
-            }
-            (Grid::Cube { .. }, Grid::Equirect { width, .. }) => {
-                for x in 0..width {
-                    let d = grid.texel_dir(row * width + x);
-                    let fc = FaceCoord::from_dir(d);
-                    sink.put(x, |m| cube_at(m, fc).unwrap_or_else(|| m.sample(d)));
+            Grid::Cube { .. } => {
+                let far = FaceCoord {
+                    face: Face::PosX,
+                    s: 0.0,
+                    t: 0.0,
+                };
+                let mut buffer = [far; CHUNK];
+                for start in (0..len).step_by(CHUNK) {
+                    let fcs = &mut buffer[..CHUNK.min(len - start)];
+                    cube_coords(grid, row, start, fcs);
+                    read_chunk(&self.levels, &reads, outs, start, fcs);
                 }
             }
         }
@@ -193,128 +202,299 @@ impl Pyramid {
     }
 }
 
-/// The level (or two levels and the blend factor) a lookup reads.
-type Read<'a> = (&'a EnvMap, Option<(&'a EnvMap, f32)>);
+/// A texel as a level stores it: RGB and a zero.
+type Rgba = [f32; 4];
 
-/// Takes the lookups of a row: `fetch` reads one level at one texel's
-/// centre (generic, so that each layout's lookup is inlined).
-trait Sink {
-    fn put(&mut self, x: usize, fetch: impl Fn(&EnvMap) -> Rgb);
+/// One level of a [`Pyramid`], with its border.
+#[derive(Clone, Debug)]
+struct Level {
+    grid: Grid,
+    /// Texels per stored row: the width or face size, plus two.
+    stride: usize,
+    /// Row-major with the border; a cube's faces (`stride^2` texels each)
+    /// one after another.
+    texels: Vec<Rgba>,
 }
 
-/// Output rows, one per [`Read`].
-struct Rows<'a, 'b> {
-    reads: &'a [Read<'a>],
-    outs: &'a mut [&'b mut [Rgb]],
+impl Level {
+    /// `map` with its border (see the module documentation).
+    fn new(map: &EnvMap) -> Level {
+        let grid = map.grid();
+        let texels = map.texels();
+        match grid {
+            Grid::Equirect { width, height } => {
+                let stride = width + 2;
+                let mut out = vec![[0.0; 4]; stride * (height + 2)];
+                out.par_chunks_mut(stride).enumerate().for_each(|(j, dst)| {
+                    // Stored row j is row j - 1; rows -1 and H are rows 0
+                    // and H - 1 seen across the pole, half a turn round.
+                    let (row, turn) = match j {
+                        0 => (0, width / 2),
+                        _ if j > height => (height - 1, width / 2),
+                        _ => (j - 1, 0),
+                    };
+                    let src = &texels[row * width..][..width];
+                    // Stored column i is column i - 1 + turn, wrapped.
+                    let turned = src[turn..].iter().chain(&src[..turn]);
+                    dst[0] = rgba(src[(turn + width - 1) % width]);
+                    for (d, &t) in dst[1..=width].iter_mut().zip(turned) {
+                        *d = rgba(t);
+                    }
+                    dst[width + 1] = rgba(src[turn % width]);
+                });
+                Level {
+                    grid,
+                    stride,
+                    texels: out,
+                }
+            }
+            Grid::Cube { size } => {
+                let stride = size + 2;
+                let n = size as i64;
+                let mut out = vec![[0.0; 4]; 6 * stride * stride];
+                out.par_chunks_mut(stride).enumerate().for_each(|(r, dst)| {
+                    let (face, j) = (Face::ALL[r / stride], (r % stride) as i64 - 1);
+                    let texel = |i: i64, j: i64| texels[cube_texel_across_edges(face, i, j, size)];
+                    let off = |k: i64| !(0..n).contains(&k);
+                    for (d, i) in dst.iter_mut().zip(-1..=n) {
+                        *d = rgba(if off(i) && off(j) {
+                            // The corner's quad, as a lookup reads it, and
+                            // the corner's place in it.
+                            let (x0, y0) = (i.min(n - 1), j.min(n - 1));
+                            let quad = [
+                                texel(x0, y0),
+                                texel(x0 + 1, y0),
+                                texel(x0, y0 + 1),
+                                texel(x0 + 1, y0 + 1),
+                            ];
+                            let missing = (i - x0) as usize + 2 * (j - y0) as usize;
+                            corner_stand_in(&quad, missing)
+                        } else {
+                            texel(i, j)
+                        });
+                    }
+                });
+                Level {
+                    grid,
+                    stride,
+                    texels: out,
+                }
+            }
+        }
+    }
+
+    /// The level without its border.
+    fn to_map(&self) -> EnvMap {
+        let (rows, row_len) = (self.grid.rows(), self.grid.row_len());
+        let mut texels = Vec::with_capacity(self.grid.len());
+        for r in 0..rows {
+            // Stored row of row r: one down on an equirect level, one down
+            // in its face (one more per face before it) on a cube level.
+            let stored = match self.grid {
+                Grid::Equirect { .. } => r + 1,
+                Grid::Cube { size } => r / size * self.stride + r % size + 1,
+            };
+            let row = &self.texels[stored * self.stride + 1..][..row_len];
+            texels.extend(row.iter().map(|t| [t[0], t[1], t[2]]));
+        }
+        EnvMap::new(self.grid, texels).expect("grid and texels agree")
+    }
+
+    /// The bilinear blend of the stored texels `at`, `at + 1` and the two
+    /// below them, `fx` of the way right and `fy` down.
+    #[inline(always)]
+    fn bilerp(&self, at: usize, fx: f32, fy: f32) -> Rgba {
+        let quad = &self.texels[at..at + self.stride + 2];
+        let (a, b, c, d) = (quad[0], quad[1], quad[self.stride], quad[self.stride + 1]);
+        std::array::from_fn(|k| {
+            let top = a[k] + (b[k] - a[k]) * fx;
+            let bottom = c[k] + (d[k] - c[k]) * fx;
+            top + (bottom - top) * fy
+        })
+    }
 }
 
-impl Sink for Rows<'_, '_> {
-    fn put(&mut self, x: usize, fetch: impl Fn(&EnvMap) -> Rgb) {
-        for (out, &(fine, coarse)) in self.outs.iter_mut().zip(self.reads) {
-            out[x] = blend(fine, coarse, &fetch);
+/// A lookup in a [`Level`] at coordinates of its layout.
+trait Lookup<C> {
+    fn at(&self, c: &C) -> Rgba;
+}
+
+impl Lookup<(f64, f64)> for Level {
+    /// Bilinear at equirect `(u, v)` in `[0, 1]`.
+    #[inline(always)]
+    fn at(&self, &(u, v): &(f64, f64)) -> Rgba {
+        let Grid::Equirect { width, height } = self.grid else {
+            unreachable!("an equirect pyramid's levels are equirect")
+        };
+        // Texel centres at whole numbers of the stored grid, whose first
+        // row and column are the border: `u W - 1/2` plus one. Positive,
+        // so that truncating is `floor`; `min` keeps a `u` or `v` rounded a
+        // hair past 1 on the last stored texel pair.
+        let x = u * width as f64 + 0.5;
+        let y = v * height as f64 + 0.5;
+        let (i, j) = ((x as usize).min(width), (y as usize).min(height));
+        let (fx, fy) = ((x - i as f64) as f32, (y - j as f64) as f32);
+        self.bilerp(j * self.stride + i, fx, fy)
+    }
+}
+
+impl Lookup<FaceCoord> for Level {
+    /// Bilinear at face coordinates `(s, t)` in `[-1, 1]`.
+    #[inline(always)]
+    fn at(&self, fc: &FaceCoord) -> Rgba {
+        let Grid::Cube { size } = self.grid else {
+            unreachable!("a cube pyramid's levels are cubes")
+        };
+        let half = 0.5 * size as f64;
+        let x = (fc.s + 1.0) * half + 0.5;
+        let y = (fc.t + 1.0) * half + 0.5;
+        let (i, j) = ((x as usize).min(size), (y as usize).min(size));
+        let (fx, fy) = ((x - i as f64) as f32, (y - j as f64) as f32);
+        let face = fc.face.index() * self.stride * self.stride;
+        self.bilerp(face + j * self.stride + i, fx, fy)
+    }
+}
+
+fn rgba(t: Rgb) -> Rgba {
+    [t[0], t[1], t[2], 0.0]
+}
+
+fn lerp(a: Rgba, b: Rgba, f: f32) -> Rgba {
+    std::array::from_fn(|c| a[c] + (b[c] - a[c]) * f)
+}
+
+/// Output texels located and read together by [`Pyramid::sample_rows`].
+const CHUNK: usize = 64;
+
+/// Fills `outs[r][start..]` for each read `reads[r]` (a level, and the
+/// coarser level to blend with by its factor, if any) from the lookups in
+/// `levels` at `coords`, one level at a time.
+fn read_chunk<C>(
+    levels: &[Level],
+    reads: &[(usize, Option<(usize, f32)>)],
+    outs: &mut [&mut [Rgb]],
+    start: usize,
+    coords: &[C],
+) where
+    Level: Lookup<C>,
+{
+    let mut buffer = [[0.0; 4]; CHUNK];
+    let values = &mut buffer[..coords.len()];
+    for (out, &(fine, coarse)) in outs.iter_mut().zip(reads) {
+        let level = &levels[fine];
+        for (value, c) in values.iter_mut().zip(coords) {
+            *value = level.at(c);
+        }
+        if let Some((coarse, f)) = coarse {
+            let level = &levels[coarse];
+            for (value, c) in values.iter_mut().zip(coords) {
+                *value = lerp(*value, level.at(c), f);
+            }
+        }
+        for (texel, value) in out[start..].iter_mut().zip(values.iter()) {
+            *texel = [value[0], value[1], value[2]];
         }
     }
 }
 
-/// `fetch` from the finer level, blended with `fetch` from the coarser one
-/// by its factor, if any.
-fn blend(fine: &EnvMap, coarse: Option<(&EnvMap, f32)>, fetch: impl Fn(&EnvMap) -> Rgb) -> Rgb {
-    let a = fetch(fine);
-    match coarse {
-        None => a,
-        Some((map, f)) => lerp(a, fetch(map), f),
+/// The equirect `(u, v)` of the centres of texels `start..` of row `row`
+/// of `grid`, one per entry of `uv`.
+fn equirect_coords(grid: Grid, row: usize, start: usize, uv: &mut [(f64, f64)]) {
+    match grid {
+        Grid::Equirect { width, height } => {
+            let v = (row as f64 + 0.5) / height as f64;
+            for (k, c) in uv.iter_mut().enumerate() {
+                *c = (((start + k) as f64 + 0.5) / width as f64, v);
+            }
+        }
+        Grid::Cube { size } => {
+            let (face, t) = (Face::ALL[row / size], face_centre(row % size, size));
+            for (k, c) in uv.iter_mut().enumerate() {
+                let d = face.point_dir(face_centre(start + k, size), t);
+                // CONVENTIONS section 2's inverse for a `d` of any length,
+                // without normalising and without acos (which would need
+                // its argument clamped), and with a polynomial atan2.
+                // (Multiplying by 1 / 2 pi and 1 / pi: a division by a
+                // constant that is not a power of two stays a division.)
+                let u = 0.5 + atan2(d.z, d.x) * (0.5 * FRAC_1_PI);
+                let v = atan2((d.x * d.x + d.z * d.z).sqrt(), d.y) * FRAC_1_PI;
+                *c = (u, v);
+            }
+        }
     }
+}
+
+/// The face coordinates of the centres of texels `start..` of row `row` of
+/// `grid`, one per entry of `fcs`: from the indices on a cube grid.
+fn cube_coords(grid: Grid, row: usize, start: usize, fcs: &mut [FaceCoord]) {
+    match grid {
+        Grid::Cube { size } => {
+            let (face, t) = (Face::ALL[row / size], face_centre(row % size, size));
+            for (k, fc) in fcs.iter_mut().enumerate() {
+                let s = face_centre(start + k, size);
+                *fc = FaceCoord { face, s, t };
+            }
+        }
+        Grid::Equirect { width, .. } => {
+            for (k, fc) in fcs.iter_mut().enumerate() {
+                *fc = FaceCoord::from_dir(grid.texel_dir(row * width + start + k));
+            }
+        }
+    }
+}
+
+/// `atan(x) = x P(x^2)` on `[0, 1]`, highest power first: a near-minimax
+/// fit (`scripts/fit_pow.py`), worst error 9e-10 rad, a ten-thousandth of
+/// a texel of a 16384-wide map.
+const ATAN_POLY: [f64; 10] = [
+    -0.001_509_303_123_524_684_7,
+    0.009_567_340_086_870_121,
+    -0.028_490_775_860_295_553,
+    0.055_028_100_976_078_23,
+    -0.082_137_617_081_689_73,
+    0.108_780_099_408_702_45,
+    -0.142_472_226_835_655_2,
+    0.199_964_368_143_094_23,
+    -0.333_331_803_770_455_07,
+    0.999_999_980_560_363_8,
+];
+
+/// `atan2(y, x)` to 9e-10 rad, by octant reduction to [`ATAN_POLY`]
+/// (0 at the origin). The library's took a quarter of the mipmap
+/// benchmark's samples, locating cube texels in an equirect pyramid. The
+/// polynomial is in Estrin's form, whose chain of dependent operations is
+/// half as long as Horner's (4 % faster here, measured; selects instead of
+/// the octant branches measured 8 % slower).
+#[inline(always)]
+fn atan2(y: f64, x: f64) -> f64 {
+    let (ax, ay) = (x.abs(), y.abs());
+    let (num, den) = if ay > ax { (ax, ay) } else { (ay, ax) };
+    if den == 0.0 {
+        return 0.0;
+    }
+    let t = num / den;
+    let z = t * t;
+    let z2 = z * z;
+    let z4 = z2 * z2;
+    let z8 = z4 * z4;
+    // c[k] is the coefficient of z^k.
+    let c = |k: usize| ATAN_POLY[ATAN_POLY.len() - 1 - k];
+    let pair = |k: usize| c(k) + c(k + 1) * z;
+    let low = (pair(0) + pair(2) * z2) + (pair(4) + pair(6) * z2) * z4;
+    let p = low + pair(8) * z8;
+    let mut a = t * p;
+    if ay > ax {
+        a = std::f64::consts::FRAC_PI_2 - a;
+    }
+    if x < 0.0 {
+        a = PI - a;
+    }
+    a.copysign(y)
 }
 
 /// Face coordinate of the centre of texel `i` of `n` (CONVENTIONS section 3).
 fn face_centre(i: usize, n: usize) -> f64 {
     2.0 * (i as f64 + 0.5) / n as f64 - 1.0
-}
-
-/// The bilinear lookup of an equirect `map` at `(u, v)`, with the
-/// arithmetic of [`EnvMap::sample`] (the same wrap in `u` and crossing of
-/// the poles), without its divisions and library calls.
-fn equirect_at(map: &EnvMap, u: f64, v: f64) -> Rgb {
-    let Grid::Equirect { width, height } = map.grid() else {
-        unreachable!("every level has the layout of level 0")
-    };
-    let x = u * width as f64 - 0.5;
-    let y = v * height as f64 - 0.5;
-    let (x0, y0) = (floor(x), floor(y));
-    let (fx, fy) = ((x - x0 as f64) as f32, (y - y0 as f64) as f32);
-    // u in [0, 1] puts x0 in -1..width, v in [0, 1] puts y0 in -1..height.
-    let i0 = if x0 < 0 { width - 1 } else { x0 as usize };
-    let i1 = if i0 + 1 == width { 0 } else { i0 + 1 };
-    // Column i half a turn round (phi + pi), without a division.
-    let turned = |i: usize| {
-        if i >= width - width / 2 {
-            i - (width - width / 2)
-        } else {
-            i + width / 2
-        }
-    };
-    // Flat indices of the stencil's two texels in row j. Row -1 is row 0
-    // seen across the pole, half a turn round; likewise row H is row H - 1.
-    let row = |j: i64| -> (usize, usize) {
-        if j < 0 {
-            (turned(i0), turned(i1))
-        } else if j >= height as i64 {
-            let start = (height - 1) * width;
-            (start + turned(i0), start + turned(i1))
-        } else {
-            let start = j as usize * width;
-            (start + i0, start + i1)
-        }
-    };
-    let ((a0, a1), (b0, b1)) = (row(y0), row(y0 + 1));
-    let texels = map.texels();
-    bilerp(texels[a0], texels[a1], texels[b0], texels[b1], fx, fy)
-}
-
-/// The bilinear lookup of a cube `map` at `fc`, with the arithmetic of
-/// [`EnvMap::sample`], or `None` when the four texels are not all on the
-/// face (the lookup reads across an edge or corner: left to
-/// [`EnvMap::sample`]).
-fn cube_at(map: &EnvMap, fc: FaceCoord) -> Option<Rgb> {
-    let Grid::Cube { size } = map.grid() else {
-        unreachable!("every level has the layout of level 0")
-    };
-    let n = size as f64;
-    let x = (fc.s + 1.0) * 0.5 * n - 0.5;
-    let y = (fc.t + 1.0) * 0.5 * n - 0.5;
-    let (x0, y0) = (floor(x), floor(y));
-    let inside = |k: i64| k >= 0 && k + 1 < size as i64;
-    if !(inside(x0) && inside(y0)) {
-        return None;
-    }
-    let (fx, fy) = ((x - x0 as f64) as f32, (y - y0 as f64) as f32);
-    let texels = map.texels();
-    let row0 = (fc.face.index() * size + y0 as usize) * size + x0 as usize;
-    let row1 = row0 + size;
-    Some(bilerp(
-        texels[row0],
-        texels[row0 + 1],
-        texels[row1],
-        texels[row1 + 1],
-        fx,
-        fy,
-    ))
-}
-
-/// `floor(x)` for the texel coordinates of a lookup, which lie in
-/// `[-0.5, n - 0.5]`: a truncation and a compare, where `f64::floor` is a
-/// library call on baseline x86-64.
-fn floor(x: f64) -> i64 {
-    let t = x as i64;
-    if (t as f64) > x {
-        t - 1
-    } else {
-        t
-    }
-}
-
-fn lerp(a: Rgb, b: Rgb, f: f32) -> Rgb {
-    std::array::from_fn(|c| a[c] + (b[c] - a[c]) * f)
 }
 
 /// The side of the level after one of side `n`, or `None` below the
@@ -526,6 +706,19 @@ mod tests {
     use crate::sphere::{cube_texel_solid_angle, equirect_row_solid_angle};
 
     #[test]
+    fn the_polynomial_atan2_is_within_1e9_rad() {
+        for k in 0..20000 {
+            let angle = -PI + 2.0 * PI * (k as f64 + 0.37) / 20000.0;
+            for r in [1e-3, 1.0, 7.5] {
+                let (y, x) = (r * angle.sin(), r * angle.cos());
+                let err = (atan2(y, x) - y.atan2(x)).abs();
+                assert!(err < 1e-9, "atan2({y}, {x}): {err}");
+            }
+        }
+        assert_eq!(atan2(0.0, 0.0), 0.0);
+    }
+
+    #[test]
     fn sides_halve_then_jump_to_a_power_of_two() {
         let sides = |n: usize| -> Vec<usize> {
             std::iter::successors(Some(n), |&n| next_side(n)).collect()
@@ -579,31 +772,48 @@ mod tests {
         }
     }
 
-    /// A smooth field with a different gradient per channel.
-    fn field(d: DVec3) -> Rgb {
-        [
-            (1.5 + d.x) as f32,
-            (2.0 + 0.5 * d.y + d.z) as f32,
-            (3.0 + d.z * d.x - 0.7 * d.y) as f32,
-        ]
+    /// Texel-to-texel noise in `[0, 4)` per channel, so that a wrong
+    /// border texel (or a seam) shows as an error of order 1.
+    fn noise(d: DVec3) -> Rgb {
+        let h = |k: f64| {
+            let x = (d.x * 12.9898 + d.y * 78.233 + d.z * 37.719 + k).sin() * 43758.5453;
+            (4.0 * (x - x.floor())) as f32
+        };
+        [h(0.0), h(1.0), h(2.0)]
     }
 
     #[test]
-    fn fast_rows_match_the_plain_lookups() {
-        // The fast path of `sample_row` against `sample` (bilinear lookups
-        // of `EnvMap::sample` in both levels) on every layout pair, whole
-        // and fractional levels, odd sides. They differ only by where a
-        // texel centre is located (from indices instead of a direction):
-        // ~1e-16 in the coordinates, times the largest step between
-        // neighbouring texels (< 4), far below the f32 rounding of the
-        // blends, ~3 ulp(4) = 1.4e-6.
+    fn lookups_match_plain_lookups_in_the_levels() {
+        // `sample_row` and `sample` (bordered levels) against the twin
+        // without borders: `EnvMap::sample` in copies of the two levels,
+        // blended. On every layout pair, whole and fractional levels, odd
+        // sides, and on noise, so that every border texel and corner is
+        // read and a wrong one is off by ~1. The paths differ only in the
+        // texel coordinates (~1e-16, or 9e-10 rad from the polynomial
+        // atan2, a 1e-8 texel here), times steps of < 4 between texels:
+        // far below the f32 rounding of the blends, ~3 ulp(4) = 1.4e-6.
         for input in [
             Grid::equirect(24),
             Grid::Cube { size: 12 },
             Grid::equirect(7),
+            Grid::Cube { size: 1 },
         ] {
-            let pyramid = Pyramid::new(&EnvMap::from_fn(input, field));
-            let last = (pyramid.levels().len() - 1) as f64;
+            let pyramid = Pyramid::new(&EnvMap::from_fn(input, noise));
+            let maps: Vec<EnvMap> = (0..pyramid.level_count())
+                .map(|k| pyramid.level(k))
+                .collect();
+            let last = (maps.len() - 1) as f64;
+            let twin = |level: f64, d: DVec3| -> Rgb {
+                let level = level.clamp(0.0, last);
+                let k = level.floor() as usize;
+                let fine = maps[k].sample(d);
+                if level == k as f64 {
+                    return fine;
+                }
+                let coarse = maps[k + 1].sample(d);
+                let f = (level - k as f64) as f32;
+                std::array::from_fn(|c| fine[c] + (coarse[c] - fine[c]) * f)
+            };
             for grid in [Grid::equirect(9), Grid::Cube { size: 5 }] {
                 for level in [0.0, 0.3, 1.0, 1.75, last - 0.5, last] {
                     for row in 0..grid.rows() {
@@ -611,15 +821,41 @@ mod tests {
                         pyramid.sample_row(level, grid, row, &mut out);
                         for (x, got) in out.iter().enumerate() {
                             let d = grid.texel_dir(row * grid.row_len() + x);
-                            let want = pyramid.sample(level, d);
+                            let want = twin(level, d);
+                            let plain = pyramid.sample(level, d);
                             for c in 0..3 {
                                 assert!(
-                                    (got[c] - want[c]).abs() < 2e-6,
+                                    (got[c] - want[c]).abs() < 2e-6
+                                        && (plain[c] - want[c]).abs() < 2e-6,
                                     "{input:?} -> {grid:?} level {level} row {row} x {x}: \
-                                     {got:?} vs {want:?}"
+                                     {got:?} and {plain:?} vs {want:?}"
                                 );
                             }
                         }
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn lookups_read_across_every_cube_edge_and_corner() {
+        // Directions near every corner and along every edge of a cube
+        // level of side 3, where the border does all the work: the
+        // bordered lookup equals the plain one.
+        let pyramid = Pyramid::new(&EnvMap::from_fn(Grid::Cube { size: 3 }, noise));
+        let level = pyramid.level(0);
+        for face in Face::ALL {
+            for k in 0..=40 {
+                let a = -1.0 + 2.0 * k as f64 / 40.0;
+                for (s, t) in [(a, 1.0), (a, -1.0), (1.0, a), (-1.0, a), (a, a), (a, -a)] {
+                    let d = face.point_dir(0.999 * s, 0.999 * t);
+                    let (got, want) = (pyramid.sample(0.0, d), level.sample(d));
+                    for c in 0..3 {
+                        assert!(
+                            (got[c] - want[c]).abs() < 2e-6,
+                            "{face:?} ({s}, {t}): {got:?} vs {want:?}"
+                        );
                     }
                 }
             }
@@ -631,7 +867,9 @@ mod tests {
         // Sides 12, 6, 3, 2, 1: whole levels at the sides themselves, and
         // log2(finer / side) / log2(finer / coarser) past the finer one.
         let pyramid = Pyramid::new(&EnvMap::constant(Grid::Cube { size: 12 }, [1.0; 3]));
-        let sides: Vec<usize> = pyramid.levels().iter().map(|l| l.grid().side()).collect();
+        let sides: Vec<usize> = (0..pyramid.level_count())
+            .map(|k| pyramid.grid(k).side())
+            .collect();
         assert_eq!(sides, [12, 6, 3, 2, 1]);
         assert_eq!(pyramid.level_of_side(100.0), 0.0);
         assert_eq!(pyramid.level_of_side(12.0), 0.0);

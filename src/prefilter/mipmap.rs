@@ -74,7 +74,7 @@ pub fn prefilter_with_pyramid(
 /// [`prefilter_with_pyramid`] for several lobes onto one grid in one pass:
 /// each output texel centre is located in the pyramid once for all lobes
 /// (for a cube grid on an equirect input that is two `atan2` per texel,
-/// as much as the lookups of two lobes). The maps, in the order of
+/// as much as the lookups of one lobe). The maps, in the order of
 /// `lobes`, are bit for bit those of one lobe at a time. `progress` counts
 /// the grid's rows once.
 pub fn prefilter_lobes_with_pyramid(

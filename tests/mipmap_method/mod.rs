@@ -34,7 +34,9 @@ fn phong(s: f64) -> Lobe {
 }
 
 fn sides(pyramid: &Pyramid) -> Vec<usize> {
-    pyramid.levels().iter().map(|l| l.grid().side()).collect()
+    (0..pyramid.level_count())
+        .map(|k| pyramid.grid(k).side())
+        .collect()
 }
 
 #[test]
@@ -75,9 +77,9 @@ fn levels_follow_the_formula_at_its_corner_cases() {
         let pyramid = Pyramid::new(&EnvMap::constant(grid, [1.0; 3]));
         // l_max = 8 is the one-texel level (1 x 1 faces, 2 x 1 equirect);
         // level 6 is the 4-texel one (4 x 4 faces, 8 x 4 equirect).
-        assert_eq!(pyramid.levels().len(), 9, "{grid:?}");
-        assert_eq!(pyramid.levels()[8].grid(), one);
-        assert_eq!(pyramid.levels()[6].grid(), four);
+        assert_eq!(pyramid.level_count(), 9, "{grid:?}");
+        assert_eq!(pyramid.grid(8), one);
+        assert_eq!(pyramid.grid(6), four);
         for (lobe, want) in cases {
             let got = mipmap_level(&pyramid, lobe);
             assert!(
@@ -137,7 +139,8 @@ fn a_constant_stays_exactly_constant_on_every_level() {
     let value = [0.3f32, 1.0, 7.5];
     for grid in pyramid_grids() {
         let pyramid = Pyramid::new(&EnvMap::constant(grid, value));
-        for (k, level) in pyramid.levels().iter().enumerate() {
+        for k in 0..pyramid.level_count() {
+            let level = pyramid.level(k);
             assert!(
                 level.texels().iter().all(|&t| t == value),
                 "{grid:?} level {k}"
@@ -175,8 +178,8 @@ fn every_level_keeps_the_mean_radiance() {
         let input = hdr_map(grid, 100 + seed as u64, 6, 1e3);
         let pyramid = Pyramid::new(&input);
         let want = mean_radiance(&input);
-        for (k, level) in pyramid.levels().iter().enumerate() {
-            let got = mean_radiance(level);
+        for k in 0..pyramid.level_count() {
+            let got = mean_radiance(&pyramid.level(k));
             let tolerance = k as f64 * f32::EPSILON as f64 / 2.0 + 1e-12;
             for c in 0..3 {
                 let rel = (got[c] - want[c]).abs() / want[c];
