@@ -9,7 +9,7 @@ use crate::envmap::{check_radiance, describe_texel, sanitize, EnvMap, Grid};
 use crate::io::{
     self, Format, IoError, Layout, Manifest, ManifestOutput, ReadOptions, WriteOptions,
 };
-use crate::prefilter::{prefilter, sh_project, Bounds, Lobe, Method, Options, Progress};
+use crate::prefilter::{Bounds, Lobe, Method, Options, Prepared, Progress};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -115,11 +115,13 @@ pub fn run_prefilter(job: &PrefilterJob, report: &dyn JobReport) -> Result<Manif
                 format!("reflection_s{}", s.text),
             )
         }));
+    // One pyramid, projection or set of texel arrays for all outputs.
+    let prepared = Prepared::new(&input, &job.options);
     for (lobe, name) in lobes {
-        outputs.push(filter_one(job, &input, lobe, &name, &staging, report)?);
+        outputs.push(filter_one(job, &prepared, lobe, &name, &staging, report)?);
     }
     if let Some(path) = &job.sh_coefficients {
-        let coefficients = sh_project(&input, job.options.sh.bands);
+        let coefficients = prepared.sh_projection();
         let text = serde_json::to_string_pretty(&coefficients.to_json()).expect("JSON") + "\n";
         io::write_atomic(path, |w| {
             use std::io::Write;
@@ -186,16 +188,16 @@ fn output_grid(job: &PrefilterJob, lobe: Lobe, input: Grid) -> Grid {
 
 fn filter_one(
     job: &PrefilterJob,
-    input: &EnvMap,
+    prepared: &Prepared,
     lobe: Lobe,
     name: &str,
     staging: &Staging,
     report: &dyn JobReport,
 ) -> Result<ManifestOutput, JobError> {
-    let grid = output_grid(job, lobe, input.grid());
+    let grid = output_grid(job, lobe, prepared.input().grid());
     report.output_started(name, grid.rows() as u64);
     let start = Instant::now();
-    let filtered = prefilter(input, lobe, grid, &job.options, report);
+    let filtered = prepared.filter(lobe, grid, report);
     let seconds = start.elapsed().as_secs_f64();
     report.output_finished();
 

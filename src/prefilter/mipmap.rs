@@ -108,8 +108,3 @@ pub fn prefilter_lobes_with_pyramid(
         })
         .collect()
 }
-
-/// The mipmap method with a pyramid of its own.
-pub(crate) fn filter(input: &EnvMap, lobe: Lobe, grid: Grid, progress: &dyn Progress) -> Filtered {
-    prefilter_with_pyramid(&Pyramid::new(input), lobe, grid, progress)
-}

@@ -3,7 +3,8 @@
 //! Every method has the one signature of [`prefilter`]: an input map, a
 //! [`Lobe`], the output [`Grid`] and the method's [`Options`] give a map on
 //! that grid, so the binary dispatches on the method and the tests compare
-//! any method with the accurate one.
+//! any method with the accurate one. [`Prepared`] runs several outputs of one
+//! input, deriving what a method needs from the input only once.
 
 mod accurate;
 mod auto;
@@ -23,7 +24,8 @@ pub use sh::{
     DEFAULT_SH_BANDS, DEFAULT_SLOAN_GAMMA, WINDOW_MIN_TRUNCATION,
 };
 
-use crate::envmap::{EnvMap, Grid};
+use crate::envmap::{EnvMap, Grid, Pyramid};
+use std::sync::OnceLock;
 
 /// How a map is prefiltered.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -148,7 +150,8 @@ pub struct Filtered {
     pub why: Option<String>,
 }
 
-/// `input` filtered with `lobe` onto `grid`.
+/// `input` filtered with `lobe` onto `grid`: one output through a fresh
+/// [`Prepared`].
 pub fn prefilter(
     input: &EnvMap,
     lobe: Lobe,
@@ -156,42 +159,158 @@ pub fn prefilter(
     options: &Options,
     progress: &dyn Progress,
 ) -> Filtered {
-    match options.method {
-        Method::Accurate => {
-            let source = accurate::Source::new(input);
-            let (map, stats) = accurate::filter(&source, lobe, grid, options.bounds, progress);
-            Filtered {
-                map,
-                stats,
-                method: Method::Accurate,
-                why: None,
-            }
+    Prepared::new(input, options).filter(lobe, grid, progress)
+}
+
+/// An input made ready to be prefiltered with one set of [`Options`] into
+/// several outputs: what a method derives from the input alone (the
+/// accurate method's texel arrays, the SH projection, the mipmap pyramid)
+/// is derived once, by the first output that needs it, and shared by the
+/// others. The maps are the same as [`prefilter`]'s, bit for bit.
+pub struct Prepared<'a> {
+    input: &'a EnvMap,
+    options: Options,
+    source: OnceLock<accurate::Source<'a>>,
+    projection: OnceLock<ShCoefficients>,
+    pyramid: OnceLock<Pyramid>,
+}
+
+impl<'a> Prepared<'a> {
+    /// `input`, to be filtered with `options`; derives nothing yet.
+    pub fn new(input: &'a EnvMap, options: &Options) -> Prepared<'a> {
+        Prepared {
+            input,
+            options: *options,
+            source: OnceLock::new(),
+            projection: OnceLock::new(),
+            pyramid: OnceLock::new(),
         }
-        Method::Sh => Filtered {
-            map: sh::filter(input, lobe, grid, &options.sh, progress),
-            stats: Stats::default(),
-            method: Method::Sh,
+    }
+
+    /// The input.
+    pub fn input(&self) -> &'a EnvMap {
+        self.input
+    }
+
+    /// The input's SH projection on the options' bands (computed on first
+    /// use, then shared with the SH outputs).
+    pub fn sh_projection(&self) -> &ShCoefficients {
+        self.projection
+            .get_or_init(|| sh_project(self.input, self.options.sh.bands))
+    }
+
+    /// The input filtered with `lobe` onto `grid` by the options' method.
+    pub fn filter(&self, lobe: Lobe, grid: Grid, progress: &dyn Progress) -> Filtered {
+        let options = &self.options;
+        match options.method {
+            Method::Auto => {
+                let threads = rayon::current_num_threads();
+                let choice = choose(
+                    self.input.grid(),
+                    lobe,
+                    grid,
+                    options,
+                    options.max_error,
+                    threads,
+                );
+                Filtered {
+                    why: Some(choice.why),
+                    ..self.filter_by(choice.method, lobe, grid, progress)
+                }
+            }
+            method => self.filter_by(method, lobe, grid, progress),
+        }
+    }
+
+    /// [`Prepared::filter`] by `method`, which is not [`Method::Auto`].
+    fn filter_by(
+        &self,
+        method: Method,
+        lobe: Lobe,
+        grid: Grid,
+        progress: &dyn Progress,
+    ) -> Filtered {
+        let (map, stats) = match method {
+            Method::Accurate => {
+                let source = self
+                    .source
+                    .get_or_init(|| accurate::Source::new(self.input));
+                accurate::filter(source, lobe, grid, self.options.bounds, progress)
+            }
+            Method::Sh => {
+                let map = sh::filter(self.sh_projection(), lobe, grid, &self.options.sh, progress);
+                (map, Stats::default())
+            }
+            Method::Mipmap => {
+                let pyramid = self.pyramid.get_or_init(|| Pyramid::new(self.input));
+                return prefilter_with_pyramid(pyramid, lobe, grid, progress);
+            }
+            Method::Auto => unreachable!("auto has chosen a method"),
+        };
+        Filtered {
+            map,
+            stats,
+            method,
             why: None,
-        },
-        Method::Auto => {
-            let threads = rayon::current_num_threads();
-            let choice = choose(
-                input.grid(),
-                lobe,
-                grid,
-                options,
-                options.max_error,
-                threads,
-            );
-            let chosen = Options {
-                method: choice.method,
-                ..*options
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn prepared_outputs_equal_separate_runs_bit_for_bit() {
+        // Several outputs through one Prepared (sharing its texel arrays,
+        // projection or pyramid) against a fresh `prefilter` each, for
+        // every method; auto with a target that sends the lobes to
+        // different methods.
+        let input = EnvMap::from_fn(Grid::equirect(16), |d| {
+            let sun = d.dot(glam::DVec3::new(0.6, 0.8, 0.0)).max(0.0).powi(40);
+            [(0.2 + 50.0 * sun) as f32, (0.3 + d.y.abs()) as f32, 0.1]
+        });
+        let lobes = [
+            Lobe::Irradiance,
+            Lobe::Phong { shininess: 10.0 },
+            Lobe::Phong { shininess: 2000.0 },
+        ];
+        for method in [Method::Accurate, Method::Sh, Method::Mipmap, Method::Auto] {
+            let options = Options {
+                method,
+                sh: ShOptions {
+                    bands: 9,
+                    ..ShOptions::default()
+                },
+                max_error: 0.02,
+                ..Options::default()
             };
-            Filtered {
-                why: Some(choice.why),
-                ..prefilter(input, lobe, grid, &chosen, progress)
+            let prepared = Prepared::new(&input, &options);
+            let mut methods = Vec::new();
+            for grid in [Grid::Cube { size: 4 }, Grid::equirect(6)] {
+                for lobe in lobes {
+                    let shared = prepared.filter(lobe, grid, &NoProgress);
+                    let alone = prefilter(&input, lobe, grid, &options, &NoProgress);
+                    assert_eq!(shared.map, alone.map, "{method:?} {lobe:?} {grid:?}");
+                    assert_eq!(
+                        (shared.method, &shared.why, shared.stats),
+                        (alone.method, &alone.why, alone.stats)
+                    );
+                    methods.push(shared.method);
+                }
+            }
+            if method == Method::Auto {
+                assert!(methods.contains(&Method::Sh) && methods.contains(&Method::Accurate));
             }
         }
-        Method::Mipmap => mipmap::filter(input, lobe, grid, progress),
+        let sh = Options {
+            method: Method::Sh,
+            ..Options::default()
+        };
+        let prepared = Prepared::new(&input, &sh);
+        assert_eq!(
+            prepared.sh_projection(),
+            &sh_project(&input, DEFAULT_SH_BANDS)
+        );
     }
 }

@@ -519,15 +519,15 @@ fn project_equirect_row(
     }
 }
 
-/// `input` filtered with `lobe` onto `grid` by the SH method.
+/// The input of `projection` ([`sh_project`] on `options.bands` bands)
+/// filtered with `lobe` onto `grid` by the SH method.
 pub(crate) fn filter(
-    input: &EnvMap,
+    projection: &ShCoefficients,
     lobe: Lobe,
     grid: Grid,
     options: &ShOptions,
     progress: &dyn Progress,
 ) -> EnvMap {
-    let projection = sh_project(input, options.bands);
     let filtered = projection.scaled(&options.band_factors(lobe));
     reconstruct(&filtered, grid, progress)
 }
@@ -1198,10 +1198,10 @@ mod tests {
                 bands: 0,
                 window: ShWindow::Hann,
             };
-            let black = filter(&map, lobe, grid, &zero, &NoProgress);
+            let black = filter(&sh_project(&map, 0), lobe, grid, &zero, &NoProgress);
             assert!(black.texels().iter().flatten().all(|&v| v == 0.0));
             let one = ShOptions { bands: 1, ..zero };
-            let flat = filter(&map, lobe, grid, &one, &NoProgress);
+            let flat = filter(&sh_project(&map, 1), lobe, grid, &one, &NoProgress);
             for texel in flat.texels() {
                 for c in 0..3 {
                     assert!(
