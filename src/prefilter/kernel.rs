@@ -18,8 +18,15 @@
 //! 1e-7 relative (fits derived by `scripts/fit_pow.py`, checked in the
 //! tests against the standard library).
 
-/// Independent accumulators per span: one AVX-512 register, two AVX2 ones.
-pub(crate) const LANES: usize = 16;
+/// Independent accumulators per span, and texels per chunk: two AVX-512
+/// registers, four AVX2 ones. Two registers' worth, not one, because a
+/// chunk is a long chain of dependent multiplies (`c^80` is seven
+/// squarings deep), and two independent chains fill the pipeline: with
+/// `cargo bench --bench prefilter -- Tolerance`, 32 lanes took 0.68-0.98
+/// of the time of 16 over all 15 bounded cases (the cube -> cube job 4.58
+/// and 5.09 s against 5.23 s), and 64 lanes were slower than 32 in all
+/// but one.
+pub(crate) const LANES: usize = 32;
 
 /// The whole input as the kernel reads it: the per-texel factors of the
 /// cosine, optionally each texel's solid angle, and the radiance channels.
