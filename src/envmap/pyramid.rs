@@ -175,12 +175,12 @@ impl Pyramid {
                 }
             }
             Grid::Cube { .. } => {
-                let far = FaceCoord {
+                let blank = FaceCoord {
                     face: Face::PosX,
                     s: 0.0,
                     t: 0.0,
                 };
-                let mut buffer = [far; CHUNK];
+                let mut buffer = [blank; CHUNK];
                 for start in (0..len).step_by(CHUNK) {
                     let fcs = &mut buffer[..CHUNK.min(len - start)];
                     cube_coords(grid, row, start, fcs);
