@@ -1,5 +1,6 @@
 //! The one integration-test binary: every module below runs in it.
 
+mod all_or_nothing;
 mod cli;
 mod common;
 mod compare_tool;

@@ -18,6 +18,7 @@
 //!   `contact_sheet.png` for one probe, `contact_sheet_<probe stem>.png`
 //!   for several).
 
+use super::staging::Staging;
 use super::JobReport;
 use crate::compare::{compare_maps, contact_sheet, error_image, Image, Report, Row, Unmatched};
 use crate::envmap::{EnvMap, Grid};
@@ -294,32 +295,42 @@ pub struct StudyJob {
 }
 
 /// Runs the study and writes its reports; returns the report.
+///
+/// Every probe is read and checked before any work, and everything is
+/// written into a staging folder that is moved into place only once the
+/// last report is written (the reports last), so a study that fails leaves
+/// its output folder as it was.
 pub fn run_study(job: &StudyJob, report: &dyn JobReport) -> Result<Report, CompareError> {
-    let errors_dir = job.out_dir.join(ERRORS_DIR);
+    let inputs = job
+        .inputs
+        .iter()
+        .map(|path| {
+            let input = io::read_map(path, &ReadOptions::default())?;
+            match super::non_finite(&input) {
+                Some((count, first)) => Err(CompareError::NonFinite {
+                    path: path.clone(),
+                    count,
+                    first,
+                }),
+                None => Ok(input),
+            }
+        })
+        .collect::<Result<Vec<EnvMap>, CompareError>>()?;
+    let staging = Staging::new(&job.out_dir, "compare").map_err(|source| CompareError::OutDir {
+        path: job.out_dir.clone(),
+        source,
+    })?;
+    staging.folder(ERRORS_DIR)?;
     let mut rows = Vec::new();
-    for (index, path) in job.inputs.iter().enumerate() {
-        let input = io::read_map(path, &ReadOptions::default())?;
-        if let Some((count, first)) = super::non_finite(&input) {
-            return Err(CompareError::NonFinite {
-                path: path.clone(),
-                count,
-                first,
-            });
-        }
-        if index == 0 {
-            std::fs::create_dir_all(&errors_dir).map_err(|source| CompareError::OutDir {
-                path: errors_dir.clone(),
-                source,
-            })?;
-        }
+    for (index, input) in inputs.iter().enumerate() {
         // Contact sheet rows: accurate first, then the methods in order.
         let mut sheet_rows: Vec<(Method, Vec<EnvMap>)> = Vec::new();
         let probe = Probe {
-            name: path.display().to_string(),
+            name: job.inputs[index].display().to_string(),
             stem: image_stem(&job.inputs, index),
         };
         for &s in &job.shininess {
-            let (new_rows, maps) = study_one(job, &input, &probe, s, report)?;
+            let (new_rows, maps) = study_one(job, input, &probe, s, &staging, report)?;
             rows.extend(new_rows);
             for (method, map) in maps {
                 match sheet_rows.iter_mut().find(|(m, _)| *m == method) {
@@ -343,7 +354,7 @@ pub fn run_study(job: &StudyJob, report: &dyn JobReport) -> Result<Report, Compa
         } else {
             format!("contact_sheet_{}.png", probe.stem)
         };
-        write_png(&sheet, &job.out_dir.join(name))?;
+        write_png(&sheet, &staging.path(name)).map_err(|e| staging.rename_error(e))?;
     }
     let result = Report::new(rows, Vec::new());
     for (name, text) in [
@@ -351,7 +362,7 @@ pub fn run_study(job: &StudyJob, report: &dyn JobReport) -> Result<Report, Compa
         ("report.csv", result.to_csv()),
         ("report.json", result.to_json()),
     ] {
-        let path = job.out_dir.join(name);
+        let path = staging.path(name);
         io::write_atomic(&path, |w| {
             use std::io::Write;
             w.write_all(text.as_bytes())
@@ -359,8 +370,10 @@ pub fn run_study(job: &StudyJob, report: &dyn JobReport) -> Result<Report, Compa
                     path: path.clone(),
                     source,
                 })
-        })?;
+        })
+        .map_err(|e| staging.rename_error(e))?;
     }
+    staging.commit(&["report.md", "report.csv", "report.json"])?;
     Ok(result)
 }
 
@@ -419,6 +432,7 @@ fn study_one(
     input: &EnvMap,
     probe: &Probe,
     s: f64,
+    staging: &Staging,
     report: &dyn JobReport,
 ) -> Result<StudyOutput, CompareError> {
     let probe_stem = &probe.stem;
@@ -451,7 +465,8 @@ fn study_one(
         row.speedup = (seconds > 0.0).then(|| accurate_seconds / seconds);
         if method != Method::Accurate {
             let name = format!("{ERRORS_DIR}/{probe_stem}_{}_s{s}.png", method.name());
-            write_png(&error_image(&reference, &map), &job.out_dir.join(&name))?;
+            write_png(&error_image(&reference, &map), &staging.path(&name))
+                .map_err(|e| staging.rename_error(e))?;
             row.error_image = Some(name);
             maps.push((method, map));
         }

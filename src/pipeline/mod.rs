@@ -7,6 +7,7 @@
 
 mod compare_job;
 mod prefilter_job;
+mod staging;
 
 pub use compare_job::{
     check_gates, compare_dirs, compare_files, run_study, CompareError, Exceeded, Gates, StudyJob,

@@ -5,12 +5,13 @@
 //! renamed into place once every map and the manifest are written, so a bad
 //! input or a full disk leaves the folder as it was.
 
+use super::staging::Staging;
 use crate::envmap::{check_radiance, describe_texel, sanitize, EnvMap, Grid};
 use crate::io::{
     self, Format, IoError, Layout, Manifest, ManifestOutput, ReadOptions, WriteOptions,
 };
 use crate::prefilter::{Bounds, Lobe, Method, Options, Prepared, Progress};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::Instant;
 
 /// A shininess as the user typed it (the text names the file) and its value.
@@ -99,11 +100,24 @@ pub enum JobError {
 /// Runs the job; returns the manifest it wrote.
 pub fn run_prefilter(job: &PrefilterJob, report: &dyn JobReport) -> Result<Manifest, JobError> {
     let input = read_clean_input(job, report)?;
-    std::fs::create_dir_all(&job.out_dir).map_err(|source| JobError::OutDir {
+    if let Some(path) = &job.sh_coefficients {
+        // Written outside the output folder, after every map: a folder that
+        // is not there should fail now, not after the work.
+        let folder = path.parent().filter(|p| !p.as_os_str().is_empty());
+        if folder.is_some_and(|f| !f.is_dir()) {
+            return Err(JobError::Io(IoError::Write {
+                path: path.clone(),
+                source: std::io::Error::new(
+                    std::io::ErrorKind::NotFound,
+                    "its folder does not exist",
+                ),
+            }));
+        }
+    }
+    let staging = Staging::new(&job.out_dir, "prefilter").map_err(|source| JobError::OutDir {
         path: job.out_dir.clone(),
         source,
     })?;
-    let staging = Staging::new(&job.out_dir)?;
     let mut outputs = Vec::new();
     let lobes = job
         .irradiance
@@ -133,7 +147,7 @@ pub fn run_prefilter(job: &PrefilterJob, report: &dyn JobReport) -> Result<Manif
         })?;
     }
     let manifest = manifest(job, &input, outputs);
-    let manifest_path = staging.dir.join("manifest.json");
+    let manifest_path = staging.path("manifest.json");
     io::write_atomic(&manifest_path, |w| {
         use std::io::Write;
         w.write_all(manifest.to_json().as_bytes())
@@ -142,7 +156,7 @@ pub fn run_prefilter(job: &PrefilterJob, report: &dyn JobReport) -> Result<Manif
                 source,
             })
     })?;
-    staging.commit()?;
+    staging.commit(&["manifest.json"])?;
     Ok(manifest)
 }
 
@@ -207,7 +221,7 @@ fn filter_one(
         half: job.half,
         ..WriteOptions::default()
     };
-    let written = io::write_map(&filtered.map, &staging.dir.join(&file), &write)
+    let written = io::write_map(&filtered.map, &staging.path(&file), &write)
         .map_err(|e| staging.rename_error(e))?;
     if job.preview {
         let preview = WriteOptions {
@@ -216,7 +230,7 @@ fn filter_one(
         };
         io::write_map(
             &filtered.map,
-            &staging.dir.join(format!("{name}.png")),
+            &staging.path(format!("{name}.png")),
             &preview,
         )
         .map_err(|e| staging.rename_error(e))?;
@@ -317,68 +331,5 @@ fn manifest(job: &PrefilterJob, input: &EnvMap, outputs: Vec<ManifestOutput>) ->
         params,
         input_grid,
         outputs,
-    }
-}
-
-/// A hidden folder inside the output folder that collects a run's files;
-/// [`Staging::commit`] renames them into place, dropping it without a
-/// commit removes them.
-struct Staging {
-    out_dir: PathBuf,
-    dir: PathBuf,
-}
-
-impl Staging {
-    fn new(out_dir: &Path) -> Result<Staging, JobError> {
-        let dir = out_dir.join(format!(".prefilter-{}.tmp", std::process::id()));
-        std::fs::create_dir_all(&dir).map_err(|source| JobError::OutDir {
-            path: out_dir.to_path_buf(),
-            source,
-        })?;
-        Ok(Staging {
-            out_dir: out_dir.to_path_buf(),
-            dir,
-        })
-    }
-
-    /// An error about a staged file, re-pointed at its final name.
-    fn rename_error(&self, error: IoError) -> IoError {
-        match error {
-            IoError::Write { path, source } => IoError::Write {
-                path: self.final_path(&path),
-                source,
-            },
-            other => other,
-        }
-    }
-
-    fn final_path(&self, staged: &Path) -> PathBuf {
-        staged
-            .file_name()
-            .map_or_else(|| self.out_dir.clone(), |name| self.out_dir.join(name))
-    }
-
-    fn commit(self) -> Result<(), JobError> {
-        let entries = std::fs::read_dir(&self.dir).map_err(|source| IoError::Write {
-            path: self.out_dir.clone(),
-            source,
-        })?;
-        let mut staged: Vec<PathBuf> = entries.filter_map(|e| e.ok().map(|e| e.path())).collect();
-        // The manifest last: a folder whose manifest is new has all its maps.
-        staged.sort_by_key(|p| p.file_name().is_some_and(|n| n == "manifest.json"));
-        for path in staged {
-            let target = self.final_path(&path);
-            std::fs::rename(&path, &target).map_err(|source| IoError::Write {
-                path: target,
-                source,
-            })?;
-        }
-        Ok(())
-    }
-}
-
-impl Drop for Staging {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.dir);
     }
 }

@@ -1,0 +1,142 @@
+//! Both tools' output folders change all at once or not at all: a run that
+//! fails leaves the folder (and any folder above it that the run made)
+//! exactly as it was.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn run(binary: &str, args: &[&str]) -> Output {
+    Command::new(binary)
+        .args(args)
+        .output()
+        .expect("the binary runs")
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+/// Every file under `dir` (relative path) and its bytes.
+fn snapshot(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
+    fn walk(root: &Path, dir: &Path, out: &mut BTreeMap<PathBuf, Vec<u8>>) {
+        for entry in std::fs::read_dir(dir).unwrap() {
+            let path = entry.unwrap().path();
+            if path.is_dir() {
+                walk(root, &path, out);
+            } else {
+                let bytes = std::fs::read(&path).unwrap();
+                out.insert(path.strip_prefix(root).unwrap().to_path_buf(), bytes);
+            }
+        }
+    }
+    let mut out = BTreeMap::new();
+    walk(dir, dir, &mut out);
+    out
+}
+
+/// Fails naming the files added, removed or changed between two snapshots.
+fn assert_unchanged(before: &BTreeMap<PathBuf, Vec<u8>>, after: &BTreeMap<PathBuf, Vec<u8>>) {
+    let changed: Vec<&PathBuf> = before
+        .keys()
+        .chain(after.keys())
+        .filter(|k| before.get(*k) != after.get(*k))
+        .collect();
+    assert!(changed.is_empty(), "the folder changed: {changed:?}");
+}
+
+/// A failed run: exit 1 and one `error: ` line naming `file`.
+fn assert_failed_naming(out: &Output, file: &str) {
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert_eq!(err.lines().count(), 1, "{err:?}");
+    assert!(err.starts_with("error: ") && err.contains(file), "{err:?}");
+}
+
+#[test]
+fn a_failed_study_leaves_the_previous_study_as_it_was() {
+    let tmp = tempfile::tempdir().unwrap();
+    let probe = crate::common::write_small_probe(tmp.path(), 16, 0.97, 50.0);
+    let out = tmp.path().join("study");
+    let compare = env!("CARGO_BIN_EXE_compare");
+    let base = ["--size", "4", "--shininess", "1,10", "--repeat", "1", "-q"];
+    let mut args = vec!["study", s(&probe), "-o", s(&out)];
+    args.extend(base);
+    let first = run(compare, &args);
+    assert!(
+        first.status.success(),
+        "{}",
+        String::from_utf8_lossy(&first.stderr)
+    );
+    let before = snapshot(&out);
+    assert!(before.contains_key(Path::new("report.json")));
+    assert!(before.keys().any(|k| k.starts_with("errors")));
+
+    // Another probe of the same name, then one cut short: the study fails,
+    // and the first study's reports and error images are untouched (the
+    // other probe's images, of the same names, would differ).
+    let other_dir = tmp.path().join("other");
+    std::fs::create_dir(&other_dir).unwrap();
+    let other = crate::common::write_small_probe(&other_dir, 16, 0.9, 80.0);
+    let bytes = std::fs::read(&probe).unwrap();
+    let cut = tmp.path().join("cut.exr");
+    std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
+    let mut args = vec!["study", s(&other), s(&cut), "-o", s(&out)];
+    args.extend(base);
+    assert_failed_naming(&run(compare, &args), "cut.exr");
+    assert_unchanged(&before, &snapshot(&out));
+
+    // A new study into a folder that does not exist yet, failing: no
+    // folder is left behind, nor the one above it.
+    let fresh = tmp.path().join("new/study");
+    let mut args = vec!["study", s(&cut), "-o", s(&fresh)];
+    args.extend(base);
+    assert_failed_naming(&run(compare, &args), "cut.exr");
+    assert!(!tmp.path().join("new").exists());
+}
+
+#[test]
+fn a_failed_prefilter_leaves_no_folders_behind() {
+    let tmp = tempfile::tempdir().unwrap();
+    let probe = crate::common::write_small_probe(tmp.path(), 16, 0.97, 50.0);
+    let prefilter = env!("CARGO_BIN_EXE_prefilter");
+    // The coefficients' folder does not exist: refused before any map is
+    // computed, and the output folders the run would have made are not
+    // there either.
+    let out = tmp.path().join("deep/er/out");
+    let json = tmp.path().join("missing/sh.json");
+    let run_out = run(
+        prefilter,
+        &[
+            s(&probe),
+            "-o",
+            s(&out),
+            "--size",
+            "4",
+            "--sh-coefficients",
+            s(&json),
+            "-q",
+        ],
+    );
+    assert_failed_naming(&run_out, "sh.json");
+    assert!(!tmp.path().join("deep").exists());
+    // With the folder there, the same run succeeds and writes both.
+    std::fs::create_dir(tmp.path().join("missing")).unwrap();
+    let args = [
+        s(&probe),
+        "-o",
+        s(&out),
+        "--size",
+        "4",
+        "--sh-coefficients",
+        s(&json),
+        "-q",
+    ];
+    let ok = run(prefilter, &args);
+    assert!(
+        ok.status.success(),
+        "{}",
+        String::from_utf8_lossy(&ok.stderr)
+    );
+    assert!(json.is_file() && out.join("manifest.json").is_file());
+}
