@@ -65,6 +65,20 @@ pub struct ManifestOutput {
     /// For SH outputs: bands, window, and whether the window applied.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sh: Option<serde_json::Value>,
+    /// The tone-mapped PNG preview written beside the map (`--preview`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub preview: Option<String>,
+}
+
+impl ManifestOutput {
+    /// Every file of the output: its map (or six faces) and its preview.
+    pub fn files(&self) -> Vec<&str> {
+        let maps = match &self.faces {
+            Some(faces) => faces.iter().map(String::as_str).collect(),
+            None => vec![self.path.as_str()],
+        };
+        maps.into_iter().chain(self.preview.as_deref()).collect()
+    }
 }
 
 fn whole_as_integer<S: Serializer>(value: &Option<f64>, serializer: S) -> Result<S::Ok, S::Error> {
@@ -117,6 +131,7 @@ mod tests {
             in_cone: 9,
             why: None,
             sh: None,
+            preview: None,
         };
         let text = |s| serde_json::to_string(&out(s)).unwrap();
         assert!(

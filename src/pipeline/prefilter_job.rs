@@ -156,7 +156,33 @@ pub fn run_prefilter(job: &PrefilterJob, report: &dyn JobReport) -> Result<Manif
                 source,
             })
     })?;
+    // The previous run's outputs that this one does not write again: a
+    // script that globs the folder should not find them beside the new
+    // ones. Only files the old manifest lists, by plain name, are removed.
+    let old_manifest = job.out_dir.join("manifest.json");
+    let stale: Vec<PathBuf> = match Manifest::read(&old_manifest) {
+        Ok(old) if old.tool == "prefilter" => {
+            let new: Vec<&str> = manifest.outputs.iter().flat_map(|o| o.files()).collect();
+            old.outputs
+                .iter()
+                .flat_map(|o| o.files())
+                .filter(|f| !new.contains(f) && is_plain_name(f))
+                .map(|f| job.out_dir.join(f))
+                .collect()
+        }
+        _ => Vec::new(),
+    };
     staging.commit(&["manifest.json"])?;
+    for path in stale {
+        if let Err(e) = std::fs::remove_file(&path) {
+            if e.kind() != std::io::ErrorKind::NotFound {
+                report.warn(&format!(
+                    "{}: left from the previous run, could not be removed: {e}",
+                    path.display()
+                ));
+            }
+        }
+    }
     Ok(manifest)
 }
 
@@ -235,6 +261,7 @@ fn filter_one(
         )
         .map_err(|e| staging.rename_error(e))?;
     }
+    let preview = job.preview.then(|| format!("{name}.png"));
     let names: Vec<String> = written
         .iter()
         .map(|p| {
@@ -278,7 +305,17 @@ fn filter_one(
             described["window_applied"] = serde_json::json!(job.options.sh.window_applies(lobe));
             described
         }),
+        preview,
     })
+}
+
+/// A file name without folders (nothing like `../x` or `/x`).
+fn is_plain_name(name: &str) -> bool {
+    let mut parts = std::path::Path::new(name).components();
+    matches!(
+        (parts.next(), parts.next()),
+        (Some(std::path::Component::Normal(_)), None)
+    )
 }
 
 fn layout_name(layout: Layout) -> &'static str {
@@ -314,6 +351,7 @@ fn manifest(job: &PrefilterJob, input: &EnvMap, outputs: Vec<ManifestOutput>) ->
         },
     );
     params.insert("sanitize".into(), json!(job.sanitize));
+    params.insert("preview".into(), json!(job.preview));
     params.insert("threads".into(), json!(job.threads));
     params.insert("sh".into(), job.options.sh.describe());
     params.insert("max_error".into(), json!(job.options.max_error));

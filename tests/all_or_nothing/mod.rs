@@ -140,3 +140,69 @@ fn a_failed_prefilter_leaves_no_folders_behind() {
     );
     assert!(json.is_file() && out.join("manifest.json").is_file());
 }
+
+#[test]
+fn a_rerun_replaces_the_previous_outputs_and_lists_its_previews() {
+    let tmp = tempfile::tempdir().unwrap();
+    let probe = crate::common::write_small_probe(tmp.path(), 16, 0.97, 50.0);
+    let prefilter = env!("CARGO_BIN_EXE_prefilter");
+    let out = tmp.path().join("out");
+    let names = |dir: &Path| -> Vec<String> {
+        let mut v: Vec<String> = std::fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        v.sort();
+        v
+    };
+    let first = run(
+        prefilter,
+        &[
+            s(&probe),
+            "-o",
+            s(&out),
+            "--size",
+            "4",
+            "--shininess",
+            "10,80",
+            "--preview",
+            "-q",
+        ],
+    );
+    assert!(first.status.success());
+    let manifest = lightprobe::io::Manifest::read(&out.join("manifest.json")).unwrap();
+    let previews: Vec<_> = manifest.outputs.iter().map(|o| o.preview.clone()).collect();
+    assert_eq!(
+        previews,
+        [
+            Some("irradiance.png".to_string()),
+            Some("reflection_s10.png".to_string()),
+            Some("reflection_s80.png".to_string())
+        ]
+    );
+    // A file the manifest does not list is the user's and stays.
+    std::fs::write(out.join("notes.txt"), "mine").unwrap();
+    let second = run(
+        prefilter,
+        &[
+            s(&probe),
+            "-o",
+            s(&out),
+            "--size",
+            "4",
+            "--shininess",
+            "40",
+            "-q",
+        ],
+    );
+    assert!(second.status.success());
+    assert_eq!(
+        names(&out),
+        [
+            "irradiance.exr",
+            "manifest.json",
+            "notes.txt",
+            "reflection_s40.exr"
+        ]
+    );
+}
