@@ -92,6 +92,12 @@ use std::path::{Path, PathBuf};
 /// For [`Layout::Faces`], `path` is the base path or any one of the six
 /// face paths; all six must exist, be square and have one size.
 pub fn read_map(path: &Path, opts: &ReadOptions) -> Result<EnvMap, IoError> {
+    if path.is_dir() {
+        return Err(IoError::Open {
+            path: path.to_path_buf(),
+            source: std::io::Error::other("it is a folder, not a file"),
+        });
+    }
     let format = Format::from_path(path)?;
     if opts.layout == Some(Layout::Faces) {
         let paths = face_paths(&layout::faces_base(path));

@@ -57,7 +57,7 @@ pub enum CompareError {
         layout: String,
     },
     /// A study probe with NaN or infinite values.
-    #[error("{}: {count} texels are NaN or infinite (the first at {first})", path.display())]
+    #[error("{}: {} NaN or infinite (the first at {first})", path.display(), super::texels(*count, ["is", "are"]))]
     NonFinite {
         /// The probe.
         path: PathBuf,

@@ -26,3 +26,26 @@ fn non_finite(map: &crate::envmap::EnvMap) -> Option<(usize, String)> {
         )
     })
 }
+
+/// `n` texels in words, with the verb that agrees: `texels(1, ["is",
+/// "are"])` is "1 texel is", `texels(3, ["has", "have"])` "3 texels have";
+/// empty verbs give "1 texel", "3 texels".
+fn texels(n: usize, [one, many]: [&str; 2]) -> String {
+    let (noun, verb) = if n == 1 {
+        ("texel", one)
+    } else {
+        ("texels", many)
+    };
+    format!("{n} {noun} {verb}").trim_end().to_string()
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn texel_counts_agree_with_their_verbs() {
+        assert_eq!(super::texels(1, ["is", "are"]), "1 texel is");
+        assert_eq!(super::texels(0, ["is", "are"]), "0 texels are");
+        assert_eq!(super::texels(3, ["has", "have"]), "3 texels have");
+        assert_eq!(super::texels(1, ["", ""]), "1 texel");
+    }
+}

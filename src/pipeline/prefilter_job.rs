@@ -76,8 +76,9 @@ pub enum JobError {
     Io(#[from] IoError),
     /// The input has NaN or infinite values.
     #[error(
-        "{}: {count} texels are NaN or infinite (the first at {first}); --sanitize replaces them by 0",
-        path.display()
+        "{}: {} NaN or infinite (the first at {first}); --sanitize replaces them by 0",
+        path.display(),
+        super::texels(*count, ["is", "are"])
     )]
     NonFinite {
         /// The input.
@@ -198,7 +199,8 @@ fn read_clean_input(job: &PrefilterJob, report: &dyn JobReport) -> Result<EnvMap
         let changed = sanitize(&mut input);
         if changed > 0 {
             report.warn(&format!(
-                "{path}: --sanitize set {changed} texels with NaN, infinite or negative values to 0"
+                "{path}: --sanitize set {} with NaN, infinite or negative values to 0",
+                super::texels(changed, ["", ""])
             ));
         }
     } else if let Some((count, first)) = super::non_finite(&input) {
@@ -209,8 +211,8 @@ fn read_clean_input(job: &PrefilterJob, report: &dyn JobReport) -> Result<EnvMap
         });
     } else if let Some(first) = found.first_negative {
         report.warn(&format!(
-            "{path}: {} texels have negative values (the first at {}); they are used as they are, --sanitize sets them to 0",
-            found.negative,
+            "{path}: {} negative values (the first at {}); they are used as they are, --sanitize sets them to 0",
+            super::texels(found.negative, ["has", "have"]),
             describe_texel(input.grid(), first)
         ));
     }

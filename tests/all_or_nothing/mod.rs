@@ -206,3 +206,19 @@ fn a_rerun_replaces_the_previous_outputs_and_lists_its_previews() {
         ]
     );
 }
+
+#[test]
+fn a_folder_as_input_is_named_as_a_folder() {
+    let tmp = tempfile::tempdir().unwrap();
+    let folder = tmp.path().join("probes.exr");
+    std::fs::create_dir(&folder).unwrap();
+    let out = tmp.path().join("out");
+    let run_out = run(
+        env!("CARGO_BIN_EXE_prefilter"),
+        &[s(&folder), "-o", s(&out)],
+    );
+    assert_failed_naming(&run_out, "probes.exr");
+    let err = String::from_utf8_lossy(&run_out.stderr);
+    assert!(err.contains("is a folder, not a file"), "{err}");
+    assert!(!out.exists());
+}
