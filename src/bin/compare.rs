@@ -166,12 +166,17 @@ struct OutputArgs {
 
     /// Exit with status 3 when any output's pooled relative RMSE exceeds X
     /// (0.01 = 1 %) [default: no gate].
-    #[arg(long, value_name = "X", value_parser = parse_limit)]
+    // Hyphen values let `-1` reach parse_limit and its message instead of
+    // clap's "unexpected argument"; clap's own negative-number test would
+    // still refuse `-1e-3`. One value per flag, so a flag after it is
+    // still a flag.
+    #[arg(long, value_name = "X", value_parser = parse_limit, allow_hyphen_values = true)]
     max_rel_rmse: Option<f64>,
 
     /// Exit with status 3 when any output's largest absolute error exceeds
     /// X [default: no gate].
-    #[arg(long, value_name = "X", value_parser = parse_limit)]
+    // Hyphen values: see --max-rel-rmse.
+    #[arg(long, value_name = "X", value_parser = parse_limit, allow_hyphen_values = true)]
     max_abs: Option<f64>,
 
     /// Print nothing on stdout (gates and errors still go to stderr).

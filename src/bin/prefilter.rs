@@ -58,13 +58,19 @@ struct Args {
 
     /// Error target of --method auto: relative RMSE against accurate
     /// (0.01 = 1 %).
-    #[arg(long, value_name = "E", default_value_t = DEFAULT_MAX_ERROR, value_parser = parse_max_error)]
+    // Hyphen values let `-1` reach parse_max_error and its message instead
+    // of clap's "unexpected argument"; clap's own negative-number test
+    // would still refuse `-1e-3`. One value per flag, so a flag after it
+    // is still a flag.
+    #[arg(long, value_name = "E", default_value_t = DEFAULT_MAX_ERROR, value_parser = parse_max_error, allow_hyphen_values = true)]
     max_error: f64,
 
     /// Phong shininess of each reflection map, comma-separated; any real
     /// number > 0. The file name keeps the number as typed
     /// (reflection_s2.5.exr).
-    #[arg(long, value_delimiter = ',', value_parser = parse_shininess, default_value = "10,80,320")]
+    // Hyphen values: see --max-error (clap's number test also refuses
+    // `-3,10`).
+    #[arg(long, value_delimiter = ',', value_parser = parse_shininess, default_value = "10,80,320", allow_hyphen_values = true)]
     shininess: Vec<Shininess>,
 
     /// Do not write the irradiance map.
@@ -98,7 +104,8 @@ struct Args {
 
     /// Skip input texels whose lobe weight is below EPS (0 < EPS < 1);
     /// results differ from --no-bounds by at most about 2 EPS max(L).
-    #[arg(long, value_name = "EPS", value_parser = parse_tolerance, default_value_t = DEFAULT_BOUNDS_TOLERANCE)]
+    // Hyphen values: see --max-error.
+    #[arg(long, value_name = "EPS", value_parser = parse_tolerance, default_value_t = DEFAULT_BOUNDS_TOLERANCE, allow_hyphen_values = true)]
     bounds_tolerance: f64,
 
     /// Sum over every input texel (no bounds optimisation).

@@ -32,6 +32,24 @@ fn assert_one_line_error(out: &Output, code: i32, file: &str) -> String {
     err
 }
 
+/// A usage error: exit 2 and one `error: ` line saying `message`; only
+/// clap's pointer to --help may follow (no "tip:", no usage block).
+fn assert_usage_error(out: &Output, message: &str) -> String {
+    let err = stderr(out);
+    assert_eq!(out.status.code(), Some(2), "stderr: {err}");
+    let lines: Vec<&str> = err
+        .lines()
+        .filter(|l| !l.is_empty() && !l.starts_with("For more information"))
+        .collect();
+    assert_eq!(lines.len(), 1, "not one line: {err:?}");
+    assert!(lines[0].starts_with("error: "), "{err}");
+    assert!(
+        lines[0].contains(message),
+        "{err:?} does not say {message:?}"
+    );
+    err
+}
+
 fn files_in(dir: &Path) -> Vec<String> {
     let mut names: Vec<String> = std::fs::read_dir(dir)
         .map(|rd| {
@@ -270,6 +288,59 @@ fn usage_errors_exit_2() {
         assert_eq!(run.status.code(), Some(2), "{args:?}: {}", stderr(&run));
     }
     assert!(!tmp.path().join("x").exists());
+}
+
+#[test]
+fn negative_values_reach_the_value_checks() {
+    let tmp = tempfile::tempdir().unwrap();
+    let input = small_probe(tmp.path());
+    let i = input.to_str().unwrap();
+    for (flag, value, message) in [
+        ("--shininess", "-3", "-3 is not a shininess above 0"),
+        // Forms clap's own negative-number test does not recognise.
+        ("--shininess", "-2.5,10", "-2.5 is not a shininess above 0"),
+        ("--max-error", "-1", "\"-1\" is not an error target above 0"),
+        (
+            "--max-error",
+            "-1e-3",
+            "\"-1e-3\" is not an error target above 0",
+        ),
+        (
+            "--bounds-tolerance",
+            "-1",
+            "\"-1\" is not a tolerance between 0 and 1",
+        ),
+    ] {
+        let run = prefilter(&[i, "-o", "x", flag, value]);
+        assert_usage_error(&run, message);
+    }
+    assert!(!tmp.path().join("x").exists());
+
+    // A flag after a normal value is still a flag: --no-irradiance, --json
+    // and -q are not taken as values.
+    let out = tmp.path().join("out");
+    let run = prefilter(&[
+        i,
+        "-o",
+        out.to_str().unwrap(),
+        "--method",
+        "auto",
+        "--shininess",
+        "10",
+        "--no-irradiance",
+        "--max-error",
+        "0.05",
+        "--json",
+        "--bounds-tolerance",
+        "1e-4",
+        "-q",
+        "--size",
+        "4",
+    ]);
+    assert!(run.status.success(), "{}", stderr(&run));
+    let printed: Manifest = serde_json::from_slice(&run.stdout).expect("stdout is JSON");
+    let kinds: Vec<&str> = printed.outputs.iter().map(|o| o.kind.as_str()).collect();
+    assert_eq!(kinds, ["reflection"]);
 }
 
 /// Runs a bad input into a folder that already holds an `irradiance.exr`,

@@ -38,6 +38,24 @@ fn assert_one_line_error(out: &Output, code: i32, file: &str) -> String {
     err
 }
 
+/// A usage error: exit 2 and one `error: ` line saying `message`; only
+/// clap's pointer to --help may follow (no "tip:", no usage block).
+fn assert_usage_error(out: &Output, message: &str) -> String {
+    let err = stderr(out);
+    assert_eq!(out.status.code(), Some(2), "stderr: {err}");
+    let lines: Vec<&str> = err
+        .lines()
+        .filter(|l| !l.is_empty() && !l.starts_with("For more information"))
+        .collect();
+    assert_eq!(lines.len(), 1, "not one line: {err:?}");
+    assert!(lines[0].starts_with("error: "), "{err}");
+    assert!(
+        lines[0].contains(message),
+        "{err:?} does not say {message:?}"
+    );
+    err
+}
+
 fn constant(dir: &Path, name: &str, height: usize, value: f32) -> PathBuf {
     let path = dir.join(name);
     let map = EnvMap::constant(Grid::equirect(height), [value; 3]);
@@ -142,6 +160,30 @@ fn a_gate_exceeded_exits_3_naming_the_output() {
         "{}",
         stderr(&run)
     );
+}
+
+#[test]
+fn negative_gates_reach_the_value_check() {
+    let tmp = tempfile::tempdir().unwrap();
+    let y = constant(tmp.path(), "ref.exr", 4, 1.0);
+    let x = constant(tmp.path(), "drifted.exr", 4, 1.5);
+    for flag in ["--max-rel-rmse", "--max-abs"] {
+        for value in ["-1", "-1e-3"] {
+            let run = compare(&[s(&y), s(&x), flag, value]);
+            assert_usage_error(&run, &format!("{value:?} is not a limit of 0 or more"));
+        }
+        let study = compare(&["study", s(&y), "-o", s(&tmp.path().join("o")), flag, "-1"]);
+        assert_usage_error(&study, "\"-1\" is not a limit of 0 or more");
+    }
+    assert!(!tmp.path().join("o").exists());
+
+    // A flag after a normal value is still a flag.
+    let run = compare(&[s(&y), s(&x), "--max-abs", "0.4", "-q"]);
+    assert_eq!(run.status.code(), Some(3), "{}", stderr(&run));
+    assert!(run.stdout.is_empty());
+    let run = compare(&[s(&y), s(&x), "--max-rel-rmse", "0.1", "--json"]);
+    assert_eq!(run.status.code(), Some(3), "{}", stderr(&run));
+    assert_eq!(json_report(&run).rows.len(), 1);
 }
 
 #[test]
