@@ -67,7 +67,8 @@ struct Args {
 
     /// Phong shininess of each reflection map, comma-separated; any real
     /// number > 0. The file name keeps the number as typed
-    /// (reflection_s2.5.exr).
+    /// (reflection_s2.5.exr), so one number typed two ways (10, 1e1) is an
+    /// error.
     // Hyphen values: see --max-error (clap's number test also refuses
     // `-3,10`).
     #[arg(long, value_delimiter = ',', value_parser = parse_shininess, default_value = "10,80,320", allow_hyphen_values = true)]
@@ -215,10 +216,21 @@ fn job_from(args: Args) -> Result<PrefilterJob, clap::Error> {
     if args.half && format != Format::Exr {
         return Err(usage("--half needs --format exr"));
     }
+    // The same text twice is one output, merged silently. The same number
+    // typed two ways (10, 10.0, 1e1) would write identical maps under
+    // different names, and a folder comparison pairs outputs by value, so
+    // only one of them would be compared: refuse it.
     let mut shininess: Vec<Shininess> = Vec::new();
     for s in args.shininess {
-        if !shininess.iter().any(|seen| seen.text == s.text) {
-            shininess.push(s);
+        match shininess.iter().find(|seen| seen.value == s.value) {
+            Some(seen) if seen.text == s.text => {}
+            Some(seen) => {
+                return Err(usage(&format!(
+                    "--shininess: {} and {} are the same shininess",
+                    seen.text, s.text
+                )))
+            }
+            None => shininess.push(s),
         }
     }
     Ok(PrefilterJob {

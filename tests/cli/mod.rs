@@ -343,6 +343,31 @@ fn negative_values_reach_the_value_checks() {
     assert_eq!(kinds, ["reflection"]);
 }
 
+#[test]
+fn one_shininess_typed_two_ways_is_a_usage_error() {
+    let tmp = tempfile::tempdir().unwrap();
+    let input = small_probe(tmp.path());
+    let i = input.to_str().unwrap();
+    let out = tmp.path().join("out");
+    let o = out.to_str().unwrap();
+    let run = prefilter(&[i, "-o", o, "--shininess", "10,10.0,1e1", "--size", "4"]);
+    let err = assert_usage_error(&run, "--shininess: 10 and 10.0 are the same shininess");
+    assert_eq!(err.lines().count(), 1, "{err:?}");
+    // Across repeated flags too.
+    let run = prefilter(&[i, "-o", o, "--shininess", "2.5", "--shininess", "2.50"]);
+    assert_usage_error(&run, "2.5 and 2.50 are the same shininess");
+    assert!(!out.exists());
+
+    // The same text twice is still one output, silently.
+    let run = prefilter(&[i, "-o", o, "--shininess", "10,10", "--size", "4", "-q"]);
+    assert!(run.status.success(), "{}", stderr(&run));
+    assert_eq!(stderr(&run), "");
+    assert_eq!(
+        files_in(&out),
+        ["irradiance.exr", "manifest.json", "reflection_s10.exr"]
+    );
+}
+
 /// Runs a bad input into a folder that already holds an `irradiance.exr`,
 /// and checks it fails cleanly and leaves that file as it was.
 fn bad_input(input: &Path, extra: &[&str], file: &str) -> String {
