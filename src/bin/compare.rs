@@ -139,8 +139,10 @@ impl From<MethodArg> for Method {
 }
 
 fn parse_shininess(text: &str) -> Result<f64, String> {
+    // `1e400` parses as infinity: saying it is not above 0 would puzzle.
     match text.trim().parse::<f64>() {
-        Ok(s) if s > 0.0 && s.is_finite() => Ok(s),
+        Ok(s) if !s.is_finite() => Err(format!("{text:?} is not a finite shininess")),
+        Ok(s) if s > 0.0 => Ok(s),
         _ => Err(format!("{text:?} is not a shininess above 0")),
     }
 }
@@ -186,7 +188,8 @@ struct OutputArgs {
 
 fn parse_limit(text: &str) -> Result<f64, String> {
     match text.parse::<f64>() {
-        Ok(x) if x >= 0.0 && x.is_finite() => Ok(x),
+        Ok(x) if !x.is_finite() => Err(format!("{text:?} is not a finite limit")),
+        Ok(x) if x >= 0.0 => Ok(x),
         _ => Err(format!("{text:?} is not a limit of 0 or more")),
     }
 }

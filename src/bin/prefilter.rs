@@ -171,7 +171,11 @@ fn parse_shininess(text: &str) -> Result<Shininess, String> {
     let value: f64 = text
         .parse()
         .map_err(|_| format!("{text:?} is not a number"))?;
-    if !(value.is_finite() && value > 0.0) {
+    // `1e400` parses as infinity: saying it is not above 0 would puzzle.
+    if !value.is_finite() {
+        return Err(format!("{text} is not a finite shininess"));
+    }
+    if value <= 0.0 {
         return Err(format!("{text} is not a shininess above 0"));
     }
     Ok(Shininess {
@@ -189,13 +193,15 @@ fn parse_size(text: &str) -> Result<usize, String> {
 
 fn parse_max_error(text: &str) -> Result<f64, String> {
     match text.parse::<f64>() {
-        Ok(e) if e > 0.0 && e.is_finite() => Ok(e),
+        Ok(e) if !e.is_finite() => Err(format!("{text:?} is not a finite error target")),
+        Ok(e) if e > 0.0 => Ok(e),
         _ => Err(format!("{text:?} is not an error target above 0")),
     }
 }
 
 fn parse_tolerance(text: &str) -> Result<f64, String> {
     match text.parse::<f64>() {
+        Ok(eps) if !eps.is_finite() => Err(format!("{text:?} is not a finite tolerance")),
         Ok(eps) if eps > 0.0 && eps < 1.0 => Ok(eps),
         _ => Err(format!("{text:?} is not a tolerance between 0 and 1")),
     }

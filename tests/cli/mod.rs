@@ -344,6 +344,34 @@ fn negative_values_reach_the_value_checks() {
 }
 
 #[test]
+fn infinite_values_are_called_infinite() {
+    let tmp = tempfile::tempdir().unwrap();
+    let input = small_probe(tmp.path());
+    let i = input.to_str().unwrap();
+    for (flag, value, message) in [
+        // 1e400 overflows f64 to infinity: it is not "not above 0".
+        ("--shininess", "1e400", "1e400 is not a finite shininess"),
+        ("--shininess", "10,inf", "inf is not a finite shininess"),
+        ("--shininess", "NaN", "NaN is not a finite shininess"),
+        ("--shininess", "-1e400", "-1e400 is not a finite shininess"),
+        (
+            "--max-error",
+            "1e400",
+            "\"1e400\" is not a finite error target",
+        ),
+        (
+            "--bounds-tolerance",
+            "inf",
+            "\"inf\" is not a finite tolerance",
+        ),
+    ] {
+        let run = prefilter(&[i, "-o", "x", flag, value]);
+        assert_usage_error(&run, message);
+    }
+    assert!(!tmp.path().join("x").exists());
+}
+
+#[test]
 fn one_shininess_typed_two_ways_is_a_usage_error() {
     let tmp = tempfile::tempdir().unwrap();
     let input = small_probe(tmp.path());

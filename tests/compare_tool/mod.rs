@@ -187,6 +187,22 @@ fn negative_gates_reach_the_value_check() {
 }
 
 #[test]
+fn infinite_gates_and_shininess_are_called_infinite() {
+    let tmp = tempfile::tempdir().unwrap();
+    let y = constant(tmp.path(), "ref.exr", 4, 1.0);
+    for flag in ["--max-rel-rmse", "--max-abs"] {
+        for value in ["1e400", "inf"] {
+            let run = compare(&[s(&y), s(&y), flag, value]);
+            assert_usage_error(&run, &format!("{value:?} is not a finite limit"));
+        }
+    }
+    let o = tmp.path().join("o");
+    let run = compare(&["study", s(&y), "-o", s(&o), "--shininess", "10,1e400"]);
+    assert_usage_error(&run, "\"1e400\" is not a finite shininess");
+    assert!(!o.exists());
+}
+
+#[test]
 fn help_documents_the_exit_codes() {
     let run = compare(&["--help"]);
     assert!(run.status.success());
