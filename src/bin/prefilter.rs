@@ -3,9 +3,10 @@
 
 mod cli;
 
-use clap::{Parser, ValueEnum};
+use clap::parser::ValueSource;
+use clap::{CommandFactory, FromArgMatches, Parser, ValueEnum};
 use lightprobe::io::{Format, Layout};
-use lightprobe::pipeline::{run_prefilter, PrefilterJob, Shininess};
+use lightprobe::pipeline::{run_prefilter, JobReport, PrefilterJob, Shininess};
 use lightprobe::prefilter::{
     Bounds, Method, Options, ShOptions, ShWindow, DEFAULT_BOUNDS_TOLERANCE, DEFAULT_MAX_ERROR,
 };
@@ -277,7 +278,14 @@ fn job_from(args: Args) -> Result<PrefilterJob, clap::Error> {
 }
 
 fn main() -> ExitCode {
-    let args = Args::try_parse().unwrap_or_else(|e| e.exit());
+    // Args::parse in two steps, to keep the matches: only they tell a
+    // typed --max-error from its default.
+    let mut matches = Args::command()
+        .try_get_matches()
+        .unwrap_or_else(|e| e.exit());
+    let max_error_given = matches.value_source("max_error") == Some(ValueSource::CommandLine);
+    let args = Args::from_arg_matches_mut(&mut matches)
+        .unwrap_or_else(|e| e.format(&mut Args::command()).exit());
     let (quiet, json, threads) = (args.quiet, args.json, args.threads);
     let job = job_from(args).unwrap_or_else(|e| e.exit());
     if let Some(n) = threads {
@@ -289,6 +297,14 @@ fn main() -> ExitCode {
         }
     }
     let reporter = cli::Reporter::new(quiet);
+    // A target the method never reads would otherwise pass unnoticed, and
+    // the user would believe the maps meet it.
+    if max_error_given && job.options.method != Method::Auto {
+        reporter.warn(&format!(
+            "--max-error only applies to --method auto; ignored with --method {}",
+            job.options.method.name()
+        ));
+    }
     match run_prefilter(&job, &reporter) {
         Ok(manifest) => {
             if json {

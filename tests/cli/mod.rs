@@ -344,6 +344,43 @@ fn negative_values_reach_the_value_checks() {
 }
 
 #[test]
+fn max_error_without_auto_warns_that_it_is_ignored() {
+    let tmp = tempfile::tempdir().unwrap();
+    let input = small_probe(tmp.path());
+    let i = input.to_str().unwrap();
+    let run_with = |name: &str, extra: &[&str]| {
+        let out = tmp.path().join(name);
+        let mut args = vec![i, "-o", out.to_str().unwrap(), "--shininess", "10"];
+        args.extend(["--size", "4", "-q"]);
+        args.extend(extra);
+        let run = prefilter(&args);
+        assert!(run.status.success(), "{extra:?}: {}", stderr(&run));
+        stderr(&run)
+    };
+    // Given, but the method never reads it: one warning line, even with
+    // -q (which silences bars and summaries, not warnings).
+    for method in ["accurate", "sh", "mipmap"] {
+        let err = run_with(method, &["--method", method, "--max-error", "0.05"]);
+        assert_eq!(
+            err,
+            format!(
+                "warning: --max-error only applies to --method auto; ignored with --method {method}\n"
+            )
+        );
+    }
+    // Not given: the default is not the user's target, nothing to say.
+    assert_eq!(run_with("default", &[]), "");
+    // Typed, even at the default value, it is given.
+    let err = run_with("typed", &["--max-error", "0.01"]);
+    assert!(err.contains("--max-error only applies"), "{err}");
+    // Where it applies, nothing to warn about.
+    assert_eq!(
+        run_with("auto", &["--method", "auto", "--max-error", "0.05"]),
+        ""
+    );
+}
+
+#[test]
 fn infinite_values_are_called_infinite() {
     let tmp = tempfile::tempdir().unwrap();
     let input = small_probe(tmp.path());
