@@ -97,9 +97,11 @@ pub fn choose(
         Choice {
             method: Method::Sh,
             why: format!(
-                "sh ({bands} bands): worst-case error {} <= {}, expected {sh_s:.2} s against {accurate_s:.2} s accurate",
+                "sh ({bands} bands): worst-case error {} <= {}, expected {} against {} accurate",
                 percent(sh_error),
-                percent(max_error)
+                percent(max_error),
+                expected_time(sh_s),
+                expected_time(accurate_s)
             ),
         }
     } else if sh_error > max_error {
@@ -114,9 +116,45 @@ pub fn choose(
     } else {
         Choice {
             method: Method::Accurate,
-            why: format!("accurate: expected {accurate_s:.2} s, faster than sh's {sh_s:.2} s"),
+            why: format!(
+                "accurate: expected {}, faster than sh's {}",
+                expected_time(accurate_s),
+                expected_time(sh_s)
+            ),
         }
     }
+}
+
+/// An expected time for a `why`: two significant digits, in ms below
+/// 0.1 s. Two times then print alike only when they agree to two digits;
+/// a fixed two decimals showed 31 ms and 34 ms both as "0.03 s".
+fn expected_time(seconds: f64) -> String {
+    if two_digits(seconds) < 0.1 {
+        format!("{} ms", two_digits_text(seconds * 1e3))
+    } else {
+        format!("{} s", two_digits_text(seconds))
+    }
+}
+
+/// `x` rounded to two significant digits.
+fn two_digits(x: f64) -> f64 {
+    if !(x.is_finite() && x > 0.0) {
+        return x;
+    }
+    let scale = 10f64.powi(1 - x.log10().floor() as i32);
+    (x * scale).round() / scale
+}
+
+/// `x` to two significant digits, with the decimals that takes (`0.031`,
+/// `3.1`, `31`, `310`).
+fn two_digits_text(x: f64) -> String {
+    let rounded = two_digits(x);
+    if !(rounded.is_finite() && rounded > 0.0) {
+        return format!("{rounded}");
+    }
+    // From the rounded value: 99.6 rounds to 100, which needs no decimal.
+    let decimals = (1 - rounded.log10().floor() as i32).max(0) as usize;
+    format!("{rounded:.decimals$}")
 }
 
 #[cfg(test)]
@@ -162,5 +200,26 @@ mod tests {
             2,
         );
         assert_eq!(anything.method, Method::Mipmap);
+    }
+
+    #[test]
+    fn expected_times_print_to_two_significant_digits() {
+        let cases = [
+            (0.0314, "31 ms"),
+            (0.0336, "34 ms"),
+            (0.00126, "1.3 ms"),
+            (3.1e-6, "0.0031 ms"),
+            (0.0994, "99 ms"),
+            // Rounds to 0.10 s: seconds, not "100 ms".
+            (0.0996, "0.10 s"),
+            (0.314, "0.31 s"),
+            (1.49, "1.5 s"),
+            (12.3, "12 s"),
+            (1234.0, "1200 s"),
+            (0.0, "0 ms"),
+        ];
+        for (seconds, text) in cases {
+            assert_eq!(expected_time(seconds), text, "{seconds} s");
+        }
     }
 }

@@ -634,3 +634,44 @@ fn sh_and_auto_record_their_method_and_why() {
     let bad = prefilter(&[input.to_str().unwrap(), "-o", "x", "--sh-bands", "0"]);
     assert_eq!(bad.status.code(), Some(2));
 }
+
+#[test]
+fn auto_prints_expected_times_that_differ_as_different() {
+    // With 100 bands SH's projection alone is 2048 texels x 10^4
+    // coefficients, about 3 ms, while accurate's s = 1000 cone covers 0.6 %
+    // of the sphere, about a microsecond: accurate wins on time, and
+    // a target of 4 (400 %) lets SH's error pass, so the reason is the
+    // time comparison. Two decimals of a second printed both as 0.00 s.
+    let tmp = tempfile::tempdir().unwrap();
+    let input = small_probe(tmp.path());
+    let out = tmp.path().join("out");
+    let run = prefilter(&[
+        input.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--method",
+        "auto",
+        "--max-error",
+        "4",
+        "--sh-bands",
+        "100",
+        "--no-irradiance",
+        "--shininess",
+        "1000",
+        "--size",
+        "8",
+        "--threads",
+        "1",
+        "-q",
+    ]);
+    assert!(run.status.success(), "{}", stderr(&run));
+    let manifest = Manifest::read(&out.join("manifest.json")).unwrap();
+    let why = manifest.outputs[0].why.as_deref().unwrap();
+    let times = why
+        .strip_prefix("accurate: expected ")
+        .and_then(|rest| rest.split_once(", faster than sh's "));
+    let (accurate, sh) = times.unwrap_or_else(|| panic!("{why}"));
+    assert_ne!(accurate, sh, "{why}");
+    assert_eq!(sh, "3.3 ms", "{why}");
+    assert!(accurate.ends_with(" ms"), "{why}");
+}
