@@ -139,8 +139,10 @@ impl From<MethodArg> for Method {
 }
 
 fn parse_shininess(text: &str) -> Result<f64, String> {
+    // `1e400` parses as infinity: saying it is not above 0 would puzzle.
     match text.trim().parse::<f64>() {
-        Ok(s) if s > 0.0 && s.is_finite() => Ok(s),
+        Ok(s) if !s.is_finite() => Err(format!("{text:?} is not a finite shininess")),
+        Ok(s) if s > 0.0 => Ok(s),
         _ => Err(format!("{text:?} is not a shininess above 0")),
     }
 }
@@ -166,12 +168,17 @@ struct OutputArgs {
 
     /// Exit with status 3 when any output's pooled relative RMSE exceeds X
     /// (0.01 = 1 %) [default: no gate].
-    #[arg(long, value_name = "X", value_parser = parse_limit)]
+    // Hyphen values let `-1` reach parse_limit and its message instead of
+    // clap's "unexpected argument"; clap's own negative-number test would
+    // still refuse `-1e-3`. One value per flag, so a flag after it is
+    // still a flag.
+    #[arg(long, value_name = "X", value_parser = parse_limit, allow_hyphen_values = true)]
     max_rel_rmse: Option<f64>,
 
     /// Exit with status 3 when any output's largest absolute error exceeds
     /// X [default: no gate].
-    #[arg(long, value_name = "X", value_parser = parse_limit)]
+    // Hyphen values: see --max-rel-rmse.
+    #[arg(long, value_name = "X", value_parser = parse_limit, allow_hyphen_values = true)]
     max_abs: Option<f64>,
 
     /// Print nothing on stdout (gates and errors still go to stderr).
@@ -181,7 +188,8 @@ struct OutputArgs {
 
 fn parse_limit(text: &str) -> Result<f64, String> {
     match text.parse::<f64>() {
-        Ok(x) if x >= 0.0 && x.is_finite() => Ok(x),
+        Ok(x) if !x.is_finite() => Err(format!("{text:?} is not a finite limit")),
+        Ok(x) if x >= 0.0 => Ok(x),
         _ => Err(format!("{text:?} is not a limit of 0 or more")),
     }
 }

@@ -3,9 +3,10 @@
 
 mod cli;
 
-use clap::{Parser, ValueEnum};
+use clap::parser::ValueSource;
+use clap::{CommandFactory, FromArgMatches, Parser, ValueEnum};
 use lightprobe::io::{Format, Layout};
-use lightprobe::pipeline::{run_prefilter, PrefilterJob, Shininess};
+use lightprobe::pipeline::{run_prefilter, JobReport, PrefilterJob, Shininess};
 use lightprobe::prefilter::{
     Bounds, Method, Options, ShOptions, ShWindow, DEFAULT_BOUNDS_TOLERANCE, DEFAULT_MAX_ERROR,
 };
@@ -58,13 +59,20 @@ struct Args {
 
     /// Error target of --method auto: relative RMSE against accurate
     /// (0.01 = 1 %).
-    #[arg(long, value_name = "E", default_value_t = DEFAULT_MAX_ERROR, value_parser = parse_max_error)]
+    // Hyphen values let `-1` reach parse_max_error and its message instead
+    // of clap's "unexpected argument"; clap's own negative-number test
+    // would still refuse `-1e-3`. One value per flag, so a flag after it
+    // is still a flag.
+    #[arg(long, value_name = "E", default_value_t = DEFAULT_MAX_ERROR, value_parser = parse_max_error, allow_hyphen_values = true)]
     max_error: f64,
 
     /// Phong shininess of each reflection map, comma-separated; any real
     /// number > 0. The file name keeps the number as typed
-    /// (reflection_s2.5.exr).
-    #[arg(long, value_delimiter = ',', value_parser = parse_shininess, default_value = "10,80,320")]
+    /// (reflection_s2.5.exr), so one number typed two ways (10, 1e1) is an
+    /// error.
+    // Hyphen values: see --max-error (clap's number test also refuses
+    // `-3,10`).
+    #[arg(long, value_delimiter = ',', value_parser = parse_shininess, default_value = "10,80,320", allow_hyphen_values = true)]
     shininess: Vec<Shininess>,
 
     /// Do not write the irradiance map.
@@ -98,7 +106,8 @@ struct Args {
 
     /// Skip input texels whose lobe weight is below EPS (0 < EPS < 1);
     /// results differ from --no-bounds by at most about 2 EPS max(L).
-    #[arg(long, value_name = "EPS", value_parser = parse_tolerance, default_value_t = DEFAULT_BOUNDS_TOLERANCE)]
+    // Hyphen values: see --max-error.
+    #[arg(long, value_name = "EPS", value_parser = parse_tolerance, default_value_t = DEFAULT_BOUNDS_TOLERANCE, allow_hyphen_values = true)]
     bounds_tolerance: f64,
 
     /// Sum over every input texel (no bounds optimisation).
@@ -163,7 +172,11 @@ fn parse_shininess(text: &str) -> Result<Shininess, String> {
     let value: f64 = text
         .parse()
         .map_err(|_| format!("{text:?} is not a number"))?;
-    if !(value.is_finite() && value > 0.0) {
+    // `1e400` parses as infinity: saying it is not above 0 would puzzle.
+    if !value.is_finite() {
+        return Err(format!("{text} is not a finite shininess"));
+    }
+    if value <= 0.0 {
         return Err(format!("{text} is not a shininess above 0"));
     }
     Ok(Shininess {
@@ -181,13 +194,15 @@ fn parse_size(text: &str) -> Result<usize, String> {
 
 fn parse_max_error(text: &str) -> Result<f64, String> {
     match text.parse::<f64>() {
-        Ok(e) if e > 0.0 && e.is_finite() => Ok(e),
+        Ok(e) if !e.is_finite() => Err(format!("{text:?} is not a finite error target")),
+        Ok(e) if e > 0.0 => Ok(e),
         _ => Err(format!("{text:?} is not an error target above 0")),
     }
 }
 
 fn parse_tolerance(text: &str) -> Result<f64, String> {
     match text.parse::<f64>() {
+        Ok(eps) if !eps.is_finite() => Err(format!("{text:?} is not a finite tolerance")),
         Ok(eps) if eps > 0.0 && eps < 1.0 => Ok(eps),
         _ => Err(format!("{text:?} is not a tolerance between 0 and 1")),
     }
@@ -208,10 +223,21 @@ fn job_from(args: Args) -> Result<PrefilterJob, clap::Error> {
     if args.half && format != Format::Exr {
         return Err(usage("--half needs --format exr"));
     }
+    // The same text twice is one output, merged silently. The same number
+    // typed two ways (10, 10.0, 1e1) would write identical maps under
+    // different names, and a folder comparison pairs outputs by value, so
+    // only one of them would be compared: refuse it.
     let mut shininess: Vec<Shininess> = Vec::new();
     for s in args.shininess {
-        if !shininess.iter().any(|seen| seen.text == s.text) {
-            shininess.push(s);
+        match shininess.iter().find(|seen| seen.value == s.value) {
+            Some(seen) if seen.text == s.text => {}
+            Some(seen) => {
+                return Err(usage(&format!(
+                    "--shininess: {} and {} are the same shininess",
+                    seen.text, s.text
+                )))
+            }
+            None => shininess.push(s),
         }
     }
     Ok(PrefilterJob {
@@ -252,7 +278,14 @@ fn job_from(args: Args) -> Result<PrefilterJob, clap::Error> {
 }
 
 fn main() -> ExitCode {
-    let args = Args::try_parse().unwrap_or_else(|e| e.exit());
+    // Args::parse in two steps, to keep the matches: only they tell a
+    // typed --max-error from its default.
+    let mut matches = Args::command()
+        .try_get_matches()
+        .unwrap_or_else(|e| e.exit());
+    let max_error_given = matches.value_source("max_error") == Some(ValueSource::CommandLine);
+    let args = Args::from_arg_matches_mut(&mut matches)
+        .unwrap_or_else(|e| e.format(&mut Args::command()).exit());
     let (quiet, json, threads) = (args.quiet, args.json, args.threads);
     let job = job_from(args).unwrap_or_else(|e| e.exit());
     if let Some(n) = threads {
@@ -264,6 +297,14 @@ fn main() -> ExitCode {
         }
     }
     let reporter = cli::Reporter::new(quiet);
+    // A target the method never reads would otherwise pass unnoticed, and
+    // the user would believe the maps meet it.
+    if max_error_given && job.options.method != Method::Auto {
+        reporter.warn(&format!(
+            "--max-error only applies to --method auto; ignored with --method {}",
+            job.options.method.name()
+        ));
+    }
     match run_prefilter(&job, &reporter) {
         Ok(manifest) => {
             if json {

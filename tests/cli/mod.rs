@@ -32,6 +32,24 @@ fn assert_one_line_error(out: &Output, code: i32, file: &str) -> String {
     err
 }
 
+/// A usage error: exit 2 and one `error: ` line saying `message`; only
+/// clap's pointer to --help may follow (no "tip:", no usage block).
+fn assert_usage_error(out: &Output, message: &str) -> String {
+    let err = stderr(out);
+    assert_eq!(out.status.code(), Some(2), "stderr: {err}");
+    let lines: Vec<&str> = err
+        .lines()
+        .filter(|l| !l.is_empty() && !l.starts_with("For more information"))
+        .collect();
+    assert_eq!(lines.len(), 1, "not one line: {err:?}");
+    assert!(lines[0].starts_with("error: "), "{err}");
+    assert!(
+        lines[0].contains(message),
+        "{err:?} does not say {message:?}"
+    );
+    err
+}
+
 fn files_in(dir: &Path) -> Vec<String> {
     let mut names: Vec<String> = std::fs::read_dir(dir)
         .map(|rd| {
@@ -272,6 +290,149 @@ fn usage_errors_exit_2() {
     assert!(!tmp.path().join("x").exists());
 }
 
+#[test]
+fn negative_values_reach_the_value_checks() {
+    let tmp = tempfile::tempdir().unwrap();
+    let input = small_probe(tmp.path());
+    let i = input.to_str().unwrap();
+    for (flag, value, message) in [
+        ("--shininess", "-3", "-3 is not a shininess above 0"),
+        // Forms clap's own negative-number test does not recognise.
+        ("--shininess", "-2.5,10", "-2.5 is not a shininess above 0"),
+        ("--max-error", "-1", "\"-1\" is not an error target above 0"),
+        (
+            "--max-error",
+            "-1e-3",
+            "\"-1e-3\" is not an error target above 0",
+        ),
+        (
+            "--bounds-tolerance",
+            "-1",
+            "\"-1\" is not a tolerance between 0 and 1",
+        ),
+    ] {
+        let run = prefilter(&[i, "-o", "x", flag, value]);
+        assert_usage_error(&run, message);
+    }
+    assert!(!tmp.path().join("x").exists());
+
+    // A flag after a normal value is still a flag: --no-irradiance, --json
+    // and -q are not taken as values.
+    let out = tmp.path().join("out");
+    let run = prefilter(&[
+        i,
+        "-o",
+        out.to_str().unwrap(),
+        "--method",
+        "auto",
+        "--shininess",
+        "10",
+        "--no-irradiance",
+        "--max-error",
+        "0.05",
+        "--json",
+        "--bounds-tolerance",
+        "1e-4",
+        "-q",
+        "--size",
+        "4",
+    ]);
+    assert!(run.status.success(), "{}", stderr(&run));
+    let printed: Manifest = serde_json::from_slice(&run.stdout).expect("stdout is JSON");
+    let kinds: Vec<&str> = printed.outputs.iter().map(|o| o.kind.as_str()).collect();
+    assert_eq!(kinds, ["reflection"]);
+}
+
+#[test]
+fn max_error_without_auto_warns_that_it_is_ignored() {
+    let tmp = tempfile::tempdir().unwrap();
+    let input = small_probe(tmp.path());
+    let i = input.to_str().unwrap();
+    let run_with = |name: &str, extra: &[&str]| {
+        let out = tmp.path().join(name);
+        let mut args = vec![i, "-o", out.to_str().unwrap(), "--shininess", "10"];
+        args.extend(["--size", "4", "-q"]);
+        args.extend(extra);
+        let run = prefilter(&args);
+        assert!(run.status.success(), "{extra:?}: {}", stderr(&run));
+        stderr(&run)
+    };
+    // Given, but the method never reads it: one warning line, even with
+    // -q (which silences bars and summaries, not warnings).
+    for method in ["accurate", "sh", "mipmap"] {
+        let err = run_with(method, &["--method", method, "--max-error", "0.05"]);
+        assert_eq!(
+            err,
+            format!(
+                "warning: --max-error only applies to --method auto; ignored with --method {method}\n"
+            )
+        );
+    }
+    // Not given: the default is not the user's target, nothing to say.
+    assert_eq!(run_with("default", &[]), "");
+    // Typed, even at the default value, it is given.
+    let err = run_with("typed", &["--max-error", "0.01"]);
+    assert!(err.contains("--max-error only applies"), "{err}");
+    // Where it applies, nothing to warn about.
+    assert_eq!(
+        run_with("auto", &["--method", "auto", "--max-error", "0.05"]),
+        ""
+    );
+}
+
+#[test]
+fn infinite_values_are_called_infinite() {
+    let tmp = tempfile::tempdir().unwrap();
+    let input = small_probe(tmp.path());
+    let i = input.to_str().unwrap();
+    for (flag, value, message) in [
+        // 1e400 overflows f64 to infinity: it is not "not above 0".
+        ("--shininess", "1e400", "1e400 is not a finite shininess"),
+        ("--shininess", "10,inf", "inf is not a finite shininess"),
+        ("--shininess", "NaN", "NaN is not a finite shininess"),
+        ("--shininess", "-1e400", "-1e400 is not a finite shininess"),
+        (
+            "--max-error",
+            "1e400",
+            "\"1e400\" is not a finite error target",
+        ),
+        (
+            "--bounds-tolerance",
+            "inf",
+            "\"inf\" is not a finite tolerance",
+        ),
+    ] {
+        let run = prefilter(&[i, "-o", "x", flag, value]);
+        assert_usage_error(&run, message);
+    }
+    assert!(!tmp.path().join("x").exists());
+}
+
+#[test]
+fn one_shininess_typed_two_ways_is_a_usage_error() {
+    let tmp = tempfile::tempdir().unwrap();
+    let input = small_probe(tmp.path());
+    let i = input.to_str().unwrap();
+    let out = tmp.path().join("out");
+    let o = out.to_str().unwrap();
+    let run = prefilter(&[i, "-o", o, "--shininess", "10,10.0,1e1", "--size", "4"]);
+    let err = assert_usage_error(&run, "--shininess: 10 and 10.0 are the same shininess");
+    assert_eq!(err.lines().count(), 1, "{err:?}");
+    // Across repeated flags too.
+    let run = prefilter(&[i, "-o", o, "--shininess", "2.5", "--shininess", "2.50"]);
+    assert_usage_error(&run, "2.5 and 2.50 are the same shininess");
+    assert!(!out.exists());
+
+    // The same text twice is still one output, silently.
+    let run = prefilter(&[i, "-o", o, "--shininess", "10,10", "--size", "4", "-q"]);
+    assert!(run.status.success(), "{}", stderr(&run));
+    assert_eq!(stderr(&run), "");
+    assert_eq!(
+        files_in(&out),
+        ["irradiance.exr", "manifest.json", "reflection_s10.exr"]
+    );
+}
+
 /// Runs a bad input into a folder that already holds an `irradiance.exr`,
 /// and checks it fails cleanly and leaves that file as it was.
 fn bad_input(input: &Path, extra: &[&str], file: &str) -> String {
@@ -472,4 +633,45 @@ fn sh_and_auto_record_their_method_and_why() {
     assert_eq!(bad.status.code(), Some(2));
     let bad = prefilter(&[input.to_str().unwrap(), "-o", "x", "--sh-bands", "0"]);
     assert_eq!(bad.status.code(), Some(2));
+}
+
+#[test]
+fn auto_prints_expected_times_that_differ_as_different() {
+    // With 100 bands SH's projection alone is 2048 texels x 10^4
+    // coefficients, about 3 ms, while accurate's s = 1000 cone covers 0.6 %
+    // of the sphere, about a microsecond: accurate wins on time, and
+    // a target of 4 (400 %) lets SH's error pass, so the reason is the
+    // time comparison. Two decimals of a second printed both as 0.00 s.
+    let tmp = tempfile::tempdir().unwrap();
+    let input = small_probe(tmp.path());
+    let out = tmp.path().join("out");
+    let run = prefilter(&[
+        input.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--method",
+        "auto",
+        "--max-error",
+        "4",
+        "--sh-bands",
+        "100",
+        "--no-irradiance",
+        "--shininess",
+        "1000",
+        "--size",
+        "8",
+        "--threads",
+        "1",
+        "-q",
+    ]);
+    assert!(run.status.success(), "{}", stderr(&run));
+    let manifest = Manifest::read(&out.join("manifest.json")).unwrap();
+    let why = manifest.outputs[0].why.as_deref().unwrap();
+    let times = why
+        .strip_prefix("accurate: expected ")
+        .and_then(|rest| rest.split_once(", faster than sh's "));
+    let (accurate, sh) = times.unwrap_or_else(|| panic!("{why}"));
+    assert_ne!(accurate, sh, "{why}");
+    assert_eq!(sh, "3.3 ms", "{why}");
+    assert!(accurate.ends_with(" ms"), "{why}");
 }
