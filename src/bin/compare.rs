@@ -307,14 +307,18 @@ fn finish(report: &Report, output: &OutputArgs, reporter: &cli::Reporter) -> Exi
 }
 
 fn main() -> ExitCode {
-    let args = Args::try_parse().unwrap_or_else(|e| e.exit());
+    let args = Args::try_parse().unwrap_or_else(|e| cli::exit_usage(e));
     let (reference, candidate) = match (&args.command, &args.reference, &args.candidate) {
         (Some(Command::Study(study_args)), _, _) => return study(study_args),
         (None, Some(r), Some(c)) => (r, c),
-        _ => usage("give REFERENCE and CANDIDATE, or the study subcommand").exit(),
+        _ => cli::exit_usage(usage(
+            "give REFERENCE and CANDIDATE, or the study subcommand",
+        )),
     };
     if reference.is_dir() != candidate.is_dir() && candidate.exists() {
-        usage("REFERENCE and CANDIDATE must both be map files or both be prefilter folders").exit();
+        cli::exit_usage(usage(
+            "REFERENCE and CANDIDATE must both be map files or both be prefilter folders",
+        ));
     }
     match run_pair(reference, candidate) {
         Ok(report) => finish(

@@ -282,12 +282,12 @@ fn main() -> ExitCode {
     // typed --max-error from its default.
     let mut matches = Args::command()
         .try_get_matches()
-        .unwrap_or_else(|e| e.exit());
+        .unwrap_or_else(|e| cli::exit_usage(e));
     let max_error_given = matches.value_source("max_error") == Some(ValueSource::CommandLine);
     let args = Args::from_arg_matches_mut(&mut matches)
-        .unwrap_or_else(|e| e.format(&mut Args::command()).exit());
+        .unwrap_or_else(|e| cli::exit_usage(e.format(&mut Args::command())));
     let (quiet, json, threads) = (args.quiet, args.json, args.threads);
-    let job = job_from(args).unwrap_or_else(|e| e.exit());
+    let job = job_from(args).unwrap_or_else(|e| cli::exit_usage(e));
     if let Some(n) = threads {
         if let Err(e) = rayon::ThreadPoolBuilder::new()
             .num_threads(n.into())

@@ -37,10 +37,9 @@ fn assert_one_line_error(out: &Output, code: i32, file: &str) -> String {
 fn assert_usage_error(out: &Output, message: &str) -> String {
     let err = stderr(out);
     assert_eq!(out.status.code(), Some(2), "stderr: {err}");
-    let lines: Vec<&str> = err
-        .lines()
-        .filter(|l| !l.is_empty() && !l.starts_with("For more information"))
-        .collect();
+    // One line, as CONVENTIONS section 7 asks: clap's usage and its
+    // pointer to --help are folded in.
+    let lines: Vec<&str> = err.lines().collect();
     assert_eq!(lines.len(), 1, "not one line: {err:?}");
     assert!(lines[0].starts_with("error: "), "{err}");
     assert!(
@@ -286,6 +285,10 @@ fn usage_errors_exit_2() {
     ] {
         let run = prefilter(&args);
         assert_eq!(run.status.code(), Some(2), "{args:?}: {}", stderr(&run));
+        // One line, clap's own errors included.
+        let err = stderr(&run);
+        assert_eq!(err.lines().count(), 1, "{args:?}: {err:?}");
+        assert!(err.starts_with("error: "), "{args:?}: {err:?}");
     }
     assert!(!tmp.path().join("x").exists());
 }

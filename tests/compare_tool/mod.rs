@@ -43,10 +43,9 @@ fn assert_one_line_error(out: &Output, code: i32, file: &str) -> String {
 fn assert_usage_error(out: &Output, message: &str) -> String {
     let err = stderr(out);
     assert_eq!(out.status.code(), Some(2), "stderr: {err}");
-    let lines: Vec<&str> = err
-        .lines()
-        .filter(|l| !l.is_empty() && !l.starts_with("For more information"))
-        .collect();
+    // One line, as CONVENTIONS section 7 asks: clap's usage and its
+    // pointer to --help are folded in.
+    let lines: Vec<&str> = err.lines().collect();
     assert_eq!(lines.len(), 1, "not one line: {err:?}");
     assert!(lines[0].starts_with("error: "), "{err}");
     assert!(

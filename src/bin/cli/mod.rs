@@ -28,6 +28,44 @@ pub fn fail(error: &dyn std::error::Error) -> ExitCode {
     ExitCode::from(EXIT_ERROR)
 }
 
+/// Exit status of a usage error.
+pub const EXIT_USAGE: i32 = 2;
+
+/// Ends the process for a command-line error from clap: `--help` and
+/// `--version` print as clap prints them; any other error is one line on
+/// stderr, `error: ` and clap's message with its tip folded in, exit 2
+/// (CONVENTIONS section 7; clap's own form adds a usage line and a blank
+/// line, which breaks scripts that read the first line).
+pub fn exit_usage(error: clap::Error) -> ! {
+    use clap::error::ErrorKind;
+    match error.kind() {
+        ErrorKind::DisplayHelp
+        | ErrorKind::DisplayVersion
+        | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand => error.exit(),
+        _ => {
+            eprintln!("{}", one_line(&error.render().to_string()));
+            std::process::exit(EXIT_USAGE)
+        }
+    }
+}
+
+/// clap's rendered error as one line: its lines without the usage and the
+/// pointer to --help, joined by `; ` (by a space after a colon).
+fn one_line(rendered: &str) -> String {
+    let mut line = String::new();
+    for part in rendered
+        .lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty() && !l.starts_with("Usage:") && !l.starts_with("For more"))
+    {
+        if !line.is_empty() {
+            line.push_str(if line.ends_with(':') { " " } else { "; " });
+        }
+        line.push_str(part);
+    }
+    line + " (see --help)"
+}
+
 /// Progress on stderr: one bar per output, only when stderr is a terminal
 /// and the user did not ask for quiet; warnings always.
 pub struct Reporter {
@@ -93,5 +131,27 @@ impl JobReport for Reporter {
             },
             Err(_) => print(),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn clap_errors_fold_into_one_line() {
+        let rendered = "error: unexpected argument '--shinines' found\n\n  tip: a similar \
+                        argument exists: '--shininess'\n\nUsage: prefilter [OPTIONS] \
+                        --output <OUTDIR> <INPUT>\n\nFor more information, try '--help'.\n";
+        assert_eq!(
+            super::one_line(rendered),
+            "error: unexpected argument '--shinines' found; tip: a similar argument \
+             exists: '--shininess' (see --help)"
+        );
+        let rendered = "error: the following required arguments were not provided:\n  \
+                        --output <OUTDIR>\n  <INPUT>\n\nUsage: prefilter\n";
+        assert_eq!(
+            super::one_line(rendered),
+            "error: the following required arguments were not provided: --output <OUTDIR>; \
+             <INPUT> (see --help)"
+        );
     }
 }
