@@ -65,7 +65,8 @@ pub(crate) fn single_file_layout(
             path,
             format!(
                 "width {width} is not twice the height {height} (equirect) \
-                 nor 4/3 of it (horizontal cross); use --input-layout"
+                 nor 4/3 of it (horizontal cross), and the file is not a square \
+                 face named *_px ... *_nz"
             ),
         )),
         Some(Layout::Equirect) if two_to_one => Ok(Layout::Equirect),
@@ -220,7 +221,7 @@ mod tests {
         assert_eq!(
             e.to_string(),
             "probe.hdr: width 1000 is not twice the height 512 (equirect) nor 4/3 of it \
-             (horizontal cross); use --input-layout"
+             (horizontal cross), and the file is not a square face named *_px ... *_nz"
         );
         assert_eq!(
             single_file_layout(p, 1024, 512, None).unwrap(),

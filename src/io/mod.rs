@@ -108,6 +108,15 @@ pub fn read_map(path: &Path, opts: &ReadOptions) -> Result<EnvMap, IoError> {
         return layout::cube_from_faces(&paths, faces);
     }
     let raster = read_raster(path, format, &opts.limits)?;
+    if opts.layout.is_none() && raster.width == raster.height && layout::faces_base(path) != path {
+        // A square image named as one of six faces (`name_pz.exr`): the
+        // cube of all six, as if the faces layout had been given.
+        let faces = ReadOptions {
+            layout: Some(Layout::Faces),
+            ..*opts
+        };
+        return read_map(path, &faces);
+    }
     match layout::single_file_layout(path, raster.width, raster.height, opts.layout)? {
         Layout::Cross => layout::cube_from_cross(path, &raster),
         Layout::Equirect | Layout::Faces => layout::equirect_from_raster(path, raster),

@@ -118,6 +118,15 @@ fn faces_round_trip_through_six_files() {
     };
     assert_eq!(read_map(&base, &faces).unwrap(), cube);
     assert_eq!(read_map(&written[4], &faces).unwrap(), cube);
+    // Without a layout, any one face's name finds the six.
+    for face in &written {
+        assert_eq!(read_map(face, &ReadOptions::default()).unwrap(), cube);
+    }
+    // A square image named otherwise is still no layout.
+    let square = dir.path().join("square.exr");
+    std::fs::copy(&written[0], &square).unwrap();
+    let e = read_map(&square, &ReadOptions::default()).unwrap_err();
+    assert!(matches!(e, IoError::Layout { .. }), "{e}");
 }
 
 #[test]
@@ -183,7 +192,7 @@ fn layouts_are_detected_from_the_aspect() {
         e.to_string(),
         format!(
             "{}: width 1000 is not twice the height 512 (equirect) nor 4/3 of it \
-             (horizontal cross); use --input-layout",
+             (horizontal cross), and the file is not a square face named *_px ... *_nz",
             odd.display()
         )
     );

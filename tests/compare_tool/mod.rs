@@ -72,6 +72,24 @@ fn s(p: &Path) -> &str {
 }
 
 #[test]
+fn a_face_file_is_read_as_its_cube() {
+    // A 1.1 cube written as six faces against a 1.0 equirect map: naming
+    // any one face compares the whole cube, 10 % off.
+    let tmp = tempfile::tempdir().unwrap();
+    let y = constant(tmp.path(), "ref.exr", 8, 1.0);
+    let cube = EnvMap::constant(Grid::Cube { size: 4 }, [1.1; 3]);
+    let faces = WriteOptions {
+        layout: lightprobe::io::Layout::Faces,
+        ..WriteOptions::default()
+    };
+    write_map(&cube, &tmp.path().join("cube.exr"), &faces).unwrap();
+    let run = compare(&[s(&y), s(&tmp.path().join("cube_ny.exr")), "--json"]);
+    assert!(run.status.success(), "{}", stderr(&run));
+    let rel = json_report(&run).rows[0].pooled.rel_rmse;
+    assert!((rel - 0.1).abs() < 1e-6, "{rel}");
+}
+
+#[test]
 fn ten_percent_brighter_map_is_ten_percent_off_in_json() {
     let tmp = tempfile::tempdir().unwrap();
     let y = constant(tmp.path(), "ref.exr", 8, 1.0);
