@@ -95,7 +95,7 @@ struct StudyArgs {
     methods: Vec<MethodArg>,
 
     /// Phong shininess of each reflection map, comma-separated, > 0.
-    #[arg(long, value_delimiter = ',', value_parser = parse_shininess, default_value = "1,10,80,320,1000")]
+    #[arg(long, value_delimiter = ',', value_parser = parse_shininess, default_value = "1,10,80,320,1000", allow_hyphen_values = true)]
     shininess: Vec<f64>,
 
     /// Output side N (equirect 2N x N). Default: each lobe's default size,

@@ -279,11 +279,32 @@ fn job_from(args: Args) -> Result<PrefilterJob, clap::Error> {
 
 fn main() -> ExitCode {
     // Args::parse in two steps, to keep the matches: only they tell a
-    // typed --max-error from its default.
+    // typed flag from its default.
     let mut matches = Args::command()
         .try_get_matches()
         .unwrap_or_else(|e| cli::exit_usage(e));
-    let max_error_given = matches.value_source("max_error") == Some(ValueSource::CommandLine);
+    let given = |id: &str| matches.value_source(id) == Some(ValueSource::CommandLine);
+    // Flags the chosen method never reads, with the methods that read
+    // them: a user who typed one would otherwise believe it took effect.
+    let method_flags: Vec<(&str, &[Method])> = [
+        ("max_error", "--max-error", &[Method::Auto][..]),
+        ("sh_bands", "--sh-bands", &[Method::Sh, Method::Auto][..]),
+        ("sh_window", "--sh-window", &[Method::Sh, Method::Auto][..]),
+        (
+            "bounds_tolerance",
+            "--bounds-tolerance",
+            &[Method::Accurate, Method::Auto][..],
+        ),
+        (
+            "no_bounds",
+            "--no-bounds",
+            &[Method::Accurate, Method::Auto][..],
+        ),
+    ]
+    .into_iter()
+    .filter(|&(id, _, _)| given(id))
+    .map(|(_, flag, methods)| (flag, methods))
+    .collect();
     let args = Args::from_arg_matches_mut(&mut matches)
         .unwrap_or_else(|e| cli::exit_usage(e.format(&mut Args::command())));
     let (quiet, json, threads) = (args.quiet, args.json, args.threads);
@@ -297,13 +318,16 @@ fn main() -> ExitCode {
         }
     }
     let reporter = cli::Reporter::new(quiet);
-    // A target the method never reads would otherwise pass unnoticed, and
-    // the user would believe the maps meet it.
-    if max_error_given && job.options.method != Method::Auto {
-        reporter.warn(&format!(
-            "--max-error only applies to --method auto; ignored with --method {}",
-            job.options.method.name()
-        ));
+    let method = job.options.method;
+    for (flag, methods) in method_flags {
+        if !methods.contains(&method) {
+            let names: Vec<&str> = methods.iter().map(|m| m.name()).collect();
+            reporter.warn(&format!(
+                "{flag} only applies to --method {}; ignored with --method {}",
+                names.join(" or "),
+                method.name()
+            ));
+        }
     }
     match run_prefilter(&job, &reporter) {
         Ok(manifest) => {

@@ -47,7 +47,7 @@ pub const SH_RECONSTRUCT_RATE: f64 = 1.0e9;
 /// The worst relative RMSE the mipmap method showed against accurate in
 /// `compare study` on the bundled probes (`tests/data/sunset.exr` at
 /// s = 320, 32 x 64 outputs): 437 %.
-pub const MIPMAP_MEASURED_WORST: f64 = 4.4;
+pub const MIPMAP_MEASURED_WORST: f64 = 4.37;
 
 /// What auto chose for one output, and why.
 #[derive(Clone, Debug, PartialEq)]

@@ -381,6 +381,29 @@ fn max_error_without_auto_warns_that_it_is_ignored() {
         run_with("auto", &["--method", "auto", "--max-error", "0.05"]),
         ""
     );
+    // The same for the SH and bounds flags, each with the methods that
+    // read it.
+    let err = run_with("bands", &["--method", "mipmap", "--sh-bands", "9"]);
+    assert_eq!(
+        err,
+        "warning: --sh-bands only applies to --method sh or auto; ignored with --method mipmap\n"
+    );
+    let err = run_with(
+        "bounds",
+        &["--method", "sh", "--no-bounds", "--sh-window", "hann"],
+    );
+    assert_eq!(
+        err,
+        "warning: --no-bounds only applies to --method accurate or auto; ignored with --method sh\n"
+    );
+    assert_eq!(
+        run_with(
+            "auto-sh",
+            &["--method", "auto", "--sh-bands", "9", "--no-bounds"]
+        ),
+        ""
+    );
+    assert_eq!(run_with("accurate", &["--bounds-tolerance", "1e-4"]), "");
 }
 
 #[test]

@@ -192,6 +192,15 @@ fn negative_gates_reach_the_value_check() {
         let study = compare(&["study", s(&y), "-o", s(&tmp.path().join("o")), flag, "-1"]);
         assert_usage_error(&study, "\"-1\" is not a limit of 0 or more");
     }
+    let study = compare(&[
+        "study",
+        s(&y),
+        "-o",
+        s(&tmp.path().join("o")),
+        "--shininess",
+        "-3",
+    ]);
+    assert_usage_error(&study, "\"-3\" is not a shininess above 0");
     assert!(!tmp.path().join("o").exists());
 
     // A flag after a normal value is still a flag.
