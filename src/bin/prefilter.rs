@@ -302,7 +302,8 @@ fn main() -> ExitCode {
         ),
     ]
     .into_iter()
-    .filter(|&(id, _, _)| given(id))
+    // --sh-coefficients reads --sh-bands whatever the method.
+    .filter(|&(id, _, _)| given(id) && !(id == "sh_bands" && given("sh_coefficients")))
     .map(|(_, flag, methods)| (flag, methods))
     .collect();
     let args = Args::from_arg_matches_mut(&mut matches)

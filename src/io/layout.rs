@@ -30,7 +30,7 @@ pub fn face_paths(path: &Path) -> [PathBuf; 6] {
 
 /// The base of a faces path given to a reader: `dir/name_pz.exr` (any of
 /// the six suffixes) becomes `dir/name.exr`; any other path is the base.
-pub(crate) fn faces_base(path: &Path) -> PathBuf {
+pub fn faces_base(path: &Path) -> PathBuf {
     let Some(stem) = path.file_stem().and_then(|s| s.to_str()) else {
         return path.to_path_buf();
     };

@@ -65,19 +65,27 @@ pub struct ManifestOutput {
     /// For SH outputs: bands, window, and whether the window applied.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sh: Option<serde_json::Value>,
-    /// The tone-mapped PNG preview written beside the map (`--preview`).
+    /// The tone-mapped PNG preview written beside the map (`--preview`;
+    /// the first face for the faces layout).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub preview: Option<String>,
+    /// The six preview faces in face order, for the faces layout.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub preview_faces: Option<Vec<String>>,
 }
 
 impl ManifestOutput {
     /// Every file of the output: its map (or six faces) and its preview.
     pub fn files(&self) -> Vec<&str> {
-        let maps = match &self.faces {
-            Some(faces) => faces.iter().map(String::as_str).collect(),
-            None => vec![self.path.as_str()],
-        };
-        maps.into_iter().chain(self.preview.as_deref()).collect()
+        fn one_or_six<'a>(first: Option<&'a str>, six: &'a Option<Vec<String>>) -> Vec<&'a str> {
+            match six {
+                Some(faces) => faces.iter().map(String::as_str).collect(),
+                None => first.into_iter().collect(),
+            }
+        }
+        let mut files = one_or_six(Some(&self.path), &self.faces);
+        files.extend(one_or_six(self.preview.as_deref(), &self.preview_faces));
+        files
     }
 }
 
@@ -132,6 +140,7 @@ mod tests {
             why: None,
             sh: None,
             preview: None,
+            preview_faces: None,
         };
         let text = |s| serde_json::to_string(&out(s)).unwrap();
         assert!(

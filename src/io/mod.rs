@@ -73,7 +73,7 @@ mod raster;
 
 pub use atomic::write_atomic;
 pub use error::IoError;
-pub use layout::face_paths;
+pub use layout::{face_paths, faces_base};
 pub use manifest::{Manifest, ManifestOutput};
 pub use options::{Format, Layout, Limits, ReadOptions, WriteOptions};
 

@@ -101,9 +101,14 @@ pub enum JobError {
 /// Runs the job; returns the manifest it wrote.
 pub fn run_prefilter(job: &PrefilterJob, report: &dyn JobReport) -> Result<Manifest, JobError> {
     let input = read_clean_input(job, report)?;
+    let staging = Staging::new(&job.out_dir, "prefilter").map_err(|source| JobError::OutDir {
+        path: job.out_dir.clone(),
+        source,
+    })?;
     if let Some(path) = &job.sh_coefficients {
-        // Written outside the output folder, after every map: a folder that
-        // is not there should fail now, not after the work.
+        // Written after every map, not staged (it may be anywhere): a folder
+        // that is not there (the output folder now is) should fail now,
+        // not after the work.
         let folder = path.parent().filter(|p| !p.as_os_str().is_empty());
         if folder.is_some_and(|f| !f.is_dir()) {
             return Err(JobError::Io(IoError::Write {
@@ -115,10 +120,6 @@ pub fn run_prefilter(job: &PrefilterJob, report: &dyn JobReport) -> Result<Manif
             }));
         }
     }
-    let staging = Staging::new(&job.out_dir, "prefilter").map_err(|source| JobError::OutDir {
-        path: job.out_dir.clone(),
-        source,
-    })?;
     let mut outputs = Vec::new();
     let lobes = job
         .irradiance
@@ -174,7 +175,22 @@ pub fn run_prefilter(job: &PrefilterJob, report: &dyn JobReport) -> Result<Manif
         _ => Vec::new(),
     };
     staging.commit(&["manifest.json"])?;
+    // Never the input, nor a file this run just wrote under another
+    // spelling of its name (a case-insensitive disk).
+    let keep: Vec<PathBuf> = input_files(job)
+        .into_iter()
+        .chain(
+            manifest
+                .outputs
+                .iter()
+                .flat_map(|o| o.files())
+                .map(|f| job.out_dir.join(f)),
+        )
+        .collect();
     for path in stale {
+        if keep.iter().any(|k| same_file(k, &path)) {
+            continue;
+        }
         if let Err(e) = std::fs::remove_file(&path) {
             if e.kind() != std::io::ErrorKind::NotFound {
                 report.warn(&format!(
@@ -251,27 +267,32 @@ fn filter_one(
     };
     let written = io::write_map(&filtered.map, &staging.path(&file), &write)
         .map_err(|e| staging.rename_error(e))?;
-    if job.preview {
+    let file_names = |paths: &[PathBuf]| -> Vec<String> {
+        paths
+            .iter()
+            .map(|p| {
+                p.file_name()
+                    .map(|n| n.to_string_lossy().into_owned())
+                    .unwrap_or_default()
+            })
+            .collect()
+    };
+    let previews = if job.preview {
         let preview = WriteOptions {
             layout: job.layout,
             ..WriteOptions::default()
         };
-        io::write_map(
+        let written = io::write_map(
             &filtered.map,
             &staging.path(format!("{name}.png")),
             &preview,
         )
         .map_err(|e| staging.rename_error(e))?;
-    }
-    let preview = job.preview.then(|| format!("{name}.png"));
-    let names: Vec<String> = written
-        .iter()
-        .map(|p| {
-            p.file_name()
-                .map(|n| n.to_string_lossy().into_owned())
-                .unwrap_or_default()
-        })
-        .collect();
+        file_names(&written)
+    } else {
+        Vec::new()
+    };
+    let names = file_names(&written);
     let n = grid.side();
     let (width, height) = match job.layout {
         Layout::Equirect => (2 * n, n),
@@ -307,8 +328,38 @@ fn filter_one(
             described["window_applied"] = serde_json::json!(job.options.sh.window_applies(lobe));
             described
         }),
-        preview,
+        preview: previews.first().cloned(),
+        preview_faces: (job.layout == Layout::Faces && !previews.is_empty()).then_some(previews),
     })
+}
+
+/// The files the input was read from: the file named, and the six faces
+/// its name may stand for.
+fn input_files(job: &PrefilterJob) -> Vec<PathBuf> {
+    let base = io::faces_base(&job.input);
+    std::iter::once(job.input.clone())
+        .chain(io::face_paths(&base))
+        .collect()
+}
+
+/// Whether two paths name one existing file (through links, or spellings
+/// a case-insensitive disk takes as one).
+fn same_file(a: &std::path::Path, b: &std::path::Path) -> bool {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        if let (Ok(a), Ok(b)) = (std::fs::metadata(a), std::fs::metadata(b)) {
+            return a.dev() == b.dev() && a.ino() == b.ino();
+        }
+        false
+    }
+    #[cfg(not(unix))]
+    {
+        matches!(
+            (a.canonicalize(), b.canonicalize()),
+            (Ok(a), Ok(b)) if a == b
+        )
+    }
 }
 
 /// A file name without folders (nothing like `../x` or `/x`).

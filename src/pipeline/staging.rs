@@ -16,9 +16,18 @@ pub(crate) struct Staging {
     committed: bool,
 }
 
+/// Attempts at a staging folder name not taken (a crashed run of the same
+/// process id may have left one behind).
+const MAX_NAME_ATTEMPTS: usize = 1000;
+
+/// Where [`Staging::commit`] keeps the files it replaces until it is done,
+/// inside the staging folder.
+const REPLACED: &str = ".replaced";
+
 impl Staging {
-    /// Stages for `out_dir` (made if missing) in `.{tool}-{pid}.tmp` inside
-    /// it, the same file system, so that moving is renaming.
+    /// Stages for `out_dir` (made if missing) in a new folder
+    /// `.{tool}-{pid}-{n}.tmp` inside it, never one an earlier run left
+    /// behind, on the same file system, so that moving is renaming.
     pub(crate) fn new(out_dir: &Path, tool: &str) -> std::io::Result<Staging> {
         let made: Vec<PathBuf> = out_dir
             .ancestors()
@@ -28,15 +37,30 @@ impl Staging {
             .into_iter()
             .rev()
             .collect();
-        let dir = out_dir.join(format!(".{tool}-{}.tmp", std::process::id()));
-        let staging = Staging {
+        let mut staging = Staging {
             out_dir: out_dir.to_path_buf(),
-            dir,
+            dir: PathBuf::new(),
             made,
             committed: false,
         };
-        std::fs::create_dir_all(&staging.dir)?;
-        Ok(staging)
+        // From here on a failure drops `staging`, which removes what it made.
+        std::fs::create_dir_all(out_dir)?;
+        let pid = std::process::id();
+        for n in 0..MAX_NAME_ATTEMPTS {
+            let dir = out_dir.join(format!(".{tool}-{pid}-{n}.tmp"));
+            match std::fs::create_dir(&dir) {
+                Ok(()) => {
+                    staging.dir = dir;
+                    return Ok(staging);
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
+                Err(e) => return Err(e),
+            }
+        }
+        Err(std::io::Error::new(
+            std::io::ErrorKind::AlreadyExists,
+            "no free name for a staging folder",
+        ))
     }
 
     /// Where the file at `relative` (e.g. `errors/a.png`) of the output
@@ -75,27 +99,81 @@ impl Staging {
     /// Moves every staged file to its place in the output folder (making
     /// its subfolders), the files named in `last` after all the others: a
     /// folder whose `last` files are new has all its other files.
+    ///
+    /// All or nothing here too: a target that is a folder is refused before
+    /// anything moves, each file replaced is first moved aside, and if a
+    /// move fails the files already moved are taken back and the replaced
+    /// ones restored.
     pub(crate) fn commit(mut self, last: &[&str]) -> Result<(), IoError> {
-        // From here on the output folder is the user's, even if a move fails.
-        self.committed = true;
         let mut staged = Vec::new();
         self.list(&self.dir, &mut staged)?;
         staged.sort_by_key(|p| {
             p.file_name()
                 .is_some_and(|n| last.iter().any(|l| n == std::ffi::OsStr::new(l)))
         });
+        let is_folder =
+            |target: &Path| std::fs::symlink_metadata(target).is_ok_and(|m| m.file_type().is_dir());
+        if let Some(path) = staged.iter().find(|p| is_folder(&self.final_path(p))) {
+            return Err(IoError::Write {
+                path: self.final_path(path),
+                source: std::io::Error::other("a folder of that name is in the way"),
+            });
+        }
+        let replaced = self.dir.join(REPLACED);
+        // (target, where it was staged, where the file it replaced waits)
+        let mut moved: Vec<(PathBuf, PathBuf, Option<PathBuf>)> = Vec::new();
         for path in staged {
             let target = self.final_path(&path);
-            let write_error = |source| IoError::Write {
-                path: target.clone(),
-                source,
-            };
-            if let Some(parent) = target.parent() {
-                std::fs::create_dir_all(parent).map_err(write_error)?;
+            match self.place(&path, &target, &replaced) {
+                Ok(aside) => moved.push((target, path, aside)),
+                Err(source) => {
+                    for (target, path, aside) in moved.iter().rev() {
+                        let _ = std::fs::rename(target, path);
+                        if let Some(aside) = aside {
+                            let _ = std::fs::rename(aside, target);
+                        }
+                    }
+                    return Err(IoError::Write {
+                        path: target,
+                        source,
+                    });
+                }
             }
-            std::fs::rename(&path, &target).map_err(write_error)?;
         }
+        self.committed = true;
         Ok(())
+    }
+
+    /// Moves the staged file `path` to `target`, first moving a file already
+    /// there into `replaced` (returned), which a failed move puts back.
+    fn place(
+        &self,
+        path: &Path,
+        target: &Path,
+        replaced: &Path,
+    ) -> std::io::Result<Option<PathBuf>> {
+        if let Some(parent) = target.parent() {
+            std::fs::create_dir_all(parent)?;
+        }
+        let aside = match std::fs::symlink_metadata(target) {
+            Ok(_) => {
+                let relative = target.strip_prefix(&self.out_dir).unwrap_or(target);
+                let aside = replaced.join(relative);
+                if let Some(parent) = aside.parent() {
+                    std::fs::create_dir_all(parent)?;
+                }
+                std::fs::rename(target, &aside)?;
+                Some(aside)
+            }
+            Err(_) => None,
+        };
+        if let Err(e) = std::fs::rename(path, target) {
+            if let Some(aside) = &aside {
+                let _ = std::fs::rename(aside, target);
+            }
+            return Err(e);
+        }
+        Ok(aside)
     }
 
     /// The files under `dir`, depth first.
@@ -119,7 +197,9 @@ impl Staging {
 
 impl Drop for Staging {
     fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.dir);
+        if !self.dir.as_os_str().is_empty() {
+            let _ = std::fs::remove_dir_all(&self.dir);
+        }
         if !self.committed {
             // Innermost first; `remove_dir` leaves a folder that is not empty.
             for folder in self.made.iter().rev() {
@@ -162,6 +242,58 @@ mod tests {
             .map(|e| e.unwrap().file_name())
             .collect();
         assert_eq!(left.len(), 2, "{left:?}");
+    }
+
+    #[test]
+    fn a_commit_that_fails_puts_everything_back() {
+        // The second file cannot be placed (a folder is in the way): the
+        // first must not have replaced its old version either.
+        let tmp = tempfile::tempdir().unwrap();
+        let out = tmp.path();
+        std::fs::write(out.join("a.exr"), "old a").unwrap();
+        std::fs::create_dir(out.join("b.exr")).unwrap();
+        let staging = Staging::new(out, "test").unwrap();
+        std::fs::write(staging.path("a.exr"), "new a").unwrap();
+        std::fs::write(staging.path("b.exr"), "new b").unwrap();
+        let e = staging.commit(&[]).unwrap_err();
+        assert!(e.to_string().contains("b.exr"), "{e}");
+        assert_eq!(std::fs::read_to_string(out.join("a.exr")).unwrap(), "old a");
+        assert!(out.join("b.exr").is_dir());
+        let left: Vec<_> = std::fs::read_dir(out).unwrap().collect();
+        assert_eq!(left.len(), 2, "{left:?}");
+    }
+
+    #[test]
+    fn a_failed_move_takes_back_the_files_already_moved() {
+        // A failure in the middle of the moves (the target's folder is a
+        // file, found only when moving): the old file is restored.
+        let tmp = tempfile::tempdir().unwrap();
+        let out = tmp.path();
+        std::fs::write(out.join("a.exr"), "old a").unwrap();
+        std::fs::write(out.join("errors"), "a file, not a folder").unwrap();
+        let staging = Staging::new(out, "test").unwrap();
+        std::fs::write(staging.path("a.exr"), "new a").unwrap();
+        staging.folder("errors").unwrap();
+        std::fs::write(staging.path("errors/x.png"), "x").unwrap();
+        assert!(staging.commit(&[]).is_err());
+        assert_eq!(std::fs::read_to_string(out.join("a.exr")).unwrap(), "old a");
+        let left: Vec<_> = std::fs::read_dir(out).unwrap().collect();
+        assert_eq!(left.len(), 2, "{left:?}");
+    }
+
+    #[test]
+    fn a_folder_left_by_an_earlier_run_is_not_reused() {
+        let tmp = tempfile::tempdir().unwrap();
+        let out = tmp.path();
+        let stale = out.join(format!(".test-{}-0.tmp", std::process::id()));
+        std::fs::create_dir(&stale).unwrap();
+        std::fs::write(stale.join("stray.exr"), "crash").unwrap();
+        let staging = Staging::new(out, "test").unwrap();
+        assert_ne!(staging.path(""), stale.join(""));
+        std::fs::write(staging.path("new.exr"), "new").unwrap();
+        staging.commit(&[]).unwrap();
+        assert!(!out.join("stray.exr").exists());
+        assert!(out.join("new.exr").is_file());
     }
 
     #[test]

@@ -222,3 +222,98 @@ fn a_folder_as_input_is_named_as_a_folder() {
     assert!(err.contains("is a folder, not a file"), "{err}");
     assert!(!out.exists());
 }
+
+/// Runs `prefilter` on `input` into `out` at size 4 with `extra`; must succeed.
+fn prefilter_ok(input: &Path, out: &Path, extra: &[&str]) {
+    let mut args = vec![s(input), "-o", s(out), "--size", "4", "-q"];
+    args.extend(extra);
+    let run_out = run(env!("CARGO_BIN_EXE_prefilter"), &args);
+    let err = String::from_utf8_lossy(&run_out.stderr);
+    assert!(run_out.status.success(), "{args:?}: {err}");
+}
+
+#[test]
+fn a_rerun_never_removes_its_own_input() {
+    // The input of the second run is an output of the first, in the same
+    // folder: it is no longer an output, but it is the input, so it stays.
+    let tmp = tempfile::tempdir().unwrap();
+    let probe = crate::common::write_small_probe(tmp.path(), 16, 0.97, 50.0);
+    let out = tmp.path().join("out");
+    prefilter_ok(&probe, &out, &["--shininess", "10,80"]);
+    let input = out.join("reflection_s10.exr");
+    let before = std::fs::read(&input).unwrap();
+    prefilter_ok(&input, &out, &["--shininess", "40", "--no-irradiance"]);
+    assert_eq!(std::fs::read(&input).unwrap(), before);
+    assert!(!out.join("reflection_s80.exr").exists());
+    assert!(!out.join("irradiance.exr").exists());
+}
+
+#[test]
+fn face_previews_are_listed_and_replaced() {
+    let tmp = tempfile::tempdir().unwrap();
+    let probe = crate::common::write_small_probe(tmp.path(), 16, 0.97, 50.0);
+    let out = tmp.path().join("out");
+    prefilter_ok(
+        &probe,
+        &out,
+        &["--shininess", "10", "--layout", "faces", "--preview"],
+    );
+    let manifest = lightprobe::io::Manifest::read(&out.join("manifest.json")).unwrap();
+    for output in &manifest.outputs {
+        let previews = output.preview_faces.as_ref().expect("six previews");
+        assert_eq!(previews.len(), 6);
+        assert_eq!(output.preview.as_ref(), Some(&previews[0]));
+        for file in output.files() {
+            assert!(out.join(file).is_file(), "{file} is listed but missing");
+        }
+    }
+    // Without previews, the old ones go with the old faces.
+    prefilter_ok(&probe, &out, &["--shininess", "10"]);
+    let mut left: Vec<String> = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    left.sort();
+    assert_eq!(
+        left,
+        ["irradiance.exr", "manifest.json", "reflection_s10.exr"]
+    );
+}
+
+#[test]
+fn coefficients_may_go_into_a_new_output_folder() {
+    let tmp = tempfile::tempdir().unwrap();
+    let probe = crate::common::write_small_probe(tmp.path(), 16, 0.97, 50.0);
+    let out = tmp.path().join("fresh");
+    let json = out.join("sh.json");
+    prefilter_ok(&probe, &out, &["--sh-coefficients", s(&json)]);
+    assert!(json.is_file() && out.join("manifest.json").is_file());
+}
+
+#[test]
+fn a_run_that_fails_while_committing_changes_nothing() {
+    // A folder named like one of the outputs is in the way: found before
+    // anything moves, and the previous run's files stay as they were.
+    let tmp = tempfile::tempdir().unwrap();
+    let probe = crate::common::write_small_probe(tmp.path(), 16, 0.97, 50.0);
+    let out = tmp.path().join("out");
+    prefilter_ok(&probe, &out, &["--shininess", "10"]);
+    std::fs::create_dir(out.join("reflection_s80.exr")).unwrap();
+    let before = snapshot(&out);
+    let run_out = run(
+        env!("CARGO_BIN_EXE_prefilter"),
+        &[
+            s(&probe),
+            "-o",
+            s(&out),
+            "--size",
+            "8",
+            "--shininess",
+            "10,80",
+            "-q",
+        ],
+    );
+    assert_failed_naming(&run_out, "reflection_s80.exr");
+    assert_unchanged(&before, &snapshot(&out));
+    assert!(out.join("reflection_s80.exr").is_dir());
+}

@@ -404,6 +404,12 @@ fn max_error_without_auto_warns_that_it_is_ignored() {
         ""
     );
     assert_eq!(run_with("accurate", &["--bounds-tolerance", "1e-4"]), "");
+    // --sh-coefficients reads --sh-bands with any method.
+    let json = tmp.path().join("c.json");
+    let args = ["--method", "mipmap", "--sh-bands", "3", "--sh-coefficients"];
+    let mut args = args.to_vec();
+    args.push(json.to_str().unwrap());
+    assert_eq!(run_with("coefficients", &args), "");
 }
 
 #[test]
