@@ -280,25 +280,24 @@ impl EnvMap {
         let y = (fc.t + 1.0) * 0.5 * n - 0.5;
         let (x0, y0) = (x.floor(), y.floor());
         let (fx, fy) = ((x - x0) as f32, (y - y0) as f32);
-        let (x0, y0) = (x0 as i64, y0 as i64);
+        let quad = self.cube_quad(fc.face, x0 as i64, y0 as i64, size);
+        bilerp(quad[0], quad[1], quad[2], quad[3], fx, fy)
+    }
+
+    /// The four texels `(x0, y0)`, `(x0 + 1, y0)`, `(x0, y0 + 1)` and
+    /// `(x0 + 1, y0 + 1)` of `face` of this cube map of side `size`, one
+    /// texel beyond the face read across its edges. Near a cube corner one
+    /// of them is off the face in both directions, where no face is: its
+    /// value is [`corner_stand_in`].
+    fn cube_quad(&self, face: Face, x0: i64, y0: i64, size: usize) -> [Rgb; 4] {
         let n = size as i64;
         let off = |k: i64| !(0..n).contains(&k);
-        let texel = |i: i64, j: i64| self.texels[cube_texel_across_edges(fc.face, i, j, size)];
-        let mut quad = [
-            texel(x0, y0),
-            texel(x0 + 1, y0),
-            texel(x0, y0 + 1),
-            texel(x0 + 1, y0 + 1),
-        ];
-        // Near a cube corner one texel of the quad is off the face in both
-        // directions.
-        let corner = [(x0, y0), (x0 + 1, y0), (x0, y0 + 1), (x0 + 1, y0 + 1)]
-            .iter()
-            .position(|&(i, j)| off(i) && off(j));
-        if let Some(missing) = corner {
+        let at = [(x0, y0), (x0 + 1, y0), (x0, y0 + 1), (x0 + 1, y0 + 1)];
+        let mut quad = at.map(|(i, j)| self.texels[cube_texel_across_edges(face, i, j, size)]);
+        if let Some(missing) = at.iter().position(|&(i, j)| off(i) && off(j)) {
             quad[missing] = corner_stand_in(&quad, missing);
         }
-        bilerp(quad[0], quad[1], quad[2], quad[3], fx, fy)
+        quad
     }
 }
 

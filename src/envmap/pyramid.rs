@@ -49,8 +49,8 @@
 //! face for GPU samplers). Texels are stored as RGB and a zero, so that a
 //! lookup is four-lane arithmetic.
 
-use super::{corner_stand_in, cube_texel_across_edges, equirect_dir_to_uv, EnvMap, Grid, Rgb};
-use crate::sphere::{Face, FaceCoord};
+use super::{cube_texel_across_edges, equirect_dir_to_uv, EnvMap, Grid, Rgb};
+use crate::sphere::{texel_centre, Face, FaceCoord};
 use glam::DVec3;
 use rayon::prelude::*;
 use std::f64::consts::{FRAC_1_PI, PI};
@@ -254,23 +254,16 @@ impl Level {
                 let mut out = vec![[0.0; 4]; 6 * stride * stride];
                 out.par_chunks_mut(stride).enumerate().for_each(|(r, dst)| {
                     let (face, j) = (Face::ALL[r / stride], (r % stride) as i64 - 1);
-                    let texel = |i: i64, j: i64| texels[cube_texel_across_edges(face, i, j, size)];
                     let off = |k: i64| !(0..n).contains(&k);
                     for (d, i) in dst.iter_mut().zip(-1..=n) {
                         *d = rgba(if off(i) && off(j) {
-                            // The corner's quad, as a lookup reads it, and
-                            // the corner's place in it.
+                            // The corner as a lookup sees it: in the quad
+                            // that reaches it from the face.
                             let (x0, y0) = (i.min(n - 1), j.min(n - 1));
-                            let quad = [
-                                texel(x0, y0),
-                                texel(x0 + 1, y0),
-                                texel(x0, y0 + 1),
-                                texel(x0 + 1, y0 + 1),
-                            ];
                             let missing = (i - x0) as usize + 2 * (j - y0) as usize;
-                            corner_stand_in(&quad, missing)
+                            map.cube_quad(face, x0, y0, size)[missing]
                         } else {
-                            texel(i, j)
+                            texels[cube_texel_across_edges(face, i, j, size)]
                         });
                     }
                 });
@@ -408,9 +401,9 @@ fn equirect_coords(grid: Grid, row: usize, start: usize, uv: &mut [(f64, f64)]) 
             }
         }
         Grid::Cube { size } => {
-            let (face, t) = (Face::ALL[row / size], face_centre(row % size, size));
+            let (face, t) = (Face::ALL[row / size], texel_centre(row % size, size));
             for (k, c) in uv.iter_mut().enumerate() {
-                let d = face.point_dir(face_centre(start + k, size), t);
+                let d = face.point_dir(texel_centre(start + k, size), t);
                 // CONVENTIONS section 2's inverse for a `d` of any length,
                 // without normalising and without acos (which would need
                 // its argument clamped), and with a polynomial atan2.
@@ -429,9 +422,9 @@ fn equirect_coords(grid: Grid, row: usize, start: usize, uv: &mut [(f64, f64)]) 
 fn cube_coords(grid: Grid, row: usize, start: usize, fcs: &mut [FaceCoord]) {
     match grid {
         Grid::Cube { size } => {
-            let (face, t) = (Face::ALL[row / size], face_centre(row % size, size));
+            let (face, t) = (Face::ALL[row / size], texel_centre(row % size, size));
             for (k, fc) in fcs.iter_mut().enumerate() {
-                let s = face_centre(start + k, size);
+                let s = texel_centre(start + k, size);
                 *fc = FaceCoord { face, s, t };
             }
         }
@@ -490,11 +483,6 @@ fn atan2(y: f64, x: f64) -> f64 {
         a = PI - a;
     }
     a.copysign(y)
-}
-
-/// Face coordinate of the centre of texel `i` of `n` (CONVENTIONS section 3).
-fn face_centre(i: usize, n: usize) -> f64 {
-    2.0 * (i as f64 + 0.5) / n as f64 - 1.0
 }
 
 /// The side of the level after one of side `n`, or `None` below the

@@ -22,7 +22,9 @@ use super::bounds::{face_row_columns, face_rows, BoundingCap, Columns, EquirectC
 use super::kernel::{self, Accumulator, Power, Span, Texels};
 use super::{Bounds, Lobe, Progress, Stats};
 use crate::envmap::{EnvMap, Grid, Rgb};
-use crate::sphere::{cube_texel_solid_angle, equirect_row_solid_angle, face_texel_dir, Face};
+use crate::sphere::{
+    cube_texel_solid_angle, equirect_row_solid_angle, face_texel_dir, texel_centre, Face,
+};
 use glam::DVec3;
 use rayon::prelude::*;
 
@@ -69,11 +71,6 @@ fn padded(values: impl IntoIterator<Item = f32>) -> Vec<f32> {
     v
 }
 
-/// Face coordinate of texel centre `i` of `n`.
-fn centre(i: usize, n: usize) -> f64 {
-    2.0 * (i as f64 + 0.5) / n as f64 - 1.0
-}
-
 impl<'a> Source<'a> {
     pub(crate) fn new(map: &'a EnvMap) -> Source<'a> {
         let texels = map.texels();
@@ -107,7 +104,7 @@ impl<'a> Source<'a> {
                 for _face in 0..6 {
                     for j in 0..size {
                         for i in 0..size {
-                            let (s, t) = (centre(i, size), centre(j, size));
+                            let (s, t) = (texel_centre(i, size), texel_centre(j, size));
                             let len = (s * s + t * t + 1.0).sqrt();
                             a.push((s / len) as f32);
                             b.push((1.0 / len) as f32);
@@ -119,7 +116,7 @@ impl<'a> Source<'a> {
                     .iter()
                     .flat_map(|&face| {
                         (0..size).map(move |j| {
-                            let t = centre(j, size);
+                            let t = texel_centre(j, size);
                             BoundingCap::around(
                                 face.point_dir(0.0, t).normalize(),
                                 (0..size).map(|i| face_texel_dir(face, i, j, size)),
@@ -227,7 +224,7 @@ impl<'a> Source<'a> {
                                 continue;
                             }
                         }
-                        let t = centre(j, size);
+                        let t = texel_centre(j, size);
                         let (p, q) = (rs, rt * t + rn);
                         let columns = cut.span_cos.map_or(Columns::All, |k| {
                             face_row_columns(p, q, 1.0 + t * t, k, size)

@@ -73,8 +73,9 @@ pub fn prefilter_with_pyramid(
 
 /// [`prefilter_with_pyramid`] for several lobes onto one grid in one pass:
 /// each output texel centre is located in the pyramid once for all lobes
-/// (for a cube grid on an equirect input that is two `atan2` per texel,
-/// as much as the lookups of one lobe). The maps, in the order of
+/// (for a cube grid on an equirect input that is two polynomial `atan2`
+/// per texel, measured about as long as one lobe's lookups in two levels:
+/// 7 against 6.5 ms for a 256 cube on one thread). The maps, in the order of
 /// `lobes`, are bit for bit those of one lobe at a time. `progress` counts
 /// the grid's rows once.
 pub fn prefilter_lobes_with_pyramid(

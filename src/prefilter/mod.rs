@@ -263,9 +263,9 @@ mod tests {
     #[test]
     fn prepared_outputs_equal_separate_runs_bit_for_bit() {
         // Several outputs through one Prepared (sharing its texel arrays,
-        // projection or pyramid) against a fresh `prefilter` each, for
-        // every method; auto with a target that sends the lobes to
-        // different methods.
+        // projection or pyramid) against each method's own entry point on
+        // state derived afresh, for every method; auto with a target that
+        // sends the lobes to different methods.
         let input = EnvMap::from_fn(Grid::equirect(16), |d| {
             let sun = d.dot(glam::DVec3::new(0.6, 0.8, 0.0)).max(0.0).powi(40);
             [(0.2 + 50.0 * sun) as f32, (0.3 + d.y.abs()) as f32, 0.1]
@@ -286,16 +286,43 @@ mod tests {
                 ..Options::default()
             };
             let prepared = Prepared::new(&input, &options);
+            // Each method's own entry point, on state derived afresh.
+            let alone = |method: Method, lobe: Lobe, grid: Grid| -> (EnvMap, Stats) {
+                match method {
+                    Method::Accurate => {
+                        let source = accurate::Source::new(&input);
+                        accurate::filter(&source, lobe, grid, options.bounds, &NoProgress)
+                    }
+                    Method::Sh => {
+                        let projection = sh_project(&input, options.sh.bands);
+                        let map = sh::filter(&projection, lobe, grid, &options.sh, &NoProgress);
+                        (map, Stats::default())
+                    }
+                    Method::Mipmap => {
+                        let pyramid = Pyramid::new(&input);
+                        let f = prefilter_with_pyramid(&pyramid, lobe, grid, &NoProgress);
+                        (f.map, f.stats)
+                    }
+                    Method::Auto => unreachable!("auto names another method"),
+                }
+            };
             let mut methods = Vec::new();
             for grid in [Grid::Cube { size: 4 }, Grid::equirect(6)] {
                 for lobe in lobes {
                     let shared = prepared.filter(lobe, grid, &NoProgress);
-                    let alone = prefilter(&input, lobe, grid, &options, &NoProgress);
-                    assert_eq!(shared.map, alone.map, "{method:?} {lobe:?} {grid:?}");
-                    assert_eq!(
-                        (shared.method, &shared.why, shared.stats),
-                        (alone.method, &alone.why, alone.stats)
-                    );
+                    let (map, stats) = alone(shared.method, lobe, grid);
+                    assert_eq!(shared.map, map, "{method:?} {lobe:?} {grid:?}");
+                    assert_eq!(shared.stats, stats);
+                    if method == Method::Auto {
+                        let threads = rayon::current_num_threads();
+                        let choice = choose(input.grid(), lobe, grid, &options, 0.02, threads);
+                        assert_eq!(
+                            (shared.method, shared.why),
+                            (choice.method, Some(choice.why))
+                        );
+                    } else {
+                        assert_eq!((shared.method, shared.why), (method, None));
+                    }
                     methods.push(shared.method);
                 }
             }

@@ -528,6 +528,12 @@ pub(crate) fn filter(
     options: &ShOptions,
     progress: &dyn Progress,
 ) -> EnvMap {
+    // The kernel's factors cover `options.bands`; a projection on more
+    // would keep its higher bands unscaled.
+    assert_eq!(
+        projection.bands, options.bands,
+        "a projection on the options' bands"
+    );
     let filtered = projection.scaled(&options.band_factors(lobe));
     reconstruct(&filtered, grid, progress)
 }

@@ -1,6 +1,7 @@
 //! The `prefilter` binary as a user runs it: exit codes, one-line errors,
 //! files written all or nothing (CONVENTIONS.md section 7).
 
+use crate::common::assert_usage_error;
 use lightprobe::envmap::{EnvMap, Grid};
 use lightprobe::io::{read_map, write_map, Manifest, ReadOptions, WriteOptions};
 use std::path::{Path, PathBuf};
@@ -29,23 +30,6 @@ fn assert_one_line_error(out: &Output, code: i32, file: &str) -> String {
     assert_eq!(err.lines().count(), 1, "not one line: {err:?}");
     assert!(err.starts_with("error: "), "{err}");
     assert!(err.contains(file), "{err:?} does not name {file}");
-    err
-}
-
-/// A usage error: exit 2 and one `error: ` line saying `message`; only
-/// clap's pointer to --help may follow (no "tip:", no usage block).
-fn assert_usage_error(out: &Output, message: &str) -> String {
-    let err = stderr(out);
-    assert_eq!(out.status.code(), Some(2), "stderr: {err}");
-    // One line, as CONVENTIONS section 7 asks: clap's usage and its
-    // pointer to --help are folded in.
-    let lines: Vec<&str> = err.lines().collect();
-    assert_eq!(lines.len(), 1, "not one line: {err:?}");
-    assert!(lines[0].starts_with("error: "), "{err}");
-    assert!(
-        lines[0].contains(message),
-        "{err:?} does not say {message:?}"
-    );
     err
 }
 
@@ -704,6 +688,11 @@ fn auto_prints_expected_times_that_differ_as_different() {
         .and_then(|rest| rest.split_once(", faster than sh's "));
     let (accurate, sh) = times.unwrap_or_else(|| panic!("{why}"));
     assert_ne!(accurate, sh, "{why}");
-    assert_eq!(sh, "3.3 ms", "{why}");
-    assert!(accurate.ends_with(" ms"), "{why}");
+    // Both in milliseconds with two significant digits, the SH one the
+    // larger (the figures themselves follow the measured rates).
+    let ms = |t: &str| -> f64 {
+        let v = t.strip_suffix(" ms").unwrap_or_else(|| panic!("{why}"));
+        v.parse().unwrap_or_else(|_| panic!("{why}"))
+    };
+    assert!(ms(accurate) < ms(sh), "{why}");
 }

@@ -198,3 +198,18 @@ pub fn write_small_probe(
         .expect("writes");
     path
 }
+
+/// A usage error: exit 2 and one `error: ` line saying `message` (clap's
+/// tips and usage are folded into that line, CONVENTIONS section 7).
+pub fn assert_usage_error(out: &std::process::Output, message: &str) -> String {
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert_eq!(out.status.code(), Some(2), "stderr: {err}");
+    let lines: Vec<&str> = err.lines().collect();
+    assert_eq!(lines.len(), 1, "not one line: {err:?}");
+    assert!(lines[0].starts_with("error: "), "{err}");
+    assert!(
+        lines[0].contains(message),
+        "{err:?} does not say {message:?}"
+    );
+    err
+}

@@ -1,6 +1,7 @@
 //! The `compare` binary as a user runs it: reports, gates and exit codes
 //! (CONVENTIONS.md section 7), folders written by the real `prefilter`.
 
+use crate::common::assert_usage_error;
 use lightprobe::compare::Report;
 use lightprobe::envmap::{EnvMap, Grid};
 use lightprobe::io::{write_map, WriteOptions};
@@ -35,23 +36,6 @@ fn assert_one_line_error(out: &Output, code: i32, file: &str) -> String {
     assert_eq!(err.lines().count(), 1, "not one line: {err:?}");
     assert!(err.starts_with("error: "), "{err}");
     assert!(err.contains(file), "{err:?} does not name {file}");
-    err
-}
-
-/// A usage error: exit 2 and one `error: ` line saying `message`; only
-/// clap's pointer to --help may follow (no "tip:", no usage block).
-fn assert_usage_error(out: &Output, message: &str) -> String {
-    let err = stderr(out);
-    assert_eq!(out.status.code(), Some(2), "stderr: {err}");
-    // One line, as CONVENTIONS section 7 asks: clap's usage and its
-    // pointer to --help are folded in.
-    let lines: Vec<&str> = err.lines().collect();
-    assert_eq!(lines.len(), 1, "not one line: {err:?}");
-    assert!(lines[0].starts_with("error: "), "{err}");
-    assert!(
-        lines[0].contains(message),
-        "{err:?} does not say {message:?}"
-    );
     err
 }
 
