@@ -175,8 +175,9 @@ pub fn run_prefilter(job: &PrefilterJob, report: &dyn JobReport) -> Result<Manif
         _ => Vec::new(),
     };
     staging.commit(&["manifest.json"])?;
-    // Never the input, nor a file this run just wrote under another
-    // spelling of its name (a case-insensitive disk).
+    // Never the input, nor a file this run just wrote (the manifest, the
+    // coefficients, a map under another spelling of its name on a
+    // case-insensitive disk), whatever an edited old manifest lists.
     let keep: Vec<PathBuf> = input_files(job)
         .into_iter()
         .chain(
@@ -184,8 +185,10 @@ pub fn run_prefilter(job: &PrefilterJob, report: &dyn JobReport) -> Result<Manif
                 .outputs
                 .iter()
                 .flat_map(|o| o.files())
+                .chain(["manifest.json"])
                 .map(|f| job.out_dir.join(f)),
         )
+        .chain(job.sh_coefficients.clone())
         .collect();
     for path in stale {
         if keep.iter().any(|k| same_file(k, &path)) {

@@ -317,3 +317,32 @@ fn a_run_that_fails_while_committing_changes_nothing() {
     assert_unchanged(&before, &snapshot(&out));
     assert!(out.join("reflection_s80.exr").is_dir());
 }
+
+#[test]
+fn an_edited_manifest_cannot_make_a_rerun_remove_other_files() {
+    // The old manifest claims the manifest itself, a file outside the
+    // folder and the coefficients file: none of them is removed.
+    let tmp = tempfile::tempdir().unwrap();
+    let probe = crate::common::write_small_probe(tmp.path(), 16, 0.97, 50.0);
+    let out = tmp.path().join("out");
+    prefilter_ok(&probe, &out, &["--shininess", "10"]);
+    let outside = tmp.path().join("outside.txt");
+    std::fs::write(&outside, "keep").unwrap();
+    let path = out.join("manifest.json");
+    let mut json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    let template = json["outputs"][0].clone();
+    for claimed in ["manifest.json", "../outside.txt", "sh.json"] {
+        let mut entry = template.clone();
+        entry["path"] = claimed.into();
+        json["outputs"].as_array_mut().unwrap().push(entry);
+    }
+    std::fs::write(&path, json.to_string()).unwrap();
+    let coefficients = out.join("sh.json");
+    prefilter_ok(
+        &probe,
+        &out,
+        &["--shininess", "10", "--sh-coefficients", s(&coefficients)],
+    );
+    assert!(path.is_file() && outside.is_file() && coefficients.is_file());
+}
