@@ -67,7 +67,7 @@ pub enum CompareError {
         first: String,
     },
     /// The study's output folder cannot be made.
-    #[error("{}: cannot create the output folder: {source}", path.display())]
+    #[error("{}: cannot create or write in the output folder: {source}", path.display())]
     OutDir {
         /// The folder.
         path: PathBuf,

@@ -5,7 +5,7 @@
 //! renamed into place once every map and the manifest are written, so a bad
 //! input or a full disk leaves the folder as it was.
 
-use super::staging::Staging;
+use super::staging::{same_file, Staging};
 use crate::envmap::{check_radiance, describe_texel, sanitize, EnvMap, Grid};
 use crate::io::{
     self, Format, IoError, Layout, Manifest, ManifestOutput, ReadOptions, WriteOptions,
@@ -89,7 +89,7 @@ pub enum JobError {
         first: String,
     },
     /// The output folder cannot be made or used.
-    #[error("{}: cannot create the output folder: {source}", path.display())]
+    #[error("{}: cannot create or write in the output folder: {source}", path.display())]
     OutDir {
         /// The folder.
         path: PathBuf,
@@ -105,19 +105,40 @@ pub fn run_prefilter(job: &PrefilterJob, report: &dyn JobReport) -> Result<Manif
         path: job.out_dir.clone(),
         source,
     })?;
+    // Refused before any work: an output that would replace the input,
+    // and coefficients that would replace the manifest or a map.
+    let planned = planned_files(job);
+    let inputs = input_files(job);
+    if let Some(file) = planned
+        .iter()
+        .find(|f| inputs.iter().any(|i| same_file(i, f)))
+    {
+        return Err(JobError::Io(IoError::Write {
+            path: file.clone(),
+            source: std::io::Error::other("it is the input; choose another output folder"),
+        }));
+    }
+    // Coefficients inside the output folder are staged with the maps; any
+    // other place is written once the maps are in place.
+    let mut staged_coefficients = None;
     if let Some(path) = &job.sh_coefficients {
-        // Written after every map, not staged (it may be anywhere): a folder
-        // that is not there (the output folder now is) should fail now,
-        // not after the work.
         let folder = path.parent().filter(|p| !p.as_os_str().is_empty());
-        if folder.is_some_and(|f| !f.is_dir()) {
-            return Err(JobError::Io(IoError::Write {
+        let folder = folder.unwrap_or(std::path::Path::new("."));
+        let refuse = |why: &str| {
+            Err(JobError::Io(IoError::Write {
                 path: path.clone(),
-                source: std::io::Error::new(
-                    std::io::ErrorKind::NotFound,
-                    "its folder does not exist",
-                ),
-            }));
+                source: std::io::Error::other(why.to_string()),
+            }))
+        };
+        if !folder.is_dir() {
+            return refuse("its folder does not exist");
+        }
+        if folder.canonicalize().ok() == job.out_dir.canonicalize().ok() {
+            let name = path.file_name().unwrap_or_default();
+            if name == "manifest.json" || planned.iter().any(|f| f.file_name() == Some(name)) {
+                return refuse("it would replace one of the outputs");
+            }
+            staged_coefficients = Some(staging.path(name));
         }
     }
     let mut outputs = Vec::new();
@@ -136,17 +157,25 @@ pub fn run_prefilter(job: &PrefilterJob, report: &dyn JobReport) -> Result<Manif
     for (lobe, name) in lobes {
         outputs.push(filter_one(job, &prepared, lobe, &name, &staging, report)?);
     }
-    if let Some(path) = &job.sh_coefficients {
-        let coefficients = prepared.sh_projection();
-        let text = serde_json::to_string_pretty(&coefficients.to_json()).expect("JSON") + "\n";
-        io::write_atomic(path, |w| {
+    let coefficients = job.sh_coefficients.as_ref().map(|path| {
+        let json = prepared.sh_projection().to_json();
+        (
+            path,
+            serde_json::to_string_pretty(&json).expect("JSON") + "\n",
+        )
+    });
+    let write_coefficients = |at: &PathBuf, path: &PathBuf, text: &str| {
+        io::write_atomic(at, |w| {
             use std::io::Write;
             w.write_all(text.as_bytes())
                 .map_err(|source| IoError::Write {
                     path: path.clone(),
                     source,
                 })
-        })?;
+        })
+    };
+    if let (Some((path, text)), Some(at)) = (&coefficients, &staged_coefficients) {
+        write_coefficients(at, path, text)?;
     }
     let manifest = manifest(job, &input, outputs);
     let manifest_path = staging.path("manifest.json");
@@ -172,9 +201,19 @@ pub fn run_prefilter(job: &PrefilterJob, report: &dyn JobReport) -> Result<Manif
                 .map(|f| job.out_dir.join(f))
                 .collect()
         }
+        Err(e) if old_manifest.exists() => {
+            report.warn(&format!(
+                "{e}; the previous run's outputs in {} are left as they are",
+                job.out_dir.display()
+            ));
+            Vec::new()
+        }
         _ => Vec::new(),
     };
     staging.commit(&["manifest.json"])?;
+    if let (Some((path, text)), None) = (&coefficients, &staged_coefficients) {
+        write_coefficients(path, path, text)?;
+    }
     // Never the input, nor a file this run just wrote (the manifest, the
     // coefficients, a map under another spelling of its name on a
     // case-insensitive disk), whatever an edited old manifest lists.
@@ -336,6 +375,34 @@ fn filter_one(
     })
 }
 
+/// Every file the run will write in the output folder: each output's
+/// map (or six faces) and preview, by the names `filter_one` gives them.
+fn planned_files(job: &PrefilterJob) -> Vec<PathBuf> {
+    let names = job
+        .irradiance
+        .then(|| "irradiance".to_string())
+        .into_iter()
+        .chain(
+            job.shininess
+                .iter()
+                .map(|s| format!("reflection_s{}", s.text)),
+        );
+    let mut files = Vec::new();
+    for name in names {
+        let map = job
+            .out_dir
+            .join(format!("{name}.{}", job.format.extension()));
+        let preview = job.out_dir.join(format!("{name}.png"));
+        for file in std::iter::once(map).chain(job.preview.then_some(preview)) {
+            match job.layout {
+                Layout::Faces => files.extend(io::face_paths(&file)),
+                _ => files.push(file),
+            }
+        }
+    }
+    files
+}
+
 /// The files the input was read from: the file named, and the six faces
 /// its name may stand for.
 fn input_files(job: &PrefilterJob) -> Vec<PathBuf> {
@@ -343,26 +410,6 @@ fn input_files(job: &PrefilterJob) -> Vec<PathBuf> {
     std::iter::once(job.input.clone())
         .chain(io::face_paths(&base))
         .collect()
-}
-
-/// Whether two paths name one existing file (through links, or spellings
-/// a case-insensitive disk takes as one).
-fn same_file(a: &std::path::Path, b: &std::path::Path) -> bool {
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::MetadataExt;
-        if let (Ok(a), Ok(b)) = (std::fs::metadata(a), std::fs::metadata(b)) {
-            return a.dev() == b.dev() && a.ino() == b.ino();
-        }
-        false
-    }
-    #[cfg(not(unix))]
-    {
-        matches!(
-            (a.canonicalize(), b.canonicalize()),
-            (Ok(a), Ok(b)) if a == b
-        )
-    }
 }
 
 /// A file name without folders (nothing like `../x` or `/x`).

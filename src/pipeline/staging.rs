@@ -45,6 +45,7 @@ impl Staging {
         };
         // From here on a failure drops `staging`, which removes what it made.
         std::fs::create_dir_all(out_dir)?;
+        remove_abandoned(out_dir, tool);
         let pid = std::process::id();
         for n in 0..MAX_NAME_ATTEMPTS {
             let dir = out_dir.join(format!(".{tool}-{pid}-{n}.tmp"));
@@ -101,7 +102,7 @@ impl Staging {
     /// folder whose `last` files are new has all its other files.
     ///
     /// All or nothing here too: a target that is a folder is refused before
-    /// anything moves, each file replaced is first moved aside, and if a
+    /// anything moves, each file replaced is kept aside first, and if a
     /// move fails the files already moved are taken back and the replaced
     /// ones restored.
     pub(crate) fn commit(mut self, last: &[&str]) -> Result<(), IoError> {
@@ -128,9 +129,14 @@ impl Staging {
                 Ok(aside) => moved.push((target, path, aside)),
                 Err(source) => {
                     for (target, path, aside) in moved.iter().rev() {
-                        let _ = std::fs::rename(target, path);
-                        if let Some(aside) = aside {
-                            let _ = std::fs::rename(aside, target);
+                        match aside {
+                            // One rename puts the old file back over the new.
+                            Some(aside) => {
+                                let _ = std::fs::rename(aside, target);
+                            }
+                            None => {
+                                let _ = std::fs::rename(target, path);
+                            }
                         }
                     }
                     return Err(IoError::Write {
@@ -144,8 +150,10 @@ impl Staging {
         Ok(())
     }
 
-    /// Moves the staged file `path` to `target`, first moving a file already
-    /// there into `replaced` (returned), which a failed move puts back.
+    /// Moves the staged file `path` to `target`. A file already there is
+    /// first kept in `replaced` (returned) as a hard link, or a copy where
+    /// the file system has no links, and then replaced by one rename: at no
+    /// moment is `target` missing, even if the process is killed.
     fn place(
         &self,
         path: &Path,
@@ -162,17 +170,14 @@ impl Staging {
                 if let Some(parent) = aside.parent() {
                     std::fs::create_dir_all(parent)?;
                 }
-                std::fs::rename(target, &aside)?;
+                if std::fs::hard_link(target, &aside).is_err() {
+                    std::fs::copy(target, &aside)?;
+                }
                 Some(aside)
             }
             Err(_) => None,
         };
-        if let Err(e) = std::fs::rename(path, target) {
-            if let Some(aside) = &aside {
-                let _ = std::fs::rename(aside, target);
-            }
-            return Err(e);
-        }
+        std::fs::rename(path, target)?;
         Ok(aside)
     }
 
@@ -192,6 +197,57 @@ impl Staging {
             }
         }
         Ok(())
+    }
+}
+
+/// Removes the staging folders of `tool` in `out_dir` whose run is over
+/// (killed, or interrupted by a signal): their process no longer exists.
+/// Only where the system lists its processes in `/proc`; elsewhere they
+/// stay. Safe to remove: a commit never leaves a target missing, so what
+/// such a folder holds is unfinished output or spare copies.
+fn remove_abandoned(out_dir: &Path, tool: &str) {
+    let processes = Path::new("/proc");
+    if !processes.join("self").exists() {
+        return;
+    }
+    let Ok(entries) = std::fs::read_dir(out_dir) else {
+        return;
+    };
+    let prefix = format!(".{tool}-");
+    for entry in entries.flatten() {
+        let name = entry.file_name();
+        let Some(pid) = name
+            .to_str()
+            .and_then(|n| n.strip_prefix(&prefix))
+            .and_then(|n| n.strip_suffix(".tmp"))
+            .and_then(|n| n.split_once('-'))
+            .and_then(|(pid, count)| count.parse::<u64>().ok().and(pid.parse::<u32>().ok()))
+        else {
+            continue;
+        };
+        if !processes.join(pid.to_string()).exists() && entry.path().is_dir() {
+            let _ = std::fs::remove_dir_all(entry.path());
+        }
+    }
+}
+
+/// Whether two paths name one existing file (through links, or spellings
+/// a case-insensitive disk takes as one).
+pub(crate) fn same_file(a: &Path, b: &Path) -> bool {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        if let (Ok(a), Ok(b)) = (std::fs::metadata(a), std::fs::metadata(b)) {
+            return a.dev() == b.dev() && a.ino() == b.ino();
+        }
+        false
+    }
+    #[cfg(not(unix))]
+    {
+        matches!(
+            (a.canonicalize(), b.canonicalize()),
+            (Ok(a), Ok(b)) if a == b
+        )
     }
 }
 
@@ -279,6 +335,25 @@ mod tests {
         assert_eq!(std::fs::read_to_string(out.join("a.exr")).unwrap(), "old a");
         let left: Vec<_> = std::fs::read_dir(out).unwrap().collect();
         assert_eq!(left.len(), 2, "{left:?}");
+    }
+
+    #[test]
+    fn folders_of_runs_that_died_are_removed() {
+        let tmp = tempfile::tempdir().unwrap();
+        let out = tmp.path();
+        // No process has id 0 in /proc; this one is alive.
+        let dead = out.join(".test-0-0.tmp");
+        let alive = out.join(format!(".test-{}-7.tmp", std::process::id()));
+        let other = out.join(".other-0-0.tmp");
+        for dir in [&dead, &alive, &other] {
+            std::fs::create_dir(dir).unwrap();
+        }
+        let staging = Staging::new(out, "test").unwrap();
+        if Path::new("/proc/self").exists() {
+            assert!(!dead.exists());
+        }
+        assert!(alive.exists() && other.exists());
+        drop(staging);
     }
 
     #[test]

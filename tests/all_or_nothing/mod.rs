@@ -346,3 +346,89 @@ fn an_edited_manifest_cannot_make_a_rerun_remove_other_files() {
     );
     assert!(path.is_file() && outside.is_file() && coefficients.is_file());
 }
+
+#[test]
+fn an_output_that_would_replace_the_input_is_refused() {
+    // The input is named like an output in the output folder.
+    let tmp = tempfile::tempdir().unwrap();
+    let probe = crate::common::write_small_probe(tmp.path(), 16, 0.97, 50.0);
+    let out = tmp.path().join("out");
+    std::fs::create_dir(&out).unwrap();
+    let input = out.join("reflection_s10.exr");
+    std::fs::copy(&probe, &input).unwrap();
+    let before = snapshot(&out);
+    let run_out = run(
+        env!("CARGO_BIN_EXE_prefilter"),
+        &[s(&input), "-o", s(&out), "--size", "4", "--shininess", "10"],
+    );
+    assert_failed_naming(&run_out, "reflection_s10.exr");
+    let err = String::from_utf8_lossy(&run_out.stderr);
+    assert!(err.contains("it is the input"), "{err}");
+    assert_unchanged(&before, &snapshot(&out));
+}
+
+#[test]
+fn coefficients_in_the_output_folder_are_all_or_nothing() {
+    let tmp = tempfile::tempdir().unwrap();
+    let probe = crate::common::write_small_probe(tmp.path(), 16, 0.97, 50.0);
+    let out = tmp.path().join("out");
+    prefilter_ok(&probe, &out, &["--shininess", "10"]);
+    // A failing run (a folder in the way) leaves no coefficients behind.
+    std::fs::create_dir(out.join("reflection_s80.exr")).unwrap();
+    let before = snapshot(&out);
+    let json = out.join("sh.json");
+    let args = [
+        s(&probe),
+        "-o",
+        s(&out),
+        "--size",
+        "4",
+        "--shininess",
+        "10,80",
+    ];
+    let mut failing = args.to_vec();
+    failing.extend(["--sh-coefficients", s(&json), "-q"]);
+    assert_failed_naming(
+        &run(env!("CARGO_BIN_EXE_prefilter"), &failing),
+        "reflection_s80.exr",
+    );
+    assert_unchanged(&before, &snapshot(&out));
+    // Coefficients that would replace the manifest are refused up front.
+    std::fs::remove_dir(out.join("reflection_s80.exr")).unwrap();
+    let before = snapshot(&out);
+    let manifest = out.join("manifest.json");
+    let mut clash = args.to_vec();
+    clash.extend(["--sh-coefficients", s(&manifest), "-q"]);
+    assert_failed_naming(
+        &run(env!("CARGO_BIN_EXE_prefilter"), &clash),
+        "manifest.json",
+    );
+    assert_unchanged(&before, &snapshot(&out));
+}
+
+#[test]
+fn an_unreadable_old_manifest_is_reported_and_its_files_kept() {
+    let tmp = tempfile::tempdir().unwrap();
+    let probe = crate::common::write_small_probe(tmp.path(), 16, 0.97, 50.0);
+    let out = tmp.path().join("out");
+    prefilter_ok(&probe, &out, &["--shininess", "10,80"]);
+    std::fs::write(out.join("manifest.json"), "{ not json").unwrap();
+    let args = [
+        s(&probe),
+        "-o",
+        s(&out),
+        "--size",
+        "4",
+        "--shininess",
+        "10",
+        "-q",
+    ];
+    let run_out = run(env!("CARGO_BIN_EXE_prefilter"), &args);
+    assert!(run_out.status.success());
+    let err = String::from_utf8_lossy(&run_out.stderr);
+    assert!(
+        err.starts_with("warning: ") && err.contains("manifest.json"),
+        "{err}"
+    );
+    assert!(out.join("reflection_s80.exr").is_file());
+}
