@@ -13,6 +13,17 @@ fn run(binary: &str, args: &[&str]) -> Output {
         .expect("the binary runs")
 }
 
+fn prefilter(args: &[&str]) -> Output {
+    run(env!("CARGO_BIN_EXE_prefilter"), args)
+}
+
+/// A temporary folder with `probe.exr`, a small probe with a sun, in it.
+fn probe_in_tmp() -> (tempfile::TempDir, PathBuf) {
+    let tmp = tempfile::tempdir().unwrap();
+    let probe = crate::common::write_small_probe(tmp.path(), 16, 0.97, 50.0);
+    (tmp, probe)
+}
+
 fn s(p: &Path) -> &str {
     p.to_str().unwrap()
 }
@@ -55,8 +66,7 @@ fn assert_failed_naming(out: &Output, file: &str) {
 
 #[test]
 fn a_failed_study_leaves_the_previous_study_as_it_was() {
-    let tmp = tempfile::tempdir().unwrap();
-    let probe = crate::common::write_small_probe(tmp.path(), 16, 0.97, 50.0);
+    let (tmp, probe) = probe_in_tmp();
     let out = tmp.path().join("study");
     let compare = env!("CARGO_BIN_EXE_compare");
     let base = ["--size", "4", "--shininess", "1,10", "--repeat", "1", "-q"];
@@ -97,27 +107,22 @@ fn a_failed_study_leaves_the_previous_study_as_it_was() {
 
 #[test]
 fn a_failed_prefilter_leaves_no_folders_behind() {
-    let tmp = tempfile::tempdir().unwrap();
-    let probe = crate::common::write_small_probe(tmp.path(), 16, 0.97, 50.0);
-    let prefilter = env!("CARGO_BIN_EXE_prefilter");
+    let (tmp, probe) = probe_in_tmp();
     // The coefficients' folder does not exist: refused before any map is
     // computed, and the output folders the run would have made are not
     // there either.
     let out = tmp.path().join("deep/er/out");
     let json = tmp.path().join("missing/sh.json");
-    let run_out = run(
-        prefilter,
-        &[
-            s(&probe),
-            "-o",
-            s(&out),
-            "--size",
-            "4",
-            "--sh-coefficients",
-            s(&json),
-            "-q",
-        ],
-    );
+    let run_out = prefilter(&[
+        s(&probe),
+        "-o",
+        s(&out),
+        "--size",
+        "4",
+        "--sh-coefficients",
+        s(&json),
+        "-q",
+    ]);
     assert_failed_naming(&run_out, "sh.json");
     assert!(!tmp.path().join("deep").exists());
     // With the folder there, the same run succeeds and writes both.
@@ -132,7 +137,7 @@ fn a_failed_prefilter_leaves_no_folders_behind() {
         s(&json),
         "-q",
     ];
-    let ok = run(prefilter, &args);
+    let ok = prefilter(&args);
     assert!(
         ok.status.success(),
         "{}",
@@ -143,9 +148,7 @@ fn a_failed_prefilter_leaves_no_folders_behind() {
 
 #[test]
 fn a_rerun_replaces_the_previous_outputs_and_lists_its_previews() {
-    let tmp = tempfile::tempdir().unwrap();
-    let probe = crate::common::write_small_probe(tmp.path(), 16, 0.97, 50.0);
-    let prefilter = env!("CARGO_BIN_EXE_prefilter");
+    let (tmp, probe) = probe_in_tmp();
     let out = tmp.path().join("out");
     let names = |dir: &Path| -> Vec<String> {
         let mut v: Vec<String> = std::fs::read_dir(dir)
@@ -155,20 +158,17 @@ fn a_rerun_replaces_the_previous_outputs_and_lists_its_previews() {
         v.sort();
         v
     };
-    let first = run(
-        prefilter,
-        &[
-            s(&probe),
-            "-o",
-            s(&out),
-            "--size",
-            "4",
-            "--shininess",
-            "10,80",
-            "--preview",
-            "-q",
-        ],
-    );
+    let first = prefilter(&[
+        s(&probe),
+        "-o",
+        s(&out),
+        "--size",
+        "4",
+        "--shininess",
+        "10,80",
+        "--preview",
+        "-q",
+    ]);
     assert!(first.status.success());
     let manifest = lightprobe::io::Manifest::read(&out.join("manifest.json")).unwrap();
     let previews: Vec<_> = manifest.outputs.iter().map(|o| o.preview.clone()).collect();
@@ -182,19 +182,16 @@ fn a_rerun_replaces_the_previous_outputs_and_lists_its_previews() {
     );
     // A file the manifest does not list is the user's and stays.
     std::fs::write(out.join("notes.txt"), "mine").unwrap();
-    let second = run(
-        prefilter,
-        &[
-            s(&probe),
-            "-o",
-            s(&out),
-            "--size",
-            "4",
-            "--shininess",
-            "40",
-            "-q",
-        ],
-    );
+    let second = prefilter(&[
+        s(&probe),
+        "-o",
+        s(&out),
+        "--size",
+        "4",
+        "--shininess",
+        "40",
+        "-q",
+    ]);
     assert!(second.status.success());
     assert_eq!(
         names(&out),
@@ -213,10 +210,7 @@ fn a_folder_as_input_is_named_as_a_folder() {
     let folder = tmp.path().join("probes.exr");
     std::fs::create_dir(&folder).unwrap();
     let out = tmp.path().join("out");
-    let run_out = run(
-        env!("CARGO_BIN_EXE_prefilter"),
-        &[s(&folder), "-o", s(&out)],
-    );
+    let run_out = prefilter(&[s(&folder), "-o", s(&out)]);
     assert_failed_naming(&run_out, "probes.exr");
     let err = String::from_utf8_lossy(&run_out.stderr);
     assert!(err.contains("is a folder, not a file"), "{err}");
@@ -227,7 +221,7 @@ fn a_folder_as_input_is_named_as_a_folder() {
 fn prefilter_ok(input: &Path, out: &Path, extra: &[&str]) {
     let mut args = vec![s(input), "-o", s(out), "--size", "4", "-q"];
     args.extend(extra);
-    let run_out = run(env!("CARGO_BIN_EXE_prefilter"), &args);
+    let run_out = prefilter(&args);
     let err = String::from_utf8_lossy(&run_out.stderr);
     assert!(run_out.status.success(), "{args:?}: {err}");
 }
@@ -236,8 +230,7 @@ fn prefilter_ok(input: &Path, out: &Path, extra: &[&str]) {
 fn a_rerun_never_removes_its_own_input() {
     // The input of the second run is an output of the first, in the same
     // folder: it is no longer an output, but it is the input, so it stays.
-    let tmp = tempfile::tempdir().unwrap();
-    let probe = crate::common::write_small_probe(tmp.path(), 16, 0.97, 50.0);
+    let (tmp, probe) = probe_in_tmp();
     let out = tmp.path().join("out");
     prefilter_ok(&probe, &out, &["--shininess", "10,80"]);
     let input = out.join("reflection_s10.exr");
@@ -250,8 +243,7 @@ fn a_rerun_never_removes_its_own_input() {
 
 #[test]
 fn face_previews_are_listed_and_replaced() {
-    let tmp = tempfile::tempdir().unwrap();
-    let probe = crate::common::write_small_probe(tmp.path(), 16, 0.97, 50.0);
+    let (tmp, probe) = probe_in_tmp();
     let out = tmp.path().join("out");
     prefilter_ok(
         &probe,
@@ -282,8 +274,7 @@ fn face_previews_are_listed_and_replaced() {
 
 #[test]
 fn coefficients_may_go_into_a_new_output_folder() {
-    let tmp = tempfile::tempdir().unwrap();
-    let probe = crate::common::write_small_probe(tmp.path(), 16, 0.97, 50.0);
+    let (tmp, probe) = probe_in_tmp();
     let out = tmp.path().join("fresh");
     let json = out.join("sh.json");
     prefilter_ok(&probe, &out, &["--sh-coefficients", s(&json)]);
@@ -294,25 +285,21 @@ fn coefficients_may_go_into_a_new_output_folder() {
 fn a_run_that_fails_while_committing_changes_nothing() {
     // A folder named like one of the outputs is in the way: found before
     // anything moves, and the previous run's files stay as they were.
-    let tmp = tempfile::tempdir().unwrap();
-    let probe = crate::common::write_small_probe(tmp.path(), 16, 0.97, 50.0);
+    let (tmp, probe) = probe_in_tmp();
     let out = tmp.path().join("out");
     prefilter_ok(&probe, &out, &["--shininess", "10"]);
     std::fs::create_dir(out.join("reflection_s80.exr")).unwrap();
     let before = snapshot(&out);
-    let run_out = run(
-        env!("CARGO_BIN_EXE_prefilter"),
-        &[
-            s(&probe),
-            "-o",
-            s(&out),
-            "--size",
-            "8",
-            "--shininess",
-            "10,80",
-            "-q",
-        ],
-    );
+    let run_out = prefilter(&[
+        s(&probe),
+        "-o",
+        s(&out),
+        "--size",
+        "8",
+        "--shininess",
+        "10,80",
+        "-q",
+    ]);
     assert_failed_naming(&run_out, "reflection_s80.exr");
     assert_unchanged(&before, &snapshot(&out));
     assert!(out.join("reflection_s80.exr").is_dir());
@@ -322,8 +309,7 @@ fn a_run_that_fails_while_committing_changes_nothing() {
 fn an_edited_manifest_cannot_make_a_rerun_remove_other_files() {
     // The old manifest claims the manifest itself, a file outside the
     // folder and the coefficients file: none of them is removed.
-    let tmp = tempfile::tempdir().unwrap();
-    let probe = crate::common::write_small_probe(tmp.path(), 16, 0.97, 50.0);
+    let (tmp, probe) = probe_in_tmp();
     let out = tmp.path().join("out");
     prefilter_ok(&probe, &out, &["--shininess", "10"]);
     let outside = tmp.path().join("outside.txt");
@@ -350,17 +336,13 @@ fn an_edited_manifest_cannot_make_a_rerun_remove_other_files() {
 #[test]
 fn an_output_that_would_replace_the_input_is_refused() {
     // The input is named like an output in the output folder.
-    let tmp = tempfile::tempdir().unwrap();
-    let probe = crate::common::write_small_probe(tmp.path(), 16, 0.97, 50.0);
+    let (tmp, probe) = probe_in_tmp();
     let out = tmp.path().join("out");
     std::fs::create_dir(&out).unwrap();
     let input = out.join("reflection_s10.exr");
     std::fs::copy(&probe, &input).unwrap();
     let before = snapshot(&out);
-    let run_out = run(
-        env!("CARGO_BIN_EXE_prefilter"),
-        &[s(&input), "-o", s(&out), "--size", "4", "--shininess", "10"],
-    );
+    let run_out = prefilter(&[s(&input), "-o", s(&out), "--size", "4", "--shininess", "10"]);
     assert_failed_naming(&run_out, "reflection_s10.exr");
     let err = String::from_utf8_lossy(&run_out.stderr);
     assert!(err.contains("it is the input"), "{err}");
@@ -369,8 +351,7 @@ fn an_output_that_would_replace_the_input_is_refused() {
 
 #[test]
 fn coefficients_in_the_output_folder_are_all_or_nothing() {
-    let tmp = tempfile::tempdir().unwrap();
-    let probe = crate::common::write_small_probe(tmp.path(), 16, 0.97, 50.0);
+    let (tmp, probe) = probe_in_tmp();
     let out = tmp.path().join("out");
     prefilter_ok(&probe, &out, &["--shininess", "10"]);
     // A failing run (a folder in the way) leaves no coefficients behind.
@@ -388,10 +369,7 @@ fn coefficients_in_the_output_folder_are_all_or_nothing() {
     ];
     let mut failing = args.to_vec();
     failing.extend(["--sh-coefficients", s(&json), "-q"]);
-    assert_failed_naming(
-        &run(env!("CARGO_BIN_EXE_prefilter"), &failing),
-        "reflection_s80.exr",
-    );
+    assert_failed_naming(&prefilter(&failing), "reflection_s80.exr");
     assert_unchanged(&before, &snapshot(&out));
     // Coefficients that would replace the manifest are refused up front.
     std::fs::remove_dir(out.join("reflection_s80.exr")).unwrap();
@@ -399,17 +377,13 @@ fn coefficients_in_the_output_folder_are_all_or_nothing() {
     let manifest = out.join("manifest.json");
     let mut clash = args.to_vec();
     clash.extend(["--sh-coefficients", s(&manifest), "-q"]);
-    assert_failed_naming(
-        &run(env!("CARGO_BIN_EXE_prefilter"), &clash),
-        "manifest.json",
-    );
+    assert_failed_naming(&prefilter(&clash), "manifest.json");
     assert_unchanged(&before, &snapshot(&out));
 }
 
 #[test]
 fn an_unreadable_old_manifest_is_reported_and_its_files_kept() {
-    let tmp = tempfile::tempdir().unwrap();
-    let probe = crate::common::write_small_probe(tmp.path(), 16, 0.97, 50.0);
+    let (tmp, probe) = probe_in_tmp();
     let out = tmp.path().join("out");
     prefilter_ok(&probe, &out, &["--shininess", "10,80"]);
     std::fs::write(out.join("manifest.json"), "{ not json").unwrap();
@@ -423,7 +397,7 @@ fn an_unreadable_old_manifest_is_reported_and_its_files_kept() {
         "10",
         "-q",
     ];
-    let run_out = run(env!("CARGO_BIN_EXE_prefilter"), &args);
+    let run_out = prefilter(&args);
     assert!(run_out.status.success());
     let err = String::from_utf8_lossy(&run_out.stderr);
     assert!(
