@@ -105,42 +105,7 @@ pub fn run_prefilter(job: &PrefilterJob, report: &dyn JobReport) -> Result<Manif
         path: job.out_dir.clone(),
         source,
     })?;
-    // Refused before any work: an output that would replace the input,
-    // and coefficients that would replace the manifest or a map.
-    let planned = planned_files(job);
-    let inputs = input_files(job);
-    if let Some(file) = planned
-        .iter()
-        .find(|f| inputs.iter().any(|i| same_file(i, f)))
-    {
-        return Err(JobError::Io(IoError::Write {
-            path: file.clone(),
-            source: std::io::Error::other("it is the input; choose another output folder"),
-        }));
-    }
-    // Coefficients inside the output folder are staged with the maps; any
-    // other place is written once the maps are in place.
-    let mut staged_coefficients = None;
-    if let Some(path) = &job.sh_coefficients {
-        let folder = path.parent().filter(|p| !p.as_os_str().is_empty());
-        let folder = folder.unwrap_or(std::path::Path::new("."));
-        let refuse = |why: &str| {
-            Err(JobError::Io(IoError::Write {
-                path: path.clone(),
-                source: std::io::Error::other(why.to_string()),
-            }))
-        };
-        if !folder.is_dir() {
-            return refuse("its folder does not exist");
-        }
-        if folder.canonicalize().ok() == job.out_dir.canonicalize().ok() {
-            let name = path.file_name().unwrap_or_default();
-            if name == "manifest.json" || planned.iter().any(|f| f.file_name() == Some(name)) {
-                return refuse("it would replace one of the outputs");
-            }
-            staged_coefficients = Some(staging.path(name));
-        }
-    }
+    let staged_coefficients = check_targets(job, &staging)?;
     let mut outputs = Vec::new();
     let lobes = job
         .irradiance
@@ -187,61 +152,12 @@ pub fn run_prefilter(job: &PrefilterJob, report: &dyn JobReport) -> Result<Manif
                 source,
             })
     })?;
-    // The previous run's outputs that this one does not write again: a
-    // script that globs the folder should not find them beside the new
-    // ones. Only files the old manifest lists, by plain name, are removed.
-    let old_manifest = job.out_dir.join("manifest.json");
-    let stale: Vec<PathBuf> = match Manifest::read(&old_manifest) {
-        Ok(old) if old.tool == "prefilter" => {
-            let new: Vec<&str> = manifest.outputs.iter().flat_map(|o| o.files()).collect();
-            old.outputs
-                .iter()
-                .flat_map(|o| o.files())
-                .filter(|f| !new.contains(f) && is_plain_name(f))
-                .map(|f| job.out_dir.join(f))
-                .collect()
-        }
-        Err(e) if old_manifest.exists() => {
-            report.warn(&format!(
-                "{e}; the previous run's outputs in {} are left as they are",
-                job.out_dir.display()
-            ));
-            Vec::new()
-        }
-        _ => Vec::new(),
-    };
+    let stale = stale_outputs(job, &manifest, report);
     staging.commit(&["manifest.json"])?;
     if let (Some((path, text)), None) = (&coefficients, &staged_coefficients) {
         write_coefficients(path, path, text)?;
     }
-    // Never the input, nor a file this run just wrote (the manifest, the
-    // coefficients, a map under another spelling of its name on a
-    // case-insensitive disk), whatever an edited old manifest lists.
-    let keep: Vec<PathBuf> = input_files(job)
-        .into_iter()
-        .chain(
-            manifest
-                .outputs
-                .iter()
-                .flat_map(|o| o.files())
-                .chain(["manifest.json"])
-                .map(|f| job.out_dir.join(f)),
-        )
-        .chain(job.sh_coefficients.clone())
-        .collect();
-    for path in stale {
-        if keep.iter().any(|k| same_file(k, &path)) {
-            continue;
-        }
-        if let Err(e) = std::fs::remove_file(&path) {
-            if e.kind() != std::io::ErrorKind::NotFound {
-                report.warn(&format!(
-                    "{}: left from the previous run, could not be removed: {e}",
-                    path.display()
-                ));
-            }
-        }
-    }
+    remove_stale(job, &manifest, stale, report);
     Ok(manifest)
 }
 
@@ -373,6 +289,110 @@ fn filter_one(
         preview: previews.first().cloned(),
         preview_faces: (job.layout == Layout::Faces && !previews.is_empty()).then_some(previews),
     })
+}
+
+/// The checks made before any work: no output may replace the input, and
+/// `--sh-coefficients` must have a folder and not replace an output.
+/// Returns where the coefficients are staged when they go into the output
+/// folder (with the maps, all or nothing), `None` when they are written
+/// elsewhere once the maps are in place.
+fn check_targets(job: &PrefilterJob, staging: &Staging) -> Result<Option<PathBuf>, JobError> {
+    let planned = planned_files(job);
+    let inputs = input_files(job);
+    if let Some(file) = planned
+        .iter()
+        .find(|f| inputs.iter().any(|i| same_file(i, f)))
+    {
+        return Err(JobError::Io(IoError::Write {
+            path: file.clone(),
+            source: std::io::Error::other("it is the input; choose another output folder"),
+        }));
+    }
+    let Some(path) = &job.sh_coefficients else {
+        return Ok(None);
+    };
+    let refuse = |why: &str| {
+        Err(JobError::Io(IoError::Write {
+            path: path.clone(),
+            source: std::io::Error::other(why.to_string()),
+        }))
+    };
+    let folder = path.parent().filter(|p| !p.as_os_str().is_empty());
+    let folder = folder.unwrap_or(std::path::Path::new("."));
+    if !folder.is_dir() {
+        return refuse("its folder does not exist");
+    }
+    if folder.canonicalize().ok() != job.out_dir.canonicalize().ok() {
+        return Ok(None);
+    }
+    let name = path.file_name().unwrap_or_default();
+    if name == "manifest.json" || planned.iter().any(|f| f.file_name() == Some(name)) {
+        return refuse("it would replace one of the outputs");
+    }
+    Ok(Some(staging.path(name)))
+}
+
+/// The previous run's outputs that this one does not write again: a
+/// script that globs the folder should not find them beside the new ones.
+/// Only files the old manifest lists, by plain name, are candidates.
+fn stale_outputs(job: &PrefilterJob, manifest: &Manifest, report: &dyn JobReport) -> Vec<PathBuf> {
+    let old_manifest = job.out_dir.join("manifest.json");
+    match Manifest::read(&old_manifest) {
+        Ok(old) if old.tool == "prefilter" => {
+            let new: Vec<&str> = manifest.outputs.iter().flat_map(|o| o.files()).collect();
+            old.outputs
+                .iter()
+                .flat_map(|o| o.files())
+                .filter(|f| !new.contains(f) && is_plain_name(f))
+                .map(|f| job.out_dir.join(f))
+                .collect()
+        }
+        Err(e) if old_manifest.exists() => {
+            report.warn(&format!(
+                "{e}; the previous run's outputs in {} are left as they are",
+                job.out_dir.display()
+            ));
+            Vec::new()
+        }
+        _ => Vec::new(),
+    }
+}
+
+/// Removes the `stale` outputs once the new ones are in place; never the
+/// input, nor a file this run just wrote (the manifest, the coefficients,
+/// a map under another spelling of its name on a case-insensitive disk),
+/// whatever an edited old manifest lists.
+fn remove_stale(
+    job: &PrefilterJob,
+    manifest: &Manifest,
+    stale: Vec<PathBuf>,
+    report: &dyn JobReport,
+) {
+    let keep: Vec<PathBuf> = input_files(job)
+        .into_iter()
+        .chain(
+            manifest
+                .outputs
+                .iter()
+                .flat_map(|o| o.files())
+                .chain(["manifest.json"])
+                .map(|f| job.out_dir.join(f)),
+        )
+        .chain(job.sh_coefficients.clone())
+        .collect();
+    for path in stale {
+        if keep.iter().any(|k| same_file(k, &path)) {
+            continue;
+        }
+        if let Err(e) = std::fs::remove_file(&path) {
+            if e.kind() != std::io::ErrorKind::NotFound {
+                report.warn(&format!(
+                    "{}: left from the previous run, could not be removed: {e}",
+                    path.display()
+                ));
+            }
+        }
+    }
 }
 
 /// Every file the run will write in the output folder: each output's
