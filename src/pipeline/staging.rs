@@ -269,6 +269,14 @@ impl Drop for Staging {
 mod tests {
     use super::*;
 
+    /// The names in `dir`.
+    fn entries(dir: &Path) -> Vec<std::ffi::OsString> {
+        std::fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect()
+    }
+
     #[test]
     fn a_commit_moves_subfolders_and_the_last_files_last() {
         let tmp = tempfile::tempdir().unwrap();
@@ -293,10 +301,7 @@ mod tests {
             std::fs::read_to_string(out.join("report.json")).unwrap(),
             "new"
         );
-        let left: Vec<_> = std::fs::read_dir(out)
-            .unwrap()
-            .map(|e| e.unwrap().file_name())
-            .collect();
+        let left = entries(out);
         assert_eq!(left.len(), 2, "{left:?}");
     }
 
@@ -315,7 +320,7 @@ mod tests {
         assert!(e.to_string().contains("b.exr"), "{e}");
         assert_eq!(std::fs::read_to_string(out.join("a.exr")).unwrap(), "old a");
         assert!(out.join("b.exr").is_dir());
-        let left: Vec<_> = std::fs::read_dir(out).unwrap().collect();
+        let left = entries(out);
         assert_eq!(left.len(), 2, "{left:?}");
     }
 
@@ -333,7 +338,7 @@ mod tests {
         std::fs::write(staging.path("errors/x.png"), "x").unwrap();
         assert!(staging.commit(&[]).is_err());
         assert_eq!(std::fs::read_to_string(out.join("a.exr")).unwrap(), "old a");
-        let left: Vec<_> = std::fs::read_dir(out).unwrap().collect();
+        let left = entries(out);
         assert_eq!(left.len(), 2, "{left:?}");
     }
 
@@ -380,7 +385,7 @@ mod tests {
         // Committed, they stay, even with nothing in them.
         Staging::new(&out, "test").unwrap().commit(&[]).unwrap();
         assert!(out.is_dir());
-        let left: Vec<_> = std::fs::read_dir(&out).unwrap().collect();
+        let left = entries(&out);
         assert!(left.is_empty());
     }
 
@@ -403,10 +408,7 @@ mod tests {
             };
             assert_eq!(path, out.join("errors/b.png"));
         }
-        let left: Vec<_> = std::fs::read_dir(out)
-            .unwrap()
-            .map(|e| e.unwrap().file_name())
-            .collect();
+        let left = entries(out);
         assert_eq!(left, ["keep.exr"]);
         assert_eq!(
             std::fs::read_to_string(out.join("keep.exr")).unwrap(),

@@ -46,6 +46,24 @@ fn snapshot(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
     out
 }
 
+/// The names in `dir`, sorted.
+fn names(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    v.sort();
+    v
+}
+
+/// A first run into `out` (`s = 10`), then a folder named like the
+/// `s = 80` map, in the way of the next run; the folder's snapshot.
+fn with_a_folder_in_the_way(probe: &Path, out: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
+    prefilter_ok(probe, out, &["--shininess", "10"]);
+    std::fs::create_dir(out.join("reflection_s80.exr")).unwrap();
+    snapshot(out)
+}
+
 /// Fails naming the files added, removed or changed between two snapshots.
 fn assert_unchanged(before: &BTreeMap<PathBuf, Vec<u8>>, after: &BTreeMap<PathBuf, Vec<u8>>) {
     let changed: Vec<&PathBuf> = before
@@ -150,14 +168,6 @@ fn a_failed_prefilter_leaves_no_folders_behind() {
 fn a_rerun_replaces_the_previous_outputs_and_lists_its_previews() {
     let (tmp, probe) = probe_in_tmp();
     let out = tmp.path().join("out");
-    let names = |dir: &Path| -> Vec<String> {
-        let mut v: Vec<String> = std::fs::read_dir(dir)
-            .unwrap()
-            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-            .collect();
-        v.sort();
-        v
-    };
     let first = prefilter(&[
         s(&probe),
         "-o",
@@ -261,13 +271,8 @@ fn face_previews_are_listed_and_replaced() {
     }
     // Without previews, the old ones go with the old faces.
     prefilter_ok(&probe, &out, &["--shininess", "10"]);
-    let mut left: Vec<String> = std::fs::read_dir(&out)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    left.sort();
     assert_eq!(
-        left,
+        names(&out),
         ["irradiance.exr", "manifest.json", "reflection_s10.exr"]
     );
 }
@@ -287,9 +292,7 @@ fn a_run_that_fails_while_committing_changes_nothing() {
     // anything moves, and the previous run's files stay as they were.
     let (tmp, probe) = probe_in_tmp();
     let out = tmp.path().join("out");
-    prefilter_ok(&probe, &out, &["--shininess", "10"]);
-    std::fs::create_dir(out.join("reflection_s80.exr")).unwrap();
-    let before = snapshot(&out);
+    let before = with_a_folder_in_the_way(&probe, &out);
     let run_out = prefilter(&[
         s(&probe),
         "-o",
@@ -353,10 +356,8 @@ fn an_output_that_would_replace_the_input_is_refused() {
 fn coefficients_in_the_output_folder_are_all_or_nothing() {
     let (tmp, probe) = probe_in_tmp();
     let out = tmp.path().join("out");
-    prefilter_ok(&probe, &out, &["--shininess", "10"]);
     // A failing run (a folder in the way) leaves no coefficients behind.
-    std::fs::create_dir(out.join("reflection_s80.exr")).unwrap();
-    let before = snapshot(&out);
+    let before = with_a_folder_in_the_way(&probe, &out);
     let json = out.join("sh.json");
     let args = [
         s(&probe),
