@@ -283,6 +283,9 @@ fn finish(report: &Report, output: &OutputArgs, reporter: &cli::Reporter) -> Exi
     } else if !output.quiet {
         print!("{}", report.to_markdown());
     }
+    for w in &report.warnings {
+        reporter.warn(w);
+    }
     for u in &report.unmatched {
         let what = match u.shininess {
             Some(s) => format!("{} s={s}", u.kind),

@@ -87,7 +87,9 @@ struct Args {
     size: Option<usize>,
 
     /// Layout of the written maps: equirect, cross (horizontal 4N x 3N), or
-    /// faces (six files _px _nx _py _ny _pz _nz).
+    /// faces (six files _px _nx _py _ny _pz _nz). Cube files, read and
+    /// written, follow the left-handed face rule of cmft, three.js and GL:
+    /// _px holds the world's -X side.
     #[arg(long, value_enum, default_value_t = LayoutArg::Equirect)]
     layout: LayoutArg,
 

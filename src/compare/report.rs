@@ -118,6 +118,10 @@ pub struct Report {
     /// Outputs found on one side only (folder mode).
     #[serde(default)]
     pub unmatched: Vec<Unmatched>,
+    /// One-line warnings about the comparison itself (folder mode: cube
+    /// maps paired across the face rule of CONVENTIONS section 3).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub warnings: Vec<String>,
 }
 
 impl Report {
@@ -127,6 +131,7 @@ impl Report {
             version: REPORT_VERSION,
             rows,
             unmatched,
+            warnings: Vec::new(),
         }
     }
 

@@ -1,9 +1,51 @@
-//! Layouts on disk: detecting them, the horizontal cross, six face files.
+//! Layouts on disk: detecting them, the horizontal cross, six face files,
+//! and the face rule every cube layout on disk follows.
+//!
+//! # The left-handed face rule (CONVENTIONS section 3)
+//! The face table of [`crate::sphere::cube`] is the OpenGL/RenderMan one,
+//! and every tool that reads cube files (cmft, CubeMapGen, three.js, the GL
+//! specification) applies it in a left-handed frame. So a cube texel on
+//! disk, face `k`, texel `(i, j)`, holds the world direction
+//! `(-d_x, d_y, d_z)` of the table's `d(k, i, j)`; the grid in memory holds
+//! `d` itself. Mirroring x maps the table of `+X` onto that of `-X` and
+//! every face's `s` onto `-s`:
+//!
+//! ```text
+//!   disk face   +X   -X   +Y   -Y   +Z   -Z
+//!   memory face -X   +X   +Y   -Y   +Z   -Z     texel (i, j) <-> (N-1-i, j)
+//! ```
+//!
+//! [`mirrored_in_x`] is that exchange. It is its own inverse, and it is the
+//! only place the rule lives: every cube reader calls it on the faces as
+//! found on disk, every cube writer on the faces before they are laid out.
+//! The manifest records the rule as [`super::CUBE_RULE`].
 
 use super::{IoError, Layout, Raster, View};
 use crate::envmap::{EnvMap, Grid, Rgb};
 use crate::sphere::Face;
 use std::path::{Path, PathBuf};
+
+/// The in-memory face whose texels disk face `k` holds, mirrored
+/// (see the module documentation).
+const MIRROR_FACE: [usize; 6] = [1, 0, 2, 3, 4, 5];
+
+/// Six faces of side `n` mirrored in x: disk face `k`'s texel `(i, j)` is
+/// face `MIRROR_FACE[k]`'s texel `(n - 1 - i, j)`. The disk form of
+/// in-memory texels and the in-memory form of disk texels alike.
+pub(crate) fn mirrored_in_x(n: usize, texels: &[Rgb]) -> Vec<Rgb> {
+    let face_len = n * n;
+    if face_len == 0 {
+        return texels.to_vec();
+    }
+    let mut out = Vec::with_capacity(texels.len());
+    for src_face in MIRROR_FACE {
+        let face = &texels[src_face * face_len..(src_face + 1) * face_len];
+        for row in face.chunks_exact(n) {
+            out.extend(row.iter().rev());
+        }
+    }
+    out
+}
 
 /// Cell `(column, row)` of each face in the `4 x 3` cross, in face order
 /// `+X, -X, +Y, -Y, +Z, -Z` (CONVENTIONS section 3).
@@ -99,7 +141,8 @@ pub(crate) fn equirect_from_raster(path: &Path, raster: Raster) -> Result<EnvMap
     map_from(path, grid, raster.texels)
 }
 
-/// A cube map from a `4N x 3N` cross; the unused cells are not read.
+/// A cube map from a `4N x 3N` cross under the face rule on disk; the
+/// unused cells are not read.
 pub(crate) fn cube_from_cross(path: &Path, raster: &Raster) -> Result<EnvMap, IoError> {
     let n = raster.width / 4;
     if raster.width != 4 * n || raster.height != 3 * n {
@@ -118,14 +161,15 @@ pub(crate) fn cube_from_cross(path: &Path, raster: &Raster) -> Result<EnvMap, Io
             texels.extend_from_slice(&raster.texels[start..start + n]);
         }
     }
-    map_from(path, Grid::Cube { size: n }, texels)
+    map_from(path, Grid::Cube { size: n }, mirrored_in_x(n, &texels))
 }
 
-/// The `4N x 3N` cross of a cube map of face size `n` whose texels are
-/// `texels` (six faces in order), unused cells black.
+/// The `4N x 3N` cross, under the face rule on disk, of a cube map of face
+/// size `n` whose in-memory texels are `texels`; unused cells black.
 pub(crate) fn cross_from_cube(n: usize, texels: &[Rgb]) -> Raster {
     let mut cross = Raster::black(4 * n, 3 * n);
-    for (face, (col, row)) in texels.chunks_exact(n * n).zip(CROSS_CELLS) {
+    let disk = mirrored_in_x(n, texels);
+    for (face, (col, row)) in disk.chunks_exact(n * n).zip(CROSS_CELLS) {
         for (j, src) in face.chunks_exact(n).enumerate() {
             let start = (row * n + j) * cross.width + col * n;
             cross.texels[start..start + n].copy_from_slice(src);
@@ -134,7 +178,8 @@ pub(crate) fn cross_from_cube(n: usize, texels: &[Rgb]) -> Raster {
     cross
 }
 
-/// Face `k` of a cube map's texels, as an image.
+/// Face `k` of six faces' texels, as an image. Give it the disk form
+/// ([`mirrored_in_x`]) of a map's texels.
 pub(crate) fn face_view(n: usize, texels: &[Rgb], k: usize) -> View<'_> {
     View {
         width: n,
@@ -143,7 +188,8 @@ pub(crate) fn face_view(n: usize, texels: &[Rgb], k: usize) -> View<'_> {
     }
 }
 
-/// A cube map from six square images of one size, `paths` naming them.
+/// A cube map from six square images of one size under the face rule on
+/// disk, `paths` naming them.
 pub(crate) fn cube_from_faces(paths: &[PathBuf; 6], faces: Vec<Raster>) -> Result<EnvMap, IoError> {
     let mut texels = Vec::new();
     let mut size = None;
@@ -176,13 +222,8 @@ pub(crate) fn cube_from_faces(paths: &[PathBuf; 6], faces: Vec<Raster>) -> Resul
         }
         texels.extend(face.texels);
     }
-    map_from(
-        &paths[0],
-        Grid::Cube {
-            size: size.unwrap_or(0),
-        },
-        texels,
-    )
+    let n = size.unwrap_or(0);
+    map_from(&paths[0], Grid::Cube { size: n }, mirrored_in_x(n, &texels))
 }
 
 #[cfg(test)]
@@ -244,31 +285,77 @@ mod tests {
         assert!(single_file_layout(p, 256, 192, Some(Layout::Equirect)).is_err());
     }
 
+    /// Disk face `k`'s table direction at face point `(s, t)`, CONVENTIONS
+    /// section 3 written out (not `Face::axes`).
+    fn table_dir(k: usize, s: f64, t: f64) -> [f64; 3] {
+        match k {
+            0 => [1.0, -t, -s],
+            1 => [-1.0, -t, s],
+            2 => [s, 1.0, t],
+            3 => [s, -1.0, -t],
+            4 => [s, -t, 1.0],
+            _ => [-s, -t, -1.0],
+        }
+    }
+
+    #[test]
+    fn a_disk_texel_holds_the_table_direction_mirrored_in_x() {
+        // Memory texel t of a cube of side n holds its own index; after
+        // mirrored_in_x, disk texel (k, i, j) must hold the memory texel
+        // whose direction is the table's d(k, i, j) with x negated.
+        for n in [1usize, 2, 5] {
+            let texels: Vec<Rgb> = (0..6 * n * n).map(|t| [t as f32, 0.0, 0.0]).collect();
+            let disk = mirrored_in_x(n, &texels);
+            let centre = |i: usize| 2.0 * (i as f64 + 0.5) / n as f64 - 1.0;
+            for k in 0..6 {
+                for j in 0..n {
+                    for i in 0..n {
+                        let [x, y, z] = table_dir(k, centre(i), centre(j));
+                        let world = glam::DVec3::new(-x, y, z).normalize();
+                        let memory = disk[(k * n + j) * n + i][0] as usize;
+                        let (mk, mj, mi) = (memory / (n * n), (memory / n) % n, memory % n);
+                        let held = crate::sphere::face_texel_dir(Face::ALL[mk], mi, mj, n);
+                        assert!(
+                            (held - world).length() < 1e-12,
+                            "n={n} disk face {k} texel ({i}, {j}): holds {held}, want {world}"
+                        );
+                    }
+                }
+            }
+            // Its own inverse.
+            assert_eq!(mirrored_in_x(n, &disk), texels);
+        }
+    }
+
     #[test]
     fn cross_cells_follow_the_diagram() {
-        // Face k's texel (i, j) holds (k, i, j); it must land in cell
-        // CROSS_CELLS[k] of the diagram
+        // Memory face m's texel (i, j) holds (m, i, j). Disk face k's cell
+        // of the diagram
         //         +Y
         //    -X   +Z   +X   -Z
         //         -Y
+        // must hold memory face `from` mirrored: texel (i, j) is memory
+        // texel (n - 1 - i, j) (+X and -X trade places, CONVENTIONS
+        // section 3's mirror in x).
         let n = 3;
         let texels: Vec<Rgb> = (0..6 * n * n)
             .map(|t| [(t / (n * n)) as f32, (t % n) as f32, ((t / n) % n) as f32])
             .collect();
         let cross = cross_from_cube(n, &texels);
         let diagram = [
-            (Face::PosY, 1, 0),
-            (Face::NegX, 0, 1),
-            (Face::PosZ, 1, 1),
-            (Face::PosX, 2, 1),
-            (Face::NegZ, 3, 1),
-            (Face::NegY, 1, 2),
+            (Face::PosY, Face::PosY, 1, 0),
+            (Face::NegX, Face::PosX, 0, 1),
+            (Face::PosZ, Face::PosZ, 1, 1),
+            (Face::PosX, Face::NegX, 2, 1),
+            (Face::NegZ, Face::NegZ, 3, 1),
+            (Face::NegY, Face::NegY, 1, 2),
         ];
-        for (face, col, row) in diagram {
+        for (face, from, col, row) in diagram {
             for j in 0..n {
                 for i in 0..n {
                     let got = cross.texels[(row * n + j) * 4 * n + col * n + i];
-                    assert_eq!(got, [face.index() as f32, i as f32, j as f32], "{face:?}");
+                    let want = [from.index() as f32, (n - 1 - i) as f32, j as f32];
+                    assert_eq!(got, want, "{face:?}");
                 }
             }
         }

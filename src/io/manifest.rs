@@ -19,6 +19,11 @@ pub struct Manifest {
     pub method: String,
     /// The settings of the run.
     pub params: serde_json::Map<String, serde_json::Value>,
+    /// The face rule of the folder's cube files, [`super::CUBE_RULE`];
+    /// `None` in manifests written before the rule, whose cube files are
+    /// mirrored in x against it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cube_rule: Option<String>,
     /// The input map's grid: `{"layout": "equirect", "width": .., "height": ..}`.
     #[serde(default)]
     pub input_grid: serde_json::Value,

@@ -38,6 +38,14 @@
 //! `name_pz.exr`, `name_nz.exr`); a reader accepts the base path or any of
 //! the six.
 //!
+//! Every cube layout on disk follows the left-handed face rule of
+//! CONVENTIONS section 3, as cmft, three.js and the GL specification read
+//! cube files: a texel of face `k` holds the world direction
+//! `(-d_x, d_y, d_z)` of the face table's `d`, so `name_px` shows the
+//! world's -X side. The conversion is made here, in both directions
+//! (`layout.rs`), and the in-memory grid never sees it; a manifest records
+//! it as [`CUBE_RULE`].
+//!
 //! Reading detects the layout from the aspect when none is given (2:1
 //! equirect, 4:3 cross; anything else is an [`IoError::Layout`]); faces are
 //! never detected. Writing converts a map whose grid does not match the
@@ -78,6 +86,11 @@ pub use manifest::{Manifest, ManifestOutput};
 pub use options::{Format, Layout, Limits, ReadOptions, WriteOptions};
 
 use crate::envmap::{resample, EnvMap, Grid};
+
+/// The face rule of every cube file this crate writes and reads (see the
+/// module documentation), as `manifest.json` records it in `cube_rule`:
+/// the left-handed table, a texel holding the world direction mirrored in x.
+pub const CUBE_RULE: &str = "lh-mirror-x";
 use atomic::Staged;
 use raster::{Raster, View};
 use std::borrow::Cow;
@@ -158,17 +171,12 @@ pub fn write_map(map: &EnvMap, path: &Path, opts: &WriteOptions) -> Result<Vec<P
         Layout::Faces => {
             let map = as_cube(map);
             let n = map.grid().side();
+            let disk = layout::mirrored_in_x(n, map.texels());
             let paths = face_paths(path);
             let mut staged = Vec::with_capacity(paths.len());
             for (k, p) in paths.iter().enumerate() {
                 let mut s = Staged::create(p)?;
-                encode(
-                    format,
-                    s.writer()?,
-                    layout::face_view(n, map.texels(), k),
-                    opts,
-                    p,
-                )?;
+                encode(format, s.writer()?, layout::face_view(n, &disk, k), opts, p)?;
                 s.finish()?;
                 staged.push(s);
             }

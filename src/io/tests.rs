@@ -45,21 +45,24 @@ fn a_cube_written_as_a_cross_reads_back_identical() {
     };
     assert_eq!(write_map(&cube, &path, &opts).unwrap(), vec![path.clone()]);
 
-    // Each face's marker texel (1, 2) sits in its cell of the diagram.
+    // Each disk face's texel (1, 2) sits in its cell of the diagram and,
+    // under the mirror in x of CONVENTIONS section 3, holds memory texel
+    // (n - 2, 2) of the face named second (+X and -X trade places).
     let raw = read_raster(&path, Format::Exr, &Limits::default()).unwrap();
     assert_eq!((raw.width, raw.height), (4 * n, 3 * n));
     let cells = [
-        (Face::PosX, 2, 1),
-        (Face::NegX, 0, 1),
-        (Face::PosY, 1, 0),
-        (Face::NegY, 1, 2),
-        (Face::PosZ, 1, 1),
-        (Face::NegZ, 3, 1),
+        (Face::PosX, Face::NegX, 2, 1),
+        (Face::NegX, Face::PosX, 0, 1),
+        (Face::PosY, Face::PosY, 1, 0),
+        (Face::NegY, Face::NegY, 1, 2),
+        (Face::PosZ, Face::PosZ, 1, 1),
+        (Face::NegZ, Face::NegZ, 3, 1),
     ];
-    for (face, col, row) in cells {
+    for (face, from, col, row) in cells {
         let (i, j) = (1, 2);
         let got = raw.texels[(row * n + j) * 4 * n + col * n + i];
-        assert_eq!(got, [face.index() as f32 + 1.0, 1.0, 2.5], "{face:?}");
+        let want = [from.index() as f32 + 1.0, (n - 1 - i) as f32, 2.5];
+        assert_eq!(got, want, "{face:?}");
     }
     // An unused cell is black.
     assert_eq!(raw.texels[n * 4 * n - 1], [0.0; 3]);
@@ -108,9 +111,12 @@ fn faces_round_trip_through_six_files() {
     );
     assert!(!base.exists());
     assert!(leftover_temporaries(dir.path()).is_empty());
-    // Face 3 (-Y) is the file with suffix _ny.
+    // Face 3 (-Y) is the file with suffix _ny, mirrored in x: its texel
+    // (0, 0) is memory texel (3, 0) of -Y; _px holds memory -X.
     let ny = read_raster(&written[3], Format::Exr, &Limits::default()).unwrap();
-    assert_eq!(ny.texels[0], [4.0, 0.0, 0.5]);
+    assert_eq!(ny.texels[0], [4.0, 3.0, 0.5]);
+    let px = read_raster(&written[0], Format::Exr, &Limits::default()).unwrap();
+    assert_eq!(px.texels[1], [2.0, 2.0, 0.5]);
 
     let faces = ReadOptions {
         layout: Some(Layout::Faces),

@@ -108,9 +108,12 @@ pub fn compare_dirs(reference: &Path, candidate: &Path) -> Result<Report, Compar
     };
     let mut rows = Vec::new();
     let mut unmatched = Vec::new();
+    let mut old_rule_cubes = [false; 2];
     for out in &ref_manifest.outputs {
         match cand_manifest.outputs.iter().find(|c| same(out, c)) {
             Some(cand) => {
+                old_rule_cubes[0] |= old_rule_cube(&ref_manifest, out, &cand_manifest);
+                old_rule_cubes[1] |= old_rule_cube(&cand_manifest, cand, &ref_manifest);
                 let ref_path = reference.join(&out.path);
                 let cand_path = candidate.join(&cand.path);
                 let y = read_output(reference, out)?;
@@ -138,7 +141,26 @@ pub fn compare_dirs(reference: &Path, candidate: &Path) -> Result<Report, Compar
             candidate: candidate.to_path_buf(),
         });
     }
-    Ok(Report::new(rows, unmatched))
+    let mut report = Report::new(rows, unmatched);
+    let sides = [(reference, candidate), (candidate, reference)];
+    for ((dir, other), old) in sides.into_iter().zip(old_rule_cubes) {
+        if old {
+            report.warnings.push(format!(
+                "{}: no cube_rule: its cube maps were written before the left-handed face rule \
+                 and are mirrored in x against those of {} (run prefilter again to rewrite them)",
+                dir.join("manifest.json").display(),
+                other.display()
+            ));
+        }
+    }
+    Ok(report)
+}
+
+/// Whether `out` of `manifest` is a cube file written before the face rule
+/// of CONVENTIONS section 3 (no `cube_rule` key) and `other`, the manifest
+/// it is paired with, has the rule: the pair is mirrored against itself.
+fn old_rule_cube(manifest: &Manifest, out: &ManifestOutput, other: &Manifest) -> bool {
+    out.layout != "equirect" && manifest.cube_rule.is_none() && other.cube_rule.is_some()
 }
 
 fn unmatched_of(side: &str, dir: &Path, out: &ManifestOutput) -> Unmatched {

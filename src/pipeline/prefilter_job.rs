@@ -490,6 +490,7 @@ fn manifest(job: &PrefilterJob, input: &EnvMap, outputs: Vec<ManifestOutput>) ->
         input: job.input.display().to_string(),
         method: job.options.method.name().into(),
         params,
+        cube_rule: Some(io::CUBE_RULE.into()),
         input_grid,
         outputs,
     }

@@ -1,5 +1,5 @@
 //! What every lightprobe binary shares: progress bars, warnings and the
-//! mapping from errors to exit codes (CONVENTIONS.md section 7).
+//! mapping from errors to exit codes (CONVENTIONS.md section 8).
 
 use indicatif::{ProgressBar, ProgressStyle};
 use lightprobe::pipeline::JobReport;
@@ -34,7 +34,7 @@ pub const EXIT_USAGE: i32 = 2;
 /// Ends the process for a command-line error from clap: `--help` and
 /// `--version` print as clap prints them; any other error is one line on
 /// stderr, `error: ` and clap's message with its tip folded in, exit 2
-/// (CONVENTIONS section 7; clap's own form adds a usage line and a blank
+/// (CONVENTIONS section 8; clap's own form adds a usage line and a blank
 /// line, which breaks scripts that read the first line).
 pub fn exit_usage(error: clap::Error) -> ! {
     use clap::error::ErrorKind;
