@@ -4,6 +4,7 @@ mod all_or_nothing;
 mod cli;
 mod common;
 mod compare_tool;
+mod containers;
 mod cube_rule;
 mod geometry;
 mod mipmap_method;

@@ -6,7 +6,7 @@ mod cli;
 use clap::parser::ValueSource;
 use clap::{CommandFactory, FromArgMatches, Parser, ValueEnum};
 use lightprobe::io::{Format, Layout};
-use lightprobe::pipeline::{run_prefilter, JobReport, PrefilterJob, Shininess};
+use lightprobe::pipeline::{run_prefilter, JobReport, MipChain, PrefilterJob, Shininess};
 use lightprobe::prefilter::{
     Bounds, Method, Options, ShOptions, ShWindow, DEFAULT_BOUNDS_TOLERANCE, DEFAULT_MAX_ERROR,
 };
@@ -18,6 +18,10 @@ const MAX_SH_BANDS: i64 = 100;
 
 /// Largest output side accepted (an equirect map of 32768 x 16384).
 const MAX_SIZE: usize = 16384;
+
+/// Side of a --mip-chain's level 0 without --size (cmft's and the glTF
+/// IBL sampler's usual 256).
+const DEFAULT_CHAIN_SIZE: usize = 256;
 
 /// Prefilter an HDR environment map into an irradiance map and Phong
 /// reflection maps (CONVENTIONS.md section 4), written with a
@@ -86,25 +90,53 @@ struct Args {
     #[arg(long, value_parser = parse_size, value_name = "N")]
     size: Option<usize>,
 
-    /// Layout of the written maps: equirect, cross (horizontal 4N x 3N), or
-    /// faces (six files _px _nx _py _ny _pz _nz). Cube files, read and
-    /// written, follow the left-handed face rule of cmft, three.js and GL:
-    /// _px holds the world's -X side.
-    #[arg(long, value_enum, default_value_t = LayoutArg::Equirect)]
-    layout: LayoutArg,
+    /// Layout of the written maps: equirect (the default), cross (horizontal
+    /// 4N x 3N), or faces (six files _px _nx _py _ny _pz _nz); --format ktx2
+    /// and dds write one cube file and take no --layout. Cube files, read
+    /// and written, follow the left-handed face rule of cmft, three.js and
+    /// GL: _px holds the world's -X side.
+    #[arg(long, value_enum)]
+    layout: Option<LayoutArg>,
 
     /// Layout of the input, when it cannot be detected from the aspect
     /// (faces: INPUT is name.ext or one of name_px.ext ... name_nz.ext).
     #[arg(long, value_enum)]
     input_layout: Option<LayoutArg>,
 
-    /// File format of the written maps.
+    /// File format of the written maps: exr, hdr, or a GPU cube container
+    /// (ktx2: VK_FORMAT_R32G32B32A32_SFLOAT; dds: DX10 header,
+    /// DXGI_FORMAT_R32G32B32A32_FLOAT; both R16G16B16A16 with --half).
     #[arg(long, value_enum, default_value_t = FormatArg::Exr)]
     format: FormatArg,
 
-    /// Write EXR as half floats instead of float32.
+    /// Write half floats instead of float32 (exr, ktx2, dds).
     #[arg(long)]
     half: bool,
+
+    /// Write the reflection maps as one ktx2 or dds cube map whose level m
+    /// (side --size / 2^m, default size 256) holds shininess s_m:
+    /// cmft's ladder s_m = 2^(gloss_scale (1 - m/(M-1)) + gloss_bias), or a
+    /// typed --shininess list of --mip-count values, largest first. The
+    /// irradiance map is its own cube file beside it.
+    #[arg(long)]
+    mip_chain: bool,
+
+    /// Levels of --mip-chain [default: down to 4x4, 7 from 256].
+    #[arg(long, value_name = "M", value_parser = clap::value_parser!(u16).range(1..=32), requires = "mip_chain")]
+    mip_count: Option<u16>,
+
+    /// cmft's gloss scale of the --mip-chain ladder.
+    #[arg(long, value_name = "G", default_value_t = 10.0, requires = "mip_chain", allow_hyphen_values = true, value_parser = parse_finite)]
+    gloss_scale: f64,
+
+    /// cmft's gloss bias of the --mip-chain ladder.
+    #[arg(long, value_name = "B", default_value_t = 1.0, requires = "mip_chain", allow_hyphen_values = true, value_parser = parse_finite)]
+    gloss_bias: f64,
+
+    /// --mip-chain: level 0 is the input resampled, unfiltered (cmft's
+    /// --excludeBase).
+    #[arg(long, requires = "mip_chain")]
+    exclude_base: bool,
 
     /// Skip input texels whose lobe weight is below EPS (0 < EPS < 1);
     /// results differ from --no-bounds by at most about 2 EPS max(L).
@@ -157,6 +189,8 @@ enum LayoutArg {
 enum FormatArg {
     Exr,
     Hdr,
+    Ktx2,
+    Dds,
 }
 
 impl From<LayoutArg> for Layout {
@@ -187,6 +221,13 @@ fn parse_shininess(text: &str) -> Result<Shininess, String> {
     })
 }
 
+fn parse_finite(text: &str) -> Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(v) if v.is_finite() => Ok(v),
+        _ => Err(format!("{text:?} is not a finite number")),
+    }
+}
+
 fn parse_size(text: &str) -> Result<usize, String> {
     match text.parse::<usize>() {
         Ok(n) if (1..=MAX_SIZE).contains(&n) => Ok(n),
@@ -211,7 +252,9 @@ fn parse_tolerance(text: &str) -> Result<f64, String> {
 }
 
 /// Second level of argument checking: combinations clap cannot express.
-fn job_from(args: Args) -> Result<PrefilterJob, clap::Error> {
+/// `shininess_typed`: the user typed --shininess (its default does not
+/// apply to --mip-chain).
+fn job_from(args: Args, shininess_typed: bool) -> Result<PrefilterJob, clap::Error> {
     use clap::error::ErrorKind;
     let usage =
         |message: &str| clap::Error::raw(ErrorKind::ArgumentConflict, format!("{message}\n"));
@@ -221,10 +264,56 @@ fn job_from(args: Args) -> Result<PrefilterJob, clap::Error> {
     let format = match args.format {
         FormatArg::Exr => Format::Exr,
         FormatArg::Hdr => Format::Hdr,
+        FormatArg::Ktx2 => Format::Ktx2,
+        FormatArg::Dds => Format::Dds,
     };
-    if args.half && format != Format::Exr {
-        return Err(usage("--half needs --format exr"));
+    if args.half && format == Format::Hdr {
+        return Err(usage("--half needs --format exr, ktx2 or dds"));
     }
+    let layout = match (format.is_container(), args.layout) {
+        (true, None) => Layout::Cube,
+        (true, Some(layout)) => {
+            return Err(usage(&format!(
+                "--format {} writes one cube file: --layout {} does not apply",
+                format.extension(),
+                Layout::from(layout).name()
+            )))
+        }
+        (false, layout) => layout.map_or(Layout::Equirect, Layout::from),
+    };
+    if args.mip_chain && !format.is_container() {
+        return Err(usage("--mip-chain needs --format ktx2 or dds"));
+    }
+    let mip_chain = if args.mip_chain {
+        let size = args.size.unwrap_or(DEFAULT_CHAIN_SIZE);
+        let count = args
+            .mip_count
+            .map_or_else(|| MipChain::default_count(size), usize::from);
+        let shininess = if shininess_typed {
+            let typed: Vec<f64> = args.shininess.iter().map(|s| s.value).collect();
+            if typed.len() != count {
+                return Err(usage(&format!(
+                    "--mip-chain: --shininess has {} values but the chain has {count} levels (--mip-count)",
+                    typed.len()
+                )));
+            }
+            if typed.windows(2).any(|w| w[1] > w[0]) {
+                return Err(usage(
+                    "--mip-chain: --shininess lists one value per level, largest first",
+                ));
+            }
+            typed
+        } else {
+            MipChain::gloss_ladder(count, args.gloss_scale, args.gloss_bias)
+        };
+        Some(MipChain {
+            size,
+            shininess,
+            exclude_base: args.exclude_base,
+        })
+    } else {
+        None
+    };
     // The same text twice is one output, merged silently. The same number
     // typed two ways (10, 10.0, 1e1) would write identical maps under
     // different names, and a folder comparison pairs outputs by value, so
@@ -267,7 +356,7 @@ fn job_from(args: Args) -> Result<PrefilterJob, clap::Error> {
         irradiance: !args.no_irradiance,
         shininess,
         size: args.size,
-        layout: args.layout.into(),
+        layout,
         format,
         half: args.half,
         sanitize: args.sanitize,
@@ -276,6 +365,7 @@ fn job_from(args: Args) -> Result<PrefilterJob, clap::Error> {
             .threads
             .map_or_else(rayon::current_num_threads, usize::from),
         sh_coefficients: args.sh_coefficients,
+        mip_chain,
     })
 }
 
@@ -308,10 +398,11 @@ fn main() -> ExitCode {
     .filter(|&(id, _, _)| given(id) && !(id == "sh_bands" && given("sh_coefficients")))
     .map(|(_, flag, methods)| (flag, methods))
     .collect();
+    let shininess_typed = given("shininess");
     let args = Args::from_arg_matches_mut(&mut matches)
         .unwrap_or_else(|e| cli::exit_usage(e.format(&mut Args::command())));
     let (quiet, json, threads) = (args.quiet, args.json, args.threads);
-    let job = job_from(args).unwrap_or_else(|e| cli::exit_usage(e));
+    let job = job_from(args, shininess_typed).unwrap_or_else(|e| cli::exit_usage(e));
     if let Some(n) = threads {
         if let Err(e) = rayon::ThreadPoolBuilder::new()
             .num_threads(n.into())

@@ -27,6 +27,9 @@ pub struct Row {
     pub kind: Option<String>,
     /// The Phong shininess of a reflection map.
     pub shininess: Option<f64>,
+    /// The level of a `reflection_chain` (paired level by level).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub level: Option<usize>,
     /// The three channels pooled.
     #[serde(flatten)]
     pub pooled: Metrics,
@@ -60,6 +63,7 @@ impl Row {
             candidate,
             kind: None,
             shininess: None,
+            level: None,
             pooled: comparison.pooled,
             luminance: comparison.luminance,
             channels: comparison.channels,
@@ -73,7 +77,11 @@ impl Row {
 
     /// `irradiance` or `reflection s=80`, or the candidate for plain maps.
     pub fn label(&self) -> String {
-        match (&self.kind, self.shininess) {
+        let kind = self.kind.as_ref().map(|k| match self.level {
+            Some(m) => format!("{k} level {m}"),
+            None => k.clone(),
+        });
+        match (&kind, self.shininess) {
             (Some(kind), Some(s)) => format!("{kind} s={}", number(s)),
             (Some(kind), None) => kind.clone(),
             _ => self.candidate.clone(),

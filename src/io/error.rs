@@ -97,7 +97,7 @@ pub enum IoError {
     },
     /// The extension names no format this module knows.
     #[error(
-        "{}: {} (expected .hdr, .exr, .png, .jpg)",
+        "{}: {} (expected .hdr, .exr, .png, .jpg, .ktx2, .dds)",
         path.display(),
         describe_extension(extension.as_deref())
     )]
@@ -211,7 +211,7 @@ mod tests {
             "x.hdr: truncated: scanline 17 of 512 ends early",
             "x.exr: unsupported: deep data",
             "x.hdr: 200000x100000 exceeds the size limit of 65536 x 65536 / 268435456 pixels",
-            "x.tga: unknown extension .tga (expected .hdr, .exr, .png, .jpg)",
+            "x.tga: unknown extension .tga (expected .hdr, .exr, .png, .jpg, .ktx2, .dds)",
         ];
         for (e, want) in errors.iter().zip(expected_prefixes) {
             let s = e.to_string();
@@ -224,7 +224,7 @@ mod tests {
         };
         assert_eq!(
             none.to_string(),
-            "x: no extension (expected .hdr, .exr, .png, .jpg)"
+            "x: no extension (expected .hdr, .exr, .png, .jpg, .ktx2, .dds)"
         );
         assert_eq!(errors[3].path(), Path::new("x.exr"));
     }

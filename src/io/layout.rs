@@ -125,6 +125,10 @@ pub(crate) fn single_file_layout(
             path,
             "the faces layout needs six files, not one image".to_string(),
         )),
+        Some(Layout::Cube) => Err(IoError::layout(
+            path,
+            "the cube layout is that of .ktx2 and .dds files".to_string(),
+        )),
     }
 }
 

@@ -34,7 +34,7 @@ pub struct Manifest {
 /// One output map.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ManifestOutput {
-    /// `"irradiance"` or `"reflection"`.
+    /// `"irradiance"`, `"reflection"` or `"reflection_chain"`.
     pub kind: String,
     /// The shininess of a reflection map, `null` for irradiance; whole
     /// numbers are written without a fraction (`80`, `2.5`).
@@ -77,6 +77,31 @@ pub struct ManifestOutput {
     /// The six preview faces in face order, for the faces layout.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub preview_faces: Option<Vec<String>>,
+    /// For a `reflection_chain` (one KTX2 or DDS cube map of several
+    /// levels): what each level holds, level 0 first.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub levels: Option<Vec<ChainLevel>>,
+}
+
+/// One level of a `reflection_chain` output.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ChainLevel {
+    /// The level, 0 the largest.
+    pub level: usize,
+    /// Its face side, `max(1, N >> level)`.
+    pub size: usize,
+    /// The Phong shininess it is filtered with; `null` for an unfiltered
+    /// level 0 (`--exclude-base`).
+    #[serde(serialize_with = "whole_as_integer")]
+    pub shininess: Option<f64>,
+    /// The method that made it (`"none"` for an unfiltered level 0).
+    pub method: String,
+    /// Wall-clock seconds spent filtering it.
+    pub seconds: f64,
+    /// Under `--method auto`, why the method was chosen, with its error
+    /// estimate.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub why: Option<String>,
 }
 
 impl ManifestOutput {
@@ -146,6 +171,7 @@ mod tests {
             sh: None,
             preview: None,
             preview_faces: None,
+            levels: None,
         };
         let text = |s| serde_json::to_string(&out(s)).unwrap();
         assert!(

@@ -70,8 +70,11 @@
 //! starts with the file's path.
 
 mod atomic;
+mod container;
+mod dds;
 mod error;
 mod hdr;
+mod ktx2;
 mod layout;
 mod ldr;
 mod manifest;
@@ -80,9 +83,10 @@ mod options;
 mod raster;
 
 pub use atomic::write_atomic;
+pub use container::{level_side, TexelFormat};
 pub use error::IoError;
 pub use layout::{face_paths, faces_base};
-pub use manifest::{Manifest, ManifestOutput};
+pub use manifest::{ChainLevel, Manifest, ManifestOutput};
 pub use options::{Format, Layout, Limits, ReadOptions, WriteOptions};
 
 use crate::envmap::{resample, EnvMap, Grid};
@@ -112,6 +116,16 @@ pub fn read_map(path: &Path, opts: &ReadOptions) -> Result<EnvMap, IoError> {
         });
     }
     let format = Format::from_path(path)?;
+    if format.is_container() {
+        let mut levels = read_levels(path, opts)?;
+        return Ok(levels.swap_remove(0));
+    }
+    if opts.layout == Some(Layout::Cube) {
+        return Err(IoError::layout(
+            path,
+            "the cube layout is that of .ktx2 and .dds files".to_string(),
+        ));
+    }
     if opts.layout == Some(Layout::Faces) {
         let paths = face_paths(&layout::faces_base(path));
         let mut faces = Vec::with_capacity(paths.len());
@@ -132,8 +146,68 @@ pub fn read_map(path: &Path, opts: &ReadOptions) -> Result<EnvMap, IoError> {
     }
     match layout::single_file_layout(path, raster.width, raster.height, opts.layout)? {
         Layout::Cross => layout::cube_from_cross(path, &raster),
-        Layout::Equirect | Layout::Faces => layout::equirect_from_raster(path, raster),
+        Layout::Equirect | Layout::Faces | Layout::Cube => {
+            layout::equirect_from_raster(path, raster)
+        }
     }
+}
+
+/// Every level of the map at `path`, largest first: a `.ktx2` or `.dds`
+/// cube map's whole chain, or the one map of any other file.
+pub fn read_levels(path: &Path, opts: &ReadOptions) -> Result<Vec<EnvMap>, IoError> {
+    let format = Format::from_path(path)?;
+    if !format.is_container() {
+        return Ok(vec![read_map(path, opts)?]);
+    }
+    if let Some(other) = opts.layout.filter(|&l| l != Layout::Cube) {
+        return Err(IoError::layout(
+            path,
+            format!(
+                "a .{} file holds a cube map, not the {other:?} layout",
+                format.extension()
+            ),
+        ));
+    }
+    if path.is_dir() {
+        return Err(IoError::Open {
+            path: path.to_path_buf(),
+            source: std::io::Error::other("it is a folder, not a file"),
+        });
+    }
+    match format {
+        Format::Ktx2 => ktx2::read(path, &opts.limits),
+        _ => dds::read(path, &opts.limits),
+    }
+}
+
+/// Writes the cube-map chain `levels` (level `m` a cube of side
+/// `max(1, N >> m)`) into one `.ktx2` or `.dds` file at `path`, texels as
+/// `f16` when `half`; `keys` go into a KTX2 file's key-value data (keys
+/// that sort after `KTXwriter`, which names this tool). Atomic, as every
+/// write.
+pub fn write_levels(
+    levels: &[EnvMap],
+    path: &Path,
+    half: bool,
+    keys: &[(String, String)],
+) -> Result<PathBuf, IoError> {
+    let format = Format::from_path(path)?;
+    let texel = if half {
+        TexelFormat::Rgba16F
+    } else {
+        TexelFormat::Rgba32F
+    };
+    match format {
+        Format::Ktx2 => write_atomic(path, |w| ktx2::encode(w, path, levels, texel, keys))?,
+        Format::Dds => write_atomic(path, |w| dds::encode(w, path, levels, texel))?,
+        _ => {
+            return Err(IoError::unsupported(
+                path,
+                "a chain of levels goes into a .ktx2 or .dds file",
+            ))
+        }
+    }
+    Ok(path.to_path_buf())
 }
 
 /// Writes `map` in `layout`, returns the paths written (one file, or six for Faces).
@@ -151,7 +225,24 @@ pub fn write_map(map: &EnvMap, path: &Path, opts: &WriteOptions) -> Result<Vec<P
             "writing JPEG (write .exr or .hdr, or .png for a preview)",
         ));
     }
+    if format.is_container() != (opts.layout == Layout::Cube) {
+        let why = if format.is_container() {
+            format!(
+                "a .{} file holds a cube map (the cube layout), not the {:?} layout",
+                format.extension(),
+                opts.layout
+            )
+        } else {
+            "the cube layout is that of .ktx2 and .dds files".to_string()
+        };
+        return Err(IoError::unsupported(path, why));
+    }
     match opts.layout {
+        Layout::Cube => {
+            let map = as_cube(map);
+            write_levels(std::slice::from_ref(&*map), path, opts.half, &[])?;
+            Ok(vec![path.to_path_buf()])
+        }
         Layout::Equirect => {
             let map = as_equirect(map);
             let view = View {
@@ -219,7 +310,19 @@ fn read_raster(path: &Path, format: Format, limits: &Limits) -> Result<Raster, I
         Format::Exr => openexr::read(path, limits),
         Format::Png => ldr::read(path, ldr::Ldr::Png, limits),
         Format::Jpeg => ldr::read(path, ldr::Ldr::Jpeg, limits),
+        Format::Ktx2 | Format::Dds => unreachable!("containers are read as levels"),
     }
+}
+
+/// A whole file's bytes, for the containers (their level data is read in
+/// one piece anyway); the errors of [`open_for_read`].
+fn read_whole(path: &Path) -> Result<Vec<u8>, IoError> {
+    use std::io::Read;
+    let mut file = open_for_read(path)?;
+    let mut data = Vec::new();
+    file.read_to_end(&mut data)
+        .map_err(|e| IoError::read(path, e))?;
+    Ok(data)
 }
 
 /// Encodes one image; errors name `path`, the target.
@@ -235,6 +338,7 @@ fn encode(
         Format::Exr => openexr::encode(w, img, opts.half, path),
         Format::Png => ldr::encode_png(w, img, opts.exposure_ev, path),
         Format::Jpeg => Err(IoError::unsupported(path, "writing JPEG")),
+        Format::Ktx2 | Format::Dds => unreachable!("containers are written as levels"),
     }
 }
 

@@ -15,9 +15,26 @@ pub enum Layout {
     Cross,
     /// Six `N x N` files with suffixes `_px _nx _py _ny _pz _nz`.
     Faces,
+    /// One cube map in a GPU container (`.ktx2`, `.dds`): six faces, and
+    /// their levels, in one file. The only layout of those formats.
+    Cube,
 }
 
-/// File format, chosen by the extension (case-insensitive): .hdr .exr .png .jpg/.jpeg
+impl Layout {
+    /// The layout's name in manifests and on the command line:
+    /// `equirect`, `cross`, `faces`, `cube`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Layout::Equirect => "equirect",
+            Layout::Cross => "cross",
+            Layout::Faces => "faces",
+            Layout::Cube => "cube",
+        }
+    }
+}
+
+/// File format, chosen by the extension (case-insensitive): .hdr .exr .png
+/// .jpg/.jpeg .ktx2 .dds
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Format {
     /// Radiance RGBE (`.hdr`), read and written.
@@ -28,6 +45,11 @@ pub enum Format {
     Png,
     /// sRGB JPEG (`.jpg`, `.jpeg`), read only.
     Jpeg,
+    /// KTX 2.0 (`.ktx2`) float cube map with its levels, read and written.
+    Ktx2,
+    /// DirectDraw Surface (`.dds`) float cube map with its levels, read
+    /// and written.
+    Dds,
 }
 
 impl Format {
@@ -40,6 +62,8 @@ impl Format {
             Some("exr") => Some(Format::Exr),
             Some("png") => Some(Format::Png),
             Some("jpg" | "jpeg") => Some(Format::Jpeg),
+            Some("ktx2") => Some(Format::Ktx2),
+            Some("dds") => Some(Format::Dds),
             _ => None,
         };
         format.ok_or_else(|| IoError::Extension {
@@ -48,14 +72,22 @@ impl Format {
         })
     }
 
-    /// The usual extension, without the dot: `hdr`, `exr`, `png`, `jpg`
-    /// (fit for [`Path::with_extension`]).
+    /// Whether the format is a GPU container, whose one layout is
+    /// [`Layout::Cube`].
+    pub fn is_container(self) -> bool {
+        matches!(self, Format::Ktx2 | Format::Dds)
+    }
+
+    /// The usual extension, without the dot: `hdr`, `exr`, `png`, `jpg`,
+    /// `ktx2`, `dds` (fit for [`Path::with_extension`]).
     pub fn extension(self) -> &'static str {
         match self {
             Format::Hdr => "hdr",
             Format::Exr => "exr",
             Format::Png => "png",
             Format::Jpeg => "jpg",
+            Format::Ktx2 => "ktx2",
+            Format::Dds => "dds",
         }
     }
 }
@@ -121,7 +153,7 @@ pub struct ReadOptions {
 pub struct WriteOptions {
     /// The layout on disk; the map is resampled when its grid differs.
     pub layout: Layout,
-    /// EXR only: 16-bit half floats instead of 32-bit floats.
+    /// EXR, KTX2 and DDS: 16-bit half floats instead of 32-bit floats.
     pub half: bool,
     /// PNG only: the preview shows the map scaled by `2^exposure_ev`.
     pub exposure_ev: f32,
@@ -151,6 +183,8 @@ mod tests {
             ("d.png", Format::Png),
             ("e.jpg", Format::Jpeg),
             ("f.JPEG", Format::Jpeg),
+            ("g.KTX2", Format::Ktx2),
+            ("h.dds", Format::Dds),
         ];
         for (p, want) in cases {
             assert_eq!(Format::from_path(Path::new(p)).unwrap(), want, "{p}");
@@ -158,7 +192,7 @@ mod tests {
         let err = Format::from_path(Path::new("x.tga")).unwrap_err();
         assert_eq!(
             err.to_string(),
-            "x.tga: unknown extension .tga (expected .hdr, .exr, .png, .jpg)"
+            "x.tga: unknown extension .tga (expected .hdr, .exr, .png, .jpg, .ktx2, .dds)"
         );
         assert!(matches!(
             Format::from_path(Path::new("noext")),
@@ -167,7 +201,14 @@ mod tests {
                 ..
             })
         ));
-        for f in [Format::Hdr, Format::Exr, Format::Png, Format::Jpeg] {
+        for f in [
+            Format::Hdr,
+            Format::Exr,
+            Format::Png,
+            Format::Jpeg,
+            Format::Ktx2,
+            Format::Dds,
+        ] {
             let p = Path::new("x").with_extension(f.extension());
             assert_eq!(Format::from_path(&p).unwrap(), f);
         }

@@ -22,7 +22,7 @@ use super::staging::Staging;
 use super::JobReport;
 use crate::compare::{compare_maps, contact_sheet, error_image, Image, Report, Row, Unmatched};
 use crate::envmap::{EnvMap, Grid};
-use crate::io::{self, IoError, Layout, Manifest, ManifestOutput, ReadOptions};
+use crate::io::{self, ChainLevel, IoError, Layout, Manifest, ManifestOutput, ReadOptions};
 use crate::prefilter::{prefilter, Lobe, Method, Options, ShOptions};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -47,7 +47,7 @@ pub enum CompareError {
         path: PathBuf,
     },
     /// A manifest output whose layout is not one `prefilter` writes.
-    #[error("{}: output {output}: unknown layout {layout:?} (expected equirect, cross or faces)", path.display())]
+    #[error("{}: output {output}: unknown layout {layout:?} (expected equirect, cross, faces or cube)", path.display())]
     BadLayout {
         /// The manifest.
         path: PathBuf,
@@ -116,6 +116,40 @@ pub fn compare_dirs(reference: &Path, candidate: &Path) -> Result<Report, Compar
                 old_rule_cubes[1] |= old_rule_cube(&cand_manifest, cand, &ref_manifest);
                 let ref_path = reference.join(&out.path);
                 let cand_path = candidate.join(&cand.path);
+                if let (Some(ref_levels), Some(cand_levels)) = (&out.levels, &cand.levels) {
+                    let y = read_chain(reference, out)?;
+                    let x = read_chain(candidate, cand)?;
+                    for (level, y) in ref_levels.iter().zip(&y) {
+                        let found = cand_levels.iter().zip(&x).find(|(c, _)| {
+                            c.level == level.level
+                                && c.shininess.map(f64::to_bits)
+                                    == level.shininess.map(f64::to_bits)
+                        });
+                        let Some((_, x)) = found else {
+                            unmatched.push(unmatched_level("reference", reference, out, level));
+                            continue;
+                        };
+                        let mut row = Row::new(
+                            ref_path.display().to_string(),
+                            cand_path.display().to_string(),
+                            &compare_maps(y, x),
+                        );
+                        row.kind = Some(out.kind.clone());
+                        row.shininess = level.shininess;
+                        row.level = Some(level.level);
+                        rows.push(row);
+                    }
+                    for level in cand_levels {
+                        if !ref_levels.iter().any(|r| {
+                            r.level == level.level
+                                && r.shininess.map(f64::to_bits)
+                                    == level.shininess.map(f64::to_bits)
+                        }) {
+                            unmatched.push(unmatched_level("candidate", candidate, cand, level));
+                        }
+                    }
+                    continue;
+                }
                 let y = read_output(reference, out)?;
                 let x = read_output(candidate, cand)?;
                 let mut row = Row::new(
@@ -172,6 +206,29 @@ fn unmatched_of(side: &str, dir: &Path, out: &ManifestOutput) -> Unmatched {
     }
 }
 
+fn unmatched_level(side: &str, dir: &Path, out: &ManifestOutput, level: &ChainLevel) -> Unmatched {
+    Unmatched {
+        side: side.into(),
+        kind: format!("{} level {}", out.kind, level.level),
+        shininess: level.shininess,
+        path: dir.join(&out.path).display().to_string(),
+    }
+}
+
+/// Every level of a chain output, as many as its manifest lists.
+fn read_chain(dir: &Path, out: &ManifestOutput) -> Result<Vec<EnvMap>, CompareError> {
+    let path = dir.join(&out.path);
+    let levels = io::read_levels(&path, &ReadOptions::default())?;
+    let listed = out.levels.as_ref().map_or(0, Vec::len);
+    if levels.len() < listed {
+        return Err(CompareError::Io(IoError::decode(
+            &path,
+            format!("{} levels, but the manifest lists {listed}", levels.len()),
+        )));
+    }
+    Ok(levels)
+}
+
 fn read_manifest(dir: &Path) -> Result<Manifest, CompareError> {
     let path = dir.join("manifest.json");
     if std::fs::metadata(&path).is_ok_and(|m| m.is_file() && m.len() == 0) {
@@ -189,6 +246,7 @@ fn read_output(dir: &Path, out: &ManifestOutput) -> Result<crate::envmap::EnvMap
         "equirect" => Layout::Equirect,
         "cross" => Layout::Cross,
         "faces" => Layout::Faces,
+        "cube" => Layout::Cube,
         other => {
             return Err(CompareError::BadLayout {
                 path: dir.join("manifest.json"),

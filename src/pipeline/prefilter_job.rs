@@ -56,6 +56,49 @@ pub struct PrefilterJob {
     /// Also write the input's SH coefficients (`--sh-coefficients`), with
     /// the SH options' number of bands, to this file.
     pub sh_coefficients: Option<PathBuf>,
+    /// One KTX2 or DDS cube map of reflection levels instead of one map per
+    /// shininess (`--mip-chain`); `shininess` is then unused.
+    pub mip_chain: Option<MipChain>,
+}
+
+/// A reflection chain: level `m` of one cube map holds the Phong
+/// reflection map of shininess `shininess[m]` at side `max(1, size >> m)`,
+/// each level filtered from the full input on its own grid.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MipChain {
+    /// Side of level 0.
+    pub size: usize,
+    /// One shininess per level, level 0 first.
+    pub shininess: Vec<f64>,
+    /// Level 0 is the input itself resampled, unfiltered (cmft's
+    /// `--excludeBase`).
+    pub exclude_base: bool,
+}
+
+impl MipChain {
+    /// cmft's gloss ladder for `count` levels:
+    /// `s_m = 2^(scale (1 - m / (count - 1)) + bias)` (`2^(scale + bias)`
+    /// for a single level).
+    pub fn gloss_ladder(count: usize, scale: f64, bias: f64) -> Vec<f64> {
+        (0..count)
+            .map(|m| {
+                let t = if count > 1 {
+                    m as f64 / (count - 1) as f64
+                } else {
+                    0.0
+                };
+                (scale * (1.0 - t) + bias).exp2()
+            })
+            .collect()
+    }
+
+    /// Levels down to 4x4 (at least one): 7 for a side of 256.
+    pub fn default_count(size: usize) -> usize {
+        (0..usize::BITS as usize)
+            .take_while(|&m| size >> m >= 4)
+            .count()
+            .max(1)
+    }
 }
 
 /// What a running job tells its caller; called from worker threads.
@@ -119,8 +162,26 @@ pub fn run_prefilter(job: &PrefilterJob, report: &dyn JobReport) -> Result<Manif
         }));
     // One pyramid, projection or set of texel arrays for all outputs.
     let prepared = Prepared::new(&input, &job.options);
-    for (lobe, name) in lobes {
-        outputs.push(filter_one(job, &prepared, lobe, &name, &staging, report)?);
+    match &job.mip_chain {
+        None => {
+            for (lobe, name) in lobes {
+                outputs.push(filter_one(job, &prepared, lobe, &name, &staging, report)?);
+            }
+        }
+        Some(chain) => {
+            if job.irradiance {
+                let name = "irradiance";
+                outputs.push(filter_one(
+                    job,
+                    &prepared,
+                    Lobe::Irradiance,
+                    name,
+                    &staging,
+                    report,
+                )?);
+            }
+            outputs.push(filter_chain(job, chain, &prepared, &staging, report)?);
+        }
     }
     let coefficients = job.sh_coefficients.as_ref().map(|path| {
         let json = prepared.sh_projection().to_json();
@@ -210,7 +271,13 @@ fn filter_one(
     staging: &Staging,
     report: &dyn JobReport,
 ) -> Result<ManifestOutput, JobError> {
-    let grid = output_grid(job, lobe, prepared.input().grid());
+    let grid = match (lobe, &job.mip_chain) {
+        // The irradiance map beside a chain: its own default size.
+        (Lobe::Irradiance, Some(_)) => Grid::Cube {
+            size: lobe.default_grid(true, prepared.input().grid()).side(),
+        },
+        _ => output_grid(job, lobe, prepared.input().grid()),
+    };
     report.output_started(name, grid.rows() as u64);
     let start = Instant::now();
     let filtered = prepared.filter(lobe, grid, report);
@@ -237,7 +304,7 @@ fn filter_one(
     };
     let previews = if job.preview {
         let preview = WriteOptions {
-            layout: job.layout,
+            layout: preview_layout(job.layout),
             ..WriteOptions::default()
         };
         let written = io::write_map(
@@ -255,7 +322,7 @@ fn filter_one(
     let (width, height) = match job.layout {
         Layout::Equirect => (2 * n, n),
         Layout::Cross => (4 * n, 3 * n),
-        Layout::Faces => (n, n),
+        Layout::Faces | Layout::Cube => (n, n),
     };
     Ok(ManifestOutput {
         kind: match lobe {
@@ -270,7 +337,7 @@ fn filter_one(
         path: names[0].clone(),
         faces: (job.layout == Layout::Faces).then(|| names.clone()),
         method: filtered.method.name().to_string(),
-        layout: layout_name(job.layout).to_string(),
+        layout: job.layout.name().to_string(),
         width,
         height,
         seconds,
@@ -288,6 +355,92 @@ fn filter_one(
         }),
         preview: previews.first().cloned(),
         preview_faces: (job.layout == Layout::Faces && !previews.is_empty()).then_some(previews),
+        levels: None,
+    })
+}
+
+/// The layout of a map's PNG preview: a container's cube is previewed as
+/// a cross.
+fn preview_layout(layout: Layout) -> Layout {
+    match layout {
+        Layout::Cube => Layout::Cross,
+        other => other,
+    }
+}
+
+/// Filters every level of `chain` from the full input, each at its own
+/// size, and writes them as one cube map, `reflection_chain.<ext>`.
+fn filter_chain(
+    job: &PrefilterJob,
+    chain: &MipChain,
+    prepared: &Prepared,
+    staging: &Staging,
+    report: &dyn JobReport,
+) -> Result<ManifestOutput, JobError> {
+    let mut maps = Vec::with_capacity(chain.shininess.len());
+    let mut levels = Vec::with_capacity(chain.shininess.len());
+    let (mut evaluations, mut in_cone) = (0, 0);
+    for (m, &s) in chain.shininess.iter().enumerate() {
+        let size = io::level_side(chain.size, m);
+        let grid = Grid::Cube { size };
+        let start = Instant::now();
+        let (map, shininess, method, why) = if m == 0 && chain.exclude_base {
+            let map = crate::envmap::resample(prepared.input(), grid);
+            (map, None, "none".to_string(), None)
+        } else {
+            let lobe = Lobe::Phong { shininess: s };
+            report.output_started(&format!("reflection_chain level {m}"), grid.rows() as u64);
+            let filtered = prepared.filter(lobe, grid, report);
+            report.output_finished();
+            evaluations += filtered.stats.evaluated;
+            in_cone += filtered.stats.in_cone;
+            let method = filtered.method.name().to_string();
+            (filtered.map, Some(s), method, filtered.why)
+        };
+        levels.push(io::ChainLevel {
+            level: m,
+            size,
+            shininess,
+            method,
+            seconds: start.elapsed().as_secs_f64(),
+            why,
+        });
+        maps.push(map);
+    }
+    let file = format!("reflection_chain.{}", job.format.extension());
+    let keys = [(
+        "lightprobe.levels".to_string(),
+        serde_json::to_string(&levels).expect("JSON"),
+    )];
+    io::write_levels(&maps, &staging.path(&file), job.half, &keys)
+        .map_err(|e| staging.rename_error(e))?;
+    let methods: Vec<&str> = levels.iter().map(|l| l.method.as_str()).collect();
+    let method = if methods.iter().all(|m| *m == methods[methods.len() - 1]) {
+        methods[methods.len() - 1].to_string()
+    } else {
+        "mixed".to_string()
+    };
+    Ok(ManifestOutput {
+        kind: "reflection_chain".into(),
+        shininess: None,
+        path: file,
+        faces: None,
+        method,
+        layout: Layout::Cube.name().into(),
+        width: chain.size,
+        height: chain.size,
+        seconds: levels.iter().map(|l| l.seconds).sum(),
+        bounds_tolerance: match job.options.bounds {
+            Bounds::Tolerance(eps) => Some(eps),
+            Bounds::Off => None,
+        },
+        evaluations,
+        in_cone,
+        why: None,
+        sh: None,
+        preview: None,
+        preview_faces: None,
+        levels: Some(levels),
     })
 }
 
@@ -398,15 +551,19 @@ fn remove_stale(
 /// Every file the run will write in the output folder: each output's
 /// map (or six faces) and preview, by the names `filter_one` gives them.
 fn planned_files(job: &PrefilterJob) -> Vec<PathBuf> {
+    let reflections: Vec<String> = match job.mip_chain {
+        Some(_) => vec!["reflection_chain".to_string()],
+        None => job
+            .shininess
+            .iter()
+            .map(|s| format!("reflection_s{}", s.text))
+            .collect(),
+    };
     let names = job
         .irradiance
         .then(|| "irradiance".to_string())
         .into_iter()
-        .chain(
-            job.shininess
-                .iter()
-                .map(|s| format!("reflection_s{}", s.text)),
-        );
+        .chain(reflections);
     let mut files = Vec::new();
     for name in names {
         let map = job
@@ -441,19 +598,16 @@ fn is_plain_name(name: &str) -> bool {
     )
 }
 
-fn layout_name(layout: Layout) -> &'static str {
-    match layout {
-        Layout::Equirect => "equirect",
-        Layout::Cross => "cross",
-        Layout::Faces => "faces",
-    }
-}
-
 fn manifest(job: &PrefilterJob, input: &EnvMap, outputs: Vec<ManifestOutput>) -> Manifest {
     use serde_json::{json, Value};
     let mut params = serde_json::Map::new();
-    let shininess: Vec<Value> = job
-        .shininess
+    // A chain's levels are listed under "mip_chain", not here.
+    let listed = if job.mip_chain.is_some() {
+        &[][..]
+    } else {
+        &job.shininess[..]
+    };
+    let shininess: Vec<Value> = listed
         .iter()
         .map(|s| match s.value {
             v if v.fract() == 0.0 && v.abs() < 9.0e15 => json!(v as i64),
@@ -462,8 +616,15 @@ fn manifest(job: &PrefilterJob, input: &EnvMap, outputs: Vec<ManifestOutput>) ->
         .collect();
     params.insert("irradiance".into(), json!(job.irradiance));
     params.insert("shininess".into(), Value::Array(shininess));
+    if let Some(chain) = &job.mip_chain {
+        params.insert(
+            "mip_chain".into(),
+            json!({"size": chain.size, "levels": chain.shininess.len(),
+                   "shininess": chain.shininess, "exclude_base": chain.exclude_base}),
+        );
+    }
     params.insert("size".into(), json!(job.size));
-    params.insert("layout".into(), json!(layout_name(job.layout)));
+    params.insert("layout".into(), json!(job.layout.name()));
     params.insert("format".into(), json!(job.format.extension()));
     params.insert("half".into(), json!(job.half));
     params.insert(
