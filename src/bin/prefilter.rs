@@ -29,8 +29,9 @@ const DEFAULT_CHAIN_SIZE: usize = 256;
 #[derive(Parser, Debug)]
 #[command(version, about, long_about = None)]
 struct Args {
-    /// The environment map: .hdr, .exr, .png or .jpg; 2:1 equirect or 4:3
-    /// horizontal cross (detected), or see --input-layout.
+    /// The environment map: .hdr, .exr, .png or .jpg (2:1 equirect, 4:3 or
+    /// 3:4 cross, 6:1 or 1:6 strip, detected; or see --input-layout), or a
+    /// float .ktx2 or .dds cube map.
     input: PathBuf,
 
     /// Output folder (created if missing; files in it are replaced only
@@ -91,8 +92,10 @@ struct Args {
     size: Option<usize>,
 
     /// Layout of the written maps: equirect (the default), cross (horizontal
-    /// 4N x 3N), or faces (six files _px _nx _py _ny _pz _nz); --format ktx2
-    /// and dds write one cube file and take no --layout. Cube files, read
+    /// 4N x 3N), vcross (3N x 4N, -Z below -Y turned 180 degrees, as cmft),
+    /// hstrip (6N x N), vstrip (N x 6N), or faces (six files _px _nx _py
+    /// _ny _pz _nz); --format ktx2 and dds write one cube file and take no
+    /// --layout. Cube files, read
     /// and written, follow the left-handed face rule of cmft, three.js and
     /// GL: _px holds the world's -X side.
     #[arg(long, value_enum)]
@@ -182,6 +185,9 @@ enum MethodArg {
 enum LayoutArg {
     Equirect,
     Cross,
+    Vcross,
+    Hstrip,
+    Vstrip,
     Faces,
 }
 
@@ -198,6 +204,9 @@ impl From<LayoutArg> for Layout {
         match arg {
             LayoutArg::Equirect => Layout::Equirect,
             LayoutArg::Cross => Layout::Cross,
+            LayoutArg::Vcross => Layout::VCross,
+            LayoutArg::Hstrip => Layout::HStrip,
+            LayoutArg::Vstrip => Layout::VStrip,
             LayoutArg::Faces => Layout::Faces,
         }
     }

@@ -47,9 +47,102 @@ pub(crate) fn mirrored_in_x(n: usize, texels: &[Rgb]) -> Vec<Rgb> {
     out
 }
 
-/// Cell `(column, row)` of each face in the `4 x 3` cross, in face order
-/// `+X, -X, +Y, -Y, +Z, -Z` (CONVENTIONS section 3).
-const CROSS_CELLS: [(usize, usize); 6] = [(2, 1), (0, 1), (1, 0), (1, 2), (1, 1), (3, 1)];
+/// How one single-image cube layout places the six disk faces: a grid of
+/// `cols x rows` cells of `N x N`, face `k` (order `+X, -X, +Y, -Y, +Z,
+/// -Z`) in cell `cells[k]`, turned 180 degrees when `turned[k]` (its texel
+/// `(i, j)` at `(N-1-i, N-1-j)` of the cell). Unused cells are black.
+///
+/// ```text
+///   Cross (4N x 3N)      VCross (3N x 4N)      HStrip (6N x N)
+///        +Y                  +Y               +X -X +Y -Y +Z -Z
+///   -X   +Z   +X   -Z    -X  +Z  +X
+///        -Y                  -Y               VStrip (N x 6N): the same
+///                            -Z (turned)      order from top to bottom
+/// ```
+///
+/// The vertical cross is cmft's (and CubeMapGen's): the horizontal cross
+/// with -Z moved below -Y and turned half a turn, so that its edge meets
+/// -Y's bottom edge; every shared edge still lines up.
+struct Arrangement {
+    cols: usize,
+    rows: usize,
+    cells: [(usize, usize); 6],
+    turned: [bool; 6],
+}
+
+const UNTURNED: [bool; 6] = [false; 6];
+
+fn arrangement(layout: Layout) -> Option<Arrangement> {
+    let (cols, rows, cells, turned) = match layout {
+        Layout::Cross => (
+            4,
+            3,
+            [(2, 1), (0, 1), (1, 0), (1, 2), (1, 1), (3, 1)],
+            UNTURNED,
+        ),
+        Layout::VCross => (
+            3,
+            4,
+            [(2, 1), (0, 1), (1, 0), (1, 2), (1, 1), (1, 3)],
+            [false, false, false, false, false, true],
+        ),
+        Layout::HStrip => (
+            6,
+            1,
+            [(0, 0), (1, 0), (2, 0), (3, 0), (4, 0), (5, 0)],
+            UNTURNED,
+        ),
+        Layout::VStrip => (
+            1,
+            6,
+            [(0, 0), (0, 1), (0, 2), (0, 3), (0, 4), (0, 5)],
+            UNTURNED,
+        ),
+        Layout::Equirect | Layout::Faces | Layout::Cube => return None,
+    };
+    Some(Arrangement {
+        cols,
+        rows,
+        cells,
+        turned,
+    })
+}
+
+/// The single-image cube layouts, in detection order.
+const ARRANGED: [Layout; 4] = [
+    Layout::Cross,
+    Layout::VCross,
+    Layout::HStrip,
+    Layout::VStrip,
+];
+
+/// What a layout's aspect is, for messages.
+fn aspect_name(layout: Layout) -> &'static str {
+    match layout {
+        Layout::Equirect => "2N x N (equirect)",
+        Layout::Cross => "4N x 3N (horizontal cross)",
+        Layout::VCross => "3N x 4N (vertical cross)",
+        Layout::HStrip => "6N x N (horizontal strip)",
+        Layout::VStrip => "N x 6N (vertical strip)",
+        Layout::Faces => "six N x N files (faces)",
+        Layout::Cube => "a .ktx2 or .dds file (cube)",
+    }
+}
+
+/// Whether a `width x height` image has the aspect of `layout`.
+fn fits(layout: Layout, width: usize, height: usize) -> bool {
+    if width == 0 || height == 0 {
+        return false;
+    }
+    match layout {
+        Layout::Equirect => width == 2 * height,
+        Layout::Faces | Layout::Cube => false,
+        arranged => {
+            let a = arrangement(arranged).expect("an arranged layout");
+            width % a.cols == 0 && width / a.cols * a.rows == height
+        }
+    }
+}
 
 /// For the Faces layout: the six file paths for a base path (`dir/name.exr` -> `dir/name_px.exr` ... `_nz`, in face order +X,-X,+Y,-Y,+Z,-Z).
 ///
@@ -90,37 +183,28 @@ pub fn faces_base(path: &Path) -> PathBuf {
 }
 
 /// The layout of a single `width x height` image: `requested` checked, or
-/// detected from the aspect when `None` (2:1 equirect, 4:3 cross).
+/// detected from the aspect when `None` (2:1 equirect, 4:3 and 3:4
+/// crosses, 6:1 and 1:6 strips).
 pub(crate) fn single_file_layout(
     path: &Path,
     width: usize,
     height: usize,
     requested: Option<Layout>,
 ) -> Result<Layout, IoError> {
-    let two_to_one = width == 2 * height;
-    // 3 W = 4 H makes W a multiple of 4 and H of 3: W = 4N, H = 3N.
-    let four_to_three = 3 * width == 4 * height;
     match requested {
-        None if two_to_one => Ok(Layout::Equirect),
-        None if four_to_three => Ok(Layout::Cross),
-        None => Err(IoError::layout(
-            path,
-            format!(
-                "width {width} is not twice the height {height} (equirect) \
-                 nor 4/3 of it (horizontal cross), and the file is not a square \
-                 face named *_px ... *_nz"
-            ),
-        )),
-        Some(Layout::Equirect) if two_to_one => Ok(Layout::Equirect),
-        Some(Layout::Equirect) => Err(IoError::layout(
-            path,
-            format!("width {width} is not twice the height {height} (equirect)"),
-        )),
-        Some(Layout::Cross) if four_to_three => Ok(Layout::Cross),
-        Some(Layout::Cross) => Err(IoError::layout(
-            path,
-            format!("width {width} and height {height} are not 4N x 3N (horizontal cross)"),
-        )),
+        None => std::iter::once(Layout::Equirect)
+            .chain(ARRANGED)
+            .find(|&l| fits(l, width, height))
+            .ok_or_else(|| {
+                IoError::layout(
+                    path,
+                    format!(
+                        "{width}x{height} fits no layout: equirect is 2:1, a horizontal cross \
+                         4:3, a vertical cross 3:4, a strip 6:1 or 1:6, and the file is not a \
+                         square face named *_px ... *_nz"
+                    ),
+                )
+            }),
         Some(Layout::Faces) => Err(IoError::layout(
             path,
             "the faces layout needs six files, not one image".to_string(),
@@ -128,6 +212,14 @@ pub(crate) fn single_file_layout(
         Some(Layout::Cube) => Err(IoError::layout(
             path,
             "the cube layout is that of .ktx2 and .dds files".to_string(),
+        )),
+        Some(layout) if fits(layout, width, height) => Ok(layout),
+        Some(layout) => Err(IoError::layout(
+            path,
+            format!(
+                "width {width} and height {height} are not {}",
+                aspect_name(layout)
+            ),
         )),
     }
 }
@@ -145,41 +237,61 @@ pub(crate) fn equirect_from_raster(path: &Path, raster: Raster) -> Result<EnvMap
     map_from(path, grid, raster.texels)
 }
 
-/// A cube map from a `4N x 3N` cross under the face rule on disk; the
-/// unused cells are not read.
-pub(crate) fn cube_from_cross(path: &Path, raster: &Raster) -> Result<EnvMap, IoError> {
-    let n = raster.width / 4;
-    if raster.width != 4 * n || raster.height != 3 * n {
+/// A cube map from one image in the arranged `layout` (a cross or a
+/// strip) under the face rule on disk; the unused cells are not read.
+pub(crate) fn cube_from_arranged(
+    layout: Layout,
+    path: &Path,
+    raster: &Raster,
+) -> Result<EnvMap, IoError> {
+    let Some(a) = arrangement(layout).filter(|_| fits(layout, raster.width, raster.height)) else {
         return Err(IoError::layout(
             path,
             format!(
-                "width {} and height {} are not 4N x 3N (horizontal cross)",
-                raster.width, raster.height
+                "width {} and height {} are not {}",
+                raster.width,
+                raster.height,
+                aspect_name(layout)
             ),
         ));
-    }
+    };
+    let n = raster.width / a.cols;
     let mut texels = Vec::with_capacity(6 * n * n);
-    for (col, row) in CROSS_CELLS {
+    for ((col, row), turned) in a.cells.into_iter().zip(a.turned) {
         for j in 0..n {
-            let start = (row * n + j) * raster.width + col * n;
-            texels.extend_from_slice(&raster.texels[start..start + n]);
+            for i in 0..n {
+                let (x, y) = if turned {
+                    (n - 1 - i, n - 1 - j)
+                } else {
+                    (i, j)
+                };
+                texels.push(raster.texels[(row * n + y) * raster.width + col * n + x]);
+            }
         }
     }
     map_from(path, Grid::Cube { size: n }, mirrored_in_x(n, &texels))
 }
 
-/// The `4N x 3N` cross, under the face rule on disk, of a cube map of face
-/// size `n` whose in-memory texels are `texels`; unused cells black.
-pub(crate) fn cross_from_cube(n: usize, texels: &[Rgb]) -> Raster {
-    let mut cross = Raster::black(4 * n, 3 * n);
+/// The image, in the arranged `layout` (a cross or a strip) under the face
+/// rule on disk, of a cube map of face size `n` whose in-memory texels are
+/// `texels`; unused cells black.
+pub(crate) fn arranged_from_cube(layout: Layout, n: usize, texels: &[Rgb]) -> Raster {
+    let a = arrangement(layout).expect("an arranged layout");
+    let mut image = Raster::black(a.cols * n, a.rows * n);
     let disk = mirrored_in_x(n, texels);
-    for (face, (col, row)) in disk.chunks_exact(n * n).zip(CROSS_CELLS) {
-        for (j, src) in face.chunks_exact(n).enumerate() {
-            let start = (row * n + j) * cross.width + col * n;
-            cross.texels[start..start + n].copy_from_slice(src);
+    for ((face, (col, row)), turned) in disk.chunks_exact(n * n).zip(a.cells).zip(a.turned) {
+        for j in 0..n {
+            for i in 0..n {
+                let (x, y) = if turned {
+                    (n - 1 - i, n - 1 - j)
+                } else {
+                    (i, j)
+                };
+                image.texels[(row * n + y) * image.width + col * n + x] = face[j * n + i];
+            }
         }
     }
-    cross
+    image
 }
 
 /// Face `k` of six faces' texels, as an image. Give it the disk form
@@ -265,17 +377,34 @@ mod tests {
         assert!(matches!(e, IoError::Layout { .. }));
         assert_eq!(
             e.to_string(),
-            "probe.hdr: width 1000 is not twice the height 512 (equirect) nor 4/3 of it \
-             (horizontal cross), and the file is not a square face named *_px ... *_nz"
+            "probe.hdr: 1000x512 fits no layout: equirect is 2:1, a horizontal cross 4:3, \
+             a vertical cross 3:4, a strip 6:1 or 1:6, and the file is not a square face \
+             named *_px ... *_nz"
         );
-        assert_eq!(
-            single_file_layout(p, 1024, 512, None).unwrap(),
-            Layout::Equirect
-        );
-        assert_eq!(
-            single_file_layout(p, 256, 192, None).unwrap(),
-            Layout::Cross
-        );
+        let detected = [
+            ((1024, 512), Layout::Equirect),
+            ((256, 192), Layout::Cross),
+            ((192, 256), Layout::VCross),
+            ((384, 64), Layout::HStrip),
+            ((64, 384), Layout::VStrip),
+            ((6, 1), Layout::HStrip),
+            ((3, 4), Layout::VCross),
+        ];
+        for ((w, h), want) in detected {
+            assert_eq!(single_file_layout(p, w, h, None).unwrap(), want, "{w}x{h}");
+            assert_eq!(single_file_layout(p, w, h, Some(want)).unwrap(), want);
+        }
+        // Near misses of each aspect.
+        for (w, h) in [
+            (1024, 513),
+            (257, 192),
+            (192, 255),
+            (385, 64),
+            (64, 383),
+            (0, 0),
+        ] {
+            assert!(single_file_layout(p, w, h, None).is_err(), "{w}x{h}");
+        }
         assert_eq!(
             single_file_layout(p, 4, 3, Some(Layout::Cross)).unwrap(),
             Layout::Cross
@@ -283,10 +412,82 @@ mod tests {
         let e = single_file_layout(p, 1000, 512, Some(Layout::Equirect)).unwrap_err();
         assert_eq!(
             e.to_string(),
-            "probe.hdr: width 1000 is not twice the height 512 (equirect)"
+            "probe.hdr: width 1000 and height 512 are not 2N x N (equirect)"
+        );
+        let e = single_file_layout(p, 256, 192, Some(Layout::VStrip)).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "probe.hdr: width 256 and height 192 are not N x 6N (vertical strip)"
         );
         assert!(single_file_layout(p, 1024, 512, Some(Layout::Cross)).is_err());
         assert!(single_file_layout(p, 256, 192, Some(Layout::Equirect)).is_err());
+    }
+
+    #[test]
+    fn arranged_layouts_round_trip_exactly_and_place_faces_as_drawn() {
+        let n = 3;
+        let texels: Vec<Rgb> = (0..6 * n * n).map(|t| [t as f32 + 1.0, 0.0, 0.0]).collect();
+        let disk = mirrored_in_x(n, &texels);
+        // (layout, image cells in columns x rows, face k's cell, turned)
+        type Cells = [(usize, usize); 6];
+        let drawn: [(Layout, (usize, usize), Cells, usize); 4] = [
+            (
+                Layout::Cross,
+                (4, 3),
+                [(2, 1), (0, 1), (1, 0), (1, 2), (1, 1), (3, 1)],
+                6,
+            ),
+            (
+                Layout::VCross,
+                (3, 4),
+                [(2, 1), (0, 1), (1, 0), (1, 2), (1, 1), (1, 3)],
+                5,
+            ),
+            (
+                Layout::HStrip,
+                (6, 1),
+                [(0, 0), (1, 0), (2, 0), (3, 0), (4, 0), (5, 0)],
+                6,
+            ),
+            (
+                Layout::VStrip,
+                (1, 6),
+                [(0, 0), (0, 1), (0, 2), (0, 3), (0, 4), (0, 5)],
+                6,
+            ),
+        ];
+        for (layout, (cols, rows), cells, turned_face) in drawn {
+            let image = arranged_from_cube(layout, n, &texels);
+            assert_eq!(
+                (image.width, image.height),
+                (cols * n, rows * n),
+                "{layout:?}"
+            );
+            let mut used = 0;
+            for (k, (col, row)) in cells.into_iter().enumerate() {
+                for j in 0..n {
+                    for i in 0..n {
+                        // Only the vertical cross's -Z is turned half a turn.
+                        let (x, y) = if k == turned_face {
+                            (n - 1 - i, n - 1 - j)
+                        } else {
+                            (i, j)
+                        };
+                        let got = image.texels[(row * n + y) * image.width + col * n + x];
+                        assert_eq!(got, disk[(k * n + j) * n + i], "{layout:?} face {k}");
+                        used += 1;
+                    }
+                }
+            }
+            let black = image.texels.iter().filter(|t| **t == [0.0; 3]).count();
+            assert_eq!(
+                black + used,
+                image.texels.len(),
+                "{layout:?}: unused cells are black"
+            );
+            let back = cube_from_arranged(layout, Path::new("a.exr"), &image).unwrap();
+            assert_eq!(back.texels(), &texels[..], "{layout:?}");
+        }
     }
 
     /// Disk face `k`'s table direction at face point `(s, t)`, CONVENTIONS
@@ -345,7 +546,7 @@ mod tests {
         let texels: Vec<Rgb> = (0..6 * n * n)
             .map(|t| [(t / (n * n)) as f32, (t % n) as f32, ((t / n) % n) as f32])
             .collect();
-        let cross = cross_from_cube(n, &texels);
+        let cross = arranged_from_cube(Layout::Cross, n, &texels);
         let diagram = [
             (Face::PosY, Face::PosY, 1, 0),
             (Face::NegX, Face::PosX, 0, 1),
@@ -366,7 +567,7 @@ mod tests {
         for (col, row) in [(0, 0), (2, 0), (3, 0), (0, 2), (2, 2), (3, 2)] {
             assert_eq!(cross.texels[(row * n + 1) * 4 * n + col * n + 1], [0.0; 3]);
         }
-        let back = cube_from_cross(Path::new("c.exr"), &cross).unwrap();
+        let back = cube_from_arranged(Layout::Cross, Path::new("c.exr"), &cross).unwrap();
         assert_eq!(back.grid(), Grid::Cube { size: n });
         assert_eq!(back.texels(), &texels[..]);
     }

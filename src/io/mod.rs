@@ -38,6 +38,11 @@
 //! `name_pz.exr`, `name_nz.exr`); a reader accepts the base path or any of
 //! the six.
 //!
+//! [`Layout::VCross`] (`3N x 4N`, -Z below -Y turned 180 degrees, as cmft
+//! writes it), [`Layout::HStrip`] (`6N x N`) and [`Layout::VStrip`]
+//! (`N x 6N`), faces in order: see `layout.rs` for the diagrams.
+//! [`Layout::Cube`]: one `.ktx2` or `.dds` file with every level.
+//!
 //! Every cube layout on disk follows the left-handed face rule of
 //! CONVENTIONS section 3, as cmft, three.js and the GL specification read
 //! cube files: a texel of face `k` holds the world direction
@@ -47,8 +52,8 @@
 //! it as [`CUBE_RULE`].
 //!
 //! Reading detects the layout from the aspect when none is given (2:1
-//! equirect, 4:3 cross; anything else is an [`IoError::Layout`]); faces are
-//! never detected. Writing converts a map whose grid does not match the
+//! equirect, 4:3 and 3:4 crosses, 6:1 and 1:6 strips; anything else is an
+//! [`IoError::Layout`]); faces are never detected. Writing converts a map whose grid does not match the
 //! layout with [`crate::envmap::resample`]: a cube of face `N` becomes a
 //! `4N x 2N` equirect map (height `2N`, which keeps the texel size near
 //! the cube's at the equator), and an equirect map of height `H` becomes a
@@ -145,10 +150,10 @@ pub fn read_map(path: &Path, opts: &ReadOptions) -> Result<EnvMap, IoError> {
         return read_map(path, &faces);
     }
     match layout::single_file_layout(path, raster.width, raster.height, opts.layout)? {
-        Layout::Cross => layout::cube_from_cross(path, &raster),
         Layout::Equirect | Layout::Faces | Layout::Cube => {
             layout::equirect_from_raster(path, raster)
         }
+        arranged => layout::cube_from_arranged(arranged, path, &raster),
     }
 }
 
@@ -253,10 +258,10 @@ pub fn write_map(map: &EnvMap, path: &Path, opts: &WriteOptions) -> Result<Vec<P
             write_atomic(path, |w| encode(format, w, view, opts, path))?;
             Ok(vec![path.to_path_buf()])
         }
-        Layout::Cross => {
+        arranged @ (Layout::Cross | Layout::VCross | Layout::HStrip | Layout::VStrip) => {
             let map = as_cube(map);
-            let cross = layout::cross_from_cube(map.grid().side(), map.texels());
-            write_atomic(path, |w| encode(format, w, cross.view(), opts, path))?;
+            let image = layout::arranged_from_cube(arranged, map.grid().side(), map.texels());
+            write_atomic(path, |w| encode(format, w, image.view(), opts, path))?;
             Ok(vec![path.to_path_buf()])
         }
         Layout::Faces => {

@@ -13,6 +13,13 @@ pub enum Layout {
     Equirect,
     /// One `4N x 3N` horizontal cross of unrotated faces, unused cells black.
     Cross,
+    /// One `3N x 4N` vertical cross: the horizontal cross with -Z below -Y,
+    /// turned 180 degrees (cmft's `vcross`).
+    VCross,
+    /// One `6N x N` strip, faces left to right in order (cmft's `hstrip`).
+    HStrip,
+    /// One `N x 6N` strip, faces top to bottom in order (cmft's `vstrip`).
+    VStrip,
     /// Six `N x N` files with suffixes `_px _nx _py _ny _pz _nz`.
     Faces,
     /// One cube map in a GPU container (`.ktx2`, `.dds`): six faces, and
@@ -21,12 +28,45 @@ pub enum Layout {
 }
 
 impl Layout {
+    /// Every layout, in the order of [`Layout::name`]'s list.
+    pub const ALL: [Layout; 7] = [
+        Layout::Equirect,
+        Layout::Cross,
+        Layout::VCross,
+        Layout::HStrip,
+        Layout::VStrip,
+        Layout::Faces,
+        Layout::Cube,
+    ];
+
+    /// The layout called `name` ([`Layout::name`]), if any.
+    pub fn from_name(name: &str) -> Option<Layout> {
+        Layout::ALL.into_iter().find(|l| l.name() == name)
+    }
+
+    /// The size of one written image of a map of side `n` (an equirect
+    /// map's height, a cube's face): `2n x n`, `4n x 3n`, `3n x 4n`,
+    /// `6n x n`, `n x 6n`, or a face's `n x n` (faces, containers).
+    pub fn image_size(self, n: usize) -> (usize, usize) {
+        match self {
+            Layout::Equirect => (2 * n, n),
+            Layout::Cross => (4 * n, 3 * n),
+            Layout::VCross => (3 * n, 4 * n),
+            Layout::HStrip => (6 * n, n),
+            Layout::VStrip => (n, 6 * n),
+            Layout::Faces | Layout::Cube => (n, n),
+        }
+    }
+
     /// The layout's name in manifests and on the command line:
-    /// `equirect`, `cross`, `faces`, `cube`.
+    /// `equirect`, `cross`, `vcross`, `hstrip`, `vstrip`, `faces`, `cube`.
     pub fn name(self) -> &'static str {
         match self {
             Layout::Equirect => "equirect",
             Layout::Cross => "cross",
+            Layout::VCross => "vcross",
+            Layout::HStrip => "hstrip",
+            Layout::VStrip => "vstrip",
             Layout::Faces => "faces",
             Layout::Cube => "cube",
         }
@@ -142,7 +182,8 @@ impl Limits {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct ReadOptions {
     /// The layout on disk; `None` detects it from the image's aspect
-    /// (2:1 is equirect, 4:3 a cross). Faces are never detected.
+    /// (2:1 equirect, 4:3 and 3:4 crosses, 6:1 and 1:6 strips; containers
+    /// by their extension). Faces are never detected.
     pub layout: Option<Layout>,
     /// Size limits, checked before allocating.
     pub limits: Limits,

@@ -197,8 +197,9 @@ fn layouts_are_detected_from_the_aspect() {
     assert_eq!(
         e.to_string(),
         format!(
-            "{}: width 1000 is not twice the height 512 (equirect) nor 4/3 of it \
-             (horizontal cross), and the file is not a square face named *_px ... *_nz",
+            "{}: 1000x512 fits no layout: equirect is 2:1, a horizontal cross 4:3, \
+             a vertical cross 3:4, a strip 6:1 or 1:6, and the file is not a square face \
+             named *_px ... *_nz",
             odd.display()
         )
     );
@@ -220,7 +221,7 @@ fn layouts_are_detected_from_the_aspect() {
     let e = read_map(&cross_path, &forced).unwrap_err();
     assert!(
         e.to_string()
-            .ends_with("width 64 is not twice the height 48 (equirect)"),
+            .ends_with("width 64 and height 48 are not 2N x N (equirect)"),
         "{e}"
     );
 }

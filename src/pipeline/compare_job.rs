@@ -47,7 +47,7 @@ pub enum CompareError {
         path: PathBuf,
     },
     /// A manifest output whose layout is not one `prefilter` writes.
-    #[error("{}: output {output}: unknown layout {layout:?} (expected equirect, cross, faces or cube)", path.display())]
+    #[error("{}: output {output}: unknown layout {layout:?} (expected equirect, cross, vcross, hstrip, vstrip, faces or cube)", path.display())]
     BadLayout {
         /// The manifest.
         path: PathBuf,
@@ -242,18 +242,12 @@ fn read_manifest(dir: &Path) -> Result<Manifest, CompareError> {
 }
 
 fn read_output(dir: &Path, out: &ManifestOutput) -> Result<crate::envmap::EnvMap, CompareError> {
-    let layout = match out.layout.as_str() {
-        "equirect" => Layout::Equirect,
-        "cross" => Layout::Cross,
-        "faces" => Layout::Faces,
-        "cube" => Layout::Cube,
-        other => {
-            return Err(CompareError::BadLayout {
-                path: dir.join("manifest.json"),
-                output: out.path.clone(),
-                layout: other.to_string(),
-            })
-        }
+    let Some(layout) = Layout::from_name(&out.layout) else {
+        return Err(CompareError::BadLayout {
+            path: dir.join("manifest.json"),
+            output: out.path.clone(),
+            layout: out.layout.clone(),
+        });
     };
     let options = ReadOptions {
         layout: Some(layout),

@@ -319,11 +319,7 @@ fn filter_one(
     };
     let names = file_names(&written);
     let n = grid.side();
-    let (width, height) = match job.layout {
-        Layout::Equirect => (2 * n, n),
-        Layout::Cross => (4 * n, 3 * n),
-        Layout::Faces | Layout::Cube => (n, n),
-    };
+    let (width, height) = job.layout.image_size(n);
     Ok(ManifestOutput {
         kind: match lobe {
             Lobe::Irradiance => "irradiance",

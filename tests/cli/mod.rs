@@ -495,13 +495,10 @@ fn a_1000_by_512_equirect_is_refused() {
     bytes.extend(std::iter::repeat_n([128u8, 128, 128, 128], 1000 * 512).flatten());
     std::fs::write(&path, bytes).unwrap();
     let err = bad_input(&path, &[], "probe.hdr");
-    assert!(
-        err.contains("width 1000 is not twice the height 512"),
-        "{err}"
-    );
+    assert!(err.contains("1000x512 fits no layout"), "{err}");
     let err = bad_input(&path, &["--input-layout", "equirect"], "probe.hdr");
     assert!(
-        err.contains("width 1000 is not twice the height 512"),
+        err.contains("width 1000 and height 512 are not 2N x N (equirect)"),
         "{err}"
     );
 }

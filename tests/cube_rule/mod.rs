@@ -515,3 +515,78 @@ fn compare_warns_about_cube_maps_of_the_old_rule() {
     .unwrap();
     assert_eq!(compare(&old, &new), "");
 }
+
+/// Where texel `(i, j)` of disk face `k` lies in a single-image layout
+/// of face side `n`, as cmft draws them: the horizontal cross; the
+/// vertical cross (`+Y` above `-X +Z +X` above `-Y` above `-Z`, that last
+/// face turned 180 degrees); the strips (faces in order, left to right or
+/// top to bottom).
+fn arranged_position(layout: &str, n: usize, k: usize, i: usize, j: usize) -> (usize, usize) {
+    let (cell, turned) = match layout {
+        "cross" => (CROSS_CELLS[k], false),
+        "vcross" => ([(2, 1), (0, 1), (1, 0), (1, 2), (1, 1), (1, 3)][k], k == 5),
+        "hstrip" => ((k, 0), false),
+        _ => ((0, k), false),
+    };
+    let (x, y) = if turned {
+        (n - 1 - i, n - 1 - j)
+    } else {
+        (i, j)
+    };
+    (cell.0 * n + x, cell.1 * n + y)
+}
+
+/// A band-0..2 field written here in each single-image layout, detected
+/// from its aspect, prefiltered into the same layout: every texel is the
+/// convolved field at its world direction.
+#[test]
+fn every_single_image_layout_reads_and_writes_the_field() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (n_in, n_out) = (16, 6);
+    for (layout, cols, rows) in [("vcross", 3, 4), ("hstrip", 6, 1), ("vstrip", 1, 6)] {
+        let mut texels = vec![[0.0f32; 3]; cols * rows * n_in * n_in];
+        for k in 0..6 {
+            for j in 0..n_in {
+                for i in 0..n_in {
+                    let (x, y) = arranged_position(layout, n_in, k, i, j);
+                    let w = disk_world_dir(k, i, j, n_in, true);
+                    texels[y * cols * n_in + x] = field(w, 1.0, 1.0).map(|v| v as f32);
+                }
+            }
+        }
+        let input = tmp.path().join(format!("{layout}.exr"));
+        write_exr(&input, cols * n_in, rows * n_in, |x, y| {
+            texels[y * cols * n_in + x]
+        });
+        let out = tmp.path().join(format!("out_{layout}"));
+        prefilter(&[
+            input.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--shininess",
+            "10",
+            "--size",
+            &n_out.to_string(),
+            "--layout",
+            layout,
+            "--method",
+            "accurate",
+            "--no-bounds",
+            "-q",
+        ]);
+        for (name, s) in [("irradiance", 1.0), ("reflection_s10", 10.0)] {
+            let image = read_exr(&out.join(format!("{name}.exr")));
+            assert_eq!((image.width, image.height), (cols * n_out, rows * n_out));
+            let texel = |k: usize, i: usize, j: usize| {
+                let (x, y) = arranged_position(layout, n_out, k, i, j);
+                image.at(x, y)
+            };
+            // Discretisation of 16-texel faces: measured 1.1e-4 (irradiance)
+            // and 2.0e-4 (s = 10); the plain table is off by over 0.5.
+            let rule = worst_on_faces(n_out, s, true, &texel);
+            assert!(rule < 1e-3, "{layout} {name}: {rule}");
+            let old = worst_on_faces(n_out, s, false, &texel);
+            assert!(old > 0.1, "{layout} {name} under the plain table: {old}");
+        }
+    }
+}
