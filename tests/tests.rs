@@ -11,3 +11,4 @@ mod mipmap_method;
 mod prefilter_accuracy;
 mod real_probes;
 mod sh_method;
+mod sh_three;

@@ -62,6 +62,13 @@ struct Args {
     #[arg(long, value_name = "FILE.json")]
     sh_coefficients: Option<PathBuf>,
 
+    /// Also write the input's 3-band irradiance light probe for an engine
+    /// into OUTDIR: three writes sh_three.json, loaded by three.js as new
+    /// SphericalHarmonics3().fromArray(data.coefficients) (its
+    /// getIrradianceAt(n) is pi times our irradiance map at n).
+    #[arg(long, value_name = "ENGINE")]
+    sh_export: Option<ShExportArg>,
+
     /// Error target of --method auto: relative RMSE against accurate
     /// (0.01 = 1 %).
     // Hyphen values let `-1` reach parse_max_error and its message instead
@@ -179,6 +186,11 @@ enum MethodArg {
     Mipmap,
     Sh,
     Auto,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum ShExportArg {
+    Three,
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -375,6 +387,7 @@ fn job_from(args: Args, shininess_typed: bool) -> Result<PrefilterJob, clap::Err
             .map_or_else(rayon::current_num_threads, usize::from),
         sh_coefficients: args.sh_coefficients,
         mip_chain,
+        sh_three: matches!(args.sh_export, Some(ShExportArg::Three)),
     })
 }
 

@@ -24,6 +24,9 @@ pub struct Manifest {
     /// mirrored in x against it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub cube_rule: Option<String>,
+    /// `--sh-export three`: the three.js light-probe file in the folder.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sh_export: Option<String>,
     /// The input map's grid: `{"layout": "equirect", "width": .., "height": ..}`.
     #[serde(default)]
     pub input_grid: serde_json::Value,

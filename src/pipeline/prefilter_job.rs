@@ -59,7 +59,13 @@ pub struct PrefilterJob {
     /// One KTX2 or DDS cube map of reflection levels instead of one map per
     /// shininess (`--mip-chain`); `shininess` is then unused.
     pub mip_chain: Option<MipChain>,
+    /// Also write `sh_three.json`, the input's 3-band irradiance probe for
+    /// three.js (`--sh-export three`), into the output folder.
+    pub sh_three: bool,
 }
+
+/// The file `--sh-export three` writes in the output folder.
+pub const SH_THREE_FILE: &str = "sh_three.json";
 
 /// A reflection chain: level `m` of one cube map holds the Phong
 /// reflection map of shininess `shininess[m]` at side `max(1, size >> m)`,
@@ -202,6 +208,20 @@ pub fn run_prefilter(job: &PrefilterJob, report: &dyn JobReport) -> Result<Manif
     };
     if let (Some((path, text)), Some(at)) = (&coefficients, &staged_coefficients) {
         write_coefficients(at, path, text)?;
+    }
+    if job.sh_three {
+        let sh = crate::prefilter::sh_project(&input, 3);
+        let text =
+            serde_json::to_string_pretty(&crate::prefilter::three_json(&sh)).expect("JSON") + "\n";
+        let target = job.out_dir.join(SH_THREE_FILE);
+        io::write_atomic(&staging.path(SH_THREE_FILE), |w| {
+            use std::io::Write;
+            w.write_all(text.as_bytes())
+                .map_err(|source| IoError::Write {
+                    path: target.clone(),
+                    source,
+                })
+        })?;
     }
     let manifest = manifest(job, &input, outputs);
     let manifest_path = staging.path("manifest.json");
@@ -488,10 +508,16 @@ fn stale_outputs(job: &PrefilterJob, manifest: &Manifest, report: &dyn JobReport
     let old_manifest = job.out_dir.join("manifest.json");
     match Manifest::read(&old_manifest) {
         Ok(old) if old.tool == "prefilter" => {
-            let new: Vec<&str> = manifest.outputs.iter().flat_map(|o| o.files()).collect();
+            let new: Vec<&str> = manifest
+                .outputs
+                .iter()
+                .flat_map(|o| o.files())
+                .chain(manifest.sh_export.as_deref())
+                .collect();
             old.outputs
                 .iter()
                 .flat_map(|o| o.files())
+                .chain(old.sh_export.as_deref())
                 .filter(|f| !new.contains(f) && is_plain_name(f))
                 .map(|f| job.out_dir.join(f))
                 .collect()
@@ -524,6 +550,7 @@ fn remove_stale(
                 .outputs
                 .iter()
                 .flat_map(|o| o.files())
+                .chain(manifest.sh_export.as_deref())
                 .chain(["manifest.json"])
                 .map(|f| job.out_dir.join(f)),
         )
@@ -648,6 +675,7 @@ fn manifest(job: &PrefilterJob, input: &EnvMap, outputs: Vec<ManifestOutput>) ->
         method: job.options.method.name().into(),
         params,
         cube_rule: Some(io::CUBE_RULE.into()),
+        sh_export: job.sh_three.then(|| SH_THREE_FILE.to_string()),
         input_grid,
         outputs,
     }

@@ -13,6 +13,7 @@ mod kernel;
 mod lobe;
 mod mipmap;
 mod sh;
+mod sh_three;
 
 pub use auto::{
     choose, Choice, ACCURATE_RATE, MIPMAP_MEASURED_WORST, SH_PROJECT_RATE, SH_RECONSTRUCT_RATE,
@@ -23,6 +24,7 @@ pub use sh::{
     sh_project, sh_truncation_error, ParseShWindowError, ShCoefficients, ShOptions, ShWindow,
     DEFAULT_SH_BANDS, DEFAULT_SLOAN_GAMMA, WINDOW_MIN_TRUNCATION,
 };
+pub use sh_three::{three_coefficients, three_json};
 
 use crate::envmap::{EnvMap, Grid, Pyramid};
 use std::sync::OnceLock;
