@@ -24,12 +24,20 @@
 //! all its lobes (`prefilter_lobes_with_pyramid`), and `prefilter`
 //! building a pyramid per output. These take milliseconds, so each is the
 //! median of [`MIPMAP_RUNS`] runs. `-- mipmap` runs only them.
+//!
+//! Last, the reflection mip chains of `--mip-chain` (issue 12), by the
+//! accurate and auto methods, through one `Prepared` input as the job
+//! does: the default chain from the 1024 x 512 probe (256, 7 levels, gloss
+//! scale 10, bias 1), and cmft's README job (its 256 cube in, 8 levels,
+//! gloss scale 8, bias 1, its `phongbrdf` exponent s + 1). `-- chain` runs
+//! only them.
 
 use lightprobe::envmap::{resample, EnvMap, Grid, Pyramid};
 use lightprobe::io::{read_map, ReadOptions};
+use lightprobe::pipeline::MipChain;
 use lightprobe::prefilter::{
     prefilter, prefilter_lobes_with_pyramid, prefilter_with_pyramid, sh_project, Bounds, Lobe,
-    Method, NoProgress, Options, DEFAULT_SH_BANDS,
+    Method, NoProgress, Options, Prepared, DEFAULT_SH_BANDS,
 };
 use std::path::Path;
 use std::time::Instant;
@@ -110,6 +118,67 @@ fn main() {
         .is_none_or(|f| "mipmap".contains(f.as_str()))
     {
         mipmap_cases(&input);
+    }
+    if filter.as_ref().is_none_or(|f| "chain".contains(f.as_str())) {
+        chain_cases(&input, &cube_input);
+    }
+}
+
+/// The `--mip-chain` ladders, each level filtered at its own size from the
+/// full input: total seconds per chain and method, and each level's.
+fn chain_cases(input: &EnvMap, cube_input: &EnvMap) {
+    println!("\n| chain | method | seconds | per level (s, seconds, method) |");
+    println!("|---|---|---:|---|");
+    let jobs: [(&str, &EnvMap, usize, f64, f64, f64); 2] = [
+        (
+            "default: equirect 1024 -> 256, 7 levels, scale 10, bias 1",
+            input,
+            7,
+            10.0,
+            1.0,
+            0.0,
+        ),
+        (
+            "cmft README: cube 256 -> 256, 8 levels, scale 8, bias 1, s + 1",
+            cube_input,
+            8,
+            8.0,
+            1.0,
+            1.0,
+        ),
+    ];
+    for (name, map, count, scale, bias, plus) in jobs {
+        let ladder: Vec<f64> = MipChain::gloss_ladder(count, scale, bias)
+            .into_iter()
+            .map(|s| s + plus)
+            .collect();
+        for method in [Method::Accurate, Method::Auto] {
+            let options = Options {
+                method,
+                ..Options::default()
+            };
+            let start = Instant::now();
+            let prepared = Prepared::new(map, &options);
+            let mut levels = Vec::new();
+            for (m, &s) in ladder.iter().enumerate() {
+                let grid = Grid::Cube {
+                    size: (256usize >> m).max(1),
+                };
+                let t = Instant::now();
+                let out = prepared.filter(Lobe::Phong { shininess: s }, grid, &NoProgress);
+                levels.push(format!(
+                    "{s:.0}: {:.3} {}",
+                    t.elapsed().as_secs_f64(),
+                    out.method.name()
+                ));
+            }
+            println!(
+                "| {name} | {} | {:.2} | {} |",
+                method.name(),
+                start.elapsed().as_secs_f64(),
+                levels.join(", ")
+            );
+        }
     }
 }
 
