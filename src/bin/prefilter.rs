@@ -123,6 +123,11 @@ struct Args {
     #[arg(long)]
     half: bool,
 
+    /// KTX2 texels as VK_FORMAT_E5B9G9R9_UFLOAT_PACK32 (4 bytes, a shared
+    /// exponent; negative values are stored as 0, with a warning).
+    #[arg(long, conflicts_with = "half")]
+    rgb9e5: bool,
+
     /// Write the reflection maps as one ktx2 or dds cube map whose level m
     /// (side --size / 2^m, default size 256) holds shininess s_m:
     /// cmft's ladder s_m = 2^(gloss_scale (1 - m/(M-1)) + gloss_bias), or a
@@ -291,6 +296,9 @@ fn job_from(args: Args, shininess_typed: bool) -> Result<PrefilterJob, clap::Err
     if args.half && format == Format::Hdr {
         return Err(usage("--half needs --format exr, ktx2 or dds"));
     }
+    if args.rgb9e5 && format != Format::Ktx2 {
+        return Err(usage("--rgb9e5 needs --format ktx2"));
+    }
     let layout = match (format.is_container(), args.layout) {
         (true, None) => Layout::Cube,
         (true, Some(layout)) => {
@@ -380,6 +388,7 @@ fn job_from(args: Args, shininess_typed: bool) -> Result<PrefilterJob, clap::Err
         layout,
         format,
         half: args.half,
+        rgb9e5: args.rgb9e5,
         sanitize: args.sanitize,
         preview: args.preview,
         threads: args

@@ -11,7 +11,9 @@
 //! - Level `m` of a chain whose level 0 has side `N` has side
 //!   `max(1, N >> m)`, the only sizes either container can hold.
 //! - Texels are RGBA with alpha 1: `f32` or, on request, `f16`, little
-//!   endian. Reading takes RGB and ignores alpha.
+//!   endian; or, in KTX2 only, RGB in one 32-bit word with a shared
+//!   exponent (`E5B9G9R9`, Vulkan's packing rule: values clamped to
+//!   `[0, 65408]`, NaN to 0). Reading takes RGB and ignores alpha.
 
 use super::layout::mirrored_in_x;
 use super::{IoError, Limits};
@@ -26,6 +28,51 @@ pub enum TexelFormat {
     Rgba32F,
     /// Four 16-bit floats, RGBA.
     Rgba16F,
+    /// Nine-bit mantissas of R, G, B and a shared five-bit exponent in one
+    /// little-endian word (`R` in bits 0-8, `G` 9-17, `B` 18-26, the
+    /// exponent 27-31); no negatives.
+    Rgb9e5,
+}
+
+/// Mantissa bits, exponent bias and largest exponent of `E5B9G9R9`.
+const RGB9E5_MANTISSA_BITS: i32 = 9;
+const RGB9E5_BIAS: i32 = 15;
+const RGB9E5_MAX_EXPONENT: i32 = 31;
+
+/// `E5B9G9R9` of an RGB value by the Vulkan specification's rule
+/// ("Shared Exponent Conversion"): each channel clamped to `[0, max]`,
+/// `max = (511 / 512) 2^16`; the exponent from the largest channel,
+/// raised by one when its mantissa rounds up to 512.
+pub fn rgb9e5_from_rgb(rgb: [f32; 3]) -> u32 {
+    let (n, b) = (RGB9E5_MANTISSA_BITS, RGB9E5_BIAS);
+    let max_value = ((1 << n) - 1) as f64 / (1 << n) as f64 * 2f64.powi(RGB9E5_MAX_EXPONENT - b);
+    let clamped = rgb.map(|c| {
+        let c = c as f64;
+        if c.is_nan() {
+            0.0
+        } else {
+            c.clamp(0.0, max_value)
+        }
+    });
+    let largest = clamped.iter().copied().fold(0.0f64, f64::max);
+    let floor_log2 = if largest > 0.0 {
+        largest.log2().floor() as i32
+    } else {
+        -b - 1
+    };
+    let mut exponent = floor_log2.max(-b - 1) + 1 + b;
+    let scale = |e: i32| 2f64.powi(e - b - n);
+    if (largest / scale(exponent) + 0.5).floor() as i32 == 1 << n {
+        exponent += 1;
+    }
+    let [r, g, bl] = clamped.map(|c| (c / scale(exponent) + 0.5).floor() as u32);
+    r | (g << 9) | (bl << 18) | ((exponent as u32) << 27)
+}
+
+/// The RGB value of an `E5B9G9R9` word: `mantissa 2^(exponent - 24)`.
+pub fn rgb_from_rgb9e5(word: u32) -> [f32; 3] {
+    let scale = 2f64.powi((word >> 27) as i32 - RGB9E5_BIAS - RGB9E5_MANTISSA_BITS);
+    [0, 9, 18].map(|shift| (((word >> shift) & 0x1FF) as f64 * scale) as f32)
 }
 
 impl TexelFormat {
@@ -34,6 +81,7 @@ impl TexelFormat {
         match self {
             TexelFormat::Rgba32F => 16,
             TexelFormat::Rgba16F => 8,
+            TexelFormat::Rgb9e5 => 4,
         }
     }
 }
@@ -73,11 +121,18 @@ pub(crate) fn encode_level(level: &EnvMap, format: TexelFormat, out: &mut Vec<u8
     let n = level.grid().side();
     for texel in mirrored_in_x(n, level.texels()) {
         let [r, g, b] = texel;
-        for v in [r, g, b, 1.0] {
-            match format {
-                TexelFormat::Rgba32F => out.extend_from_slice(&v.to_le_bytes()),
-                TexelFormat::Rgba16F => out.extend_from_slice(&f16::from_f32(v).to_le_bytes()),
+        match format {
+            TexelFormat::Rgba32F => {
+                for v in [r, g, b, 1.0] {
+                    out.extend_from_slice(&v.to_le_bytes());
+                }
             }
+            TexelFormat::Rgba16F => {
+                for v in [r, g, b, 1.0] {
+                    out.extend_from_slice(&f16::from_f32(v).to_le_bytes());
+                }
+            }
+            TexelFormat::Rgb9e5 => out.extend_from_slice(&rgb9e5_from_rgb(texel).to_le_bytes()),
         }
     }
 }
@@ -97,6 +152,9 @@ pub(crate) fn decode_level(
                 TexelFormat::Rgba32F => f32::from_le_bytes(t[4 * c..4 * c + 4].try_into().unwrap()),
                 TexelFormat::Rgba16F => {
                     f16::from_le_bytes(t[2 * c..2 * c + 2].try_into().unwrap()).to_f32()
+                }
+                TexelFormat::Rgb9e5 => {
+                    rgb_from_rgb9e5(u32::from_le_bytes(t.try_into().unwrap()))[c]
                 }
             };
             [channel(0), channel(1), channel(2)]
@@ -163,5 +221,32 @@ impl Bytes<'_> {
         Ok(u64::from_le_bytes(
             self.slice(at, 8, what)?.try_into().unwrap(),
         ))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rgb9e5_packs_by_the_vulkan_rule() {
+        // Worked on paper: the exponent is floor(log2 max) + 1 + 15, the
+        // step 2^(e - 24); at 511.75 / 512 the mantissa rounds to 512, so
+        // the exponent goes up by one.
+        let word = |m: [u32; 3], e: u32| m[0] | (m[1] << 9) | (m[2] << 18) | (e << 27);
+        let cases: [([f32; 3], u32); 7] = [
+            ([1.0, 1.0, 1.0], word([256, 256, 256], 16)),
+            ([0.0, 0.0, 0.0], 0),
+            ([0.5, 0.25, 0.125], word([256, 128, 64], 15)),
+            ([65408.0, 0.0, 0.0], word([511, 0, 0], 31)),
+            ([1e9, -3.0, f32::NAN], word([511, 0, 0], 31)),
+            ([511.75 / 512.0, 0.0, 0.0], word([256, 0, 0], 16)),
+            ([3.0, 1.0, 0.001], word([384, 128, 0], 17)),
+        ];
+        for (rgb, want) in cases {
+            assert_eq!(rgb9e5_from_rgb(rgb), want, "{rgb:?}");
+        }
+        assert_eq!(rgb_from_rgb9e5(word([384, 128, 0], 17)), [3.0, 1.0, 0.0]);
+        assert_eq!(rgb_from_rgb9e5(word([511, 0, 0], 31)), [65408.0, 0.0, 0.0]);
     }
 }

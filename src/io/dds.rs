@@ -59,6 +59,12 @@ pub(crate) fn encode(
     format: TexelFormat,
 ) -> Result<(), IoError> {
     let n = check_chain(path, levels)?;
+    if format == TexelFormat::Rgb9e5 {
+        return Err(IoError::unsupported(
+            path,
+            "RGB9E5 texels in DDS (KTX2 holds them)",
+        ));
+    }
     let mut header = Vec::with_capacity(DATA_OFFSET_DX10);
     let mut put = |v: u32| header.extend_from_slice(&v.to_le_bytes());
     let mip = if levels.len() > 1 { DDSCAPS_MIPMAP } else { 0 };
@@ -80,7 +86,7 @@ pub(crate) fn encode(
     (0..3).for_each(|_| put(0)); // caps3, caps4, reserved2
     put(match format {
         TexelFormat::Rgba32F => DXGI_R32G32B32A32_FLOAT,
-        TexelFormat::Rgba16F => DXGI_R16G16B16A16_FLOAT,
+        TexelFormat::Rgba16F | TexelFormat::Rgb9e5 => DXGI_R16G16B16A16_FLOAT,
     });
     put(DIMENSION_TEXTURE2D);
     put(MISC_TEXTURECUBE);

@@ -3,7 +3,9 @@
 //!
 //! # Writing
 //! - `vkFormat` `VK_FORMAT_R32G32B32A32_SFLOAT` (109, type size 4), or
-//!   `VK_FORMAT_R16G16B16A16_SFLOAT` (97, type size 2) for half floats;
+//!   `VK_FORMAT_R16G16B16A16_SFLOAT` (97, type size 2) for half floats,
+//!   or `VK_FORMAT_E5B9G9R9_UFLOAT_PACK32` (123, type size 4, six samples:
+//!   each channel's mantissa and the shared exponent);
 //!   `faceCount` 6, `layerCount` 0, `pixelDepth` 0, no supercompression.
 //! - A basic data format descriptor (version 1.3): colour model RGBSDA,
 //!   BT.709 primaries, linear transfer, one plane of 16 (or 8) bytes, four
@@ -37,6 +39,14 @@ const IDENTIFIER: [u8; 12] = [
 ];
 const VK_R16G16B16A16_SFLOAT: u32 = 97;
 const VK_R32G32B32A32_SFLOAT: u32 = 109;
+const VK_E5B9G9R9_UFLOAT_PACK32: u32 = 123;
+/// `E5B9G9R9`'s samples, per channel its mantissa then the shared
+/// exponent (the Khronos Data Format specification's table for the
+/// format): mantissa bounds 0 and 8448, exponent bounds the bias 15 and 31.
+const RGB9E5_MANTISSA_UPPER: u32 = 8448;
+const RGB9E5_EXPONENT_LOWER: u32 = 15;
+const RGB9E5_EXPONENT_UPPER: u32 = 31;
+const KHR_DF_SAMPLE_EXPONENT: u32 = 0x20;
 /// Identifier, the nine header words and the index.
 const HEADER_BYTES: usize = 80;
 const LEVEL_INDEX_ENTRY: usize = 24;
@@ -54,13 +64,53 @@ fn vk_format(format: TexelFormat) -> u32 {
     match format {
         TexelFormat::Rgba32F => VK_R32G32B32A32_SFLOAT,
         TexelFormat::Rgba16F => VK_R16G16B16A16_SFLOAT,
+        TexelFormat::Rgb9e5 => VK_E5B9G9R9_UFLOAT_PACK32,
+    }
+}
+
+/// The type size of the header: a float's bytes, or the packed word's.
+fn type_size(format: TexelFormat) -> u32 {
+    match format {
+        TexelFormat::Rgba32F => 4,
+        TexelFormat::Rgba16F => 2,
+        TexelFormat::Rgb9e5 => 4,
     }
 }
 
 /// The data format descriptor, with its leading total size.
 fn descriptor(format: TexelFormat) -> Vec<u8> {
-    let channel_bytes = format.bytes() / 4;
-    let block_size = 24 + 16 * CHANNELS.len() as u32;
+    // (bit offset, bit length, channel and qualifiers, lower, upper)
+    let samples: Vec<[u32; 5]> = match format {
+        TexelFormat::Rgb9e5 => (0..3)
+            .flat_map(|c| {
+                [
+                    [9 * c, 9, CHANNELS[c as usize], 0, RGB9E5_MANTISSA_UPPER],
+                    [
+                        27,
+                        5,
+                        CHANNELS[c as usize] | KHR_DF_SAMPLE_EXPONENT,
+                        RGB9E5_EXPONENT_LOWER,
+                        RGB9E5_EXPONENT_UPPER,
+                    ],
+                ]
+            })
+            .collect(),
+        _ => {
+            let bits = 8 * format.bytes() as u32 / 4;
+            (0..4)
+                .map(|k| {
+                    [
+                        k * bits,
+                        bits,
+                        CHANNELS[k as usize] | KHR_DF_SAMPLE_FLOAT_SIGNED,
+                        FLOAT_MINUS_ONE,
+                        FLOAT_ONE,
+                    ]
+                })
+                .collect()
+        }
+    };
+    let block_size = 24 + 16 * samples.len() as u32;
     let mut words = vec![
         4 + block_size,
         0, // vendor Khronos, descriptor type basic
@@ -70,14 +120,11 @@ fn descriptor(format: TexelFormat) -> Vec<u8> {
         format.bytes() as u32,
         0,
     ];
-    for (k, channel) in CHANNELS.iter().enumerate() {
-        let bits = 8 * channel_bytes as u32;
-        words.push(
-            (k as u32 * bits) | ((bits - 1) << 16) | ((channel | KHR_DF_SAMPLE_FLOAT_SIGNED) << 24),
-        );
+    for [offset, length, channel, lower, upper] in samples {
+        words.push(offset | ((length - 1) << 16) | (channel << 24));
         words.push(0);
-        words.push(FLOAT_MINUS_ONE);
-        words.push(FLOAT_ONE);
+        words.push(lower);
+        words.push(upper);
     }
     words.iter().flat_map(|w| w.to_le_bytes()).collect()
 }
@@ -131,7 +178,7 @@ pub(crate) fn encode(
     head.extend_from_slice(&IDENTIFIER);
     let words = [
         vk_format(format),
-        (format.bytes() / 4) as u32,
+        type_size(format),
         n as u32,
         n as u32,
         0, // depth
@@ -180,10 +227,11 @@ pub(crate) fn read(path: &Path, limits: &Limits) -> Result<Vec<EnvMap>, IoError>
     let format = match word(0)? {
         VK_R32G32B32A32_SFLOAT => TexelFormat::Rgba32F,
         VK_R16G16B16A16_SFLOAT => TexelFormat::Rgba16F,
+        VK_E5B9G9R9_UFLOAT_PACK32 => TexelFormat::Rgb9e5,
         other => {
             return Err(IoError::unsupported(
                 path,
-                format!("vkFormat {other} (only 109, R32G32B32A32_SFLOAT, and 97, R16G16B16A16_SFLOAT, are read)"),
+                format!("vkFormat {other} (only 109, R32G32B32A32_SFLOAT, 97, R16G16B16A16_SFLOAT, and 123, E5B9G9R9_UFLOAT_PACK32, are read)"),
             ))
         }
     };

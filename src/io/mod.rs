@@ -187,21 +187,16 @@ pub fn read_levels(path: &Path, opts: &ReadOptions) -> Result<Vec<EnvMap>, IoErr
 
 /// Writes the cube-map chain `levels` (level `m` a cube of side
 /// `max(1, N >> m)`) into one `.ktx2` or `.dds` file at `path`, texels as
-/// `f16` when `half`; `keys` go into a KTX2 file's key-value data (keys
-/// that sort after `KTXwriter`, which names this tool). Atomic, as every
-/// write.
+/// `texel` says (RGB9E5 in KTX2 only); `keys` go into a KTX2 file's
+/// key-value data (keys that sort after `KTXwriter`, which names this
+/// tool). Atomic, as every write.
 pub fn write_levels(
     levels: &[EnvMap],
     path: &Path,
-    half: bool,
+    texel: TexelFormat,
     keys: &[(String, String)],
 ) -> Result<PathBuf, IoError> {
     let format = Format::from_path(path)?;
-    let texel = if half {
-        TexelFormat::Rgba16F
-    } else {
-        TexelFormat::Rgba32F
-    };
     match format {
         Format::Ktx2 => write_atomic(path, |w| ktx2::encode(w, path, levels, texel, keys))?,
         Format::Dds => write_atomic(path, |w| dds::encode(w, path, levels, texel))?,
@@ -245,7 +240,7 @@ pub fn write_map(map: &EnvMap, path: &Path, opts: &WriteOptions) -> Result<Vec<P
     match opts.layout {
         Layout::Cube => {
             let map = as_cube(map);
-            write_levels(std::slice::from_ref(&*map), path, opts.half, &[])?;
+            write_levels(std::slice::from_ref(&*map), path, opts.texel_format(), &[])?;
             Ok(vec![path.to_path_buf()])
         }
         Layout::Equirect => {

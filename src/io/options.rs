@@ -196,8 +196,21 @@ pub struct WriteOptions {
     pub layout: Layout,
     /// EXR, KTX2 and DDS: 16-bit half floats instead of 32-bit floats.
     pub half: bool,
+    /// KTX2 only: `E5B9G9R9` shared-exponent texels (before `half`).
+    pub rgb9e5: bool,
     /// PNG only: the preview shows the map scaled by `2^exposure_ev`.
     pub exposure_ev: f32,
+}
+
+impl WriteOptions {
+    /// How a container stores a texel under these options.
+    pub fn texel_format(&self) -> super::TexelFormat {
+        match (self.rgb9e5, self.half) {
+            (true, _) => super::TexelFormat::Rgb9e5,
+            (false, true) => super::TexelFormat::Rgba16F,
+            (false, false) => super::TexelFormat::Rgba32F,
+        }
+    }
 }
 
 impl Default for WriteOptions {
@@ -206,6 +219,7 @@ impl Default for WriteOptions {
         WriteOptions {
             layout: Layout::Equirect,
             half: false,
+            rgb9e5: false,
             exposure_ev: 0.0,
         }
     }

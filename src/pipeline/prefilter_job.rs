@@ -44,8 +44,11 @@ pub struct PrefilterJob {
     pub layout: Layout,
     /// `.exr` or `.hdr`.
     pub format: Format,
-    /// Half-float EXR.
+    /// Half-float EXR, KTX2 or DDS.
     pub half: bool,
+    /// KTX2 texels as `E5B9G9R9` (`--rgb9e5`); negatives become 0, with a
+    /// warning.
+    pub rgb9e5: bool,
     /// Replace NaN, infinite and negative input values by 0 instead of
     /// refusing (NaN, infinite) or warning (negative).
     pub sanitize: bool,
@@ -305,9 +308,11 @@ fn filter_one(
     report.output_finished();
 
     let file = format!("{name}.{}", job.format.extension());
+    warn_negatives_lost(job, &filtered.map, &file, report);
     let write = WriteOptions {
         layout: job.layout,
         half: job.half,
+        rgb9e5: job.rgb9e5,
         ..WriteOptions::default()
     };
     let written = io::write_map(&filtered.map, &staging.path(&file), &write)
@@ -375,6 +380,26 @@ fn filter_one(
     })
 }
 
+/// Under `--rgb9e5`, one line for a map with negative values, which the
+/// format cannot hold (they are stored as 0).
+fn warn_negatives_lost(job: &PrefilterJob, map: &EnvMap, file: &str, report: &dyn JobReport) {
+    if !job.rgb9e5 {
+        return;
+    }
+    let negative = map
+        .texels()
+        .iter()
+        .filter(|t| t.iter().any(|&c| c < 0.0))
+        .count();
+    if negative > 0 {
+        report.warn(&format!(
+            "{}: {} negative values, stored as 0 (RGB9E5 holds no negatives)",
+            job.out_dir.join(file).display(),
+            super::texels(negative, ["has", "have"])
+        ));
+    }
+}
+
 /// The layout of a map's PNG preview: a container's cube is previewed as
 /// a cross.
 fn preview_layout(layout: Layout) -> Layout {
@@ -428,7 +453,16 @@ fn filter_chain(
         "lightprobe.levels".to_string(),
         serde_json::to_string(&levels).expect("JSON"),
     )];
-    io::write_levels(&maps, &staging.path(&file), job.half, &keys)
+    for map in &maps {
+        warn_negatives_lost(job, map, &file, report);
+    }
+    let texel = WriteOptions {
+        half: job.half,
+        rgb9e5: job.rgb9e5,
+        ..WriteOptions::default()
+    }
+    .texel_format();
+    io::write_levels(&maps, &staging.path(&file), texel, &keys)
         .map_err(|e| staging.rename_error(e))?;
     let methods: Vec<&str> = levels.iter().map(|l| l.method.as_str()).collect();
     let method = if methods.iter().all(|m| *m == methods[methods.len() - 1]) {
@@ -650,6 +684,7 @@ fn manifest(job: &PrefilterJob, input: &EnvMap, outputs: Vec<ManifestOutput>) ->
     params.insert("layout".into(), json!(job.layout.name()));
     params.insert("format".into(), json!(job.format.extension()));
     params.insert("half".into(), json!(job.half));
+    params.insert("rgb9e5".into(), json!(job.rgb9e5));
     params.insert(
         "bounds_tolerance".into(),
         match job.options.bounds {

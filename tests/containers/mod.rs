@@ -6,7 +6,7 @@
 
 use glam::DVec3;
 use lightprobe::envmap::{EnvMap, Grid};
-use lightprobe::io::{read_levels, read_map, write_levels, Manifest, ReadOptions};
+use lightprobe::io::{read_levels, read_map, write_levels, Manifest, ReadOptions, TexelFormat};
 use std::path::Path;
 use std::process::{Command, Output};
 
@@ -46,6 +46,14 @@ fn direction_chain(n: usize, count: usize) -> Vec<EnvMap> {
             )
         })
         .collect()
+}
+
+fn texel_format(half: bool) -> TexelFormat {
+    if half {
+        TexelFormat::Rgba16F
+    } else {
+        TexelFormat::Rgba32F
+    }
 }
 
 fn f32_at(bytes: &[u8], k: usize) -> f32 {
@@ -94,7 +102,7 @@ fn ktx2_faces_levels_and_descriptor_as_the_ktx2_crate_reads_them() {
     for half in [false, true] {
         let path = tmp.path().join(format!("chain_{half}.ktx2"));
         let keys = [("lightprobe.levels".to_string(), "[1, 2, 3, 4]".to_string())];
-        write_levels(&chain, &path, half, &keys).unwrap();
+        write_levels(&chain, &path, texel_format(half), &keys).unwrap();
         let bytes = std::fs::read(&path).unwrap();
         let reader = ktx2::Reader::new(&bytes[..]).expect("the ktx2 crate parses it");
         let header = reader.header();
@@ -152,6 +160,49 @@ fn ktx2_faces_levels_and_descriptor_as_the_ktx2_crate_reads_them() {
     }
 }
 
+/// `--rgb9e5`: the ktx2 crate's descriptor for `E5B9G9R9_UFLOAT_PACK32`,
+/// and every texel decoded here by the Vulkan specification's rule
+/// (`mantissa 2^(exponent - 15 - 9)`) holds its direction to the format's
+/// precision (half a step of `2^(e - 24)`, at most 2^-8 for values of 2-3).
+#[test]
+fn rgb9e5_ktx2_as_the_ktx2_crate_reads_it() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (n, count) = (4, 3);
+    let chain = direction_chain(n, count);
+    let path = tmp.path().join("chain.ktx2");
+    write_levels(&chain, &path, TexelFormat::Rgb9e5, &[]).unwrap();
+    let bytes = std::fs::read(&path).unwrap();
+    let reader = ktx2::Reader::new(&bytes[..]).unwrap();
+    let format = ktx2::Format::E5B9G9R9_UFLOAT_PACK32;
+    assert_eq!(reader.header().format, Some(format));
+    let (basic, type_size) = ktx2::dfd::Basic::from_format(format).unwrap();
+    assert_eq!(reader.header().type_size, type_size);
+    assert_eq!(reader.basic_dfd(), Some(&basic));
+    for (m, level) in reader.levels().enumerate() {
+        let side = (n >> m).max(1);
+        for k in 0..6 {
+            for j in 0..side {
+                for i in 0..side {
+                    let t = (k * side + j) * side + i;
+                    let word = u32::from_le_bytes(level.data[4 * t..4 * t + 4].try_into().unwrap());
+                    let scale = 2f64.powi((word >> 27) as i32 - 24);
+                    let got = [0, 9, 18].map(|shift| ((word >> shift) & 0x1ff) as f64 * scale);
+                    let w = disk_world_dir(k, i, j, side);
+                    let want = [w.x + 2.0 + m as f64 / 8.0, w.y + 2.0, w.z + 2.0];
+                    for c in 0..3 {
+                        assert!(
+                            (got[c] - want[c]).abs() <= 2f64.powi(-8),
+                            "level {m} face {k}: {got:?} {want:?}"
+                        );
+                    }
+                }
+            }
+        }
+    }
+    let back = read_levels(&path, &ReadOptions::default()).unwrap();
+    assert_eq!(back.len(), count);
+}
+
 #[test]
 fn dds_faces_levels_and_header_as_the_ddsfile_crate_reads_them() {
     let tmp = tempfile::tempdir().unwrap();
@@ -159,7 +210,7 @@ fn dds_faces_levels_and_header_as_the_ddsfile_crate_reads_them() {
     let chain = direction_chain(n, count);
     for half in [false, true] {
         let path = tmp.path().join(format!("chain_{half}.dds"));
-        write_levels(&chain, &path, half, &[]).unwrap();
+        write_levels(&chain, &path, texel_format(half), &[]).unwrap();
         let dds = ddsfile::Dds::read(std::fs::File::open(&path).unwrap()).unwrap();
         let format = if half {
             ddsfile::DxgiFormat::R16G16B16A16_Float
@@ -254,7 +305,7 @@ fn bad_container_files_are_one_line_errors() {
     let tmp = tempfile::tempdir().unwrap();
     let chain = direction_chain(4, 2);
     let good = tmp.path().join("good.ktx2");
-    write_levels(&chain, &good, false, &[]).unwrap();
+    write_levels(&chain, &good, TexelFormat::Rgba32F, &[]).unwrap();
     let bytes = std::fs::read(&good).unwrap();
     let cases: [(&str, Vec<u8>, &str); 4] = [
         (
@@ -282,7 +333,7 @@ fn bad_container_files_are_one_line_errors() {
     }
     // A cube map whose levels do not halve is refused before writing.
     let wrong = vec![chain[0].clone(), chain[0].clone()];
-    let e = write_levels(&wrong, &tmp.path().join("w.dds"), false, &[]).unwrap_err();
+    let e = write_levels(&wrong, &tmp.path().join("w.dds"), TexelFormat::Rgba32F, &[]).unwrap_err();
     assert!(
         e.to_string().contains("level 1 is not a cube of side 2"),
         "{e}"
@@ -416,7 +467,7 @@ fn mip_chain_and_container_usage_errors() {
     let out = tmp.path().join("out");
     let p = probe.to_str().unwrap();
     let o = out.to_str().unwrap();
-    let cases: [(&[&str], &str); 5] = [
+    let cases: [(&[&str], &str); 6] = [
         (&["--mip-chain"], "--mip-chain needs --format ktx2 or dds"),
         (
             &["--format", "ktx2", "--layout", "equirect"],
@@ -449,6 +500,10 @@ fn mip_chain_and_container_usage_errors() {
         (
             &["--format", "hdr", "--half"],
             "--half needs --format exr, ktx2 or dds",
+        ),
+        (
+            &["--format", "dds", "--rgb9e5"],
+            "--rgb9e5 needs --format ktx2",
         ),
     ];
     for (extra, message) in cases {
