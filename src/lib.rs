@@ -9,6 +9,8 @@
 //!   layouts on disk, atomic writes, the prefilter manifest.
 //! - [`prefilter`]: irradiance and Phong reflection maps.
 //! - [`compare`]: solid-angle weighted errors of one map against another.
+//! - [`mesh`]: triangle meshes from OBJ, PLY and glTF files, welded, with
+//!   smooth normals, placed in the world.
 //! - [`pipeline`]: each tool's job from a typed configuration, files in,
 //!   files out; the binaries only parse arguments and show progress.
 #![deny(unsafe_code)]
@@ -17,6 +19,7 @@
 pub mod compare;
 pub mod envmap;
 pub mod io;
+pub mod mesh;
 pub mod pipeline;
 pub mod prefilter;
 pub mod sphere;
