@@ -11,6 +11,8 @@
 //! - [`compare`]: solid-angle weighted errors of one map against another.
 //! - [`mesh`]: triangle meshes from OBJ, PLY and glTF files, welded, with
 //!   smooth normals, placed in the world.
+//! - [`render`]: a software rasteriser that lights a mesh with the maps
+//!   and composites it, with its shadow, into a photograph.
 //! - [`pipeline`]: each tool's job from a typed configuration, files in,
 //!   files out; the binaries only parse arguments and show progress.
 #![deny(unsafe_code)]
@@ -22,4 +24,5 @@ pub mod io;
 pub mod mesh;
 pub mod pipeline;
 pub mod prefilter;
+pub mod render;
 pub mod sphere;

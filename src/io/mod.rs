@@ -64,6 +64,7 @@
 mod atomic;
 mod error;
 mod hdr;
+mod image;
 mod layout;
 mod ldr;
 mod manifest;
@@ -73,6 +74,7 @@ mod raster;
 
 pub use atomic::write_atomic;
 pub use error::IoError;
+pub use image::{read_image, write_images, Image};
 pub use layout::{face_paths, faces_base};
 pub use manifest::{Manifest, ManifestOutput};
 pub use options::{Format, Layout, Limits, ReadOptions, WriteOptions};

@@ -1,0 +1,365 @@
+//! The renderer: a mesh lit by prefiltered environment maps, rasterised
+//! over a photograph with its ambient occlusion and its shadow on the
+//! ground (THEORY 7b).
+//!
+//! # Pipeline
+//! 1. [`occlusion`] (optional): ambient occlusion baked per vertex with
+//!    rays against a [`bvh`] of the mesh.
+//! 2. [`raster`]: triangles projected by the [`camera`], clipped, snapped
+//!    and binned into [`TILE`]-pixel tiles; each tile is rasterised with
+//!    its own depth buffer and `m x m` samples per pixel.
+//! 3. [`shading`]: every covered sample is shaded with `k_e + k_d A I(n) +
+//!    k_s R_s(r)`, exposed by `2^EV` and tone-mapped ([`tonemap`]).
+//! 4. [`shadow`] (optional): each pixel whose view ray meets the ground
+//!    plane gets the ratio `E_with / E_without`.
+//! 5. [`composite`]: the samples over the photograph.
+//!
+//! # Determinism
+//! Tiles and vertex blocks run in parallel with rayon, but every value is
+//! computed by one task from inputs that do not depend on scheduling
+//! (tiles see their triangles in mesh order; every pixel and vertex draws
+//! its own fixed sample set), and results are placed by index: the bytes
+//! are the same for any thread count.
+
+pub mod background;
+pub mod bvh;
+pub mod camera;
+pub mod composite;
+pub mod occlusion;
+pub mod raster;
+pub mod sampling;
+pub mod shading;
+pub mod shadow;
+pub mod tonemap;
+
+pub use camera::{Camera, CameraError};
+pub use raster::Samples;
+pub use shading::{Lighting, Material, Reflection};
+pub use tonemap::ToneMap;
+
+use crate::envmap::{EnvMap, Rgb};
+use crate::mesh::Mesh;
+use bvh::Bvh;
+use composite::PixelSamples;
+use glam::DVec3;
+use raster::{ScreenTri, ATTRS};
+use rayon::prelude::*;
+use std::time::Instant;
+
+/// Side of a raster tile in pixels.
+pub const TILE: usize = 32;
+/// Near plane distance, relative to the distance from the eye to the far
+/// side of the mesh's bounding sphere.
+const NEAR_FRACTION: f64 = 1e-5;
+/// Shadow-ray origins are lifted off the plane by this much of the mesh's
+/// bounding radius.
+const PLANE_LIFT: f64 = 1e-4;
+
+/// Ambient occlusion settings.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AoSettings {
+    /// Rays per vertex.
+    pub rays: u32,
+    /// Occluders further than this do not count (world units).
+    pub distance: f32,
+}
+
+/// Ground shadow settings.
+#[derive(Clone, Debug)]
+pub struct ShadowSettings<'a> {
+    /// Height of the ground plane.
+    pub ground_y: f64,
+    /// Directions per pixel.
+    pub samples: u32,
+    /// The environment's radiance, equirect (for importance sampling).
+    pub env: &'a EnvMap,
+}
+
+/// Everything one frame needs.
+#[derive(Clone, Debug)]
+pub struct Scene<'a> {
+    /// The mesh, already placed in the world.
+    pub mesh: &'a Mesh,
+    /// The camera (its size is the image's).
+    pub camera: Camera,
+    /// The surface.
+    pub material: Material,
+    /// The prefiltered maps.
+    pub lighting: &'a Lighting,
+    /// The environment's turn about +Y in degrees (the one `lighting` has).
+    pub env_rotate_deg: f64,
+    /// The photograph in linear light, `camera.width x camera.height`.
+    pub background: &'a [Rgb],
+    /// Samples per pixel.
+    pub samples: Samples,
+    /// Ambient occlusion, or none.
+    pub ao: Option<AoSettings>,
+    /// The shadow on the ground, or none.
+    pub shadow: Option<ShadowSettings<'a>>,
+    /// The object's exposure in stops.
+    pub exposure_ev: f32,
+    /// The object's tone map.
+    pub tonemap: ToneMap,
+}
+
+/// Progress of a frame, stage by stage.
+pub trait Progress: Sync {
+    /// A stage of `total` steps starts.
+    fn stage(&self, name: &str, total: u64);
+    /// `steps` more are done.
+    fn advance(&self, steps: u64);
+    /// The stage is over.
+    fn finish(&self);
+}
+
+/// Counts and wall-clock seconds of a frame.
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
+pub struct Stats {
+    /// Mesh triangles.
+    pub triangles: usize,
+    /// Triangles after clipping (what was rasterised).
+    pub screen_triangles: usize,
+    /// Pixels that see the object in at least one sample.
+    pub pixels_covered: usize,
+    /// Ambient-occlusion rays traced.
+    pub ao_rays: u64,
+    /// Shadow rays traced.
+    pub shadow_rays: u64,
+    /// Building the BVH.
+    pub bvh_seconds: f64,
+    /// Ambient occlusion.
+    pub ao_seconds: f64,
+    /// The ground shadow.
+    pub shadow_seconds: f64,
+    /// Triangle setup, rasterisation, shading and compositing.
+    pub raster_seconds: f64,
+}
+
+/// A rendered frame.
+#[derive(Clone, Debug)]
+pub struct Frame {
+    /// Width in pixels.
+    pub width: usize,
+    /// Height in pixels.
+    pub height: usize,
+    /// Display values in `[0, 1]` (linear, to be sRGB-encoded).
+    pub display: Vec<Rgb>,
+    /// The composite in linear light before the tone map.
+    pub linear: Vec<Rgb>,
+    /// Counts and times.
+    pub stats: Stats,
+}
+
+/// Renders `scene`.
+pub fn render(scene: &Scene<'_>, progress: &dyn Progress) -> Frame {
+    let cam = &scene.camera;
+    let mesh = scene.mesh;
+    let mut stats = Stats {
+        triangles: mesh.triangles.len(),
+        ..Stats::default()
+    };
+    let (centre, radius) = mesh.bounding_sphere();
+    let radius = f64::from(radius).max(f64::MIN_POSITIVE);
+    let clock = Instant::now();
+    let bvh = (scene.ao.is_some() || scene.shadow.is_some())
+        .then(|| Bvh::new(&mesh.positions, &mesh.triangles));
+    stats.bvh_seconds = clock.elapsed().as_secs_f64();
+
+    let clock = Instant::now();
+    let ao = match (&bvh, scene.ao) {
+        (Some(bvh), Some(s)) => {
+            progress.stage("occlusion", mesh.positions.len() as u64);
+            let ao = occlusion::per_vertex(
+                bvh,
+                &mesh.positions,
+                &mesh.normals,
+                s.rays,
+                s.distance,
+                radius as f32,
+                &|n| progress.advance(n),
+            );
+            progress.finish();
+            stats.ao_rays = mesh.positions.len() as u64 * u64::from(s.rays);
+            ao
+        }
+        _ => vec![1.0; mesh.positions.len()],
+    };
+    stats.ao_seconds = clock.elapsed().as_secs_f64();
+
+    let clock = Instant::now();
+    let ratios = match (&bvh, &scene.shadow) {
+        (Some(bvh), Some(s)) => {
+            let r = shadow_ratios(scene, bvh, s, radius, progress);
+            stats.shadow_rays = r.1;
+            r.0
+        }
+        _ => None,
+    };
+    stats.shadow_seconds = clock.elapsed().as_secs_f64();
+
+    let clock = Instant::now();
+    let far = cam.eye.distance(centre.as_dvec3()) + radius;
+    let near = NEAR_FRACTION * far;
+    let tris: Vec<ScreenTri> = mesh
+        .triangles
+        .par_chunks(4096)
+        .map(|chunk| {
+            let mut out = Vec::with_capacity(chunk.len());
+            for t in chunk {
+                let corners = t.map(|i| {
+                    let i = i as usize;
+                    let p = mesh.positions[i].as_dvec3();
+                    let n = mesh.normals[i].as_dvec3();
+                    let attr: [f64; ATTRS] = [p.x, p.y, p.z, n.x, n.y, n.z, f64::from(ao[i])];
+                    (p, attr)
+                });
+                raster::setup(cam, near, corners, &mut out);
+            }
+            out
+        })
+        .flatten()
+        .collect();
+    stats.screen_triangles = tris.len();
+    let tiles_x = cam.width.div_ceil(TILE);
+    let tiles_y = cam.height.div_ceil(TILE);
+    let bins = raster::bin(&tris, TILE, tiles_x, tiles_y);
+    progress.stage("raster", (tiles_x * tiles_y) as u64);
+    let tiles: Vec<(Vec<Rgb>, Vec<Rgb>, usize)> = (0..tiles_x * tiles_y)
+        .into_par_iter()
+        .map(|k| {
+            let out = tile(
+                scene,
+                &tris,
+                &bins[k],
+                ratios.as_deref(),
+                k % tiles_x,
+                k / tiles_x,
+            );
+            progress.advance(1);
+            out
+        })
+        .collect();
+    progress.finish();
+    let (w, h) = (cam.width, cam.height);
+    let mut display = vec![[0.0; 3]; w * h];
+    let mut linear = vec![[0.0; 3]; w * h];
+    for (k, (d, l, covered)) in tiles.into_iter().enumerate() {
+        let (x0, y0) = ((k % tiles_x) * TILE, (k / tiles_x) * TILE);
+        let tw = TILE.min(w - x0);
+        for (j, (drow, lrow)) in d.chunks_exact(tw).zip(l.chunks_exact(tw)).enumerate() {
+            let at = (y0 + j) * w + x0;
+            display[at..at + tw].copy_from_slice(drow);
+            linear[at..at + tw].copy_from_slice(lrow);
+        }
+        stats.pixels_covered += covered;
+    }
+    stats.raster_seconds = clock.elapsed().as_secs_f64();
+    Frame {
+        width: w,
+        height: h,
+        display,
+        linear,
+        stats,
+    }
+}
+
+/// The shadow ratio of every pixel whose centre ray meets the ground
+/// (1 elsewhere), and the rays traced; `None` when the environment's upper
+/// half is black (nothing to shadow).
+fn shadow_ratios(
+    scene: &Scene<'_>,
+    bvh: &Bvh,
+    s: &ShadowSettings<'_>,
+    radius: f64,
+    progress: &dyn Progress,
+) -> (Option<Vec<[f32; 3]>>, u64) {
+    let Some(sampler) = sampling::EnvSampler::new(s.env) else {
+        return (None, 0);
+    };
+    let cam = &scene.camera;
+    let catcher = shadow::Catcher::new(
+        bvh,
+        &sampler,
+        shading::turn(scene.env_rotate_deg),
+        s.ground_y,
+        s.samples,
+        PLANE_LIFT * radius,
+    );
+    progress.stage("shadow", cam.height as u64);
+    let rows: Vec<(Vec<[f32; 3]>, u64)> = (0..cam.height)
+        .into_par_iter()
+        .map(|py| {
+            let mut rays = 0;
+            let row = (0..cam.width)
+                .map(|px| {
+                    let d = cam.direction(px as f64 + 0.5, py as f64 + 0.5);
+                    match shadow::on_plane(cam.eye, d, s.ground_y) {
+                        Some(x) => {
+                            rays += u64::from(s.samples);
+                            catcher.ratio(x, (py * cam.width + px) as u64)
+                        }
+                        None => [1.0; 3],
+                    }
+                })
+                .collect();
+            progress.advance(1);
+            (row, rays)
+        })
+        .collect();
+    progress.finish();
+    let rays = rows.iter().map(|r| r.1).sum();
+    (Some(rows.into_iter().flat_map(|r| r.0).collect()), rays)
+}
+
+/// One tile: its display and linear pixels (row-major, the tile's width)
+/// and its count of covered pixels.
+fn tile(
+    scene: &Scene<'_>,
+    tris: &[ScreenTri],
+    list: &[u32],
+    ratios: Option<&[[f32; 3]]>,
+    tx: usize,
+    ty: usize,
+) -> (Vec<Rgb>, Vec<Rgb>, usize) {
+    let cam = &scene.camera;
+    let (x0, y0) = (tx * TILE, ty * TILE);
+    let (tw, th) = (TILE.min(cam.width - x0), TILE.min(cam.height - y0));
+    let buffer = raster::rasterize_tile(tris, list, scene.samples, (x0, y0, tw, th));
+    let n = scene.samples.count();
+    let exposure = scene.exposure_ev.exp2();
+    let mut display = Vec::with_capacity(tw * th);
+    let mut linear = Vec::with_capacity(tw * th);
+    let mut covered = 0;
+    for j in 0..th {
+        for i in 0..tw {
+            let mut px = PixelSamples::default();
+            for hit in buffer.hits[(j * tw + i) * n..(j * tw + i + 1) * n]
+                .iter()
+                .flatten()
+            {
+                let tri = &tris[hit.tri as usize];
+                let a = tri.attributes(hit.b);
+                let pos = DVec3::new(a[0], a[1], a[2]);
+                let mut normal = DVec3::new(a[3], a[4], a[5]).normalize_or(DVec3::Y);
+                if tri.back {
+                    normal = -normal;
+                }
+                let v = (cam.eye - pos).normalize_or(-cam.forward);
+                let l = shading::shade(&scene.material, scene.lighting, normal, v, a[6] as f32);
+                for (c, &lc) in l.iter().enumerate() {
+                    let e = lc * exposure;
+                    px.linear[c] += e;
+                    px.display[c] += scene.tonemap.apply(e);
+                }
+                px.covered += 1;
+            }
+            let at = (y0 + j) * cam.width + x0 + i;
+            let ratio = ratios.map_or([1.0; 3], |r| r[at]);
+            let (d, l) = composite::pixel(&px, n as u32, scene.background[at], ratio);
+            covered += usize::from(px.covered > 0);
+            display.push(d);
+            linear.push(l);
+        }
+    }
+    (display, linear, covered)
+}
