@@ -8,4 +8,5 @@ mod geometry;
 mod mipmap_method;
 mod prefilter_accuracy;
 mod real_probes;
+mod render;
 mod sh_method;

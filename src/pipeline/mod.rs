@@ -7,12 +7,14 @@
 
 mod compare_job;
 mod prefilter_job;
+mod render_job;
 mod staging;
 
 pub use compare_job::{
     check_gates, compare_dirs, compare_files, run_study, CompareError, Exceeded, Gates, StudyJob,
 };
 pub use prefilter_job::{run_prefilter, JobError, JobReport, PrefilterJob, Shininess};
+pub use render_job::{rgb, run_render, MapSource, MapUsed, RenderError, RenderJob, RenderSummary};
 
 /// The count of NaN or infinite texels of `map` and where the first one is
 /// (`column 3, row 7`), or `None` when every texel is finite: what every
