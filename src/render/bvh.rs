@@ -19,13 +19,20 @@ const BINS: usize = 12;
 /// under it).
 const STACK: usize = 64;
 
+/// Marks an inner node in [`Node::count`]; the low bits hold its split
+/// axis.
+const INNER: u32 = 1 << 31;
+/// Direction components smaller than this are replaced by it (signed), so
+/// that the slab test never computes `0 * inf`.
+const TINY_DIR: f32 = 1e-30;
+
 #[derive(Clone, Copy, Debug)]
 struct Node {
     lo: Vec3,
     hi: Vec3,
     /// Leaf: first triangle; inner: index of the right child.
     index: u32,
-    /// Leaf: triangle count (> 0); inner: 0.
+    /// Leaf: triangle count (> 0); inner: [`INNER`] | split axis.
     count: u32,
 }
 
@@ -74,16 +81,24 @@ impl Bvh {
         if self.nodes.is_empty() {
             return false;
         }
-        let inv = ray.dir.recip();
+        let safe = |d: f32| {
+            if d.abs() < TINY_DIR {
+                TINY_DIR.copysign(d)
+            } else {
+                d
+            }
+        };
+        let inv = Vec3::new(safe(ray.dir.x), safe(ray.dir.y), safe(ray.dir.z)).recip();
         let mut stack = [0u32; STACK];
         let mut top = 1;
         while top > 0 {
             top -= 1;
-            let node = &self.nodes[stack[top] as usize];
+            let here = stack[top];
+            let node = &self.nodes[here as usize];
             if !slab(node, ray.origin, inv, t_min, t_max) {
                 continue;
             }
-            if node.count > 0 {
+            if node.count & INNER == 0 {
                 let first = node.index as usize;
                 for tri in &self.tris[first..first + node.count as usize] {
                     if hit(tri, ray, t_min, t_max) {
@@ -91,9 +106,17 @@ impl Bvh {
                     }
                 }
             } else if top + 2 <= STACK {
-                let here = stack[top];
-                stack[top] = node.index;
-                stack[top + 1] = here + 1;
+                // The child on the ray's side of the split first (popped
+                // first): an occluder near the origin ends the query early.
+                let axis = (node.count & !INNER) as usize;
+                let (left, right) = (here + 1, node.index);
+                let (first, second) = if ray.dir[axis] >= 0.0 {
+                    (left, right)
+                } else {
+                    (right, left)
+                };
+                stack[top] = second;
+                stack[top + 1] = first;
                 top += 2;
             }
         }
@@ -124,7 +147,7 @@ fn build(
     if order.len() <= LEAF_SIZE {
         return;
     }
-    let Some(split) = sah_split(corners, centroids, order) else {
+    let Some((split, axis)) = sah_split(corners, centroids, order) else {
         return;
     };
     let (left, right) = order.split_at_mut(split);
@@ -132,7 +155,7 @@ fn build(
     let right_index = nodes.len() as u32;
     build(corners, centroids, right, first + split, nodes);
     nodes[me].index = right_index;
-    nodes[me].count = 0;
+    nodes[me].count = INNER | axis as u32;
 }
 
 /// An empty box, the identity of [`grow`].
@@ -150,8 +173,13 @@ fn union(a: (Vec3, Vec3), b: (Vec3, Vec3)) -> (Vec3, Vec3) {
 }
 
 /// Partitions `order` by the best binned SAH plane and returns the size of
-/// the left part, or `None` when a leaf is cheaper (or centroids coincide).
-fn sah_split(corners: &[[Vec3; 3]], centroids: &[Vec3], order: &mut [u32]) -> Option<usize> {
+/// the left part and the axis, or `None` when a leaf is cheaper (or
+/// centroids coincide).
+fn sah_split(
+    corners: &[[Vec3; 3]],
+    centroids: &[Vec3],
+    order: &mut [u32],
+) -> Option<(usize, usize)> {
     let (clo, chi) = order.iter().fold(EMPTY, |(lo, hi), &t| {
         (lo.min(centroids[t as usize]), hi.max(centroids[t as usize]))
     });
@@ -211,7 +239,7 @@ fn sah_split(corners: &[[Vec3; 3]], centroids: &[Vec3], order: &mut [u32]) -> Op
             split += 1;
         }
     }
-    (split > 0 && split < order.len()).then_some(split)
+    (split > 0 && split < order.len()).then_some((split, axis))
 }
 
 fn area(lo: Vec3, hi: Vec3) -> f32 {
@@ -219,13 +247,35 @@ fn area(lo: Vec3, hi: Vec3) -> f32 {
     d.x * d.y + d.y * d.z + d.z * d.x
 }
 
+/// `min` and `max` without NaN handling (no NaN reaches them: see
+/// [`TINY_DIR`]), which the compiler turns into single instructions.
+fn lo(a: f32, b: f32) -> f32 {
+    if a < b {
+        a
+    } else {
+        b
+    }
+}
+
+fn hi(a: f32, b: f32) -> f32 {
+    if a > b {
+        a
+    } else {
+        b
+    }
+}
+
 fn slab(node: &Node, origin: Vec3, inv: Vec3, t_min: f32, t_max: f32) -> bool {
     let t0 = (node.lo - origin) * inv;
     let t1 = (node.hi - origin) * inv;
-    // NaN (a zero direction component on a slab face) drops out of
-    // min/max, keeping the other bound.
-    let near = t0.min(t1).max_element().max(t_min);
-    let far = t0.max(t1).min_element().min(t_max);
+    let near = hi(
+        hi(lo(t0.x, t1.x), lo(t0.y, t1.y)),
+        hi(lo(t0.z, t1.z), t_min),
+    );
+    let far = lo(
+        lo(hi(t0.x, t1.x), hi(t0.y, t1.y)),
+        lo(hi(t0.z, t1.z), t_max),
+    );
     near <= far
 }
 
