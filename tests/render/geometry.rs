@@ -263,3 +263,67 @@ fn a_cube_is_covered_exactly_once_by_its_front_faces() {
         assert!(front.iter().filter(|&&c| c == 1).count() > 1000);
     }
 }
+
+#[test]
+fn attributes_are_interpolated_perspective_correctly() {
+    // A floor quad receding from the camera, each vertex carrying its
+    // world position as attributes: at every covered sample the
+    // interpolated position must be the point where that sample's view
+    // ray (CONVENTIONS 7, written out here) meets the floor y = 0.
+    // Screen-linear interpolation misses it by up to tens of percent of
+    // the depth.
+    let cam = Camera::look_at(
+        DVec3::new(0.0, 1.0, 2.0),
+        DVec3::new(0.0, 0.0, -3.0),
+        DVec3::Y,
+        60.0,
+        48,
+        32,
+    )
+    .unwrap();
+    let corners = [
+        DVec3::new(-4.0, 0.0, 1.0),
+        DVec3::new(4.0, 0.0, 1.0),
+        DVec3::new(4.0, 0.0, -30.0),
+        DVec3::new(-4.0, 0.0, -30.0),
+    ];
+    let with_attr = |p: DVec3| {
+        let mut a = [0.0; ATTRS];
+        a[..3].copy_from_slice(&p.to_array());
+        (p, a)
+    };
+    let mut screen = Vec::new();
+    for t in [[0, 1, 2], [0, 2, 3]] {
+        setup(&cam, 1e-3, t.map(|k| with_attr(corners[k])), &mut screen);
+    }
+    let samples = Samples::Four;
+    let list: Vec<u32> = (0..screen.len() as u32).collect();
+    let tile = rasterize_tile(&screen, &list, samples, (0, 0, cam.width, cam.height));
+    let (forward, right, up) = (
+        (DVec3::new(0.0, -1.0, -5.0)).normalize(),
+        DVec3::X,
+        DVec3::X.cross(DVec3::new(0.0, -1.0, -5.0).normalize()),
+    );
+    let f = 16.0 / 30f64.to_radians().tan();
+    let mut checked = 0;
+    for (s, hit) in tile.hits.iter().enumerate() {
+        let Some(hit) = hit else { continue };
+        let (pixel, k) = (s / 4, s % 4);
+        let (px, py) = ((pixel % 48) as f64, (pixel / 48) as f64);
+        let x = px + samples.offset_px(k % 2);
+        let y = py + samples.offset_px(k / 2);
+        let d = forward + ((x - 24.0) / f) * right - ((y - 16.0) / f) * up;
+        let want = DVec3::new(0.0, 1.0, 2.0) + (-1.0 / d.y) * d;
+        let a = screen[hit.tri as usize].attributes(hit.b);
+        let got = DVec3::new(a[0], a[1], a[2]);
+        // Vertices are snapped to 1/256 pixel: allow that much of a pixel's
+        // footprint on the floor.
+        let footprint = want.distance(DVec3::new(0.0, 1.0, 2.0)) / f / d.normalize().y.abs();
+        assert!(
+            got.distance(want) < 0.01 * footprint + 1e-9,
+            "sample ({x}, {y}): {got} vs {want}"
+        );
+        checked += 1;
+    }
+    assert!(checked > 1000, "{checked}");
+}
