@@ -15,11 +15,12 @@ use std::process::ExitCode;
 /// Largest image side accepted.
 const MAX_SIDE: usize = lightprobe::render::raster::MAX_SIDE;
 
-/// Render a mesh lit by prefiltered maps (the thesis' k_e + k_d I(n) + k_s
-/// R_s(r)) over a photograph, with ambient occlusion and its shadow on the
-/// ground, to a PNG (and a linear EXR).
+/// Render a mesh lit by prefiltered maps (k_e + k_d I(n) + k_s R_s(r)) over
+/// a photograph, with ambient occlusion and its shadow on the ground, to a
+/// PNG and optionally a linear EXR.
+// No bare `about`: it would show the crate's description instead of this.
 #[derive(Parser, Debug)]
-#[command(version, about, long_about = None)]
+#[command(version, long_about = None)]
 #[command(group(ArgGroup::new("lighting").required(true).args(["maps", "irradiance"])))]
 struct Args {
     /// The mesh: .obj, .ply (ASCII or binary), .gltf or .glb.
