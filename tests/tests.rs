@@ -10,5 +10,6 @@ mod geometry;
 mod mipmap_method;
 mod prefilter_accuracy;
 mod real_probes;
+mod render;
 mod sh_method;
 mod sh_three;
