@@ -27,7 +27,12 @@ const DEFAULT_CHAIN_SIZE: usize = 256;
 /// reflection maps (CONVENTIONS.md section 4), written with a
 /// manifest.json into OUTDIR.
 #[derive(Parser, Debug)]
-#[command(version, about, long_about = None)]
+#[command(
+    version,
+    about = "Prefilter an HDR environment map into an irradiance map and Phong reflection maps, \
+             written with a manifest.json into OUTDIR",
+    long_about = None
+)]
 struct Args {
     /// The environment map: .hdr, .exr, .png or .jpg (2:1 equirect, 4:3 or
     /// 3:4 cross, 6:1 or 1:6 strip, detected; or see --input-layout), or a
