@@ -71,6 +71,7 @@
 
 mod atomic;
 mod error;
+mod frames;
 mod hdr;
 mod layout;
 mod ldr;
@@ -81,6 +82,7 @@ mod raster;
 
 pub use atomic::write_atomic;
 pub use error::IoError;
+pub use frames::{read_exif_exposure, read_frame, write_frame, ExifExposure, Frame8};
 pub use layout::{face_paths, faces_base};
 pub use manifest::{Manifest, ManifestOutput};
 pub use options::{Format, Layout, Limits, ReadOptions, WriteOptions};
