@@ -8,12 +8,15 @@
 //! - [`io`]: reading and writing maps (`.hdr`, `.exr`, `.png`, `.jpg`),
 //!   layouts on disk, atomic writes, the prefilter manifest.
 //! - [`prefilter`]: irradiance and Phong reflection maps.
+//! - [`capture`]: phone frames and an IMU log to an HDR map; the capture
+//!   simulator.
 //! - [`compare`]: solid-angle weighted errors of one map against another.
 //! - [`pipeline`]: each tool's job from a typed configuration, files in,
 //!   files out; the binaries only parse arguments and show progress.
 #![deny(unsafe_code)]
 #![warn(missing_docs)]
 
+pub mod capture;
 pub mod compare;
 pub mod envmap;
 pub mod io;

@@ -1,0 +1,491 @@
+//! Placement and merge: every output texel's direction is looked up in
+//! every frame that sees it, and the frames' log exposures are averaged
+//! (THEORY sections 6 and 7).
+//!
+//! Rules:
+//! - **Placement** is inverse: for the texel direction `d` (CONVENTIONS
+//!   section 2) and a frame of orientation `q`, the camera-space direction
+//!   is `q^-1 d`, projected by [`Camera::project`]; a frame sees `d` when
+//!   it is in front and inside the image. The four pixels around the point
+//!   are read (bilinear weights `b_k`, edge pixels clamped).
+//! - **Weights**: each pixel code `Z` adds `b_k w(Z) f` to the channel's
+//!   weight sum and `b_k w(Z) f (g(Z) - ln t)` to its log sum, where `w`
+//!   is the response's hat (zero at 0 and 255) and `f = min(1, border
+//!   distance / feather)` fades a frame out towards its edges (feather =
+//!   [`FEATHER_FRACTION`] of the frame's smaller side).
+//! - **Merge**: `ln E = sum w (g(Z) - ln t) / sum w` per channel (Debevec
+//!   and Malik; OpenCV's MergeDebevec).
+//! - **Saturation**: a channel whose weight sum is 0 although frames see
+//!   it was clipped in all of them. If the shortest exposure that sees it
+//!   reads bright (mean code at least 128) the channel takes the value that
+//!   exposure implies, `g(Z) - ln t_min` with bilinear `b_k` only: a lower
+//!   bound, never a small number (the sun stays bright), and the texel is
+//!   flagged saturated. If it reads dark, the longest exposure's value is
+//!   used (an upper bound on a black texel).
+//! - **Fill**: texels no frame saw are `0` ([`Fill::None`]), the mean of
+//!   their already-known 4-neighbours grown ring by ring
+//!   ([`Fill::Nearest`]), or a pull-push pyramid fill ([`Fill::Blur`]:
+//!   2 x 2 weighted means up to a level without holes, then holes take the
+//!   coarser level's value, bilinearly), all wrapping in `u`.
+//! - Rows are independent and each texel visits frames in their order, so
+//!   the result is the same bytes for any thread count.
+
+use super::camera::Camera;
+use super::response::{weight, InverseResponse};
+use super::Frame;
+use crate::envmap::{EnvMap, Grid, Rgb};
+use glam::{DQuat, DVec3};
+use rayon::prelude::*;
+
+/// Width of the feathering ramp, as a fraction of the frame's smaller side.
+pub const FEATHER_FRACTION: f64 = 0.1;
+
+/// How texels no frame saw are filled.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Fill {
+    /// Left at 0.
+    None,
+    /// Grown from the nearest seen texels.
+    Nearest,
+    /// Pull-push pyramid fill: smooth.
+    Blur,
+}
+
+/// What became of a texel.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TexelState {
+    /// No frame saw it (filled, or 0).
+    Unseen,
+    /// Merged from at least one unclipped code per channel.
+    Seen,
+    /// Clipped in every frame that saw it: a lower bound.
+    Saturated,
+}
+
+/// A frame placed on the sphere.
+#[derive(Clone, Copy, Debug)]
+pub struct Placed<'a> {
+    /// The codes.
+    pub frame: &'a Frame,
+    /// Camera-to-world orientation.
+    pub q: DQuat,
+    /// `ln` of exposure time x gain.
+    pub ln_t: f64,
+}
+
+/// A merged map and what became of each texel.
+#[derive(Clone, Debug)]
+pub struct Merged {
+    /// The map, relative radiance (`exp(g)` units per second of exposure).
+    pub map: EnvMap,
+    /// Per texel.
+    pub state: Vec<TexelState>,
+    /// Solid-angle fraction of texels seen (saturated included).
+    pub coverage: f64,
+    /// Solid-angle fraction of texels saturated.
+    pub saturated: f64,
+}
+
+/// Where a frame sees direction `d`: the image point and its feather
+/// factor, or `None`.
+pub fn locate(camera: &Camera, q_inv: DQuat, d: DVec3, feather_px: f64) -> Option<(f64, f64, f64)> {
+    let (x, y) = camera.project(q_inv * d)?;
+    let b = camera.border_distance(x, y);
+    if b <= 0.0 {
+        return None;
+    }
+    Some((x, y, (b / feather_px).min(1.0)))
+}
+
+/// The four pixels around image point `(x, y)` and their bilinear weights.
+pub fn bilinear_taps(camera: &Camera, x: f64, y: f64) -> [((usize, usize), f64); 4] {
+    let (fx, fy) = (x - 0.5, y - 0.5);
+    let (x0, y0) = (fx.floor(), fy.floor());
+    let (ax, ay) = (fx - x0, fy - y0);
+    let clamp_x = |v: f64| (v.max(0.0) as usize).min(camera.width - 1);
+    let clamp_y = |v: f64| (v.max(0.0) as usize).min(camera.height - 1);
+    let (xa, xb) = (clamp_x(x0), clamp_x(x0 + 1.0));
+    let (ya, yb) = (clamp_y(y0), clamp_y(y0 + 1.0));
+    [
+        ((xa, ya), (1.0 - ax) * (1.0 - ay)),
+        ((xb, ya), ax * (1.0 - ay)),
+        ((xa, yb), (1.0 - ax) * ay),
+        ((xb, yb), ax * ay),
+    ]
+}
+
+struct Prepared<'a> {
+    placed: Placed<'a>,
+    q_inv: DQuat,
+    axis: DVec3,
+    cos_radius: f64,
+}
+
+/// Merges `frames` onto an equirect grid of `width x width/2`; `rows_done`
+/// is called as rows finish.
+pub fn merge(
+    frames: &[Placed<'_>],
+    camera: &Camera,
+    response: &InverseResponse,
+    width: usize,
+    fill: Fill,
+    rows_done: &(dyn Fn(u64) + Sync),
+) -> Merged {
+    let height = width / 2;
+    let grid = Grid::Equirect { width, height };
+    let feather_px = FEATHER_FRACTION * camera.width.min(camera.height) as f64;
+    // Cull by a cone around each frame's axis through its farthest corner.
+    let corner = camera
+        .point_dir(0.0, 0.0)
+        .normalize()
+        .dot(DVec3::NEG_Z)
+        .min(
+            camera
+                .point_dir(camera.width as f64, camera.height as f64)
+                .normalize()
+                .dot(DVec3::NEG_Z),
+        )
+        .min(
+            camera
+                .point_dir(camera.width as f64, 0.0)
+                .normalize()
+                .dot(DVec3::NEG_Z),
+        )
+        .min(
+            camera
+                .point_dir(0.0, camera.height as f64)
+                .normalize()
+                .dot(DVec3::NEG_Z),
+        );
+    let prepared: Vec<Prepared> = frames
+        .iter()
+        .map(|p| Prepared {
+            placed: *p,
+            q_inv: p.q.inverse(),
+            axis: p.q * DVec3::NEG_Z,
+            cos_radius: corner - 1e-9,
+        })
+        .collect();
+    let rows: Vec<Vec<(Rgb, TexelState)>> = (0..height)
+        .into_par_iter()
+        .map(|j| {
+            let row = (0..width)
+                .map(|i| {
+                    let d = grid.texel_dir(j * width + i);
+                    merge_texel(&prepared, camera, response, d, feather_px)
+                })
+                .collect();
+            rows_done(1);
+            row
+        })
+        .collect();
+    let mut texels = Vec::with_capacity(width * height);
+    let mut state = Vec::with_capacity(width * height);
+    for row in rows {
+        for (v, s) in row {
+            texels.push(v);
+            state.push(s);
+        }
+    }
+    let (mut seen, mut sat) = (0.0f64, 0.0f64);
+    for (t, s) in state.iter().enumerate() {
+        let dw = grid.texel_solid_angle(t);
+        if *s != TexelState::Unseen {
+            seen += dw;
+        }
+        if *s == TexelState::Saturated {
+            sat += dw;
+        }
+    }
+    let four_pi = 4.0 * std::f64::consts::PI;
+    match fill {
+        Fill::None => {}
+        Fill::Nearest => fill_nearest(&mut texels, &state, width, height),
+        Fill::Blur => fill_pull_push(&mut texels, &state, width, height),
+    }
+    Merged {
+        map: EnvMap::new(grid, texels).expect("an equirect grid of width 2 x height"),
+        state,
+        coverage: seen / four_pi,
+        saturated: sat / four_pi,
+    }
+}
+
+fn merge_texel(
+    frames: &[Prepared],
+    camera: &Camera,
+    response: &InverseResponse,
+    d: DVec3,
+    feather_px: f64,
+) -> (Rgb, TexelState) {
+    let mut wsum = [0.0f64; 3];
+    let mut lsum = [0.0f64; 3];
+    // (ln t, per-channel bilinear ln E, mean code) of the shortest and
+    // longest exposures that see d.
+    let mut shortest: Option<(f64, [f64; 3], f64)> = None;
+    let mut longest: Option<(f64, [f64; 3], f64)> = None;
+    for f in frames {
+        if f.axis.dot(d) < f.cos_radius {
+            continue;
+        }
+        let Some((x, y, feather)) = locate(camera, f.q_inv, d, feather_px) else {
+            continue;
+        };
+        let taps = bilinear_taps(camera, x, y);
+        let mut plain = [0.0f64; 3];
+        let mut mean_code = 0.0;
+        for &((px, py), b) in &taps {
+            let z = f.placed.frame.pixel(px, py);
+            for c in 0..3 {
+                let g = response.ln(z[c], c) - f.placed.ln_t;
+                let w = b * weight(z[c]) * feather;
+                wsum[c] += w;
+                lsum[c] += w * g;
+                plain[c] += b * g;
+                mean_code += b * f64::from(z[c]) / 3.0;
+            }
+        }
+        let lt = f.placed.ln_t;
+        if shortest.is_none_or(|s| lt < s.0) {
+            shortest = Some((lt, plain, mean_code));
+        }
+        if longest.is_none_or(|s| lt > s.0) {
+            longest = Some((lt, plain, mean_code));
+        }
+    }
+    let (Some(short), Some(long)) = (shortest, longest) else {
+        return ([0.0; 3], TexelState::Unseen);
+    };
+    let mut state = TexelState::Seen;
+    let mut out = [0.0f32; 3];
+    for c in 0..3 {
+        let ln_e = if wsum[c] > 0.0 {
+            lsum[c] / wsum[c]
+        } else if short.2 >= 128.0 {
+            state = TexelState::Saturated;
+            short.1[c]
+        } else {
+            long.1[c]
+        };
+        out[c] = ln_e.exp() as f32;
+    }
+    (out, state)
+}
+
+fn wrap(i: i64, w: usize) -> usize {
+    i.rem_euclid(w as i64) as usize
+}
+
+fn fill_nearest(texels: &mut [Rgb], state: &[TexelState], w: usize, h: usize) {
+    let mut known: Vec<bool> = state.iter().map(|s| *s != TexelState::Unseen).collect();
+    if !known.iter().any(|&k| k) {
+        return;
+    }
+    loop {
+        let mut grown = Vec::new();
+        for j in 0..h {
+            for i in 0..w {
+                if known[j * w + i] {
+                    continue;
+                }
+                let mut sum = [0.0f64; 3];
+                let mut n = 0.0;
+                let neighbours = [
+                    (wrap(i as i64 - 1, w), j),
+                    (wrap(i as i64 + 1, w), j),
+                    (i, j.saturating_sub(1)),
+                    (i, (j + 1).min(h - 1)),
+                ];
+                for (ii, jj) in neighbours {
+                    if known[jj * w + ii] {
+                        for c in 0..3 {
+                            sum[c] += f64::from(texels[jj * w + ii][c]);
+                        }
+                        n += 1.0;
+                    }
+                }
+                if n > 0.0 {
+                    grown.push((j * w + i, sum.map(|s| (s / n) as f32)));
+                }
+            }
+        }
+        if grown.is_empty() {
+            return;
+        }
+        for (k, v) in grown {
+            texels[k] = v;
+            known[k] = true;
+        }
+    }
+}
+
+/// Pull-push: a pyramid of weighted 2 x 2 means (weight 1 for a seen
+/// texel), each hole taking the bilinear value of the next coarser level.
+fn fill_pull_push(texels: &mut [Rgb], state: &[TexelState], w: usize, h: usize) {
+    let weights: Vec<f64> = state
+        .iter()
+        .map(|s| if *s == TexelState::Unseen { 0.0 } else { 1.0 })
+        .collect();
+    if !weights.iter().any(|&x| x > 0.0) || weights.iter().all(|&x| x > 0.0) {
+        return;
+    }
+    let level: Vec<[f64; 3]> = texels.iter().map(|t| t.map(f64::from)).collect();
+    let filled = pull_push(level, weights, w, h);
+    for (k, t) in texels.iter_mut().enumerate() {
+        if state[k] == TexelState::Unseen {
+            *t = filled[k].map(|v| v as f32);
+        }
+    }
+}
+
+fn pull_push(values: Vec<[f64; 3]>, weights: Vec<f64>, w: usize, h: usize) -> Vec<[f64; 3]> {
+    if weights.iter().all(|&x| x > 0.0) || w < 2 || h < 2 {
+        // Holes left at the top of the pyramid take the mean of the level.
+        let total: f64 = weights.iter().sum();
+        let mut mean = [0.0; 3];
+        for (v, &wt) in values.iter().zip(&weights) {
+            for c in 0..3 {
+                mean[c] += v[c] * wt / total.max(1e-300);
+            }
+        }
+        return values
+            .iter()
+            .zip(&weights)
+            .map(|(v, &wt)| if wt > 0.0 { *v } else { mean })
+            .collect();
+    }
+    let (cw, ch) = (w.div_ceil(2), h.div_ceil(2));
+    let mut cv = vec![[0.0; 3]; cw * ch];
+    let mut cwt = vec![0.0; cw * ch];
+    for j in 0..h {
+        for i in 0..w {
+            let k = (j / 2) * cw + i / 2;
+            let wt = weights[j * w + i];
+            cwt[k] += wt;
+            for c in 0..3 {
+                cv[k][c] += values[j * w + i][c] * wt;
+            }
+        }
+    }
+    for (v, &wt) in cv.iter_mut().zip(&cwt) {
+        if wt > 0.0 {
+            *v = v.map(|x| x / wt);
+        }
+    }
+    let coarse = pull_push(cv, cwt.iter().map(|&x| x.min(1.0)).collect(), cw, ch);
+    let mut out = values;
+    for j in 0..h {
+        for i in 0..w {
+            if weights[j * w + i] > 0.0 {
+                continue;
+            }
+            // Bilinear in the coarse level at this texel's centre.
+            let x = (i as f64 + 0.5) / 2.0 - 0.5;
+            let y = ((j as f64 + 0.5) / 2.0 - 0.5).clamp(0.0, (ch - 1) as f64);
+            let (x0, y0) = (x.floor(), y.floor());
+            let (ax, ay) = (x - x0, y - y0);
+            let y1 = (y0 as usize + 1).min(ch - 1);
+            let mut v = [0.0; 3];
+            for (xx, yy, b) in [
+                (x0 as i64, y0 as usize, (1.0 - ax) * (1.0 - ay)),
+                (x0 as i64 + 1, y0 as usize, ax * (1.0 - ay)),
+                (x0 as i64, y1, (1.0 - ax) * ay),
+                (x0 as i64 + 1, y1, ax * ay),
+            ] {
+                let cvv = coarse[yy * cw + wrap(xx, cw)];
+                for c in 0..3 {
+                    v[c] += b * cvv[c];
+                }
+            }
+            out[j * w + i] = v;
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A flat grey frame of code 128 at exposure t merges to exactly
+    /// `exp(g(128) - ln t) = 1 / t` wherever it is seen, and the seen solid
+    /// angle is close to the frame's own, `4 asin(sin(a) sin(b))` for half
+    /// angles a, b (the solid angle of a rectangular pyramid).
+    #[test]
+    fn flat_frame_merges_to_one_over_t_and_its_solid_angle() {
+        let cam = Camera::from_hfov(64, 48, 90.0);
+        let frame = Frame {
+            width: 64,
+            height: 48,
+            codes: vec![128; 64 * 48 * 3],
+        };
+        let response = super::super::simulate::Curve::Gamma22.inverse_response();
+        let placed = [Placed {
+            frame: &frame,
+            q: DQuat::IDENTITY,
+            ln_t: 0.25f64.ln(),
+        }];
+        let m = merge(&placed, &cam, &response, 256, Fill::None, &|_| {});
+        for (t, s) in m.map.texels().iter().zip(&m.state) {
+            if *s == TexelState::Seen {
+                assert!((t[0] - 4.0).abs() < 1e-5, "{t:?}");
+            }
+        }
+        let a = 45f64.to_radians();
+        let b = (0.75f64).atan();
+        let want = 4.0 * (a.sin() * b.sin()).asin() / (4.0 * std::f64::consts::PI);
+        assert!(
+            (m.coverage - want).abs() < 0.01 * want,
+            "{} vs {want}",
+            m.coverage
+        );
+    }
+
+    /// A frame clipped at 255 gives a saturated texel worth the shortest
+    /// exposure's `exp(g(255) - ln t)`, never 0.
+    #[test]
+    fn clipped_everywhere_is_a_lower_bound() {
+        let cam = Camera::from_hfov(16, 16, 60.0);
+        let white = Frame {
+            width: 16,
+            height: 16,
+            codes: vec![255; 16 * 16 * 3],
+        };
+        let response = super::super::simulate::Curve::Gamma22.inverse_response();
+        let placed = [
+            Placed {
+                frame: &white,
+                q: DQuat::IDENTITY,
+                ln_t: 0.0,
+            },
+            Placed {
+                frame: &white,
+                q: DQuat::IDENTITY,
+                ln_t: -3.0,
+            },
+        ];
+        let m = merge(&placed, &cam, &response, 64, Fill::Blur, &|_| {});
+        let want = (response.ln(255, 0) + 3.0).exp() as f32;
+        let k = m
+            .state
+            .iter()
+            .position(|s| *s == TexelState::Saturated)
+            .unwrap();
+        assert!((m.map.texels()[k][0] - want).abs() < 1e-4 * want);
+        assert!(m.saturated > 0.0 && (m.saturated - m.coverage).abs() < 1e-12);
+    }
+
+    #[test]
+    fn fills_reach_every_texel() {
+        let (w, h) = (16, 8);
+        let mut state = vec![TexelState::Unseen; w * h];
+        let mut texels = vec![[0.0f32; 3]; w * h];
+        state[3 * w + 5] = TexelState::Seen;
+        texels[3 * w + 5] = [2.0; 3];
+        for fill in [fill_nearest, fill_pull_push] {
+            let mut t = texels.clone();
+            fill(&mut t, &state, w, h);
+            assert!(t.iter().all(|v| (v[0] - 2.0).abs() < 1e-6), "{t:?}");
+        }
+    }
+}

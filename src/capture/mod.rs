@@ -1,0 +1,48 @@
+//! Capture: from phone frames, exposure times and an IMU log to a
+//! full-sphere HDR map, and a simulator that makes such captures from a
+//! known probe (issue 11; thesis: capture after Kan 2015).
+//!
+//! The stages, one file each:
+//! - [`set`]: `capture.json`, `imu.csv`, `response.json`, `exposures.txt`
+//!   parsed and checked once, at the boundary.
+//! - [`response`]: the inverse response `g = ln f^-1`, its hat weight (zero
+//!   at 0 and 255), and Debevec-Malik recovery.
+//! - [`calibrate`]: sample selection on a static bracket (masking solid
+//!   registration borders), then [`response`]'s solver.
+//! - [`camera`]: the pinhole model of CONVENTIONS section 6.
+//! - [`orientation`]: the IMU log and slerp to frame times.
+//! - [`merge`]: placement of every frame on the output grid and the
+//!   log-domain merge with saturation handling, fill and coverage.
+//! - [`recover`]: the response recovered from a capture itself.
+//! - [`simulate`]: captures rendered from a probe through the same model.
+//!
+//! Nothing here reads or writes files: `crate::pipeline` does, and hands
+//! over decoded 8-bit [`Frame`]s.
+
+pub mod calibrate;
+pub mod camera;
+pub mod merge;
+pub mod orientation;
+pub mod recover;
+pub mod response;
+pub mod set;
+pub mod simulate;
+
+/// An 8-bit RGB frame as the camera wrote it: codes, not radiance.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Frame {
+    /// Columns.
+    pub width: usize,
+    /// Rows.
+    pub height: usize,
+    /// `3 * width * height` codes, row-major, R G B.
+    pub codes: Vec<u8>,
+}
+
+impl Frame {
+    /// The codes of pixel `(x, y)`.
+    pub fn pixel(&self, x: usize, y: usize) -> [u8; 3] {
+        let k = 3 * (y * self.width + x);
+        [self.codes[k], self.codes[k + 1], self.codes[k + 2]]
+    }
+}

@@ -1,0 +1,469 @@
+//! Capture sets (CONVENTIONS section 6) and their side files, parsed from
+//! text and checked once, here, so the rest of `capture` never sees a
+//! malformed input.
+//!
+//! - `capture.json`: `camera` (`width`, `height`, and `hfov_deg` or `fx,
+//!   fy, cx, cy`), `frames` (`file`, `t`, optional `exposure_s` and
+//!   `iso`), `imu` (the log's file name), optional `response`.
+//! - `imu.csv`: the header `t,qw,qx,qy,qz`, then increasing times (a
+//!   repeated or decreasing time is an error) and quaternions of unit
+//!   length: within [`UNIT_TOLERANCE`] they are normalised with a warning
+//!   (silently within [`SILENT_TOLERANCE`], the rounding of a printed
+//!   value), further off they are an error.
+//! - `response.json`: see [`super::response`]; 256 rows of positive
+//!   finite values, non-increasing rows made monotone with a warning.
+//! - `exposures.txt` of a calibration bracket: `file seconds` lines, `#`
+//!   comments and blank lines allowed.
+//!
+//! Every error names the file it concerns.
+
+use super::camera::Camera;
+use super::orientation::ImuLog;
+use super::response::{InverseResponse, ResponseError};
+use glam::DQuat;
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+
+/// How far a quaternion's length may be from 1 before it is an error.
+pub const UNIT_TOLERANCE: f64 = 1e-3;
+/// Below this the deviation is rounding and is normalised without a word.
+pub const SILENT_TOLERANCE: f64 = 1e-6;
+
+/// Why a capture set or side file was refused: one line naming the file.
+#[derive(Debug, thiserror::Error)]
+pub enum CaptureError {
+    /// A file could not be read.
+    #[error("{}: cannot read: {source}", path.display())]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// What the system said.
+        source: std::io::Error,
+    },
+    /// `capture.json` (or another JSON file) is not what it must be.
+    #[error("{}: {detail}", path.display())]
+    Json {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong, naming the key.
+        detail: String,
+    },
+    /// `imu.csv` is malformed.
+    #[error("{}: line {line}: {detail}", path.display())]
+    Imu {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line.
+        line: usize,
+        /// What is wrong.
+        detail: String,
+    },
+    /// A response table is not a response.
+    #[error("{}: {source}", path.display())]
+    Response {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong with the table.
+        source: ResponseError,
+    },
+    /// A frame is unusable (size, exposure, orientation).
+    #[error("{}: {detail}", path.display())]
+    Frame {
+        /// The frame's file.
+        path: PathBuf,
+        /// What is wrong.
+        detail: String,
+    },
+    /// `exposures.txt` is malformed.
+    #[error("{}: line {line}: {detail}", path.display())]
+    Exposures {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line.
+        line: usize,
+        /// What is wrong.
+        detail: String,
+    },
+}
+
+/// One frame as `capture.json` lists it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FrameSpec {
+    /// Path relative to the capture folder.
+    pub file: String,
+    /// Time in seconds, on the IMU log's clock.
+    pub t: f64,
+    /// Exposure time, when given.
+    pub exposure_s: Option<f64>,
+    /// ISO, when given.
+    pub iso: Option<f64>,
+}
+
+/// A parsed `capture.json`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CaptureSpec {
+    /// The camera.
+    pub camera: Camera,
+    /// The frames in order.
+    pub frames: Vec<FrameSpec>,
+    /// The IMU log's path relative to the folder.
+    pub imu: String,
+    /// A known response's path relative to the folder.
+    pub response: Option<String>,
+}
+
+fn json_err(path: &Path, detail: impl Into<String>) -> CaptureError {
+    CaptureError::Json {
+        path: path.to_path_buf(),
+        detail: detail.into(),
+    }
+}
+
+fn positive(v: Option<&Value>, path: &Path, key: &str) -> Result<Option<f64>, CaptureError> {
+    match v {
+        None | Some(Value::Null) => Ok(None),
+        Some(v) => match v.as_f64() {
+            Some(x) if x.is_finite() && x > 0.0 => Ok(Some(x)),
+            _ => Err(json_err(
+                path,
+                format!("{key} is {v}, not a positive number"),
+            )),
+        },
+    }
+}
+
+fn finite(v: Option<&Value>, path: &Path, key: &str) -> Result<f64, CaptureError> {
+    match v.and_then(Value::as_f64) {
+        Some(x) if x.is_finite() => Ok(x),
+        _ => Err(json_err(path, format!("{key} is missing or not a number"))),
+    }
+}
+
+/// Parses `capture.json` (`text` read from `path`).
+pub fn parse_capture_json(path: &Path, text: &str) -> Result<CaptureSpec, CaptureError> {
+    let root: Value =
+        serde_json::from_str(text).map_err(|e| json_err(path, format!("not JSON: {e}")))?;
+    let cam = root
+        .get("camera")
+        .filter(|c| c.is_object())
+        .ok_or_else(|| json_err(path, "no \"camera\" object"))?;
+    let size = |key: &str| -> Result<usize, CaptureError> {
+        match cam.get(key).and_then(Value::as_u64) {
+            Some(n) if (1..=65536).contains(&n) => Ok(n as usize),
+            _ => Err(json_err(
+                path,
+                format!("camera.{key} is missing or not a size from 1 to 65536"),
+            )),
+        }
+    };
+    let (width, height) = (size("width")?, size("height")?);
+    let camera = if let Some(h) = positive(cam.get("hfov_deg"), path, "camera.hfov_deg")? {
+        if h >= 180.0 {
+            return Err(json_err(
+                path,
+                format!("camera.hfov_deg is {h}, not below 180"),
+            ));
+        }
+        Camera::from_hfov(width, height, h)
+    } else {
+        let fx = positive(cam.get("fx"), path, "camera.fx")?;
+        let fy = positive(cam.get("fy"), path, "camera.fy")?;
+        match (fx, fy) {
+            (Some(fx), Some(fy)) => Camera {
+                width,
+                height,
+                fx,
+                fy,
+                cx: finite(cam.get("cx"), path, "camera.cx")?,
+                cy: finite(cam.get("cy"), path, "camera.cy")?,
+            },
+            _ => {
+                return Err(json_err(
+                    path,
+                    "camera needs hfov_deg, or fx, fy, cx and cy",
+                ))
+            }
+        }
+    };
+    let list = root
+        .get("frames")
+        .and_then(Value::as_array)
+        .ok_or_else(|| json_err(path, "no \"frames\" list"))?;
+    if list.is_empty() {
+        return Err(json_err(path, "\"frames\" is empty"));
+    }
+    let mut frames = Vec::with_capacity(list.len());
+    for (k, f) in list.iter().enumerate() {
+        let file = f
+            .get("file")
+            .and_then(Value::as_str)
+            .ok_or_else(|| json_err(path, format!("frames[{k}].file is missing")))?;
+        frames.push(FrameSpec {
+            file: file.to_string(),
+            t: finite(f.get("t"), path, &format!("frames[{k}].t"))?,
+            exposure_s: positive(
+                f.get("exposure_s"),
+                path,
+                &format!("frames[{k}].exposure_s"),
+            )?,
+            iso: positive(f.get("iso"), path, &format!("frames[{k}].iso"))?,
+        });
+    }
+    let imu = root
+        .get("imu")
+        .and_then(Value::as_str)
+        .unwrap_or("imu.csv")
+        .to_string();
+    let response = match root.get("response") {
+        None | Some(Value::Null) => None,
+        Some(Value::String(s)) => Some(s.clone()),
+        Some(v) => {
+            return Err(json_err(
+                path,
+                format!("response is {v}, not a file name or null"),
+            ))
+        }
+    };
+    Ok(CaptureSpec {
+        camera,
+        frames,
+        imu,
+        response,
+    })
+}
+
+/// Parses `imu.csv` (see the module rules); warnings are returned.
+pub fn parse_imu_csv(path: &Path, text: &str) -> Result<(ImuLog, Vec<String>), CaptureError> {
+    let err = |line: usize, detail: String| CaptureError::Imu {
+        path: path.to_path_buf(),
+        line,
+        detail,
+    };
+    let mut lines = text.lines().enumerate();
+    let header: String = match lines.next() {
+        Some((_, h)) => h.chars().filter(|c| !c.is_whitespace()).collect(),
+        None => {
+            return Err(err(
+                1,
+                "empty file; the header t,qw,qx,qy,qz is expected".into(),
+            ))
+        }
+    };
+    if header.trim_start_matches('\u{feff}') != "t,qw,qx,qy,qz" {
+        return Err(err(
+            1,
+            format!("header {header:?}, expected \"t,qw,qx,qy,qz\""),
+        ));
+    }
+    let (mut times, mut quats) = (Vec::new(), Vec::new());
+    let mut normalised = 0usize;
+    for (k, line) in lines {
+        let n = k + 1;
+        if line.trim().is_empty() {
+            continue;
+        }
+        let fields: Vec<f64> = line
+            .split(',')
+            .map(|f| f.trim().parse::<f64>())
+            .collect::<Result<_, _>>()
+            .map_err(|_| err(n, format!("{line:?} is not five numbers")))?;
+        if fields.len() != 5 || fields.iter().any(|v| !v.is_finite()) {
+            return Err(err(n, format!("{line:?} is not five finite numbers")));
+        }
+        let t = fields[0];
+        if let Some(&prev) = times.last() {
+            if t == prev {
+                return Err(err(n, format!("time {t} repeats the previous sample's")));
+            }
+            if t < prev {
+                return Err(err(
+                    n,
+                    format!("time {t} is before the previous sample's {prev}; times must increase"),
+                ));
+            }
+        }
+        let q = DQuat::from_xyzw(fields[2], fields[3], fields[4], fields[1]);
+        let len = q.length();
+        let dev = (len - 1.0).abs();
+        if dev > UNIT_TOLERANCE {
+            return Err(err(
+                n,
+                format!("quaternion length {len:.6} is not 1 (within {UNIT_TOLERANCE})"),
+            ));
+        }
+        if dev > SILENT_TOLERANCE {
+            normalised += 1;
+        }
+        times.push(t);
+        quats.push(q / len);
+    }
+    if times.len() < 2 {
+        return Err(err(
+            text.lines().count().max(1),
+            format!("{} samples; at least 2 are needed", times.len()),
+        ));
+    }
+    let mut warnings = Vec::new();
+    if normalised > 0 {
+        warnings.push(format!(
+            "{}: {normalised} quaternions were not of unit length (within {UNIT_TOLERANCE}) and were normalised",
+            path.display()
+        ));
+    }
+    Ok((ImuLog::new(times, quats), warnings))
+}
+
+/// Parses `response.json` (see [`super::response`]); warnings are returned.
+pub fn parse_response_json(
+    path: &Path,
+    text: &str,
+) -> Result<(InverseResponse, Vec<String>), CaptureError> {
+    let root: Value =
+        serde_json::from_str(text).map_err(|e| json_err(path, format!("not JSON: {e}")))?;
+    let rows = root
+        .get("values")
+        .and_then(Value::as_array)
+        .ok_or_else(|| json_err(path, "no \"values\" list of 256 rows"))?;
+    let mut values = Vec::with_capacity(rows.len());
+    for (k, r) in rows.iter().enumerate() {
+        let row = r.as_array().filter(|a| a.len() == 3 || a.len() == 1);
+        let Some(row) = row else {
+            return Err(json_err(path, format!("values[{k}] is not [r, g, b]")));
+        };
+        let v: Vec<f64> = row.iter().map(|x| x.as_f64().unwrap_or(f64::NAN)).collect();
+        values.push(if v.len() == 3 {
+            [v[0], v[1], v[2]]
+        } else {
+            [v[0]; 3]
+        });
+    }
+    let (response, fixed) =
+        InverseResponse::from_relative(&values).map_err(|source| CaptureError::Response {
+            path: path.to_path_buf(),
+            source,
+        })?;
+    let mut warnings = Vec::new();
+    if fixed.iter().any(|&n| n > 0) {
+        warnings.push(format!(
+            "{}: rows not increasing (R {}, G {}, B {}) were made monotone",
+            path.display(),
+            fixed[0],
+            fixed[1],
+            fixed[2]
+        ));
+    }
+    Ok((response, warnings))
+}
+
+/// `response.json` text for a response (`extra` keys are added at the top
+/// level).
+pub fn response_json(response: &InverseResponse) -> Value {
+    let values: Vec<Value> = response
+        .relative()
+        .iter()
+        .map(|r| Value::from(r.to_vec()))
+        .collect();
+    serde_json::json!({
+        "kind": "inverse_response",
+        "normalised_at": super::response::NORMALISED_AT,
+        "values": values,
+    })
+}
+
+/// Parses `exposures.txt`: `(file, seconds)` in order.
+pub fn parse_exposures_txt(path: &Path, text: &str) -> Result<Vec<(String, f64)>, CaptureError> {
+    let mut out = Vec::new();
+    for (k, line) in text.lines().enumerate() {
+        let line = line.trim();
+        if line.is_empty() || line.starts_with('#') {
+            continue;
+        }
+        let mut parts = line.split_whitespace();
+        let (Some(file), Some(secs), None) = (parts.next(), parts.next(), parts.next()) else {
+            return Err(CaptureError::Exposures {
+                path: path.to_path_buf(),
+                line: k + 1,
+                detail: format!("{line:?} is not \"file seconds\""),
+            });
+        };
+        let t = parse_seconds(secs).ok_or_else(|| CaptureError::Exposures {
+            path: path.to_path_buf(),
+            line: k + 1,
+            detail: format!("{secs:?} is not a positive number of seconds"),
+        })?;
+        out.push((file.to_string(), t));
+    }
+    if out.is_empty() {
+        return Err(CaptureError::Exposures {
+            path: path.to_path_buf(),
+            line: 1,
+            detail: "no frames listed".into(),
+        });
+    }
+    Ok(out)
+}
+
+/// `0.004` or `1/250`.
+fn parse_seconds(s: &str) -> Option<f64> {
+    let v = match s.split_once('/') {
+        Some((a, b)) => a.parse::<f64>().ok()? / b.parse::<f64>().ok()?,
+        None => s.parse::<f64>().ok()?,
+    };
+    (v.is_finite() && v > 0.0).then_some(v)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn imu(text: &str) -> Result<(ImuLog, Vec<String>), CaptureError> {
+        parse_imu_csv(Path::new("imu.csv"), text)
+    }
+
+    #[test]
+    fn imu_errors_name_the_file_and_line() {
+        let e = imu("time,w,x,y,z\n0,1,0,0,0\n").unwrap_err().to_string();
+        assert!(e.starts_with("imu.csv: line 1: header"), "{e}");
+        let e = imu("t,qw,qx,qy,qz\n0,1,0,0,0\n0,1,0,0,0\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("line 3") && e.contains("repeats"), "{e}");
+        let e = imu("t,qw,qx,qy,qz\n1,1,0,0,0\n0.5,1,0,0,0\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("before the previous"), "{e}");
+        let e = imu("t,qw,qx,qy,qz\n0,1,0,0,0\n1,1.01,0,0,0\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("line 3") && e.contains("length 1.010000"), "{e}");
+        let (log, warnings) = imu("t,qw,qx,qy,qz\n0,1,0,0,0\n1,1.0005,0,0,0\n").unwrap();
+        assert_eq!(warnings.len(), 1);
+        assert_eq!(log.quats()[1].length(), 1.0);
+    }
+
+    #[test]
+    fn capture_json_camera_forms() {
+        let p = Path::new("capture.json");
+        let s = parse_capture_json(
+            p,
+            r#"{"camera": {"width": 640, "height": 480, "hfov_deg": 90},
+                "frames": [{"file": "a.png", "t": 0, "exposure_s": 0.01}], "imu": "imu.csv"}"#,
+        )
+        .unwrap();
+        assert!((s.camera.fx - 320.0).abs() < 1e-9);
+        let e = parse_capture_json(
+            p,
+            r#"{"camera": {"width": 640, "height": 480}, "frames": []}"#,
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.starts_with("capture.json: camera needs"), "{e}");
+    }
+
+    #[test]
+    fn exposures_txt_with_comments_and_fractions() {
+        let v = parse_exposures_txt(Path::new("e.txt"), "# c\n\na.png 32\nb.png 1/4\n").unwrap();
+        assert_eq!(v, vec![("a.png".into(), 32.0), ("b.png".into(), 0.25)]);
+        assert!(parse_exposures_txt(Path::new("e.txt"), "a.png x\n").is_err());
+    }
+}
