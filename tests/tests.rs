@@ -1,6 +1,7 @@
 //! The one integration-test binary: every module below runs in it.
 
 mod all_or_nothing;
+mod capture;
 mod cli;
 mod common;
 mod compare_tool;

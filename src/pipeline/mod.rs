@@ -5,10 +5,16 @@
 //! mapping errors to exit codes lives here, so it can be tested without a
 //! process.
 
+mod capture_job;
 mod compare_job;
 mod prefilter_job;
 mod staging;
 
+pub use capture_job::{
+    load_capture, run_calibrate, run_merge, run_simulate, CalibrateJob, CaptureJobError,
+    LoadedCapture, MergeJob, MergeOutcome, ResponseSource, SimulateJob, COVERAGE_SATURATED,
+    COVERAGE_SEEN, COVERAGE_UNSEEN,
+};
 pub use compare_job::{
     check_gates, compare_dirs, compare_files, run_study, CompareError, Exceeded, Gates, StudyJob,
 };

@@ -1,0 +1,218 @@
+//! `capture-merge`: phone frames, exposure times and an IMU log to a
+//! full-sphere HDR map; `capture-merge calibrate` recovers a camera's
+//! response from a static bracket (see the README).
+
+mod cli;
+
+use clap::{Args as ClapArgs, Parser, Subcommand, ValueEnum};
+use lightprobe::capture::merge::Fill;
+use lightprobe::capture::response::DEFAULT_LAMBDA;
+use lightprobe::pipeline::{run_calibrate, run_merge, CalibrateJob, MergeJob};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// Merge a capture set (CONVENTIONS section 6: capture.json, frames,
+/// imu.csv) into an equirect HDR map: every output texel is looked up in
+/// every frame that sees it (pinhole camera, orientation slerped from the
+/// IMU log), linearised by the inverse response and merged in the log
+/// domain, weighted by the response's hat weight and a feather towards
+/// frame borders. Texels clipped in every frame keep the value the
+/// shortest exposure implies (a lower bound) and are flagged.
+#[derive(Parser, Debug)]
+#[command(
+    version,
+    about,
+    args_conflicts_with_subcommands = true,
+    subcommand_negates_reqs = true,
+    after_help = EXIT_CODES
+)]
+struct Args {
+    #[command(subcommand)]
+    command: Option<Command>,
+
+    /// The capture folder (capture.json, frames, imu.csv).
+    #[arg(required = true)]
+    capture: Option<PathBuf>,
+
+    /// The merged map (.exr, or .hdr), equirect W x W/2.
+    #[arg(short = 'o', long = "output", value_name = "OUT.exr", required = true)]
+    output: Option<PathBuf>,
+
+    /// Width W of the map (height W/2); even, 2 to 16384.
+    #[arg(long, value_name = "W", default_value_t = 2048, value_parser = parse_width)]
+    width: usize,
+
+    /// A known inverse response (response.json, as calibrate writes it),
+    /// overriding capture.json's "response" [default: capture.json's, else
+    /// recovered from the capture itself].
+    #[arg(long, value_name = "FILE")]
+    response: Option<PathBuf>,
+
+    /// How texels no frame saw are filled: none (0), nearest (grown from
+    /// the nearest seen texels) or blur (pull-push, smooth).
+    #[arg(long, value_enum, default_value = "blur")]
+    fill: FillArg,
+
+    /// Also write a PNG of the map's texels: white seen, red saturated
+    /// (clipped in every frame, a lower bound), black unseen (filled).
+    #[arg(long, value_name = "FILE.png")]
+    coverage: Option<PathBuf>,
+
+    /// Also write the report JSON: per frame the IMU orientation, the
+    /// response used, coverage and saturated solid-angle fractions.
+    #[arg(long, value_name = "FILE.json")]
+    report: Option<PathBuf>,
+
+    /// Worker threads [default: one per core]. Output bytes do not depend on it.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u16).range(1..))]
+    threads: Option<u16>,
+
+    /// No progress bars or summary line.
+    #[arg(short, long)]
+    quiet: bool,
+
+    /// Print the report JSON on stdout.
+    #[arg(long)]
+    json: bool,
+}
+
+const EXIT_CODES: &str =
+    "Exit status: 0 ok, 1 error (a bad or missing input, named), 2 usage error.";
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Recover the per-channel inverse response from a static bracket by
+    /// Debevec and Malik (hat weights zero at 0 and 255, a regular grid of
+    /// sample pixels, pure-primary registration borders masked) and write
+    /// response.json: {"kind": "inverse_response", "normalised_at": 128,
+    /// "values": [[r, g, b], ... 256 rows]}, 1 at pixel value 128.
+    #[command(after_help = EXIT_CODES)]
+    Calibrate(CalibrateArgs),
+}
+
+#[derive(ClapArgs, Debug)]
+struct CalibrateArgs {
+    /// The bracket folder: frames and exposures.txt ("file seconds" lines,
+    /// # comments), or frames whose EXIF has the exposure time.
+    bracket: PathBuf,
+
+    /// Where response.json goes.
+    #[arg(short = 'o', long = "output", value_name = "response.json")]
+    output: PathBuf,
+
+    /// Smoothness lambda (rows scaled by lambda, as OpenCV's).
+    #[arg(long, value_name = "L", default_value_t = DEFAULT_LAMBDA, value_parser = parse_lambda)]
+    lambda: f64,
+
+    /// Pixels cropped from every side of every frame first.
+    #[arg(long, value_name = "PX", default_value_t = 0)]
+    crop: usize,
+
+    /// No summary line.
+    #[arg(short, long)]
+    quiet: bool,
+
+    /// Print response.json on stdout.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, ValueEnum)]
+enum FillArg {
+    None,
+    Nearest,
+    Blur,
+}
+
+fn parse_width(text: &str) -> Result<usize, String> {
+    match text.parse::<usize>() {
+        Ok(w) if (2..=16384).contains(&w) && w % 2 == 0 => Ok(w),
+        _ => Err(format!("{text:?} is not an even width from 2 to 16384")),
+    }
+}
+
+fn parse_lambda(text: &str) -> Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(l) if l.is_finite() && l > 0.0 => Ok(l),
+        _ => Err(format!("{text:?} is not a positive finite lambda")),
+    }
+}
+
+fn calibrate(args: &CalibrateArgs) -> ExitCode {
+    let reporter = cli::Reporter::new(args.quiet);
+    let job = CalibrateJob {
+        bracket: args.bracket.clone(),
+        output: args.output.clone(),
+        lambda: args.lambda,
+        crop: args.crop,
+    };
+    match run_calibrate(&job, &reporter) {
+        Ok((cal, doc)) => {
+            if args.json {
+                println!("{doc}");
+            } else if !args.quiet {
+                eprintln!(
+                    "{}: inverse response from {} sample pixels ({} masked as border)",
+                    args.output.display(),
+                    cal.samples,
+                    cal.masked_pixels
+                );
+            }
+            ExitCode::SUCCESS
+        }
+        Err(e) => cli::fail(&e),
+    }
+}
+
+fn main() -> ExitCode {
+    let args = Args::try_parse().unwrap_or_else(|e| cli::exit_usage(e));
+    if let Some(Command::Calibrate(c)) = &args.command {
+        return calibrate(c);
+    }
+    let (Some(capture), Some(output)) = (args.capture.clone(), args.output.clone()) else {
+        cli::exit_usage(clap::Error::raw(
+            clap::error::ErrorKind::MissingRequiredArgument,
+            "give CAPTURE_DIR and -o OUT.exr, or the calibrate subcommand\n",
+        ))
+    };
+    if let Some(n) = args.threads {
+        if let Err(e) = rayon::ThreadPoolBuilder::new()
+            .num_threads(n.into())
+            .build_global()
+        {
+            return cli::fail(&e);
+        }
+    }
+    let job = MergeJob {
+        capture,
+        output,
+        width: args.width,
+        response: args.response.clone(),
+        fill: match args.fill {
+            FillArg::None => Fill::None,
+            FillArg::Nearest => Fill::Nearest,
+            FillArg::Blur => Fill::Blur,
+        },
+        coverage: args.coverage.clone(),
+        report: args.report.clone(),
+    };
+    let reporter = cli::Reporter::new(args.quiet);
+    match run_merge(&job, &reporter) {
+        Ok(outcome) => {
+            if args.json {
+                println!("{}", outcome.report);
+            } else if !args.quiet {
+                eprintln!(
+                    "{}: {} x {}, coverage {:.1} %, saturated {:.2} %",
+                    job.output.display(),
+                    job.width,
+                    job.width / 2,
+                    100.0 * outcome.merged.coverage,
+                    100.0 * outcome.merged.saturated
+                );
+            }
+            ExitCode::SUCCESS
+        }
+        Err(e) => cli::fail(&e),
+    }
+}

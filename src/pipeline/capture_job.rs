@@ -1,0 +1,555 @@
+//! `capture-merge` and `capture-simulate`: capture sets in, maps, reports
+//! and capture sets out.
+//!
+//! Every input is read and checked before anything is written (the
+//! frames, their sizes and exposures, the IMU log and each frame's place
+//! in it, the response), so a bad input writes nothing; each output then
+//! goes through an atomic write.
+
+use super::JobReport;
+use crate::capture::calibrate::{calibrate, Calibration};
+use crate::capture::camera::Camera;
+use crate::capture::merge::{merge, Fill, Merged, Placed, TexelState};
+use crate::capture::orientation::ImuLog;
+use crate::capture::recover::recover_response;
+use crate::capture::response::{InverseResponse, DEFAULT_LAMBDA};
+use crate::capture::set::{
+    parse_capture_json, parse_exposures_txt, parse_imu_csv, parse_response_json, response_json,
+    CaptureError,
+};
+use crate::capture::simulate::{simulate, Curve, SimOptions};
+use crate::capture::Frame;
+use crate::io::{self, IoError, Limits, ReadOptions, WriteOptions};
+use glam::DQuat;
+use serde_json::{json, Value};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Why a capture job failed: one line naming the file.
+#[derive(Debug, thiserror::Error)]
+pub enum CaptureJobError {
+    /// Reading or writing a file.
+    #[error(transparent)]
+    Io(#[from] IoError),
+    /// A capture set or side file is malformed.
+    #[error(transparent)]
+    Capture(#[from] CaptureError),
+}
+
+fn read_text(path: &Path) -> Result<String, CaptureError> {
+    std::fs::read_to_string(path).map_err(|source| CaptureError::Read {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+fn frame_err(path: &Path, detail: impl Into<String>) -> CaptureError {
+    CaptureError::Frame {
+        path: path.to_path_buf(),
+        detail: detail.into(),
+    }
+}
+
+fn read_frame(path: &Path) -> Result<Frame, IoError> {
+    let f = io::read_frame(path, &Limits::default())?;
+    Ok(Frame {
+        width: f.width,
+        height: f.height,
+        codes: f.codes,
+    })
+}
+
+/// Refuses an output whose folder does not exist, before any work.
+fn check_output(path: &Path) -> Result<(), IoError> {
+    let parent = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    if !parent.is_dir() {
+        return Err(IoError::Write {
+            path: path.to_path_buf(),
+            source: std::io::Error::new(
+                std::io::ErrorKind::NotFound,
+                format!("the folder {} does not exist", parent.display()),
+            ),
+        });
+    }
+    Ok(())
+}
+
+fn write_json(path: &Path, value: &Value) -> Result<(), IoError> {
+    let text = serde_json::to_string_pretty(value).unwrap_or_default() + "\n";
+    io::write_atomic(path, |w| {
+        use std::io::Write;
+        w.write_all(text.as_bytes())
+            .map_err(|e| IoError::write(path, e))
+    })
+}
+
+// ---------------------------------------------------------------- calibrate
+
+/// `capture-merge calibrate`.
+#[derive(Clone, Debug)]
+pub struct CalibrateJob {
+    /// The bracket folder: frames and `exposures.txt`, or frames with EXIF.
+    pub bracket: PathBuf,
+    /// Where `response.json` goes.
+    pub output: PathBuf,
+    /// Smoothness.
+    pub lambda: f64,
+    /// Pixels cropped from every side before sampling.
+    pub crop: usize,
+}
+
+/// The frames of a bracket folder and their exposure times.
+fn bracket_frames(dir: &Path) -> Result<Vec<(PathBuf, f64)>, CaptureJobError> {
+    let list = dir.join("exposures.txt");
+    if list.is_file() {
+        let entries = parse_exposures_txt(&list, &read_text(&list)?)?;
+        return Ok(entries.into_iter().map(|(f, t)| (dir.join(f), t)).collect());
+    }
+    let read_dir = std::fs::read_dir(dir).map_err(|source| CaptureError::Read {
+        path: dir.to_path_buf(),
+        source,
+    })?;
+    let mut files: Vec<PathBuf> = read_dir
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| {
+            matches!(
+                p.extension()
+                    .and_then(|e| e.to_str())
+                    .map(str::to_ascii_lowercase)
+                    .as_deref(),
+                Some("png" | "jpg" | "jpeg")
+            )
+        })
+        .collect();
+    files.sort();
+    if files.is_empty() {
+        return Err(frame_err(dir, "no exposures.txt and no .png or .jpg frames").into());
+    }
+    files
+        .into_iter()
+        .map(|p| match io::read_exif_exposure(&p).exposure_s {
+            Some(t) => Ok((p, t)),
+            None => Err(frame_err(
+                &p,
+                "no exposure time: not in exposures.txt (absent) nor in the EXIF",
+            )
+            .into()),
+        })
+        .collect()
+}
+
+fn crop(frame: &Frame, c: usize) -> Frame {
+    let (w, h) = (frame.width - 2 * c, frame.height - 2 * c);
+    let mut codes = Vec::with_capacity(3 * w * h);
+    for y in c..c + h {
+        let start = 3 * (y * frame.width + c);
+        codes.extend_from_slice(&frame.codes[start..start + 3 * w]);
+    }
+    Frame {
+        width: w,
+        height: h,
+        codes,
+    }
+}
+
+/// Reads a bracket, recovers its response and writes `response.json`.
+pub fn run_calibrate(
+    job: &CalibrateJob,
+    report: &dyn JobReport,
+) -> Result<(Calibration, Value), CaptureJobError> {
+    check_output(&job.output)?;
+    let entries = bracket_frames(&job.bracket)?;
+    if entries.len() < 2 {
+        return Err(frame_err(&job.bracket, "a bracket needs at least 2 frames").into());
+    }
+    let mut frames = Vec::with_capacity(entries.len());
+    let mut ln_t = Vec::with_capacity(entries.len());
+    for (path, t) in &entries {
+        let f = read_frame(path)?;
+        if let Some(first) = frames.first() {
+            let first: &Frame = first;
+            if (f.width, f.height) != (first.width + 2 * job.crop, first.height + 2 * job.crop) {
+                return Err(frame_err(
+                    path,
+                    format!(
+                        "{}x{} differs from the first frame's {}x{}",
+                        f.width,
+                        f.height,
+                        first.width + 2 * job.crop,
+                        first.height + 2 * job.crop
+                    ),
+                )
+                .into());
+            }
+        }
+        if 2 * job.crop >= f.width.min(f.height) {
+            return Err(frame_err(path, format!("--crop {} leaves no pixels", job.crop)).into());
+        }
+        frames.push(crop(&f, job.crop));
+        ln_t.push(t.ln());
+    }
+    let cal = calibrate(&frames, &ln_t, job.lambda);
+    for (c, n) in ["R", "G", "B"].iter().zip(cal.monotone_fixes) {
+        if n > 0 {
+            report.warn(&format!(
+                "{}: {n} rows of channel {c} were not increasing and were made monotone",
+                job.output.display()
+            ));
+        }
+    }
+    let mut doc = response_json(&cal.response);
+    doc["samples"] = json!(cal.samples);
+    doc["frames"] = json!(entries.len());
+    doc["lambda"] = json!(job.lambda);
+    doc["masked_pixels"] = json!(cal.masked_pixels);
+    write_json(&job.output, &doc)?;
+    Ok((cal, doc))
+}
+
+// -------------------------------------------------------------------- merge
+
+/// Where a merge's response comes from.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ResponseSource {
+    /// A file (`--response` or `capture.json`'s `response`).
+    File(PathBuf),
+    /// Recovered from the capture.
+    Capture,
+}
+
+/// `capture-merge CAPTURE_DIR -o OUT`.
+#[derive(Clone, Debug)]
+pub struct MergeJob {
+    /// The capture folder.
+    pub capture: PathBuf,
+    /// The map (`.exr` or `.hdr`).
+    pub output: PathBuf,
+    /// Output width (height is half).
+    pub width: usize,
+    /// `--response`, overriding `capture.json`.
+    pub response: Option<PathBuf>,
+    /// How unseen texels are filled.
+    pub fill: Fill,
+    /// Coverage PNG.
+    pub coverage: Option<PathBuf>,
+    /// Report JSON.
+    pub report: Option<PathBuf>,
+}
+
+/// A capture set read and checked.
+pub struct LoadedCapture {
+    /// The camera.
+    pub camera: Camera,
+    /// Frame paths as listed (relative).
+    pub files: Vec<String>,
+    /// Frames.
+    pub frames: Vec<Frame>,
+    /// `ln` of exposure x gain.
+    pub ln_t: Vec<f64>,
+    /// IMU orientation at each frame.
+    pub q_imu: Vec<DQuat>,
+    /// The response named by the capture, if any.
+    pub response: Option<PathBuf>,
+}
+
+/// Reads and checks a capture set (CONVENTIONS section 6); warnings go to
+/// `report`.
+pub fn load_capture(dir: &Path, report: &dyn JobReport) -> Result<LoadedCapture, CaptureJobError> {
+    let json_path = dir.join("capture.json");
+    let spec = parse_capture_json(&json_path, &read_text(&json_path)?)?;
+    let imu_path = dir.join(&spec.imu);
+    let (log, warnings): (ImuLog, _) = parse_imu_csv(&imu_path, &read_text(&imu_path)?)?;
+    for w in warnings {
+        report.warn(&w);
+    }
+    let mut frames = Vec::with_capacity(spec.frames.len());
+    let mut times = Vec::new();
+    let mut isos = Vec::new();
+    let mut q_imu = Vec::new();
+    for fs in &spec.frames {
+        let path = dir.join(&fs.file);
+        let frame = read_frame(&path)?;
+        if (frame.width, frame.height) != (spec.camera.width, spec.camera.height) {
+            return Err(frame_err(
+                &path,
+                format!(
+                    "{}x{} differs from the camera's {}x{} in {}",
+                    frame.width,
+                    frame.height,
+                    spec.camera.width,
+                    spec.camera.height,
+                    json_path.display()
+                ),
+            )
+            .into());
+        }
+        let exif = if fs.exposure_s.is_none() || fs.iso.is_none() {
+            Some(io::read_exif_exposure(&path))
+        } else {
+            None
+        };
+        let t = fs
+            .exposure_s
+            .or(exif.and_then(|e| e.exposure_s))
+            .ok_or_else(|| {
+                frame_err(
+                    &path,
+                    format!(
+                        "no exposure time: no exposure_s in {} and no ExposureTime in the EXIF",
+                        json_path.display()
+                    ),
+                )
+            })?;
+        let q = log
+            .at(fs.t)
+            .map_err(|e| frame_err(&path, format!("{e} in {}", imu_path.display())))?;
+        times.push(t);
+        isos.push(fs.iso.or(exif.and_then(|e| e.iso)));
+        q_imu.push(q);
+        frames.push(frame);
+    }
+    // ISO is a gain relative to the first frame's, when every frame has one.
+    let gains: Vec<f64> = match isos.iter().copied().collect::<Option<Vec<f64>>>() {
+        Some(v) => v.iter().map(|iso| iso / v[0]).collect(),
+        None => {
+            if isos.iter().any(Option::is_some) {
+                report.warn(&format!(
+                    "{}: only some frames have an ISO; ISO is ignored",
+                    json_path.display()
+                ));
+            }
+            vec![1.0; frames.len()]
+        }
+    };
+    let ln_t = times
+        .iter()
+        .zip(&gains)
+        .map(|(t, g)| (t * g).ln())
+        .collect();
+    Ok(LoadedCapture {
+        camera: spec.camera,
+        files: spec.frames.iter().map(|f| f.file.clone()).collect(),
+        frames,
+        ln_t,
+        q_imu,
+        response: spec.response.map(|r| dir.join(r)),
+    })
+}
+
+/// What a merge produced.
+pub struct MergeOutcome {
+    /// The merged map and texel states.
+    pub merged: Merged,
+    /// The report (as written with `--report`).
+    pub report: Value,
+}
+
+fn quat_json(q: DQuat) -> Value {
+    json!([q.w, q.x, q.y, q.z])
+}
+
+/// Reads a capture, merges it and writes the map, coverage and report.
+pub fn run_merge(job: &MergeJob, report: &dyn JobReport) -> Result<MergeOutcome, CaptureJobError> {
+    let started = Instant::now();
+    io::Format::from_path(&job.output)?;
+    check_output(&job.output)?;
+    for p in job.coverage.iter().chain(&job.report) {
+        check_output(p)?;
+    }
+    let cap = load_capture(&job.capture, report)?;
+    let named = job.response.clone().or(cap.response.clone());
+    let placed: Vec<Placed> = cap
+        .frames
+        .iter()
+        .zip(&cap.q_imu)
+        .zip(&cap.ln_t)
+        .map(|((frame, &q), &ln_t)| Placed { frame, q, ln_t })
+        .collect();
+    let (response, source, samples): (InverseResponse, ResponseSource, Option<usize>) = match named
+    {
+        Some(path) => {
+            let (r, warnings) = parse_response_json(&path, &read_text(&path)?)?;
+            for w in warnings {
+                report.warn(&w);
+            }
+            (r, ResponseSource::File(path), None)
+        }
+        None => {
+            let rec = recover_response(&placed, &cap.camera, DEFAULT_LAMBDA).ok_or_else(|| {
+                frame_err(
+                    &job.capture,
+                    "no response given and no scene point is seen at two exposures to recover one; pass --response FILE",
+                )
+            })?;
+            (rec.response, ResponseSource::Capture, Some(rec.samples))
+        }
+    };
+    let height = job.width / 2;
+    report.output_started("merge", height as u64);
+    let merged = merge(&placed, &cap.camera, &response, job.width, job.fill, &|n| {
+        report.advance(n)
+    });
+    report.output_finished();
+    let frames_json: Vec<Value> = cap
+        .files
+        .iter()
+        .zip(&cap.q_imu)
+        .map(|(f, &q)| {
+            json!({"file": f, "q_imu": quat_json(q), "q_refined": quat_json(q),
+                   "correction_deg": 0.0, "inliers": Value::Null})
+        })
+        .collect();
+    let mut response_doc = response_json(&response);
+    match &source {
+        ResponseSource::File(p) => response_doc["source"] = json!(p.display().to_string()),
+        ResponseSource::Capture => {
+            response_doc["source"] = json!("capture");
+            response_doc["samples"] = json!(samples);
+        }
+    }
+    let doc = json!({
+        "tool": "capture-merge",
+        "version": env!("CARGO_PKG_VERSION"),
+        "capture": job.capture.display().to_string(),
+        "output": job.output.display().to_string(),
+        "width": job.width,
+        "height": height,
+        "refine": "none",
+        "frames": frames_json,
+        "response": response_doc,
+        "coverage": merged.coverage,
+        "saturated": merged.saturated,
+        "seconds": started.elapsed().as_secs_f64(),
+    });
+    io::write_map(&merged.map, &job.output, &WriteOptions::default())?;
+    if let Some(p) = &job.coverage {
+        io::write_frame(p, &coverage_image(&merged, job.width))?;
+    }
+    if let Some(p) = &job.report {
+        write_json(p, &doc)?;
+    }
+    Ok(MergeOutcome {
+        merged,
+        report: doc,
+    })
+}
+
+/// Coverage colours: seen white, saturated red, unseen (filled) black.
+pub const COVERAGE_SEEN: [u8; 3] = [255, 255, 255];
+/// A texel clipped in every frame that saw it.
+pub const COVERAGE_SATURATED: [u8; 3] = [255, 0, 0];
+/// A texel no frame saw.
+pub const COVERAGE_UNSEEN: [u8; 3] = [0, 0, 0];
+
+fn coverage_image(m: &Merged, width: usize) -> io::Frame8 {
+    let codes = m
+        .state
+        .iter()
+        .flat_map(|s| match s {
+            TexelState::Seen => COVERAGE_SEEN,
+            TexelState::Saturated => COVERAGE_SATURATED,
+            TexelState::Unseen => COVERAGE_UNSEEN,
+        })
+        .collect();
+    io::Frame8 {
+        width,
+        height: width / 2,
+        codes,
+    }
+}
+
+// ----------------------------------------------------------------- simulate
+
+/// `capture-simulate PROBE -o DIR`.
+#[derive(Clone, Debug)]
+pub struct SimulateJob {
+    /// The probe.
+    pub probe: PathBuf,
+    /// The capture folder (created if missing).
+    pub out_dir: PathBuf,
+    /// Everything about the capture.
+    pub options: SimOptions,
+    /// Frame format: `png` or `jpg`.
+    pub format: String,
+}
+
+/// Simulates a capture and writes `capture.json`, `imu.csv`, the frames,
+/// `truth.json` and `response_truth.json` (the curve's inverse response).
+pub fn run_simulate(job: &SimulateJob, report: &dyn JobReport) -> Result<Value, CaptureJobError> {
+    let probe = io::read_map(&job.probe, &ReadOptions::default())?;
+    if let Some((count, first)) = super::non_finite(&probe) {
+        return Err(frame_err(
+            &job.probe,
+            format!(
+                "{} NaN or infinite (the first at {first})",
+                super::texels(count, ["is", "are"])
+            ),
+        )
+        .into());
+    }
+    report.output_started("simulate", job.options.path.len() as u64);
+    let sim = simulate(&probe, &job.options);
+    report.output_finished();
+    let frames_dir = job.out_dir.join("frames");
+    std::fs::create_dir_all(&frames_dir).map_err(|e| IoError::write(&frames_dir, e))?;
+    let cam = &job.options.camera;
+    let mut frames_json = Vec::new();
+    let mut truth_frames = Vec::new();
+    for (k, f) in sim.frames.iter().enumerate() {
+        let file = format!("frames/{k:04}.{}", job.format);
+        io::write_frame(
+            &job.out_dir.join(&file),
+            &io::Frame8 {
+                width: f.frame.width,
+                height: f.frame.height,
+                codes: f.frame.codes.clone(),
+            },
+        )?;
+        frames_json.push(json!({"file": file, "t": f.t, "exposure_s": f.exposure_s}));
+        truth_frames.push(json!({"file": file, "q_wxyz": quat_json(f.q_true)}));
+    }
+    let mut csv = String::from("t,qw,qx,qy,qz\n");
+    for (t, q) in &sim.imu {
+        csv.push_str(&format!(
+            "{t:.4},{:.9},{:.9},{:.9},{:.9}\n",
+            q.w, q.x, q.y, q.z
+        ));
+    }
+    let imu_path = job.out_dir.join("imu.csv");
+    io::write_atomic(&imu_path, |w| {
+        use std::io::Write;
+        w.write_all(csv.as_bytes())
+            .map_err(|e| IoError::write(&imu_path, e))
+    })?;
+    let capture = json!({
+        // Rounded: the field of view is printed as typed, not as fx gives it back.
+        "camera": {"width": cam.width, "height": cam.height, "hfov_deg": (cam.hfov_deg() * 1e9).round() / 1e9},
+        "frames": frames_json,
+        "imu": "imu.csv",
+        "response": Value::Null,
+    });
+    write_json(&job.out_dir.join("capture.json"), &capture)?;
+    let mut response = response_json(&sim.response);
+    response["curve"] = json!(match &job.options.curve {
+        Curve::Gamma22 => "gamma2.2",
+        Curve::SCurve => "scurve",
+        Curve::Table(_) => "table",
+    });
+    write_json(&job.out_dir.join("response_truth.json"), &response)?;
+    let truth = json!({
+        "probe": job.probe.display().to_string(),
+        "frames": truth_frames,
+        "response": "response_truth.json",
+        "orientations": job.options.path.len(),
+        "bracket": job.options.bracket,
+        "noise": job.options.noise,
+        "imu_noise_deg": job.options.imu_noise_deg,
+        "imu_drift_deg": job.options.imu_drift_deg,
+        "seed": job.options.seed,
+    });
+    write_json(&job.out_dir.join("truth.json"), &truth)?;
+    Ok(truth)
+}

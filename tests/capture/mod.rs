@@ -1,0 +1,861 @@
+//! capture-merge and capture-simulate, end to end: calibration against
+//! curves known on paper and against OpenCV, merges of simulated captures
+//! against the probe they were made from, and every bad input.
+
+use lightprobe::capture::camera::Camera;
+use lightprobe::capture::simulate::{auto_exposure, expose, look, render_radiance, Curve, Rng};
+use lightprobe::envmap::{EnvMap, Grid};
+use lightprobe::io::{read_frame, read_map, write_frame, write_map, Frame8, Limits, ReadOptions};
+use lightprobe::sphere::equirect_row_solid_angle;
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+const MERGE: &str = env!("CARGO_BIN_EXE_capture-merge");
+const SIMULATE: &str = env!("CARGO_BIN_EXE_capture-simulate");
+const PROBE: &str = "samples/venice_sunset_1k.hdr";
+/// The bracket of the issue: 4x, 1/8x and 1/256x the auto exposure.
+const WIDE_BRACKET: &str = "bracket:4,0.125,0.00390625";
+/// Small frames keep the suite fast; the default rings path still covers
+/// the sphere (the path depends on the field of view, not the size).
+const SMALL_FRAMES: &str = "160x120";
+
+fn run(bin: &str, args: &[&str]) -> Output {
+    Command::new(bin)
+        .args(args)
+        .output()
+        .expect("the binary runs")
+}
+
+fn ok(out: &Output) {
+    assert!(
+        out.status.success(),
+        "failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+fn probe() -> EnvMap {
+    read_map(Path::new(PROBE), &ReadOptions::default()).unwrap()
+}
+
+fn read_json(path: &Path) -> Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+/// `ln` of channel `c` of a response.json's rows.
+fn ln_rows(doc: &Value, c: usize) -> Vec<f64> {
+    doc["values"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r[c].as_f64().unwrap().ln())
+        .collect()
+}
+
+/// RMSE and max of `a - b` over codes `lo..=hi`.
+fn ln_errors(a: &[f64], b: &[f64], lo: usize, hi: usize) -> (f64, f64) {
+    let d: Vec<f64> = (lo..=hi).map(|z| a[z] - b[z]).collect();
+    let rmse = (d.iter().map(|x| x * x).sum::<f64>() / d.len() as f64).sqrt();
+    (rmse, d.iter().fold(0.0f64, |m, x| m.max(x.abs())))
+}
+
+// ------------------------------------------------------------ calibration
+
+/// Truth on paper: `g(z) = ln f^-1(z / 255) - ln f^-1(128 / 255)`.
+/// Gamma 2.2: `f^-1(s) = s^2.2`, so `g = 2.2 ln(z / 128)`. S-curve
+/// `s = x^2.4 / (x^2.4 + m^2.4)`: `x = m (s / (1 - s))^(1 / 2.4)`, so
+/// `g = (ln(z / (255 - z)) - ln(128 / 127)) / 2.4`.
+fn truth_ln(curve: &str, z: usize) -> f64 {
+    let z = z as f64;
+    match curve {
+        "gamma2.2" => 2.2 * (z / 128.0).ln(),
+        "scurve" => ((z / (255.0 - z)).ln() - (128.0f64 / 127.0).ln()) / 2.4,
+        _ => unreachable!(),
+    }
+}
+
+/// A static bracket of nine frames (1/16x to 16x the auto exposure, one
+/// stop apart: an S-curve is so steep in the middle that two stops jump
+/// from code 20 to 235, leaving the middle codes tied to the tails only) of one view of the probe, noise 0.003, written as PNG
+/// with exposures.txt. `border` paints that many rows and columns of pure
+/// blue around the frames of the two longest exposures.
+fn write_bracket(dir: &Path, curve: &Curve, border: usize) {
+    let cam = Camera::from_hfov(160, 120, 70.0);
+    let radiance = render_radiance(&probe(), &cam, look(200.0, 5.0));
+    let t_auto = auto_exposure(&radiance);
+    let mut rng = Rng::new(7);
+    let mut list = String::from("# file seconds\n");
+    for (k, m) in [0.0625, 0.125, 0.25, 0.5, 1.0, 2.0, 4.0, 8.0, 16.0]
+        .iter()
+        .enumerate()
+    {
+        let t = m * t_auto;
+        let mut codes = expose(&radiance, t, curve, 0.003, &mut rng);
+        if k >= 7 {
+            for y in 0..cam.height {
+                for x in 0..cam.width {
+                    if x < border
+                        || y < border
+                        || x + border >= cam.width
+                        || y + border >= cam.height
+                    {
+                        codes[3 * (y * cam.width + x)..][..3].copy_from_slice(&[0, 0, 255]);
+                    }
+                }
+            }
+        }
+        let name = format!("f{k}.png");
+        write_frame(
+            &dir.join(&name),
+            &Frame8 {
+                width: cam.width,
+                height: cam.height,
+                codes,
+            },
+        )
+        .unwrap();
+        list.push_str(&format!("{name} {t}\n"));
+    }
+    std::fs::write(dir.join("exposures.txt"), list).unwrap();
+}
+
+fn calibrate(dir: &Path, extra: &[&str]) -> Value {
+    let out = dir.join("response.json");
+    let mut args = vec![
+        "calibrate",
+        dir.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--quiet",
+    ];
+    args.extend_from_slice(extra);
+    ok(&run(MERGE, &args));
+    read_json(&out)
+}
+
+#[test]
+fn capture_calibrate_recovers_gamma_and_scurve_within_0_05() {
+    for (name, curve) in [("gamma2.2", Curve::Gamma22), ("scurve", Curve::SCurve)] {
+        let dir = tempfile::tempdir().unwrap();
+        write_bracket(dir.path(), &curve, 0);
+        let doc = calibrate(dir.path(), &[]);
+        assert_eq!(doc["kind"], "inverse_response");
+        assert_eq!(doc["normalised_at"], 128);
+        let truth: Vec<f64> = (0..256)
+            .map(|z| {
+                if z == 0 || z == 255 {
+                    0.0
+                } else {
+                    truth_ln(name, z)
+                }
+            })
+            .collect();
+        for c in 0..3 {
+            let g = ln_rows(&doc, c);
+            assert!(g.windows(2).all(|w| w[1] > w[0]), "{name}: not increasing");
+            assert_eq!(g[128], 0.0);
+            let (rmse, max) = ln_errors(&g, &truth, 16, 240);
+            println!(
+                "calibrate {name} channel {c}: RMSE {rmse:.4} max {max:.4} (ln, codes 16..240)"
+            );
+            assert!(rmse < 0.05, "{name} channel {c}: RMSE {rmse}");
+        }
+    }
+}
+
+/// A solid blue border on the two longest exposures (12 px, 36 % of the
+/// pixels) is masked: the curve stays within 0.05 of the truth. Without
+/// the mask its codes (blue 255 whatever the exposure) bend the curve.
+#[test]
+fn capture_calibrate_masks_a_solid_border() {
+    let dir = tempfile::tempdir().unwrap();
+    write_bracket(dir.path(), &Curve::Gamma22, 12);
+    let doc = calibrate(dir.path(), &[]);
+    assert!(doc["masked_pixels"].as_u64().unwrap() > 0);
+    let truth: Vec<f64> = (0..256)
+        .map(|z| if z == 0 { 0.0 } else { truth_ln("gamma2.2", z) })
+        .collect();
+    for c in 0..3 {
+        let (rmse, _) = ln_errors(&ln_rows(&doc, c), &truth, 16, 240);
+        println!("calibrate with border, channel {c}: RMSE {rmse:.4}");
+        assert!(rmse < 0.05, "channel {c}: RMSE {rmse}");
+    }
+}
+
+fn opencv_memorial() -> Vec<[f64; 3]> {
+    std::fs::read_to_string("tests/data/memorial_crop30_calibrate_debevec.csv")
+        .unwrap()
+        .lines()
+        .filter(|l| !l.starts_with('#'))
+        .map(|l| {
+            let v: Vec<f64> = l.split(',').map(|x| x.parse().unwrap()).collect();
+            [v[0], v[1], v[2]]
+        })
+        .collect()
+}
+
+fn assert_agrees_with_opencv(doc: &Value, label: &str) {
+    let cv = opencv_memorial();
+    assert_eq!(cv.len(), 256);
+    for c in 0..3 {
+        let theirs: Vec<f64> = cv.iter().map(|r| r[c].ln()).collect();
+        let (rmse, max) = ln_errors(&ln_rows(doc, c), &theirs, 48, 240);
+        println!("memorial {label} channel {c}: RMSE {rmse:.4} max {max:.4} against OpenCV (ln, 48..240)");
+        assert!(
+            rmse < 0.1 && max < 0.25,
+            "{label} channel {c}: RMSE {rmse} max {max}"
+        );
+    }
+}
+
+/// The repository's copy: the frames OpenCV calibrated (30 px cropped),
+/// every 4th pixel of every 4th row, codes unchanged.
+#[test]
+fn capture_calibrate_memorial_agrees_with_opencv() {
+    let dir = tempfile::tempdir().unwrap();
+    let src = Path::new("tests/data/memorial_crop30_step4");
+    for e in std::fs::read_dir(src).unwrap() {
+        let p = e.unwrap().path();
+        std::fs::copy(&p, dir.path().join(p.file_name().unwrap())).unwrap();
+    }
+    assert_agrees_with_opencv(&calibrate(dir.path(), &[]), "step 4");
+}
+
+/// The full frames with their blue registration borders, cropped by
+/// `--crop 30` as OpenCV's were.
+#[test]
+fn capture_calibrate_full_memorial_agrees_with_opencv() {
+    let src = Path::new("../shared/data/brackets/memorial");
+    if !src.is_dir() {
+        println!("skipped: ../shared/data absent");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("response.json");
+    ok(&run(
+        MERGE,
+        &[
+            "calibrate",
+            src.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--crop",
+            "30",
+            "--quiet",
+        ],
+    ));
+    assert_agrees_with_opencv(&read_json(&out), "full");
+}
+
+// ------------------------------------------------------------------ merge
+
+fn simulate(dir: &Path, probe: &str, extra: &[&str]) {
+    let mut args = vec![probe, "-o", dir.to_str().unwrap(), "--quiet"];
+    if !extra.contains(&"--frame-size") {
+        args.extend_from_slice(&["--frame-size", SMALL_FRAMES]);
+    }
+    args.extend_from_slice(extra);
+    ok(&run(SIMULATE, &args));
+}
+
+fn merge(dir: &Path, name: &str, extra: &[&str]) -> (PathBuf, PathBuf, Value) {
+    let map = dir.join(format!("{name}.exr"));
+    let cov = dir.join(format!("{name}_coverage.png"));
+    let rep = dir.join(format!("{name}_report.json"));
+    let mut args = vec![
+        dir.to_str().unwrap(),
+        "-o",
+        map.to_str().unwrap(),
+        "--width",
+        "512",
+        "--coverage",
+        cov.to_str().unwrap(),
+        "--report",
+        rep.to_str().unwrap(),
+        "--quiet",
+    ];
+    args.extend_from_slice(extra);
+    ok(&run(MERGE, &args));
+    let report = read_json(&rep);
+    (map, cov, report)
+}
+
+/// Box-downsamples an equirect map to `w x w/2`, each texel's solid angle
+/// weighting its high-resolution texels.
+fn box_down(map: &EnvMap, w: usize) -> Vec<[f64; 3]> {
+    let (mw, mh) = (map.grid().row_len(), map.grid().rows());
+    let (f, h) = (mw / w, w / 2);
+    let mut out = vec![[0.0; 3]; w * h];
+    let mut wsum = vec![0.0; w * h];
+    for j in 0..mh {
+        let dw = equirect_row_solid_angle(j, mw, mh);
+        for i in 0..mw {
+            let k = (j / f) * w + i / f;
+            let t = map.texels()[j * mw + i];
+            for c in 0..3 {
+                out[k][c] += dw * f64::from(t[c]);
+            }
+            wsum[k] += dw;
+        }
+    }
+    for (o, s) in out.iter_mut().zip(wsum) {
+        *o = o.map(|v| v / s);
+    }
+    out
+}
+
+fn lum(c: [f64; 3]) -> f64 {
+    0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2]
+}
+
+/// The issue's map error: merged map and probe box-downsampled to 256 x
+/// 128; over texels whose every full-resolution texel the coverage PNG
+/// shows seen (white or red), one global scale `s` is fitted as the
+/// solid-angle weighted median of `ln L_probe - ln L_merged` (luminance),
+/// and the error is the solid-angle weighted RMSE of `ln L_merged + s -
+/// ln L_probe`. Returns (RMSE, scale).
+fn map_error(merged: &Path, coverage: &Path, probe: &EnvMap) -> (f64, f64) {
+    let m = read_map(merged, &ReadOptions::default()).unwrap();
+    let cov = read_frame(coverage, &Limits::default()).unwrap();
+    let (w, h) = (256, 128);
+    let (a, b) = (box_down(&m, w), box_down(probe, w));
+    let f = cov.width / w;
+    let mut seen = vec![true; w * h];
+    for y in 0..cov.height {
+        for x in 0..cov.width {
+            if cov.codes[3 * (y * cov.width + x)] == 0 {
+                seen[(y / f) * w + x / f] = false;
+            }
+        }
+    }
+    let mut diffs: Vec<(f64, f64)> = Vec::new();
+    for j in 0..h {
+        let dw = equirect_row_solid_angle(j, w, h);
+        for i in 0..w {
+            let k = j * w + i;
+            if seen[k] {
+                diffs.push((lum(b[k]).ln() - lum(a[k]).max(1e-30).ln(), dw));
+            }
+        }
+    }
+    let mut sorted = diffs.clone();
+    sorted.sort_by(|x, y| x.0.total_cmp(&y.0));
+    let total: f64 = sorted.iter().map(|d| d.1).sum();
+    let mut acc = 0.0;
+    let mut scale = sorted[0].0;
+    for d in &sorted {
+        acc += d.1;
+        if acc >= total / 2.0 {
+            scale = d.0;
+            break;
+        }
+    }
+    let se: f64 = diffs.iter().map(|d| d.1 * (d.0 - scale).powi(2)).sum();
+    ((se / total).sqrt(), scale)
+}
+
+/// Known response, exact IMU, the default rings path and the issue's
+/// bracket: map error under 0.06, coverage at least 99 %, and the same
+/// bytes for one thread and two.
+#[test]
+fn capture_merge_known_response_exact_imu_matches_the_probe() {
+    let dir = tempfile::tempdir().unwrap();
+    simulate(
+        dir.path(),
+        PROBE,
+        &["--exposure", WIDE_BRACKET, "--noise", "0.002"],
+    );
+    let truth = read_json(&dir.path().join("truth.json"));
+    let frames = truth["frames"].as_array().unwrap().len();
+    let response = dir.path().join("response_truth.json");
+    let r = response.to_str().unwrap();
+    let (map, cov, report) = merge(dir.path(), "known", &["--response", r, "--threads", "2"]);
+    assert_eq!(report["frames"].as_array().unwrap().len(), frames);
+    let coverage = report["coverage"].as_f64().unwrap();
+    let (err, scale) = map_error(&map, &cov, &probe());
+    println!("known response, exact IMU: {frames} frames, coverage {coverage:.4}, map error {err:.4} (scale {scale:.3})");
+    assert!(coverage >= 0.99, "coverage {coverage}");
+    assert!(err < 0.06, "map error {err}");
+    let (map1, _, _) = merge(
+        dir.path(),
+        "one_thread",
+        &["--response", r, "--threads", "1"],
+    );
+    assert!(
+        std::fs::read(&map).unwrap() == std::fs::read(&map1).unwrap(),
+        "thread count changed the bytes"
+    );
+}
+
+/// No response given: it is recovered from the capture (gamma 2.2
+/// camera, noise 0.003), within 0.05 of the truth, and the map is within
+/// 0.1 of the probe. (The S-curve is not used here: it spans 7.5 stops
+/// from code 1 to 254, and the issue's 5-stop bracket steps leave texels
+/// whose best code is in its flat tails, where one code is 0.1 in ln.)
+#[test]
+fn capture_merge_recovers_the_response_from_the_capture() {
+    let dir = tempfile::tempdir().unwrap();
+    simulate(
+        dir.path(),
+        PROBE,
+        &["--exposure", WIDE_BRACKET, "--noise", "0.003"],
+    );
+    let (map, cov, report) = merge(dir.path(), "self", &[]);
+    assert_eq!(report["response"]["source"], "capture");
+    let truth: Vec<f64> = (0..256)
+        .map(|z| {
+            if z == 0 || z == 255 {
+                0.0
+            } else {
+                truth_ln("gamma2.2", z)
+            }
+        })
+        .collect();
+    let (rmse, _) = ln_errors(&ln_rows(&report["response"], 1), &truth, 16, 240);
+    let (err, _) = map_error(&map, &cov, &probe());
+    println!("response from the capture: curve RMSE {rmse:.4} (ln, 16..240), map error {err:.4}");
+    assert!(rmse < 0.05, "curve RMSE {rmse}");
+    assert!(err < 0.1, "map error {err}");
+}
+
+/// A grey sky of radiance 1 with a sun disk of radius 3 degrees and
+/// radiance 400, clipped in the 4x and 1/8x frames (0.18 x 400 / 8 = 9
+/// times the clip level) and not in the 1/256x ones (0.28): the merged
+/// sun keeps its energy within 10 % (after the global scale the sky fixes,
+/// which is 1 / the merged sky radiance).
+#[test]
+fn capture_merge_keeps_the_suns_energy() {
+    let dir = tempfile::tempdir().unwrap();
+    let sun_dir = glam::DVec3::new(0.3, 0.35, -1.0).normalize();
+    let cos_sun = 3f64.to_radians().cos();
+    let probe = EnvMap::from_fn(Grid::equirect(256), |d| {
+        if d.dot(sun_dir) > cos_sun {
+            [400.0; 3]
+        } else {
+            [1.0; 3]
+        }
+    });
+    let probe_path = dir.path().join("sun.exr");
+    write_map(&probe, &probe_path, &Default::default()).unwrap();
+    let cap = dir.path().join("cap");
+    simulate(
+        &cap,
+        probe_path.to_str().unwrap(),
+        &["--exposure", WIDE_BRACKET],
+    );
+    let (map, _, report) = merge(
+        &cap,
+        "sun",
+        &[
+            "--response",
+            cap.join("response_truth.json").to_str().unwrap(),
+        ],
+    );
+    let m = read_map(&map, &ReadOptions::default()).unwrap();
+    // Energy in a cap of 8 degrees around the sun, minus the sky's share.
+    let energy = |map: &EnvMap| {
+        let g = map.grid();
+        let sky = map.texels()[g.len() - 1][1] as f64; // a texel at the bottom pole
+        let mut e = 0.0;
+        for t in 0..g.len() {
+            if g.texel_dir(t).dot(sun_dir) > 8f64.to_radians().cos() {
+                e += g.texel_solid_angle(t) * (map.texels()[t][1] as f64 / sky - 1.0);
+            }
+        }
+        e
+    };
+    let (got, want) = (energy(&m), energy(&probe));
+    println!(
+        "sun energy: merged {got:.5} sr, probe {want:.5} sr ({:+.2} %); saturated {}",
+        100.0 * (got / want - 1.0),
+        report["saturated"]
+    );
+    assert!((got / want - 1.0).abs() < 0.1, "{got} vs {want}");
+}
+
+/// With exact IMU the log's orientation at each frame is the truth; the
+/// simulator writes what the issue lists.
+#[test]
+fn capture_simulate_writes_a_scorable_capture() {
+    let dir = tempfile::tempdir().unwrap();
+    simulate(
+        dir.path(),
+        PROBE,
+        &["--orientations", "3", "--exposure", "bracket:1,0.25"],
+    );
+    let truth = read_json(&dir.path().join("truth.json"));
+    assert_eq!(truth["probe"], PROBE);
+    let frames = truth["frames"].as_array().unwrap();
+    assert_eq!(frames.len(), 6);
+    let cap = lightprobe::pipeline::load_capture(dir.path(), &Quiet).unwrap();
+    for (f, q) in frames.iter().zip(&cap.q_imu) {
+        let t: Vec<f64> = f["q_wxyz"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect();
+        let qt = glam::DQuat::from_xyzw(t[1], t[2], t[3], t[0]);
+        let angle = lightprobe::capture::orientation::angle_between_deg(qt, *q);
+        assert!(angle < 1e-5, "{angle} degrees");
+    }
+    // Bracket frames are 1 and 1/4 of the auto exposure, in that order.
+    assert!((cap.ln_t[0] - cap.ln_t[1] - 4f64.ln()).abs() < 1e-9);
+    let imu = std::fs::read_to_string(dir.path().join("imu.csv")).unwrap();
+    let times: Vec<f64> = imu
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap().parse().unwrap())
+        .collect();
+    assert!(
+        times.windows(2).all(|w| (w[1] - w[0] - 0.01).abs() < 1e-9),
+        "100 Hz"
+    );
+}
+
+struct Quiet;
+impl lightprobe::prefilter::Progress for Quiet {
+    fn advance(&self, _: u64) {}
+}
+impl lightprobe::pipeline::JobReport for Quiet {
+    fn output_started(&self, _: &str, _: u64) {}
+    fn output_finished(&self) {}
+    fn warn(&self, _: &str) {}
+}
+
+// ------------------------------------------------------------- bad inputs
+
+fn copy_dir(src: &Path, dst: &Path) {
+    std::fs::create_dir_all(dst).unwrap();
+    for e in std::fs::read_dir(src).unwrap() {
+        let p = e.unwrap().path();
+        let to = dst.join(p.file_name().unwrap());
+        if p.is_dir() {
+            copy_dir(&p, &to);
+        } else {
+            std::fs::copy(&p, &to).unwrap();
+        }
+    }
+}
+
+fn edit(path: &Path, f: impl FnOnce(String) -> String) {
+    let text = std::fs::read_to_string(path).unwrap();
+    std::fs::write(path, f(text)).unwrap();
+}
+
+fn edit_json(path: &Path, f: impl FnOnce(&mut Value)) {
+    let mut v = read_json(path);
+    f(&mut v);
+    std::fs::write(path, v.to_string()).unwrap();
+}
+
+/// Each bad input: exit 1, one line on stderr naming the file and the
+/// fault, and no output written.
+#[test]
+fn capture_merge_bad_inputs_are_one_line_errors_and_write_nothing() {
+    let base = tempfile::tempdir().unwrap();
+    let good = base.path().join("good");
+    simulate(
+        &good,
+        PROBE,
+        &[
+            "--orientations",
+            "2",
+            "--exposure",
+            "bracket:1,0.25",
+            "--frame-size",
+            "32x24",
+        ],
+    );
+    let response = good.join("response_truth.json");
+    type Break = Box<dyn Fn(&Path)>;
+    let cases: Vec<(&str, &str, &str, Break)> = vec![
+        (
+            "missing frame",
+            "0001.png",
+            "cannot open",
+            Box::new(|d| std::fs::remove_file(d.join("frames/0001.png")).unwrap()),
+        ),
+        (
+            "unreadable frame",
+            "0002.png",
+            "corrupt",
+            Box::new(|d| {
+                std::fs::write(d.join("frames/0002.png"), b"\x89PNG\r\n\x1a\nnot really").unwrap()
+            }),
+        ),
+        (
+            "frame of another size",
+            "0003.png",
+            "differs from the camera's 32x24",
+            Box::new(|d| {
+                write_frame(
+                    &d.join("frames/0003.png"),
+                    &Frame8 {
+                        width: 16,
+                        height: 24,
+                        codes: vec![100; 16 * 24 * 3],
+                    },
+                )
+                .unwrap()
+            }),
+        ),
+        (
+            "no exposure anywhere",
+            "0000.png",
+            "no exposure time",
+            Box::new(|d| {
+                edit_json(&d.join("capture.json"), |v| {
+                    v["frames"][0].as_object_mut().unwrap().remove("exposure_s");
+                })
+            }),
+        ),
+        (
+            "bad imu header",
+            "imu.csv",
+            "header",
+            Box::new(|d| {
+                edit(&d.join("imu.csv"), |t| {
+                    t.replacen("t,qw,qx,qy,qz", "time,w,x,y,z", 1)
+                })
+            }),
+        ),
+        (
+            "unsorted imu",
+            "imu.csv",
+            "before the previous",
+            Box::new(|d| {
+                edit(&d.join("imu.csv"), |t| {
+                    let mut l: Vec<&str> = t.lines().collect();
+                    l.swap(5, 6);
+                    l.join("\n")
+                })
+            }),
+        ),
+        (
+            "repeated imu time",
+            "imu.csv",
+            "repeats",
+            Box::new(|d| {
+                edit(&d.join("imu.csv"), |t| {
+                    let l: Vec<&str> = t.lines().collect();
+                    let mut v = l.clone();
+                    v.insert(5, l[5]);
+                    v.join("\n")
+                })
+            }),
+        ),
+        (
+            "frame time outside the log",
+            "imu.csv",
+            "outside the log",
+            Box::new(|d| {
+                edit_json(&d.join("capture.json"), |v| {
+                    v["frames"][3]["t"] = 99.0.into();
+                })
+            }),
+        ),
+        (
+            "frame time in a gap",
+            "imu.csv",
+            "gap",
+            Box::new(|d| {
+                edit(&d.join("imu.csv"), |t| {
+                    // Drop the samples from 0.05 s to 0.65 s: frame 0 at 0.1 s falls in the gap.
+                    t.lines()
+                        .filter(|l| {
+                            l.split(',')
+                                .next()
+                                .and_then(|x| x.parse::<f64>().ok())
+                                .is_none_or(|x| !(0.05..=0.65).contains(&x))
+                        })
+                        .collect::<Vec<_>>()
+                        .join("\n")
+                })
+            }),
+        ),
+        (
+            "quaternion far from unit",
+            "imu.csv",
+            "length",
+            Box::new(|d| {
+                edit(&d.join("imu.csv"), |t| {
+                    let mut l: Vec<String> = t.lines().map(String::from).collect();
+                    l[3] = "0.0200,1.1,0,0,0".into();
+                    l.join("\n")
+                })
+            }),
+        ),
+        (
+            "response of 255 rows",
+            "bad_response.json",
+            "255 rows",
+            Box::new(|d| {
+                let mut v = read_json(&d.join("response_truth.json"));
+                v["values"].as_array_mut().unwrap().pop();
+                std::fs::write(d.join("bad_response.json"), v.to_string()).unwrap();
+                edit_json(&d.join("capture.json"), |c| {
+                    c["response"] = "bad_response.json".into()
+                });
+            }),
+        ),
+        (
+            "response with a zero",
+            "bad_response.json",
+            "not a positive finite number",
+            Box::new(|d| {
+                let mut v = read_json(&d.join("response_truth.json"));
+                v["values"][9][1] = 0.0.into();
+                std::fs::write(d.join("bad_response.json"), v.to_string()).unwrap();
+                edit_json(&d.join("capture.json"), |c| {
+                    c["response"] = "bad_response.json".into()
+                });
+            }),
+        ),
+    ];
+    let _ = &response;
+    for (k, (what, file, says, breaker)) in cases.iter().enumerate() {
+        let dir = base.path().join(format!("case{k}"));
+        copy_dir(&good, &dir);
+        breaker(&dir);
+        let out_dir = base.path().join(format!("out{k}"));
+        std::fs::create_dir(&out_dir).unwrap();
+        let (map, cov, rep) = (
+            out_dir.join("m.exr"),
+            out_dir.join("c.png"),
+            out_dir.join("r.json"),
+        );
+        let out = run(
+            MERGE,
+            &[
+                dir.to_str().unwrap(),
+                "-o",
+                map.to_str().unwrap(),
+                "--width",
+                "64",
+                "--coverage",
+                cov.to_str().unwrap(),
+                "--report",
+                rep.to_str().unwrap(),
+            ],
+        );
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{what}: {stderr}");
+        let lines: Vec<&str> = stderr
+            .lines()
+            .filter(|l| !l.starts_with("warning:"))
+            .collect();
+        assert_eq!(lines.len(), 1, "{what}: {stderr}");
+        assert!(
+            lines[0].starts_with("error: ") && lines[0].contains(file) && lines[0].contains(says),
+            "{what}: {stderr}"
+        );
+        assert_eq!(
+            std::fs::read_dir(&out_dir).unwrap().count(),
+            0,
+            "{what}: something was written"
+        );
+    }
+}
+
+/// A quaternion off unit length by less than 1e-3 is normalised with a
+/// warning; a response that dips is made monotone with a warning.
+#[test]
+fn capture_merge_warns_and_goes_on_for_small_faults() {
+    let dir = tempfile::tempdir().unwrap();
+    simulate(
+        dir.path(),
+        PROBE,
+        &["--orientations", "2", "--frame-size", "32x24"],
+    );
+    edit(&dir.path().join("imu.csv"), |t| {
+        let mut l: Vec<String> = t.lines().map(String::from).collect();
+        let f: Vec<f64> = l[2].split(',').map(|x| x.parse().unwrap()).collect();
+        l[2] = format!(
+            "{},{},{},{},{}",
+            f[0],
+            f[1] * 1.0005,
+            f[2] * 1.0005,
+            f[3] * 1.0005,
+            f[4] * 1.0005
+        );
+        l.join("\n") + "\n"
+    });
+    let resp = dir.path().join("response_truth.json");
+    edit_json(&resp, |v| {
+        v["values"][1] = serde_json::json!([0.5, 0.5, 0.5])
+    });
+    let map = dir.path().join("m.exr");
+    let out = run(
+        MERGE,
+        &[
+            dir.path().to_str().unwrap(),
+            "-o",
+            map.to_str().unwrap(),
+            "--width",
+            "64",
+            "--response",
+            resp.to_str().unwrap(),
+        ],
+    );
+    ok(&out);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("imu.csv: 1 quaternions were not of unit length"),
+        "{stderr}"
+    );
+    assert!(stderr.contains("made monotone"), "{stderr}");
+}
+
+#[test]
+fn capture_calibrate_bad_brackets_are_one_line_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    write_bracket(dir.path(), &Curve::Gamma22, 0);
+    // A frame listed but missing.
+    edit(&dir.path().join("exposures.txt"), |t| t + "ghost.png 0.5\n");
+    let out_path = dir.path().join("response.json");
+    let out = run(
+        MERGE,
+        &[
+            "calibrate",
+            dir.path().to_str().unwrap(),
+            "-o",
+            out_path.to_str().unwrap(),
+        ],
+    );
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1));
+    assert_eq!(stderr.lines().count(), 1, "{stderr}");
+    assert!(
+        stderr.contains("ghost.png") && stderr.contains("cannot open"),
+        "{stderr}"
+    );
+    assert!(!out_path.exists());
+    // A frame of another size.
+    edit(&dir.path().join("exposures.txt"), |t| {
+        t.replace("ghost.png 0.5\n", "small.png 0.5\n")
+    });
+    write_frame(
+        &dir.path().join("small.png"),
+        &Frame8 {
+            width: 8,
+            height: 8,
+            codes: vec![9; 192],
+        },
+    )
+    .unwrap();
+    let out = run(
+        MERGE,
+        &[
+            "calibrate",
+            dir.path().to_str().unwrap(),
+            "-o",
+            out_path.to_str().unwrap(),
+        ],
+    );
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(stderr.contains("small.png: 8x8 differs"), "{stderr}");
+    assert!(!out_path.exists());
+}
