@@ -10,12 +10,15 @@
 //!   the eliminated solver makes samples cheap, and on the Memorial
 //!   sequence 70 to 1500 samples move the curve by up to 0.4-0.8 in ln at
 //!   single codes with the grid's phase, 4000 by at most 0.22.
-//! - A pixel that is a pure primary (one channel 255, the others 0) in
-//!   any frame is **masked**, and so is every pixel next to one: that is
-//!   what a solid single-channel registration border (the Memorial frames'
-//!   blue `(0, 0, 255)` rows) looks like, and its codes do not follow the
-//!   exposure, so a sample there would pull the curve. A masked grid
-//!   point moves to the nearest unmasked pixel of its cell, or is dropped.
+//! - A solid single-channel registration border (the Memorial frames'
+//!   blue `(0, 0, 255)` rows and columns) **cannot bend the curve**: its
+//!   codes are 0 and 255, whose hat weight is zero in every channel, so
+//!   its observations drop out of the system exactly
+//!   (`response::tests::clipped_codes_drop_out_of_the_system`). Pixels
+//!   that are a pure primary in any frame, and their neighbours, are
+//!   masked all the same, so that a grid point keeps every frame's
+//!   observation: it moves to the nearest unmasked pixel of its cell, or
+//!   is dropped.
 
 use super::response::{solve_debevec_malik, InverseResponse, Observation};
 use super::Frame;

@@ -328,6 +328,38 @@ mod tests {
         assert_eq!(g.ln(128, 1), 0.0);
     }
 
+    /// Codes 0 and 255 have zero weight in every channel, so observations
+    /// of a solid (0, 0, 255) border add nothing: the solution is the same
+    /// to rounding with or without them.
+    #[test]
+    fn clipped_codes_drop_out_of_the_system() {
+        let mut obs = Vec::new();
+        for i in 0..200 {
+            for t in [0.5f64, 1.0, 2.0] {
+                let z = ((i as f64 / 200.0 * t).min(1.0).sqrt() * 255.0).round() as u8;
+                obs.push(Observation {
+                    sample: i,
+                    codes: [z; 3],
+                    ln_t: t.ln(),
+                });
+            }
+        }
+        let (a, _) = solve_debevec_malik(&obs, 200, DEFAULT_LAMBDA);
+        for i in 0..200 {
+            obs.push(Observation {
+                sample: i,
+                codes: [0, 0, 255],
+                ln_t: 3f64.ln(),
+            });
+        }
+        let (b, _) = solve_debevec_malik(&obs, 200, DEFAULT_LAMBDA);
+        for z in 0..=255u8 {
+            for c in 0..3 {
+                assert!((a.ln(z, c) - b.ln(z, c)).abs() < 1e-9, "{z} {c}");
+            }
+        }
+    }
+
     #[test]
     fn monotone_fix_keeps_the_middle() {
         let mut v: Vec<[f64; 3]> = (0..256).map(|z| [(z as f64 + 1.0) / 129.0; 3]).collect();

@@ -165,8 +165,9 @@ fn capture_calibrate_recovers_gamma_and_scurve_within_0_05() {
 }
 
 /// A solid blue border on the two longest exposures (12 px, 36 % of the
-/// pixels) is masked: the curve stays within 0.05 of the truth. Without
-/// the mask its codes (blue 255 whatever the exposure) bend the curve.
+/// pixels) does not bend the curve: it stays within 0.05 of the truth.
+/// (Its codes 0 and 255 have zero weight; with the mask switched off the
+/// test still passes, which is the point: see `capture::calibrate`.)
 #[test]
 fn capture_calibrate_masks_a_solid_border() {
     let dir = tempfile::tempdir().unwrap();
