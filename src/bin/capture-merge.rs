@@ -7,7 +7,7 @@ mod cli;
 use clap::{Args as ClapArgs, Parser, Subcommand, ValueEnum};
 use lightprobe::capture::merge::Fill;
 use lightprobe::capture::response::DEFAULT_LAMBDA;
-use lightprobe::pipeline::{run_calibrate, run_merge, CalibrateJob, MergeJob};
+use lightprobe::pipeline::{run_calibrate, run_merge, CalibrateJob, MergeJob, Refine};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -47,6 +47,13 @@ struct Args {
     /// recovered from the capture itself].
     #[arg(long, value_name = "FILE")]
     response: Option<PathBuf>,
+
+    /// Orientation refinement: features (corners of each frame matched
+    /// against the running merge, guided by the IMU; the rotation by
+    /// Kabsch in RANSAC; a correction with too few inliers is rejected and
+    /// reported) or none (the IMU orientations as they are).
+    #[arg(long, value_enum, default_value = "features")]
+    refine: RefineArg,
 
     /// How texels no frame saw are filled: none (0), nearest (grown from
     /// the nearest seen texels) or blur (pull-push, smooth).
@@ -115,6 +122,12 @@ struct CalibrateArgs {
     /// Print response.json on stdout.
     #[arg(long)]
     json: bool,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, ValueEnum)]
+enum RefineArg {
+    Features,
+    None,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, ValueEnum)]
@@ -195,6 +208,10 @@ fn main() -> ExitCode {
         },
         coverage: args.coverage.clone(),
         report: args.report.clone(),
+        refine: match args.refine {
+            RefineArg::Features => Refine::Features,
+            RefineArg::None => Refine::None,
+        },
     };
     let reporter = cli::Reporter::new(args.quiet);
     match run_merge(&job, &reporter) {

@@ -14,6 +14,8 @@
 //! - [`merge`]: placement of every frame on the output grid and the
 //!   log-domain merge with saturation handling, fill and coverage.
 //! - [`recover`]: the response recovered from a capture itself.
+//! - [`refine`]: IMU orientations corrected by matching features against
+//!   the running merge (Kabsch in RANSAC).
 //! - [`simulate`]: captures rendered from a probe through the same model.
 //!
 //! Nothing here reads or writes files: `crate::pipeline` does, and hands
@@ -24,6 +26,7 @@ pub mod camera;
 pub mod merge;
 pub mod orientation;
 pub mod recover;
+pub mod refine;
 pub mod response;
 pub mod set;
 pub mod simulate;

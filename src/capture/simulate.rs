@@ -22,10 +22,14 @@
 //!    `noise` is added to `s`, then `code = round(255 clamp(s, 0, 1))`.
 //! 5. **IMU.** Samples at [`IMU_RATE_HZ`] from the true path (each
 //!    orientation held while its bracket is taken, slerped between
-//!    orientations); each sample is turned by an independent rotation of
-//!    Gaussian angle (`imu_noise_deg` standard deviation, random axis) and
-//!    by a drift about one random axis growing linearly from 0 to
-//!    `imu_drift_deg` at the end of the path. With neither, the log gives
+//!    orientations); each sample is turned by a noise rotation and by a
+//!    drift about one random axis growing linearly from 0 to
+//!    `imu_drift_deg` at the end of the path. The noise wanders smoothly,
+//!    as a fused phone orientation does: independent rotations of Gaussian
+//!    angle (`imu_noise_deg` standard deviation, random axis) at knots
+//!    every [`IMU_NOISE_KNOT_S`], slerped between (white noise at 100 Hz
+//!    would make frames 40 ms apart disagree by the full amount, which no
+//!    phone does). With neither, the log gives
 //!    every frame its true orientation exactly.
 //!
 //! Paths: `rings` (default) are horizontal rings of yaw steps at
@@ -45,6 +49,8 @@ pub const SUPERSAMPLE: usize = 3;
 pub const MID_GREY: f64 = 0.18;
 /// IMU sample rate.
 pub const IMU_RATE_HZ: f64 = 100.0;
+/// Seconds between the knots of the IMU noise.
+pub const IMU_NOISE_KNOT_S: f64 = 0.5;
 /// Seconds from one orientation to the next.
 pub const STEP_S: f64 = 0.5;
 /// Seconds between the frames of one bracket.
@@ -346,12 +352,16 @@ pub fn simulate(probe: &EnvMap, opts: &SimOptions) -> SimCapture {
     let end = view_time(opts.path.len() - 1) + hold + 0.1;
     let samples = (end * IMU_RATE_HZ).ceil() as usize + 1;
     let drift_axis = rng.unit();
+    let knots: Vec<DQuat> = (0..=(end / IMU_NOISE_KNOT_S).ceil() as usize + 1)
+        .map(|_| DQuat::from_axis_angle(rng.unit(), opts.imu_noise_deg.to_radians() * rng.normal()))
+        .collect();
     let imu = (0..samples)
         .map(|i| {
             let t = i as f64 / IMU_RATE_HZ;
             let truth = true_orientation(&opts.path, t, hold);
-            let noise =
-                DQuat::from_axis_angle(rng.unit(), opts.imu_noise_deg.to_radians() * rng.normal());
+            let k = ((t / IMU_NOISE_KNOT_S).floor() as usize).min(knots.len() - 2);
+            let f = t / IMU_NOISE_KNOT_S - k as f64;
+            let noise = knots[k].slerp(knots[k + 1], f);
             let drift =
                 DQuat::from_axis_angle(drift_axis, opts.imu_drift_deg.to_radians() * t / end);
             (t, (drift * noise * truth).normalize())

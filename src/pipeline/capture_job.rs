@@ -10,8 +10,10 @@ use super::JobReport;
 use crate::capture::calibrate::{calibrate, Calibration};
 use crate::capture::camera::Camera;
 use crate::capture::merge::{merge, Fill, Merged, Placed, TexelState};
+use crate::capture::orientation::angle_between_deg;
 use crate::capture::orientation::ImuLog;
 use crate::capture::recover::recover_response;
+use crate::capture::refine::refine;
 use crate::capture::response::{InverseResponse, DEFAULT_LAMBDA};
 use crate::capture::set::{
     parse_capture_json, parse_exposures_txt, parse_imu_csv, parse_response_json, response_json,
@@ -237,6 +239,25 @@ pub struct MergeJob {
     pub coverage: Option<PathBuf>,
     /// Report JSON.
     pub report: Option<PathBuf>,
+    /// Whether to refine the IMU orientations by feature matching.
+    pub refine: Refine,
+}
+
+/// Orientation refinement.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Refine {
+    /// Features matched against the running merge, Kabsch in RANSAC.
+    Features,
+    /// The IMU orientations as they are.
+    None,
+}
+
+/// Width of the running map refinement matches against: about one texel
+/// per frame pixel, even, at most 2048.
+fn refine_grid_width(camera: &Camera) -> usize {
+    let pixel_deg = camera.hfov_deg() / camera.width as f64;
+    let w = (360.0 / pixel_deg).round() as usize;
+    (w.div_ceil(2) * 2).clamp(64, 2048)
 }
 
 /// A capture set read and checked.
@@ -251,6 +272,8 @@ pub struct LoadedCapture {
     pub ln_t: Vec<f64>,
     /// IMU orientation at each frame.
     pub q_imu: Vec<DQuat>,
+    /// Each frame's time on the IMU clock.
+    pub times: Vec<f64>,
     /// The response named by the capture, if any.
     pub response: Option<PathBuf>,
 }
@@ -335,6 +358,7 @@ pub fn load_capture(dir: &Path, report: &dyn JobReport) -> Result<LoadedCapture,
         frames,
         ln_t,
         q_imu,
+        times: spec.frames.iter().map(|f| f.t).collect(),
         response: spec.response.map(|r| dir.join(r)),
     })
 }
@@ -387,6 +411,34 @@ pub fn run_merge(job: &MergeJob, report: &dyn JobReport) -> Result<MergeOutcome,
             (rec.response, ResponseSource::Capture, Some(rec.samples))
         }
     };
+    let refined = match job.refine {
+        Refine::None => None,
+        Refine::Features => {
+            report.output_started("refine", 1);
+            let input: Vec<_> = placed
+                .iter()
+                .zip(&cap.times)
+                .map(|(p, &t)| (p.frame, p.q, p.ln_t, t))
+                .collect();
+            let r = refine(
+                &input,
+                &cap.camera,
+                &response,
+                refine_grid_width(&cap.camera),
+            );
+            report.advance(1);
+            report.output_finished();
+            Some(r)
+        }
+    };
+    let placed: Vec<Placed> = match &refined {
+        None => placed,
+        Some(r) => placed
+            .iter()
+            .zip(r)
+            .map(|(p, r)| Placed { q: r.q, ..*p })
+            .collect(),
+    };
     let height = job.width / 2;
     report.output_started("merge", height as u64);
     let merged = merge(&placed, &cap.camera, &response, job.width, job.fill, &|n| {
@@ -397,11 +449,25 @@ pub fn run_merge(job: &MergeJob, report: &dyn JobReport) -> Result<MergeOutcome,
         .files
         .iter()
         .zip(&cap.q_imu)
-        .map(|(f, &q)| {
-            json!({"file": f, "q_imu": quat_json(q), "q_refined": quat_json(q),
-                   "correction_deg": 0.0, "inliers": Value::Null})
+        .enumerate()
+        .map(|(k, (f, &q))| match &refined {
+            None => json!({"file": f, "q_imu": quat_json(q), "q_refined": quat_json(q),
+                           "correction_deg": 0.0, "inliers": Value::Null, "refined": false}),
+            Some(r) => json!({"file": f, "q_imu": quat_json(q), "q_refined": quat_json(r[k].q),
+                              "correction_deg": angle_between_deg(q, r[k].q),
+                              "inliers": r[k].inliers, "refined": r[k].accepted}),
         })
         .collect();
+    if let Some(r) = &refined {
+        let rejected = r.iter().skip(1).filter(|x| !x.accepted).count();
+        if rejected > 0 {
+            report.warn(&format!(
+                "{}: {rejected} of {} frames kept their IMU orientation (too few inliers; see the report)",
+                job.capture.display(),
+                r.len()
+            ));
+        }
+    }
     let mut response_doc = response_json(&response);
     match &source {
         ResponseSource::File(p) => response_doc["source"] = json!(p.display().to_string()),
@@ -417,7 +483,7 @@ pub fn run_merge(job: &MergeJob, report: &dyn JobReport) -> Result<MergeOutcome,
         "output": job.output.display().to_string(),
         "width": job.width,
         "height": height,
-        "refine": "none",
+        "refine": match job.refine { Refine::Features => "features", Refine::None => "none" },
         "frames": frames_json,
         "response": response_doc,
         "coverage": merged.coverage,

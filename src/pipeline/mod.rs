@@ -12,7 +12,7 @@ mod staging;
 
 pub use capture_job::{
     load_capture, run_calibrate, run_merge, run_simulate, CalibrateJob, CaptureJobError,
-    LoadedCapture, MergeJob, MergeOutcome, ResponseSource, SimulateJob, COVERAGE_SATURATED,
+    LoadedCapture, MergeJob, MergeOutcome, Refine, ResponseSource, SimulateJob, COVERAGE_SATURATED,
     COVERAGE_SEEN, COVERAGE_UNSEEN,
 };
 pub use compare_job::{

@@ -371,7 +371,11 @@ fn capture_merge_known_response_exact_imu_matches_the_probe() {
     let frames = truth["frames"].as_array().unwrap().len();
     let response = dir.path().join("response_truth.json");
     let r = response.to_str().unwrap();
-    let (map, cov, report) = merge(dir.path(), "known", &["--response", r, "--threads", "2"]);
+    let (map, cov, report) = merge(
+        dir.path(),
+        "known",
+        &["--response", r, "--threads", "2", "--refine", "none"],
+    );
     assert_eq!(report["frames"].as_array().unwrap().len(), frames);
     let coverage = report["coverage"].as_f64().unwrap();
     let (err, scale) = map_error(&map, &cov, &probe());
@@ -381,7 +385,7 @@ fn capture_merge_known_response_exact_imu_matches_the_probe() {
     let (map1, _, _) = merge(
         dir.path(),
         "one_thread",
-        &["--response", r, "--threads", "1"],
+        &["--response", r, "--threads", "1", "--refine", "none"],
     );
     assert!(
         std::fs::read(&map).unwrap() == std::fs::read(&map1).unwrap(),
@@ -402,7 +406,7 @@ fn capture_merge_recovers_the_response_from_the_capture() {
         PROBE,
         &["--exposure", WIDE_BRACKET, "--noise", "0.003"],
     );
-    let (map, cov, report) = merge(dir.path(), "self", &[]);
+    let (map, cov, report) = merge(dir.path(), "self", &["--refine", "none"]);
     assert_eq!(report["response"]["source"], "capture");
     let truth: Vec<f64> = (0..256)
         .map(|z| {
@@ -451,6 +455,8 @@ fn capture_merge_keeps_the_suns_energy() {
         &[
             "--response",
             cap.join("response_truth.json").to_str().unwrap(),
+            "--refine",
+            "none",
         ],
     );
     let m = read_map(&map, &ReadOptions::default()).unwrap();
@@ -859,4 +865,103 @@ fn capture_calibrate_bad_brackets_are_one_line_errors() {
     assert_eq!(out.status.code(), Some(1));
     assert!(stderr.contains("small.png: 8x8 differs"), "{stderr}");
     assert!(!out_path.exists());
+}
+
+// ------------------------------------------------------------- refinement
+
+fn quat(v: &Value) -> glam::DQuat {
+    let t: Vec<f64> = v
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    glam::DQuat::from_xyzw(t[1], t[2], t[3], t[0])
+}
+
+/// Median angle (degrees) between `q_key` orientations and the truth,
+/// after the one global rotation that best aligns them (chordal mean of
+/// `q_true q^-1` over the frames `fit` selects): the world frame of a
+/// capture is only known to the IMU's absolute accuracy, and a map turned
+/// as a whole by a fraction of a degree is the same light.
+fn median_error(
+    report: &Value,
+    truth: &Value,
+    key: &str,
+    fit: impl Fn(&Value) -> bool,
+) -> (f64, f64) {
+    let frames = report["frames"].as_array().unwrap();
+    let tf = truth["frames"].as_array().unwrap();
+    let mut acc = glam::DVec4::ZERO;
+    for (f, t) in frames.iter().zip(tf) {
+        if fit(f) {
+            let d = quat(&t["q_wxyz"]) * quat(&f[key]).inverse();
+            let v = glam::DVec4::new(d.x, d.y, d.z, d.w);
+            acc += if v.dot(acc) < 0.0 { -v } else { v };
+        }
+    }
+    let acc = acc.normalize();
+    let g = glam::DQuat::from_xyzw(acc.x, acc.y, acc.z, acc.w);
+    let angle = lightprobe::capture::orientation::angle_between_deg;
+    let mut fixed: Vec<f64> = frames
+        .iter()
+        .zip(tf)
+        .map(|(f, t)| angle(g * quat(&f[key]), quat(&t["q_wxyz"])))
+        .collect();
+    let mut raw: Vec<f64> = frames
+        .iter()
+        .zip(tf)
+        .map(|(f, t)| angle(quat(&f[key]), quat(&t["q_wxyz"])))
+        .collect();
+    fixed.sort_by(f64::total_cmp);
+    raw.sort_by(f64::total_cmp);
+    (fixed[fixed.len() / 2], raw[raw.len() / 2])
+}
+
+/// IMU noise 0.5 degrees and drift 3 degrees over the path, the response
+/// recovered from the capture, refinement on (the default): the median
+/// orientation error falls under 0.15 degrees and the map stays within
+/// 0.1 of the probe.
+#[test]
+fn capture_merge_refinement_corrects_a_drifting_imu() {
+    let dir = tempfile::tempdir().unwrap();
+    simulate(
+        dir.path(),
+        PROBE,
+        &[
+            "--exposure",
+            WIDE_BRACKET,
+            "--noise",
+            "0.003",
+            "--imu-noise-deg",
+            "0.5",
+            "--imu-drift-deg",
+            "3",
+        ],
+    );
+    let truth = read_json(&dir.path().join("truth.json"));
+    let (map, cov, report) = merge(dir.path(), "refined", &[]);
+    assert_eq!(report["refine"], "features");
+    let accepted = |f: &Value| f["refined"] == true;
+    let (imu, imu_raw) = median_error(&report, &truth, "q_imu", |_| true);
+    let (refined, refined_raw) = median_error(&report, &truth, "q_refined", accepted);
+    let n_acc = report["frames"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|f| accepted(f))
+        .count();
+    let (err, _) = map_error(&map, &cov, &probe());
+    println!(
+        "refinement: median orientation error IMU {imu:.3} deg ({imu_raw:.3} before the global fit), refined {refined:.3} deg ({refined_raw:.3}); {n_acc} of {} frames accepted; map error {err:.4}",
+        report["frames"].as_array().unwrap().len()
+    );
+    assert!(refined < 0.15, "median error {refined} degrees");
+    assert!(refined < imu / 3.0);
+    assert!(err < 0.1, "map error {err}");
+    // Without refinement the same capture is visibly worse.
+    let (map0, cov0, _) = merge(dir.path(), "imu_only", &["--refine", "none"]);
+    let (err0, _) = map_error(&map0, &cov0, &probe());
+    println!("refinement: map error without it {err0:.4}");
+    assert!(err0 > err);
 }
