@@ -13,9 +13,11 @@
 //!   [`MAX_FEATURES`] after 7 x 7 non-maximum suppression, away from the
 //!   border and from clipped codes.
 //! - **Matching** is guided by the IMU: the running map is rendered into
-//!   the frame's image plane at the current orientation, and each corner's
-//!   9 x 9 patch is matched by normalised cross-correlation over a window
-//!   of [`SEARCH_DEG`] around its predicted place, with a parabola fit for
+//!   the frame's image plane at the predicted orientation (the IMU's,
+//!   corrected as the last accepted frame was: the IMU error changes
+//!   little between frames), and each corner's 9 x 9 patch is matched by
+//!   normalised cross-correlation over a window of [`SEARCH_DEG`] around
+//!   its predicted place, with a parabola fit for
 //!   the sub-pixel peak; a match needs a correlation of [`MIN_NCC`] and a
 //!   fully seen window.
 //! - **Rotation**: each match pairs the corner's camera bearing `a` with
@@ -52,11 +54,12 @@ use super::response::{weight, InverseResponse};
 use super::Frame;
 use crate::sphere::{equirect_dir_to_uv, equirect_texel_dir};
 use glam::{DMat3, DQuat, DVec3};
+use rayon::prelude::*;
 
 /// Corners kept per frame.
 pub const MAX_FEATURES: usize = 150;
 /// Half-width of the search window, degrees.
-pub const SEARCH_DEG: f64 = 4.0;
+pub const SEARCH_DEG: f64 = 1.5;
 /// Smallest correlation of a match.
 pub const MIN_NCC: f64 = 0.8;
 /// Inlier threshold in pixels.
@@ -98,20 +101,30 @@ impl Running {
     ) {
         let q_inv = q.inverse();
         let feather = 0.1 * camera.width.min(camera.height) as f64;
-        for j in 0..self.h {
-            for i in 0..self.w {
-                let d = equirect_texel_dir(i, j, self.w, self.h);
-                let Some((x, y, f)) = locate(camera, q_inv, d, feather) else {
-                    continue;
-                };
-                for ((px, py), b) in bilinear_taps(camera, x, y) {
-                    let z = frame.pixel(px, py)[1];
-                    let wt = b * f * weight(z);
-                    self.sum[j * self.w + i] += wt * (response.ln(z, 1) - ln_t);
-                    self.wsum[j * self.w + i] += wt;
+        let axis = q * DVec3::NEG_Z;
+        let corner = camera.point_dir(0.0, 0.0).normalize().dot(DVec3::NEG_Z) - 1e-9;
+        let (w, h) = (self.w, self.h);
+        self.sum
+            .par_chunks_mut(w)
+            .zip(self.wsum.par_chunks_mut(w))
+            .enumerate()
+            .for_each(|(j, (sum, wsum))| {
+                for i in 0..w {
+                    let d = equirect_texel_dir(i, j, w, h);
+                    if d.dot(axis) < corner {
+                        continue;
+                    }
+                    let Some((x, y, f)) = locate(camera, q_inv, d, feather) else {
+                        continue;
+                    };
+                    for ((px, py), b) in bilinear_taps(camera, x, y) {
+                        let z = frame.pixel(px, py)[1];
+                        let wt = b * f * weight(z);
+                        sum[i] += wt * (response.ln(z, 1) - ln_t);
+                        wsum[i] += wt;
+                    }
                 }
-            }
-        }
+            });
     }
 
     /// Bilinear log intensity at `d`, or `None` where a tap is unseen.
@@ -333,7 +346,11 @@ pub fn refine(
     let search = ((SEARCH_DEG.to_radians() * camera.fx).ceil() as i64).max(2);
     let inlier_cos = (INLIER_PX / camera.fx).cos();
     let mut out = Vec::with_capacity(frames.len());
+    // The correction of the last accepted frame: the IMU error changes
+    // little from one frame to the next, so it predicts this one's.
+    let mut last_correction = DQuat::IDENTITY;
     for (k, &(frame, q_imu, ln_t, _)) in frames.iter().enumerate() {
+        let q_pred = (last_correction * q_imu).normalize();
         let mut result = Refined {
             q: q_imu,
             inliers: 0,
@@ -341,66 +358,70 @@ pub fn refine(
         };
         if k > 0 {
             let img = log_image(frame, ln_t, response);
-            // The map rendered into this frame's image plane at q_imu.
+            // The map rendered into this frame's image plane as predicted.
             let rendered: Vec<f64> = (0..w * hh)
+                .into_par_iter()
                 .map(|p| {
                     running
-                        .sample(q_imu * camera.pixel_dir(p % w, p / w))
+                        .sample(q_pred * camera.pixel_dir(p % w, p / w))
                         .unwrap_or(f64::NAN)
                 })
                 .collect();
-            let mut pairs = Vec::new();
-            for (x, y) in corners(&img, w, hh) {
-                let a = patch(&img, w, x as i64, y as i64);
-                if a.iter().any(|v| !v.is_finite()) {
-                    continue;
-                }
-                let mut scores = std::collections::HashMap::new();
-                let mut best: Option<(f64, i64, i64)> = None;
-                for dy in -search..=search {
-                    for dx in -search..=search {
-                        let (cx, cy) = (x as i64 + dx, y as i64 + dy);
-                        if cx < PATCH
-                            || cy < PATCH
-                            || cx + PATCH >= w as i64
-                            || cy + PATCH >= hh as i64
-                        {
-                            continue;
-                        }
-                        let b = patch(&rendered, w, cx, cy);
-                        if b.iter().any(|v| !v.is_finite()) {
-                            continue;
-                        }
-                        let s = ncc(&a, &b);
-                        scores.insert((dx, dy), s);
-                        if best.is_none_or(|(bs, _, _)| s > bs) {
-                            best = Some((s, dx, dy));
+            let found = corners(&img, w, hh);
+            let pairs: Vec<(DVec3, DVec3)> = found
+                .par_iter()
+                .filter_map(|&(x, y)| {
+                    let a = patch(&img, w, x as i64, y as i64);
+                    if a.iter().any(|v| !v.is_finite()) {
+                        return None;
+                    }
+                    let mut scores = std::collections::HashMap::new();
+                    let mut best: Option<(f64, i64, i64)> = None;
+                    for dy in -search..=search {
+                        for dx in -search..=search {
+                            let (cx, cy) = (x as i64 + dx, y as i64 + dy);
+                            if cx < PATCH
+                                || cy < PATCH
+                                || cx + PATCH >= w as i64
+                                || cy + PATCH >= hh as i64
+                            {
+                                continue;
+                            }
+                            let b = patch(&rendered, w, cx, cy);
+                            if b.iter().any(|v| !v.is_finite()) {
+                                continue;
+                            }
+                            let s = ncc(&a, &b);
+                            scores.insert((dx, dy), s);
+                            if best.is_none_or(|(bs, _, _)| s > bs) {
+                                best = Some((s, dx, dy));
+                            }
                         }
                     }
-                }
-                let Some((s, dx, dy)) = best else { continue };
-                if s < MIN_NCC {
-                    continue;
-                }
-                let sub = |m: Option<&f64>, p: Option<&f64>| match (m, p) {
-                    (Some(&m), Some(&p)) => {
-                        let den = m - 2.0 * s + p;
-                        if den < 0.0 {
-                            (0.5 * (m - p) / den).clamp(-0.5, 0.5)
-                        } else {
-                            0.0
-                        }
+                    let (s, dx, dy) = best?;
+                    if s < MIN_NCC {
+                        return None;
                     }
-                    _ => 0.0,
-                };
-                let ox = sub(scores.get(&(dx - 1, dy)), scores.get(&(dx + 1, dy)));
-                let oy = sub(scores.get(&(dx, dy - 1)), scores.get(&(dx, dy + 1)));
-                let a_cam = camera.pixel_dir(x, y).normalize();
-                let mx = x as f64 + 0.5 + dx as f64 + ox;
-                let my = y as f64 + 0.5 + dy as f64 + oy;
-                let b_world = (q_imu * camera.point_dir(mx, my)).normalize();
-                pairs.push((a_cam, b_world));
-            }
+                    let sub = |m: Option<&f64>, p: Option<&f64>| match (m, p) {
+                        (Some(&m), Some(&p)) => {
+                            let den = m - 2.0 * s + p;
+                            if den < 0.0 {
+                                (0.5 * (m - p) / den).clamp(-0.5, 0.5)
+                            } else {
+                                0.0
+                            }
+                        }
+                        _ => 0.0,
+                    };
+                    let ox = sub(scores.get(&(dx - 1, dy)), scores.get(&(dx + 1, dy)));
+                    let oy = sub(scores.get(&(dx, dy - 1)), scores.get(&(dx, dy + 1)));
+                    let a_cam = camera.pixel_dir(x, y).normalize();
+                    let mx = x as f64 + 0.5 + dx as f64 + ox;
+                    let my = y as f64 + 0.5 + dy as f64 + oy;
+                    let b_world = (q_pred * camera.point_dir(mx, my)).normalize();
+                    Some((a_cam, b_world))
+                })
+                .collect();
             let head = pairs.len().min(40);
             let mut best_inliers: Vec<usize> = Vec::new();
             for i in 0..head {
@@ -434,6 +455,7 @@ pub fn refine(
         // would ghost the reference the next frames match against.
         if k == 0 || result.accepted {
             running.add(camera, frame, result.q, ln_t, response);
+            last_correction = (result.q * q_imu.inverse()).normalize();
         }
         out.push(result);
     }
