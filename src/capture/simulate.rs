@@ -11,7 +11,10 @@
 //!    mean linear luminance (Rec. 709) to [`MID_GREY`] of the clipping
 //!    level: `t_auto = MID_GREY / mean`. A bracket takes each orientation
 //!    at several multiples of `t_auto`; the exposure `x = L t` is in units
-//!    where 1 is the level the curve clips (or nearly clips) at.
+//!    where 1 is the level the curve clips (or nearly clips) at. The
+//!    exposure time written is `t / x_128`, `x_128 = f^-1(128 / 255)`: a
+//!    merge through the true response, normalised at code 128, then gives
+//!    back the probe's radiance itself, not a multiple of it.
 //! 3. **Response.** The signal `s = f(x)` in `[0, 1]` is
 //!    - `gamma2.2`: `s = min(x, 1)^(1/2.2)`;
 //!    - `scurve`: `s = x^2.4 / (x^2.4 + 0.18^2.4)`, a film-like curve
@@ -331,6 +334,9 @@ pub fn simulate(probe: &EnvMap, opts: &SimOptions) -> SimCapture {
         .collect();
     let mut rng = Rng::new(opts.seed);
     let mut frames = Vec::new();
+    // Exposure times are written in units where a merge through the true
+    // response (g(128) = 0) gives back the probe's own radiance.
+    let x128 = opts.curve.inverse(128.0 / 255.0, 1);
     for (k, (radiance, &q)) in views.iter().zip(&opts.path).enumerate() {
         let t_auto = auto_exposure(radiance);
         for (b, &m) in opts.bracket.iter().enumerate() {
@@ -343,7 +349,7 @@ pub fn simulate(probe: &EnvMap, opts: &SimOptions) -> SimCapture {
                     codes,
                 },
                 t: view_time(k) + b as f64 * BRACKET_STEP_S,
-                exposure_s: t,
+                exposure_s: t / x128,
                 q_true: q,
             });
         }

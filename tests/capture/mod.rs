@@ -357,8 +357,8 @@ fn map_error(merged: &Path, coverage: &Path, probe: &EnvMap) -> (f64, f64) {
 }
 
 /// Known response, exact IMU, the default rings path and the issue's
-/// bracket: map error under 0.06, coverage at least 99 %, and the same
-/// bytes for one thread and two.
+/// bracket: map error under 0.06, coverage at least 99 %, the probe's own
+/// radiance scale (within 2 %), and the same bytes for one thread and two.
 #[test]
 fn capture_merge_known_response_exact_imu_matches_the_probe() {
     let dir = tempfile::tempdir().unwrap();
@@ -382,6 +382,8 @@ fn capture_merge_known_response_exact_imu_matches_the_probe() {
     println!("known response, exact IMU: {frames} frames, coverage {coverage:.4}, map error {err:.4} (scale {scale:.3})");
     assert!(coverage >= 0.99, "coverage {coverage}");
     assert!(err < 0.06, "map error {err}");
+    // The simulator writes exposure times in the probe's units.
+    assert!(scale.abs() < 0.02, "scale {scale}");
     let (map1, _, _) = merge(
         dir.path(),
         "one_thread",
