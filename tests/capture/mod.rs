@@ -902,8 +902,13 @@ fn median_error(
             acc += if v.dot(acc) < 0.0 { -v } else { v };
         }
     }
-    let acc = acc.normalize();
-    let g = glam::DQuat::from_xyzw(acc.x, acc.y, acc.z, acc.w);
+    // No frame selected: no global fit (an all-zero sum has no direction).
+    let g = if acc.length() > 0.0 {
+        let acc = acc.normalize();
+        glam::DQuat::from_xyzw(acc.x, acc.y, acc.z, acc.w)
+    } else {
+        glam::DQuat::IDENTITY
+    };
     let angle = lightprobe::capture::orientation::angle_between_deg;
     let mut fixed: Vec<f64> = frames
         .iter()
@@ -957,6 +962,10 @@ fn capture_merge_refinement_corrects_a_drifting_imu() {
     println!(
         "refinement: median orientation error IMU {imu:.3} deg ({imu_raw:.3} before the global fit), refined {refined:.3} deg ({refined_raw:.3}); {n_acc} of {} frames accepted; map error {err:.4}",
         report["frames"].as_array().unwrap().len()
+    );
+    assert!(
+        3 * n_acc >= report["frames"].as_array().unwrap().len(),
+        "{n_acc} accepted"
     );
     assert!(refined < 0.15, "median error {refined} degrees");
     assert!(refined < imu / 3.0);
