@@ -15,5 +15,5 @@ for refine in features none; do
     start=$(date +%s.%N)
     $bin/capture-merge "$dir/capture" -o "$dir/out_$refine.exr" --refine $refine --quiet
     end=$(date +%s.%N)
-    echo "| 48 x 640x480 | 2048x1024 | $refine | $(nproc) | $(echo "$end - $start" | bc) |"
+    printf "| 48 x 640x480 | 2048x1024 | %s | %s | %.1f |\n" $refine "$(nproc)" "$(echo "$end - $start" | bc)"
 done
