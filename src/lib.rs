@@ -8,6 +8,8 @@
 //! - [`io`]: reading and writing maps (`.hdr`, `.exr`, `.png`, `.jpg`),
 //!   layouts on disk, atomic writes, the prefilter manifest.
 //! - [`prefilter`]: irradiance and Phong reflection maps.
+//! - [`capture`]: phone frames and an IMU log to an HDR map; the capture
+//!   simulator.
 //! - [`compare`]: solid-angle weighted errors of one map against another.
 //! - [`mesh`]: triangle meshes from OBJ, PLY and glTF files, welded, with
 //!   smooth normals, placed in the world.
@@ -18,6 +20,7 @@
 #![deny(unsafe_code)]
 #![warn(missing_docs)]
 
+pub mod capture;
 pub mod compare;
 pub mod envmap;
 pub mod io;
