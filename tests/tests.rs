@@ -5,6 +5,7 @@ mod cli;
 mod common;
 mod compare_tool;
 mod geometry;
+mod metrics;
 mod mipmap_method;
 mod prefilter_accuracy;
 mod real_probes;
