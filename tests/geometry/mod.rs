@@ -441,3 +441,55 @@ fn resampling_equirect_to_cube_and_back_keeps_a_smooth_field() {
         );
     }
 }
+
+#[test]
+fn the_library_grids_match_the_tests_own_geometry() {
+    // The library's texel directions and solid angles against
+    // `common::sphere_texels`, which the twins use and which is written
+    // from CONVENTIONS sections 2 and 3 without the library's helpers:
+    // both must agree to rounding on every texel (directions to 1e-15,
+    // solid angles to 1e-13 relative: the same formulas, evaluated in
+    // another order).
+    for grid in [
+        Grid::equirect(1),
+        Grid::equirect(5),
+        Grid::equirect(16),
+        Grid::Cube { size: 1 },
+        Grid::Cube { size: 3 },
+        Grid::Cube { size: 8 },
+    ] {
+        for (t, &(d, dw)) in crate::common::sphere_texels(grid).iter().enumerate() {
+            let lib = grid.texel_dir(t);
+            assert!(
+                (lib - d).length() < 1e-15,
+                "{grid:?} texel {t}: {lib} vs {d}"
+            );
+            let lib_dw = grid.texel_solid_angle(t);
+            assert!(
+                ((lib_dw - dw) / dw).abs() < 1e-13,
+                "{grid:?} texel {t}: {lib_dw} vs {dw}"
+            );
+        }
+    }
+}
+
+#[test]
+fn ties_between_faces_go_to_x_then_y_then_z() {
+    // `FaceCoord::from_dir` documents: the largest absolute component picks
+    // the face, ties go to x before y before z. On an edge or a corner the
+    // point is on both faces, so s and t are +-1 or 0 either way; only the
+    // face tells the rule apart.
+    for (d, face, s, t) in [
+        (DVec3::new(1.0, 1.0, 0.0), Face::PosX, 0.0, -1.0),
+        (DVec3::new(-1.0, -1.0, 0.0), Face::NegX, 0.0, 1.0),
+        (DVec3::new(1.0, 0.0, 1.0), Face::PosX, -1.0, 0.0),
+        (DVec3::new(0.0, 1.0, 1.0), Face::PosY, 0.0, 1.0),
+        (DVec3::new(0.0, -1.0, -1.0), Face::NegY, 0.0, 1.0),
+        (DVec3::new(1.0, 1.0, 1.0), Face::PosX, -1.0, -1.0),
+        (DVec3::new(-2.0, 2.0, -2.0), Face::NegX, -1.0, -1.0),
+        (DVec3::new(0.0, 0.0, -3.0), Face::NegZ, 0.0, 0.0),
+    ] {
+        let c = FaceCoord::from_dir(d);
+        assert_eq!((c.face, c.s, c.t), (face, s, t), "{d}");
+    }
+}

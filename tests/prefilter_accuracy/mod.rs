@@ -4,8 +4,7 @@
 //! `R_1 == I`, the lobe shape from a single bright texel, and bits that do
 //! not depend on the thread count.
 
-use crate::common::{accurate, hdr_map, lobes, max_channel, twin, AMBIGUOUS_COS};
-use glam::DVec3;
+use crate::common::{accurate, hdr_map, lobes, max_channel, sphere_texels, Twin, AMBIGUOUS_COS};
 use lightprobe::envmap::{EnvMap, Grid};
 use lightprobe::prefilter::{prefilter, Bounds, Lobe, Method, NoProgress, Options};
 use rayon::prelude::*;
@@ -52,7 +51,9 @@ fn check_against_twin(inputs: &[EnvMap], outputs: &[Grid], lobes: &[Lobe], bound
     let mut worst = (0.0f64, String::new());
     let mut fallbacks = 0;
     for input in inputs {
+        let twin = Twin::new(input);
         for &grid in outputs {
+            let out_dirs = sphere_texels(grid);
             for &lobe in lobes {
                 let e = lobe.exponent();
                 let options = Options {
@@ -63,8 +64,8 @@ fn check_against_twin(inputs: &[EnvMap], outputs: &[Grid], lobes: &[Lobe], bound
                 let filtered = prefilter(input, lobe, grid, &options, &NoProgress);
                 let got = &filtered.map;
                 let mut twin_fallbacks = 0;
-                for t in 0..grid.len() {
-                    let want = twin(input, e, eps_of(bounds), grid.texel_dir(t));
+                for (t, &(r, _)) in out_dirs.iter().enumerate() {
+                    let want = twin.value(e, eps_of(bounds), r);
                     twin_fallbacks += want.fallback as u64;
                     for k in 0..3 {
                         let g = got.texels()[t][k] as f64;
@@ -182,6 +183,78 @@ fn lobes_narrower_than_a_texel_match_the_f64_twin_without_bounds() {
 }
 
 #[test]
+fn accurate_matches_the_f64_twin_on_the_full_size_bundled_probe() {
+    // The kernel sums in f32 lanes and folds them into f64 every 2048
+    // texels; the random inputs above hold at most a few thousand texels
+    // in a cone, too few for f32 sums left unfolded to drift. The bundled
+    // 1024 x 512 probe puts up to 262,144 texels (a hemisphere) into one
+    // irradiance sum, with a sun 6500 times the sky. The twin runs on a
+    // sample of output texels (a prime stride through each grid) so that
+    // the test stays a few seconds; the bound is the README's
+    // `1e-6 + 3e-7 s` ([`kernel_tolerance`]).
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("samples/venice_sunset_1k.hdr");
+    let probe = lightprobe::io::read_map(&path, &lightprobe::io::ReadOptions::default())
+        .expect("the bundled probe reads");
+    assert_eq!(probe.grid(), Grid::equirect(512));
+    let twin = Twin::new(&probe);
+    const STRIDE: usize = 7;
+    let cases = [
+        (Lobe::Irradiance, Bounds::Off, Grid::equirect(16)),
+        (
+            Lobe::Irradiance,
+            Bounds::Tolerance(1e-5),
+            Grid::Cube { size: 6 },
+        ),
+        (
+            Lobe::Phong { shininess: 10.0 },
+            Bounds::Tolerance(1e-5),
+            Grid::equirect(16),
+        ),
+        (
+            Lobe::Phong { shininess: 80.0 },
+            Bounds::Tolerance(1e-5),
+            Grid::Cube { size: 6 },
+        ),
+    ];
+    let mut worst = (0.0f64, String::new());
+    for (lobe, bounds, grid) in cases {
+        let e = lobe.exponent();
+        let got = accurate(&probe, lobe, grid, bounds);
+        let out_dirs = sphere_texels(grid);
+        let sample: Vec<usize> = (0..grid.len()).step_by(STRIDE).collect();
+        let wants: Vec<_> = sample
+            .par_iter()
+            .map(|&t| twin.value(e, eps_of(bounds), out_dirs[t].0))
+            .collect();
+        for (&t, want) in sample.iter().zip(&wants) {
+            for k in 0..3 {
+                let g = got.texels()[t][k] as f64;
+                let allowed = kernel_tolerance(e) * want.rgb[k] + want.slack[k];
+                let ratio = (g - want.rgb[k]).abs() / allowed;
+                if ratio > worst.0 {
+                    worst = (
+                        ratio,
+                        format!(
+                            "{lobe:?}, {bounds:?} -> {grid:?}, texel {t} channel {k}: {g} vs \
+                             twin {} (relative {:.2e}, allowed {:.2e})",
+                            want.rgb[k],
+                            (g - want.rgb[k]).abs() / want.rgb[k],
+                            allowed / want.rgb[k]
+                        ),
+                    );
+                }
+            }
+        }
+    }
+    eprintln!(
+        "full-size probe against the twin: worst {:.2} of the bound ({})",
+        worst.0, worst.1
+    );
+    assert!(worst.0 <= 1.0, "worst case: {}", worst.1);
+}
+
+#[test]
 fn bounds_are_conservative_end_to_end() {
     // THEORY section 3. With W = sum_t k_t dw_t over every texel and
     // W_out the part of it that the bounds drop (k_t < eps), the bounded
@@ -214,11 +287,9 @@ fn bounds_are_conservative_end_to_end() {
     for input in &inputs {
         let l_max = max_channel(input);
         let in_grid = input.grid();
-        let dirs: Vec<DVec3> = (0..in_grid.len()).map(|t| in_grid.texel_dir(t)).collect();
-        let solid_angles: Vec<f64> = (0..in_grid.len())
-            .map(|t| in_grid.texel_solid_angle(t))
-            .collect();
+        let texels = sphere_texels(in_grid);
         for &grid in &outputs {
+            let out_dirs = sphere_texels(grid);
             for lobe in lobes(&shininess) {
                 let e = lobe.exponent();
                 let cut = EPS.powf(1.0 / e);
@@ -229,9 +300,9 @@ fn bounds_are_conservative_end_to_end() {
                 let sums: Vec<(f64, f64)> = (0..grid.len())
                     .into_par_iter()
                     .map(|t| {
-                        let r = grid.texel_dir(t);
+                        let r = out_dirs[t].0;
                         let (mut w, mut w_out) = (0.0, 0.0);
-                        for (d, dw) in dirs.iter().zip(&solid_angles) {
+                        for (d, dw) in &texels {
                             let c = d.dot(r);
                             if c > 0.0 {
                                 let k = c.powf(e) * dw;
@@ -354,8 +425,9 @@ fn check_single_texel(grid: Grid, lit: usize, sides: [Vec<usize>; 2], quadrature
     let lobe = Lobe::Phong { shininess: S };
     let out = accurate(&input, lobe, grid, Bounds::Off);
     let value = |t: usize| out.texels()[t][0] as f64;
-    let w0 = grid.texel_dir(lit);
-    let dw0 = grid.texel_solid_angle(lit);
+    let geometry = sphere_texels(grid);
+    let (w0, dw0) = geometry[lit];
+    let twin = Twin::new(&input);
     let peak = value(lit);
 
     // 1. Against the twin, R(r) = (r.w0)^s dw0 / sum_t (r.w_t)^s dw_t
@@ -370,8 +442,8 @@ fn check_single_texel(grid: Grid, lit: usize, sides: [Vec<usize>; 2], quadrature
         .copied()
         .chain((0..grid.len()).step_by(17));
     for t in checked {
-        let r = grid.texel_dir(t);
-        let want = twin(&input, S, None, r).rgb[0];
+        let r = geometry[t].0;
+        let want = twin.value(S, None, r).rgb[0];
         let got = value(t);
         if r.dot(w0) <= 0.0 {
             assert_eq!(got, 0.0, "{grid:?} texel {t}: light from behind the lobe");
@@ -424,7 +496,7 @@ fn check_single_texel(grid: Grid, lit: usize, sides: [Vec<usize>; 2], quadrature
     //    1.5 times that), for theta up to where cos^80 falls to 1e-6
     //    (24 deg), theta the angle between the texel centres.
     for &t in sides.iter().flatten() {
-        let cos = grid.texel_dir(t).dot(w0);
+        let cos = geometry[t].0.dot(w0);
         let lobe_shape = cos.max(0.0).powf(S);
         if lobe_shape >= 1e-6 {
             let ratio = value(t) / peak;
