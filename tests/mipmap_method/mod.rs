@@ -4,8 +4,7 @@
 //! do not depend on the thread count, and its error against the accurate
 //! method on a real probe, printed rather than hidden.
 
-use crate::common::hdr_map;
-use crate::common::rel_rmse;
+use crate::common::{hdr_map, rel_rmse, sphere_texels};
 use glam::DVec3;
 use lightprobe::envmap::{resample, EnvMap, Grid, Pyramid, Rgb};
 use lightprobe::io::{read_map, ReadOptions};
@@ -337,6 +336,51 @@ fn prefilter_builds_the_pyramid_that_can_be_shared() {
     }
 }
 
+#[test]
+fn each_output_texel_is_one_lookup_at_the_formula_level() {
+    // THEORY section 5 as a definition: output texel t is
+    // `pyramid.sample(l(s), w_t)`, one trilinear lookup in the direction
+    // of its centre at the level of the formula (checked on paper above).
+    // The method computes it row by row, with its own texel centres and a
+    // polynomial atan2 (9e-10 rad); here w_t comes from the test's own
+    // geometry (CONVENTIONS, `common::sphere_texels`) and the lookup is
+    // the general one, so the two sides share only the pyramid and its
+    // bilinear rule. They agree to rounding: a direction moved by 1e-9 rad
+    // moves a lookup on a 64 x 32 level by ~1e-8 texel, times gradients of
+    // at most the sun's 1e3 (measured: worst 2.2e-7 relative to the
+    // texel's largest channel; allowed 1e-5). A level off by a whole octave
+    // or a lookup a texel off moves values by 10 % and more.
+    for input in [
+        hdr_map(Grid::equirect(32), 5, 3, 1e3),
+        hdr_map(Grid::Cube { size: 16 }, 6, 3, 1e3),
+    ] {
+        let pyramid = Pyramid::new(&input);
+        for lobe in [Lobe::Irradiance, phong(10.0), phong(24.0), phong(80.0)] {
+            let level = mipmap_level(&pyramid, lobe);
+            for grid in [Grid::Cube { size: 8 }, Grid::equirect(16)] {
+                let got = mipmap(&input, lobe, grid);
+                let mut worst = 0.0f32;
+                for (t, &(d, _)) in sphere_texels(grid).iter().enumerate() {
+                    let want = pyramid.sample(level, d);
+                    let scale = want.iter().fold(0.0f32, |m, &v| m.max(v.abs()));
+                    for (g, w) in got.texels()[t].iter().zip(want) {
+                        worst = worst.max((g - w).abs() / scale);
+                    }
+                }
+                eprintln!(
+                    "{:?} -> {grid:?}, {lobe:?}: one lookup, worst {worst:.1e}",
+                    input.grid()
+                );
+                assert!(
+                    worst <= 1e-5,
+                    "{:?} -> {grid:?}, {lobe:?}: {worst:e}",
+                    input.grid()
+                );
+            }
+        }
+    }
+}
+
 /// Counts the rows a run reports.
 #[derive(Default)]
 struct RowCount(AtomicU64);
@@ -526,8 +570,11 @@ fn error_against_the_accurate_method_on_a_real_probe() {
     // texels are half as wide. Irradiance from the 4-texel level is too
     // sharp for a cosine lobe (worse than the turned map on cube inputs).
     //
-    // Asserted: a loose bound on the full probe, and on the clipped one
-    // that every reflection map is well closer than the turned map.
+    // Asserted: every cell within 10 % of its measured value (the tables
+    // below, MEASURED_FULL and MEASURED_CLIPPED: a change to the method or
+    // the pyramid shows, in either direction, and the tables are then
+    // measured again), and on the clipped probe that every reflection map
+    // is well closer than the turned map.
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("samples/venice_sunset_1k.hdr");
     let probe = read_map(&path, &ReadOptions::default()).expect("the bundled probe reads");
     let full = error_table(&probe, "venice_sunset_1k");
@@ -541,8 +588,15 @@ fn error_against_the_accurate_method_on_a_real_probe() {
     for (c, (name, _, _)) in ERROR_CASES.iter().enumerate() {
         for (l, lobe) in ERROR_LOBES.iter().enumerate() {
             let (f, k) = (full[l][c], clipped[l][c]);
-            assert!(f.mipmap < 3.0, "{name} {lobe:?}: {}", f.mipmap);
-            assert!(k.mipmap < 1.0, "{name} {lobe:?} clipped: {}", k.mipmap);
+            for (got, want, what) in [
+                (f.mipmap, MEASURED_FULL[l][c], "full"),
+                (k.mipmap, MEASURED_CLIPPED[l][c], "clipped"),
+            ] {
+                assert!(
+                    (got / want - 1.0).abs() <= 0.1,
+                    "{name} {lobe:?} {what}: {got} vs {want} measured"
+                );
+            }
             if *lobe != Lobe::Irradiance {
                 assert!(
                     k.mipmap < 0.5 * k.turned,
@@ -554,6 +608,24 @@ fn error_against_the_accurate_method_on_a_real_probe() {
         }
     }
 }
+
+/// Relative RMSE of mipmap against accurate on the bundled sunset, rows
+/// [`ERROR_LOBES`], columns [`ERROR_CASES`], as measured (the table the
+/// test prints; AVX2, AVX-512 and portable builds give the same bits).
+const MEASURED_FULL: [[f64; 4]; 4] = [
+    [0.406, 0.407, 0.686, 0.686],
+    [0.128, 0.129, 0.315, 0.317],
+    [0.778, 0.670, 1.885, 1.319],
+    [1.516, 2.072, 1.598, 0.821],
+];
+
+/// As [`MEASURED_FULL`], on the probe clipped at [`CLIP`].
+const MEASURED_CLIPPED: [[f64; 4]; 4] = [
+    [0.359, 0.359, 0.561, 0.562],
+    [0.080, 0.080, 0.202, 0.203],
+    [0.115, 0.114, 0.168, 0.159],
+    [0.094, 0.102, 0.094, 0.097],
+];
 
 /// Radiance above which the error test clips the probe (its sun peaks at
 /// 6512; the sky and water are below 10).
