@@ -399,7 +399,7 @@ fn shared_data() -> Option<PathBuf> {
     if dir.join("probes").is_dir() {
         Some(dir)
     } else {
-        eprintln!("skipped: no shared data at {}", dir.display());
+        eprintln!("skipped: ../shared/data absent ({})", dir.display());
         None
     }
 }

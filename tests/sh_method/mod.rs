@@ -39,14 +39,16 @@ fn plain_rms(x: &EnvMap, y: &EnvMap) -> f64 {
     (sum / (3 * x.texels().len()) as f64).sqrt()
 }
 
-/// The shared data folder, or `None` (with the reason printed) when this
-/// checkout has none.
+/// The shared data folder, or `None` when this checkout has none, with
+/// one line saying so: a test that needs it then passes without having
+/// run, so every feature it covers also has a test on `tests/data/` or
+/// the bundled probe.
 fn shared_data(test: &str) -> Option<PathBuf> {
     let dir = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data"));
     if dir.is_dir() {
         Some(dir.to_path_buf())
     } else {
-        eprintln!("{test}: skipped, {} is absent", dir.display());
+        eprintln!("{test}: skipped: ../shared/data absent");
         None
     }
 }
@@ -392,89 +394,171 @@ fn polyhaven_256(data: &Path, name: &str) -> EnvMap {
     resample(&full, Grid::equirect(128))
 }
 
+/// The lobes up to s = 100 that 35 bands should hold.
+const UP_TO_100: [Lobe; 4] = [
+    Lobe::Irradiance,
+    Lobe::Phong { shininess: 10.0 },
+    Lobe::Phong { shininess: 50.0 },
+    Lobe::Phong { shininess: 100.0 },
+];
+
+/// 35-band SH against accurate (no bounds) on a 64 x 32 output for each of
+/// [`UP_TO_100`]: every relative RMSE must be under `limit`.
+fn check_35_bands(name: &str, input: &EnvMap, limit: f64) {
+    let grid = Grid::equirect(32);
+    for lobe in UP_TO_100 {
+        let reference = accurate(input, lobe, grid, Bounds::Off);
+        let ours = sh(input, lobe, grid, 35, ShWindow::None);
+        let err = rel_rmse(&ours, &reference);
+        eprintln!(
+            "35 bands, {name}, {lobe:?}: relative RMSE {:.4} %",
+            100.0 * err
+        );
+        assert!(err < limit, "{name} {lobe:?}: {err:e}");
+    }
+}
+
 #[test]
 fn thirty_five_bands_match_accurate_up_to_s_100() {
     // THEORY section 4: 35 bands hold lobes up to s ~ 100 (truncation
     // 0.20 % for a point light at s = 100, ~0 at 10-50). On maps without
     // a hard sun the error vs accurate stays under 0.1 %; rooitou_park's
     // sun (5.7e5 times the median) is the point-light case: there we
-    // assert the measured error with some margin instead.
+    // assert the measured error with some margin instead. The bundled
+    // probes run the same check below, whatever the checkout holds.
     let Some(data) = shared_data("thirty_five_bands_match_accurate_up_to_s_100") else {
         return;
     };
-    let grid = Grid::equirect(32);
     for (name, limit) in [
         ("lebombo", 1e-3),
         ("potsdamer_platz", 1e-3),
         ("rooitou_park", 4e-3),
     ] {
-        let input = polyhaven_256(&data, name);
-        for lobe in [
-            Lobe::Irradiance,
-            Lobe::Phong { shininess: 10.0 },
-            Lobe::Phong { shininess: 50.0 },
-            Lobe::Phong { shininess: 100.0 },
-        ] {
-            let reference = accurate(&input, lobe, grid, Bounds::Off);
-            let ours = sh(&input, lobe, grid, 35, ShWindow::None);
-            let err = rel_rmse(&ours, &reference);
-            eprintln!(
-                "35 bands, {name}, {lobe:?}: relative RMSE {:.4} %",
-                100.0 * err
-            );
-            assert!(err < limit, "{name} {lobe:?}: {err:e}");
-        }
+        check_35_bands(name, &polyhaven_256(&data, name), limit);
     }
 }
 
+/// A bundled probe (`samples/` or `tests/data/`) box-filtered to 256 x 128.
+fn bundled_256(relative: &str) -> EnvMap {
+    let full = read(&Path::new(env!("CARGO_MANIFEST_DIR")).join(relative));
+    resample(&full, Grid::equirect(128))
+}
+
 #[test]
-fn windows_against_ringing_on_a_hard_sun() {
-    // At s = 320 the lobe exceeds 35 bands (truncation 4.7 % already at
-    // s = 200) and rings around rooitou_park's sun. Print the error with
-    // and without each window; assert only that every run is finite and
-    // that windows were applied (they change the result).
-    let Some(data) = shared_data("windows_against_ringing_on_a_hard_sun") else {
-        return;
-    };
-    let input = polyhaven_256(&data, "rooitou_park");
+fn thirty_five_bands_match_accurate_up_to_s_100_on_the_bundled_probes() {
+    // The check above on the files every checkout has, with the limit
+    // above for maps without a hard sun, 0.1 %. Measured (irradiance,
+    // s = 10, 50, 100): studio 0.047, 0.0027, 0.0031, 0.073 %; sunset
+    // 0.015, 0.0038, 0.0062, 0.057 % (its sun, 6512, is small next to
+    // rooitou_park's and the lobes at s <= 100 hold it).
+    check_35_bands("studio", &bundled_256("tests/data/studio.exr"), 1e-3);
+    check_35_bands(
+        "venice_sunset",
+        &bundled_256("samples/venice_sunset_1k.hdr"),
+        1e-3,
+    );
+}
+
+/// The windows the ringing tests compare, `None` first.
+const WINDOWS: [ShWindow; 6] = [
+    ShWindow::None,
+    ShWindow::Hann,
+    ShWindow::Lanczos,
+    ShWindow::Sloan {
+        gamma: DEFAULT_SLOAN_GAMMA,
+    },
+    ShWindow::Sloan { gamma: 1e-7 },
+    ShWindow::Sloan { gamma: 1e-5 },
+];
+
+/// For each of [`WINDOWS`], 35-band SH at s = 320 onto a 128 x 64 map:
+/// its relative RMSE against accurate, and its lowest value over the
+/// accurate map's peak (ringing shows as negative values). Printed as a
+/// Markdown table.
+fn window_table(name: &str, input: &EnvMap) -> Vec<(f64, f64)> {
     let grid = Grid::equirect(64);
     let lobe = Lobe::Phong { shininess: 320.0 };
-    let reference = accurate(&input, lobe, grid, Bounds::Off);
+    let reference = accurate(input, lobe, grid, Bounds::Off);
     let peak = reference
         .texels()
         .iter()
         .flatten()
         .fold(0.0f32, |m, &v| m.max(v));
-    eprintln!("rooitou_park 256 x 128 -> {grid:?}, s = 320, 35 bands:");
+    eprintln!("{name} 256 x 128 -> {grid:?}, s = 320, 35 bands:");
     eprintln!("| window | relative RMSE | lowest value / peak |");
     eprintln!("|---|---:|---:|");
-    let mut errors = Vec::new();
-    for window in [
-        ShWindow::None,
-        ShWindow::Hann,
-        ShWindow::Lanczos,
-        ShWindow::Sloan {
-            gamma: DEFAULT_SLOAN_GAMMA,
-        },
-        ShWindow::Sloan { gamma: 1e-7 },
-        ShWindow::Sloan { gamma: 1e-5 },
-    ] {
-        let ours = sh(&input, lobe, grid, 35, window);
-        let err = rel_rmse(&ours, &reference);
-        let lowest = ours
-            .texels()
-            .iter()
-            .flatten()
-            .fold(f32::MAX, |m, &v| m.min(v));
-        eprintln!(
-            "| {window} | {:.3} % | {:.2e} |",
-            100.0 * err,
-            lowest / peak
+    WINDOWS
+        .iter()
+        .map(|&window| {
+            let ours = sh(input, lobe, grid, 35, window);
+            let err = rel_rmse(&ours, &reference);
+            let lowest = ours
+                .texels()
+                .iter()
+                .flatten()
+                .fold(f32::MAX, |m, &v| m.min(v));
+            let lowest = (lowest / peak) as f64;
+            eprintln!("| {window} | {:.3} % | {lowest:.2e} |", 100.0 * err);
+            (err, lowest)
+        })
+        .collect()
+}
+
+#[test]
+fn windows_against_ringing_on_a_hard_sun() {
+    // At s = 320 the lobe exceeds 35 bands (truncation 4.7 % already at
+    // s = 200) and rings around rooitou_park's sun. Measured (the table
+    // printed), relative RMSE and lowest value / peak: none 14.13 %,
+    // -1.5e-2; Hann 49.28 %, -1.3e-5; Lanczos 40.11 %, -2.3e-4; Sloan 1e-6
+    // 21.65 %, -5.8e-3; Sloan 1e-7 14.37 %, -1.4e-2; Sloan 1e-5 48.16 %,
+    // -6.2e-3. So every window trades accuracy for less ringing. Asserted:
+    // each error within 10 % of its measured value, and every window
+    // rings less than no window.
+    let Some(data) = shared_data("windows_against_ringing_on_a_hard_sun") else {
+        return;
+    };
+    let table = window_table("rooitou_park", &polyhaven_256(&data, "rooitou_park"));
+    check_windows(
+        &table,
+        &[0.14128, 0.49283, 0.40109, 0.21653, 0.14366, 0.48164],
+    );
+}
+
+#[test]
+fn windows_against_ringing_on_the_bundled_sunset() {
+    // The same on the bundled sunset, whose sun (6512) rings too, so that
+    // the windows are checked in every checkout. Measured: none 6.16 %,
+    // -1.2e-3; Hann 21.90 %, +9.9e-4; Lanczos 17.73 %, +7.9e-4; Sloan
+    // 1e-6 9.45 %, +2.5e-4; Sloan 1e-7 6.26 %, -7.9e-4; Sloan 1e-5
+    // 21.24 %, +2.9e-4 (the windows but the weakest leave no negative
+    // value at all).
+    let table = window_table(
+        "venice_sunset",
+        &bundled_256("samples/venice_sunset_1k.hdr"),
+    );
+    check_windows(
+        &table,
+        &[0.06158, 0.21901, 0.17732, 0.09448, 0.06261, 0.21235],
+    );
+}
+
+/// Each window's error within 10 % of `measured` (in the order of
+/// [`WINDOWS`]), and every window's lowest value above (less negative
+/// than) that of no window.
+fn check_windows(table: &[(f64, f64)], measured: &[f64; 6]) {
+    for ((window, &(err, lowest)), &want) in WINDOWS.iter().zip(table).zip(measured) {
+        assert!(
+            (err / want - 1.0).abs() <= 0.1,
+            "{window}: relative RMSE {err} vs {want} measured"
         );
-        assert!(err.is_finite());
-        errors.push(err);
+        if *window != ShWindow::None {
+            assert!(
+                lowest > table[0].1,
+                "{window}: lowest {lowest} vs {}",
+                table[0].1
+            );
+        }
     }
-    assert!(errors[1..].iter().all(|&e| e != errors[0]));
 }
 
 #[test]
@@ -489,4 +573,153 @@ fn cube_and_equirect_outputs_agree() {
     let via_cube = EnvMap::from_fn(Grid::equirect(16), |d: DVec3| cube.sample(d));
     let err = rel_rmse(&via_cube, &direct);
     assert!(err < 1e-3, "{err:e}");
+}
+
+/// The real SH basis of degrees 0 to 3 (16 functions, index
+/// `l (l + 1) + m`), written out as polynomials from the standard table
+/// (e.g. Sloan, "Stupid Spherical Harmonics (SH) Tricks", appendix A2)
+/// without the Condon-Shortley phase, with the library's axes (THEORY
+/// section 4: +Y is the pole, so the table's z is our y and its y our z).
+/// The test's own basis, so that a twin built on it does not share
+/// `sh_eval` with the code under test.
+fn basis_written_out(d: DVec3) -> [f64; 16] {
+    let (x, y, z) = (d.x, d.z, d.y); // the table's axes: z up
+    let k0 = 0.5 * (1.0 / PI).sqrt();
+    let k1 = (3.0 / (4.0 * PI)).sqrt();
+    let k2 = 0.5 * (15.0 / PI).sqrt();
+    let k20 = 0.25 * (5.0 / PI).sqrt();
+    let k22 = 0.25 * (15.0 / PI).sqrt();
+    let k33 = 0.25 * (35.0 / (2.0 * PI)).sqrt();
+    let k32 = 0.5 * (105.0 / PI).sqrt();
+    let k31 = 0.25 * (21.0 / (2.0 * PI)).sqrt();
+    let k30 = 0.25 * (7.0 / PI).sqrt();
+    let k32c = 0.25 * (105.0 / PI).sqrt();
+    [
+        k0,
+        k1 * y,
+        k1 * z,
+        k1 * x,
+        k2 * x * y,
+        k2 * y * z,
+        k20 * (3.0 * z * z - 1.0),
+        k2 * x * z,
+        k22 * (x * x - y * y),
+        k33 * y * (3.0 * x * x - y * y),
+        k32 * x * y * z,
+        k31 * y * (5.0 * z * z - 1.0),
+        k30 * (5.0 * z * z * z - 3.0 * z),
+        k31 * x * (5.0 * z * z - 1.0),
+        k32c * (x * x - y * y) * z,
+        k33 * x * (x * x - 3.0 * y * y),
+    ]
+}
+
+#[test]
+fn the_written_out_basis_is_orthonormal_and_is_the_librarys() {
+    // int Y_i Y_j dw = delta_ij, by the quadrature of a 512 x 256 map's
+    // exact solid angles (error ~h^2 / 24 = 6e-6 relative, h = pi / 256;
+    // allowed 1e-4): a typo in a constant or a sign shows far above that.
+    // Then `sh_eval` at random directions must equal it to rounding.
+    let texels = crate::common::sphere_texels(Grid::equirect(256));
+    let mut gram = [[0.0f64; 16]; 16];
+    for &(d, dw) in &texels {
+        let y = basis_written_out(d);
+        for i in 0..16 {
+            for j in 0..16 {
+                gram[i][j] += y[i] * y[j] * dw;
+            }
+        }
+    }
+    for (i, row) in gram.iter().enumerate() {
+        for (j, &g) in row.iter().enumerate() {
+            let want = if i == j { 1.0 } else { 0.0 };
+            assert!((g - want).abs() < 1e-4, "<Y_{i}, Y_{j}> = {g}");
+        }
+    }
+    let mut rng = Rng::new(77);
+    for _ in 0..200 {
+        let d = DVec3::new(
+            rng.range(-1.0, 1.0),
+            rng.range(-1.0, 1.0),
+            rng.range(-1.0, 1.0),
+        )
+        .normalize();
+        let ours = basis_written_out(d);
+        let theirs = sh_eval(4, d);
+        for i in 0..16 {
+            assert!(
+                (ours[i] - theirs[i]).abs() < 1e-13,
+                "Y_{i}({d}): written {} vs sh_eval {}",
+                ours[i],
+                theirs[i]
+            );
+        }
+    }
+}
+
+#[test]
+fn the_sh_method_matches_a_twin_with_its_basis_written_out() {
+    // The SH method (THEORY section 4) in a few lines of f64 on the
+    // test's own pieces: project L onto the written-out basis with the
+    // test's exact solid angles, L_i = sum_t L_t Y_i(w_t) dw_t, scale band
+    // l by the Funk-Hecke kernel rho_l (the test's own Simpson integral),
+    // and sum the series at each output texel's centre. Random HDR maps,
+    // not band-limited, 3 and 4 bands, no window. The library keeps its
+    // sums in f64 and rounds the output to f32, so the two agree to a few
+    // f32 roundings of the terms, which are of the order of the map's
+    // mean: allowed 1e-5 of the mean (measured: see the message).
+    let mut worst = 0.0f64;
+    for input in [
+        hdr_map(Grid::equirect(32), 21, 3, 1e2),
+        hdr_map(Grid::Cube { size: 16 }, 22, 3, 1e2),
+    ] {
+        let texels = crate::common::sphere_texels(input.grid());
+        let mut coefficients = [[0.0f64; 3]; 16];
+        let mut mean = 0.0;
+        for (t, &(d, dw)) in texels.iter().enumerate() {
+            let y = basis_written_out(d);
+            let l = input.texels()[t];
+            for i in 0..16 {
+                for c in 0..3 {
+                    coefficients[i][c] += l[c] as f64 * y[i] * dw;
+                }
+            }
+            mean += (l[0] + l[1] + l[2]) as f64 * dw / (12.0 * PI);
+        }
+        for bands in [3, 4] {
+            for (lobe, s) in [
+                (Lobe::Irradiance, 1.0),
+                (Lobe::Phong { shininess: 2.5 }, 2.5),
+                (Lobe::Phong { shininess: 10.0 }, 10.0),
+            ] {
+                let rho = funk_hecke(s, bands);
+                for grid in [Grid::Cube { size: 5 }, Grid::equirect(8)] {
+                    let got = sh(&input, lobe, grid, bands, ShWindow::None);
+                    for (t, &(r, _)) in crate::common::sphere_texels(grid).iter().enumerate() {
+                        let y = basis_written_out(r);
+                        // sum_l rho_l sum_m L_lm Y_lm(r), band l being the
+                        // indices l^2 .. (l + 1)^2.
+                        let series = |c: usize| -> f64 {
+                            (0..bands * bands)
+                                .map(|i| rho[i.isqrt()] * coefficients[i][c] * y[i])
+                                .sum()
+                        };
+                        for (c, &g) in got.texels()[t].iter().enumerate() {
+                            let want = series(c);
+                            let err = (g as f64 - want).abs() / mean;
+                            worst = worst.max(err);
+                            assert!(
+                                err <= 1e-5,
+                                "{:?} -> {grid:?}, {lobe:?}, {bands} bands, texel {t}: {} vs \
+                                 twin {want}",
+                                input.grid(),
+                                g
+                            );
+                        }
+                    }
+                }
+            }
+        }
+    }
+    eprintln!("SH twin: worst difference {worst:.1e} of the mean");
 }
