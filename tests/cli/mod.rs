@@ -186,39 +186,86 @@ fn cube_layouts_on_disk() {
     assert_eq!(files_in(&faces).len(), 7);
 }
 
+/// Every file `prefilter` wrote into `dir` but the manifest (whose
+/// `seconds` are timings), by name, with its bytes.
+fn written_files(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    files_in(dir)
+        .into_iter()
+        .filter(|name| name != "manifest.json")
+        .map(|name| {
+            let bytes = std::fs::read(dir.join(&name)).unwrap();
+            (name, bytes)
+        })
+        .collect()
+}
+
 #[test]
 fn output_bytes_do_not_depend_on_the_thread_count() {
+    // CONVENTIONS section 8: same inputs and flags, same output bytes,
+    // whatever the thread count. Every method, every output layout and
+    // every format, run with 1 and with 2 threads, must write the same
+    // files, byte for byte (irradiance and two reflection maps, one of a
+    // fractional shininess; auto picks per output, so its run mixes
+    // methods). 36 pairs of runs on a 64 x 32 probe at size 8: about 3 s.
     let tmp = tempfile::tempdir().unwrap();
     let input = small_probe(tmp.path());
-    let mut bytes = Vec::new();
-    for threads in ["1", "2"] {
-        let out = tmp.path().join(format!("t{threads}"));
-        let run = prefilter(&[
-            input.to_str().unwrap(),
-            "-o",
-            out.to_str().unwrap(),
-            "--shininess",
-            "80,2.5",
-            "--size",
-            "16",
-            "--threads",
-            threads,
-            "-q",
-        ]);
-        assert!(run.status.success(), "{}", stderr(&run));
-        bytes.push(
-            [
-                "irradiance.exr",
-                "reflection_s80.exr",
-                "reflection_s2.5.exr",
-            ]
-            .map(|f| std::fs::read(out.join(f)).unwrap()),
-        );
+    let mut runs = 0;
+    for method in ["accurate", "sh", "mipmap", "auto"] {
+        for layout in ["equirect", "cross", "faces"] {
+            for format in [
+                &["--format", "exr"][..],
+                &["--format", "exr", "--half"],
+                &["--format", "hdr"],
+            ] {
+                let mut written = Vec::new();
+                for threads in ["1", "2"] {
+                    let out = tmp
+                        .path()
+                        .join(format!("{method}-{layout}-{}-{threads}", format.len()));
+                    let mut args = vec![
+                        input.to_str().unwrap(),
+                        "-o",
+                        out.to_str().unwrap(),
+                        "--method",
+                        method,
+                        "--layout",
+                        layout,
+                        "--shininess",
+                        "80,2.5",
+                        "--size",
+                        "8",
+                        "--sh-bands",
+                        "12",
+                        "--threads",
+                        threads,
+                        "-q",
+                    ];
+                    args.extend_from_slice(format);
+                    let run = prefilter(&args);
+                    assert!(run.status.success(), "{args:?}: {}", stderr(&run));
+                    written.push(written_files(&out));
+                    runs += 1;
+                }
+                let what = format!("--method {method} --layout {layout} {format:?}");
+                let names = |w: &[(String, Vec<u8>)]| -> Vec<String> {
+                    w.iter().map(|(n, _)| n.clone()).collect()
+                };
+                assert_eq!(names(&written[0]), names(&written[1]), "{what}: file names");
+                // Three maps; six files each as faces.
+                let per_map = if layout == "faces" { 6 } else { 1 };
+                assert_eq!(
+                    written[0].len(),
+                    3 * per_map,
+                    "{what}: {:?}",
+                    names(&written[0])
+                );
+                for ((name, one), (_, two)) in written[0].iter().zip(&written[1]) {
+                    assert!(one == two, "{what}: {name} differs between 1 and 2 threads");
+                }
+            }
+        }
     }
-    assert!(
-        bytes[0] == bytes[1],
-        "1 and 2 threads wrote different bytes"
-    );
+    assert_eq!(runs, 72);
 }
 
 #[test]
@@ -525,9 +572,18 @@ fn an_exr_without_rgb_is_unsupported() {
 #[test]
 fn nan_pixels_are_an_error_unless_sanitized() {
     let tmp = tempfile::tempdir().unwrap();
-    let mut map = EnvMap::constant(Grid::equirect(8), [1.0, 1.0, 1.0]);
-    map.texels_mut()[19] = [f32::NAN, 1.0, 1.0];
-    map.texels_mut()[40] = [1.0, f32::INFINITY, 1.0];
+    // A smooth field, so that "the other texels unchanged" means something,
+    // with one NaN and one infinite channel.
+    let clean = EnvMap::from_fn(Grid::equirect(8), |d| {
+        [
+            (1.0 + 0.5 * d.x) as f32,
+            (1.2 + 0.3 * d.y) as f32,
+            (0.8 + 0.4 * d.z) as f32,
+        ]
+    });
+    let mut map = clean.clone();
+    map.texels_mut()[19][0] = f32::NAN;
+    map.texels_mut()[40][1] = f32::INFINITY;
     let path = tmp.path().join("nan.exr");
     write_map(&map, &path, &WriteOptions::default()).unwrap();
     let err = bad_input(&path, &[], "nan.exr");
@@ -554,8 +610,39 @@ fn nan_pixels_are_an_error_unless_sanitized() {
         "{}",
         stderr(&run)
     );
-    let irr = read_map(&out.join("irradiance.exr"), &ReadOptions::default()).unwrap();
-    assert!(irr.texels().iter().flatten().all(|v| v.is_finite()));
+    // What the outputs must be: the prefiltered map whose two bad channels
+    // are 0 and every other value as written, by the f64 twin
+    // (tests/common). The kernel is within 1e-6 + 3e-7 s of it (4e-6 at
+    // s = 10); allowed 1e-5. Had the bad channels become 1 instead of 0,
+    // or a neighbour been touched, the outputs would move by ~1e-3.
+    let mut want = clean.clone();
+    want.texels_mut()[19][0] = 0.0;
+    want.texels_mut()[40][1] = 0.0;
+    let mut wrong = clean;
+    wrong.texels_mut()[19][0] = 1.0;
+    wrong.texels_mut()[40][1] = 1.0;
+    let (twin, wrong_twin) = (
+        crate::common::Twin::new(&want),
+        crate::common::Twin::new(&wrong),
+    );
+    for (file, exponent) in [("irradiance.exr", 1.0), ("reflection_s10.exr", 10.0)] {
+        let got = read_map(&out.join(file), &ReadOptions::default()).unwrap();
+        let mut far = 0.0f64;
+        for (t, &(r, _)) in crate::common::sphere_texels(got.grid()).iter().enumerate() {
+            let right = twin.value(exponent, Some(1e-5), r).rgb;
+            let other = wrong_twin.value(exponent, Some(1e-5), r).rgb;
+            for c in 0..3 {
+                let g = got.texels()[t][c] as f64;
+                assert!(
+                    (g - right[c]).abs() <= 1e-5 * right[c],
+                    "{file} texel {t} channel {c}: {g} vs {} with the bad values at 0",
+                    right[c]
+                );
+                far = far.max((g - other[c]).abs() / other[c]);
+            }
+        }
+        assert!(far > 1e-4, "{file}: 0 and 1 are not told apart ({far:e})");
+    }
 }
 
 #[test]
