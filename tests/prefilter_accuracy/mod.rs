@@ -255,6 +255,68 @@ fn accurate_matches_the_f64_twin_on_the_full_size_bundled_probe() {
 }
 
 #[test]
+fn lobes_narrower_than_a_texel_tend_to_the_nearest_texel() {
+    // The narrow-lobe tests above hold the library to the twin, whose
+    // c / c_max scaling is the library's own narrow-lobe formula. This
+    // one does without it. CONVENTIONS section 4's ratio is
+    // R = (L_1 + sum_t q_t L_t) / (1 + sum_t q_t), texel 1 the nearest to
+    // r (largest cosine c_1) and q_t = (c_t / c_1)^s dw_t / dw_1 for the
+    // others, each at most q = (c_2 / c_1)^s max(dw) / min(dw), c_2 the
+    // second largest cosine. So |R - L_1| <= N q max(L) for N texels (all
+    // L >= 0): as s grows the value is the nearest texel's radiance.
+    // Wherever that bound is below 1e-4 of the nearest texel's dimmest
+    // channel, the library must meet it (plus 1e-6 L_1 of f32 rounding),
+    // with and without bounds.
+    let mut tight = 0;
+    for input in small_inputs() {
+        let texels = sphere_texels(input.grid());
+        let l_max = max_channel(&input);
+        let (dw_min, dw_max) = texels
+            .iter()
+            .fold((f64::MAX, 0.0f64), |(lo, hi), &(_, dw)| {
+                (lo.min(dw), hi.max(dw))
+            });
+        for s in NARROW {
+            for grid in SMALL_OUTPUTS {
+                for bounds in [Bounds::Off, Bounds::Tolerance(1e-5)] {
+                    let got = accurate(&input, Lobe::Phong { shininess: s }, grid, bounds);
+                    for (t, &(r, _)) in sphere_texels(grid).iter().enumerate() {
+                        let (mut c1, mut c2, mut nearest) = (f64::MIN, f64::MIN, 0);
+                        for (k, &(d, _)) in texels.iter().enumerate() {
+                            let c = d.dot(r);
+                            if c > c1 {
+                                (c2, c1, nearest) = (c1, c, k);
+                            } else if c > c2 {
+                                c2 = c;
+                            }
+                        }
+                        let q = texels.len() as f64 * (c2 / c1).powf(s) * dw_max / dw_min;
+                        let near = input.texels()[nearest];
+                        let dimmest = near.iter().fold(f32::MAX, |m, &v| m.min(v)) as f64;
+                        if q * l_max >= 1e-4 * dimmest {
+                            continue;
+                        }
+                        tight += 1;
+                        for (&g, &want) in got.texels()[t].iter().zip(&near) {
+                            let (g, want) = (g as f64, want as f64);
+                            assert!(
+                                (g - want).abs() <= q * l_max + 1e-6 * want,
+                                "{:?} -> {grid:?}, s = {s}, {bounds:?}, texel {t}: {g} vs the \
+                                 nearest texel's {want} (bound {:.2e})",
+                                input.grid(),
+                                q * l_max
+                            );
+                        }
+                    }
+                }
+            }
+        }
+    }
+    eprintln!("narrow lobes: {tight} output texels within reach of the limit");
+    assert!(tight > 100, "only {tight} output texels checked");
+}
+
+#[test]
 fn bounds_are_conservative_end_to_end() {
     // THEORY section 3. With W = sum_t k_t dw_t over every texel and
     // W_out the part of it that the bounds drop (k_t < eps), the bounded
