@@ -63,6 +63,15 @@ cargo mutants "${args[@]}" \
     --no-shuffle \
     -- "${test_args[@]}" || status=$?
 
+# cargo-mutants exits 0 when every mutant was caught, 2 when some were
+# missed, 3 on timeouts; anything else means the run itself failed.
+case "$status" in
+    0 | 2 | 3) ;;
+    *)
+        echo "error: cargo-mutants failed (exit $status); no survivors to report" >&2
+        exit "$status"
+        ;;
+esac
 missed="$out/mutants.out/missed.txt"
 echo
 if [ -s "$missed" ]; then
@@ -75,5 +84,4 @@ for kind in caught missed timeout unviable; do
     f="$out/mutants.out/$kind.txt"
     printf '%s: %s\n' "$kind" "$( [ -f "$f" ] && wc -l <"$f" || echo 0)"
 done
-# cargo-mutants exits 2 when mutants were missed, 3 on timeouts.
 exit "$status"
