@@ -206,7 +206,8 @@ fn output_bytes_do_not_depend_on_the_thread_count() {
     // every format, run with 1 and with 2 threads, must write the same
     // files, byte for byte (irradiance and two reflection maps, one of a
     // fractional shininess; auto picks per output, so its run mixes
-    // methods). 36 pairs of runs on a 64 x 32 probe at size 8: about 3 s.
+    // methods). 36 pairs of runs on a 64 x 32 probe at size 8 (22 s on two
+    // cores loaded by other builds).
     let tmp = tempfile::tempdir().unwrap();
     let input = small_probe(tmp.path());
     let mut runs = 0;
@@ -245,6 +246,14 @@ fn output_bytes_do_not_depend_on_the_thread_count() {
                     assert!(run.status.success(), "{args:?}: {}", stderr(&run));
                     written.push(written_files(&out));
                     runs += 1;
+                    if method == "auto" {
+                        let manifest = Manifest::read(&out.join("manifest.json")).unwrap();
+                        let mut used: Vec<String> =
+                            manifest.outputs.iter().map(|o| o.method.clone()).collect();
+                        used.sort();
+                        used.dedup();
+                        assert!(used.len() > 1, "auto used only {used:?}");
+                    }
                 }
                 let what = format!("--method {method} --layout {layout} {format:?}");
                 let names = |w: &[(String, Vec<u8>)]| -> Vec<String> {
