@@ -665,4 +665,54 @@ mod tests {
             }
         }
     }
+
+    #[test]
+    fn lanes_fold_into_f64_on_a_fixed_schedule() {
+        // The f32 lanes are folded into the f64 totals once FLUSH_TEXELS
+        // texels have been added since the last fold: a schedule fixed by
+        // the spans alone (so the bits depend on nothing else) that bounds
+        // the f32 rounding. Folding more often passes every accuracy test,
+        // so the schedule is pinned here: spans of 1000 texels fold after
+        // the third (3000 >= 2048), not before, and start counting again.
+        let values = vec![0.5f32; 1000 + LANES];
+        let texels = Texels {
+            a: &values,
+            b: &values,
+            dw: None,
+            red: &values,
+            green: &values,
+            blue: &values,
+        };
+        let cut = Cut {
+            cmin: 0.0,
+            power: Power::Linear,
+        };
+        let span = Span {
+            p: 0.5,
+            q: 0.4,
+            r: 0.1,
+            scale: 0.25,
+            ab: 0,
+            first: 0,
+            len: 1000,
+        };
+        let mut acc = Accumulator::new();
+        let mut folded = 0.0;
+        for (spans, pending, folds) in [
+            (1, 1000, false),
+            (2, 2000, false),
+            (3, 0, true),
+            (4, 1000, false),
+        ] {
+            acc.add_spans(&cut, &texels, &[span]);
+            assert_eq!(acc.pending, pending, "after {spans} spans");
+            if folds {
+                assert!(acc.weight > folded, "after {spans} spans: not folded");
+                folded = acc.weight;
+            } else {
+                assert_eq!(acc.weight, folded, "after {spans} spans: folded too early");
+            }
+        }
+        assert_eq!(FLUSH_TEXELS, 2048);
+    }
 }
