@@ -4,8 +4,7 @@
 //! `R_1 == I`, the lobe shape from a single bright texel, and bits that do
 //! not depend on the thread count.
 
-use crate::common::{accurate, hdr_map, lobes, max_channel, twin, AMBIGUOUS_COS};
-use glam::DVec3;
+use crate::common::{accurate, hdr_map, lobes, max_channel, sphere_texels, Twin, AMBIGUOUS_COS};
 use lightprobe::envmap::{EnvMap, Grid};
 use lightprobe::prefilter::{prefilter, Bounds, Lobe, Method, NoProgress, Options};
 use rayon::prelude::*;
@@ -52,7 +51,9 @@ fn check_against_twin(inputs: &[EnvMap], outputs: &[Grid], lobes: &[Lobe], bound
     let mut worst = (0.0f64, String::new());
     let mut fallbacks = 0;
     for input in inputs {
+        let twin = Twin::new(input);
         for &grid in outputs {
+            let out_dirs = sphere_texels(grid);
             for &lobe in lobes {
                 let e = lobe.exponent();
                 let options = Options {
@@ -63,8 +64,8 @@ fn check_against_twin(inputs: &[EnvMap], outputs: &[Grid], lobes: &[Lobe], bound
                 let filtered = prefilter(input, lobe, grid, &options, &NoProgress);
                 let got = &filtered.map;
                 let mut twin_fallbacks = 0;
-                for t in 0..grid.len() {
-                    let want = twin(input, e, eps_of(bounds), grid.texel_dir(t));
+                for (t, &(r, _)) in out_dirs.iter().enumerate() {
+                    let want = twin.value(e, eps_of(bounds), r);
                     twin_fallbacks += want.fallback as u64;
                     for k in 0..3 {
                         let g = got.texels()[t][k] as f64;
@@ -182,6 +183,140 @@ fn lobes_narrower_than_a_texel_match_the_f64_twin_without_bounds() {
 }
 
 #[test]
+fn accurate_matches_the_f64_twin_on_the_full_size_bundled_probe() {
+    // The kernel sums in f32 lanes and folds them into f64 every 2048
+    // texels; the random inputs above hold at most a few thousand texels
+    // in a cone, too few for f32 sums left unfolded to drift. The bundled
+    // 1024 x 512 probe puts up to 262,144 texels (a hemisphere) into one
+    // irradiance sum, with a sun 6500 times the sky. The twin runs on a
+    // sample of output texels (a prime stride through each grid) so that
+    // the test stays a few seconds; the bound is the README's
+    // `1e-6 + 3e-7 s` ([`kernel_tolerance`]).
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("samples/venice_sunset_1k.hdr");
+    let probe = lightprobe::io::read_map(&path, &lightprobe::io::ReadOptions::default())
+        .expect("the bundled probe reads");
+    assert_eq!(probe.grid(), Grid::equirect(512));
+    let twin = Twin::new(&probe);
+    const STRIDE: usize = 7;
+    let cases = [
+        (Lobe::Irradiance, Bounds::Off, Grid::equirect(16)),
+        (
+            Lobe::Irradiance,
+            Bounds::Tolerance(1e-5),
+            Grid::Cube { size: 6 },
+        ),
+        (
+            Lobe::Phong { shininess: 10.0 },
+            Bounds::Tolerance(1e-5),
+            Grid::equirect(16),
+        ),
+        (
+            Lobe::Phong { shininess: 80.0 },
+            Bounds::Tolerance(1e-5),
+            Grid::Cube { size: 6 },
+        ),
+    ];
+    let mut worst = (0.0f64, String::new());
+    for (lobe, bounds, grid) in cases {
+        let e = lobe.exponent();
+        let got = accurate(&probe, lobe, grid, bounds);
+        let out_dirs = sphere_texels(grid);
+        let sample: Vec<usize> = (0..grid.len()).step_by(STRIDE).collect();
+        let wants: Vec<_> = sample
+            .par_iter()
+            .map(|&t| twin.value(e, eps_of(bounds), out_dirs[t].0))
+            .collect();
+        for (&t, want) in sample.iter().zip(&wants) {
+            for k in 0..3 {
+                let g = got.texels()[t][k] as f64;
+                let allowed = kernel_tolerance(e) * want.rgb[k] + want.slack[k];
+                let ratio = (g - want.rgb[k]).abs() / allowed;
+                if ratio > worst.0 {
+                    worst = (
+                        ratio,
+                        format!(
+                            "{lobe:?}, {bounds:?} -> {grid:?}, texel {t} channel {k}: {g} vs \
+                             twin {} (relative {:.2e}, allowed {:.2e})",
+                            want.rgb[k],
+                            (g - want.rgb[k]).abs() / want.rgb[k],
+                            allowed / want.rgb[k]
+                        ),
+                    );
+                }
+            }
+        }
+    }
+    eprintln!(
+        "full-size probe against the twin: worst {:.2} of the bound ({})",
+        worst.0, worst.1
+    );
+    assert!(worst.0 <= 1.0, "worst case: {}", worst.1);
+}
+
+#[test]
+fn lobes_narrower_than_a_texel_tend_to_the_nearest_texel() {
+    // The narrow-lobe tests above hold the library to the twin, whose
+    // c / c_max scaling is the library's own narrow-lobe formula. This
+    // one does without it. CONVENTIONS section 4's ratio is
+    // R = (L_1 + sum_t q_t L_t) / (1 + sum_t q_t), texel 1 the nearest to
+    // r (largest cosine c_1) and q_t = (c_t / c_1)^s dw_t / dw_1 for the
+    // others, each at most q = (c_2 / c_1)^s max(dw) / min(dw), c_2 the
+    // second largest cosine. So |R - L_1| <= N q max(L) for N texels (all
+    // L >= 0): as s grows the value is the nearest texel's radiance.
+    // Wherever that bound is below 1e-4 of the nearest texel's dimmest
+    // channel, the library must meet it (plus 1e-6 L_1 of f32 rounding),
+    // with and without bounds.
+    let mut tight = 0;
+    for input in small_inputs() {
+        let texels = sphere_texels(input.grid());
+        let l_max = max_channel(&input);
+        let (dw_min, dw_max) = texels
+            .iter()
+            .fold((f64::MAX, 0.0f64), |(lo, hi), &(_, dw)| {
+                (lo.min(dw), hi.max(dw))
+            });
+        for s in NARROW {
+            for grid in SMALL_OUTPUTS {
+                for bounds in [Bounds::Off, Bounds::Tolerance(1e-5)] {
+                    let got = accurate(&input, Lobe::Phong { shininess: s }, grid, bounds);
+                    for (t, &(r, _)) in sphere_texels(grid).iter().enumerate() {
+                        let (mut c1, mut c2, mut nearest) = (f64::MIN, f64::MIN, 0);
+                        for (k, &(d, _)) in texels.iter().enumerate() {
+                            let c = d.dot(r);
+                            if c > c1 {
+                                (c2, c1, nearest) = (c1, c, k);
+                            } else if c > c2 {
+                                c2 = c;
+                            }
+                        }
+                        let q = texels.len() as f64 * (c2 / c1).powf(s) * dw_max / dw_min;
+                        let near = input.texels()[nearest];
+                        let dimmest = near.iter().fold(f32::MAX, |m, &v| m.min(v)) as f64;
+                        if q * l_max >= 1e-4 * dimmest {
+                            continue;
+                        }
+                        tight += 1;
+                        for (&g, &want) in got.texels()[t].iter().zip(&near) {
+                            let (g, want) = (g as f64, want as f64);
+                            assert!(
+                                (g - want).abs() <= q * l_max + 1e-6 * want,
+                                "{:?} -> {grid:?}, s = {s}, {bounds:?}, texel {t}: {g} vs the \
+                                 nearest texel's {want} (bound {:.2e})",
+                                input.grid(),
+                                q * l_max
+                            );
+                        }
+                    }
+                }
+            }
+        }
+    }
+    eprintln!("narrow lobes: {tight} output texels within reach of the limit");
+    assert!(tight > 100, "only {tight} output texels checked");
+}
+
+#[test]
 fn bounds_are_conservative_end_to_end() {
     // THEORY section 3. With W = sum_t k_t dw_t over every texel and
     // W_out the part of it that the bounds drop (k_t < eps), the bounded
@@ -214,11 +349,9 @@ fn bounds_are_conservative_end_to_end() {
     for input in &inputs {
         let l_max = max_channel(input);
         let in_grid = input.grid();
-        let dirs: Vec<DVec3> = (0..in_grid.len()).map(|t| in_grid.texel_dir(t)).collect();
-        let solid_angles: Vec<f64> = (0..in_grid.len())
-            .map(|t| in_grid.texel_solid_angle(t))
-            .collect();
+        let texels = sphere_texels(in_grid);
         for &grid in &outputs {
+            let out_dirs = sphere_texels(grid);
             for lobe in lobes(&shininess) {
                 let e = lobe.exponent();
                 let cut = EPS.powf(1.0 / e);
@@ -229,9 +362,9 @@ fn bounds_are_conservative_end_to_end() {
                 let sums: Vec<(f64, f64)> = (0..grid.len())
                     .into_par_iter()
                     .map(|t| {
-                        let r = grid.texel_dir(t);
+                        let r = out_dirs[t].0;
                         let (mut w, mut w_out) = (0.0, 0.0);
-                        for (d, dw) in dirs.iter().zip(&solid_angles) {
+                        for (d, dw) in &texels {
                             let c = d.dot(r);
                             if c > 0.0 {
                                 let k = c.powf(e) * dw;
@@ -354,8 +487,9 @@ fn check_single_texel(grid: Grid, lit: usize, sides: [Vec<usize>; 2], quadrature
     let lobe = Lobe::Phong { shininess: S };
     let out = accurate(&input, lobe, grid, Bounds::Off);
     let value = |t: usize| out.texels()[t][0] as f64;
-    let w0 = grid.texel_dir(lit);
-    let dw0 = grid.texel_solid_angle(lit);
+    let geometry = sphere_texels(grid);
+    let (w0, dw0) = geometry[lit];
+    let twin = Twin::new(&input);
     let peak = value(lit);
 
     // 1. Against the twin, R(r) = (r.w0)^s dw0 / sum_t (r.w_t)^s dw_t
@@ -370,8 +504,8 @@ fn check_single_texel(grid: Grid, lit: usize, sides: [Vec<usize>; 2], quadrature
         .copied()
         .chain((0..grid.len()).step_by(17));
     for t in checked {
-        let r = grid.texel_dir(t);
-        let want = twin(&input, S, None, r).rgb[0];
+        let r = geometry[t].0;
+        let want = twin.value(S, None, r).rgb[0];
         let got = value(t);
         if r.dot(w0) <= 0.0 {
             assert_eq!(got, 0.0, "{grid:?} texel {t}: light from behind the lobe");
@@ -424,7 +558,7 @@ fn check_single_texel(grid: Grid, lit: usize, sides: [Vec<usize>; 2], quadrature
     //    1.5 times that), for theta up to where cos^80 falls to 1e-6
     //    (24 deg), theta the angle between the texel centres.
     for &t in sides.iter().flatten() {
-        let cos = grid.texel_dir(t).dot(w0);
+        let cos = geometry[t].0.dot(w0);
         let lobe_shape = cos.max(0.0).powf(S);
         if lobe_shape >= 1e-6 {
             let ratio = value(t) / peak;
