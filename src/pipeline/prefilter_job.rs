@@ -449,9 +449,18 @@ fn filter_chain(
         maps.push(map);
     }
     let file = format!("reflection_chain.{}", job.format.extension());
+    // What each level holds, without the timings: the file's bytes must
+    // not depend on the run (the manifest keeps the seconds).
+    let described: Vec<serde_json::Value> = levels
+        .iter()
+        .map(|l| {
+            serde_json::json!({"level": l.level, "size": l.size,
+                               "shininess": l.shininess, "method": l.method})
+        })
+        .collect();
     let keys = [(
         "lightprobe.levels".to_string(),
-        serde_json::to_string(&levels).expect("JSON"),
+        serde_json::to_string(&described).expect("JSON"),
     )];
     for map in &maps {
         warn_negatives_lost(job, map, &file, report);

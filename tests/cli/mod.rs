@@ -278,6 +278,62 @@ fn output_bytes_do_not_depend_on_the_thread_count() {
 }
 
 #[test]
+fn container_and_strip_bytes_do_not_depend_on_the_thread_count() {
+    // The same rule for the layouts and containers of issue 12: the
+    // vertical cross and both strips, KTX2 (float, half, RGB9E5, a mip
+    // chain) and DDS (float, half), every method, 1 and 2 threads.
+    let tmp = tempfile::tempdir().unwrap();
+    let input = small_probe(tmp.path());
+    let cases: [&[&str]; 9] = [
+        &["--layout", "vcross"],
+        &["--layout", "hstrip"],
+        &["--layout", "vstrip"],
+        &["--format", "ktx2"],
+        &["--format", "ktx2", "--half"],
+        &["--format", "ktx2", "--rgb9e5"],
+        &["--format", "ktx2", "--mip-chain", "--mip-count", "3"],
+        &["--format", "dds"],
+        &["--format", "dds", "--half"],
+    ];
+    for method in ["accurate", "sh", "mipmap", "auto"] {
+        for (k, extra) in cases.iter().enumerate() {
+            let mut written = Vec::new();
+            for threads in ["1", "2"] {
+                let out = tmp.path().join(format!("{method}-{k}-{threads}"));
+                let mut args = vec![
+                    input.to_str().unwrap(),
+                    "-o",
+                    out.to_str().unwrap(),
+                    "--method",
+                    method,
+                    "--size",
+                    "8",
+                    "--sh-bands",
+                    "12",
+                    "--threads",
+                    threads,
+                    "-q",
+                ];
+                args.extend_from_slice(extra);
+                if !extra.contains(&"--mip-chain") {
+                    args.extend_from_slice(&["--shininess", "80,2.5"]);
+                }
+                let run = prefilter(&args);
+                assert!(run.status.success(), "{args:?}: {}", stderr(&run));
+                written.push(written_files(&out));
+            }
+            assert_eq!(written[0].len(), if k == 6 { 2 } else { 3 }, "{extra:?}");
+            for ((name, one), (_, two)) in written[0].iter().zip(&written[1]) {
+                assert!(
+                    one == two,
+                    "--method {method} {extra:?}: {name} differs between 1 and 2 threads"
+                );
+            }
+        }
+    }
+}
+
+#[test]
 fn help_and_version() {
     let help = prefilter(&["--help"]);
     assert_eq!(help.status.code(), Some(0));
