@@ -146,14 +146,7 @@ pub fn sphere_texels(grid: Grid) -> Vec<(DVec3, f64)> {
                     for i in 0..size {
                         let s = 2.0 * (i as f64 + 0.5) / n - 1.0;
                         let t = 2.0 * (j as f64 + 0.5) / n - 1.0;
-                        let d = match face {
-                            0 => DVec3::new(1.0, -t, -s),
-                            1 => DVec3::new(-1.0, -t, s),
-                            2 => DVec3::new(s, 1.0, t),
-                            3 => DVec3::new(s, -1.0, -t),
-                            4 => DVec3::new(s, -t, 1.0),
-                            _ => DVec3::new(-s, -t, -1.0),
-                        };
+                        let d = cube_table_dir(face, s, t);
                         let (x0, x1) = (2.0 * i as f64 / n - 1.0, 2.0 * (i + 1) as f64 / n - 1.0);
                         let (y0, y1) = (2.0 * j as f64 / n - 1.0, 2.0 * (j + 1) as f64 / n - 1.0);
                         let dw = area(x0, y0) - area(x0, y1) - area(x1, y0) + area(x1, y1);
@@ -164,6 +157,47 @@ pub fn sphere_texels(grid: Grid) -> Vec<(DVec3, f64)> {
             out
         }
     }
+}
+
+/// CONVENTIONS section 3's face table, written out: the unnormalised `d`
+/// of face `k` (order +X, -X, +Y, -Y, +Z, -Z) at face point `(s, t)`. The
+/// in-memory grid's direction.
+pub fn cube_table_dir(k: usize, s: f64, t: f64) -> DVec3 {
+    match k {
+        0 => DVec3::new(1.0, -t, -s),
+        1 => DVec3::new(-1.0, -t, s),
+        2 => DVec3::new(s, 1.0, t),
+        3 => DVec3::new(s, -1.0, -t),
+        4 => DVec3::new(s, -t, 1.0),
+        _ => DVec3::new(-s, -t, -1.0),
+    }
+}
+
+/// The world direction that texel `(i, j)` of face `k` of a cube *file*
+/// (side `n`) holds under the left-handed rule of CONVENTIONS section 3:
+/// the table's `d` mirrored in x, `(-d_x, d_y, d_z)`; with `mirror`
+/// false, the plain table (the rule before it).
+pub fn cube_disk_dir(k: usize, i: usize, j: usize, n: usize, mirror: bool) -> DVec3 {
+    let centre = |i: usize| 2.0 * (i as f64 + 0.5) / n as f64 - 1.0;
+    let d = cube_table_dir(k, centre(i), centre(j)).normalize();
+    if mirror {
+        DVec3::new(-d.x, d.y, d.z)
+    } else {
+        d
+    }
+}
+
+/// Runs the `prefilter` binary with `args` and asserts it succeeded.
+pub fn run_prefilter_ok(args: &[&str]) {
+    let run = std::process::Command::new(env!("CARGO_BIN_EXE_prefilter"))
+        .args(args)
+        .output()
+        .expect("the binary runs");
+    assert!(
+        run.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&run.stderr)
+    );
 }
 
 /// The slow twin of the accurate method, straight from CONVENTIONS

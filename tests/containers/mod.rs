@@ -10,21 +10,10 @@ use lightprobe::io::{read_levels, read_map, write_levels, Manifest, ReadOptions,
 use std::path::Path;
 use std::process::{Command, Output};
 
-/// CONVENTIONS section 3: the world direction (table `d` mirrored in x)
-/// of texel `(i, j)` of disk face `k`, side `n`.
+/// CONVENTIONS section 3: the world direction (the table's `d` mirrored
+/// in x) of texel `(i, j)` of disk face `k`, side `n`.
 fn disk_world_dir(k: usize, i: usize, j: usize, n: usize) -> DVec3 {
-    let c = |i: usize| 2.0 * (i as f64 + 0.5) / n as f64 - 1.0;
-    let (s, t) = (c(i), c(j));
-    let d = match k {
-        0 => DVec3::new(1.0, -t, -s),
-        1 => DVec3::new(-1.0, -t, s),
-        2 => DVec3::new(s, 1.0, t),
-        3 => DVec3::new(s, -1.0, -t),
-        4 => DVec3::new(s, -t, 1.0),
-        _ => DVec3::new(-s, -t, -1.0),
-    }
-    .normalize();
-    DVec3::new(-d.x, d.y, d.z)
+    crate::common::cube_disk_dir(k, i, j, n, true)
 }
 
 /// A chain of cube maps whose every texel holds its own world direction

@@ -10,32 +10,7 @@ use lightprobe::io::{read_map, Manifest, ReadOptions};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-/// CONVENTIONS section 3's table: the unnormalised `d` of disk face `k`
-/// (order +X, -X, +Y, -Y, +Z, -Z) at face point `(s, t)`.
-fn table_dir(k: usize, s: f64, t: f64) -> DVec3 {
-    let [x, y, z] = match k {
-        0 => [1.0, -t, -s],
-        1 => [-1.0, -t, s],
-        2 => [s, 1.0, t],
-        3 => [s, -1.0, -t],
-        4 => [s, -t, 1.0],
-        _ => [-s, -t, -1.0],
-    };
-    DVec3::new(x, y, z)
-}
-
-/// The world direction of texel `(i, j)` of disk face `k`, side `n`,
-/// under the rule (`mirror` true) or the plain table (`false`, the rule
-/// before issue 8).
-fn disk_world_dir(k: usize, i: usize, j: usize, n: usize, mirror: bool) -> DVec3 {
-    let centre = |i: usize| 2.0 * (i as f64 + 0.5) / n as f64 - 1.0;
-    let d = table_dir(k, centre(i), centre(j)).normalize();
-    if mirror {
-        DVec3::new(-d.x, d.y, d.z)
-    } else {
-        d
-    }
-}
+use crate::common::{cube_disk_dir as disk_world_dir, run_prefilter_ok as prefilter};
 
 /// Cell `(column, row)` of disk face `k` in the horizontal cross.
 const CROSS_CELLS: [(usize, usize); 6] = [(2, 1), (0, 1), (1, 0), (1, 2), (1, 1), (3, 1)];
@@ -223,18 +198,6 @@ fn field(w: DVec3, rho1: f64, rho2: f64) -> [f64; 3] {
 /// irradiance is `s = 1` (2/3 and 1/4).
 fn gains(s: f64) -> (f64, f64) {
     ((s + 1.0) / (s + 2.0), s / (s + 3.0))
-}
-
-fn prefilter(args: &[&str]) {
-    let run = Command::new(env!("CARGO_BIN_EXE_prefilter"))
-        .args(args)
-        .output()
-        .expect("the binary runs");
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
 }
 
 /// The largest relative difference of `texel_of(k, i, j)` from the

@@ -3,24 +3,12 @@
 //! irradiance map of the bundled probe, within the truncation error
 //! derived here.
 
+use crate::common::run_prefilter_ok as prefilter;
 use glam::DVec3;
 use lightprobe::envmap::{EnvMap, Grid};
 use lightprobe::io::{read_map, write_map, Manifest, ReadOptions, WriteOptions};
 use std::f64::consts::PI;
 use std::path::Path;
-use std::process::Command;
-
-fn prefilter(args: &[&str]) {
-    let run = Command::new(env!("CARGO_BIN_EXE_prefilter"))
-        .args(args)
-        .output()
-        .expect("the binary runs");
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
-}
 
 /// The 27 numbers of `dir/sh_three.json` as nine RGB coefficients.
 fn three_coefficients(dir: &Path) -> [[f64; 3]; 9] {
