@@ -137,3 +137,31 @@ fn every_shared_mesh_loads() {
     let teapot = load(&dir.join("teapot_npm.obj")).unwrap();
     assert!(teapot.positions.len() < 792, "{}", teapot.positions.len());
 }
+
+#[test]
+fn the_bundled_glb_loads_with_its_own_normals() {
+    // tests/data/suzanne.glb (pmndrs' Suzanne, CC0): 14 842 triangles
+    // (the shared data's MANIFEST), with normals in the file, which are
+    // kept: unit length and, on this closed-ish head, facing away from
+    // the centre of its bounding box for most vertices.
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/suzanne.glb");
+    let m = load(&path).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(m.triangles.len(), 14842);
+    assert!(m.normals.iter().all(|n| (n.length() - 1.0).abs() < 1e-4));
+    let (lo, hi) = m.positions.iter().fold(
+        (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)),
+        |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+    );
+    let centre = (lo + hi) / 2.0;
+    let outward = m
+        .positions
+        .iter()
+        .zip(&m.normals)
+        .filter(|(p, n)| (**p - centre).dot(**n) > 0.0)
+        .count();
+    assert!(
+        outward * 10 > m.positions.len() * 7,
+        "{outward} of {}",
+        m.positions.len()
+    );
+}
