@@ -21,7 +21,7 @@ use std::process::ExitCode;
 #[derive(Parser, Debug)]
 #[command(
     version,
-    about,
+    about = "Merge LDR camera frames, their exposure times and an IMU orientation log into a full-sphere HDR environment map (capture-merge calibrate recovers a camera response from a bracket)",
     args_conflicts_with_subcommands = true,
     subcommand_negates_reqs = true,
     after_help = EXIT_CODES

@@ -21,7 +21,7 @@ use std::process::ExitCode;
 #[derive(Parser, Debug)]
 #[command(
     version,
-    about,
+    about = "Render a realistic capture set (frames, exposures, a noisy IMU log) from a known HDR probe, with its ground truth, for capture-merge",
     after_help = "Exit status: 0 ok, 1 error, 2 usage error."
 )]
 struct Args {
