@@ -66,12 +66,15 @@ struct Args {
     #[arg(long, value_name = "SIGMA", default_value_t = 0.0, value_parser = parse_nonneg)]
     noise: f64,
 
-    /// Standard deviation of each IMU sample's orientation noise, degrees.
+    /// White IMU noise, degrees: every 100 Hz sample is turned by its own
+    /// random rotation (three independent Gaussian components of standard
+    /// deviation A / sqrt(3), so the angle's RMS is A), independent from
+    /// sample to sample, as a raw orientation sensor's.
     #[arg(long, value_name = "A", default_value_t = 0.0, value_parser = parse_nonneg)]
     imu_noise_deg: f64,
 
-    /// IMU drift at the end of the path, degrees (linear in time, one
-    /// random axis).
+    /// IMU drift at the end of the log, degrees: a ramp about one random
+    /// axis from 0 at the start (a constant gyroscope bias integrated).
     #[arg(long, value_name = "B", default_value_t = 0.0, value_parser = parse_nonneg)]
     imu_drift_deg: f64,
 

@@ -11,11 +11,29 @@
 //!
 //! The log must be sorted with no repeated time; a frame may not fall
 //! outside it, nor in a gap wider than [`MAX_GAP_S`] between samples.
+//!
+//! **Smoothing.** A merge uses [`ImuLog::smoothed_at`]: the orientation
+//! a local straight-line fit of the samples within [`SMOOTH_HALF_S`] of
+//! `t` gives at `t` (a first-order Savitzky-Golay filter on the rotation
+//! vectors `r_i = log(q_i s^-1)` of the samples relative to the slerp `s`
+//! at `t`; the result is `exp(a) s` for the fitted `r(t_i) = a + b (t_i -
+//! t)`). A phone's fused orientation is smooth, but a raw log at 100 Hz
+//! carries white sensor noise that a slerp of two samples passes on in
+//! full: two frames of a bracket 40 ms apart would disagree by the whole
+//! noise. The fit averages the ~11 samples of a 100 ms window (noise
+//! divided by about `sqrt(11)`), and a straight line is reproduced
+//! exactly, so a turn at constant rate is not blurred; only the turn's
+//! acceleration within the window biases it (by at most `alpha h^2 / 6`
+//! for angular acceleration `alpha` and half-window `h`). With fewer than
+//! three samples in the window the slerp is used as it is.
 
-use glam::DQuat;
+use glam::{DQuat, DVec3};
 
 /// The widest gap between two IMU samples a frame time may fall in.
 pub const MAX_GAP_S: f64 = 0.5;
+
+/// Half-width of the window [`ImuLog::smoothed_at`] fits, seconds.
+pub const SMOOTH_HALF_S: f64 = 0.05;
 
 /// A checked IMU log: increasing times, unit quaternions.
 #[derive(Clone, Debug, PartialEq)]
@@ -93,6 +111,45 @@ impl ImuLog {
         let f = (t - t0) / (t1 - t0);
         Ok(self.quats[k - 1].slerp(self.quats[k], f).normalize())
     }
+
+    /// The orientation at `t` from a straight-line fit of the samples
+    /// within `half_s` of it (module rules); the same errors as
+    /// [`ImuLog::at`].
+    pub fn smoothed_at(&self, t: f64, half_s: f64) -> Result<DQuat, OrientationError> {
+        let s = self.at(t)?;
+        // A sample exactly half_s away counts, whatever the rounding of
+        // the times as printed.
+        let h = half_s + 1e-9;
+        let lo = self.times.partition_point(|&x| x < t - h);
+        let hi = self.times.partition_point(|&x| x <= t + h);
+        if hi - lo < 3 {
+            return Ok(s);
+        }
+        let s_inv = s.inverse();
+        let samples: Vec<(f64, DVec3)> = (lo..hi)
+            .map(|i| {
+                let d = self.quats[i] * s_inv;
+                let d = if d.w < 0.0 { -d } else { d };
+                (self.times[i] - t, d.to_scaled_axis())
+            })
+            .collect();
+        let n = samples.len() as f64;
+        let mt = samples.iter().map(|p| p.0).sum::<f64>() / n;
+        let mr = samples.iter().map(|p| p.1).sum::<DVec3>() / n;
+        let stt: f64 = samples.iter().map(|p| (p.0 - mt).powi(2)).sum();
+        let b = if stt > 0.0 {
+            samples
+                .iter()
+                .map(|p| (p.1 - mr) * (p.0 - mt))
+                .sum::<DVec3>()
+                / stt
+        } else {
+            DVec3::ZERO
+        };
+        // The line at dt = 0.
+        let a = mr - b * mt;
+        Ok((DQuat::from_scaled_axis(a) * s).normalize())
+    }
 }
 
 /// The angle in degrees of the rotation taking `a` to `b`.
@@ -104,7 +161,6 @@ pub fn angle_between_deg(a: DQuat, b: DQuat) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use glam::DVec3;
 
     #[test]
     fn slerp_takes_the_short_arc_and_the_middle() {
@@ -129,5 +185,66 @@ mod tests {
         assert!(matches!(log.at(0.8), Err(OrientationError::Outside { .. })));
         assert!(matches!(log.at(0.3), Err(OrientationError::Gap { .. })));
         assert!(log.at(0.05).is_ok());
+    }
+
+    /// A turn at constant rate about a fixed axis is a straight line in
+    /// the rotation vector: the fit gives it back exactly, even where the
+    /// window is cut off by the end of the log (the line is extrapolated).
+    #[test]
+    fn smoothing_keeps_a_constant_rate_turn() {
+        let axis = DVec3::new(0.2, 1.0, -0.3).normalize();
+        let rate = 30f64.to_radians(); // per second
+        let base = DQuat::from_axis_angle(DVec3::X, 0.4);
+        let times: Vec<f64> = (0..100).map(|i| i as f64 / 100.0).collect();
+        let quats = times
+            .iter()
+            .map(|&t| DQuat::from_axis_angle(axis, rate * t) * base)
+            .collect();
+        let log = ImuLog::new(times, quats);
+        for t in [0.0, 0.013, 0.5, 0.987, 0.99] {
+            let want = DQuat::from_axis_angle(axis, rate * t) * base;
+            let got = log.smoothed_at(t, SMOOTH_HALF_S).unwrap();
+            assert!(angle_between_deg(got, want) < 1e-9, "{t}");
+        }
+    }
+
+    /// White noise of RMS angle A on each sample: at a sample's own time
+    /// the slerp returns its full error, the fit the mean of the 11
+    /// samples of the window, whose RMS is A / sqrt(11) (independent
+    /// errors; small angles add as vectors). Over 400 windows the measured
+    /// RMS must fall within 15 % of that (the RMS of 400 draws has a
+    /// relative spread of about 1 / sqrt(2 * 400 * 3)).
+    #[test]
+    fn smoothing_divides_white_noise_by_the_root_of_the_window() {
+        let a = 0.5f64.to_radians();
+        let sigma = a / 3f64.sqrt();
+        let mut rng = crate::capture::simulate::Rng::new(7);
+        let n = 4400;
+        let times: Vec<f64> = (0..n).map(|i| i as f64 / 100.0).collect();
+        let quats: Vec<DQuat> = (0..n)
+            .map(|_| {
+                DQuat::from_scaled_axis(
+                    DVec3::new(rng.normal(), rng.normal(), rng.normal()) * sigma,
+                )
+            })
+            .collect();
+        let log = ImuLog::new(times.clone(), quats);
+        let (mut raw, mut smooth) = (0.0, 0.0);
+        let mut count = 0.0;
+        for k in 0..400 {
+            let t = times[50 + 10 * k];
+            raw += angle_between_deg(log.at(t).unwrap(), DQuat::IDENTITY).powi(2);
+            smooth +=
+                angle_between_deg(log.smoothed_at(t, SMOOTH_HALF_S).unwrap(), DQuat::IDENTITY)
+                    .powi(2);
+            count += 1.0;
+        }
+        let (raw, smooth) = ((raw / count).sqrt(), (smooth / count).sqrt());
+        let want = 0.5 / 11f64.sqrt();
+        assert!((raw - 0.5).abs() < 0.05, "raw RMS {raw}");
+        assert!(
+            (smooth - want).abs() < 0.15 * want,
+            "smoothed RMS {smooth}, want {want}"
+        );
     }
 }

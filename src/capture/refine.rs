@@ -29,18 +29,34 @@
 //!   form, the top eigenvector of a 4 x 4 symmetric matrix by Jacobi
 //!   rotations, which needs no 3 x 3 SVD).
 //! - A correction with fewer than [`MIN_INLIERS`] inliers is rejected and
-//!   the report says so.
-//! - **World frame.** Matching fixes orientations relative to each other;
-//!   the whole set is then turned to agree with the IMU where the IMU is
-//!   best, at the start of the log: gyro drift grows from zero, about
-//!   linearly (a bias), so the rotation vectors `r_k = log(q_imu_k
-//!   q_k^-1)` of the accepted frames are fitted as `g + t_k w` by least
-//!   squares, and every refined orientation becomes `exp(g) q_k`. A
-//!   rejected frame keeps its IMU orientation with the fitted drift
-//!   removed, `exp(-t_k w) q_imu_k`, or, when an accepted frame `n` lies
-//!   within [`NEIGHBOUR_S`] of it (a bracket), that frame's orientation
-//!   moved by the IMU's own relative motion, `q_n q_imu_n^-1 q_imu_k`: over
-//!   a fraction of a second the IMU's relative motion is far better than
+//!   the report says so. So is one the IMU contradicts: the frame's IMU
+//!   error `r = log(q_imu q^-1)` under the correction must lie within
+//!   [`DRIFT_SIGMAS`] robust standard deviations (and at least
+//!   [`MIN_DRIFT_TOLERANCE_DEG`]) of the drift `g + t w` fitted to the
+//!   frames already in the running map (the fit of the world frame rule
+//!   below). The IMU's error is its drift plus its noise, so a correction
+//!   beyond that scatter is a match on the wrong structure (sky, repeated
+//!   texture); taken, it would also move the prediction of the next frame,
+//!   and corrections then run away by a search window per frame.
+//! - **World frame.** Matching fixes orientations relative to each other
+//!   but not the set as a whole: one rotation of every frame at once
+//!   matches just as well (a gauge freedom). The set is turned into the
+//!   IMU's world frame where the IMU is best, at the start of the log:
+//!   gyroscope drift is a bias integrated from zero, so the IMU error of
+//!   frame `k`, the rotation vector `r_k = log(q_imu_k q_k^-1)` of the
+//!   accepted frames (and the first), is modelled as `g + t_k w` (the set's
+//!   offset `g` and the drift rate `w`) and fitted by least squares,
+//!   robustly: refitted twice on the frames within three robust standard
+//!   deviations (1.4826 x the median residual) of the last fit, so a
+//!   wrongly accepted frame does not turn the set. Every refined
+//!   orientation becomes `exp(g) q_k`. The fit averages the IMU's noise
+//!   over all those frames (each frame's IMU orientation is already
+//!   smoothed over its time, [`super::orientation`]). A rejected frame
+//!   keeps its IMU orientation with the fitted drift removed,
+//!   `exp(-t_k w) q_imu_k`, or, when an accepted frame `n` lies within
+//!   [`NEIGHBOUR_S`] of it (a bracket), that frame's orientation moved by
+//!   the IMU's own relative motion, `q_n q_imu_n^-1 q_imu_k`: over a
+//!   fraction of a second the IMU's relative motion is far better than
 //!   its absolute orientation.
 //! - I considered imageproc's FAST corners and BRIEF descriptors: they
 //!   work on 8-bit grey images, while frames of different exposures only
@@ -67,6 +83,12 @@ pub const INLIER_PX: f64 = 1.5;
 /// Fewest inliers for a correction to be used.
 pub const MIN_INLIERS: usize = 8;
 const PATCH: i64 = 4;
+/// How many robust standard deviations of the earlier frames' scatter
+/// about the drift fit a new frame's IMU error may be off it.
+pub const DRIFT_SIGMAS: f64 = 4.0;
+/// The least tolerance of that test, degrees: a third of the search
+/// window (while few frames are known, their scatter says little).
+pub const MIN_DRIFT_TOLERANCE_DEG: f64 = SEARCH_DEG / 3.0;
 /// Widest time gap to an accepted frame whose correction a rejected frame
 /// borrows.
 pub const NEIGHBOUR_S: f64 = 0.25;
@@ -80,6 +102,19 @@ pub struct Refined {
     pub inliers: usize,
     /// Whether the correction was used.
     pub accepted: bool,
+    /// Why a frame after the first was not refined.
+    pub rejection: Option<Rejection>,
+}
+
+/// Why a correction was not used.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Rejection {
+    /// Fewer than [`MIN_INLIERS`] inliers.
+    TooFewInliers,
+    /// The corrected orientation's IMU error is off the drift fitted to
+    /// the frames before by more than [`DRIFT_SIGMAS`] of their scatter
+    /// (and [`MIN_DRIFT_TOLERANCE_DEG`]).
+    DisagreesWithImu,
 }
 
 /// The running merge of refined frames on an equirect grid (green only).
@@ -349,12 +384,15 @@ pub fn refine(
     // The correction of the last accepted frame: the IMU error changes
     // little from one frame to the next, so it predicts this one's.
     let mut last_correction = DQuat::IDENTITY;
-    for (k, &(frame, q_imu, ln_t, _)) in frames.iter().enumerate() {
+    // (time, IMU error) of the frames in the running map.
+    let mut history: Vec<(f64, DVec3)> = Vec::new();
+    for (k, &(frame, q_imu, ln_t, t)) in frames.iter().enumerate() {
         let q_pred = (last_correction * q_imu).normalize();
         let mut result = Refined {
             q: q_imu,
             inliers: 0,
             accepted: false,
+            rejection: None,
         };
         if k > 0 {
             let img = log_image(frame, ln_t, response);
@@ -439,21 +477,24 @@ pub fn refine(
                     }
                 }
             }
+            result.inliers = best_inliers.len();
             if best_inliers.len() >= MIN_INLIERS {
                 let chosen: Vec<(DVec3, DVec3)> = best_inliers.iter().map(|&m| pairs[m]).collect();
                 let q = kabsch(&chosen);
-                result = Refined {
-                    q,
-                    inliers: best_inliers.len(),
-                    accepted: true,
-                };
+                if agrees_with_drift(&history, t, imu_error(q_imu, q)) {
+                    result.q = q;
+                    result.accepted = true;
+                } else {
+                    result.rejection = Some(Rejection::DisagreesWithImu);
+                }
             } else {
-                result.inliers = best_inliers.len();
+                result.rejection = Some(Rejection::TooFewInliers);
             }
         }
         // A rejected frame stays out of the running map: its IMU error
         // would ghost the reference the next frames match against.
         if k == 0 || result.accepted {
+            history.push((t, imu_error(q_imu, result.q)));
             running.add(camera, frame, result.q, ln_t, response);
             last_correction = (result.q * q_imu.inverse()).normalize();
         }
@@ -461,6 +502,29 @@ pub fn refine(
     }
     anchor_to_imu(frames, &mut out);
     out
+}
+
+/// The IMU's error as a rotation vector, `log(q_imu q^-1)` (short arc).
+fn imu_error(q_imu: DQuat, q: DQuat) -> DVec3 {
+    short_arc(q_imu * q.inverse()).to_scaled_axis()
+}
+
+/// Whether IMU error `r` at time `t` is within tolerance of the drift
+/// fitted to `history` (module rules); any error passes while fewer than
+/// two frames are known.
+fn agrees_with_drift(history: &[(f64, DVec3)], t: f64, r: DVec3) -> bool {
+    if history.len() < 2 {
+        return true;
+    }
+    let (g, w) = robust_drift_fit(history);
+    let mut res: Vec<f64> = history
+        .iter()
+        .map(|u| (u.1 - g - u.0 * w).length())
+        .collect();
+    res.sort_by(f64::total_cmp);
+    let sigma = 1.4826 * res[res.len() / 2];
+    let tolerance = (DRIFT_SIGMAS * sigma).max(MIN_DRIFT_TOLERANCE_DEG.to_radians());
+    (r - g - t * w).length() <= tolerance
 }
 
 /// The same rotation with `w >= 0`, whose log is the short rotation vector.
@@ -472,16 +536,9 @@ fn short_arc(q: DQuat) -> DQuat {
     }
 }
 
-/// Turns the refined set into the IMU's world frame at the start of the
-/// log, and removes the fitted drift from rejected frames (module rules).
-fn anchor_to_imu(frames: &[(&Frame, DQuat, f64, f64)], out: &mut [Refined]) {
-    let used: Vec<(f64, DVec3)> = frames
-        .iter()
-        .zip(out.iter())
-        .enumerate()
-        .filter(|(k, (_, r))| *k == 0 || r.accepted)
-        .map(|(_, (f, r))| (f.3, short_arc(f.1 * r.q.inverse()).to_scaled_axis()))
-        .collect();
+/// Least squares `r ~ g + t w` over `(t, r)` pairs, `w = 0` with fewer
+/// than three or no spread in time.
+fn drift_fit(used: &[(f64, DVec3)]) -> (DVec3, DVec3) {
     let n = used.len() as f64;
     let mt = used.iter().map(|u| u.0).sum::<f64>() / n;
     let mr = used.iter().map(|u| u.1).sum::<DVec3>() / n;
@@ -491,7 +548,53 @@ fn anchor_to_imu(frames: &[(&Frame, DQuat, f64, f64)], out: &mut [Refined]) {
     } else {
         DVec3::ZERO
     };
-    let g = DQuat::from_scaled_axis(mr - w * mt);
+    (mr - w * mt, w)
+}
+
+/// Robust standard deviations beyond which a frame leaves the drift fit.
+const DRIFT_FIT_CUT: f64 = 3.0;
+/// Refits of the drift on the frames the last fit keeps.
+const DRIFT_FIT_ROUNDS: usize = 2;
+
+/// [`drift_fit`], refitted on the pairs within [`DRIFT_FIT_CUT`] robust
+/// standard deviations (1.4826 x the median residual length) of the
+/// previous fit (module rules).
+fn robust_drift_fit(used: &[(f64, DVec3)]) -> (DVec3, DVec3) {
+    let mut fit = drift_fit(used);
+    for _ in 0..DRIFT_FIT_ROUNDS {
+        let res: Vec<f64> = used
+            .iter()
+            .map(|u| (u.1 - fit.0 - u.0 * fit.1).length())
+            .collect();
+        let mut sorted = res.clone();
+        sorted.sort_by(f64::total_cmp);
+        let cut = DRIFT_FIT_CUT * 1.4826 * sorted[sorted.len() / 2];
+        let kept: Vec<(f64, DVec3)> = used
+            .iter()
+            .zip(&res)
+            .filter(|(_, &e)| e <= cut)
+            .map(|(u, _)| *u)
+            .collect();
+        if kept.len() < 3 || kept.len() == used.len() {
+            break;
+        }
+        fit = drift_fit(&kept);
+    }
+    fit
+}
+
+/// Turns the refined set into the IMU's world frame at the start of the
+/// log, and removes the fitted drift from rejected frames (module rules).
+fn anchor_to_imu(frames: &[(&Frame, DQuat, f64, f64)], out: &mut [Refined]) {
+    let used: Vec<(f64, DVec3)> = frames
+        .iter()
+        .zip(out.iter())
+        .enumerate()
+        .filter(|(k, (_, r))| *k == 0 || r.accepted)
+        .map(|(_, (f, r))| (f.3, imu_error(f.1, r.q)))
+        .collect();
+    let (g, w) = robust_drift_fit(&used);
+    let g = DQuat::from_scaled_axis(g);
     for r in out.iter_mut().filter(|r| r.accepted) {
         r.q = (g * r.q).normalize();
     }

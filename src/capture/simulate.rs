@@ -25,15 +25,21 @@
 //!    `noise` is added to `s`, then `code = round(255 clamp(s, 0, 1))`.
 //! 5. **IMU.** Samples at [`IMU_RATE_HZ`] from the true path (each
 //!    orientation held while its bracket is taken, slerped between
-//!    orientations); each sample is turned by a noise rotation and by a
-//!    drift about one random axis growing linearly from 0 to
-//!    `imu_drift_deg` at the end of the path. The noise wanders smoothly,
-//!    as a fused phone orientation does: independent rotations of Gaussian
-//!    angle (`imu_noise_deg` standard deviation, random axis) at knots
-//!    every [`IMU_NOISE_KNOT_S`], slerped between (white noise at 100 Hz
-//!    would make frames 40 ms apart disagree by the full amount, which no
-//!    phone does). With neither, the log gives
-//!    every frame its true orientation exactly.
+//!    orientations): sample `i` at time `t_i` is
+//!    `exp(t_i / T * drift_deg * a) exp(n_i) q_true(t_i)`, both errors
+//!    turning world directions (left factors).
+//!    - **Noise** `n_i` is white: a rotation vector of three independent
+//!      Gaussian components of standard deviation `imu_noise_deg / sqrt(3)`
+//!      for every sample, independent from sample to sample, so the angle
+//!      of each sample's error has an RMS of `imu_noise_deg` (a raw,
+//!      unfiltered orientation sensor; `capture-merge` smooths the log
+//!      around each frame time, see [`super::orientation`]).
+//!    - **Drift** is a ramp about one random unit axis `a`, from 0 at
+//!      `t = 0` to `imu_drift_deg` at the end of the log `T`: a constant
+//!      gyroscope bias integrated from the start of the log.
+//!
+//!    With neither, the log gives every frame its true orientation
+//!    exactly.
 //!
 //! Paths: `rings` (default) are horizontal rings of yaw steps at
 //! elevations chosen for overlap from the field of view, plus the two
@@ -52,8 +58,6 @@ pub const SUPERSAMPLE: usize = 3;
 pub const MID_GREY: f64 = 0.18;
 /// IMU sample rate.
 pub const IMU_RATE_HZ: f64 = 100.0;
-/// Seconds between the knots of the IMU noise.
-pub const IMU_NOISE_KNOT_S: f64 = 0.5;
 /// Seconds from one orientation to the next.
 pub const STEP_S: f64 = 0.5;
 /// Seconds between the frames of one bracket.
@@ -358,16 +362,14 @@ pub fn simulate(probe: &EnvMap, opts: &SimOptions) -> SimCapture {
     let end = view_time(opts.path.len() - 1) + hold + 0.1;
     let samples = (end * IMU_RATE_HZ).ceil() as usize + 1;
     let drift_axis = rng.unit();
-    let knots: Vec<DQuat> = (0..=(end / IMU_NOISE_KNOT_S).ceil() as usize + 1)
-        .map(|_| DQuat::from_axis_angle(rng.unit(), opts.imu_noise_deg.to_radians() * rng.normal()))
-        .collect();
+    // Per component, so that the angle's RMS is imu_noise_deg.
+    let sigma = opts.imu_noise_deg.to_radians() / 3f64.sqrt();
     let imu = (0..samples)
         .map(|i| {
             let t = i as f64 / IMU_RATE_HZ;
             let truth = true_orientation(&opts.path, t, hold);
-            let k = ((t / IMU_NOISE_KNOT_S).floor() as usize).min(knots.len() - 2);
-            let f = t / IMU_NOISE_KNOT_S - k as f64;
-            let noise = knots[k].slerp(knots[k + 1], f);
+            let n = DVec3::new(rng.normal(), rng.normal(), rng.normal()) * sigma;
+            let noise = DQuat::from_scaled_axis(n);
             let drift =
                 DQuat::from_axis_angle(drift_axis, opts.imu_drift_deg.to_radians() * t / end);
             (t, (drift * noise * truth).normalize())
@@ -453,5 +455,72 @@ mod tests {
                 assert_eq!(true_orientation(&path, t, hold), q);
             }
         }
+    }
+
+    fn imu_of(noise_deg: f64, drift_deg: f64, views: usize) -> SimCapture {
+        let probe = EnvMap::new(
+            crate::envmap::Grid::Equirect {
+                width: 8,
+                height: 4,
+            },
+            vec![[1.0; 3]; 32],
+        )
+        .unwrap();
+        let opts = SimOptions {
+            camera: Camera::from_hfov(4, 4, 60.0),
+            path: (0..views).map(|k| look(10.0 * k as f64, 0.0)).collect(),
+            bracket: vec![1.0],
+            curve: Curve::Gamma22,
+            noise: 0.0,
+            imu_noise_deg: noise_deg,
+            imu_drift_deg: drift_deg,
+            seed: 3,
+        };
+        simulate(&probe, &opts)
+    }
+
+    /// The IMU noise is white: each sample's error (against the noiseless
+    /// log of the same path) has an RMS angle of `imu_noise_deg`, and the
+    /// errors of neighbouring samples are uncorrelated (a smooth noise,
+    /// as knots slerped every half second would be, correlates at lag one
+    /// by nearly 1). Over ~2000 samples the RMS is within 5 % and the
+    /// lag-one correlation within 0.1 of 0 (its spread is 1 / sqrt(6000)).
+    #[test]
+    fn imu_noise_is_white_with_the_rms_asked() {
+        let (noisy, exact) = (imu_of(0.5, 0.0, 50), imu_of(0.0, 0.0, 50));
+        let err: Vec<DVec3> = noisy
+            .imu
+            .iter()
+            .zip(&exact.imu)
+            .map(|((_, a), (_, b))| {
+                let d = *a * b.inverse();
+                let d = if d.w < 0.0 { -d } else { d };
+                d.to_scaled_axis() * 180.0 / std::f64::consts::PI
+            })
+            .collect();
+        assert!(err.len() > 2000, "{}", err.len());
+        let n = err.len() as f64;
+        let rms = (err.iter().map(|e| e.length_squared()).sum::<f64>() / n).sqrt();
+        assert!((rms - 0.5).abs() < 0.025, "RMS {rms}");
+        let lag1 = err.windows(2).map(|w| w[0].dot(w[1])).sum::<f64>() / (n - 1.0);
+        let rho = lag1 / (rms * rms);
+        assert!(rho.abs() < 0.1, "lag-one correlation {rho}");
+    }
+
+    /// The drift alone is a ramp: 0 at the start, `imu_drift_deg` at the
+    /// last sample, half of it at the middle.
+    #[test]
+    fn imu_drift_ramps_to_the_amount_asked() {
+        let (drifting, exact) = (imu_of(0.0, 3.0, 10), imu_of(0.0, 0.0, 10));
+        let angle = |k: usize| {
+            super::super::orientation::angle_between_deg(drifting.imu[k].1, exact.imu[k].1)
+        };
+        let last = drifting.imu.len() - 1;
+        assert!(angle(0) < 1e-9);
+        assert!((angle(last) - 3.0).abs() < 0.01, "{}", angle(last));
+        // Linear in time: the middle sample's share of the last one's.
+        let mid = last / 2;
+        let share = drifting.imu[mid].0 / drifting.imu[last].0;
+        assert!((angle(mid) / angle(last) - share).abs() < 1e-6);
     }
 }

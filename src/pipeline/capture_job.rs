@@ -3,17 +3,30 @@
 //!
 //! Every input is read and checked before anything is written (the
 //! frames, their sizes and exposures, the IMU log and each frame's place
-//! in it, the response), so a bad input writes nothing; each output then
-//! goes through an atomic write.
+//! in it, the response), so a bad input writes nothing. The outputs are
+//! all or nothing, as `prefilter`'s are ([`super::staging`]):
+//! - `capture-simulate` stages the whole capture folder (frames,
+//!   `imu.csv`, `capture.json`, `truth.json`, `response_truth.json`) and
+//!   moves it into place only once every file is written, `capture.json`
+//!   and `truth.json` last;
+//! - `capture-merge` stages the map, the coverage PNG and the report in
+//!   a staging folder inside each output's own folder (usually one), checks
+//!   that no folder is in the way of any of them, and then commits them,
+//!   the report last. A failure while writing (a full disk, an output
+//!   path that is a folder) leaves every earlier output as it was.
+//!   Between folders the commits are one after another: only a rename
+//!   failing after the checks, in a second folder, could leave the first
+//!   folder's files new.
 
+use super::staging::Staging;
 use super::JobReport;
 use crate::capture::calibrate::{calibrate, Calibration};
 use crate::capture::camera::Camera;
 use crate::capture::merge::{merge, Fill, Merged, Placed, TexelState};
 use crate::capture::orientation::angle_between_deg;
-use crate::capture::orientation::ImuLog;
+use crate::capture::orientation::{ImuLog, SMOOTH_HALF_S};
 use crate::capture::recover::recover_response;
-use crate::capture::refine::refine;
+use crate::capture::refine::{refine, Rejection};
 use crate::capture::response::{InverseResponse, DEFAULT_LAMBDA};
 use crate::capture::set::{
     parse_capture_json, parse_exposures_txt, parse_imu_csv, parse_response_json, response_json,
@@ -86,6 +99,78 @@ fn write_json(path: &Path, value: &Value) -> Result<(), IoError> {
         w.write_all(text.as_bytes())
             .map_err(|e| IoError::write(path, e))
     })
+}
+
+/// The outputs of one run, each staged in a [`Staging`] of its own folder
+/// (module rules).
+struct StagedOutputs {
+    /// (folder as given, its staging).
+    folders: Vec<(PathBuf, Staging)>,
+}
+
+/// The folder of an output path (`.` for a bare name).
+fn folder_of(path: &Path) -> PathBuf {
+    match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    }
+}
+
+impl StagedOutputs {
+    /// Stages for every target's folder (which must exist).
+    fn new(targets: &[&Path], tool: &str) -> Result<StagedOutputs, IoError> {
+        let mut folders: Vec<(PathBuf, Staging)> = Vec::new();
+        for target in targets {
+            let folder = folder_of(target);
+            if folders.iter().any(|(f, _)| *f == folder) {
+                continue;
+            }
+            let staging = Staging::new(&folder, tool).map_err(|source| IoError::Write {
+                path: target.to_path_buf(),
+                source,
+            })?;
+            folders.push((folder, staging));
+        }
+        Ok(StagedOutputs { folders })
+    }
+
+    fn staging(&self, target: &Path) -> &Staging {
+        let folder = folder_of(target);
+        &self
+            .folders
+            .iter()
+            .find(|(f, _)| *f == folder)
+            .expect("every target's folder is staged")
+            .1
+    }
+
+    /// Where `target` is written until the commit.
+    fn path(&self, target: &Path) -> PathBuf {
+        self.staging(target)
+            .path(target.file_name().unwrap_or(target.as_os_str()))
+    }
+
+    /// A write error about the staged `target`, naming the target.
+    fn rename_error(&self, target: &Path, e: IoError) -> IoError {
+        self.staging(target).rename_error(e)
+    }
+
+    /// Refuses targets that are folders, then commits each folder, the
+    /// files named in `last` after the others in theirs.
+    fn commit(self, targets: &[&Path], last: &[&str]) -> Result<(), IoError> {
+        for target in targets {
+            if std::fs::symlink_metadata(target).is_ok_and(|m| m.file_type().is_dir()) {
+                return Err(IoError::Write {
+                    path: target.to_path_buf(),
+                    source: std::io::Error::other("a folder of that name is in the way"),
+                });
+            }
+        }
+        for (_, staging) in self.folders {
+            staging.commit(last)?;
+        }
+        Ok(())
+    }
 }
 
 // ---------------------------------------------------------------- calibrate
@@ -270,7 +355,8 @@ pub struct LoadedCapture {
     pub frames: Vec<Frame>,
     /// `ln` of exposure x gain.
     pub ln_t: Vec<f64>,
-    /// IMU orientation at each frame.
+    /// IMU orientation at each frame, smoothed around its time
+    /// ([`ImuLog::smoothed_at`]).
     pub q_imu: Vec<DQuat>,
     /// Each frame's time on the IMU clock.
     pub times: Vec<f64>,
@@ -327,7 +413,7 @@ pub fn load_capture(dir: &Path, report: &dyn JobReport) -> Result<LoadedCapture,
                 )
             })?;
         let q = log
-            .at(fs.t)
+            .smoothed_at(fs.t, SMOOTH_HALF_S)
             .map_err(|e| frame_err(&path, format!("{e} in {}", imu_path.display())))?;
         times.push(t);
         isos.push(fs.iso.or(exif.and_then(|e| e.iso)));
@@ -383,7 +469,23 @@ pub fn run_merge(job: &MergeJob, report: &dyn JobReport) -> Result<MergeOutcome,
     for p in job.coverage.iter().chain(&job.report) {
         check_output(p)?;
     }
+    let targets: Vec<&Path> = std::iter::once(job.output.as_path())
+        .chain(job.coverage.as_deref())
+        .chain(job.report.as_deref())
+        .collect();
+    for (k, a) in targets.iter().enumerate() {
+        if targets[..k].contains(a) {
+            return Err(IoError::Write {
+                path: a.to_path_buf(),
+                source: std::io::Error::other("named for two outputs of the same run"),
+            }
+            .into());
+        }
+    }
     let cap = load_capture(&job.capture, report)?;
+    // Staged once the inputs are known good: a bad input leaves not even
+    // a staging folder behind.
+    let staged = StagedOutputs::new(&targets, "capture-merge")?;
     let named = job.response.clone().or(cap.response.clone());
     let placed: Vec<Placed> = cap
         .frames
@@ -454,15 +556,20 @@ pub fn run_merge(job: &MergeJob, report: &dyn JobReport) -> Result<MergeOutcome,
             None => json!({"file": f, "q_imu": quat_json(q), "q_refined": quat_json(q),
                            "correction_deg": 0.0, "inliers": Value::Null, "refined": false}),
             Some(r) => json!({"file": f, "q_imu": quat_json(q), "q_refined": quat_json(r[k].q),
-                              "correction_deg": angle_between_deg(q, r[k].q),
-                              "inliers": r[k].inliers, "refined": r[k].accepted}),
+            "correction_deg": angle_between_deg(q, r[k].q),
+            "inliers": r[k].inliers, "refined": r[k].accepted,
+            "rejected": match r[k].rejection {
+                None => Value::Null,
+                Some(Rejection::TooFewInliers) => json!("too few inliers"),
+                Some(Rejection::DisagreesWithImu) => json!("disagrees with the IMU's drift"),
+            }}),
         })
         .collect();
     if let Some(r) = &refined {
         let rejected = r.iter().skip(1).filter(|x| !x.accepted).count();
         if rejected > 0 {
             report.warn(&format!(
-                "{}: {rejected} of {} frames kept their IMU orientation (too few inliers; see the report)",
+                "{}: {rejected} of {} frames were not refined (too few inliers, or a correction the IMU contradicts; see the report)",
                 job.capture.display(),
                 r.len()
             ));
@@ -490,34 +597,52 @@ pub fn run_merge(job: &MergeJob, report: &dyn JobReport) -> Result<MergeOutcome,
         "saturated": merged.saturated,
         "seconds": started.elapsed().as_secs_f64(),
     });
-    io::write_map(&merged.map, &job.output, &WriteOptions::default())?;
+    let out = &job.output;
+    io::write_map(&merged.map, &staged.path(out), &WriteOptions::default())
+        .map_err(|e| staged.rename_error(out, e))?;
     if let Some(p) = &job.coverage {
-        io::write_frame(p, &coverage_image(&merged, job.width))?;
+        io::write_frame(
+            &staged.path(p),
+            &coverage_image(&merged, job.width, job.fill),
+        )
+        .map_err(|e| staged.rename_error(p, e))?;
     }
     if let Some(p) = &job.report {
-        write_json(p, &doc)?;
+        write_json(&staged.path(p), &doc).map_err(|e| staged.rename_error(p, e))?;
     }
+    let last: Vec<&str> = job
+        .report
+        .iter()
+        .filter_map(|p| p.file_name().and_then(|n| n.to_str()))
+        .collect();
+    staged.commit(&targets, &last)?;
     Ok(MergeOutcome {
         merged,
         report: doc,
     })
 }
 
-/// Coverage colours: seen white, saturated red, unseen (filled) black.
+/// Coverage colour of a texel seen by at least one frame, unclipped.
 pub const COVERAGE_SEEN: [u8; 3] = [255, 255, 255];
-/// A texel clipped in every frame that saw it.
+/// A texel clipped in every frame that saw it: a lower bound.
 pub const COVERAGE_SATURATED: [u8; 3] = [255, 0, 0];
-/// A texel no frame saw.
+/// A texel no frame saw, filled by `--fill nearest` or `blur`.
+pub const COVERAGE_FILLED: [u8; 3] = [0, 0, 255];
+/// A texel no frame saw, left 0 (`--fill none`).
 pub const COVERAGE_UNSEEN: [u8; 3] = [0, 0, 0];
 
-fn coverage_image(m: &Merged, width: usize) -> io::Frame8 {
+/// The coverage PNG: one pixel per texel, coloured by what became of it.
+/// Unseen texels are black when left 0 and blue when filled (red 0 in
+/// both, so "seen" is "red channel non-zero").
+fn coverage_image(m: &Merged, width: usize, fill: Fill) -> io::Frame8 {
     let codes = m
         .state
         .iter()
-        .flat_map(|s| match s {
-            TexelState::Seen => COVERAGE_SEEN,
-            TexelState::Saturated => COVERAGE_SATURATED,
-            TexelState::Unseen => COVERAGE_UNSEEN,
+        .flat_map(|s| match (s, fill) {
+            (TexelState::Seen, _) => COVERAGE_SEEN,
+            (TexelState::Saturated, _) => COVERAGE_SATURATED,
+            (TexelState::Unseen, Fill::None) => COVERAGE_UNSEEN,
+            (TexelState::Unseen, Fill::Nearest | Fill::Blur) => COVERAGE_FILLED,
         })
         .collect();
     io::Frame8 {
@@ -556,24 +681,31 @@ pub fn run_simulate(job: &SimulateJob, report: &dyn JobReport) -> Result<Value, 
         )
         .into());
     }
+    // Staged before the long part, so an unusable folder fails at once;
+    // nothing in the folder changes until every file is written.
+    let staging =
+        Staging::new(&job.out_dir, "capture-simulate").map_err(|source| IoError::Write {
+            path: job.out_dir.clone(),
+            source,
+        })?;
     report.output_started("simulate", job.options.path.len() as u64);
     let sim = simulate(&probe, &job.options);
     report.output_finished();
-    let frames_dir = job.out_dir.join("frames");
-    std::fs::create_dir_all(&frames_dir).map_err(|e| IoError::write(&frames_dir, e))?;
+    staging.folder("frames")?;
     let cam = &job.options.camera;
     let mut frames_json = Vec::new();
     let mut truth_frames = Vec::new();
     for (k, f) in sim.frames.iter().enumerate() {
         let file = format!("frames/{k:04}.{}", job.format);
         io::write_frame(
-            &job.out_dir.join(&file),
+            &staging.path(&file),
             &io::Frame8 {
                 width: f.frame.width,
                 height: f.frame.height,
                 codes: f.frame.codes.clone(),
             },
-        )?;
+        )
+        .map_err(|e| staging.rename_error(e))?;
         frames_json.push(json!({"file": file, "t": f.t, "exposure_s": f.exposure_s}));
         truth_frames.push(json!({"file": file, "q_wxyz": quat_json(f.q_true)}));
     }
@@ -584,12 +716,13 @@ pub fn run_simulate(job: &SimulateJob, report: &dyn JobReport) -> Result<Value, 
             q.w, q.x, q.y, q.z
         ));
     }
-    let imu_path = job.out_dir.join("imu.csv");
+    let imu_path = staging.path("imu.csv");
     io::write_atomic(&imu_path, |w| {
         use std::io::Write;
         w.write_all(csv.as_bytes())
             .map_err(|e| IoError::write(&imu_path, e))
-    })?;
+    })
+    .map_err(|e| staging.rename_error(e))?;
     let capture = json!({
         // Rounded: the field of view is printed as typed, not as fx gives it back.
         "camera": {"width": cam.width, "height": cam.height, "hfov_deg": (cam.hfov_deg() * 1e9).round() / 1e9},
@@ -597,14 +730,15 @@ pub fn run_simulate(job: &SimulateJob, report: &dyn JobReport) -> Result<Value, 
         "imu": "imu.csv",
         "response": Value::Null,
     });
-    write_json(&job.out_dir.join("capture.json"), &capture)?;
+    write_json(&staging.path("capture.json"), &capture).map_err(|e| staging.rename_error(e))?;
     let mut response = response_json(&sim.response);
     response["curve"] = json!(match &job.options.curve {
         Curve::Gamma22 => "gamma2.2",
         Curve::SCurve => "scurve",
         Curve::Table(_) => "table",
     });
-    write_json(&job.out_dir.join("response_truth.json"), &response)?;
+    write_json(&staging.path("response_truth.json"), &response)
+        .map_err(|e| staging.rename_error(e))?;
     let truth = json!({
         "probe": job.probe.display().to_string(),
         "frames": truth_frames,
@@ -616,6 +750,7 @@ pub fn run_simulate(job: &SimulateJob, report: &dyn JobReport) -> Result<Value, 
         "imu_drift_deg": job.options.imu_drift_deg,
         "seed": job.options.seed,
     });
-    write_json(&job.out_dir.join("truth.json"), &truth)?;
+    write_json(&staging.path("truth.json"), &truth).map_err(|e| staging.rename_error(e))?;
+    staging.commit(&["capture.json", "truth.json"])?;
     Ok(truth)
 }

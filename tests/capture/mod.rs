@@ -947,7 +947,7 @@ fn capture_merge_refinement_corrects_a_drifting_imu() {
         ],
     );
     let truth = read_json(&dir.path().join("truth.json"));
-    let (map, cov, report) = merge(dir.path(), "refined", &[]);
+    let (map, cov, report) = merge(dir.path(), "refined", &["--threads", "2"]);
     assert_eq!(report["refine"], "features");
     let accepted = |f: &Value| f["refined"] == true;
     let (imu, imu_raw) = median_error(&report, &truth, "q_imu", |_| true);
@@ -967,12 +967,294 @@ fn capture_merge_refinement_corrects_a_drifting_imu() {
         3 * n_acc >= report["frames"].as_array().unwrap().len(),
         "{n_acc} accepted"
     );
-    assert!(refined < 0.15, "median error {refined} degrees");
-    assert!(refined < imu / 3.0);
+    // Scored as is against truth.json: the refined set's world frame
+    // must come out right too, not only its frames relative to each other.
+    assert!(
+        refined_raw < 0.15,
+        "median error {refined_raw} degrees against truth.json ({refined} after a global rotation)"
+    );
+    assert!(refined_raw < imu_raw / 3.0);
     assert!(err < 0.1, "map error {err}");
     // Without refinement the same capture is visibly worse.
     let (map0, cov0, _) = merge(dir.path(), "imu_only", &["--refine", "none"]);
     let (err0, _) = map_error(&map0, &cov0, &probe());
     println!("refinement: map error without it {err0:.4}");
     assert!(err0 > err);
+    // Refinement too gives the same bytes on one thread as on two: the
+    // map, the coverage and every frame's orientation in the report.
+    let (map1, cov1, report1) = merge(dir.path(), "one_thread", &["--threads", "1"]);
+    assert!(
+        std::fs::read(&map).unwrap() == std::fs::read(&map1).unwrap(),
+        "thread count changed the map's bytes"
+    );
+    assert!(std::fs::read(&cov).unwrap() == std::fs::read(&cov1).unwrap());
+    assert_eq!(report["frames"], report1["frames"]);
+}
+
+// ------------------------------------------------------- all or nothing
+
+/// The names in a folder, sorted (hidden staging folders included).
+fn names(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    v.sort();
+    v
+}
+
+/// A failure part way through a merge leaves the outputs of an earlier
+/// run byte for byte as they were and no temporary behind: a report path
+/// that is a folder (found only when the files are moved into place,
+/// after the map and coverage are written), the same with the report in
+/// a second folder, and a bad frame found late (the last one).
+#[test]
+fn capture_merge_a_failure_part_way_leaves_earlier_outputs_untouched() {
+    let base = tempfile::tempdir().unwrap();
+    let cap = base.path().join("cap");
+    simulate(
+        &cap,
+        PROBE,
+        &[
+            "--orientations",
+            "2",
+            "--exposure",
+            "bracket:1,0.25",
+            "--frame-size",
+            "32x24",
+        ],
+    );
+    let out = base.path().join("out");
+    let other = base.path().join("other");
+    std::fs::create_dir_all(&out).unwrap();
+    std::fs::create_dir_all(&other).unwrap();
+    let (map, cov) = (out.join("m.exr"), out.join("cov.png"));
+    std::fs::write(&map, b"the old map").unwrap();
+    std::fs::write(&cov, b"the old coverage").unwrap();
+    let merge_to = |report: &Path| {
+        run(
+            MERGE,
+            &[
+                cap.to_str().unwrap(),
+                "-o",
+                map.to_str().unwrap(),
+                "--width",
+                "64",
+                "--coverage",
+                cov.to_str().unwrap(),
+                "--report",
+                report.to_str().unwrap(),
+                "--refine",
+                "none",
+                "--quiet",
+            ],
+        )
+    };
+    let check = |what: &str, o: &Output, names_it: &str, out_names: &[&str]| {
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{what}: {stderr}");
+        assert_eq!(stderr.lines().count(), 1, "{what}: {stderr}");
+        assert!(stderr.contains(names_it), "{what}: {stderr}");
+        assert_eq!(std::fs::read(&map).unwrap(), b"the old map", "{what}");
+        assert_eq!(std::fs::read(&cov).unwrap(), b"the old coverage", "{what}");
+        assert_eq!(names(&out), out_names, "{what}");
+        assert!(names(&other).is_empty(), "{what}: {:?}", names(&other));
+    };
+    // The report's name is taken by a folder.
+    let in_the_way = out.join("report.json");
+    std::fs::create_dir(&in_the_way).unwrap();
+    let o = merge_to(&in_the_way);
+    check(
+        "report is a folder",
+        &o,
+        "report.json",
+        &["cov.png", "m.exr", "report.json"],
+    );
+    // The map's folder and the report's differ; the coverage is in the
+    // way in the first: nothing moves in either.
+    std::fs::remove_dir(&in_the_way).unwrap();
+    std::fs::remove_file(&cov).unwrap();
+    std::fs::create_dir(&cov).unwrap();
+    let o = merge_to(&other.join("r.json"));
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("cov.png"), "{stderr}");
+    assert_eq!(std::fs::read(&map).unwrap(), b"the old map");
+    assert_eq!(names(&out), ["cov.png", "m.exr"]);
+    assert!(names(&other).is_empty(), "{:?}", names(&other));
+    std::fs::remove_dir(&cov).unwrap();
+    std::fs::write(&cov, b"the old coverage").unwrap();
+    // The last frame is corrupt.
+    std::fs::write(cap.join("frames/0003.png"), b"\x89PNG\r\n\x1a\ntruncated").unwrap();
+    let o = merge_to(&out.join("report.json"));
+    check("a bad last frame", &o, "0003.png", &["cov.png", "m.exr"]);
+}
+
+/// A capture folder is written all at once or not at all: with a folder
+/// in the way of the last frame, the run fails naming it, and the old
+/// capture.json, the frames folder and everything else are as they were.
+#[test]
+fn capture_simulate_a_failure_part_way_leaves_the_folder_as_it_was() {
+    let base = tempfile::tempdir().unwrap();
+    let out = base.path().join("cap");
+    std::fs::create_dir_all(out.join("frames/0003.png")).unwrap();
+    std::fs::write(out.join("capture.json"), b"the old capture").unwrap();
+    let o = run(
+        SIMULATE,
+        &[
+            PROBE,
+            "-o",
+            out.to_str().unwrap(),
+            "--orientations",
+            "2",
+            "--exposure",
+            "bracket:1,0.25",
+            "--frame-size",
+            "32x24",
+            "--quiet",
+        ],
+    );
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{stderr}");
+    assert_eq!(stderr.lines().count(), 1, "{stderr}");
+    assert!(stderr.contains("0003.png"), "{stderr}");
+    assert_eq!(names(&out), ["capture.json", "frames"]);
+    assert_eq!(names(&out.join("frames")), ["0003.png"]);
+    assert_eq!(
+        std::fs::read(out.join("capture.json")).unwrap(),
+        b"the old capture"
+    );
+    // A folder that did not exist is not left behind either (the probe
+    // is bad, found before anything else).
+    let fresh = base.path().join("fresh/cap");
+    let bad = base.path().join("bad.hdr");
+    std::fs::write(&bad, b"#?RADIANCE\nnot really").unwrap();
+    let o = run(
+        SIMULATE,
+        &[bad.to_str().unwrap(), "-o", fresh.to_str().unwrap()],
+    );
+    assert_eq!(o.status.code(), Some(1));
+    assert!(!base.path().join("fresh").exists());
+}
+
+// ----------------------------------------------------------- coverage
+
+/// The coverage PNG's four colours, checked against a twin of the
+/// placement written from CONVENTIONS section 6 (a texel is seen when its
+/// direction projects inside some frame) and against the map itself: a
+/// partial capture (the first 3 views of the rings path) of a sky with a
+/// sun 1000 times brighter, auto exposed (so the sun clips in every
+/// frame). With `--fill none` unseen texels are black and exactly 0 in
+/// the map; with `--fill blur` the same texels are blue and non-zero;
+/// saturated texels are red and lie on the sun; the rest is white.
+#[test]
+fn capture_merge_coverage_png_tells_unseen_filled_seen_saturated() {
+    let dir = tempfile::tempdir().unwrap();
+    // The sun a little off the first view's axis.
+    let first = lightprobe::capture::simulate::rings_path(&Camera::from_hfov(64, 48, 60.0))[0];
+    let sun_dir = (first * glam::DVec3::new(0.05, 0.03, -1.0)).normalize();
+    let cos_sun = 4f64.to_radians().cos();
+    let probe = EnvMap::from_fn(Grid::equirect(256), |d| {
+        if d.dot(sun_dir) > cos_sun {
+            [1000.0; 3]
+        } else {
+            [0.5 + 0.4 * d.y as f32; 3]
+        }
+    });
+    let probe_path = dir.path().join("sun.exr");
+    write_map(&probe, &probe_path, &Default::default()).unwrap();
+    let cap = dir.path().join("cap");
+    simulate(
+        &cap,
+        probe_path.to_str().unwrap(),
+        &["--orientations", "3", "--frame-size", "64x48"],
+    );
+    let truth = read_json(&cap.join("truth.json"));
+    let resp = cap.join("response_truth.json");
+    let (w, h) = (128usize, 64usize);
+    let run_fill = |fill: &str| {
+        let map = dir.path().join(format!("{fill}.exr"));
+        let cov = dir.path().join(format!("{fill}.png"));
+        ok(&run(
+            MERGE,
+            &[
+                cap.to_str().unwrap(),
+                "-o",
+                map.to_str().unwrap(),
+                "--width",
+                "128",
+                "--fill",
+                fill,
+                "--coverage",
+                cov.to_str().unwrap(),
+                "--response",
+                resp.to_str().unwrap(),
+                "--refine",
+                "none",
+                "--quiet",
+            ],
+        ));
+        let m = read_map(&map, &ReadOptions::default()).unwrap();
+        let c = read_frame(&cov, &Limits::default()).unwrap();
+        assert_eq!((c.width, c.height), (w, h));
+        let colours: Vec<[u8; 3]> = c.codes.chunks(3).map(|p| [p[0], p[1], p[2]]).collect();
+        (m, colours)
+    };
+    let (m_none, c_none) = run_fill("none");
+    let (m_blur, c_blur) = run_fill("blur");
+    // The twin: CONVENTIONS section 6's pinhole, hfov 60 on 64 x 48.
+    let fx = 32.0 / 30f64.to_radians().tan();
+    let seen_by_twin = |d: glam::DVec3| {
+        truth["frames"].as_array().unwrap().iter().any(|f| {
+            let c = quat(&f["q_wxyz"]).inverse() * d;
+            if c.z >= 0.0 {
+                return false;
+            }
+            let x = 32.0 + fx * c.x / -c.z;
+            let y = 24.0 - fx * c.y / -c.z;
+            x > 0.0 && x < 64.0 && y > 0.0 && y < 48.0
+        })
+    };
+    const WHITE: [u8; 3] = [255, 255, 255];
+    const RED: [u8; 3] = [255, 0, 0];
+    const BLUE: [u8; 3] = [0, 0, 255];
+    const BLACK: [u8; 3] = [0, 0, 0];
+    let grid = Grid::equirect(h);
+    let (mut agree, mut red, mut black) = (0usize, 0usize, 0usize);
+    for t in 0..w * h {
+        let d = grid.texel_dir(t);
+        let (a, b) = (c_none[t], c_blur[t]);
+        assert!([WHITE, RED, BLACK].contains(&a), "texel {t}: {a:?}");
+        match a {
+            BLACK => {
+                black += 1;
+                assert_eq!(b, BLUE, "texel {t}");
+                assert_eq!(m_none.texels()[t], [0.0; 3], "texel {t}");
+                assert!(m_blur.texels()[t][1] > 0.0, "texel {t}");
+            }
+            _ => {
+                assert_eq!(a, b, "texel {t}");
+                assert!(m_none.texels()[t][1] > 0.0, "texel {t}");
+            }
+        }
+        if a == RED {
+            red += 1;
+            // On the sun, give or take a texel of 2.8 degrees.
+            assert!(d.dot(sun_dir) > 7f64.to_radians().cos(), "texel {t}");
+        }
+        if (a != BLACK) == seen_by_twin(d) {
+            agree += 1;
+        }
+    }
+    println!(
+        "coverage PNG: {red} red, {black} black of {} texels; twin agrees on {agree}",
+        w * h
+    );
+    assert!(red > 0 && black > w * h / 2, "{red} red, {black} black");
+    // Texels on a frame's edge may go either way.
+    assert!(agree as f64 > 0.98 * (w * h) as f64, "{agree}");
+    // The sun's own texel is red.
+    let (u, v) = lightprobe::sphere::equirect_dir_to_uv(sun_dir);
+    let k = ((v * h as f64) as usize) * w + (u * w as f64) as usize;
+    assert_eq!(c_none[k], RED);
 }
