@@ -178,7 +178,8 @@ impl StagedOutputs {
 /// `capture-merge calibrate`.
 #[derive(Clone, Debug)]
 pub struct CalibrateJob {
-    /// The bracket folder: frames and `exposures.txt`, or frames with EXIF.
+    /// The bracket folder: frames and `exposures.txt`, or frames with EXIF
+    /// (`ExposureTime`, and ISO as a gain when every frame has one).
     pub bracket: PathBuf,
     /// Where `response.json` goes.
     pub output: PathBuf,
@@ -215,12 +216,21 @@ fn bracket_frames(dir: &Path) -> Result<Vec<(PathBuf, f64)>, CaptureJobError> {
     if files.is_empty() {
         return Err(frame_err(dir, "no exposures.txt and no .png or .jpg frames").into());
     }
-    files
+    let exif: Vec<(PathBuf, io::ExifExposure)> = files
         .into_iter()
-        .map(|p| match io::read_exif_exposure(&p).exposure_s {
-            Some(t) => Ok((p, t)),
+        .map(|p| {
+            let e = io::read_exif_exposure(&p);
+            (p, e)
+        })
+        .collect();
+    // ISO is a gain relative to the first frame's, when every frame has one.
+    let isos: Option<Vec<f64>> = exif.iter().map(|(_, e)| e.iso).collect();
+    exif.iter()
+        .enumerate()
+        .map(|(k, (p, e))| match e.exposure_s {
+            Some(t) => Ok((p.clone(), t * isos.as_ref().map_or(1.0, |v| v[k] / v[0]))),
             None => Err(frame_err(
-                &p,
+                p,
                 "no exposure time: not in exposures.txt (absent) nor in the EXIF",
             )
             .into()),
