@@ -1344,6 +1344,9 @@ fn exif_app1(exposure: (u32, u32), iso: Option<u16>) -> Vec<u8> {
     seg
 }
 
+/// What a frame's EXIF holds: `ExposureTime` as a fraction, and an ISO.
+type ExifFields = Option<((u32, u32), Option<u16>)>;
+
 /// The JPEG at `path` with an EXIF segment right after its SOI marker.
 fn add_exif(path: &Path, exposure: (u32, u32), iso: Option<u16>) {
     let jpeg = std::fs::read(path).unwrap();
@@ -1420,46 +1423,45 @@ fn capture_merge_reads_exposure_and_iso_from_exif() {
         .iter()
         .map(|f| (f["exposure_s"].as_f64().unwrap() * f64::from(DEN)).round() as u32)
         .collect();
-    let variant =
-        |name: &str, in_json: bool, exif: &dyn Fn(usize) -> Option<((u32, u32), Option<u16>)>| {
-            let dir = base.path().join(name);
-            copy_dir(&src, &dir);
-            edit_json(&dir.join("capture.json"), |v| {
-                for (k, f) in v["frames"].as_array_mut().unwrap().iter_mut().enumerate() {
-                    let f = f.as_object_mut().unwrap();
-                    if in_json {
-                        f.insert(
-                            "exposure_s".into(),
-                            (f64::from(nums[k]) / f64::from(DEN)).into(),
-                        );
-                    } else {
-                        f.remove("exposure_s");
-                    }
-                }
-            });
-            for (k, f) in frames.iter().enumerate() {
-                if let Some((t, iso)) = exif(k) {
-                    add_exif(&dir.join(f["file"].as_str().unwrap()), t, iso);
+    let variant = |name: &str, in_json: bool, exif: &dyn Fn(usize) -> ExifFields| {
+        let dir = base.path().join(name);
+        copy_dir(&src, &dir);
+        edit_json(&dir.join("capture.json"), |v| {
+            for (k, f) in v["frames"].as_array_mut().unwrap().iter_mut().enumerate() {
+                let f = f.as_object_mut().unwrap();
+                if in_json {
+                    f.insert(
+                        "exposure_s".into(),
+                        (f64::from(nums[k]) / f64::from(DEN)).into(),
+                    );
+                } else {
+                    f.remove("exposure_s");
                 }
             }
-            let map = dir.join("m.exr");
-            ok(&run(
-                MERGE,
-                &[
-                    dir.to_str().unwrap(),
-                    "-o",
-                    map.to_str().unwrap(),
-                    "--width",
-                    "64",
-                    "--response",
-                    src.join("response_truth.json").to_str().unwrap(),
-                    "--refine",
-                    "none",
-                    "--quiet",
-                ],
-            ));
-            std::fs::read(map).unwrap()
-        };
+        });
+        for (k, f) in frames.iter().enumerate() {
+            if let Some((t, iso)) = exif(k) {
+                add_exif(&dir.join(f["file"].as_str().unwrap()), t, iso);
+            }
+        }
+        let map = dir.join("m.exr");
+        ok(&run(
+            MERGE,
+            &[
+                dir.to_str().unwrap(),
+                "-o",
+                map.to_str().unwrap(),
+                "--width",
+                "64",
+                "--response",
+                src.join("response_truth.json").to_str().unwrap(),
+                "--refine",
+                "none",
+                "--quiet",
+            ],
+        ));
+        std::fs::read(map).unwrap()
+    };
     let a = variant("a", true, &|_| None);
     let b = variant("b", false, &|k| Some(((nums[k], DEN), None)));
     let c = variant("c", false, &|k| {
