@@ -107,7 +107,10 @@ struct CalibrateArgs {
     #[arg(short = 'o', long = "output", value_name = "response.json")]
     output: PathBuf,
 
-    /// Smoothness lambda (rows scaled by lambda, as OpenCV's).
+    /// Smoothness lambda: each smoothness row lambda w(z) g''(z) is scaled
+    /// by lambda before squaring, so the objective carries lambda^2, as in
+    /// Debevec and Malik's gsolve.m and OpenCV's CalibrateDebevec (THEORY
+    /// section 6's lambda, outside the square, is this one squared).
     #[arg(long, value_name = "L", default_value_t = DEFAULT_LAMBDA, value_parser = parse_lambda)]
     lambda: f64,
 

@@ -15,10 +15,13 @@
 //!   **zero at 0 and 255**: a clipped code says nothing about the exposure
 //!   (OpenCV issue 24966 is what happens otherwise).
 //! - The solver minimises `sum [w(Z)(g(Z) - x_i - ln t)]^2 + sum_z
-//!   [lambda w(z) g''(z)]^2` with the gauge row `g(128) = 0`. The
-//!   smoothness rows are scaled by `lambda` as in Debevec's own code and
-//!   OpenCV's `CalibrateDebevec` (so `lambda^2` in the sum; THEORY writes
-//!   `lambda` outside the square). The per-sample unknowns `x_i = ln E_i`
+//!   [lambda w(z) g''(z)]^2` with the gauge row `g(128) = 0`: **lambda
+//!   inside the square**. The smoothness rows of the least-squares system
+//!   are `lambda w(z) (g(z-1) - 2 g(z) + g(z+1))`, as in Debevec and
+//!   Malik's own `gsolve.m` and OpenCV's `CalibrateDebevec`, so the
+//!   objective carries `lambda^2`. THEORY section 6 writes `lambda sum_z
+//!   [w(z) g''(z)]^2`, lambda outside the square: its lambda is this one
+//!   squared (OpenCV's default 10 here is 100 there). The per-sample unknowns `x_i = ln E_i`
 //!   are eliminated exactly (each couples only with `g`), leaving a
 //!   256 x 256 symmetric positive definite system solved by Cholesky in
 //!   `f64`: any number of samples costs `O(samples * frames^2)`.
@@ -241,7 +244,9 @@ fn solve_channel(by_sample: &[Vec<&Observation>], c: usize, lambda: f64) -> Vec<
             }
         }
     }
-    // Smoothness rows lambda w(z) (g[z-1] - 2 g[z] + g[z+1]), z = 1..=254.
+    // Smoothness rows lambda w(z) (g[z-1] - 2 g[z] + g[z+1]), z = 1..=254:
+    // lambda scales the row, so lambda^2 weights its square (gsolve.m and
+    // OpenCV; THEORY section 6 puts lambda outside the square).
     for z in 1..n - 1 {
         let w = lambda * weight(z as u8);
         let coef = [(z - 1, w), (z, -2.0 * w), (z + 1, w)];

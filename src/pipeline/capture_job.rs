@@ -551,6 +551,21 @@ pub fn run_merge(job: &MergeJob, report: &dyn JobReport) -> Result<MergeOutcome,
             .map(|(p, r)| Placed { q: r.q, ..*p })
             .collect(),
     };
+    // A response recovered from the capture is recovered again once the
+    // frames are refined: recovery pairs the pixels that land on the same
+    // direction, and the IMU's placement pairs pixels degrees apart (16
+    // pixels of a 640 x 480 frame at 1.5 degrees), which bends the curve
+    // away from code 128 and casts the map (blue -3 % in
+    // scripts/pipeline.sh's capture before this pass).
+    let (response, samples) = match (&source, &refined) {
+        (ResponseSource::Capture, Some(_)) => {
+            match recover_response(&placed, &cap.camera, DEFAULT_LAMBDA) {
+                Some(rec) => (rec.response, Some(rec.samples)),
+                None => (response, samples),
+            }
+        }
+        _ => (response, samples),
+    };
     let height = job.width / 2;
     report.output_started("merge", height as u64);
     let merged = merge(&placed, &cap.camera, &response, job.width, job.fill, &|n| {

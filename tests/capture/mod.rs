@@ -356,6 +356,50 @@ fn map_error(merged: &Path, coverage: &Path, probe: &EnvMap) -> (f64, f64) {
     ((se / total).sqrt(), scale)
 }
 
+/// White balance of a merge: per channel, the solid-angle weighted median
+/// over covered texels (256 x 128, as in [`map_error`]) of `ln probe_c -
+/// ln merged_c`; returns R's and B's minus G's (0 when the merge keeps
+/// the probe's colour).
+fn channel_balance(merged: &Path, coverage: &Path, probe: &EnvMap) -> [f64; 2] {
+    let m = read_map(merged, &ReadOptions::default()).unwrap();
+    let cov = read_frame(coverage, &Limits::default()).unwrap();
+    let (w, h) = (256, 128);
+    let (a, b) = (box_down(&m, w), box_down(probe, w));
+    let f = cov.width / w;
+    let mut seen = vec![true; w * h];
+    for y in 0..cov.height {
+        for x in 0..cov.width {
+            if cov.codes[3 * (y * cov.width + x)] == 0 {
+                seen[(y / f) * w + x / f] = false;
+            }
+        }
+    }
+    let scale = |c: usize| {
+        let mut d: Vec<(f64, f64)> = Vec::new();
+        for j in 0..h {
+            let dw = equirect_row_solid_angle(j, w, h);
+            for i in 0..w {
+                let k = j * w + i;
+                if seen[k] {
+                    d.push((b[k][c].ln() - a[k][c].max(1e-30).ln(), dw));
+                }
+            }
+        }
+        d.sort_by(|x, y| x.0.total_cmp(&y.0));
+        let total: f64 = d.iter().map(|x| x.1).sum();
+        let mut acc = 0.0;
+        for x in &d {
+            acc += x.1;
+            if acc >= total / 2.0 {
+                return x.0;
+            }
+        }
+        d[d.len() - 1].0
+    };
+    let (r, g, bl) = (scale(0), scale(1), scale(2));
+    [r - g, bl - g]
+}
+
 /// Known response, exact IMU, the default rings path and the issue's
 /// bracket: map error under 0.06, coverage at least 99 %, the probe's own
 /// radiance scale (within 2 %), and the same bytes for one thread and two.
@@ -959,6 +1003,16 @@ fn capture_merge_refinement_corrects_a_drifting_imu() {
         .filter(|f| accepted(f))
         .count();
     let (err, _) = map_error(&map, &cov, &probe());
+    let [wb_r, wb_b] = channel_balance(&map, &cov, &probe());
+    println!(
+        "refinement: white balance against the probe R {:+.2} %, B {:+.2} % (relative to G)",
+        100.0 * ((-wb_r).exp() - 1.0),
+        100.0 * ((-wb_b).exp() - 1.0)
+    );
+    assert!(
+        wb_r.abs() < 0.02 && wb_b.abs() < 0.02,
+        "cast R {wb_r}, B {wb_b} in ln"
+    );
     println!(
         "refinement: median orientation error IMU {imu:.3} deg ({imu_raw:.3} before the global fit), refined {refined:.3} deg ({refined_raw:.3}); {n_acc} of {} frames accepted; map error {err:.4}",
         report["frames"].as_array().unwrap().len()
