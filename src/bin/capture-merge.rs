@@ -60,13 +60,17 @@ struct Args {
     #[arg(long, value_enum, default_value = "blur")]
     fill: FillArg,
 
-    /// Also write a PNG of the map's texels: white seen, red saturated
-    /// (clipped in every frame, a lower bound), black unseen (filled).
+    /// Also write a PNG, one pixel per texel of the map: white seen, red
+    /// saturated (clipped in every frame that saw it: a lower bound),
+    /// blue unseen and filled (--fill nearest|blur), black unseen and
+    /// left 0 (--fill none).
     #[arg(long, value_name = "FILE.png")]
     coverage: Option<PathBuf>,
 
-    /// Also write the report JSON: per frame the IMU orientation, the
-    /// response used, coverage and saturated solid-angle fractions.
+    /// Also write the report JSON: per frame the IMU orientation (the log
+    /// smoothed over 50 ms around the frame time), the refined one, the
+    /// correction, inliers and why a frame was not refined; the response
+    /// used; coverage and saturated solid-angle fractions.
     #[arg(long, value_name = "FILE.json")]
     report: Option<PathBuf>,
 
