@@ -67,8 +67,8 @@ struct Args {
     #[arg(long, value_name = "FILE.png")]
     coverage: Option<PathBuf>,
 
-    /// Also write the report JSON: per frame the IMU orientation (the log
-    /// smoothed over 50 ms around the frame time), the refined one, the
+    /// Also write the report JSON: per frame the IMU orientation (the
+    /// slerp of the two log samples around the frame time), the refined one, the
     /// correction, inliers and why a frame was not refined; the response
     /// used; coverage and saturated solid-angle fractions.
     #[arg(long, value_name = "FILE.json")]

@@ -12,7 +12,8 @@
 //! The log must be sorted with no repeated time; a frame may not fall
 //! outside it, nor in a gap wider than [`MAX_GAP_S`] between samples.
 //!
-//! **Smoothing.** A merge uses [`ImuLog::smoothed_at`]: the orientation
+//! **Smoothing.** Refinement starts from [`ImuLog::smoothed_at`] (placement
+//! without refinement, and the report's `q_imu`, keep the slerp): the orientation
 //! a local straight-line fit of the samples within [`SMOOTH_HALF_S`] of
 //! `t` gives at `t` (a first-order Savitzky-Golay filter on the rotation
 //! vectors `r_i = log(q_i s^-1)` of the samples relative to the slerp `s`

@@ -50,8 +50,9 @@
 //!   deviations (1.4826 x the median residual) of the last fit, so a
 //!   wrongly accepted frame does not turn the set. Every refined
 //!   orientation becomes `exp(g) q_k`. The fit averages the IMU's noise
-//!   over all those frames (each frame's IMU orientation is already
-//!   smoothed over its time, [`super::orientation`]). A rejected frame
+//!   over all those frames (each frame's IMU orientation given to
+//!   refinement is already smoothed over its time,
+//!   [`super::orientation`]). A rejected frame
 //!   keeps its IMU orientation with the fitted drift removed,
 //!   `exp(-t_k w) q_imu_k`, or, when an accepted frame `n` lies within
 //!   [`NEIGHBOUR_S`] of it (a bracket), that frame's orientation moved by

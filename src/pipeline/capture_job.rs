@@ -365,9 +365,15 @@ pub struct LoadedCapture {
     pub frames: Vec<Frame>,
     /// `ln` of exposure x gain.
     pub ln_t: Vec<f64>,
-    /// IMU orientation at each frame, smoothed around its time
-    /// ([`ImuLog::smoothed_at`]).
+    /// IMU orientation at each frame: the slerp of the two samples around
+    /// its time, as CONVENTIONS section 6 defines it. Placement without
+    /// refinement uses it, and the report gives it as `q_imu`.
     pub q_imu: Vec<DQuat>,
+    /// The same, smoothed around the frame's time
+    /// ([`ImuLog::smoothed_at`]): refinement's prior, where the raw log's
+    /// white noise would otherwise pass into frames that borrow a
+    /// neighbour's correction.
+    pub q_prior: Vec<DQuat>,
     /// Each frame's time on the IMU clock.
     pub times: Vec<f64>,
     /// The response named by the capture, if any.
@@ -388,6 +394,7 @@ pub fn load_capture(dir: &Path, report: &dyn JobReport) -> Result<LoadedCapture,
     let mut times = Vec::new();
     let mut isos = Vec::new();
     let mut q_imu = Vec::new();
+    let mut q_prior = Vec::new();
     for fs in &spec.frames {
         let path = dir.join(&fs.file);
         let frame = read_frame(&path)?;
@@ -422,9 +429,9 @@ pub fn load_capture(dir: &Path, report: &dyn JobReport) -> Result<LoadedCapture,
                     ),
                 )
             })?;
-        let q = log
-            .smoothed_at(fs.t, SMOOTH_HALF_S)
-            .map_err(|e| frame_err(&path, format!("{e} in {}", imu_path.display())))?;
+        let in_log = |e| frame_err(&path, format!("{e} in {}", imu_path.display()));
+        let q = log.at(fs.t).map_err(in_log)?;
+        q_prior.push(log.smoothed_at(fs.t, SMOOTH_HALF_S).map_err(in_log)?);
         times.push(t);
         isos.push(fs.iso.or(exif.and_then(|e| e.iso)));
         q_imu.push(q);
@@ -454,6 +461,7 @@ pub fn load_capture(dir: &Path, report: &dyn JobReport) -> Result<LoadedCapture,
         frames,
         ln_t,
         q_imu,
+        q_prior,
         times: spec.frames.iter().map(|f| f.t).collect(),
         response: spec.response.map(|r| dir.join(r)),
     })
@@ -497,10 +505,17 @@ pub fn run_merge(job: &MergeJob, report: &dyn JobReport) -> Result<MergeOutcome,
     // a staging folder behind.
     let staged = StagedOutputs::new(&targets, "capture-merge")?;
     let named = job.response.clone().or(cap.response.clone());
+    // Without refinement frames are placed by the IMU's orientation as
+    // CONVENTIONS section 6 defines it; refinement (and the response
+    // recovered before it) starts from the smoothed log.
+    let start = match job.refine {
+        Refine::None => &cap.q_imu,
+        Refine::Features => &cap.q_prior,
+    };
     let placed: Vec<Placed> = cap
         .frames
         .iter()
-        .zip(&cap.q_imu)
+        .zip(start)
         .zip(&cap.ln_t)
         .map(|((frame, &q), &ln_t)| Placed { frame, q, ln_t })
         .collect();
