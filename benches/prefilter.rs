@@ -127,8 +127,8 @@ fn main() {
 /// The `--mip-chain` ladders, each level filtered at its own size from the
 /// full input: total seconds per chain and method, and each level's.
 fn chain_cases(input: &EnvMap, cube_input: &EnvMap) {
-    println!("\n| chain | method | seconds | per level (s, seconds, method) |");
-    println!("|---|---|---:|---|");
+    println!("\n| chain | method | seconds | CPU seconds | per level (s, seconds, method) |");
+    println!("|---|---|---:|---:|---|");
     let jobs: [(&str, &EnvMap, usize, f64, f64, f64); 2] = [
         (
             "default: equirect 1024 -> 256, 7 levels, scale 10, bias 1",
@@ -147,6 +147,9 @@ fn chain_cases(input: &EnvMap, cube_input: &EnvMap) {
             1.0,
         ),
     ];
+    // Per level: the work done, printed after the totals.
+    let short = ["default", "cmft"];
+    let mut work = Vec::new();
     for (name, map, count, scale, bias, plus) in jobs {
         let ladder: Vec<f64> = MipChain::gloss_ladder(count, scale, bias)
             .into_iter()
@@ -157,7 +160,7 @@ fn chain_cases(input: &EnvMap, cube_input: &EnvMap) {
                 method,
                 ..Options::default()
             };
-            let start = Instant::now();
+            let (start, cpu_start) = (Instant::now(), cpu_seconds());
             let prepared = Prepared::new(map, &options);
             let mut levels = Vec::new();
             for (m, &s) in ladder.iter().enumerate() {
@@ -166,19 +169,51 @@ fn chain_cases(input: &EnvMap, cube_input: &EnvMap) {
                 };
                 let t = Instant::now();
                 let out = prepared.filter(Lobe::Phong { shininess: s }, grid, &NoProgress);
-                levels.push(format!(
-                    "{s:.0}: {:.3} {}",
-                    t.elapsed().as_secs_f64(),
-                    out.method.name()
+                let seconds = t.elapsed().as_secs_f64();
+                levels.push(format!("{s:.0}: {seconds:.3} {}", out.method.name()));
+                work.push(format!(
+                    "| {} | {} | {m} | {s:.1} | {} | {seconds:.3} | {:.3e} | {:.3e} | {:.2} |",
+                    short[usize::from(plus != 0.0)],
+                    method.name(),
+                    out.method.name(),
+                    out.stats.in_cone as f64,
+                    out.stats.evaluated as f64,
+                    out.stats.in_cone as f64 / seconds / 1e9,
                 ));
             }
             println!(
-                "| {name} | {} | {:.2} | {} |",
+                "| {name} | {} | {:.2} | {:.2} | {} |",
                 method.name(),
                 start.elapsed().as_secs_f64(),
+                cpu_seconds() - cpu_start,
                 levels.join(", ")
             );
         }
+    }
+    println!(
+        "\n| chain | method | level | s | ran | seconds | in-cone | evaluated | in-cone G/s |"
+    );
+    println!("|---|---|---:|---:|---|---:|---:|---:|---:|");
+    for line in work {
+        println!("{line}");
+    }
+}
+
+/// User and system time of this process so far, from `/proc/self/stat`
+/// (0 where that is missing): on a shared machine the wall time of a case
+/// grows with the other work, its CPU time much less.
+fn cpu_seconds() -> f64 {
+    let Ok(stat) = std::fs::read_to_string("/proc/self/stat") else {
+        return 0.0;
+    };
+    // Fields after the parenthesised command name; utime and stime are the
+    // 14th and 15th fields of the whole line, in clock ticks of 1/100 s.
+    let rest = stat.rsplit_once(')').map_or("", |(_, r)| r);
+    let fields: Vec<&str> = rest.split_whitespace().collect();
+    let ticks = |i: usize| fields.get(i).and_then(|f| f.parse::<f64>().ok());
+    match (ticks(11), ticks(12)) {
+        (Some(user), Some(system)) => (user + system) / 100.0,
+        _ => 0.0,
     }
 }
 
