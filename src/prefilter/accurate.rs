@@ -14,8 +14,19 @@
 //!   `c = (r.S) (s / len) + (r.T t_j + r.N) (1 / len)`, with per-texel
 //!   `a = s / len`, `b = 1 / len` and solid angle.
 //!
-//! Each output texel's sum runs over the rows in a fixed order (span sums in
-//! `f32` lanes, rows accumulated in `f64`), and output rows are spread over
+//! With bounds, output texels are taken in square tiles (side chosen per
+//! run by [`tile_side`]'s cost rule). A tile gathers once the input texels
+//! of the cap that holds all its members' cones (bounds.rs's spans for
+//! that cap, each trimmed to it): short runs are copied into one
+//! contiguous run in the direction form `c = r_x x + r_y y + r_z z`, long
+//! ones are read where they are in the layout's own form, and every
+//! member then sums them with its own axis. The kernel still tests `c >= cmin` per texel,
+//! so the tile decides only what is looked at. Without bounds every
+//! output texel reads the spans of whole rows.
+//!
+//! Each output texel's sum runs over its texels in a fixed order (span
+//! sums in `f32` lanes, folded into `f64` on a fixed schedule), and tiles
+//! and rows depend on the output grid alone while they are spread over
 //! threads, so the output bits do not depend on the thread count.
 
 use super::bounds::{face_row_columns, face_rows, BoundingCap, Columns, EquirectCap, COS_MARGIN};
@@ -61,6 +72,10 @@ pub(crate) struct Source<'a> {
     red: Vec<f32>,
     green: Vec<f32>,
     blue: Vec<f32>,
+    /// Every texel's unit direction and solid angle, in texel order: what
+    /// a tile gathers (see [`Tile`]).
+    dir: [Vec<f32>; 3],
+    solid_angle: Vec<f32>,
 }
 
 /// The values followed by the [`kernel::LANES`] texels of padding that a
@@ -133,13 +148,25 @@ impl<'a> Source<'a> {
                 }
             }
         };
+        let grid = map.grid();
+        let dirs: Vec<DVec3> = (0..grid.len())
+            .into_par_iter()
+            .map(|t| grid.texel_dir(t))
+            .collect();
         Source {
             map,
-            max_texel_radius: max_texel_radius(map.grid()),
+            max_texel_radius: max_texel_radius(grid),
             shape,
             red: padded(texels.iter().map(|t| t[0])),
             green: padded(texels.iter().map(|t| t[1])),
             blue: padded(texels.iter().map(|t| t[2])),
+            dir: [0, 1, 2].map(|k| padded(dirs.iter().map(|d| d[k] as f32))),
+            solid_angle: padded(
+                (0..grid.len())
+                    .into_par_iter()
+                    .map(|t| grid.texel_solid_angle(t) as f32)
+                    .collect::<Vec<f32>>(),
+            ),
         }
     }
 
@@ -156,6 +183,7 @@ impl<'a> Source<'a> {
         Texels {
             a,
             b,
+            z: None,
             dw,
             red: &self.red,
             green: &self.green,
@@ -293,18 +321,6 @@ struct Geometry {
     r: DVec3,
 }
 
-/// Most output texels that share one span list.
-const MAX_BLOCK: usize = 16;
-
-/// Output texels are grouped into blocks no wider than this many times
-/// `sqrt(input texel angle * output texel angle)`. A block's span list is
-/// computed once for the cap widened by the block's radius `delta`: that
-/// costs about `2 delta / a` more (masked) evaluations for a cone of
-/// radius `a`, and saves all but one span computation per block. With a
-/// span computation costing about 40 evaluations per row (measured), the
-/// total is least near this width, whatever `a` is.
-const BLOCK_WIDTH: f64 = 5.0;
-
 /// Lobe weights below this are dropped (`2^-80`).
 const FLUSH_WEIGHT: f64 = 1.0 / (1u128 << 80) as f64;
 
@@ -314,17 +330,6 @@ const FLUSH_WEIGHT: f64 = 1.0 / (1u128 << 80) as f64;
 /// texel's weight, below 1e-11 for texels of `dw > 1e-6` (maps up to
 /// 4096 x 2048).
 const NARROW_PEAK: f64 = 1.0 / (1u64 << 20) as f64;
-
-/// The end of the block of output texels that starts at `start`: at most
-/// [`MAX_BLOCK`] texels within `width` radians of the first.
-fn block_end(dirs: &[DVec3], start: usize, width: f64) -> usize {
-    let cos_width = width.min(std::f64::consts::PI).cos();
-    let mut end = start + 1;
-    while end < dirs.len() && end - start < MAX_BLOCK && dirs[end].dot(dirs[start]) >= cos_width {
-        end += 1;
-    }
-    end
-}
 
 /// The largest angle between a texel's centre and its corners, over `grid`
 /// (its texels are largest on the equator rows of an equirect map and in
@@ -409,82 +414,573 @@ pub(crate) fn filter(
     // While that is above NARROW_PEAK the flushed weights are negligible;
     // below it, sum in f64.
     let narrow = source.max_texel_radius.cos().powf(lobe.exponent()) < NARROW_PEAK;
-    let block_width = match cut.span_cos {
-        Some(_) => BLOCK_WIDTH * (source.map.grid().texel_angle() * grid.texel_angle()).sqrt(),
-        // Whole rows whatever the axis: any block shares them.
-        None => f64::INFINITY,
+    let run = Run {
+        source,
+        cut: &cut,
+        lobe,
+        cmin,
+        grid,
+        progress,
     };
-    let row_len = grid.row_len();
-    let mut texels = vec![[0.0f32; 3]; grid.len()];
-    let row_stats: Vec<Stats> = texels
-        .par_chunks_mut(row_len)
-        .enumerate()
-        .map(|(row, out)| {
-            let mut stats = Stats::default();
-            let texels_in = source.texels();
-            let dirs: Vec<DVec3> = (0..row_len)
-                .map(|x| grid.texel_dir(row * row_len + x))
-                .collect();
-            let mut spans = Vec::new();
-            let mut kernel_spans: Vec<Span> = Vec::new();
-            let mut start = 0;
-            while start < row_len {
-                let end = block_end(&dirs, start, block_width);
-                let block = &dirs[start..end];
-                if !narrow {
-                    // The union of the block's caps lies in the cap around
-                    // its centre widened by its radius (triangle inequality).
-                    let centre = block.iter().sum::<DVec3>().normalize();
-                    let radius = block
-                        .iter()
-                        .map(|d| d.dot(centre).clamp(-1.0, 1.0).acos())
-                        .fold(0.0, f64::max)
-                        + 1e-9;
-                    let span_cos = cut.span_cos.and_then(|k| {
-                        let a = k.clamp(-1.0, 1.0).acos() + radius;
-                        (a < std::f64::consts::PI).then(|| a.cos())
-                    });
-                    source.spans(centre, span_cos, &mut spans);
+    let bands = match (cut.span_cos, narrow) {
+        (Some(span_cos), false) => {
+            let side = tile_side(source.map.grid(), grid, span_cos.clamp(-1.0, 1.0).acos());
+            bands(grid, side)
+                .into_par_iter()
+                .map(|band| run.tiled_band(band, side, span_cos))
+                .collect::<Vec<_>>()
+        }
+        _ => bands(grid, 1)
+            .into_par_iter()
+            .map(|band| run.row(band.start, narrow))
+            .collect(),
+    };
+    let mut texels = Vec::with_capacity(grid.len());
+    let mut stats = Stats::default();
+    for (values, band_stats) in bands {
+        texels.extend(values);
+        stats = stats.plus(&band_stats);
+    }
+    (
+        EnvMap::new(grid, texels).expect("grid and texels agree"),
+        stats,
+    )
+}
+
+/// What every output texel of one filter run shares.
+struct Run<'s, 'a> {
+    source: &'s Source<'a>,
+    cut: &'s Cut,
+    lobe: Lobe,
+    /// The lobe's cut-off cosine, `None` without bounds.
+    cmin: Option<f64>,
+    grid: Grid,
+    progress: &'s dyn Progress,
+}
+
+/// Output rows `start..start + len` (each of [`Grid::row_len`] texels),
+/// never across a cube face's edge.
+#[derive(Clone, Copy, Debug)]
+struct Band {
+    start: usize,
+    len: usize,
+}
+
+/// The output's rows in bands of `side` rows (fewer at a face's or the
+/// map's end), top to bottom.
+fn bands(grid: Grid, side: usize) -> Vec<Band> {
+    let per_face = match grid {
+        Grid::Cube { size } => size,
+        Grid::Equirect { height, .. } => height,
+    };
+    (0..grid.rows())
+        .step_by(per_face)
+        .flat_map(|face_start| {
+            (0..per_face).step_by(side).map(move |j| Band {
+                start: face_start + j,
+                len: side.min(per_face - j),
+            })
+        })
+        .collect()
+}
+
+impl Run<'_, '_> {
+    /// The value at `r` summed in `f64` relative to the nearest texel (the
+    /// narrow-lobe path, and the fallback for an empty cone), counted.
+    fn f64_value(&self, r: DVec3, stats: &mut Stats) -> Rgb {
+        let (value, empty) = self
+            .source
+            .narrow_lobe_value(r, self.lobe.exponent(), self.cmin);
+        stats.f64_texels += 1;
+        stats.empty_cones += u64::from(empty);
+        value
+    }
+
+    /// One output row without tiles: every texel in `f64` (narrow lobes),
+    /// or, without bounds, the spans of whole rows.
+    fn row(&self, row: usize, narrow: bool) -> (Vec<Rgb>, Stats) {
+        let mut stats = Stats::default();
+        let row_len = self.grid.row_len();
+        let texels_in = self.source.texels();
+        let mut spans = Vec::new();
+        if !narrow {
+            // Without bounds every axis gets the same spans.
+            self.source.spans(DVec3::Y, None, &mut spans);
+        }
+        let mut kernel_spans = Vec::new();
+        let out = (0..row_len)
+            .map(|x| {
+                let r = self.grid.texel_dir(row * row_len + x);
+                if narrow {
+                    return self.f64_value(r, &mut stats);
                 }
-                for (x, &r) in block.iter().enumerate() {
-                    let texel = &mut out[start + x];
-                    if narrow {
-                        let (value, empty) = source.narrow_lobe_value(r, lobe.exponent(), cmin);
-                        stats.f64_texels += 1;
-                        stats.empty_cones += u64::from(empty);
-                        *texel = value;
-                        continue;
-                    }
+                kernel_spans.clear();
+                kernel_spans.extend(spans.iter().map(|(span, g)| Span {
+                    p: r.dot(g.p) as f32,
+                    q: r.dot(g.q) as f32,
+                    r: r.dot(g.r) as f32,
+                    ..*span
+                }));
+                let mut acc = Accumulator::new();
+                acc.add_spans(&self.cut.kernel, &texels_in, &kernel_spans);
+                acc.flush();
+                self.finish(r, &acc, &mut stats)
+            })
+            .collect();
+        self.progress.advance(1);
+        (out, stats)
+    }
+
+    /// An output texel's value from its sums (or from the `f64` path when
+    /// they hold no weight), counted.
+    fn finish(&self, r: DVec3, acc: &Accumulator, stats: &mut Stats) -> Rgb {
+        stats.evaluated += acc.evaluated;
+        stats.in_cone += acc.in_cone;
+        if acc.weight > 0.0 {
+            acc.rgb.map(|v| (v / acc.weight) as f32)
+        } else {
+            self.f64_value(r, stats)
+        }
+    }
+
+    /// One band of output rows in tiles of `side` x `side` texels, each
+    /// tile summing the texels it gathered for the cap of cosine
+    /// `span_cos` around every one of its texels.
+    fn tiled_band(&self, band: Band, side: usize, span_cos: f64) -> (Vec<Rgb>, Stats) {
+        let mut stats = Stats::default();
+        let row_len = self.grid.row_len();
+        let mut out = vec![[0.0f32; 3]; band.len * row_len];
+        let mut tile = Tile::default();
+        let mut spans = Vec::new();
+        let mut accs = Vec::new();
+        let mut kernel_spans = Vec::new();
+        for col in (0..row_len).step_by(side) {
+            let cols = side.min(row_len - col);
+            // Output texels of the tile, row-major: (index in `out`, axis).
+            let members: Vec<(usize, DVec3)> = (0..band.len)
+                .flat_map(|j| (col..col + cols).map(move |i| j * row_len + i))
+                .map(|o| (o, self.grid.texel_dir(band.start * row_len + o)))
+                .collect();
+            let (centre, tile_cos) = tile_cap(members.iter().map(|&(_, d)| d), span_cos);
+            tile.gather(self.source, centre, tile_cos, &mut spans);
+            accs.clear();
+            accs.resize_with(members.len(), Accumulator::new);
+            // Segment by segment, every member: a segment stays in cache
+            // while the tile's members sum it.
+            let packed = tile.texels();
+            for first in (0..tile.len).step_by(SEGMENT_TEXELS) {
+                let len = SEGMENT_TEXELS.min(tile.len - first);
+                for (acc, &(_, r)) in accs.iter_mut().zip(&members) {
+                    let span = axis_span(r, first, len);
+                    acc.add_spans(&self.cut.kernel, &packed, &[span]);
+                }
+            }
+            let in_place = self.source.texels();
+            for segment in segments(&tile.long) {
+                for (acc, &(_, r)) in accs.iter_mut().zip(&members) {
                     kernel_spans.clear();
-                    kernel_spans.extend(spans.iter().map(|(span, g)| Span {
+                    kernel_spans.extend(segment.iter().map(|(span, g)| Span {
                         p: r.dot(g.p) as f32,
                         q: r.dot(g.q) as f32,
                         r: r.dot(g.r) as f32,
                         ..*span
                     }));
-                    let mut acc = Accumulator::new();
-                    acc.add_spans(&cut.kernel, &texels_in, &kernel_spans);
-                    acc.flush();
-                    stats.evaluated += acc.evaluated;
-                    stats.in_cone += acc.in_cone;
-                    *texel = if acc.weight > 0.0 {
-                        acc.rgb.map(|v| (v / acc.weight) as f32)
-                    } else {
-                        let (value, empty) = source.narrow_lobe_value(r, lobe.exponent(), cmin);
-                        stats.f64_texels += 1;
-                        stats.empty_cones += u64::from(empty);
-                        value
-                    };
+                    acc.add_spans(&self.cut.kernel, &in_place, &kernel_spans);
                 }
-                start = end;
             }
-            progress.advance(1);
-            stats
+            for (acc, &(o, r)) in accs.iter_mut().zip(&members) {
+                acc.flush();
+                out[o] = self.finish(r, acc, &mut stats);
+            }
+        }
+        self.progress.advance(band.len as u64);
+        (out, stats)
+    }
+}
+
+/// The cap holding the caps of cosine `span_cos` around every one of
+/// `members` (unit, at least one): its centre and cosine, `None` when it
+/// is the whole sphere. By the triangle inequality the union lies in the
+/// cap around the members' mean direction widened by their largest
+/// angle from it (plus 1e-9 rad against the rounding of that angle).
+fn tile_cap(members: impl Iterator<Item = DVec3> + Clone, span_cos: f64) -> (DVec3, Option<f64>) {
+    let first = members.clone().next().expect("a tile has members");
+    let centre = members
+        .clone()
+        .sum::<DVec3>()
+        .try_normalize()
+        .unwrap_or(first);
+    let radius = members
+        .map(|d| d.dot(centre).clamp(-1.0, 1.0).acos())
+        .fold(0.0, f64::max)
+        + 1e-9;
+    let a = span_cos.clamp(-1.0, 1.0).acos() + radius;
+    (centre, (a < std::f64::consts::PI).then(|| a.cos()))
+}
+
+/// Texels summed by all of a tile's members before the next ones: 8192
+/// gathered texels are 224 KiB, well inside a core's L2 cache.
+const SEGMENT_TEXELS: usize = 8192;
+
+/// The span of `len` texels from `first` on, in the direction form, for
+/// the axis `r`.
+fn axis_span(r: DVec3, first: usize, len: usize) -> Span {
+    Span {
+        p: r.x as f32,
+        q: r.y as f32,
+        r: r.z as f32,
+        scale: 1.0,
+        ab: first,
+        first,
+        len,
+    }
+}
+
+/// `runs` in order, cut into segments of at most [`SEGMENT_TEXELS`]
+/// texels (a longer run is split).
+fn segments(runs: &[(Span, Geometry)]) -> Vec<Vec<(Span, Geometry)>> {
+    let mut all = Vec::new();
+    let mut current = Vec::new();
+    let mut total = 0;
+    for &(span, geometry) in runs {
+        let mut done = 0;
+        while done < span.len {
+            let take = (span.len - done).min(SEGMENT_TEXELS - total);
+            let piece = Span {
+                ab: span.ab + done,
+                first: span.first + done,
+                len: take,
+                ..span
+            };
+            current.push((piece, geometry));
+            (done, total) = (done + take, total + take);
+            if total == SEGMENT_TEXELS {
+                all.push(std::mem::take(&mut current));
+                total = 0;
+            }
+        }
+    }
+    if !current.is_empty() {
+        all.push(current);
+    }
+    all
+}
+
+/// The input texels a tile of output texels can reach. Short runs are
+/// gathered into one contiguous run, which each member then streams as
+/// one long span where the rows' own spans would be many short ones (a
+/// lobe of s = 513 on a 256 cube crosses about 55 rows of about 45
+/// texels: there the per-span work and each span's padded last chunk cost
+/// more than the sums). Long runs are summed where they are.
+///
+/// A texel is taken when it lies in the spans of the tile's cap (see
+/// bounds.rs) and its centre, within [`GATHER_MARGIN`], in the cap
+/// itself: each span is trimmed at both ends to the first and last such
+/// texel, so nothing between them is ever dropped.
+#[derive(Default)]
+struct Tile {
+    dir: [Vec<f32>; 3],
+    solid_angle: Vec<f32>,
+    rgb: [Vec<f32>; 3],
+    /// Texels gathered (the arrays hold at least [`kernel::LANES`] more,
+    /// zero).
+    len: usize,
+    /// The long runs, summed in place in the source's own form.
+    long: Vec<(Span, Geometry)>,
+}
+
+/// How far (in cosine) a gathered texel's centre may lie outside the
+/// tile's cap: above the rounding of the `f64` dot product of the tile's
+/// centre with a texel direction stored in `f32` (at most `2^-24` relative
+/// per component, so `2^-24 |centre| |dir|` by Cauchy-Schwarz, 6e-8).
+const GATHER_MARGIN: f64 = 1e-6;
+
+/// Runs at least this long are summed in place rather than gathered:
+/// their padding and per-span work are small next to their sums, and the
+/// source's own form reads less (an equirect row shares its `cos phi`,
+/// `sin phi` and solid angle).
+const LONG_RUN: usize = 256;
+
+/// Floats moved at once when gathering: one AVX-512 register, so that a
+/// run's copy is a few vector moves rather than a call per array.
+const COPY_CHUNK: usize = 16;
+
+/// Copies `src[from..from + len]` to `dst[at..at + len]` in whole chunks
+/// of [`COPY_CHUNK`]: the last chunk may write past `at + len` (the next
+/// run, or the padding, overwrites it) and read past `from + len` (into
+/// the source's padding).
+#[inline(always)]
+fn copy_run(dst: &mut [f32], at: usize, src: &[f32], from: usize, len: usize) {
+    let mut k = 0;
+    while k < len {
+        dst[at + k..at + k + COPY_CHUNK].copy_from_slice(&src[from + k..from + k + COPY_CHUNK]);
+        k += COPY_CHUNK;
+    }
+}
+
+impl Tile {
+    /// Gathers the texels of `source` for the cap `{w : centre.w >=
+    /// tile_cos}` (every texel for `None`); `spans` is scratch space.
+    fn gather(
+        &mut self,
+        source: &Source,
+        centre: DVec3,
+        tile_cos: Option<f64>,
+        spans: &mut Vec<(Span, Geometry)>,
+    ) {
+        source.spans(centre, tile_cos, spans);
+        let [x, y, z] = &source.dir;
+        let inside = |t: usize| {
+            tile_cos.is_none_or(|k| {
+                centre.x * x[t] as f64 + centre.y * y[t] as f64 + centre.z * z[t] as f64
+                    >= k - GATHER_MARGIN
+            })
+        };
+        let short: usize = spans
+            .iter()
+            .map(|(span, _)| span.len)
+            .filter(|&len| len < LONG_RUN)
+            .sum();
+        let room = short + kernel::LANES + COPY_CHUNK;
+        for v in self.dir.iter_mut().chain(self.rgb.iter_mut()) {
+            if v.len() < room {
+                v.resize(room, 0.0);
+            }
+        }
+        if self.solid_angle.len() < room {
+            self.solid_angle.resize(room, 0.0);
+        }
+        let rgb = [&source.red, &source.green, &source.blue];
+        self.long.clear();
+        let mut n = 0;
+        for (span, geometry) in spans.iter() {
+            let (mut lo, mut hi) = (span.first, span.first + span.len);
+            while lo < hi && !inside(lo) {
+                lo += 1;
+            }
+            while hi > lo && !inside(hi - 1) {
+                hi -= 1;
+            }
+            let len = hi - lo;
+            if span.len >= LONG_RUN {
+                if len > 0 {
+                    let trimmed = Span {
+                        ab: span.ab + (lo - span.first),
+                        first: lo,
+                        len,
+                        ..*span
+                    };
+                    self.long.push((trimmed, *geometry));
+                }
+                continue;
+            }
+            let arrays = self.dir.iter_mut().zip(&source.dir);
+            for (to, from) in arrays.chain(self.rgb.iter_mut().zip(rgb)) {
+                copy_run(to, n, from, lo, len);
+            }
+            copy_run(&mut self.solid_angle, n, &source.solid_angle, lo, len);
+            n += len;
+        }
+        self.len = n;
+        for v in self.dir.iter_mut().chain(self.rgb.iter_mut()) {
+            v[n..n + kernel::LANES].fill(0.0);
+        }
+        self.solid_angle[n..n + kernel::LANES].fill(0.0);
+    }
+
+    /// The gathered texels as the kernel reads them: the cosine to axis
+    /// `r` is `r_x x + r_y y + r_z z`.
+    fn texels(&self) -> Texels<'_> {
+        Texels {
+            a: &self.dir[0],
+            b: &self.dir[1],
+            z: Some(&self.dir[2]),
+            dw: Some(&self.solid_angle),
+            red: &self.rgb[0],
+            green: &self.rgb[1],
+            blue: &self.rgb[2],
+        }
+    }
+}
+
+/// Tile sides to choose from.
+const TILE_SIDES: [usize; 9] = [1, 2, 3, 4, 6, 8, 12, 16, 24];
+
+/// Cost of gathering one texel into a tile, in lobe evaluations.
+const GATHER_COST: f64 = 3.0;
+
+/// Cost of one input row's span (the quadratic of bounds.rs), in lobe
+/// evaluations.
+const ROW_COST: f64 = 150.0;
+
+/// The tile side for lobes whose cone has radius `cone` (radians) from an
+/// input on `input` onto `output`. A tile of side `T` gathers the cone
+/// widened by its half-diagonal `delta_T`, which every member evaluates,
+/// and pays for the gathering and the spans once for its `T^2` members:
+/// per output texel about `n(cone + delta_T) (1 + g / T^2) + 40 rows /
+/// T^2` evaluations, with `n(a)` the input texels in a cap of radius `a`
+/// and `g` [`GATHER_COST`]. The side with the least is taken; it is the
+/// same for every tile, so it depends on the grids and the lobe alone.
+fn tile_side(input: Grid, output: Grid, cone: f64) -> usize {
+    use std::f64::consts::{FRAC_1_SQRT_2, PI};
+    // Largest distance between neighbouring texel centres: 2 / N radians
+    // at a cube face's centre, pi / H along an equirect row's equator.
+    let spacing = match output {
+        Grid::Cube { size } => 2.0 / size as f64,
+        Grid::Equirect { height, .. } => PI / height as f64,
+    };
+    let cost = |side: usize| {
+        let delta = (side - 1) as f64 * FRAC_1_SQRT_2 * spacing;
+        let a = (cone + delta).min(PI);
+        let texels = input.len() as f64 * (1.0 - a.cos()) / 2.0;
+        let rows = (2.0 * a / input.texel_angle() + 2.0).min(input.rows() as f64);
+        let members = (side * side) as f64;
+        texels * (1.0 + GATHER_COST / members) + ROW_COST * rows / members
+    };
+    let most = output.row_len().min(match output {
+        Grid::Cube { size } => size,
+        Grid::Equirect { height, .. } => height,
+    });
+    TILE_SIDES
+        .into_iter()
+        .filter(|&side| side <= most.max(1))
+        .min_by(|&a, &b| cost(a).total_cmp(&cost(b)))
+        .unwrap_or(1)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+    use std::collections::HashSet;
+
+    /// A texel's key: the bits of its stored direction (distinct texels of
+    /// these small grids have distinct directions).
+    fn key(source: &Source, t: usize) -> [u32; 3] {
+        source.dir.each_ref().map(|v| v[t].to_bits())
+    }
+
+    /// The tile of `members` gathers every texel that the kernel could keep
+    /// for any of them, each once: with `cmin` the kernel keeps `c_f32 >=
+    /// cmin`, and `c_f32` is within 5e-7 of the exact cosine (bounds.rs),
+    /// so every texel with `c >= cmin - 5e-7` for some member must be in.
+    /// On a cube, where the cap (`k > 0`) meets each face row in one
+    /// interval, the runs are trimmed to it: no gathered centre lies
+    /// outside it by more than the margin. (An equirect span that bounds.rs
+    /// widens to the whole row keeps the row: conservative, a few texels
+    /// looser.)
+    fn check_tile(input: &EnvMap, members: &[DVec3], cmin: f64) -> Result<(), TestCaseError> {
+        let cube = matches!(input.grid(), Grid::Cube { .. });
+        let source = Source::new(input);
+        let (centre, tile_cos) = tile_cap(members.iter().copied(), cmin - COS_MARGIN);
+        let mut tile = Tile::default();
+        tile.gather(&source, centre, tile_cos, &mut Vec::new());
+        let mut gathered = HashSet::new();
+        let mut count = tile.len;
+        for i in 0..tile.len {
+            gathered.insert(tile.dir.each_ref().map(|v| v[i].to_bits()));
+            let d = DVec3::new(
+                tile.dir[0][i] as f64,
+                tile.dir[1][i] as f64,
+                tile.dir[2][i] as f64,
+            );
+            if let Some(k) = tile_cos.filter(|&k| k > 0.0 && cube) {
+                prop_assert!(d.dot(centre) >= k - 2.0 * GATHER_MARGIN, "untrimmed texel");
+            }
+        }
+        for (span, _) in &tile.long {
+            gathered.extend((span.first..span.first + span.len).map(|t| key(&source, t)));
+            count += span.len;
+        }
+        prop_assert_eq!(gathered.len(), count, "a texel gathered twice");
+        let grid = input.grid();
+        for t in 0..grid.len() {
+            let d = grid.texel_dir(t);
+            if members.iter().any(|r| r.dot(d) >= cmin - 5e-7) {
+                prop_assert!(
+                    gathered.contains(&key(&source, t)),
+                    "{grid:?} texel {t} missing, cmin = {cmin}, members {members:?}"
+                );
+            }
+        }
+        Ok(())
+    }
+
+    fn unit() -> impl Strategy<Value = DVec3> {
+        (-1.0f64..1.0, 0.0f64..(2.0 * std::f64::consts::PI)).prop_map(|(y, phi)| {
+            let s = (1.0 - y * y).sqrt();
+            DVec3::new(s * phi.cos(), y, s * phi.sin())
         })
-        .collect();
-    let stats = row_stats.iter().fold(Stats::default(), |a, b| a.plus(b));
-    (
-        EnvMap::new(grid, texels).expect("grid and texels agree"),
-        stats,
-    )
+    }
+
+    /// A tile: one direction and up to five more within `spread` of it.
+    fn members() -> impl Strategy<Value = Vec<DVec3>> {
+        (unit(), 0.0f64..0.4, prop::collection::vec(unit(), 0..6)).prop_map(
+            |(first, spread, others)| {
+                std::iter::once(first)
+                    .chain(others.iter().map(|o| (first + *o * spread).normalize()))
+                    .collect()
+            },
+        )
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(200))]
+        #[test]
+        fn cube_tiles_gather_every_texel_their_members_can_keep(
+            tile in members(),
+            cmin in 0.0f64..0.9999,
+        ) {
+            check_tile(&EnvMap::constant(Grid::Cube { size: 12 }, [1.0; 3]), &tile, cmin)?;
+        }
+
+        #[test]
+        fn equirect_tiles_gather_every_texel_their_members_can_keep(
+            tile in members(),
+            cmin in 0.0f64..0.9999,
+        ) {
+            check_tile(&EnvMap::constant(Grid::equirect(24), [1.0; 3]), &tile, cmin)?;
+        }
+    }
+
+    #[test]
+    fn tiles_gather_long_rows_in_place_and_short_ones_packed() {
+        // A 1024 x 512 map's equator rows are long runs for a wide cap and
+        // short ones for a narrow cap: both kinds, and the cover, hold.
+        let input = EnvMap::constant(Grid::equirect(1024), [1.0; 3]);
+        let source = Source::new(&input);
+        let mut tile = Tile::default();
+        for (cmin, long) in [(0.5, true), (0.999, false)] {
+            let r = DVec3::new(1.0, 0.1, 0.2).normalize();
+            let (centre, tile_cos) = tile_cap([r].into_iter(), cmin - COS_MARGIN);
+            tile.gather(&source, centre, tile_cos, &mut Vec::new());
+            assert_eq!(!tile.long.is_empty(), long, "cmin = {cmin}");
+            assert!(long || tile.len > 0, "cmin = {cmin}");
+            let held = tile.len + tile.long.iter().map(|(s, _)| s.len).sum::<usize>();
+            let want = (0..input.grid().len())
+                .filter(|&t| input.grid().texel_dir(t).dot(r) >= cmin - 5e-7)
+                .count();
+            // Trimmed to the cap: no more than its texels and the ones
+            // within the margins of its edge.
+            assert!(held >= want && held <= want + want / 50, "{held} vs {want}");
+        }
+    }
+
+    #[test]
+    fn tile_sides_follow_the_cost_rule() {
+        // The cmft ladder's top levels from a 256 cube: a narrow cone at the
+        // input's own size takes large tiles (the gather dominates), and
+        // so does a cap that is the whole sphere (no cost in widening it);
+        // a cone much narrower than the output's texels (0.05 rad against
+        // 0.25) takes tiles of one: two by two would widen it to 0.23 rad,
+        // 20 times the texels.
+        let input = Grid::Cube { size: 256 };
+        let cone = |s: f64| Lobe::Phong { shininess: s }.cutoff_cos(1e-5).acos();
+        assert!(tile_side(input, Grid::Cube { size: 256 }, cone(513.0)) >= 4);
+        assert_eq!(
+            tile_side(input, Grid::Cube { size: 8 }, std::f64::consts::PI),
+            8
+        );
+        assert_eq!(tile_side(input, Grid::Cube { size: 8 }, 0.05), 1);
+    }
 }

@@ -17,7 +17,10 @@
 //!
 //! Conservative by construction, not by tuning: the caller asks for the cap
 //! of `k = cmin - COS_MARGIN`, wider than the kernel's cut-off `cmin` by far
-//! more than the kernel's `f32` rounding of the cosine (below 5e-7), and each
+//! more than the kernel's `f32` rounding of the cosine (below 5e-7; in the
+//! direction form `r_x x + r_y y + r_z z` of a tile, the rounding of `r`
+//! and of the stored direction, `2^-24` each by Cauchy-Schwarz, and three
+//! roundings of terms at most 1 bound it by 3e-7), and each
 //! span is widened by one texel on either side. A texel the kernel would
 //! keep therefore lies strictly inside the cap that the spans enclose. The
 //! kernel still tests `c >= cmin` itself, so the spans only decide what is

@@ -4,7 +4,9 @@
 //! Input texels are stored as structure-of-arrays. A texel's cosine to the
 //! lobe axis is written as `c = p a + q b + r` with per-texel `a`, `b` and
 //! per-span constants `p`, `q`, `r` (see `accurate.rs` for what they are on
-//! each layout), so a span streams five or six `f32` arrays and nothing else.
+//! each layout), or as `c = p a + q b + r z` with a third per-texel factor
+//! `z` (a tile's gathered texels, whose `(a, b, z)` is the direction), so a
+//! span streams five to seven `f32` arrays and nothing else.
 //!
 //! The loop runs over [`LANES`] independent accumulators and the span's tail
 //! goes through the same per-lane arithmetic, so the result depends only on
@@ -29,7 +31,8 @@
 pub(crate) const LANES: usize = 32;
 
 /// The whole input as the kernel reads it: the per-texel factors of the
-/// cosine, optionally each texel's solid angle, and the radiance channels.
+/// cosine (two or three), optionally each texel's solid angle, and the
+/// radiance channels.
 ///
 /// A span's last chunk is loaded whole and its lanes past the span's end
 /// are masked off, so every array carries [`LANES`] texels of padding at
@@ -38,6 +41,9 @@ pub(crate) const LANES: usize = 32;
 pub(crate) struct Texels<'a> {
     pub a: &'a [f32],
     pub b: &'a [f32],
+    /// The third per-texel factor, multiplying [`Span::r`]; with `None`
+    /// `r` is a constant. Only given with per-texel solid angles.
+    pub z: Option<&'a [f32]>,
     /// Per-texel solid angles, or `None` when every span has one
     /// ([`Span::scale`], an equirect row).
     pub dw: Option<&'a [f32]>,
@@ -46,9 +52,10 @@ pub(crate) struct Texels<'a> {
     pub blue: &'a [f32],
 }
 
-/// One run of `len` texels: the cosine `c = p a + q b + r` with `a`, `b`
-/// read from index `ab` on, radiance and solid angles from index `first`
-/// on, every weight multiplied by `scale`.
+/// One run of `len` texels: the cosine `c = p a + q b + r` (or `+ r z`,
+/// see [`Texels::z`]) with `a`, `b`, `z` read from index `ab` on, radiance
+/// and solid angles from index `first` on, every weight multiplied by
+/// `scale`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) struct Span {
     pub p: f32,
@@ -191,31 +198,48 @@ fn add_spans_with<const FMA: bool>(
     spans: &[Span],
 ) {
     let (cmin, t) = (cut.cmin, texels);
-    match (cut.power, texels.dw) {
-        (Power::Linear, None) => spans_loop::<FMA, LINEAR, false>(acc, cmin, 0.0, 0, t, &[], spans),
-        (Power::Linear, Some(dw)) => {
-            spans_loop::<FMA, LINEAR, true>(acc, cmin, 0.0, 0, t, dw, spans)
+    debug_assert!(t.z.is_none() || t.dw.is_some(), "z comes with solid angles");
+    match (cut.power, texels.dw, texels.z) {
+        (Power::Linear, None, _) => {
+            spans_loop::<FMA, LINEAR, false, false>(acc, cmin, 0.0, 0, t, &[], &[], spans)
         }
-        (Power::Integer(n), None) => {
-            spans_loop::<FMA, INTEGER, false>(acc, cmin, 0.0, n, t, &[], spans)
+        (Power::Linear, Some(dw), None) => {
+            spans_loop::<FMA, LINEAR, true, false>(acc, cmin, 0.0, 0, t, dw, &[], spans)
         }
-        (Power::Integer(n), Some(dw)) => {
-            spans_loop::<FMA, INTEGER, true>(acc, cmin, 0.0, n, t, dw, spans)
+        (Power::Linear, Some(dw), Some(z)) => {
+            spans_loop::<FMA, LINEAR, true, true>(acc, cmin, 0.0, 0, t, dw, z, spans)
         }
-        (Power::Real(e), None) => spans_loop::<FMA, REAL, false>(acc, cmin, e, 0, t, &[], spans),
-        (Power::Real(e), Some(dw)) => spans_loop::<FMA, REAL, true>(acc, cmin, e, 0, t, dw, spans),
+        (Power::Integer(n), None, _) => {
+            spans_loop::<FMA, INTEGER, false, false>(acc, cmin, 0.0, n, t, &[], &[], spans)
+        }
+        (Power::Integer(n), Some(dw), None) => {
+            spans_loop::<FMA, INTEGER, true, false>(acc, cmin, 0.0, n, t, dw, &[], spans)
+        }
+        (Power::Integer(n), Some(dw), Some(z)) => {
+            spans_loop::<FMA, INTEGER, true, true>(acc, cmin, 0.0, n, t, dw, z, spans)
+        }
+        (Power::Real(e), None, _) => {
+            spans_loop::<FMA, REAL, false, false>(acc, cmin, e, 0, t, &[], &[], spans)
+        }
+        (Power::Real(e), Some(dw), None) => {
+            spans_loop::<FMA, REAL, true, false>(acc, cmin, e, 0, t, dw, &[], spans)
+        }
+        (Power::Real(e), Some(dw), Some(z)) => {
+            spans_loop::<FMA, REAL, true, true>(acc, cmin, e, 0, t, dw, z, spans)
+        }
     }
 }
 
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn spans_loop<const FMA: bool, const MODE: u8, const DW: bool>(
+fn spans_loop<const FMA: bool, const MODE: u8, const DW: bool, const Z: bool>(
     acc: &mut Accumulator,
     cmin: f32,
     e: f32,
     n: u32,
     texels: &Texels,
     dw: &[f32],
+    z: &[f32],
     spans: &[Span],
 ) {
     // A local copy stays in registers; through the reference the compiler
@@ -225,14 +249,15 @@ fn spans_loop<const FMA: bool, const MODE: u8, const DW: bool>(
         let padded = padded_len(span.len);
         let ab = span.ab..span.ab + padded;
         let first = span.first..span.first + padded;
-        sums::<FMA, MODE, DW>(
+        sums::<FMA, MODE, DW, Z>(
             &mut lanes,
             span,
             cmin,
             e,
             n,
             &texels.a[ab.clone()],
-            &texels.b[ab],
+            &texels.b[ab.clone()],
+            if Z { &z[ab] } else { z },
             if DW { &dw[first.clone()] } else { dw },
             [
                 &texels.red[first.clone()],
@@ -291,7 +316,7 @@ impl Lanes {
 /// lanes, which the compiler turns into one vector operation each.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn accumulate<const FMA: bool, const MODE: u8, const DW: bool>(
+fn accumulate<const FMA: bool, const MODE: u8, const DW: bool, const Z: bool>(
     acc: &mut Lanes,
     span: &Span,
     cmin: f32,
@@ -300,10 +325,12 @@ fn accumulate<const FMA: bool, const MODE: u8, const DW: bool>(
     valid: usize,
     a: &[f32],
     b: &[f32],
+    z: &[f32],
     dw: &[f32],
     rgb: [&[f32]; 3],
 ) {
     let (a, b) = (&a[..LANES], &b[..LANES]);
+    let z = if Z { &z[..LANES] } else { z };
     let dw = if DW { &dw[..LANES] } else { dw };
     let (red, green, blue) = (&rgb[0][..LANES], &rgb[1][..LANES], &rgb[2][..LANES]);
     let mut keep = [false; LANES];
@@ -311,7 +338,8 @@ fn accumulate<const FMA: bool, const MODE: u8, const DW: bool>(
     // keeps log2 in its domain without a branch.
     let mut safe = [1.0f32; LANES];
     for l in 0..LANES {
-        let c = madd::<FMA>(span.p, a[l], madd::<FMA>(span.q, b[l], span.r));
+        let r = if Z { span.r * z[l] } else { span.r };
+        let c = madd::<FMA>(span.p, a[l], madd::<FMA>(span.q, b[l], r));
         keep[l] = c >= cmin && l < valid;
         safe[l] = if keep[l] { c } else { 1.0 };
     }
@@ -363,7 +391,7 @@ fn accumulate<const FMA: bool, const MODE: u8, const DW: bool>(
 /// texel and hold its padded length.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn sums<const FMA: bool, const MODE: u8, const DW: bool>(
+fn sums<const FMA: bool, const MODE: u8, const DW: bool, const Z: bool>(
     acc: &mut Lanes,
     span: &Span,
     cmin: f32,
@@ -371,6 +399,7 @@ fn sums<const FMA: bool, const MODE: u8, const DW: bool>(
     n: u32,
     a: &[f32],
     b: &[f32],
+    z: &[f32],
     dw: &[f32],
     rgb: [&[f32]; 3],
 ) {
@@ -381,10 +410,24 @@ fn sums<const FMA: bool, const MODE: u8, const DW: bool>(
         .zip(rgb[1].chunks_exact(LANES))
         .zip(rgb[2].chunks_exact(LANES));
     let mut dws = dw.chunks_exact(LANES);
+    let mut zs = z.chunks_exact(LANES);
     let mut left = span.len;
     for ((((a, b), red), green), blue) in chunks {
         let dw = if DW { dws.next().unwrap_or(&[]) } else { dw };
-        accumulate::<FMA, MODE, DW>(acc, span, cmin, e, n, left, a, b, dw, [red, green, blue]);
+        let z = if Z { zs.next().unwrap_or(&[]) } else { z };
+        accumulate::<FMA, MODE, DW, Z>(
+            acc,
+            span,
+            cmin,
+            e,
+            n,
+            left,
+            a,
+            b,
+            z,
+            dw,
+            [red, green, blue],
+        );
         left = left.saturating_sub(LANES);
     }
 }
@@ -544,7 +587,8 @@ mod tests {
         let mut n = 0;
         for t in 0..span.len {
             let (i, k) = (span.ab + t, span.first + t);
-            let c = (span.p * texels.a[i] + span.q * texels.b[i] + span.r) as f64;
+            let z = texels.z.map_or(1.0, |z| z[i]);
+            let c = (span.p * texels.a[i] + span.q * texels.b[i] + span.r * z) as f64;
             if c >= cut.cmin as f64 {
                 let e = match cut.power {
                     Power::Linear => 1.0,
@@ -581,21 +625,26 @@ mod tests {
             (seed >> 8) as f32 / (1u32 << 24) as f32
         };
         let n = 3000;
-        let v: Vec<Vec<f32>> = (0..6)
+        let v: Vec<Vec<f32>> = (0..7)
             .map(|_| (0..n + LANES).map(|_| next()).collect())
             .collect();
         for len in [0usize, 1, 5, 15, 16, 17, 33, 100, 1000] {
-            for (power, cmin, per_texel) in [
-                (Power::Linear, 0.1, false),
-                (Power::Real(7.5), 0.3, true),
-                (Power::Real(300.0), 0.9, false),
-                (Power::Integer(80), 0.5, true),
-                (Power::Integer(1000), 0.95, false),
+            // Per-texel solid angles without and with the third factor z.
+            for (power, cmin, per_texel, third) in [
+                (Power::Linear, 0.1, false, false),
+                (Power::Linear, 0.1, true, true),
+                (Power::Real(7.5), 0.3, true, false),
+                (Power::Real(7.5), 0.2, true, true),
+                (Power::Real(300.0), 0.9, false, false),
+                (Power::Integer(80), 0.5, true, false),
+                (Power::Integer(80), 0.4, true, true),
+                (Power::Integer(1000), 0.95, false, false),
             ] {
                 let cut = Cut { cmin, power };
                 let texels = Texels {
                     a: &v[0],
                     b: &v[1],
+                    z: third.then_some(&v[6][..]),
                     dw: per_texel.then_some(&v[2][..]),
                     red: &v[3],
                     green: &v[4],
@@ -678,6 +727,7 @@ mod tests {
         let texels = Texels {
             a: &values,
             b: &values,
+            z: None,
             dw: None,
             red: &values,
             green: &values,
