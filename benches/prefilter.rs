@@ -235,7 +235,7 @@ fn sh_cases(
         let sizes: Vec<usize> = match lobe {
             _ if !std::ptr::eq(map, input) => vec![],
             Lobe::Irradiance => vec![128, 256],
-            Lobe::Phong { .. } => vec![grid.side()],
+            Lobe::Phong { .. } | Lobe::Ggx { .. } => vec![grid.side()],
         };
         for size in sizes {
             match totals.iter_mut().find(|(s, _)| *s == size) {
@@ -371,5 +371,6 @@ fn lobe_name(lobe: Lobe) -> String {
     match lobe {
         Lobe::Irradiance => "irradiance".to_string(),
         Lobe::Phong { shininess } => format!("s = {shininess}"),
+        Lobe::Ggx { roughness } => format!("ggx r = {roughness}"),
     }
 }

@@ -348,11 +348,11 @@ fn filter_one(
     Ok(ManifestOutput {
         kind: match lobe {
             Lobe::Irradiance => "irradiance",
-            Lobe::Phong { .. } => "reflection",
+            Lobe::Phong { .. } | Lobe::Ggx { .. } => "reflection",
         }
         .to_string(),
         shininess: match lobe {
-            Lobe::Irradiance => None,
+            Lobe::Irradiance | Lobe::Ggx { .. } => None,
             Lobe::Phong { shininess } => Some(shininess),
         },
         path: names[0].clone(),

@@ -251,13 +251,23 @@ impl<'a> Source<'a> {
     /// the sum tends to the nearest texel as `e` grows. With a cut-off, only
     /// texels at or above it count, unless none is.
     /// Also says whether the cut-off left no texel (an empty cone).
-    fn narrow_lobe_value(&self, r: DVec3, exponent: f64, cmin: Option<f64>) -> (Rgb, bool) {
+    ///
+    /// For GGX (a rational lobe, no power) the weights are
+    /// `w(c_t) / w(c_max)` in `f64`, and the cap is where they fall under
+    /// 2^-80 of the least peak weight.
+    fn narrow_lobe_value(&self, r: DVec3, lobe: Lobe, cmin: Option<f64>) -> (Rgb, bool) {
+        let exponent = lobe.exponent();
         let grid = self.map.grid();
         // Only texels near the peak matter: the nearest centre is within the
         // largest texel radius, so c_max >= cos(radius), and a texel with
         // c < cos(radius) 2^(-80 / e) weighs under 2^-80 of it. The spans of
         // that cap (conservative, see bounds.rs) hold every texel that counts.
-        let near = self.max_texel_radius.cos() * FLUSH_WEIGHT.powf(1.0 / exponent);
+        let near = match lobe {
+            Lobe::Ggx { .. } => {
+                lobe.cos_at_weight(FLUSH_WEIGHT * lobe.weight(self.max_texel_radius.cos()))
+            }
+            _ => self.max_texel_radius.cos() * FLUSH_WEIGHT.powf(1.0 / exponent),
+        };
         let mut spans = Vec::new();
         self.spans(r, Some(near - COS_MARGIN), &mut spans);
         let texels: Vec<(usize, f64)> = spans
@@ -272,7 +282,11 @@ impl<'a> Source<'a> {
         let mut rgb = [0.0f64; 3];
         for &(t, c) in &texels {
             if c > 0.0 && c >= cut {
-                let w = (exponent * (c / c_max).ln()).exp() * grid.texel_solid_angle(t);
+                let relative = match lobe {
+                    Lobe::Ggx { .. } => lobe.weight(c) / lobe.weight(c_max),
+                    _ => (exponent * (c / c_max).ln()).exp(),
+                };
+                let w = relative * grid.texel_solid_angle(t);
                 weight += w;
                 for (k, sum) in rgb.iter_mut().enumerate() {
                     *sum += w * self.map.texels()[t][k] as f64;
@@ -359,15 +373,18 @@ struct Cut {
 
 impl Cut {
     fn new(lobe: Lobe, bounds: Bounds) -> Cut {
-        let e = lobe.exponent();
-        let power = Power::of(e);
+        let power = match lobe.ggx_h() {
+            Some(h) => Power::Ggx(h as f32),
+            None => Power::of(lobe.exponent()),
+        };
         // Weights below 2^-80 are flushed to 0 on every path: c^e < 2^-80
         // exactly when c < 2^(-80 / e). That keeps the powers, and their
         // products with solid angles (down to about 2^-38 on the largest
         // maps) and radiance, out of subnormal numbers, which cost a
         // microcode assist each (unbounded s = 80 ran at a third of the
         // speed of s = 10 with the cut at 2^-126).
-        let flush = FLUSH_WEIGHT.powf(1.0 / e);
+        // (For GGX, where c / (1 + h (1 - c))^2 < 2^-80.)
+        let flush = lobe.cos_at_weight(FLUSH_WEIGHT);
         match bounds {
             Bounds::Tolerance(eps) => {
                 let cmin = lobe.cutoff_cos(eps);
@@ -408,7 +425,9 @@ pub(crate) fn filter(
     // texel radius, so the lobe's peak weight is at least cos(radius)^e.
     // While that is above NARROW_PEAK the flushed weights are negligible;
     // below it, sum in f64.
-    let narrow = source.max_texel_radius.cos().powf(lobe.exponent()) < NARROW_PEAK;
+    // A GGX lobe too sharp for f32 cosines is summed in f64 too.
+    let narrow =
+        lobe.weight(source.max_texel_radius.cos()) < NARROW_PEAK || !lobe.f32_cosines_suffice();
     let block_width = match cut.span_cos {
         Some(_) => BLOCK_WIDTH * (source.map.grid().texel_angle() * grid.texel_angle()).sqrt(),
         // Whole rows whatever the axis: any block shares them.
@@ -449,7 +468,7 @@ pub(crate) fn filter(
                 for (x, &r) in block.iter().enumerate() {
                     let texel = &mut out[start + x];
                     if narrow {
-                        let (value, empty) = source.narrow_lobe_value(r, lobe.exponent(), cmin);
+                        let (value, empty) = source.narrow_lobe_value(r, lobe, cmin);
                         stats.f64_texels += 1;
                         stats.empty_cones += u64::from(empty);
                         *texel = value;
@@ -470,7 +489,7 @@ pub(crate) fn filter(
                     *texel = if acc.weight > 0.0 {
                         acc.rgb.map(|v| (v / acc.weight) as f32)
                     } else {
-                        let (value, empty) = source.narrow_lobe_value(r, lobe.exponent(), cmin);
+                        let (value, empty) = source.narrow_lobe_value(r, lobe, cmin);
                         stats.f64_texels += 1;
                         stats.empty_cones += u64::from(empty);
                         value

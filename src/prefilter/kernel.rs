@@ -79,6 +79,10 @@ pub(crate) enum Power {
     Integer(u32),
     /// `k(c) = c^e` for any real `e > 0`, as `exp2(e log2 c)`.
     Real(f32),
+    /// The GGX lobe relative to its peak, `k(c) = c / (1 + h (1 - c))^2`
+    /// (`lobe.rs`, `ggx.rs`): a multiply-add, a multiply and a division,
+    /// cheaper than a real power.
+    Ggx(f32),
 }
 
 /// Largest exponent evaluated by repeated squaring.
@@ -101,6 +105,7 @@ impl Power {
 const LINEAR: u8 = 0;
 const INTEGER: u8 = 1;
 const REAL: u8 = 2;
+const GGX: u8 = 3;
 
 /// Sums of many spans: [`LANES`] `f32` accumulators per quantity, folded
 /// into `f64` totals every [`FLUSH_TEXELS`] texels (a fixed schedule that
@@ -204,6 +209,9 @@ fn add_spans_with<const FMA: bool>(
         }
         (Power::Real(e), None) => spans_loop::<FMA, REAL, false>(acc, cmin, e, 0, t, &[], spans),
         (Power::Real(e), Some(dw)) => spans_loop::<FMA, REAL, true>(acc, cmin, e, 0, t, dw, spans),
+        // The lobe's parameter h travels in e's place.
+        (Power::Ggx(h), None) => spans_loop::<FMA, GGX, false>(acc, cmin, h, 0, t, &[], spans),
+        (Power::Ggx(h), Some(dw)) => spans_loop::<FMA, GGX, true>(acc, cmin, h, 0, t, dw, spans),
     }
 }
 
@@ -337,6 +345,15 @@ fn accumulate<const FMA: bool, const MODE: u8, const DW: bool>(
                     *v *= *v;
                 }
             }
+        }
+        GGX => {
+            // e holds h: k = c / (1 + h (1 - c))^2, one division per lane.
+            let mut k = safe;
+            for v in &mut k {
+                let u = madd::<FMA>(e, 1.0 - *v, 1.0);
+                *v /= u * u;
+            }
+            k
         }
         _ => {
             // A loop, not `map`: a closure would not inherit the caller's
@@ -546,12 +563,16 @@ mod tests {
             let (i, k) = (span.ab + t, span.first + t);
             let c = (span.p * texels.a[i] + span.q * texels.b[i] + span.r) as f64;
             if c >= cut.cmin as f64 {
-                let e = match cut.power {
-                    Power::Linear => 1.0,
-                    Power::Integer(n) => n as f64,
-                    Power::Real(e) => e as f64,
+                let lobe = match cut.power {
+                    Power::Linear => c,
+                    Power::Integer(n) => c.powf(n as f64),
+                    Power::Real(e) => c.powf(e as f64),
+                    Power::Ggx(h) => {
+                        let u = 1.0 + h as f64 * (1.0 - c);
+                        c / (u * u)
+                    }
                 };
-                let weight = c.powf(e) * texels.dw.map_or(span.scale as f64, |d| d[k] as f64);
+                let weight = lobe * texels.dw.map_or(span.scale as f64, |d| d[k] as f64);
                 w += weight;
                 rgb[0] += weight * texels.red[k] as f64;
                 rgb[1] += weight * texels.green[k] as f64;
@@ -591,6 +612,9 @@ mod tests {
                 (Power::Real(300.0), 0.9, false),
                 (Power::Integer(80), 0.5, true),
                 (Power::Integer(1000), 0.95, false),
+                (Power::Ggx(0.0), 0.1, true),
+                (Power::Ggx(40.0), 0.3, false),
+                (Power::Ggx(5000.0), 0.9, true),
             ] {
                 let cut = Cut { cmin, power };
                 let texels = Texels {
@@ -648,6 +672,8 @@ mod tests {
                     Power::Linear => 1.0,
                     Power::Integer(n) => n as f64,
                     Power::Real(e) => e as f64,
+                    // d ln k / dc at c = 1: 1 + 2 h.
+                    Power::Ggx(h) => 1.0 + 2.0 * h as f64,
                 };
                 let tol = 1e-6 + e * 2.4e-7;
                 for acc in [&fast, &portable] {

@@ -1,15 +1,29 @@
-//! The filter lobes of CONVENTIONS.md section 4 and their cut-off cones.
+//! The filter lobes of CONVENTIONS.md section 4 and THEORY section 11,
+//! and their cut-off cones. Every lobe is a function of `c = r.l` alone,
+//! the cosine between the lobe axis and a direction, peaked at `c = 1`:
 //!
-//! Every lobe is a power of the cosine to the lobe axis, `k(c) = max(0, c)^e`:
-//! `e = 1` for irradiance (the clamped cosine) and `e = s` for a normalised
-//! Phong reflection lobe of shininess `s`. The accurate method normalises by
-//! the discrete weight sum, so the analytic constants (`1 / pi`,
-//! `(s + 1) / (2 pi)`) cancel and never appear in the sums.
+//! - irradiance and Phong are cosine powers, `k(c) = max(0, c)^e`: `e = 1`
+//!   for irradiance (the clamped cosine), `e = s` for a normalised Phong
+//!   reflection lobe of shininess `s`;
+//! - GGX is the split-sum lobe `k(c) = D(cos(theta/2)) max(0, c)` of a
+//!   perceptual roughness (`ggx.rs`), a rational function of `c`.
 //!
-//! With a bounds tolerance `eps`, texels whose weight `c^e` is below `eps`
-//! are skipped: those outside the cone `c < eps^(1 / e)`, i.e. beyond
-//! `theta_max = acos(eps^(1 / e))` (THEORY section 3).
+//! The accurate method normalises by the discrete weight sum, so the
+//! analytic constants (`1 / pi`, `(s + 1) / (2 pi)`, GGX's
+//! `1 / integral k dw`) cancel and never appear in the sums;
+//! [`Lobe::weight`] is the lobe relative to its peak.
+//!
+//! With a bounds tolerance `eps` the accurate method skips texels outside
+//! a cone `c < cutoff_cos(eps)`:
+//! - for the cosine powers, where the weight `c^e` is below `eps`:
+//!   `theta_max = acos(eps^(1 / e))` (THEORY section 3), which leaves
+//!   `eps^((e + 1) / e)` of the mass outside;
+//! - for GGX, whose tails fall off only as `(1 - c)^-2`, the smallest cone
+//!   that leaves at most `eps` of the lobe's mass outside (computed from
+//!   the lobe's closed-form integral per roughness), so that `eps` means
+//!   the same share of the weight for every lobe.
 
+use super::ggx;
 use crate::envmap::Grid;
 use std::f64::consts::PI;
 
@@ -23,25 +37,136 @@ pub enum Lobe {
         /// The shininess `s`, any real number above 0.
         shininess: f64,
     },
+    /// The GGX split-sum prefiltered radiance (Karis 2013, `n = v = r`):
+    /// `R(r) = integral L(l) k(r.l) dl / integral k(r.l) dl` with
+    /// `k(c) = D(cos(theta/2)) max(0, c)` (THEORY section 11).
+    Ggx {
+        /// Perceptual roughness in `[0, 1]` (`alpha = roughness^2`, as
+        /// glTF, Filament and three.js define it); 0 is a delta: the
+        /// input itself, resampled.
+        roughness: f64,
+    },
 }
 
+/// Largest relative weight error allowed from the `f32` kernel's cosines
+/// (`2^-24` near `c = 1`, times `d ln k / dc`, [`Lobe::exponent`]), for
+/// GGX: narrower lobes are summed in `f64` (`2^-10`: roughness below
+/// about 0.088). The cosine powers keep their own rule (`accurate.rs`).
+const MAX_F32_WEIGHT_ERROR: f64 = 1.0 / 1024.0;
+
 impl Lobe {
-    /// The cosine power `e` of the lobe.
+    /// The cosine power `e` of irradiance and Phong lobes. GGX is no
+    /// power: for it, the power with the same sharpness at the peak,
+    /// `d ln k / dc` at `c = 1`, which is `1 / alpha^2` (what the `f32`
+    /// cosines' rounding is amplified by).
     pub fn exponent(&self) -> f64 {
         match *self {
             Lobe::Irradiance => 1.0,
             Lobe::Phong { shininess } => shininess,
+            Lobe::Ggx { roughness } => roughness.powi(4).recip(),
         }
     }
 
-    /// Cosine below which the lobe's weight is under `eps`: `eps^(1 / e)`.
-    pub fn cutoff_cos(&self, eps: f64) -> f64 {
-        eps.powf(1.0 / self.exponent())
+    /// The lobe relative to its peak, `k(c) / k(1)`: `max(0, c)^e`, or
+    /// GGX's `c / (1 + h (1 - c))^2` (0 for `c <= 0`).
+    pub fn weight(&self, c: f64) -> f64 {
+        match *self {
+            _ if self.is_delta() => f64::from(c >= 1.0),
+            Lobe::Ggx { roughness } => ggx::weight(ggx::h_of(roughness), c),
+            _ => c.powf(self.exponent()),
+        }
     }
 
-    /// Angle at which the lobe falls to half its peak, `acos(2^(-1 / e))`.
+    /// Whether the lobe is a delta (GGX at roughness 0): its map is the
+    /// input resampled, and no method filters it.
+    pub fn is_delta(&self) -> bool {
+        matches!(*self, Lobe::Ggx { roughness } if roughness == 0.0)
+    }
+
+    /// The cosine of the bounds' cone for a tolerance `eps`: `eps^(1 / e)`
+    /// for the cosine powers (the weight falls under `eps`); for GGX the
+    /// largest cosine whose outside holds at most `eps` of the mass.
+    pub fn cutoff_cos(&self, eps: f64) -> f64 {
+        match *self {
+            _ if self.is_delta() => 1.0,
+            Lobe::Ggx { roughness } => ggx::cutoff_cos(ggx::h_of(roughness), eps),
+            _ => eps.powf(1.0 / self.exponent()),
+        }
+    }
+
+    /// The share of the lobe's mass (its continuous integral) outside the
+    /// cone `c < c0`: `c0^(e + 1)` for the cosine powers, GGX's
+    /// `F(c0) / F(1)`. At `c0 = cutoff_cos(eps)` it is at most `eps`.
+    pub fn share_outside(&self, c0: f64) -> f64 {
+        let c0 = c0.clamp(0.0, 1.0);
+        match *self {
+            _ if self.is_delta() => f64::from(c0 >= 1.0),
+            Lobe::Ggx { roughness } => ggx::share_below(ggx::h_of(roughness), c0),
+            _ => c0.powf(self.exponent() + 1.0),
+        }
+    }
+
+    /// The largest cosine at which the weight is at most `w`:
+    /// `w^(1 / e)` for the cosine powers (the same arithmetic as
+    /// [`Lobe::cutoff_cos`]), by bisection for GGX.
+    pub(crate) fn cos_at_weight(&self, w: f64) -> f64 {
+        match *self {
+            _ if self.is_delta() => 1.0,
+            Lobe::Ggx { roughness } => ggx::cos_at_weight(ggx::h_of(roughness), w),
+            _ => w.powf(1.0 / self.exponent()),
+        }
+    }
+
+    /// GGX's `h = (1 - alpha^2) / (2 alpha^2)` (the kernel's parameter),
+    /// `None` for the other lobes.
+    pub(crate) fn ggx_h(&self) -> Option<f64> {
+        match *self {
+            Lobe::Ggx { roughness } => Some(ggx::h_of(roughness)),
+            _ => None,
+        }
+    }
+
+    /// Whether the `f32` kernel's cosines resolve the lobe: always for the
+    /// cosine powers (their rule is the peak weight, in `accurate.rs`);
+    /// for GGX while `2^-24 / alpha^2` stays within
+    /// [`MAX_F32_WEIGHT_ERROR`].
+    pub(crate) fn f32_cosines_suffice(&self) -> bool {
+        match self {
+            Lobe::Ggx { .. } => {
+                self.exponent() * f64::from(f32::EPSILON) / 2.0 <= MAX_F32_WEIGHT_ERROR
+            }
+            _ => true,
+        }
+    }
+
+    /// Angle at which the lobe falls to half its peak, `acos(2^(-1 / e))`
+    /// (by bisection for GGX; 0 for a delta).
     pub fn half_angle(&self) -> f64 {
-        0.5f64.powf(1.0 / self.exponent()).acos()
+        match self {
+            Lobe::Ggx { .. } => self.cos_at_weight(0.5).acos(),
+            _ => 0.5f64.powf(1.0 / self.exponent()).acos(),
+        }
+    }
+
+    /// The lobe's zonal (Legendre) coefficients `rho_l`, `l < bands`, for
+    /// GGX, normalised to `rho_0 = 1` (all 1 for a delta); `None` for the
+    /// cosine powers, whose closed forms live with the SH method.
+    pub(crate) fn ggx_zonal_coefficients(&self, bands: usize) -> Option<Vec<f64>> {
+        match *self {
+            _ if self.is_delta() => Some(vec![1.0; bands]),
+            Lobe::Ggx { roughness } => Some(ggx::zonal_coefficients(ggx::h_of(roughness), bands)),
+            _ => None,
+        }
+    }
+
+    /// For GGX, `sum_l (2l + 1) rho_l^2` over every band (infinite for a
+    /// delta); `None` for the cosine powers.
+    pub(crate) fn ggx_legendre_energy(&self) -> Option<f64> {
+        match *self {
+            _ if self.is_delta() => Some(f64::INFINITY),
+            Lobe::Ggx { roughness } => Some(ggx::legendre_energy(ggx::h_of(roughness))),
+            _ => None,
+        }
     }
 
     /// The output grid a lobe gets when no size is asked for, on an
@@ -58,7 +183,8 @@ impl Lobe {
         let per_texel = if cube { PI / 2.0 } else { PI };
         let wanted = match self {
             Lobe::Irradiance => IRRADIANCE_SIDE,
-            Lobe::Phong { .. } => {
+            Lobe::Ggx { .. } if self.is_delta() => usize::MAX,
+            Lobe::Phong { .. } | Lobe::Ggx { .. } => {
                 let needed = (per_texel / (self.half_angle() / 2.0)).ceil() as usize;
                 needed.next_power_of_two().max(MIN_REFLECTION_SIDE)
             }
@@ -140,5 +266,38 @@ mod tests {
             Lobe::Irradiance.default_grid(false, Grid::equirect(16)),
             Grid::equirect(16)
         );
+    }
+
+    #[test]
+    fn ggx_weight_is_the_issue_formula_over_its_peak() {
+        // k(c) = D(sqrt((1 + c) / 2)) max(c, 0) with D(mu) = a2 / (pi
+        // (mu^2 (a2 - 1) + 1)^2), written out here, over k(1) = D(1).
+        for roughness in [0.05, 0.3, 0.7, 1.0] {
+            let a2: f64 = roughness * roughness * roughness * roughness;
+            let d = |mu2: f64| a2 / (PI * (mu2 * (a2 - 1.0) + 1.0).powi(2));
+            let lobe = Lobe::Ggx { roughness };
+            for c in [-0.5, 0.0, 0.2, 0.9, 0.999, 1.0] {
+                let want = d((1.0 + c) / 2.0) * f64::max(c, 0.0) / d(1.0);
+                let got = lobe.weight(c);
+                // The direct D(1) computes (a2 - 1) + 1 = a2, which loses
+                // about 1e-16 / a2 (2e-11 at roughness 0.05).
+                assert!(
+                    (got - want).abs() <= 1e-9 * want.max(1e-300),
+                    "{roughness} {c}"
+                );
+            }
+            // Half the peak at the half angle; the cone keeps 1 - eps.
+            assert!((lobe.weight(lobe.half_angle().cos()) - 0.5).abs() < 1e-9);
+            let c0 = lobe.cutoff_cos(1e-5);
+            assert!(lobe.share_outside(c0) <= 1e-5 && lobe.share_outside(c0 + 1e-6) > 1e-5);
+        }
+        // Roughness 1 is the clamped cosine, irradiance's lobe.
+        let one = Lobe::Ggx { roughness: 1.0 };
+        assert!((one.half_angle() - Lobe::Irradiance.half_angle()).abs() < 1e-12);
+        assert!(Lobe::Ggx { roughness: 0.0 }.is_delta());
+        assert!(!Lobe::Ggx { roughness: 0.01 }.is_delta());
+        // f32 cosines: roughness 0.1 yes, 0.08 no (2^-24 / alpha^2 > 2^-10).
+        assert!(Lobe::Ggx { roughness: 0.1 }.f32_cosines_suffice());
+        assert!(!Lobe::Ggx { roughness: 0.08 }.f32_cosines_suffice());
     }
 }

@@ -13,6 +13,14 @@
 //!   irradiance reads the n = 4 level, like s < 8
 //! ```
 //!
+//! GGX lobes (roughness `r`) read the level whose texels are as wide as
+//! the lobe's full width at half maximum, `2 theta_half(r)`, where a
+//! texel of the side-`n` level spans `N a0 / n` (`a0` the input's texel
+//! angle): `n(r) = max(N a0 / (2 theta_half), 4)`, level 0 for roughness
+//! 0. It is an approximation like the Phong rule: a box of the lobe's
+//! core width, without the GGX tails (the README gives its measured
+//! error).
+//!
 //! Fractional levels blend the two levels around them linearly. On
 //! non-power-of-two inputs, whose pyramids step from an odd side to a power
 //! of two (see [`Pyramid`]), the level is the one of side `n(s)`,
@@ -53,6 +61,12 @@ pub fn mipmap_level(pyramid: &Pyramid, lobe: Lobe) -> f64 {
         Lobe::Irradiance => WIDEST_SIDE,
         // `max` also sends a NaN shininess to the widest level.
         Lobe::Phong { shininess } => (shininess / 2.0).max(WIDEST_SIDE),
+        Lobe::Ggx { .. } => {
+            let input = pyramid.grid(0);
+            let span = input.texel_angle() * input.side() as f64;
+            // A delta's half angle is 0: the side is infinite, level 0.
+            (span / (2.0 * lobe.half_angle())).max(WIDEST_SIDE)
+        }
     };
     pyramid.level_of_side(side)
 }

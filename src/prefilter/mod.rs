@@ -9,15 +9,18 @@
 mod accurate;
 mod auto;
 mod bounds;
+mod ggx;
 mod kernel;
 mod lobe;
 mod mipmap;
+mod quadrature;
 mod sh;
 mod sh_three;
 
 pub use auto::{
     choose, Choice, ACCURATE_RATE, MIPMAP_MEASURED_WORST, SH_PROJECT_RATE, SH_RECONSTRUCT_RATE,
 };
+pub use ggx::lobe_integral as ggx_lobe_integral;
 pub use lobe::Lobe;
 pub use mipmap::{mipmap_level, prefilter_lobes_with_pyramid, prefilter_with_pyramid};
 pub use sh::{
@@ -202,8 +205,25 @@ impl<'a> Prepared<'a> {
     }
 
     /// The input filtered with `lobe` onto `grid` by the options' method.
+    ///
+    /// A delta lobe (GGX at roughness 0) gives the input resampled onto
+    /// `grid` (`envmap::resample`) whatever the method: the limit of
+    /// every method's sum as the lobe narrows. Its [`Filtered::method`] is
+    /// the options' method (accurate under auto) and `why` says so.
     pub fn filter(&self, lobe: Lobe, grid: Grid, progress: &dyn Progress) -> Filtered {
         let options = &self.options;
+        if lobe.is_delta() {
+            progress.advance(grid.rows() as u64);
+            return Filtered {
+                map: crate::envmap::resample(self.input, grid),
+                stats: Stats::default(),
+                method: match options.method {
+                    Method::Auto => Method::Accurate,
+                    method => method,
+                },
+                why: Some("roughness 0: a delta lobe, the input resampled".into()),
+            };
+        }
         match options.method {
             Method::Auto => {
                 let threads = rayon::current_num_threads();

@@ -236,6 +236,10 @@ fn lobe_kernel(lobe: Lobe, bands: usize) -> Vec<f64> {
     match lobe {
         Lobe::Irradiance => clamped_cosine_kernel(bands),
         Lobe::Phong { shininess } => phong_kernel(shininess, bands),
+        // By converged quadrature, with the lobe (`lobe.rs`, `ggx.rs`).
+        Lobe::Ggx { .. } => lobe
+            .ggx_zonal_coefficients(bands)
+            .expect("a GGX lobe has zonal coefficients"),
     }
 }
 
@@ -287,7 +291,13 @@ fn phong_kernel(s: f64, bands: usize) -> Vec<f64> {
 /// 0.27 %, `s = 100` 0.20 %, `s = 200` 4.7 %.
 pub fn sh_truncation_error(lobe: Lobe, bands: usize) -> f64 {
     let s = lobe.exponent();
-    let total = 2.0 * (s + 1.0) * (s + 1.0) / (2.0 * s + 1.0);
+    let total = lobe
+        .ggx_legendre_energy()
+        .unwrap_or(2.0 * (s + 1.0) * (s + 1.0) / (2.0 * s + 1.0));
+    if total.is_infinite() {
+        // A delta (GGX at roughness 0): no band limit holds it.
+        return 1.0;
+    }
     let kept: f64 = lobe_kernel(lobe, bands)
         .iter()
         .enumerate()

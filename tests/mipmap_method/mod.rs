@@ -534,6 +534,7 @@ fn error_table(probe: &EnvMap, title: &str) -> Vec<Vec<Error>> {
         let name = match lobe {
             Lobe::Irradiance => "irradiance".to_string(),
             Lobe::Phong { shininess } => format!("s = {shininess}"),
+            Lobe::Ggx { roughness } => format!("ggx r = {roughness}"),
         };
         text += &format!("\n| {name} |");
         for err in &table[l] {
