@@ -258,4 +258,21 @@ mod tests {
         // The energy: 2 integral c^2 / F(1)^2 = 2 (1/3) / (1/4) = 8/3.
         assert!((legendre_energy(0.0) - 8.0 / 3.0).abs() < 1e-12);
     }
+
+    #[test]
+    fn quadrature_converges_to_the_closed_form_mass() {
+        // rho_0 = integral w / F(1) must be 1 for every roughness.
+        for roughness in [0.005, 0.02, 0.05, 0.1, 0.3, 0.7, 1.0] {
+            let h = h_of(roughness);
+            let (sum, converged) = integrate_converged(peak_width(h), 1, |c, out| {
+                out[0] = weight(h, c);
+            });
+            assert!(converged, "r = {roughness}");
+            assert!(
+                (sum[0] / mass(h) - 1.0).abs() < 1e-10,
+                "r = {roughness}: {}",
+                sum[0] / mass(h)
+            );
+        }
+    }
 }

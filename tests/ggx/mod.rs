@@ -4,10 +4,12 @@
 //! white furnaces for every method, and roughness 1 (and 0.5) against
 //! Legendre coefficients integrated in the test.
 
-use crate::common::{accurate, max_channel, sphere_texels};
+use crate::common::{accurate, max_channel, rel_rmse, sphere_texels};
 use glam::DVec3;
 use lightprobe::envmap::{resample, EnvMap, Grid};
-use lightprobe::prefilter::{Bounds, Lobe};
+use lightprobe::prefilter::{
+    prefilter, sh_truncation_error, Bounds, Lobe, Method, NoProgress, Options, DEFAULT_SH_BANDS,
+};
 use rayon::prelude::*;
 use std::f64::consts::PI;
 
@@ -181,4 +183,202 @@ fn bounds_hold_over_a_grid_of_roughness_on_the_bundled_probes() {
     }
     eprintln!("GGX bounds: worst {:.3} eps max(L) ({})", worst.0, worst.1);
     assert!(worst.0 <= 2.0, "{}", worst.1);
+}
+
+fn options(method: Method) -> Options {
+    Options {
+        method,
+        ..Options::default()
+    }
+}
+
+#[test]
+fn white_furnace_for_every_method_and_roughness() {
+    // A constant map comes back as itself from every method: the accurate
+    // sums are normalised by their weight, SH's rho_0 = 1 multiplies an
+    // projection, a pyramid of a constant is constant,
+    // and roughness 0 resamples: to 1e-5. SH (and auto, which may pick
+    // it) to 2e-3 on 9 bands: today's projection samples the basis at
+    // texel centres, so a constant projects onto higher degrees too
+    // (measured through a narrow lobe, whose rho_l stay near 1: 1.0e-4 of
+    // the value from 256 x 128, 1.2e-3 from a 32 cube; at 35 bands from
+    // 64 x 32, l = 34 gets 0.015 of L_00). Issue 12's exact projection
+    // should bring SH to 1e-5 as well. Until then this still pins
+    // rho_0 = 1 to 0.2 %, whose
+    // quadrature is also checked to 1e-10 beside it (ggx.rs).
+    let value = [0.7f32, 1.3, 2.0];
+    for input in [
+        EnvMap::constant(Grid::equirect(128), value),
+        EnvMap::constant(Grid::Cube { size: 32 }, value),
+    ] {
+        for method in [Method::Accurate, Method::Sh, Method::Mipmap, Method::Auto] {
+            for roughness in [0.0, 0.02, 0.1, 0.25, 0.5, 0.75, 1.0] {
+                for grid in [Grid::Cube { size: 4 }, Grid::equirect(6)] {
+                    let lobe = Lobe::Ggx { roughness };
+                    let mut opts = options(method);
+                    opts.sh.bands = 9;
+                    let out = prefilter(&input, lobe, grid, &opts, &NoProgress);
+                    for (t, texel) in out.map.texels().iter().enumerate() {
+                        for (g, v) in texel.iter().zip(value) {
+                            let tolerance = match out.method {
+                                Method::Sh => 2e-3,
+                                _ => 1e-5,
+                            };
+                            assert!(
+                                ((g - v) / v).abs() < tolerance,
+                                "{:?} {method:?} r = {roughness} -> {grid:?} texel {t}: {g}",
+                                input.grid()
+                            );
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// `P_l(x)` by the explicit formulas (the test's own, not a recurrence).
+fn legendre(l: usize, x: f64) -> f64 {
+    match l {
+        0 => 1.0,
+        1 => x,
+        2 => (3.0 * x * x - 1.0) / 2.0,
+        3 => (5.0 * x * x * x - 3.0 * x) / 2.0,
+        _ => unreachable!("bands 0 to 3 only"),
+    }
+}
+
+#[test]
+fn a_band_limited_field_is_convolved_by_the_lobes_legendre_coefficients() {
+    // Funk-Hecke: filtering the zonal harmonic P_l(d.v) with a lobe k(r.d)
+    // gives rho_l P_l(r.v), rho_l = integral k P_l dc / integral k dc.
+    // The field 1 + 0.5 P_1(d.u) + 0.3 P_2(d.v) + 0.2 P_3(d.w) therefore
+    // filters to 1 + 0.5 rho_1 P_1(r.u) + 0.3 rho_2 P_2(r.v) + 0.2 rho_3
+    // P_3(r.w), with rho_l integrated here from the issue's k. At
+    // roughness 1, k = c / pi on the hemisphere: rho = 1, 2/3, 1/4, 0
+    // (checked first, on paper).
+    let (u, v, w) = (
+        DVec3::new(0.3, 0.8, -0.5).normalize(),
+        DVec3::new(-0.6, 0.2, 0.7).normalize(),
+        DVec3::new(0.1, -0.4, 0.9).normalize(),
+    );
+    let terms = [(1usize, 0.5, u), (2, 0.3, v), (3, 0.2, w)];
+    let field = |d: DVec3| {
+        let f = 1.0
+            + terms
+                .iter()
+                .map(|&(l, a, x)| a * legendre(l, d.dot(x)))
+                .sum::<f64>();
+        [f as f32, (0.5 * f) as f32, (2.0 * f) as f32]
+    };
+    let input = EnvMap::from_fn(Grid::equirect(256), field);
+    for roughness in [1.0, 0.5] {
+        let total = integrate(|c| k(roughness, c), 0.0, 1.0, 200_000);
+        let rho: Vec<f64> = (0..4)
+            .map(|l| integrate(|c| k(roughness, c) * legendre(l, c), 0.0, 1.0, 200_000) / total)
+            .collect();
+        if roughness == 1.0 {
+            for (got, want) in rho.iter().zip([1.0, 2.0 / 3.0, 0.25, 0.0]) {
+                // The midpoint rule's own error is about 2e-9.
+                assert!((got - want).abs() < 1e-8, "{rho:?}");
+            }
+        }
+        let grid = Grid::Cube { size: 6 };
+        let dirs = sphere_texels(grid);
+        for method in [Method::Accurate, Method::Sh] {
+            let out = prefilter(
+                &input,
+                Lobe::Ggx { roughness },
+                grid,
+                &options(method),
+                &NoProgress,
+            );
+            let mut worst = 0.0f64;
+            for (t, &(r, _)) in dirs.iter().enumerate() {
+                let want = 1.0
+                    + terms
+                        .iter()
+                        .map(|&(l, a, x)| a * rho[l] * legendre(l, r.dot(x)))
+                        .sum::<f64>();
+                let got = out.map.texels()[t][0] as f64;
+                worst = worst.max((got - want).abs());
+                assert!(
+                    (got - want).abs() < 2e-4,
+                    "{method:?} r = {roughness} texel {t}: {got} vs {want}"
+                );
+            }
+            eprintln!("band-limited field, {method:?} r = {roughness}: worst {worst:.2e}");
+        }
+    }
+}
+
+#[test]
+fn sh_matches_accurate_where_it_is_expected_within_one_percent() {
+    // The truncation error of the lobe's series for a point light bounds
+    // a non-negative map's relative error (prefilter::auto's rule): where
+    // it is under 1 %, SH must be within 1 % of accurate on the probes.
+    let mut checked = 0;
+    for (name, full) in bundled() {
+        let map = resample(&full, Grid::equirect(128));
+        for roughness in [0.15, 0.2, 0.3, 0.4, 0.6, 0.8, 1.0] {
+            let lobe = Lobe::Ggx { roughness };
+            let predicted = sh_truncation_error(lobe, DEFAULT_SH_BANDS);
+            if predicted > 0.01 {
+                continue;
+            }
+            let grid = Grid::Cube { size: 16 };
+            let sh = prefilter(&map, lobe, grid, &options(Method::Sh), &NoProgress).map;
+            let reference = accurate(&map, lobe, grid, Bounds::Tolerance(1e-5));
+            let err = rel_rmse(&sh, &reference);
+            eprintln!("{name} r = {roughness}: sh {err:.2e}, predicted at most {predicted:.2e}");
+            assert!(err <= 0.01, "{name} r = {roughness}: sh off by {err}");
+            checked += 1;
+        }
+    }
+    assert!(checked >= 8, "only {checked} cases within 1 %");
+}
+
+/// The mipmap method's worst relative RMSE against accurate on the
+/// bundled probes (256 x 128, 16-cube outputs) over the roughness values
+/// of [`mipmap_error_is_what_the_readme_says`], as the README states it
+/// (measured 15 % to 93 %, worst at roughness 1 on the studio).
+const MIPMAP_WORST: f64 = 1.0;
+
+#[test]
+fn mipmap_error_is_what_the_readme_says() {
+    // An approximation, not a bound: a box of the lobe's core width
+    // without the GGX tails. Printed per case for the README; fails if it
+    // drifts above the stated worst.
+    let mut worst = 0.0f64;
+    for (name, full) in bundled() {
+        let map = resample(&full, Grid::equirect(128));
+        for roughness in [0.1, 0.25, 0.5, 0.75, 1.0] {
+            let lobe = Lobe::Ggx { roughness };
+            let grid = Grid::Cube { size: 16 };
+            let mip = prefilter(&map, lobe, grid, &options(Method::Mipmap), &NoProgress).map;
+            let reference = accurate(&map, lobe, grid, Bounds::Tolerance(1e-5));
+            let err = rel_rmse(&mip, &reference);
+            eprintln!("mipmap {name} r = {roughness}: {:.1} %", 100.0 * err);
+            worst = worst.max(err);
+        }
+    }
+    assert!(worst <= MIPMAP_WORST, "mipmap worst {worst}");
+}
+
+#[test]
+fn auto_chooses_per_output_from_the_measured_bounds() {
+    // SH's expected error for GGX is its series' truncation error (24 % at
+    // roughness 0.2, 0.02 % at 0.4 on 35 bands), and a wide GGX lobe's cone
+    // is a hemisphere: auto sends roughness 0.2 to accurate and 0.8 to SH.
+    let input = Grid::equirect(512);
+    let options = options(Method::Auto);
+    let pick = |roughness: f64| {
+        let lobe = Lobe::Ggx { roughness };
+        let output = Grid::Cube { size: 64 };
+        lightprobe::prefilter::choose(input, lobe, output, &options, 0.01, 2)
+    };
+    let (narrow, wide) = (pick(0.2), pick(0.8));
+    assert_eq!(narrow.method, Method::Accurate, "{}", narrow.why);
+    assert!(narrow.why.contains("could be off by 24."), "{}", narrow.why);
+    assert_eq!(wide.method, Method::Sh, "{}", wide.why);
 }
