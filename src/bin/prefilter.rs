@@ -92,6 +92,21 @@ struct Args {
     #[arg(long, value_delimiter = ',', value_parser = parse_shininess, default_value = "10,80,320", allow_hyphen_values = true)]
     shininess: Vec<Shininess>,
 
+    /// Lobe of the reflection maps: phong (normalised Phong, --shininess)
+    /// or ggx (the split-sum GGX prefiltered radiance of PBR engines,
+    /// --roughness).
+    #[arg(long, value_enum, default_value_t = LobeArg::Phong)]
+    lobe: LobeArg,
+
+    /// With --lobe ggx: the perceptual roughness of each reflection map
+    /// (alpha = roughness^2, as glTF, Filament and three.js), comma-
+    /// separated, each in [0, 1]; 0 is the input resampled. Files are
+    /// named as typed (reflection_r0.25.exr). With --mip-chain: one value
+    /// per level, smallest first [default there: m / (M - 1)].
+    // Hyphen values: see --max-error.
+    #[arg(long, value_delimiter = ',', value_parser = parse_roughness, default_value = "0.25,0.5,1", allow_hyphen_values = true)]
+    roughness: Vec<Shininess>,
+
     /// Do not write the irradiance map.
     #[arg(long)]
     no_irradiance: bool,
@@ -198,6 +213,12 @@ enum MethodArg {
     Auto,
 }
 
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+enum LobeArg {
+    Phong,
+    Ggx,
+}
+
 #[derive(Clone, Copy, Debug, ValueEnum)]
 enum ShExportArg {
     Three,
@@ -252,6 +273,20 @@ fn parse_shininess(text: &str) -> Result<Shininess, String> {
     })
 }
 
+fn parse_roughness(text: &str) -> Result<Shininess, String> {
+    let text = text.trim();
+    let value: f64 = text
+        .parse()
+        .map_err(|_| format!("{text:?} is not a number"))?;
+    if !(0.0..=1.0).contains(&value) {
+        return Err(format!("{text} is not a roughness in [0, 1]"));
+    }
+    Ok(Shininess {
+        value,
+        text: text.to_string(),
+    })
+}
+
 fn parse_finite(text: &str) -> Result<f64, String> {
     match text.parse::<f64>() {
         Ok(v) if v.is_finite() => Ok(v),
@@ -282,14 +317,35 @@ fn parse_tolerance(text: &str) -> Result<f64, String> {
     }
 }
 
+/// Which list flags the user typed (their defaults do not apply to
+/// --mip-chain, and each belongs to one lobe).
+struct Typed {
+    shininess: bool,
+    roughness: bool,
+    gloss: bool,
+}
+
 /// Second level of argument checking: combinations clap cannot express.
-/// `shininess_typed`: the user typed --shininess (its default does not
-/// apply to --mip-chain).
-fn job_from(args: Args, shininess_typed: bool) -> Result<PrefilterJob, clap::Error> {
+fn job_from(args: Args, typed: Typed) -> Result<PrefilterJob, clap::Error> {
     use clap::error::ErrorKind;
     let usage =
         |message: &str| clap::Error::raw(ErrorKind::ArgumentConflict, format!("{message}\n"));
-    if args.no_irradiance && args.shininess.is_empty() {
+    let shininess_typed = typed.shininess;
+    let ggx = args.lobe == LobeArg::Ggx;
+    if ggx && typed.shininess {
+        return Err(usage(
+            "--shininess applies to --lobe phong; --lobe ggx takes --roughness",
+        ));
+    }
+    if !ggx && typed.roughness {
+        return Err(usage("--roughness applies to --lobe ggx"));
+    }
+    if ggx && typed.gloss {
+        return Err(usage(
+            "--gloss-scale and --gloss-bias make cmft's Phong ladder; --lobe ggx takes --roughness",
+        ));
+    }
+    if args.no_irradiance && args.shininess.is_empty() && !ggx {
         return Err(usage("nothing to do: --no-irradiance and no --shininess"));
     }
     let format = match args.format {
@@ -323,7 +379,31 @@ fn job_from(args: Args, shininess_typed: bool) -> Result<PrefilterJob, clap::Err
         let count = args
             .mip_count
             .map_or_else(|| MipChain::default_count(size), usize::from);
-        let shininess = if shininess_typed {
+        let (roughness, ladder) = match (ggx, typed.roughness) {
+            (false, _) => (Vec::new(), None),
+            (true, true) => {
+                let list: Vec<f64> = args.roughness.iter().map(|r| r.value).collect();
+                if list.len() != count {
+                    return Err(usage(&format!(
+                        "--mip-chain: --roughness has {} values but the chain has {count} levels (--mip-count)",
+                        list.len()
+                    )));
+                }
+                if list.windows(2).any(|w| w[1] < w[0]) {
+                    return Err(usage(
+                        "--mip-chain: --roughness lists one value per level, smallest first",
+                    ));
+                }
+                (list, Some("typed: --roughness".to_string()))
+            }
+            (true, false) => (
+                MipChain::linear_roughness_ladder(count),
+                Some(MipChain::LINEAR_LADDER.to_string()),
+            ),
+        };
+        let shininess = if ggx {
+            Vec::new()
+        } else if shininess_typed {
             let typed: Vec<f64> = args.shininess.iter().map(|s| s.value).collect();
             if typed.len() != count {
                 return Err(usage(&format!(
@@ -343,6 +423,8 @@ fn job_from(args: Args, shininess_typed: bool) -> Result<PrefilterJob, clap::Err
         Some(MipChain {
             size,
             shininess,
+            roughness,
+            ladder,
             exclude_base: args.exclude_base,
         })
     } else {
@@ -353,7 +435,20 @@ fn job_from(args: Args, shininess_typed: bool) -> Result<PrefilterJob, clap::Err
     // different names, and a folder comparison pairs outputs by value, so
     // only one of them would be compared: refuse it.
     let mut shininess: Vec<Shininess> = Vec::new();
-    for s in args.shininess {
+    let mut roughness: Vec<Shininess> = Vec::new();
+    for r in if ggx { args.roughness } else { Vec::new() } {
+        match roughness.iter().find(|seen| seen.value == r.value) {
+            Some(seen) if seen.text == r.text => {}
+            Some(seen) => {
+                return Err(usage(&format!(
+                    "--roughness: {} and {} are the same roughness",
+                    seen.text, r.text
+                )))
+            }
+            None => roughness.push(r),
+        }
+    }
+    for s in if ggx { Vec::new() } else { args.shininess } {
         match shininess.iter().find(|seen| seen.value == s.value) {
             Some(seen) if seen.text == s.text => {}
             Some(seen) => {
@@ -389,6 +484,7 @@ fn job_from(args: Args, shininess_typed: bool) -> Result<PrefilterJob, clap::Err
         },
         irradiance: !args.no_irradiance,
         shininess,
+        roughness,
         size: args.size,
         layout,
         format,
@@ -434,11 +530,15 @@ fn main() -> ExitCode {
     .filter(|&(id, _, _)| given(id) && !(id == "sh_bands" && given("sh_coefficients")))
     .map(|(_, flag, methods)| (flag, methods))
     .collect();
-    let shininess_typed = given("shininess");
+    let typed = Typed {
+        shininess: given("shininess"),
+        roughness: given("roughness"),
+        gloss: given("gloss_scale") || given("gloss_bias"),
+    };
     let args = Args::from_arg_matches_mut(&mut matches)
         .unwrap_or_else(|e| cli::exit_usage(e.format(&mut Args::command())));
     let (quiet, json, threads) = (args.quiet, args.json, args.threads);
-    let job = job_from(args, shininess_typed).unwrap_or_else(|e| cli::exit_usage(e));
+    let job = job_from(args, typed).unwrap_or_else(|e| cli::exit_usage(e));
     if let Some(n) = threads {
         if let Err(e) = rayon::ThreadPoolBuilder::new()
             .num_threads(n.into())

@@ -43,6 +43,10 @@ pub struct ManifestOutput {
     /// numbers are written without a fraction (`80`, `2.5`).
     #[serde(serialize_with = "whole_as_integer")]
     pub shininess: Option<f64>,
+    /// The GGX roughness of a reflection map (`--lobe ggx`); absent for
+    /// the other outputs.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub roughness: Option<f64>,
     /// The file (the first face for the faces layout).
     pub path: String,
     /// The six faces in order `+X, -X, +Y, -Y, +Z, -Z`, for the faces layout.
@@ -97,6 +101,10 @@ pub struct ChainLevel {
     /// level 0 (`--exclude-base`).
     #[serde(serialize_with = "whole_as_integer")]
     pub shininess: Option<f64>,
+    /// The GGX roughness it is filtered with (`--lobe ggx`; 0 for the
+    /// unfiltered level 0); absent for a Phong chain.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub roughness: Option<f64>,
     /// The method that made it (`"none"` for an unfiltered level 0).
     pub method: String,
     /// Wall-clock seconds spent filtering it.
@@ -160,6 +168,7 @@ mod tests {
         let out = |s: Option<f64>| ManifestOutput {
             kind: "reflection".into(),
             shininess: s,
+            roughness: None,
             path: "reflection_s80.exr".into(),
             faces: None,
             method: "accurate".into(),

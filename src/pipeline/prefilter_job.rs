@@ -36,8 +36,11 @@ pub struct PrefilterJob {
     pub options: Options,
     /// Whether to write the irradiance map.
     pub irradiance: bool,
-    /// The reflection maps to write.
+    /// The Phong reflection maps to write.
     pub shininess: Vec<Shininess>,
+    /// The GGX reflection maps to write (`--lobe ggx --roughness`), named
+    /// `reflection_r<text>`.
+    pub roughness: Vec<Shininess>,
     /// Output side `N` for every map, or `None` for each lobe's default.
     pub size: Option<usize>,
     /// Layout of the written maps.
@@ -77,8 +80,15 @@ pub const SH_THREE_FILE: &str = "sh_three.json";
 pub struct MipChain {
     /// Side of level 0.
     pub size: usize,
-    /// One shininess per level, level 0 first.
+    /// One shininess per level, level 0 first (a Phong chain).
     pub shininess: Vec<f64>,
+    /// A GGX chain instead: one roughness per level, level 0 first
+    /// (roughness 0 is the input resampled), and the ladder's name for the
+    /// manifest. Empty for a Phong chain.
+    pub roughness: Vec<f64>,
+    /// How the GGX levels' roughness follows from the level (see
+    /// [`MipChain::LINEAR_LADDER`]).
+    pub ladder: Option<String>,
     /// Level 0 is the input itself resampled, unfiltered (cmft's
     /// `--excludeBase`).
     pub exclude_base: bool,
@@ -100,6 +110,24 @@ impl MipChain {
             })
             .collect()
     }
+
+    /// The GGX roughness ladder engines sample: level `m` of `count` at
+    /// roughness `m / (count - 1)`, level 0 unfiltered (0 for a single
+    /// level).
+    pub fn linear_roughness_ladder(count: usize) -> Vec<f64> {
+        (0..count)
+            .map(|m| {
+                if count > 1 {
+                    m as f64 / (count - 1) as f64
+                } else {
+                    0.0
+                }
+            })
+            .collect()
+    }
+
+    /// The manifest's name for [`MipChain::linear_roughness_ladder`].
+    pub const LINEAR_LADDER: &'static str = "linear: roughness = m / (M - 1)";
 
     /// Levels down to 4x4 (at least one): 7 for a side of 256.
     pub fn default_count(size: usize) -> usize {
@@ -167,6 +195,12 @@ pub fn run_prefilter(job: &PrefilterJob, report: &dyn JobReport) -> Result<Manif
             (
                 Lobe::Phong { shininess: s.value },
                 format!("reflection_s{}", s.text),
+            )
+        }))
+        .chain(job.roughness.iter().map(|r| {
+            (
+                Lobe::Ggx { roughness: r.value },
+                format!("reflection_r{}", r.text),
             )
         }));
     // One pyramid, projection or set of texel arrays for all outputs.
@@ -355,6 +389,10 @@ fn filter_one(
             Lobe::Irradiance | Lobe::Ggx { .. } => None,
             Lobe::Phong { shininess } => Some(shininess),
         },
+        roughness: match lobe {
+            Lobe::Ggx { roughness } => Some(roughness),
+            _ => None,
+        },
         path: names[0].clone(),
         faces: (job.layout == Layout::Faces).then(|| names.clone()),
         method: filtered.method.name().to_string(),
@@ -418,30 +456,53 @@ fn filter_chain(
     staging: &Staging,
     report: &dyn JobReport,
 ) -> Result<ManifestOutput, JobError> {
-    let mut maps = Vec::with_capacity(chain.shininess.len());
-    let mut levels = Vec::with_capacity(chain.shininess.len());
+    // A GGX chain's levels are its roughness values, a Phong chain's its
+    // shininess values.
+    let lobes: Vec<Lobe> = if chain.roughness.is_empty() {
+        chain
+            .shininess
+            .iter()
+            .map(|&shininess| Lobe::Phong { shininess })
+            .collect()
+    } else {
+        chain
+            .roughness
+            .iter()
+            .map(|&roughness| Lobe::Ggx { roughness })
+            .collect()
+    };
+    let mut maps = Vec::with_capacity(lobes.len());
+    let mut levels = Vec::with_capacity(lobes.len());
     let (mut evaluations, mut in_cone) = (0, 0);
-    for (m, &s) in chain.shininess.iter().enumerate() {
+    for (m, &lobe) in lobes.iter().enumerate() {
         let size = io::level_side(chain.size, m);
         let grid = Grid::Cube { size };
         let start = Instant::now();
-        let (map, shininess, method, why) = if m == 0 && chain.exclude_base {
+        let roughness = match lobe {
+            Lobe::Ggx { roughness } => Some(roughness),
+            _ => None,
+        };
+        let (map, shininess, method, why) = if (m == 0 && chain.exclude_base) || lobe.is_delta() {
             let map = crate::envmap::resample(prepared.input(), grid);
             (map, None, "none".to_string(), None)
         } else {
-            let lobe = Lobe::Phong { shininess: s };
+            let s = match lobe {
+                Lobe::Phong { shininess } => Some(shininess),
+                _ => None,
+            };
             report.output_started(&format!("reflection_chain level {m}"), grid.rows() as u64);
             let filtered = prepared.filter(lobe, grid, report);
             report.output_finished();
             evaluations += filtered.stats.evaluated;
             in_cone += filtered.stats.in_cone;
             let method = filtered.method.name().to_string();
-            (filtered.map, Some(s), method, filtered.why)
+            (filtered.map, s, method, filtered.why)
         };
         levels.push(io::ChainLevel {
             level: m,
             size,
             shininess,
+            roughness,
             method,
             seconds: start.elapsed().as_secs_f64(),
             why,
@@ -454,8 +515,12 @@ fn filter_chain(
     let described: Vec<serde_json::Value> = levels
         .iter()
         .map(|l| {
-            serde_json::json!({"level": l.level, "size": l.size,
-                               "shininess": l.shininess, "method": l.method})
+            let mut level = serde_json::json!({"level": l.level, "size": l.size,
+                               "shininess": l.shininess, "method": l.method});
+            if let Some(r) = l.roughness {
+                level["roughness"] = serde_json::json!(r);
+            }
+            level
         })
         .collect();
     let keys = [(
@@ -482,6 +547,7 @@ fn filter_chain(
     Ok(ManifestOutput {
         kind: "reflection_chain".into(),
         shininess: None,
+        roughness: None,
         path: file,
         faces: None,
         method,
@@ -623,6 +689,11 @@ fn planned_files(job: &PrefilterJob) -> Vec<PathBuf> {
             .shininess
             .iter()
             .map(|s| format!("reflection_s{}", s.text))
+            .chain(
+                job.roughness
+                    .iter()
+                    .map(|r| format!("reflection_r{}", r.text)),
+            )
             .collect(),
     };
     let names = job
@@ -682,12 +753,34 @@ fn manifest(job: &PrefilterJob, input: &EnvMap, outputs: Vec<ManifestOutput>) ->
         .collect();
     params.insert("irradiance".into(), json!(job.irradiance));
     params.insert("shininess".into(), Value::Array(shininess));
+    let lobe = if job.roughness.is_empty()
+        && job
+            .mip_chain
+            .as_ref()
+            .is_none_or(|c| c.roughness.is_empty())
+    {
+        "phong"
+    } else {
+        "ggx"
+    };
+    params.insert("lobe".into(), json!(lobe));
+    if lobe == "ggx" {
+        let listed = if job.mip_chain.is_some() {
+            &[][..]
+        } else {
+            &job.roughness[..]
+        };
+        let values: Vec<f64> = listed.iter().map(|r| r.value).collect();
+        params.insert("roughness".into(), json!(values));
+    }
     if let Some(chain) = &job.mip_chain {
-        params.insert(
-            "mip_chain".into(),
-            json!({"size": chain.size, "levels": chain.shininess.len(),
-                   "shininess": chain.shininess, "exclude_base": chain.exclude_base}),
-        );
+        let mut described = json!({"size": chain.size, "levels": chain.shininess.len().max(chain.roughness.len()),
+                   "shininess": chain.shininess, "exclude_base": chain.exclude_base});
+        if !chain.roughness.is_empty() {
+            described["roughness"] = json!(chain.roughness);
+            described["roughness_ladder"] = json!(chain.ladder);
+        }
+        params.insert("mip_chain".into(), described);
     }
     params.insert("size".into(), json!(job.size));
     params.insert("layout".into(), json!(job.layout.name()));

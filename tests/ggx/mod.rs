@@ -382,3 +382,99 @@ fn auto_chooses_per_output_from_the_measured_bounds() {
     assert!(narrow.why.contains("could be off by 24."), "{}", narrow.why);
     assert_eq!(wide.method, Method::Sh, "{}", wide.why);
 }
+
+fn prefilter_bin(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_prefilter"))
+        .args(args)
+        .output()
+        .expect("the binary runs")
+}
+
+#[test]
+fn the_cli_names_ggx_outputs_and_refuses_mixed_lobes() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let probe = crate::common::write_small_probe(dir.path(), 16, 0.99, 50.0);
+    let probe = probe.to_str().expect("utf-8");
+    let out = dir.path().join("out");
+    let out_s = out.to_str().expect("utf-8");
+    let base = [probe, "-o", out_s, "--quiet", "--size", "8"];
+    let run = |extra: &[&str]| prefilter_bin(&[&base[..], extra].concat());
+    let ok = run(&["--lobe", "ggx", "--roughness", "0,0.25,1"]);
+    assert!(
+        ok.status.success(),
+        "{}",
+        String::from_utf8_lossy(&ok.stderr)
+    );
+    let manifest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).expect("reads"))
+            .expect("JSON");
+    let outputs = manifest["outputs"].as_array().expect("outputs");
+    let found: Vec<(String, Option<f64>)> = outputs
+        .iter()
+        .map(|o| {
+            (
+                o["path"].as_str().unwrap_or("").to_string(),
+                o["roughness"].as_f64(),
+            )
+        })
+        .collect();
+    assert_eq!(
+        found,
+        [
+            ("irradiance.exr".to_string(), None),
+            ("reflection_r0.exr".to_string(), Some(0.0)),
+            ("reflection_r0.25.exr".to_string(), Some(0.25)),
+            ("reflection_r1.exr".to_string(), Some(1.0)),
+        ]
+    );
+    assert_eq!(manifest["params"]["lobe"], "ggx");
+    for (args, message) in [
+        (
+            &["--lobe", "ggx", "--roughness", "1.5"][..],
+            "not a roughness in [0, 1]",
+        ),
+        (
+            &["--lobe", "ggx", "--roughness", "-0.1"][..],
+            "not a roughness in [0, 1]",
+        ),
+        (
+            &["--roughness", "0.5"][..],
+            "--roughness applies to --lobe ggx",
+        ),
+        (
+            &["--lobe", "ggx", "--shininess", "10"][..],
+            "--shininess applies to --lobe phong",
+        ),
+    ] {
+        crate::common::assert_usage_error(&run(args), message);
+    }
+    // A GGX chain: the ladder m / (M - 1), named in the manifest.
+    let chain = run(&[
+        "--lobe",
+        "ggx",
+        "--mip-chain",
+        "--format",
+        "ktx2",
+        "--mip-count",
+        "4",
+    ]);
+    assert!(
+        chain.status.success(),
+        "{}",
+        String::from_utf8_lossy(&chain.stderr)
+    );
+    let manifest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).expect("reads"))
+            .expect("JSON");
+    let levels = manifest["outputs"][1]["levels"].as_array().expect("levels");
+    let ladder: Vec<f64> = levels
+        .iter()
+        .map(|l| l["roughness"].as_f64().unwrap_or(-1.0))
+        .collect();
+    assert_eq!(ladder, [0.0, 1.0 / 3.0, 2.0 / 3.0, 1.0]);
+    assert_eq!(levels[0]["method"], "none");
+    assert_eq!(
+        manifest["params"]["mip_chain"]["roughness_ladder"],
+        "linear: roughness = m / (M - 1)"
+    );
+}
