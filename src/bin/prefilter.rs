@@ -151,8 +151,10 @@ struct Args {
     /// Write the reflection maps as one ktx2 or dds cube map whose level m
     /// (side --size / 2^m, default size 256) holds shininess s_m:
     /// cmft's ladder s_m = 2^(gloss_scale (1 - m/(M-1)) + gloss_bias), or a
-    /// typed --shininess list of --mip-count values, largest first. The
-    /// irradiance map is its own cube file beside it.
+    /// typed --shininess list of --mip-count values, largest first. With
+    /// --lobe ggx, level m holds roughness m/(M-1) (level 0 the input
+    /// resampled), or a typed --roughness list. The irradiance map is its
+    /// own cube file beside it.
     #[arg(long)]
     mip_chain: bool,
 
@@ -173,8 +175,10 @@ struct Args {
     #[arg(long, requires = "mip_chain")]
     exclude_base: bool,
 
-    /// Skip input texels whose lobe weight is below EPS (0 < EPS < 1);
-    /// results differ from --no-bounds by at most about 2 EPS max(L).
+    /// Skip input texels whose lobe weight is below EPS (0 < EPS < 1; for
+    /// --lobe ggx, whose tails are long, the share of the lobe's mass left
+    /// outside its cone); results differ from --no-bounds by at most about
+    /// 2 EPS max(L).
     // Hyphen values: see --max-error.
     #[arg(long, value_name = "EPS", value_parser = parse_tolerance, default_value_t = DEFAULT_BOUNDS_TOLERANCE, allow_hyphen_values = true)]
     bounds_tolerance: f64,
