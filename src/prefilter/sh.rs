@@ -3,25 +3,54 @@
 //! window `w_l`), and evaluate the series on the output grid:
 //!
 //! ```text
-//!   L_lm = sum_t L_t Y_lm(w_t) dw_t              (f64, exact texel solid angles)
+//!   L_lm = sum_t L_t int_t Y_lm dw              (f64, each texel's exact integral)
 //!   f(r) = sum_lm rho_l w_l L_lm Y_lm(r)
 //! ```
 //!
 //! The basis and its sign convention (real, `i = l (l + 1) + m`, **no
 //! Condon-Shortley phase**) are those of [`crate::sphere::sh`].
 //!
-//! Unlike the accurate method this one uses the analytic constants (`rho_0
-//! = 1` for every lobe), not the discrete weight sum: a constant map `c`
-//! projects to `L_00 = c sqrt(4 pi)` and the other coefficients to the
-//! quadrature error of the input grid. On an equirect input of `H` rows
-//! (`h = pi / H`) that error is, to `O(h^4)`, two faint point lights of
-//! `c pi h^2 / 12` on the poles (`L_l0 = c pi h^2 K_l / 6` for even `l`,
-//! 7.5e-4 c at `l = 34` on a 256 x 128 map; derived in the tests), so a
-//! white furnace comes back `c` except for a bump of the lobe's shape on
-//! each pole: from a 256 x 128 map +0.003 % for irradiance, +0.025 % at
-//! `s = 10`, +0.25 % at `s = 100`, +0.7 % at `s = 320` (16 times less
-//! from 1024 x 512). The accurate method's weight-sum normalisation
-//! divides the same bias away.
+//! **The projection is exact for the map as stored**: an input is a
+//! piecewise-constant function on the sphere (one value per texel), and
+//! its coefficients are integrals of the basis over each texel, not the
+//! basis at the texel's centre times its solid angle (the midpoint rule,
+//! whose `O(h^2)` error put two faint point lights on the poles of every
+//! equirect input: a constant map came back 0.7 % high at `s = 80` and
+//! 2.7 % at `s = 320` near the poles from 128 x 64). So a constant map `c`
+//! projects to `L_00 = c sqrt(4 pi)` and to 0 elsewhere, to the tolerance
+//! of the quadratures below, from any input size:
+//!
+//! - Equirect texels: `int_t Y_lm dw = P_l^m A_m`, the polar integral
+//!   `P_l^m = int_row Q_l^m(cos theta) sin theta dtheta` per row and the
+//!   azimuthal `A_m = dphi sinc(m dphi / 2)` times `cos / sin (m phi)` at
+//!   the column's centre, in closed form. `P_l^m` is a Gauss-Legendre sum
+//!   in `theta`, where every integrand is a trigonometric polynomial of
+//!   degree `l + 1` (odd `m` included, whose `sqrt(1 - y^2)` would stall a
+//!   rule in `y = cos theta` at the poles), with nodes chosen so that the
+//!   rule's error bound is under 1e-15 of the row's share
+//!   ([`crate::sphere::sh::ShPolarIntegral`]): 5 nodes per row from 1024 x
+//!   512 at 35 bands, 32 from 4 x 2, 68 at 100 bands. Measured: every
+//!   other coefficient of a constant map under 2e-14 (4 x 2 to 1000 x 500,
+//!   35 and 100 bands).
+//! - Cube texels: a product Gauss-Legendre rule in face coordinates with
+//!   the area element `ds dt / (1 + s^2 + t^2)^(3/2)`, `n` nodes per axis from
+//!   the same bound across the texel's width ([`CUBE_TEXEL_TOLERANCE`],
+//!   tightened to [`CUBE_TEXEL_TOLERANCE_CHEAP`] on small maps): at 35
+//!   bands 2 nodes per axis from a 128 or 256 cube, 3 from 64, 7 from 16,
+//!   33 from a cube of side 1. Measured, the largest other coefficient of
+//!   a constant map: 6e-8 (side 1), 1e-10 (3), 2e-12 (16), 9e-10 (64),
+//!   4e-8 (128) at 35 bands; at 100 bands 3e-11, 2e-12, 1e-6 (16, the
+//!   loosest), 3e-10 (64).
+//! - The filtered white furnace is then `c` to `f32` rounding (under
+//!   1e-7, asserted 1e-5) at every size tested, for every lobe.
+//! - The accurate method (CONVENTIONS section 4) evaluates the lobe at
+//!   texel centres: it is the midpoint rule of the same texel integrals,
+//!   normalised by the discrete weight sum (this method uses the analytic
+//!   `rho_0 = 1` for every lobe). Against the exact projection it differs by the midpoint
+//!   rule's `O(h^2)` term, `(h_theta^2 d^2/dtheta^2 + h_phi^2
+//!   d^2/dphi^2) k / 24` per texel, largest where a bright texel meets a
+//!   narrow lobe (the tests of `tests/sh_method` measure it on real
+//!   probes).
 //!
 //! - Kernels: the clamped cosine over `pi` for [`Lobe::Irradiance`]
 //!   (closed form), the exact normalised Phong recurrence
@@ -36,8 +65,9 @@
 //! - Work: on an equirect grid the polar factors are shared by a row and
 //!   `cos / sin (m phi)` by a column, so projection and reconstruction
 //!   separate into per-row Fourier sums (`W B` per row) and per-row
-//!   Legendre sums (`B^2 / 2` per row); a cube grid evaluates the basis per
-//!   texel, a few texels at a time in vectorised lanes.
+//!   Legendre sums (`B^2 / 2` per row and node); a cube grid evaluates the
+//!   basis per output texel or input quadrature node (`n^2` per texel), a
+//!   few at a time in vectorised lanes.
 //! - Determinism: the projection sums fixed blocks of input rows in
 //!   parallel and adds the blocks in order; the reconstruction computes
 //!   every output texel on its own. The bits do not depend on the thread
@@ -47,11 +77,10 @@
 use super::{Lobe, Progress};
 use crate::envmap::{EnvMap, Grid, Rgb};
 use crate::sphere::sh::{
-    sh_angles, sh_azimuth, sh_count, sh_index, sh_polar_count, sh_polar_index, ShPolar, SH_Y00,
+    gauss_legendre_error_bound, sh_angles, sh_azimuth, sh_column_factor, sh_count, sh_index,
+    sh_polar_count, sh_polar_index, GaussLegendre, ShPolar, ShPolarIntegral, SH_Y00,
 };
-use crate::sphere::{
-    cube_texel_solid_angle, equirect_row_solid_angle, equirect_texel_dir, face_texel_dir, Face,
-};
+use crate::sphere::{equirect_texel_dir, face_texel_dir, Face};
 use glam::DVec3;
 use rayon::prelude::*;
 use serde_json::{json, Value};
@@ -341,15 +370,22 @@ impl ShCoefficients {
 /// additions (and the bits) does not depend on the thread count.
 const ROWS_PER_TASK: usize = 8;
 
-/// `L_lm = sum_t L_t Y_lm(w_t) dw_t` of `map` on `bands` bands, in `f64`
-/// with exact texel solid angles.
+/// `L_lm = sum_t L_t int_t Y_lm dw` of `map` on `bands` bands, in `f64`:
+/// each texel's exact integral of the basis (see the module doc).
 pub fn sh_project(map: &EnvMap, bands: usize) -> ShCoefficients {
+    sh_project_with(map, bands, cube_nodes(map.grid(), bands))
+}
+
+/// [`sh_project`] with `cube_nodes` Gauss-Legendre nodes per axis of a
+/// cube texel (ignored for equirect maps); `1` is the centre rule.
+fn sh_project_with(map: &EnvMap, bands: usize, cube_nodes: usize) -> ShCoefficients {
     let polar = ShPolar::new(bands);
     let rows: Vec<usize> = (0..map.grid().rows()).collect();
     let blocks = rows.par_chunks(ROWS_PER_TASK);
     let partial: Vec<Vec<[f64; 3]>> = match map.grid() {
         Grid::Equirect { width, height } => {
             let columns = ColumnTable::new(width, bands);
+            let integral = ShPolarIntegral::new(polar, PI / height as f64);
             blocks
                 .map(|rows| {
                     let mut acc = vec![[0.0; 3]; sh_count(bands)];
@@ -357,7 +393,7 @@ pub fn sh_project(map: &EnvMap, bands: usize) -> ShCoefficients {
                     for &j in rows {
                         let texels = &map.texels()[j * width..(j + 1) * width];
                         project_equirect_row(
-                            &polar,
+                            &integral,
                             &columns,
                             texels,
                             j,
@@ -370,13 +406,14 @@ pub fn sh_project(map: &EnvMap, bands: usize) -> ShCoefficients {
                 })
                 .collect()
         }
-        Grid::Cube { .. } => {
+        Grid::Cube { size } => {
             let recurrence = Recurrence::new(&polar);
+            let rule = TexelRule::new(size, cube_nodes);
             blocks
                 .map(|rows| {
                     let mut m_acc = vec![[0.0; 6]; sh_polar_count(bands)];
                     for &row in rows {
-                        project_cube_row(&recurrence, map, row, &mut m_acc);
+                        project_cube_row(&recurrence, &rule, map, row, &mut m_acc);
                     }
                     let mut acc = vec![[0.0; 3]; sh_count(bands)];
                     for ((l, m), v) in recurrence.pairs().zip(&m_acc) {
@@ -406,11 +443,13 @@ pub fn sh_project(map: &EnvMap, bands: usize) -> ShCoefficients {
 }
 
 /// `cos(m phi_i)`, `sin(m phi_i)` for every column `i` of an equirect grid,
-/// column-major (`[i * bands + m]`).
+/// column-major (`[i * bands + m]`), and the columns' azimuthal integrals
+/// `dphi sinc(m dphi / 2)` per `m`.
 struct ColumnTable {
     bands: usize,
     cos: Vec<f64>,
     sin: Vec<f64>,
+    integral: Vec<f64>,
 }
 
 impl ColumnTable {
@@ -426,7 +465,16 @@ impl ColumnTable {
                 sh_azimuth(cos_p, sin_p, c, s);
             }
         }
-        ColumnTable { bands, cos, sin }
+        let dphi = 2.0 * PI / width as f64;
+        let integral = (0..bands)
+            .map(|m| dphi * sh_column_factor(m, dphi))
+            .collect();
+        ColumnTable {
+            bands,
+            cos,
+            sin,
+            integral,
+        }
     }
 
     fn column(&self, i: usize) -> (&[f64], &[f64]) {
@@ -441,10 +489,12 @@ fn row_angles(j: usize, height: usize) -> (f64, f64) {
     (cos_t, sin_t)
 }
 
-/// Per-row work arrays: the polar factors and, per channel and `m`, the
-/// row's Fourier sums (projection) or Legendre sums (reconstruction).
+/// Per-row work arrays: the polar factors (and their integrals over the
+/// row) and, per channel and `m`, the row's Fourier sums (projection) or
+/// Legendre sums (reconstruction).
 struct RowScratch {
     polar: Vec<f64>,
+    polar_integral: Vec<f64>,
     cos_sums: [Vec<f64>; 3],
     sin_sums: [Vec<f64>; 3],
 }
@@ -453,6 +503,7 @@ impl RowScratch {
     fn new(bands: usize) -> RowScratch {
         RowScratch {
             polar: vec![0.0; sh_polar_count(bands)],
+            polar_integral: vec![0.0; sh_polar_count(bands)],
             cos_sums: [0; 3].map(|_| vec![0.0; bands]),
             sin_sums: [0; 3].map(|_| vec![0.0; bands]),
         }
@@ -466,10 +517,12 @@ impl RowScratch {
 }
 
 /// Adds equirect row `j`'s share to `acc`. With `C_m = sum_i L_i cos(m
-/// phi_i)` and `S_m` likewise, the row adds `dw Q_l^m C_m` to `(l, m)` and
-/// `dw Q_l^m S_m` to `(l, -m)`.
+/// phi_i)` and `S_m` likewise (at the column centres), `A_m = dphi
+/// sinc(m dphi / 2)` the columns' azimuthal integral over their centre
+/// value and `P_l^m = int_row Q_l^m sin theta dtheta`, the row adds
+/// `P_l^m A_m C_m` to `(l, m)` and `P_l^m A_m S_m` to `(l, -m)`.
 fn project_equirect_row(
-    polar: &ShPolar,
+    integral: &ShPolarIntegral,
     columns: &ColumnTable,
     texels: &[Rgb],
     j: usize,
@@ -477,7 +530,7 @@ fn project_equirect_row(
     scratch: &mut RowScratch,
     acc: &mut [[f64; 3]],
 ) {
-    let bands = polar.bands();
+    let bands = integral.polar().bands();
     scratch.clear_sums();
     for (i, texel) in texels.iter().enumerate() {
         let (cos_m, sin_m) = columns.column(i);
@@ -495,12 +548,16 @@ fn project_equirect_row(
             }
         }
     }
-    let (cos_t, sin_t) = row_angles(j, height);
-    polar.eval(cos_t, sin_t, &mut scratch.polar);
-    let dw = equirect_row_solid_angle(j, texels.len(), height);
+    let h = PI / height as f64;
+    integral.integrate(
+        j as f64 * h,
+        (j + 1) as f64 * h,
+        &mut scratch.polar,
+        &mut scratch.polar_integral,
+    );
     for l in 0..bands {
         for m in 0..=l {
-            let q = scratch.polar[sh_polar_index(l, m)] * dw;
+            let q = scratch.polar_integral[sh_polar_index(l, m)] * columns.integral[m];
             for (a, sums) in acc[sh_index(l, m as isize)]
                 .iter_mut()
                 .zip(&scratch.cos_sums)
@@ -837,29 +894,139 @@ impl Visitor<PROJECT_LANES> for Project<'_> {
     fn end(&mut self, _: &[f64; PROJECT_LANES], _: &[f64; PROJECT_LANES]) {}
 }
 
-/// Adds cube row `row` (face-major) of `map` to the `m`-major accumulator.
-fn project_cube_row(recurrence: &Recurrence, map: &EnvMap, row: usize, acc: &mut [[f64; 6]]) {
-    let size = map.grid().row_len();
-    let (face, j) = (Face::ALL[row / size], row % size);
-    for first in (0..size).step_by(PROJECT_LANES) {
-        let mut dirs = [DVec3::Y; PROJECT_LANES];
-        let mut l = [[0.0; PROJECT_LANES]; 3];
-        // A short last chunk is padded with texels of weight 0.
-        for k in 0..PROJECT_LANES.min(size - first) {
-            let i = first + k;
-            dirs[k] = face_texel_dir(face, i, j, size);
-            let dw = cube_texel_solid_angle(i, j, size);
-            let texel = map.texels()[row * size + i];
-            for c in 0..3 {
-                l[c][k] = texel[c] as f64 * dw;
+/// The cube texel quadrature's tolerance: the Gauss-Legendre bound
+/// ([`gauss_legendre_error_bound`]) for the top band across a texel's
+/// width in face coordinates, relative to the texel's share (see
+/// [`cube_nodes`]).
+pub const CUBE_TEXEL_TOLERANCE: f64 = 1e-4;
+
+/// The tighter tolerance [`cube_nodes`] uses while the map's nodes stay
+/// within [`CUBE_CHEAP_NODES`].
+pub const CUBE_TEXEL_TOLERANCE_CHEAP: f64 = 1e-10;
+
+/// A map of at most this many quadrature nodes projects in milliseconds
+/// per 1000 functions (a 64-cube's texel count times 2/3).
+pub const CUBE_CHEAP_NODES: usize = 1 << 17;
+
+/// Gauss-Legendre nodes per axis of a cube texel for `bands` bands: the
+/// fewest whose bound, for a trigonometric polynomial of degree `bands`
+/// over the texel's width `2 / N` in face coordinates, is within
+/// [`CUBE_TEXEL_TOLERANCE`], or within [`CUBE_TEXEL_TOLERANCE_CHEAP`] if
+/// the map then has at most [`CUBE_CHEAP_NODES`] nodes (small faces, where
+/// every texel is wide and the bound is nearly attained). Along a face
+/// line the direction moves on a great circle at most one radian per unit
+/// of face coordinate, so there `Y_lm` is a trigonometric polynomial of
+/// degree `l` in an angle that moves no faster than the coordinate; the
+/// Jacobian `1 / r^3` is smooth, its singularities a unit away in the
+/// complex plane. The bound is a guide, not a proof: the tests check
+/// convergence against finer rules and the white furnace.
+fn cube_nodes(grid: Grid, bands: usize) -> usize {
+    let Grid::Cube { size } = grid else {
+        return 1;
+    };
+    let x = bands as f64 * 2.0 / size as f64;
+    let needed = |tolerance: f64| {
+        let mut n = 1;
+        while gauss_legendre_error_bound(n, x) > tolerance {
+            n += 1;
+        }
+        n
+    };
+    let tight = needed(CUBE_TEXEL_TOLERANCE_CHEAP);
+    if grid.len() * tight * tight <= CUBE_CHEAP_NODES {
+        tight
+    } else {
+        needed(CUBE_TEXEL_TOLERANCE)
+    }
+}
+
+/// A product Gauss-Legendre rule over the texels of a face of side `size`:
+/// per texel column `i` the nodes `s` (and per row the nodes `t`) in face
+/// coordinates with their weights, `ds dt / (1 + s^2 + t^2)^(3/2)` being
+/// the solid angle (CONVENTIONS section 3's area element).
+struct TexelRule {
+    size: usize,
+    /// `(offset in [0, 2 / N], weight)` of each node from a texel's edge.
+    nodes: Vec<(f64, f64)>,
+}
+
+impl TexelRule {
+    fn new(size: usize, per_axis: usize) -> TexelRule {
+        let rule = GaussLegendre::new(per_axis);
+        let half = 1.0 / size as f64;
+        let nodes = rule
+            .nodes()
+            .iter()
+            .zip(rule.weights())
+            .map(|(&x, &w)| (half * (1.0 + x), half * w))
+            .collect();
+        TexelRule { size, nodes }
+    }
+
+    /// The texel's nodes: direction (unit) and weight.
+    fn texel(&self, face: Face, i: usize, j: usize, out: &mut Vec<(DVec3, f64)>) {
+        out.clear();
+        let edge = |k: usize| 2.0 * k as f64 / self.size as f64 - 1.0;
+        let (s0, t0) = (edge(i), edge(j));
+        for &(dt, wt) in &self.nodes {
+            for &(ds, ws) in &self.nodes {
+                let d = face.point_dir(s0 + ds, t0 + dt);
+                let r2 = d.length_squared();
+                let r = r2.sqrt();
+                out.push((d / r, ws * wt / (r2 * r)));
             }
         }
+    }
+}
+
+/// Adds cube row `row` (face-major) of `map` to the `m`-major accumulator:
+/// every node of every texel of the row, [`PROJECT_LANES`] at a time, with
+/// the weight `L_t w_node`.
+fn project_cube_row(
+    recurrence: &Recurrence,
+    rule: &TexelRule,
+    map: &EnvMap,
+    row: usize,
+    acc: &mut [[f64; 6]],
+) {
+    let size = map.grid().row_len();
+    let (face, j) = (Face::ALL[row / size], row % size);
+    let mut nodes = Vec::with_capacity(rule.nodes.len().pow(2));
+    let mut dirs = [DVec3::Y; PROJECT_LANES];
+    let mut l = [[0.0; PROJECT_LANES]; 3];
+    let mut filled = 0;
+    let mut flush = |dirs: &[DVec3; PROJECT_LANES], l: [[f64; PROJECT_LANES]; 3]| {
         let mut visit = Project {
             l,
             weights: [[0.0; PROJECT_LANES]; 6],
-            acc,
+            acc: &mut *acc,
         };
-        recurrence.walk(&dirs, &mut visit);
+        recurrence.walk(dirs, &mut visit);
+    };
+    for i in 0..size {
+        rule.texel(face, i, j, &mut nodes);
+        let texel = map.texels()[row * size + i];
+        for &(d, w) in &nodes {
+            dirs[filled] = d;
+            for c in 0..3 {
+                l[c][filled] = texel[c] as f64 * w;
+            }
+            filled += 1;
+            if filled == PROJECT_LANES {
+                flush(&dirs, l);
+                filled = 0;
+            }
+        }
+    }
+    if filled > 0 {
+        // A short last chunk is padded with nodes of weight 0.
+        for k in filled..PROJECT_LANES {
+            dirs[k] = DVec3::Y;
+            for lc in l.iter_mut() {
+                lc[k] = 0.0;
+            }
+        }
+        flush(&dirs, l);
     }
 }
 
@@ -1045,16 +1212,66 @@ mod tests {
         assert_eq!(ShOptions::default().describe()["window"], "none");
     }
 
-    /// The slow, obvious twin of [`sh_project`]: every texel, [`sh_eval`].
+    /// Nodes per axis of the twin's texel rule: for 13 bands over a
+    /// 24-row map's texel (K h = 1.7) or a 9-cube's (K h = 2.9), the
+    /// Gauss-Legendre bound is below 1e-18.
+    const TWIN_NODES: usize = 12;
+
+    /// The slow, obvious twin of [`sh_project`]: every texel's integral of
+    /// every basis function by a fixed product rule in the texel's own
+    /// coordinates, `sh_eval` at every node: `(theta, phi)` with `dw = sin
+    /// theta dtheta dphi` on equirect texels (CONVENTIONS section 2's
+    /// bounds), face coordinates `(s, t)` with `dw = ds dt / (1 + s^2 +
+    /// t^2)^(3/2)` on cube texels (section 3), no weights rescaled.
     fn project_slowly(map: &EnvMap, bands: usize) -> Vec<[f64; 3]> {
         let grid = map.grid();
+        let rule = GaussLegendre::new(TWIN_NODES);
+        let nodes: Vec<(f64, f64)> = rule
+            .nodes()
+            .iter()
+            .zip(rule.weights())
+            .map(|(&x, &w)| (0.5 * (1.0 + x), 0.5 * w))
+            .collect();
         let mut acc = vec![[0.0; 3]; sh_count(bands)];
         for t in 0..grid.len() {
-            let y = sh_eval(bands, grid.texel_dir(t));
-            let dw = grid.texel_solid_angle(t);
-            for (a, yi) in acc.iter_mut().zip(&y) {
-                for (a, &l) in a.iter_mut().zip(&map.texels()[t]) {
-                    *a += l as f64 * yi * dw;
+            // The texel's nodes as (direction, weight).
+            let mut points = Vec::new();
+            match grid {
+                Grid::Equirect { width, height } => {
+                    let (i, j) = (t % width, t / width);
+                    let (dt, dp) = (PI / height as f64, 2.0 * PI / width as f64);
+                    for &(a, wa) in &nodes {
+                        for &(b, wb) in &nodes {
+                            let theta = (j as f64 + a) * dt;
+                            let phi = -PI + (i as f64 + b) * dp;
+                            let d = DVec3::new(
+                                theta.sin() * phi.cos(),
+                                theta.cos(),
+                                theta.sin() * phi.sin(),
+                            );
+                            points.push((d, wa * wb * dt * dp * theta.sin()));
+                        }
+                    }
+                }
+                Grid::Cube { size } => {
+                    let face = Face::ALL[t / (size * size)];
+                    let (i, j) = (t % size, (t / size) % size);
+                    let h = 2.0 / size as f64;
+                    for &(a, wa) in &nodes {
+                        for &(b, wb) in &nodes {
+                            let (u, v) = (-1.0 + (i as f64 + a) * h, -1.0 + (j as f64 + b) * h);
+                            let r2: f64 = 1.0 + u * u + v * v;
+                            points.push((face.point_dir(u, v), wa * wb * h * h / r2.powf(1.5)));
+                        }
+                    }
+                }
+            }
+            for (d, w) in points {
+                let y = sh_eval(bands, d);
+                for (a, yi) in acc.iter_mut().zip(&y) {
+                    for (a, &l) in a.iter_mut().zip(&map.texels()[t]) {
+                        *a += l as f64 * yi * w;
+                    }
                 }
             }
         }
@@ -1084,9 +1301,15 @@ mod tests {
             let bands = 13;
             let fast = sh_project(&map, bands);
             let slow = project_slowly(&map, bands);
+            // The equirect path is exact to rounding; the cube's rule
+            // (10 nodes per axis here) to its bound, 1e-10 of a texel.
+            let tol = match grid {
+                Grid::Equirect { .. } => 1e-12,
+                Grid::Cube { .. } => 1e-9,
+            };
             for (i, (f, s)) in fast.coefficients.iter().zip(&slow).enumerate() {
                 for c in 0..3 {
-                    assert!((f[c] - s[c]).abs() < 1e-12, "{grid:?} i = {i}: {f:?} {s:?}");
+                    assert!((f[c] - s[c]).abs() < tol, "{grid:?} i = {i}: {f:?} {s:?}");
                 }
             }
         }
@@ -1129,62 +1352,78 @@ mod tests {
 
     #[test]
     fn constant_map_projects_to_the_first_coefficient() {
-        // White furnace: sum_t c Y_00 dw = c sqrt(4 pi) exactly (the solid
-        // angles sum to 4 pi). Every other coefficient is the grid's
-        // quadrature error of int Y_lm dw = 0. On an equirect grid the
-        // columns sum cos / sin (m phi) to 0 for 0 < m < W, so m != 0 is 0
-        // to rounding; for m = 0, a row samples Y at its centre theta_j
-        // but weighs it by the exact band area. Expanding f sin(theta)
-        // about theta_j (h = pi / H) gives per row
-        // -(f' cos + f'' sin / 2) h^3 / 12, which sums (integrating by
-        // parts) to (pi h^2 / 12) (f(0) + f(pi)) times 2 pi / (2 pi): for
-        // f = Y_l^0, L_l0 = c (pi h^2 / 12) K_l (1 + (-1)^l) to O(h^4):
-        // c pi h^2 K_l / 6 for even l, 0 for odd l.
+        // White furnace: int c Y_00 dw = c sqrt(4 pi) and int c Y_lm dw = 0
+        // for l > 0 (orthogonality to Y_00). The exact texel integrals
+        // give both from any grid: on an equirect grid the columns'
+        // sinc(m dphi / 2) vanishes for every multiple m of W and the
+        // centre sums of cos / sin (m phi) for the others, so m != 0 is 0
+        // to rounding; for m = 0 the rows' polar integrals add up to
+        // int_0^pi Q_l^0 sin theta dtheta = 0. On cube grids the per-texel
+        // rule leaves its tolerance (its weights sum to the exact solid
+        // angles to about 1e-15, so L_00 holds too). (The centre rule left c pi h^2 K_l / 6 in every even
+        // L_l0 of an equirect map, 7.5e-4 c at l = 34 from 256 x 128, and
+        // 4.1e-4 c at l = 4 from a 64 cube.)
         let c = 0.7f32 as f64;
-        let (h_rows, bands) = (128, 35);
-        let map = EnvMap::constant(Grid::equirect(h_rows), [c as f32; 3]);
-        let p = sh_project(&map, bands);
-        let l00 = p.get(0, 0)[0];
-        assert!((l00 - c * (4.0 * PI).sqrt()).abs() < 1e-12, "{l00}");
-        let h = PI / h_rows as f64;
-        for l in 1..bands {
-            for m in -(l as isize)..=l as isize {
-                let got = p.get(l, m)[0];
-                let k = ((2 * l + 1) as f64 / (4.0 * PI)).sqrt();
-                if m == 0 && l % 2 == 0 {
-                    let want = c * PI * h * h * k / 6.0;
-                    // The O(h^4) remainder grows like (l h)^2: 1 % at
-                    // l = 10, 20 % at l = 34 (measured).
-                    let tol = 0.003 + 0.2 * (l as f64 * h).powi(2);
-                    assert!(
-                        (got / want - 1.0).abs() < tol,
-                        "L_{l}0 = {got:e} vs {want:e}"
-                    );
-                } else {
-                    assert!(got.abs() < 1e-14, "L_{l},{m} = {got:e}");
-                }
+        let largest_other = |p: &ShCoefficients| {
+            p.coefficients[1..]
+                .iter()
+                .flatten()
+                .fold(0.0f64, |m, v| m.max(v.abs()))
+                / c
+        };
+        for bands in [35, 100] {
+            for h_rows in [2, 3, 64, 500] {
+                let map = EnvMap::constant(Grid::equirect(h_rows), [c as f32; 3]);
+                let p = sh_project(&map, bands);
+                let l00 = p.get(0, 0)[0];
+                assert!((l00 - c * (4.0 * PI).sqrt()).abs() < 1e-13, "{l00}");
+                let other = largest_other(&p);
+                eprintln!("equirect {h_rows} rows, {bands} bands: largest other {other:.1e} c");
+                assert!(other < 5e-14, "equirect {h_rows}, {bands} bands: {other:e}");
             }
         }
-        // A cube grid has no such closed form; measured 4.1e-4 c at
-        // N = 64, 35 bands (the largest coefficient, l = 4, m = 0).
-        let cube = sh_project(
-            &EnvMap::constant(Grid::Cube { size: 64 }, [c as f32; 3]),
-            35,
-        );
-        assert!((cube.get(0, 0)[0] - c * (4.0 * PI).sqrt()).abs() < 1e-12);
-        let (at, worst) = cube.coefficients[1..]
-            .iter()
-            .map(|v| v[0].abs())
-            .enumerate()
-            .fold(
-                (0, 0.0f64),
-                |a, (i, v)| if v > a.1 { (i + 1, v) } else { a },
-            );
-        eprintln!(
-            "cube: largest other coefficient {:e} c at index {at}",
-            worst / c
-        );
-        assert!(worst < 5e-4 * c, "cube: {worst:e} at {at}");
+        // Cubes: measured 6e-8 (side 1), 1e-10 (3), 2e-12 (16), 9e-10 (64).
+        for size in [1, 3, 16, 64] {
+            let map = EnvMap::constant(Grid::Cube { size }, [c as f32; 3]);
+            let p = sh_project(&map, 35);
+            assert!((p.get(0, 0)[0] - c * (4.0 * PI).sqrt()).abs() < 1e-13);
+            let other = largest_other(&p);
+            eprintln!("cube {size}, 35 bands: largest other {other:.1e} c");
+            assert!(other < 2e-7, "cube {size}: {other:e}");
+        }
+    }
+
+    #[test]
+    fn cube_rule_has_converged() {
+        // The chosen nodes against a rule of 4 more per axis, on random
+        // maps (a bright texel has no neighbours to cancel its error):
+        // the coefficients agree to 1e-6 of the largest, and the centre
+        // rule (1 node) would not (it misses by 1e-3 and more).
+        for (size, bands) in [(1, 35), (3, 35), (16, 35), (16, 100), (40, 35)] {
+            let grid = Grid::Cube { size };
+            let map = random_map(grid, 5);
+            let n = cube_nodes(grid, bands);
+            let chosen = sh_project(&map, bands);
+            let finer = sh_project_with(&map, bands, n + 4);
+            let centre = sh_project_with(&map, bands, 1);
+            let scale = finer
+                .coefficients
+                .iter()
+                .flatten()
+                .fold(0.0f64, |m, v| m.max(v.abs()));
+            let diff = |p: &ShCoefficients| {
+                p.coefficients
+                    .iter()
+                    .flatten()
+                    .zip(finer.coefficients.iter().flatten())
+                    .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()))
+                    / scale
+            };
+            let (got, old) = (diff(&chosen), diff(&centre));
+            eprintln!("cube {size}, {bands} bands, {n} nodes: {got:.1e} (centre rule {old:.1e})");
+            assert!(got < 1e-6, "cube {size}, {bands} bands, {n} nodes: {got:e}");
+            assert!(old > 1e-3, "cube {size}: {old:e}");
+        }
     }
 
     #[test]

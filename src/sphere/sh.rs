@@ -44,9 +44,18 @@
 //! (each is the unnormalised recurrence of THEORY section 4 with
 //! `K_l^m` folded in), and `cos(m phi)`, `sin(m phi)` by complex
 //! multiplication.
+//!
+//! **Integrals over texels** (for the exact projection of a
+//! piecewise-constant map): on an equirect texel `[theta0, theta1] x
+//! [phi0, phi1]` the basis separates, `int Y_l^m dw = (int Q_l^m(cos
+//! theta) sin theta dtheta) (int cos or sin (m phi) dphi)`. The azimuthal
+//! factor is closed form, the centre value times `dphi sinc(m dphi / 2)`
+//! ([`sh_column_factor`]); the polar one is a Gauss-Legendre sum in
+//! `theta` with nodes chosen from an error bound ([`ShPolarIntegral`],
+//! [`GaussLegendre`], [`gauss_legendre_error_bound`]).
 
 use glam::DVec3;
-use std::f64::consts::SQRT_2;
+use std::f64::consts::{PI, SQRT_2};
 
 /// Index of the function `(l, m)`: `l (l + 1) + m`.
 pub fn sh_index(l: usize, m: isize) -> usize {
@@ -217,6 +226,207 @@ pub fn sh_eval(bands: usize, d: DVec3) -> Vec<f64> {
 /// `Y_0^0 = 1 / sqrt(4 pi)`: a constant `c` projects to `c sqrt(4 pi)`.
 pub const SH_Y00: f64 = Q00;
 
+/// `sin(x) / x`, 1 at 0.
+fn sinc(x: f64) -> f64 {
+    if x.abs() < 1e-4 {
+        // sin x / x = 1 - x^2 / 6 + x^4 / 120 - ...: below 1e-4 the
+        // series to x^2 is exact to 1e-18 and avoids 0 / 0.
+        1.0 - x * x / 6.0
+    } else {
+        x.sin() / x
+    }
+}
+
+/// The exact integral of `cos(m phi)` (and of `sin(m phi)`) over a column
+/// `[phi_c - dphi / 2, phi_c + dphi / 2]`, as a multiple of its centre
+/// value times `dphi`: `sinc(m dphi / 2)`, since
+/// `int cos(m phi) dphi = (2 / m) sin(m dphi / 2) cos(m phi_c)` and the
+/// same with `sin`. Exact for every `m` (zero where `m dphi / 2` is a
+/// multiple of `pi`: a column of a `W`-column grid holds no
+/// multiple of `W`).
+pub fn sh_column_factor(m: usize, dphi: f64) -> f64 {
+    sinc(0.5 * m as f64 * dphi)
+}
+
+/// A Gauss-Legendre rule on `[-1, 1]`: `n` nodes, exact for polynomials
+/// of degree `< 2n`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GaussLegendre {
+    nodes: Vec<f64>,
+    weights: Vec<f64>,
+}
+
+impl GaussLegendre {
+    /// The `n`-point rule (`n >= 1`): the nodes are the roots of `P_n`,
+    /// found by Newton's method from Tricomi's estimate
+    /// `cos(pi (k + 3/4) / (n + 1/2))`, and the weights
+    /// `2 / ((1 - x^2) P_n'(x)^2)`.
+    pub fn new(n: usize) -> GaussLegendre {
+        assert!(n >= 1, "a rule has at least one node");
+        let mut nodes = vec![0.0; n];
+        let mut weights = vec![0.0; n];
+        let nf = n as f64;
+        for k in 0..n.div_ceil(2) {
+            let mut x = (PI * (k as f64 + 0.75) / (nf + 0.5)).cos();
+            let mut derivative = 1.0;
+            for _ in 0..100 {
+                // P_n(x) by Bonnet's recurrence, P_n'(x) = n (x P_n -
+                // P_{n-1}) / (x^2 - 1).
+                let (mut p0, mut p1) = (1.0, x);
+                for j in 1..n {
+                    let j = j as f64;
+                    (p0, p1) = (p1, ((2.0 * j + 1.0) * x * p1 - j * p0) / (j + 1.0));
+                }
+                let (p, p_prev) = if n == 1 { (x, 1.0) } else { (p1, p0) };
+                derivative = nf * (x * p - p_prev) / (x * x - 1.0);
+                let step = p / derivative;
+                x -= step;
+                if step.abs() < 1e-16 {
+                    break;
+                }
+            }
+            let w = 2.0 / ((1.0 - x * x) * derivative * derivative);
+            // Symmetric pairs, in increasing order; the middle node of an
+            // odd rule is 0.
+            nodes[k] = -x;
+            nodes[n - 1 - k] = x;
+            weights[k] = w;
+            weights[n - 1 - k] = w;
+        }
+        if n % 2 == 1 {
+            nodes[n / 2] = 0.0;
+        }
+        GaussLegendre { nodes, weights }
+    }
+
+    /// The fewest nodes whose error bound for a trigonometric polynomial
+    /// of degree `degree` (in its variable) integrated over an interval of
+    /// length `h` is at most `tolerance` of `h max|g|`
+    /// ([`gauss_legendre_error_bound`]).
+    pub fn for_trig_degree(degree: usize, h: f64, tolerance: f64) -> GaussLegendre {
+        GaussLegendre::new(gauss_legendre_nodes_needed(degree as f64 * h, tolerance))
+    }
+
+    /// Number of nodes.
+    pub fn len(&self) -> usize {
+        self.nodes.len()
+    }
+
+    /// Never empty (at least one node); for clippy's `len` rule.
+    pub fn is_empty(&self) -> bool {
+        self.nodes.is_empty()
+    }
+
+    /// The nodes in `[-1, 1]`, increasing.
+    pub fn nodes(&self) -> &[f64] {
+        &self.nodes
+    }
+
+    /// The weights, summing to 2.
+    pub fn weights(&self) -> &[f64] {
+        &self.weights
+    }
+}
+
+/// The `n`-point Gauss-Legendre error bound, relative to `h max|g|`, for a
+/// trigonometric polynomial `g` of degree `K` over an interval of length
+/// `h`, with `x = K h`:
+///
+/// ```text
+///   |int g - G_n g| = h^(2n+1) (n!)^4 / ((2n + 1) ((2n)!)^3) |g^(2n)(xi)|
+///                  <= h max|g| x^(2n) (n!)^4 / ((2n + 1) ((2n)!)^3)
+/// ```
+///
+/// (the rule's remainder on `[-1, 1]`, `2^(2n+1) (n!)^4 / ((2n + 1)
+/// ((2n)!)^3) f^(2n)`, rescaled, and Bernstein's inequality `|g^(k)| <= K^k
+/// max|g|`). The product is built term by term (`e_1 = x^2 / 24`), so it
+/// neither overflows nor underflows for `x` up to a few hundred.
+pub fn gauss_legendre_error_bound(n: usize, x: f64) -> f64 {
+    let mut e = x * x / 24.0;
+    for k in 1..n {
+        let k = k as f64;
+        e *= x * x * (k + 1.0).powi(4) * (2.0 * k + 1.0)
+            / ((2.0 * k + 3.0) * ((2.0 * k + 1.0) * (2.0 * k + 2.0)).powi(3));
+    }
+    e
+}
+
+/// The fewest `n` with [`gauss_legendre_error_bound`]`(n, x) <= tolerance`.
+fn gauss_legendre_nodes_needed(x: f64, tolerance: f64) -> usize {
+    let mut n = 1;
+    while gauss_legendre_error_bound(n, x) > tolerance {
+        n += 1;
+    }
+    n
+}
+
+/// The polar factors integrated over a band of polar angle:
+/// `int_{theta0}^{theta1} N_l^m P_l^m(cos theta) sin theta dtheta` for every
+/// `0 <= m <= l < bands`, which times the azimuth's integral is the
+/// integral of `Y_l^m` over a texel (`dw = sin theta dtheta dphi`).
+///
+/// By Gauss-Legendre quadrature **in theta**: there every integrand
+/// `Q_l^m(cos theta) sin theta` is a trigonometric polynomial of degree
+/// `l + 1 <= bands`, smooth on every band, the polar caps included, and
+/// the rule converges geometrically with a known bound
+/// ([`gauss_legendre_error_bound`]). (In `y = cos theta` the even-`m`
+/// factors are polynomials that a rule of `ceil(bands / 2)` nodes would
+/// integrate exactly, but the odd-`m` ones carry `sqrt(1 - y^2)`, whose
+/// branch point at `y = +-1` ends the polar rows: there a rule in `y`
+/// converges only like `n^-3`.)
+#[derive(Clone, Debug)]
+pub struct ShPolarIntegral {
+    polar: ShPolar,
+    rule: GaussLegendre,
+    height: f64,
+}
+
+/// The polar rule's tolerance, relative to `h max|g|` per band: about the
+/// `f64` rounding of the sum itself.
+pub const SH_POLAR_TOLERANCE: f64 = 1e-15;
+
+impl ShPolarIntegral {
+    /// For bands of polar height at most `height` (radians) and the
+    /// functions of `polar`.
+    pub fn new(polar: ShPolar, height: f64) -> ShPolarIntegral {
+        let rule = GaussLegendre::for_trig_degree(polar.bands(), height, SH_POLAR_TOLERANCE);
+        ShPolarIntegral {
+            polar,
+            rule,
+            height,
+        }
+    }
+
+    /// The polar factors' recurrences.
+    pub fn polar(&self) -> &ShPolar {
+        &self.polar
+    }
+
+    /// The number of quadrature nodes per band.
+    pub fn nodes(&self) -> usize {
+        self.rule.len()
+    }
+
+    /// The integrals over `[theta0, theta1]` (`theta1 - theta0` at most the
+    /// height given to [`ShPolarIntegral::new`]) into `out` at
+    /// [`sh_polar_index`]; `scratch` holds [`sh_polar_count`] values.
+    pub fn integrate(&self, theta0: f64, theta1: f64, scratch: &mut [f64], out: &mut [f64]) {
+        debug_assert!(theta1 - theta0 <= self.height * (1.0 + 1e-12));
+        let count = sh_polar_count(self.polar.bands());
+        out[..count].fill(0.0);
+        let (mid, half) = (0.5 * (theta0 + theta1), 0.5 * (theta1 - theta0));
+        for (&x, &w) in self.rule.nodes().iter().zip(self.rule.weights()) {
+            let theta = mid + half * x;
+            let (sin_t, cos_t) = theta.sin_cos();
+            self.polar.eval(cos_t, sin_t, scratch);
+            let weight = half * w * sin_t;
+            for (o, &q) in out[..count].iter_mut().zip(&scratch[..count]) {
+                *o += weight * q;
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -385,6 +595,246 @@ mod tests {
         for m in 0..40 {
             let a = m as f64 * phi;
             assert!((c[m] - a.cos()).abs() < 1e-13 && (s[m] - a.sin()).abs() < 1e-13);
+        }
+    }
+
+    #[test]
+    fn gauss_legendre_matches_published_nodes() {
+        // Abramowitz and Stegun table 25.4: n = 3: 0, +-sqrt(3/5) with
+        // weights 8/9, 5/9; n = 5: 0, +-(1/3) sqrt(5 - 2 sqrt(10/7)),
+        // +-(1/3) sqrt(5 + 2 sqrt(10/7)) with 128/225, (322 +- 13 sqrt 70)
+        // / 900.
+        let r = GaussLegendre::new(3);
+        let want = [-(0.6f64).sqrt(), 0.0, 0.6f64.sqrt()];
+        let weights = [5.0 / 9.0, 8.0 / 9.0, 5.0 / 9.0];
+        for k in 0..3 {
+            assert!((r.nodes()[k] - want[k]).abs() < 1e-15, "{:?}", r.nodes());
+            assert!(
+                (r.weights()[k] - weights[k]).abs() < 1e-15,
+                "{:?}",
+                r.weights()
+            );
+        }
+        let r = GaussLegendre::new(5);
+        let (a, b) = (
+            (5.0 - 2.0 * (10.0f64 / 7.0).sqrt()).sqrt() / 3.0,
+            (5.0 + 2.0 * (10.0f64 / 7.0).sqrt()).sqrt() / 3.0,
+        );
+        let s70 = 70f64.sqrt();
+        let want = [-b, -a, 0.0, a, b];
+        let weights = [
+            (322.0 - 13.0 * s70) / 900.0,
+            (322.0 + 13.0 * s70) / 900.0,
+            128.0 / 225.0,
+            (322.0 + 13.0 * s70) / 900.0,
+            (322.0 - 13.0 * s70) / 900.0,
+        ];
+        for k in 0..5 {
+            assert!((r.nodes()[k] - want[k]).abs() < 1e-15, "{:?}", r.nodes());
+            assert!(
+                (r.weights()[k] - weights[k]).abs() < 1e-15,
+                "{:?}",
+                r.weights()
+            );
+        }
+        assert_eq!(GaussLegendre::new(1).nodes(), &[0.0]);
+        assert_eq!(GaussLegendre::new(1).weights(), &[2.0]);
+    }
+
+    #[test]
+    fn gauss_legendre_is_exact_to_degree_2n_minus_1() {
+        // int_{-1}^{1} x^k dx = 2 / (k + 1) for even k, 0 for odd k: exact
+        // up to k = 2n - 1, wrong at k = 2n.
+        for n in [1, 2, 7, 20, 64, 130] {
+            let r = GaussLegendre::new(n);
+            let moment = |k: i32| -> f64 {
+                r.nodes()
+                    .iter()
+                    .zip(r.weights())
+                    .map(|(x, w)| w * x.powi(k))
+                    .sum()
+            };
+            for k in 0..2 * n as i32 {
+                let want = if k % 2 == 0 {
+                    2.0 / (k + 1) as f64
+                } else {
+                    0.0
+                };
+                assert!((moment(k) - want).abs() < 1e-13, "n = {n}, x^{k}");
+            }
+            let k = 2 * n as i32;
+            if n <= 7 {
+                // (Above, x^(2n) is too flat for its error to show.)
+                assert!((moment(k) - 2.0 / (k + 1) as f64).abs() > 1e-15, "n = {n}");
+            }
+        }
+    }
+
+    #[test]
+    fn the_error_bound_bounds_and_is_nearly_attained() {
+        // cos(K x) over an interval of length h: int = (2 / K) sin(K h /
+        // 2) about its centre; the rule's error never exceeds h times the
+        // bound, and for the pure top frequency with K h < 3 (rows of 12
+        // or more at 35 bands) it is within a factor of 10 of it while the
+        // bound is above rounding; for wider intervals the bound is looser
+        // (measured 120 times at K h = 55, n = 20).
+        for (degree, h) in [
+            (35usize, PI / 64.0),
+            (35, PI / 2.0),
+            (100, PI / 3.0),
+            (12, 0.2),
+            (35, 0.08),
+        ] {
+            let x = degree as f64 * h;
+            for n in 1..40 {
+                let r = GaussLegendre::new(n);
+                let k = degree as f64;
+                let got: f64 = r
+                    .nodes()
+                    .iter()
+                    .zip(r.weights())
+                    .map(|(t, w)| 0.5 * h * w * (k * 0.5 * h * t).cos())
+                    .sum();
+                let exact = 2.0 / k * (0.5 * k * h).sin();
+                let err = (got - exact).abs() / h;
+                let bound = gauss_legendre_error_bound(n, x);
+                assert!(
+                    err <= bound * (1.0 + 1e-9) + 1e-15,
+                    "{degree} {h} n = {n}: {err:e} > {bound:e}"
+                );
+                if x < 3.0 && bound > 1e-12 && bound < 1e-2 {
+                    assert!(
+                        err > bound / 10.0,
+                        "{degree} {h} n = {n}: {err:e} << {bound:e}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn column_factor_is_the_azimuthal_integral() {
+        // int_{phi0}^{phi1} cos(m phi) dphi = (sin(m phi1) - sin(m phi0))
+        // / m, directly, against dphi sinc(m dphi / 2) cos(m phi_c); the
+        // same for sin; and dphi for m = 0.
+        let (w, bands) = (6usize, 40usize);
+        let dphi = 2.0 * PI / w as f64;
+        for i in 0..w {
+            let (phi0, phi1) = (-PI + i as f64 * dphi, -PI + (i + 1) as f64 * dphi);
+            let centre = 0.5 * (phi0 + phi1);
+            for m in 0..bands {
+                let f = sh_column_factor(m, dphi) * dphi;
+                let mf = m as f64;
+                let (want_c, want_s) = if m == 0 {
+                    (dphi, 0.0)
+                } else {
+                    (
+                        ((mf * phi1).sin() - (mf * phi0).sin()) / mf,
+                        ((mf * phi0).cos() - (mf * phi1).cos()) / mf,
+                    )
+                };
+                assert!((f * (mf * centre).cos() - want_c).abs() < 1e-14, "m = {m}");
+                assert!((f * (mf * centre).sin() - want_s).abs() < 1e-14, "m = {m}");
+            }
+        }
+        // Multiples of W vanish: sin(k pi) = 0.
+        assert!(sh_column_factor(w, dphi).abs() < 1e-15);
+        assert_eq!(sh_column_factor(0, dphi), 1.0);
+        assert!((sh_column_factor(1, 1e-6) - 1.0).abs() < 1e-13);
+    }
+
+    #[test]
+    fn polar_integrals_match_closed_forms() {
+        // With u = sin theta, c = cos theta, on paper:
+        //   Q_0^0 = 1/sqrt(4 pi):              int u = -c
+        //   Q_1^0 = sqrt(3/(4 pi)) c:          int c u = u^2 / 2
+        //   Q_1^1 = sqrt(3/(4 pi)) u:          int u^2 = theta/2 - sin(2 theta)/4
+        //   Q_2^1 = sqrt(15/(4 pi)) c u:       int c u^2 = u^3 / 3
+        //   Q_2^0 = sqrt(5/(16 pi)) (3c^2 - 1): int (3c^2 - 1) u = c - c^3
+        //   Q_2^2 = sqrt(15/(16 pi)) u^2:      int u^3 = c^3 / 3 - c
+        // (Q_l^m = sqrt(2) K_l^m P_l^m for m > 0, the table of the module
+        // doc.) On a polar cap, a middle band and the south cap of a
+        // 2-row map (wide bands: the rule needs many nodes there).
+        let k1 = (3.0 / (4.0 * PI)).sqrt();
+        let k21 = (15.0 / (4.0 * PI)).sqrt();
+        let k20 = (5.0 / (16.0 * PI)).sqrt();
+        let k22 = (15.0 / (16.0 * PI)).sqrt();
+        let anti = |t: f64| -> [f64; 6] {
+            let (u, c) = t.sin_cos();
+            [
+                -c * Q00,
+                k1 * u * u / 2.0,
+                k1 * (t / 2.0 - (2.0 * t).sin() / 4.0),
+                k21 * u * u * u / 3.0,
+                k20 * (c - c * c * c),
+                k22 * (c * c * c / 3.0 - c),
+            ]
+        };
+        let index = [
+            sh_polar_index(0, 0),
+            sh_polar_index(1, 0),
+            sh_polar_index(1, 1),
+            sh_polar_index(2, 1),
+            sh_polar_index(2, 0),
+            sh_polar_index(2, 2),
+        ];
+        for bands in [3, 35, 100] {
+            for (t0, t1) in [(0.0, PI / 2.0), (0.3, 0.45), (PI / 2.0, PI)] {
+                let integral = ShPolarIntegral::new(ShPolar::new(bands), PI / 2.0);
+                let mut scratch = vec![0.0; sh_polar_count(bands)];
+                let mut out = vec![0.0; sh_polar_count(bands)];
+                integral.integrate(t0, t1, &mut scratch, &mut out);
+                let (a, b) = (anti(t0), anti(t1));
+                for k in 0..6 {
+                    let want = b[k] - a[k];
+                    let got = out[index[k]];
+                    assert!(
+                        (got - want).abs() < 1e-14,
+                        "B = {bands} [{t0}, {t1}] {k}: {got} vs {want}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn polar_integrals_match_a_fine_simpson_rule_at_high_degree() {
+        // Every (l, m) of 60 bands over a polar cap of a 3-row map and a
+        // band near the equator, against composite Simpson with 20000
+        // panels on sh_eval's values (error ~ (K h / 20000)^4 / 180).
+        let bands = 60;
+        for (t0, t1) in [(0.0, PI / 3.0), (1.4, 1.4 + PI / 3.0)] {
+            let integral = ShPolarIntegral::new(ShPolar::new(bands), PI / 3.0);
+            assert!(integral.nodes() > 20, "{}", integral.nodes());
+            let mut scratch = vec![0.0; sh_polar_count(bands)];
+            let mut out = vec![0.0; sh_polar_count(bands)];
+            integral.integrate(t0, t1, &mut scratch, &mut out);
+            let panels = 20_000;
+            let step = (t1 - t0) / panels as f64;
+            let mut want = vec![0.0; sh_count(bands)];
+            for k in 0..=panels {
+                let t: f64 = t0 + k as f64 * step;
+                let y = sh_eval(bands, DVec3::new(t.sin(), t.cos(), 0.0));
+                let w = step / 3.0
+                    * if k == 0 || k == panels {
+                        1.0
+                    } else if k % 2 == 1 {
+                        4.0
+                    } else {
+                        2.0
+                    };
+                for (a, v) in want.iter_mut().zip(&y) {
+                    *a += w * v * t.sin();
+                }
+            }
+            for l in 0..bands {
+                for m in 0..=l {
+                    // At phi = 0, Y_l^m = Q_l^m (cos 0 = 1).
+                    let want = want[sh_index(l, m as isize)];
+                    let got = out[sh_polar_index(l, m)];
+                    assert!((got - want).abs() < 1e-12, "({l}, {m}): {got} vs {want}");
+                }
+            }
         }
     }
 }
