@@ -33,7 +33,8 @@
 //!   other coefficient of a constant map under 2e-14 (4 x 2 to 1000 x 500,
 //!   35 and 100 bands).
 //! - Cube texels: a product Gauss-Legendre rule in face coordinates with
-//!   the area element `ds dt / (1 + s^2 + t^2)^(3/2)`, `n` nodes per axis from
+//!   the area element `ds dt / (1 + s^2 + t^2)^(3/2)`, its weights scaled
+//!   to sum to the texel's exact solid angle, with `n` nodes per axis from
 //!   the same bound across the texel's width ([`CUBE_TEXEL_TOLERANCE`],
 //!   tightened to [`CUBE_TEXEL_TOLERANCE_CHEAP`] on small maps): at 35
 //!   bands 2 nodes per axis from a 128 or 256 cube, 3 from 64, 7 from 16,
@@ -80,7 +81,7 @@ use crate::sphere::sh::{
     gauss_legendre_error_bound, sh_angles, sh_azimuth, sh_column_factor, sh_count, sh_index,
     sh_polar_count, sh_polar_index, GaussLegendre, ShPolar, ShPolarIntegral, SH_Y00,
 };
-use crate::sphere::{equirect_texel_dir, face_texel_dir, Face};
+use crate::sphere::{cube_texel_solid_angle, equirect_texel_dir, face_texel_dir, Face};
 use glam::DVec3;
 use rayon::prelude::*;
 use serde_json::{json, Value};
@@ -918,16 +919,22 @@ pub const CUBE_CHEAP_NODES: usize = 1 << 17;
 /// of face coordinate, so there `Y_lm` is a trigonometric polynomial of
 /// degree `l` in an angle that moves no faster than the coordinate; the
 /// Jacobian `1 / r^3` is smooth, its singularities a unit away in the
-/// complex plane. The bound is a guide, not a proof: the tests check
-/// convergence against finer rules and the white furnace.
+/// complex plane, and their own term (below) is added. The bound is a
+/// guide, not a proof: the tests check convergence against finer rules,
+/// closed-form texel integrals and the white furnace.
 fn cube_nodes(grid: Grid, bands: usize) -> usize {
     let Grid::Cube { size } = grid else {
         return 1;
     };
     let x = bands as f64 * 2.0 / size as f64;
+    // The area element's poles, s = +-i sqrt(1 + t^2), lie a unit or more
+    // off the real axis: over a texel of half-width 1 / N the rule's
+    // error falls like rho^(-2n), rho = N + sqrt(N^2 + 1) (the Bernstein
+    // ellipse through them), whatever the bands.
+    let rho = size as f64 + ((size * size) as f64 + 1.0).sqrt();
     let needed = |tolerance: f64| {
         let mut n = 1;
-        while gauss_legendre_error_bound(n, x) > tolerance {
+        while gauss_legendre_error_bound(n, x) > tolerance || rho.powi(-2 * n as i32) > tolerance {
             n += 1;
         }
         n
@@ -963,18 +970,27 @@ impl TexelRule {
         TexelRule { size, nodes }
     }
 
-    /// The texel's nodes: direction (unit) and weight.
+    /// The texel's nodes: direction (unit) and weight, the weights scaled
+    /// to sum to the texel's exact solid angle (the scale is 1 to the
+    /// rule's error on `1 / r^3`, and makes `L_00` exact).
     fn texel(&self, face: Face, i: usize, j: usize, out: &mut Vec<(DVec3, f64)>) {
         out.clear();
         let edge = |k: usize| 2.0 * k as f64 / self.size as f64 - 1.0;
         let (s0, t0) = (edge(i), edge(j));
+        let mut total = 0.0;
         for &(dt, wt) in &self.nodes {
             for &(ds, ws) in &self.nodes {
                 let d = face.point_dir(s0 + ds, t0 + dt);
                 let r2 = d.length_squared();
                 let r = r2.sqrt();
-                out.push((d / r, ws * wt / (r2 * r)));
+                let w = ws * wt / (r2 * r);
+                total += w;
+                out.push((d / r, w));
             }
+        }
+        let scale = cube_texel_solid_angle(i, j, self.size) / total;
+        for node in out.iter_mut() {
+            node.1 *= scale;
         }
     }
 }
@@ -1359,8 +1375,8 @@ mod tests {
         // centre sums of cos / sin (m phi) for the others, so m != 0 is 0
         // to rounding; for m = 0 the rows' polar integrals add up to
         // int_0^pi Q_l^0 sin theta dtheta = 0. On cube grids the per-texel
-        // rule leaves its tolerance (its weights sum to the exact solid
-        // angles to about 1e-15, so L_00 holds too). (The centre rule left c pi h^2 K_l / 6 in every even
+        // rule leaves its tolerance; L_00 is exact there by the weights'
+        // scaling. (The centre rule left c pi h^2 K_l / 6 in every even
         // L_l0 of an equirect map, 7.5e-4 c at l = 34 from 256 x 128, and
         // 4.1e-4 c at l = 4 from a 64 cube.)
         let c = 0.7f32 as f64;

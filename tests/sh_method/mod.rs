@@ -84,82 +84,177 @@ fn funk_hecke(s: f64, bands: usize) -> Vec<f64> {
 
 #[test]
 fn white_furnace_every_output_is_the_constant() {
-    // A constant c projects to L_00 = c sqrt(4 pi) and, on an equirect
-    // input of H rows (h = pi / H), to L_l0 = c (pi h^2 / 12) (Y_l0(+Y) +
-    // Y_l0(-Y)) for l > 0 (the rows' quadrature error, derived in the
-    // unit tests of src/prefilter/sh.rs): two faint point lights on the
-    // poles. Filtered, they add c (pi h^2 / 12) (k(r.y) + k(-r.y)), with
-    // k(t) = sum_{1 <= l < B} (2l + 1) / (4 pi) rho_l P_l(t) the
-    // band-limited lobe less its mean: at most c (pi h^2 / 6) k(1) (at s =
-    // 320, 0.7 % on the pole; 16 times less from a 1024 x 512 map).
-    // Everything else is f32
-    // rounding. Every texel must be within 1.1 times that bound, and the
-    // texel on the pole must show the predicted bump (measured within
-    // 0.2 % for irradiance, 1.2 % at s = 320, where O(h^4) terms grow).
+    // A constant c projects to L_00 = c sqrt(4 pi) and to 0 elsewhere when
+    // each texel's integral of the basis is exact (int Y_lm dw = 0 for
+    // l > 0), whatever the input size; filtered, every output is c. Before
+    // the exact projection, texel-centre sampling left two faint point
+    // lights on the poles of an equirect input (+0.7 % at s = 80, +2.7 %
+    // at s = 320 from 128 x 64) and 4e-4 c in L_40 of a 64 cube. From
+    // equirect 4 x 2 to 1000 x 500 and cube sides 1 to 64, at the CLI's
+    // most bands (100) and the default 35, every output texel must be c
+    // to 1e-5 (measured: 0 to f32 rounding, under 1.2e-7).
     let c = 0.8f32;
-    let bands = 35;
-    let input = EnvMap::constant(Grid::equirect(128), [c; 3]);
-    let h = PI / 128.0;
-    // The +Y face's centre texel of an odd-sized cube looks at the pole.
-    let size = 9;
-    let pole = (2 * size + size / 2) * size + size / 2;
-    assert!((Grid::Cube { size }.texel_dir(pole) - DVec3::Y).length() < 1e-15);
-    for (lobe, s) in [
-        (Lobe::Irradiance, 1.0),
-        (Lobe::Phong { shininess: 10.0 }, 10.0),
-        (Lobe::Phong { shininess: 100.0 }, 100.0),
-        (Lobe::Phong { shininess: 320.0 }, 320.0),
-    ] {
-        let rho = funk_hecke(s, bands);
-        // sum_{1 <= l < B} (2l + 1) / (4 pi) rho_l P_l(t): k_B without
-        // its l = 0 term, which the stray coefficients lack.
-        let k_b = |t: f64| -> f64 {
-            let (mut p0, mut p1) = (1.0, t);
-            let mut sum = 3.0 * rho[1] / (4.0 * PI) * t;
-            for l in 1..bands - 1 {
-                let n = l as f64;
-                (p0, p1) = (p1, ((2.0 * n + 1.0) * t * p1 - n * p0) / (n + 1.0));
-                sum += (2 * l + 3) as f64 / (4.0 * PI) * rho[l + 1] * p1;
-            }
-            sum
-        };
-        let bump = PI * h * h / 12.0;
-        let bound = 1.1 * 2.0 * bump * k_b(1.0) + 1e-6;
-        for grid in [Grid::equirect(16), Grid::Cube { size }] {
-            let out = sh(&input, lobe, grid, bands, ShWindow::None);
-            let worst = out
-                .texels()
-                .iter()
-                .flatten()
-                .fold(0.0f64, |m, &v| m.max((v as f64 / c as f64 - 1.0).abs()));
-            eprintln!("white furnace {lobe:?} -> {grid:?}: {worst:.2e} (bound {bound:.2e})");
-            assert!(worst < bound, "{lobe:?} {grid:?}: {worst:e} > {bound:e}");
-            if let Grid::Cube { .. } = grid {
-                let got = out.texels()[pole][0] as f64 / c as f64 - 1.0;
-                let want = bump * (k_b(1.0) + k_b(-1.0));
-                eprintln!("  at the pole: {got:.3e}, predicted {want:.3e}");
-                assert!(
-                    (got - want).abs() < 0.03 * want + 1e-6,
-                    "{lobe:?}: {got:e} vs {want:e}"
-                );
+    let inputs = [
+        Grid::equirect(2),
+        Grid::equirect(3),
+        Grid::equirect(64),
+        Grid::equirect(500),
+        Grid::Cube { size: 1 },
+        Grid::Cube { size: 3 },
+        Grid::Cube { size: 16 },
+        Grid::Cube { size: 64 },
+    ];
+    let lobes = [
+        Lobe::Irradiance,
+        Lobe::Phong { shininess: 80.0 },
+        Lobe::Phong { shininess: 320.0 },
+    ];
+    let mut worst_all = 0.0f64;
+    for bands in [35, 100] {
+        for input_grid in inputs {
+            let input = EnvMap::constant(input_grid, [c; 3]);
+            // One projection per input, shared by the lobes and grids.
+            let options = sh_options(bands, ShWindow::None);
+            let prepared = lightprobe::prefilter::Prepared::new(&input, &options);
+            for lobe in lobes {
+                for grid in [Grid::equirect(16), Grid::Cube { size: 9 }] {
+                    let out = prepared.filter(lobe, grid, &NoProgress).map;
+                    let worst = out
+                        .texels()
+                        .iter()
+                        .flatten()
+                        .fold(0.0f64, |m, &v| m.max((v as f64 / c as f64 - 1.0).abs()));
+                    worst_all = worst_all.max(worst);
+                    assert!(
+                        worst < 1e-5,
+                        "{input_grid:?}, {bands} bands, {lobe:?} -> {grid:?}: {worst:e}"
+                    );
+                }
             }
         }
     }
-    // A cube input has no closed form for its quadrature error; its
-    // largest stray coefficient is 4.1e-4 c at N = 64 (l = 4, the unit
-    // tests), about 1.6e-3 c at N = 32 if it falls as 1 / N^2. Filtered,
-    // the outputs must stay within 0.5 % of c (measured 5.2e-5 for
-    // irradiance, 1.7e-3 at s = 100).
-    let input = EnvMap::constant(Grid::Cube { size: 32 }, [c; 3]);
-    for lobe in [Lobe::Irradiance, Lobe::Phong { shininess: 100.0 }] {
-        let out = sh(&input, lobe, Grid::equirect(16), bands, ShWindow::None);
-        let worst = out
-            .texels()
-            .iter()
-            .flatten()
-            .fold(0.0f64, |m, &v| m.max((v as f64 / c as f64 - 1.0).abs()));
-        eprintln!("white furnace, cube 32 input, {lobe:?}: {worst:.2e}");
-        assert!(worst < 5e-3, "{lobe:?}: {worst:e}");
+    eprintln!("white furnace: worst {worst_all:.2e} of c over every input, lobe and output");
+}
+
+/// Closed-form integrals over the texel `[theta0, theta1] x [phi0, phi1]`
+/// of the nine functions of bands 0-2 (the table of
+/// `lightprobe::sphere::sh`), derived on paper with `c = cos theta`, `u =
+/// sin theta`: `int u = -c`, `int c u = u^2 / 2`, `int u^2 = theta / 2 -
+/// sin(2 theta) / 4`, `int c u^2 = u^3 / 3`, `int (3c^2 - 1) u = c -
+/// c^3`, `int u^3 = c^3 / 3 - c`; and `int cos(m phi) = sin(m phi) / m`,
+/// `int sin(m phi) = -cos(m phi) / m`.
+fn equirect_texel_integrals(t0: f64, t1: f64, p0: f64, p1: f64) -> [f64; 9] {
+    let polar = |f: &dyn Fn(f64) -> f64| f(t1) - f(t0);
+    let cos_m = |m: f64| ((m * p1).sin() - (m * p0).sin()) / m;
+    let sin_m = |m: f64| ((m * p0).cos() - (m * p1).cos()) / m;
+    let k0 = 0.5 / PI.sqrt();
+    let k1 = (3.0 / (4.0 * PI)).sqrt();
+    let k21 = (15.0 / (4.0 * PI)).sqrt();
+    let k20 = (5.0 / (16.0 * PI)).sqrt();
+    let k22 = (15.0 / (16.0 * PI)).sqrt();
+    let i_u = polar(&|t: f64| -t.cos());
+    let i_cu = polar(&|t: f64| t.sin().powi(2) / 2.0);
+    let i_uu = polar(&|t: f64| t / 2.0 - (2.0 * t).sin() / 4.0);
+    let i_cuu = polar(&|t: f64| t.sin().powi(3) / 3.0);
+    let i_20 = polar(&|t: f64| t.cos() - t.cos().powi(3));
+    let i_uuu = polar(&|t: f64| t.cos().powi(3) / 3.0 - t.cos());
+    let dphi = p1 - p0;
+    [
+        k0 * i_u * dphi,
+        k1 * i_uu * sin_m(1.0),
+        k1 * i_cu * dphi,
+        k1 * i_uu * cos_m(1.0),
+        k22 * i_uuu * sin_m(2.0),
+        k21 * i_cuu * sin_m(1.0),
+        k20 * i_20 * dphi,
+        k21 * i_cuu * cos_m(1.0),
+        k22 * i_uuu * cos_m(2.0),
+    ]
+}
+
+/// Closed-form integrals of `1`, `x`, `y`, `z` over a cube texel (CONVENTIONS
+/// section 3's table, `tests/common`): with `d = n + s e_s + t e_t` on the
+/// face (`r^2 = 1 + s^2 + t^2`, `dw = ds dt / r^3`), `int d / r dw = n F +
+/// e_s G_s + e_t G_t` where, as double differences over the texel's
+/// corners, `F` has the antiderivative `(s / a) atan(t / a) / 2 + (t / b)
+/// atan(s / b) / 2` (`a = sqrt(1 + s^2)`, `b = sqrt(1 + t^2)`), `G_s`
+/// `-atan(t / a) / (2 a)` and `G_t` `-atan(s / b) / (2 b)`; `int dw` is
+/// CONVENTIONS' `A(x, y) = atan2(x y, sqrt(x^2 + y^2 + 1))`.
+fn cube_texel_integrals(face: usize, i: usize, j: usize, n: usize) -> (f64, DVec3) {
+    let edge = |k: usize| 2.0 * k as f64 / n as f64 - 1.0;
+    let (s0, s1, t0, t1) = (edge(i), edge(i + 1), edge(j), edge(j + 1));
+    let corners = |f: &dyn Fn(f64, f64) -> f64| f(s1, t1) - f(s1, t0) - f(s0, t1) + f(s0, t0);
+    let area = corners(&|s, t| (s * t).atan2((s * s + t * t + 1.0).sqrt()));
+    let a = |s: f64| (1.0 + s * s).sqrt();
+    let f = corners(&|s, t| 0.5 * (s / a(s) * (t / a(s)).atan() + t / a(t) * (s / a(t)).atan()));
+    let g_s = corners(&|s, t| -(t / a(s)).atan() / (2.0 * a(s)));
+    let g_t = corners(&|s, t| -(s / a(t)).atan() / (2.0 * a(t)));
+    let n0 = crate::common::cube_table_dir(face, 0.0, 0.0);
+    let e_s = crate::common::cube_table_dir(face, 1.0, 0.0) - n0;
+    let e_t = crate::common::cube_table_dir(face, 0.0, 1.0) - n0;
+    (area, n0 * f + e_s * g_s + e_t * g_t)
+}
+
+#[test]
+fn coarse_grids_project_to_their_exact_texel_integrals() {
+    // A random map is a piecewise-constant function; its coefficients are
+    // sum_t L_t int_t Y_i dw with integrals derived on paper (above), on
+    // grids coarse enough that texel-centre sampling is far off (8 x 4:
+    // 10 % and more; cube side 2).
+    let (w, h) = (8, 4);
+    let mut rng = Rng::new(31);
+    let mut random = |grid: Grid| {
+        let texels = (0..grid.len())
+            .map(|_| [0; 3].map(|_| rng.range(0.0, 2.0) as f32))
+            .collect();
+        EnvMap::new(grid, texels).unwrap()
+    };
+    let map = random(Grid::equirect(h));
+    let got = sh_project(&map, 3);
+    let mut want = [[0.0f64; 3]; 9];
+    for j in 0..h {
+        for i in 0..w {
+            let (t0, t1) = (PI * j as f64 / h as f64, PI * (j + 1) as f64 / h as f64);
+            let phi = |i: usize| 2.0 * PI * (i as f64 / w as f64 - 0.5);
+            let y = equirect_texel_integrals(t0, t1, phi(i), phi(i + 1));
+            let l = map.texels()[j * w + i];
+            for k in 0..9 {
+                for ch in 0..3 {
+                    want[k][ch] += l[ch] as f64 * y[k];
+                }
+            }
+        }
+    }
+    for (k, (got, want)) in got.coefficients.iter().zip(&want).enumerate() {
+        for (g, w) in got.iter().zip(want) {
+            assert!((g - w).abs() < 1e-13, "8 x 4, {k}: {g} vs {w}");
+        }
+    }
+    // Cube side 2: Y_00 = 1 / sqrt(4 pi), Y_1^{-1, 0, 1} = sqrt(3 / 4 pi)
+    // (z, y, x).
+    let n = 2;
+    let map = random(Grid::Cube { size: n });
+    let got = sh_project(&map, 2);
+    let mut want = [[0.0f64; 3]; 4];
+    let (k0, k1) = (0.5 / PI.sqrt(), (3.0 / (4.0 * PI)).sqrt());
+    for face in 0..6 {
+        for j in 0..n {
+            for i in 0..n {
+                let (area, d) = cube_texel_integrals(face, i, j, n);
+                let y = [k0 * area, k1 * d.z, k1 * d.y, k1 * d.x];
+                let l = map.texels()[(face * n + j) * n + i];
+                for k in 0..4 {
+                    for ch in 0..3 {
+                        want[k][ch] += l[ch] as f64 * y[k];
+                    }
+                }
+            }
+        }
+    }
+    for (k, (got, want)) in got.coefficients.iter().zip(&want).enumerate() {
+        for (g, w) in got.iter().zip(want) {
+            assert!((g - w).abs() < 1e-9, "cube 2, {k}: {g} vs {w}");
+        }
     }
 }
 
@@ -188,77 +283,15 @@ fn map_from_coefficients(grid: Grid, coefficients: &[[f64; 3]], bands: usize) ->
 }
 
 #[test]
-fn known_coefficients_project_back() {
-    // A band-limited map sampled finely enough projects back to its
-    // coefficients, and to 0 above its bands, up to the input grid's
-    // quadrature error. On an equirect grid of H rows (h = pi / H) the
-    // columns sum the azimuth exactly (degrees < W) and the rows, sampling
-    // at their centres with exact band areas, give to O(h^4)
-    //   sum = exact (1 - h^2 / 24) + (pi h^2 / 12) (F(+Y) + F(-Y))
-    // for F = L Y_i (expand f sin(theta) about each row centre and
-    // integrate by parts; see the white-furnace unit test). Check the
-    // error against that prediction, then bound the cube's (measured).
-    let bands = 8;
-    let coefficients = random_coefficients(bands, 11);
-    let at = |d: DVec3| {
-        let y = sh_eval(bands + 2, d);
-        let l = [0, 1, 2].map(|ch| {
-            coefficients
-                .iter()
-                .zip(&y)
-                .map(|(c, y)| c[ch] * y)
-                .sum::<f64>()
-        });
-        (l, y)
-    };
-    let ((l_north, y_north), (l_south, y_south)) = (at(DVec3::Y), at(-DVec3::Y));
-    let height = 128;
-    let h = PI / height as f64;
-    let map = map_from_coefficients(Grid::equirect(height), &coefficients, bands);
-    let back = sh_project(&map, bands + 2);
-    let (mut worst, mut worst_miss) = (0.0f64, 0.0f64);
-    for (i, got) in back.coefficients.iter().enumerate() {
-        let want = coefficients.get(i).copied().unwrap_or([0.0; 3]);
-        for ch in 0..3 {
-            let err = got[ch] - want[ch];
-            let predicted = -h * h / 24.0 * want[ch]
-                + PI * h * h / 12.0 * (l_north[ch] * y_north[i] + l_south[ch] * y_south[i]);
-            worst = worst.max(err.abs());
-            worst_miss = worst_miss.max((err - predicted).abs());
-        }
-    }
-    eprintln!(
-        "round trip, 256 x 128: worst coefficient error {worst:.2e}, \
-         {worst_miss:.2e} after the predicted O(h^2) term"
-    );
-    assert!(worst < 1.5e-3, "{worst:e}");
-    // The prediction leaves the O(h^4) remainder and f32 texels: measured
-    // 2.2e-6, 0.3 % of the error.
-    assert!(worst_miss < 0.02 * worst, "{worst_miss:e} of {worst:e}");
-
-    // Cube faces of 96 (texels as wide as the 256 x 128 map's): measured
-    // 3.1e-4.
-    let map = map_from_coefficients(Grid::Cube { size: 96 }, &coefficients, bands);
-    let back = sh_project(&map, bands + 2);
-    let mut worst: f64 = 0.0;
-    for (i, got) in back.coefficients.iter().enumerate() {
-        let want = coefficients.get(i).copied().unwrap_or([0.0; 3]);
-        for ch in 0..3 {
-            worst = worst.max((got[ch] - want[ch]).abs());
-        }
-    }
-    eprintln!("round trip, cube 96: worst coefficient error {worst:.2e}");
-    assert!(worst < 6e-4, "cube: {worst:e}");
-}
-
-#[test]
 fn band_limited_maps_filter_to_the_scaled_series() {
     // Filtering a band-limited map multiplies band l by rho_l: with the
     // test's own Funk-Hecke kernel, the output must be the series with
     // scaled coefficients, to the input's quadrature error.
     let bands = 6;
     let coefficients = random_coefficients(bands, 5);
-    let input = map_from_coefficients(Grid::equirect(128), &coefficients, bands);
+    // The map holds the field at texel centres, so its exact projection
+    // is the field's to the sampling error, O(h^2) (h = pi / 512 here).
+    let input = map_from_coefficients(Grid::equirect(512), &coefficients, bands);
     for s in [1.0, 7.5, 40.0] {
         let rho = funk_hecke(s, bands);
         let mut scaled = coefficients.clone();
@@ -278,7 +311,9 @@ fn band_limited_maps_filter_to_the_scaled_series() {
         );
         let err = rel_rmse(&got, &want);
         eprintln!("band-limited map, s = {s}: relative RMSE {err:.2e}");
-        assert!(err < 1e-4, "s = {s}: {err:e}");
+        // Measured 1.2e-6, 5.0e-6, 1.2e-5 (the sampling error grows with
+        // the kernel's weight on the higher bands).
+        assert!(err < 2e-5, "s = {s}: {err:e}");
     }
 }
 
@@ -403,38 +438,49 @@ const UP_TO_100: [Lobe; 4] = [
 ];
 
 /// 35-band SH against accurate (no bounds) on a 64 x 32 output for each of
-/// [`UP_TO_100`]: every relative RMSE must be under `limit`.
-fn check_35_bands(name: &str, input: &EnvMap, limit: f64) {
+/// [`UP_TO_100`]: every relative RMSE must be within 10 % above its
+/// `measured` value (in the order of [`UP_TO_100`]).
+fn check_35_bands(name: &str, input: &EnvMap, measured: [f64; 4]) {
     let grid = Grid::equirect(32);
-    for lobe in UP_TO_100 {
+    for (lobe, want) in UP_TO_100.into_iter().zip(measured) {
         let reference = accurate(input, lobe, grid, Bounds::Off);
         let ours = sh(input, lobe, grid, 35, ShWindow::None);
         let err = rel_rmse(&ours, &reference);
         eprintln!(
-            "35 bands, {name}, {lobe:?}: relative RMSE {:.4} %",
-            100.0 * err
+            "35 bands, {name}, {lobe:?}: relative RMSE {:.4} % (measured {:.4} %)",
+            100.0 * err,
+            100.0 * want
         );
-        assert!(err < limit, "{name} {lobe:?}: {err:e}");
+        assert!(
+            err <= 1.1 * want,
+            "{name} {lobe:?}: {err:e} > 1.1 x {want:e}"
+        );
     }
 }
 
 #[test]
 fn thirty_five_bands_match_accurate_up_to_s_100() {
     // THEORY section 4: 35 bands hold lobes up to s ~ 100 (truncation
-    // 0.20 % for a point light at s = 100, ~0 at 10-50). On maps without
-    // a hard sun the error vs accurate stays under 0.1 %; rooitou_park's
-    // sun (5.7e5 times the median) is the point-light case: there we
-    // assert the measured error with some margin instead. The bundled
-    // probes run the same check below, whatever the checkout holds.
+    // 0.20 % for a point light at s = 100, ~0 at 10-50). What else
+    // separates SH from accurate is the accurate method's midpoint rule
+    // (texel-centre lobe values) against the exact texel integrals of the
+    // SH projection, an O(h^2) term that grows with s and with the map's
+    // contrast (the refined-map test below). Measured (irradiance, s = 10,
+    // 50, 100), asserted within 10 % above: lebombo 0.0037, 0.0137,
+    // 0.0509, 0.0944 %; potsdamer_platz 0.0040, 0.0074, 0.0213, 0.0342 %;
+    // rooitou_park (its sun 5.7e5 times the median, the point-light case)
+    // 0.2042, 0.0356, 0.1695, 0.3864 %. With texel-centre projection they
+    // were lower (lebombo at s = 100 0.013 %, rooitou_park at s = 50
+    // 0.0024 %): the two methods shared the midpoint rule's error.
     let Some(data) = shared_data("thirty_five_bands_match_accurate_up_to_s_100") else {
         return;
     };
-    for (name, limit) in [
-        ("lebombo", 1e-3),
-        ("potsdamer_platz", 1e-3),
-        ("rooitou_park", 4e-3),
+    for (name, measured) in [
+        ("lebombo", [3.7e-5, 1.37e-4, 5.09e-4, 9.44e-4]),
+        ("potsdamer_platz", [4.0e-5, 7.4e-5, 2.13e-4, 3.42e-4]),
+        ("rooitou_park", [2.042e-3, 3.56e-4, 1.695e-3, 3.864e-3]),
     ] {
-        check_35_bands(name, &polyhaven_256(&data, name), limit);
+        check_35_bands(name, &polyhaven_256(&data, name), measured);
     }
 }
 
@@ -446,17 +492,79 @@ fn bundled_256(relative: &str) -> EnvMap {
 
 #[test]
 fn thirty_five_bands_match_accurate_up_to_s_100_on_the_bundled_probes() {
-    // The check above on the files every checkout has, with the limit
-    // above for maps without a hard sun, 0.1 %. Measured (irradiance,
-    // s = 10, 50, 100): studio 0.047, 0.0027, 0.0031, 0.073 %; sunset
-    // 0.015, 0.0038, 0.0062, 0.057 % (its sun, 6512, is small next to
-    // rooitou_park's and the lobes at s <= 100 hold it).
-    check_35_bands("studio", &bundled_256("tests/data/studio.exr"), 1e-3);
+    // The check above on the files every checkout has. Measured
+    // (irradiance, s = 10, 50, 100), asserted within 10 % above: studio
+    // 0.0472, 0.0331, 0.1566, 0.2999 %; sunset 0.0155, 0.0129, 0.0476, 0.1217 %. (With texel-centre projection: studio
+    // 0.047, 0.0027, 0.0031, 0.073 %, sunset 0.015, 0.0038, 0.0062,
+    // 0.057 %.)
+    check_35_bands(
+        "studio",
+        &bundled_256("tests/data/studio.exr"),
+        [4.72e-4, 3.31e-4, 1.566e-3, 2.999e-3],
+    );
     check_35_bands(
         "venice_sunset",
         &bundled_256("samples/venice_sunset_1k.hdr"),
-        1e-3,
+        [1.55e-4, 1.29e-4, 4.76e-4, 1.217e-3],
     );
+}
+
+/// `map` with every texel split into `k x k` copies of itself: the same
+/// piecewise-constant function on the sphere (the finer grid nests in the
+/// coarser), on which texel-centre sampling is `k^2` times closer to the
+/// exact integral.
+fn refined(map: &EnvMap, k: usize) -> EnvMap {
+    let Grid::Equirect { width, height } = map.grid() else {
+        panic!("an equirect map");
+    };
+    let texels = (0..height * k)
+        .flat_map(|j| (0..width * k).map(move |i| (j / k) * width + i / k))
+        .map(|t| map.texels()[t])
+        .collect();
+    EnvMap::new(Grid::equirect(height * k), texels).unwrap()
+}
+
+#[test]
+fn the_exact_projection_is_what_accurate_converges_to_on_refined_maps() {
+    // The accurate method evaluates the lobe at texel centres, the
+    // midpoint rule of the texel integrals the SH projection now does
+    // exactly; their difference is the midpoint rule's O(h^2) term,
+    // largest where a bright texel meets a narrow lobe. Splitting every
+    // texel 4 x 4 leaves the map (the function) unchanged and cuts the
+    // midpoint error 16 times: accurate on the refined map must move
+    // towards SH, and the SH-vs-accurate error must be mostly that term.
+    // Measured on the bundled studio (256 x 128 -> 64 x 32): at s = 50 SH
+    // vs accurate 0.157 %, vs accurate on the refined map 0.0103 %,
+    // accurate vs accurate refined 0.147 %; at s = 100 0.300 %, 0.073 %,
+    // 0.276 % (the rest at s = 100 is mostly the 35 bands' truncation).
+    let input = bundled_256("tests/data/studio.exr");
+    let fine = refined(&input, 4);
+    let grid = Grid::equirect(32);
+    for lobe in [
+        Lobe::Phong { shininess: 50.0 },
+        Lobe::Phong { shininess: 100.0 },
+    ] {
+        let ours = sh(&input, lobe, grid, 35, ShWindow::None);
+        let coarse = accurate(&input, lobe, grid, Bounds::Tolerance(1e-5));
+        let refined = accurate(&fine, lobe, grid, Bounds::Tolerance(1e-5));
+        let (to_coarse, to_refined) = (rel_rmse(&ours, &coarse), rel_rmse(&ours, &refined));
+        let midpoint = rel_rmse(&coarse, &refined);
+        eprintln!(
+            "studio {lobe:?}: SH vs accurate {:.4} %, vs accurate on the 4x4-refined map {:.4} %, \
+             accurate vs accurate refined {:.4} %",
+            100.0 * to_coarse,
+            100.0 * to_refined,
+            100.0 * midpoint
+        );
+        assert!(
+            to_refined < to_coarse / 3.0,
+            "{lobe:?}: {to_refined:e} vs {to_coarse:e}"
+        );
+        assert!(
+            (midpoint / to_coarse - 1.0).abs() < 0.3,
+            "{lobe:?}: {midpoint:e} vs {to_coarse:e}"
+        );
+    }
 }
 
 /// The windows the ringing tests compare, `None` first.
@@ -508,10 +616,10 @@ fn window_table(name: &str, input: &EnvMap) -> Vec<(f64, f64)> {
 fn windows_against_ringing_on_a_hard_sun() {
     // At s = 320 the lobe exceeds 35 bands (truncation 4.7 % already at
     // s = 200) and rings around rooitou_park's sun. Measured (the table
-    // printed), relative RMSE and lowest value / peak: none 14.13 %,
-    // -1.5e-2; Hann 49.28 %, -1.3e-5; Lanczos 40.11 %, -2.3e-4; Sloan 1e-6
-    // 21.65 %, -5.8e-3; Sloan 1e-7 14.37 %, -1.4e-2; Sloan 1e-5 48.16 %,
-    // -6.2e-3. So every window trades accuracy for less ringing. Asserted:
+    // printed, with the exact texel-integral projection), relative RMSE
+    // and lowest value / peak: none 14.16 %, -1.4e-2; Hann 49.51 %,
+    // -9.0e-6; Lanczos 40.43 %, -2.2e-4; Sloan 1e-6 22.10 %, -5.4e-3;
+    // Sloan 1e-7 14.54 %, -1.3e-2; Sloan 1e-5 48.40 %, -6.1e-3. So every window trades accuracy for less ringing. Asserted:
     // each error within 10 % of its measured value, and every window
     // rings less than no window.
     let Some(data) = shared_data("windows_against_ringing_on_a_hard_sun") else {
@@ -520,17 +628,17 @@ fn windows_against_ringing_on_a_hard_sun() {
     let table = window_table("rooitou_park", &polyhaven_256(&data, "rooitou_park"));
     check_windows(
         &table,
-        &[0.14128, 0.49283, 0.40109, 0.21653, 0.14366, 0.48164],
+        &[0.14159, 0.49510, 0.40428, 0.22104, 0.14539, 0.48398],
     );
 }
 
 #[test]
 fn windows_against_ringing_on_the_bundled_sunset() {
     // The same on the bundled sunset, whose sun (6512) rings too, so that
-    // the windows are checked in every checkout. Measured: none 6.16 %,
-    // -1.2e-3; Hann 21.90 %, +9.9e-4; Lanczos 17.73 %, +7.9e-4; Sloan
-    // 1e-6 9.45 %, +2.5e-4; Sloan 1e-7 6.26 %, -7.9e-4; Sloan 1e-5
-    // 21.24 %, +2.9e-4 (the windows but the weakest leave no negative
+    // the windows are checked in every checkout. Measured: none 6.17 %,
+    // -1.1e-3; Hann 22.01 %, +1.0e-3; Lanczos 17.88 %, +8.0e-4; Sloan
+    // 1e-6 9.65 %, +2.6e-4; Sloan 1e-7 6.34 %, -7.0e-4; Sloan 1e-5
+    // 21.34 %, +3.0e-4 (the windows but the weakest leave no negative
     // value at all).
     let table = window_table(
         "venice_sunset",
@@ -538,7 +646,7 @@ fn windows_against_ringing_on_the_bundled_sunset() {
     );
     check_windows(
         &table,
-        &[0.06158, 0.21901, 0.17732, 0.09448, 0.06261, 0.21235],
+        &[0.06171, 0.22009, 0.17880, 0.09650, 0.06338, 0.21344],
     );
 }
 
@@ -660,8 +768,9 @@ fn the_written_out_basis_is_orthonormal_and_is_the_librarys() {
 #[test]
 fn the_sh_method_matches_a_twin_with_its_basis_written_out() {
     // The SH method (THEORY section 4) in a few lines of f64 on the
-    // test's own pieces: project L onto the written-out basis with the
-    // test's exact solid angles, L_i = sum_t L_t Y_i(w_t) dw_t, scale band
+    // test's own pieces: project L onto the written-out basis,
+    // L_i = sum_t L_t int_t Y_i dw (each texel's integral by brute force
+    // below), scale band
     // l by the Funk-Hecke kernel rho_l (the test's own Simpson integral),
     // and sum the series at each output texel's centre. Random HDR maps,
     // not band-limited, 3 and 4 bands, no window. The library keeps its
@@ -673,19 +782,42 @@ fn the_sh_method_matches_a_twin_with_its_basis_written_out() {
         hdr_map(Grid::equirect(32), 21, 3, 1e2),
         hdr_map(Grid::Cube { size: 16 }, 22, 3, 1e2),
     ] {
-        let texels = crate::common::sphere_texels(input.grid());
-        let mut coefficients = [[0.0f64; 3]; 16];
-        let mut mean = 0.0;
-        for (t, &(d, dw)) in texels.iter().enumerate() {
-            let y = basis_written_out(d);
-            let l = input.texels()[t];
-            for i in 0..16 {
-                for c in 0..3 {
-                    coefficients[i][c] += l[c] as f64 * y[i] * dw;
+        // Each texel's integral of the written-out basis by brute force:
+        // the midpoint sums over its k x k sub-texels (the grid k times
+        // finer nests in it, exact sub-texel solid angles), k = 8 and 16,
+        // combined by Richardson's (4 I_16 - I_8) / 3 to cancel their
+        // O(h^2 / k^2) error (what is left, O(h^4 / k^4), is under 1e-9).
+        let integrals = |k: usize| -> [[f64; 3]; 16] {
+            let fine = match input.grid() {
+                Grid::Equirect { height, .. } => Grid::equirect(height * k),
+                Grid::Cube { size } => Grid::Cube { size: size * k },
+            };
+            let (w, n) = (input.grid().row_len(), fine.row_len());
+            let mut sums = [[0.0f64; 3]; 16];
+            for (f, &(d, dw)) in crate::common::sphere_texels(fine).iter().enumerate() {
+                // The coarse texel holding fine texel f, row-major (cube
+                // faces stacked: rows of faces are rows of the grid).
+                let (i, j) = (f % n, f / n);
+                let t = (j / k) * w + i / k;
+                let y = basis_written_out(d);
+                let l = input.texels()[t];
+                for i in 0..16 {
+                    for c in 0..3 {
+                        sums[i][c] += l[c] as f64 * y[i] * dw;
+                    }
                 }
             }
-            mean += (l[0] + l[1] + l[2]) as f64 * dw / (12.0 * PI);
-        }
+            sums
+        };
+        let (coarse, fine) = (integrals(8), integrals(16));
+        let coefficients: [[f64; 3]; 16] = std::array::from_fn(|i| {
+            std::array::from_fn(|c| (4.0 * fine[i][c] - coarse[i][c]) / 3.0)
+        });
+        let mean: f64 = crate::common::sphere_texels(input.grid())
+            .iter()
+            .zip(input.texels())
+            .map(|(&(_, dw), l)| (l[0] + l[1] + l[2]) as f64 * dw / (12.0 * PI))
+            .sum();
         for bands in [3, 4] {
             for (lobe, s) in [
                 (Lobe::Irradiance, 1.0),

@@ -90,17 +90,26 @@ fn fields_known_on_paper_give_their_coefficients() {
     want[3][1] = (4.0 * PI / 3.0).sqrt();
     want[6][2] = (5.0 / PI).sqrt() / 4.0 * 16.0 * PI / 5.0;
     want[4][2] = (15.0 / PI).sqrt() / 2.0 * 4.0 * PI / 15.0;
+    // The map holds the fields at its 512 x 256 texel centres, and the
+    // projection integrates that piecewise-constant map exactly: what is
+    // left is the sampling error, O(h^2) (h = pi / 256) times the field's
+    // second derivatives, largest for the band-2 terms: measured 1.02e-4
+    // (coefficient 6), asserted 1.1e-4 (3.2e-5 with the texel-centre
+    // projection before it).
+    let mut worst = 0.0f64;
     for i in 0..9 {
         for ch in 0..3 {
-            // The 512 x 256 map's midpoint sums: measured 3.2e-5 at most.
+            let err = (c[i][ch] - want[i][ch]).abs();
+            worst = worst.max(err);
             assert!(
-                (c[i][ch] - want[i][ch]).abs() < 1e-4,
+                err < 1.1e-4,
                 "coefficient {i} channel {ch}: {} against {}",
                 c[i][ch],
                 want[i][ch]
             );
         }
     }
+    eprintln!("fields known on paper: worst coefficient error {worst:.3e}");
     let manifest = Manifest::read(&out.join("manifest.json")).unwrap();
     assert_eq!(manifest.sh_export.as_deref(), Some("sh_three.json"));
 }
