@@ -8,6 +8,11 @@
 //! the first hit. Triangles are intersected with Moller and Trumbore's
 //! test, double-sided. The build is sequential and the tree depends only
 //! on the mesh, so every query answers the same on any thread.
+//!
+//! The renderer asks its geometry one thing, through [`Occluder`]; this
+//! hierarchy is the implementation it uses because it measured faster
+//! than the maintained crates on the dragon's own rays
+//! (`cargo bench --bench bvh`, figures in the README).
 
 use glam::Vec3;
 
@@ -51,6 +56,18 @@ pub struct Ray {
     pub origin: Vec3,
     /// Direction (need not be unit; `t` is in its units).
     pub dir: Vec3,
+}
+
+/// The one question ambient occlusion and the shadow ask of the mesh.
+pub trait Occluder: Sync {
+    /// True when the ray hits the geometry at some `t` in `(t_min, t_max)`.
+    fn occluded(&self, ray: &Ray, t_min: f32, t_max: f32) -> bool;
+}
+
+impl Occluder for Bvh {
+    fn occluded(&self, ray: &Ray, t_min: f32, t_max: f32) -> bool {
+        Bvh::occluded(self, ray, t_min, t_max)
+    }
 }
 
 impl Bvh {
@@ -279,8 +296,9 @@ fn slab(node: &Node, origin: Vec3, inv: Vec3, t_min: f32, t_max: f32) -> bool {
     near <= far
 }
 
-/// Moller-Trumbore, both sides.
-fn hit(tri: &[Vec3; 3], ray: &Ray, t_min: f32, t_max: f32) -> bool {
+/// Moller-Trumbore, both sides, on a triangle given as corner 0, edge 1
+/// and edge 2: true when the ray meets it at some `t` in `(t_min, t_max)`.
+pub fn hit(tri: &[Vec3; 3], ray: &Ray, t_min: f32, t_max: f32) -> bool {
     let [a, e1, e2] = *tri;
     let p = ray.dir.cross(e2);
     let det = e1.dot(p);

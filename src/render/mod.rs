@@ -53,7 +53,7 @@ pub const TILE: usize = 32;
 const NEAR_FRACTION: f64 = 1e-5;
 /// Shadow-ray origins are lifted off the plane by this much of the mesh's
 /// bounding radius.
-const PLANE_LIFT: f64 = 1e-4;
+pub const PLANE_LIFT: f64 = 1e-4;
 
 /// Ambient occlusion settings.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -276,7 +276,6 @@ fn shadow_ratios(
     let Some(sampler) = sampling::EnvSampler::new(s.env) else {
         return (None, 0);
     };
-    let cam = &scene.camera;
     let catcher = shadow::Catcher::new(
         bvh,
         &sampler,
@@ -285,30 +284,10 @@ fn shadow_ratios(
         s.samples,
         PLANE_LIFT * radius,
     );
-    progress.stage("shadow", cam.height as u64);
-    let rows: Vec<(Vec<[f32; 3]>, u64)> = (0..cam.height)
-        .into_par_iter()
-        .map(|py| {
-            let mut rays = 0;
-            let row = (0..cam.width)
-                .map(|px| {
-                    let d = cam.direction(px as f64 + 0.5, py as f64 + 0.5);
-                    match shadow::on_plane(cam.eye, d, s.ground_y) {
-                        Some(x) => {
-                            rays += u64::from(s.samples);
-                            catcher.ratio(x, (py * cam.width + px) as u64)
-                        }
-                        None => [1.0; 3],
-                    }
-                })
-                .collect();
-            progress.advance(1);
-            (row, rays)
-        })
-        .collect();
+    progress.stage("shadow", scene.camera.height as u64);
+    let (ratios, rays) = shadow::ratios(&scene.camera, &catcher, &|n| progress.advance(n));
     progress.finish();
-    let rays = rows.iter().map(|r| r.1).sum();
-    (Some(rows.into_iter().flat_map(|r| r.0).collect()), rays)
+    (Some(ratios), rays)
 }
 
 /// One tile: its display and linear pixels (row-major, the tile's width)

@@ -10,7 +10,7 @@
 //! on every thread count. On a coarse mesh the occlusion is as coarse as
 //! its vertices; per pixel would cost rays in proportion to the image.
 
-use super::bvh::{Bvh, Ray};
+use super::bvh::{Occluder, Ray};
 use super::sampling::{around, offsets, point, square_to_cosine_hemisphere};
 use glam::{DVec3, Vec3};
 use rayon::prelude::*;
@@ -22,8 +22,8 @@ pub const SURFACE_OFFSET: f32 = 1e-4;
 /// Per-vertex visibility in `[0, 1]` (1 unoccluded) with `rays` rays each,
 /// occluders counted up to `distance`; `scale` is the mesh's bounding
 /// radius. Calls `progress(k)` after every block of `k` vertices.
-pub fn per_vertex(
-    bvh: &Bvh,
+pub fn per_vertex<O: Occluder + ?Sized>(
+    bvh: &O,
     positions: &[Vec3],
     normals: &[Vec3],
     rays: u32,
@@ -48,7 +48,15 @@ pub fn per_vertex(
 
 /// Visibility at one point with normal `n`; `key` chooses the rotation of
 /// the sample set.
-pub fn at_point(bvh: &Bvh, p: Vec3, n: Vec3, rays: u32, distance: f32, eps: f32, key: u64) -> f32 {
+pub fn at_point<O: Occluder + ?Sized>(
+    bvh: &O,
+    p: Vec3,
+    n: Vec3,
+    rays: u32,
+    distance: f32,
+    eps: f32,
+    key: u64,
+) -> f32 {
     if rays == 0 {
         return 1.0;
     }
@@ -73,6 +81,7 @@ pub fn at_point(bvh: &Bvh, p: Vec3, n: Vec3, rays: u32, distance: f32, eps: f32,
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::render::bvh::Bvh;
 
     #[test]
     fn a_point_in_the_corner_of_a_wall_and_a_floor_sees_half_the_sky() {

@@ -17,17 +17,19 @@
 //! from the full-size 2D table per ray was three quarters of the shadow's
 //! time, in cache misses).
 
-use super::bvh::{Bvh, Ray};
+use super::bvh::{Occluder, Ray};
+use super::camera::Camera;
 use super::sampling::{hash, offsets, point, EnvSample, EnvSampler};
 use glam::{DMat3, DVec3};
+use rayon::prelude::*;
 
 /// Distinct sample sets the points choose from.
 pub const PATTERNS: usize = 64;
 
 /// The shadow catcher.
 #[derive(Clone, Debug)]
-pub struct Catcher<'a> {
-    bvh: &'a Bvh,
+pub struct Catcher<'a, O: Occluder + ?Sized> {
+    bvh: &'a O,
     /// `samples x PATTERNS` directions, in the world.
     table: Vec<EnvSample>,
     ground_y: f64,
@@ -35,18 +37,18 @@ pub struct Catcher<'a> {
     lift: f64,
 }
 
-impl<'a> Catcher<'a> {
+impl<'a, O: Occluder + ?Sized> Catcher<'a, O> {
     /// The catcher of the plane `y = ground_y` under the environment of
     /// `sampler`, turned into the world by `map_to_world`; shadow rays
     /// start `lift` above the plane.
     pub fn new(
-        bvh: &'a Bvh,
+        bvh: &'a O,
         sampler: &EnvSampler,
         map_to_world: DMat3,
         ground_y: f64,
         samples: u32,
         lift: f64,
-    ) -> Catcher<'a> {
+    ) -> Catcher<'a, O> {
         let table = (0..PATTERNS as u64)
             .flat_map(|o| (0..samples).map(move |k| point(k, samples, offsets(o))))
             .map(|(u, v)| sampler.sample(u, v, &map_to_world))
@@ -91,6 +93,39 @@ impl<'a> Catcher<'a> {
     }
 }
 
+/// The ratio of every pixel of `camera`'s image whose centre ray meets
+/// the plane (1 elsewhere), row-major, and the rays traced. Rows run in
+/// parallel; pixel `(px, py)` uses the key `py W + px`, whatever thread
+/// computes it. Calls `progress(1)` after each row.
+pub fn ratios<O: Occluder + ?Sized>(
+    camera: &Camera,
+    catcher: &Catcher<'_, O>,
+    progress: &(dyn Fn(u64) + Sync),
+) -> (Vec<[f32; 3]>, u64) {
+    let rows: Vec<(Vec<[f32; 3]>, u64)> = (0..camera.height)
+        .into_par_iter()
+        .map(|py| {
+            let mut rays = 0;
+            let row = (0..camera.width)
+                .map(|px| {
+                    let d = camera.direction(px as f64 + 0.5, py as f64 + 0.5);
+                    match on_plane(camera.eye, d, catcher.ground_y) {
+                        Some(x) => {
+                            rays += u64::from(catcher.samples);
+                            catcher.ratio(x, (py * camera.width + px) as u64)
+                        }
+                        None => [1.0; 3],
+                    }
+                })
+                .collect();
+            progress(1);
+            (row, rays)
+        })
+        .collect();
+    let rays = rows.iter().map(|r| r.1).sum();
+    (rows.into_iter().flat_map(|r| r.0).collect(), rays)
+}
+
 /// Where the ray `eye + t dir` meets the plane `y = ground_y` in front of
 /// the eye, seen from above.
 pub fn on_plane(eye: DVec3, dir: DVec3, ground_y: f64) -> Option<DVec3> {
@@ -105,6 +140,7 @@ pub fn on_plane(eye: DVec3, dir: DVec3, ground_y: f64) -> Option<DVec3> {
 mod tests {
     use super::*;
     use crate::envmap::{EnvMap, Grid};
+    use crate::render::bvh::Bvh;
 
     #[test]
     fn a_roof_over_half_a_constant_sky_halves_nothing_but_blocks_its_share() {
