@@ -21,7 +21,10 @@ pub fn angle_weighted(positions: &[Vec3], triangles: &[[u32; 3]]) -> Vec<Vec3> {
         for k in 0..3 {
             let a = p[(k + 1) % 3] - p[k];
             let b = p[(k + 2) % 3] - p[k];
-            let angle = a.angle_between(b);
+            // atan2(|a x b|, a.b): the angle without acos's clamping,
+            // from the renderer's libm-free atan2 (the same bits on every
+            // machine).
+            let angle = crate::render::math::atan2(a.cross(b).length(), a.dot(b));
             if angle.is_finite() {
                 sum[t[k] as usize] += unit * angle;
             }

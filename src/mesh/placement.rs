@@ -46,10 +46,19 @@ pub enum Placement {
     },
 }
 
-/// `Rz Ry Rx`: about x first.
+/// `Rz Ry Rx`: about x first. Sines and cosines from the renderer's
+/// libm-free functions, in `f64`, so that the placed mesh has the same
+/// bits on every machine.
 fn rotation(deg: Vec3) -> Mat3 {
-    let r = deg * (std::f32::consts::PI / 180.0);
-    Mat3::from_rotation_z(r.z) * Mat3::from_rotation_y(r.y) * Mat3::from_rotation_x(r.x)
+    let sc = |d: f32| {
+        let (s, c) = crate::render::math::sin_cos(f64::from(d).to_radians());
+        (s as f32, c as f32)
+    };
+    let ((sx, cx), (sy, cy), (sz, cz)) = (sc(deg.x), sc(deg.y), sc(deg.z));
+    let rx = Mat3::from_cols(Vec3::X, Vec3::new(0.0, cx, sx), Vec3::new(0.0, -sx, cx));
+    let ry = Mat3::from_cols(Vec3::new(cy, 0.0, -sy), Vec3::Y, Vec3::new(sy, 0.0, cy));
+    let rz = Mat3::from_cols(Vec3::new(cz, sz, 0.0), Vec3::new(-sz, cz, 0.0), Vec3::Z);
+    rz * ry * rx
 }
 
 impl Mesh {

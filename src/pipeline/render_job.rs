@@ -9,7 +9,7 @@
 //! one side would extrapolate). Both cases are a note on stderr.
 
 use super::JobReport;
-use crate::envmap::{resample, EnvMap, Grid, Rgb};
+use crate::envmap::{EnvMap, Grid, Rgb};
 use crate::io::{self, Image, IoError, Layout, Limits, Manifest, ReadOptions};
 use crate::mesh::{self, MeshError, Placement};
 use crate::render::{
@@ -493,7 +493,10 @@ fn choose(sorted: &[f64], s: f64) -> Choice {
         None => Choice::Nearest(sorted.len() - 1),
         Some(k) => {
             let (lo, hi) = (sorted[k - 1], sorted[k]);
-            Choice::Blend(k - 1, (s.ln() - lo.ln()) / (hi.ln() - lo.ln()))
+            // The renderer's libm-free logarithm: the weight, and so the
+            // image, has the same bits on every machine.
+            let ln = render::math::ln;
+            Choice::Blend(k - 1, (ln(s) - ln(lo)) / (ln(hi) - ln(lo)))
         }
     }
 }
@@ -541,7 +544,7 @@ fn read_env(
     let map = read_checked(&path, None)?;
     let map = match map.grid() {
         Grid::Equirect { .. } => map,
-        Grid::Cube { size } => resample(&map, Grid::equirect(2 * size)),
+        Grid::Cube { size } => render::lookup::to_equirect(&map, 2 * size),
     };
     Ok((map, path, how))
 }

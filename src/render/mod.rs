@@ -25,6 +25,8 @@ pub mod background;
 pub mod bvh;
 pub mod camera;
 pub mod composite;
+pub mod lookup;
+pub mod math;
 pub mod occlusion;
 pub mod raster;
 pub mod sampling;
@@ -142,7 +144,8 @@ pub struct Frame {
     pub width: usize,
     /// Height in pixels.
     pub height: usize,
-    /// Display values in `[0, 1]` (linear, to be sRGB-encoded).
+    /// Display values in `[0, 1]` (linear, to be sRGB-encoded), each at
+    /// the centre of its 8-bit sRGB code ([`composite::Srgb8`]).
     pub display: Vec<Rgb>,
     /// The composite in linear light before the tone map.
     pub linear: Vec<Rgb>,
@@ -253,6 +256,10 @@ pub fn render(scene: &Scene<'_>, progress: &dyn Progress) -> Frame {
         }
         stats.pixels_covered += covered;
     }
+    let srgb8 = composite::Srgb8::default();
+    for p in &mut display {
+        *p = p.map(|c| srgb8.snap(c));
+    }
     stats.raster_seconds = clock.elapsed().as_secs_f64();
     Frame {
         width: w,
@@ -305,7 +312,7 @@ fn tile(
     let (tw, th) = (TILE.min(cam.width - x0), TILE.min(cam.height - y0));
     let buffer = raster::rasterize_tile(tris, list, scene.samples, (x0, y0, tw, th));
     let n = scene.samples.count();
-    let exposure = scene.exposure_ev.exp2();
+    let exposure = math::exp2(f64::from(scene.exposure_ev)) as f32;
     let mut display = Vec::with_capacity(tw * th);
     let mut linear = Vec::with_capacity(tw * th);
     let mut covered = 0;

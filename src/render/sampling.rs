@@ -13,6 +13,7 @@
 //! dOmega_t` (luminance times the cosine to +Y, times the exact solid
 //! angle: the ground plane's irradiance integrand).
 
+use super::{lookup, math};
 use crate::envmap::{EnvMap, Grid, Rgb};
 use glam::DVec3;
 
@@ -47,8 +48,8 @@ pub fn point(k: u32, n: u32, offset: (f64, f64)) -> (f64, f64) {
 /// +Z. pdf `cos(theta) / pi` per steradian.
 pub fn square_to_cosine_hemisphere(u: f64, v: f64) -> DVec3 {
     let r = u.sqrt();
-    let phi = 2.0 * std::f64::consts::PI * v;
-    DVec3::new(r * phi.cos(), r * phi.sin(), (1.0 - u).max(0.0).sqrt())
+    let (s, c) = math::sin_cos(2.0 * std::f64::consts::PI * v);
+    DVec3::new(r * c, r * s, (1.0 - u).max(0.0).sqrt())
 }
 
 /// `local` (around +Z) expressed around the unit normal `n` (Duff et al.
@@ -103,11 +104,12 @@ impl EnvSampler {
         let mut weights = vec![0.0; texels.len()];
         let mut dirs = Vec::with_capacity(texels.len());
         for (t, w) in weights.iter_mut().enumerate() {
-            let d = map.grid().texel_dir(t);
+            let (i, j) = (t % width, t / width);
+            let d = lookup::equirect_texel_dir(i, j, width, height);
             dirs.push(d);
             let lum = luminance(texels[t]);
             if lum.is_finite() && lum > 0.0 && d.y > 0.0 {
-                *w = lum * d.y * map.grid().texel_solid_angle(t);
+                *w = lum * d.y * lookup::equirect_row_solid_angle(j, width, height);
             }
         }
         let mut rows = vec![0.0; height + 1];

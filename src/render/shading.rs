@@ -10,6 +10,7 @@
 //! seen from +Y, looking down): what the turned environment shows in the
 //! world direction `d` is what the map holds at `Ry(-a) d`.
 
+use super::{lookup, math};
 use crate::envmap::{EnvMap, Rgb};
 use glam::{DMat3, DVec3};
 
@@ -52,9 +53,11 @@ pub struct Lighting {
     to_map: DMat3,
 }
 
-/// `Ry(a)`: turns a direction about +Y, counter-clockwise seen from +Y.
+/// `Ry(a)`: turns a direction about +Y, counter-clockwise seen from +Y
+/// (`x -> (cos a, 0, -sin a)`, `z -> (sin a, 0, cos a)`).
 pub fn turn(degrees: f64) -> DMat3 {
-    DMat3::from_rotation_y(degrees.to_radians())
+    let (s, c) = math::sin_cos(degrees.to_radians());
+    DMat3::from_cols(DVec3::new(c, 0.0, -s), DVec3::Y, DVec3::new(s, 0.0, c))
 }
 
 impl Lighting {
@@ -69,16 +72,16 @@ impl Lighting {
 
     /// `I(n)` of the turned environment.
     pub fn irradiance(&self, n: DVec3) -> Rgb {
-        self.irradiance.sample(self.to_map * n)
+        lookup::sample(&self.irradiance, self.to_map * n)
     }
 
     /// `R_s(r)` of the turned environment.
     pub fn reflection(&self, r: DVec3) -> Rgb {
         let d = self.to_map * r;
         match &self.reflection {
-            Reflection::One(m) => m.sample(d),
+            Reflection::One(m) => lookup::sample(m, d),
             Reflection::Blend { lower, upper, t } => {
-                let (a, b) = (lower.sample(d), upper.sample(d));
+                let (a, b) = (lookup::sample(lower, d), lookup::sample(upper, d));
                 std::array::from_fn(|k| (1.0 - t) * a[k] + t * b[k])
             }
         }

@@ -11,6 +11,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 mod geometry;
+mod golden;
 
 pub(super) fn render(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_render"))
