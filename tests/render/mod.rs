@@ -12,6 +12,7 @@ use std::process::{Command, Output};
 
 mod geometry;
 mod golden;
+mod maps;
 
 pub(super) fn render(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_render"))
