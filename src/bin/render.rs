@@ -42,7 +42,9 @@ struct Args {
     reflection: Option<PathBuf>,
 
     /// The radiance map the maps were made from, for the shadow [default:
-    /// the manifest's input with --maps; else the reflection map stands in].
+    /// with --maps, the manifest's input, as typed from the working
+    /// directory, then from the manifest's folder; with --irradiance and
+    /// --reflection, the reflection map stands in (softer shadows)].
     #[arg(long, value_name = "PROBE")]
     env: Option<PathBuf>,
 
