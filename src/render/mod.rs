@@ -25,6 +25,8 @@ pub mod background;
 pub mod bvh;
 pub mod camera;
 pub mod composite;
+pub mod lookup;
+pub mod math;
 pub mod occlusion;
 pub mod raster;
 pub mod sampling;
@@ -53,7 +55,7 @@ pub const TILE: usize = 32;
 const NEAR_FRACTION: f64 = 1e-5;
 /// Shadow-ray origins are lifted off the plane by this much of the mesh's
 /// bounding radius.
-const PLANE_LIFT: f64 = 1e-4;
+pub const PLANE_LIFT: f64 = 1e-4;
 
 /// Ambient occlusion settings.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -142,7 +144,8 @@ pub struct Frame {
     pub width: usize,
     /// Height in pixels.
     pub height: usize,
-    /// Display values in `[0, 1]` (linear, to be sRGB-encoded).
+    /// Display values in `[0, 1]` (linear, to be sRGB-encoded), each at
+    /// the centre of its 8-bit sRGB code ([`composite::Srgb8`]).
     pub display: Vec<Rgb>,
     /// The composite in linear light before the tone map.
     pub linear: Vec<Rgb>,
@@ -253,6 +256,10 @@ pub fn render(scene: &Scene<'_>, progress: &dyn Progress) -> Frame {
         }
         stats.pixels_covered += covered;
     }
+    let srgb8 = composite::Srgb8::default();
+    for p in &mut display {
+        *p = p.map(|c| srgb8.snap(c));
+    }
     stats.raster_seconds = clock.elapsed().as_secs_f64();
     Frame {
         width: w,
@@ -276,7 +283,6 @@ fn shadow_ratios(
     let Some(sampler) = sampling::EnvSampler::new(s.env) else {
         return (None, 0);
     };
-    let cam = &scene.camera;
     let catcher = shadow::Catcher::new(
         bvh,
         &sampler,
@@ -285,30 +291,10 @@ fn shadow_ratios(
         s.samples,
         PLANE_LIFT * radius,
     );
-    progress.stage("shadow", cam.height as u64);
-    let rows: Vec<(Vec<[f32; 3]>, u64)> = (0..cam.height)
-        .into_par_iter()
-        .map(|py| {
-            let mut rays = 0;
-            let row = (0..cam.width)
-                .map(|px| {
-                    let d = cam.direction(px as f64 + 0.5, py as f64 + 0.5);
-                    match shadow::on_plane(cam.eye, d, s.ground_y) {
-                        Some(x) => {
-                            rays += u64::from(s.samples);
-                            catcher.ratio(x, (py * cam.width + px) as u64)
-                        }
-                        None => [1.0; 3],
-                    }
-                })
-                .collect();
-            progress.advance(1);
-            (row, rays)
-        })
-        .collect();
+    progress.stage("shadow", scene.camera.height as u64);
+    let (ratios, rays) = shadow::ratios(&scene.camera, &catcher, &|n| progress.advance(n));
     progress.finish();
-    let rays = rows.iter().map(|r| r.1).sum();
-    (Some(rows.into_iter().flat_map(|r| r.0).collect()), rays)
+    (Some(ratios), rays)
 }
 
 /// One tile: its display and linear pixels (row-major, the tile's width)
@@ -326,7 +312,7 @@ fn tile(
     let (tw, th) = (TILE.min(cam.width - x0), TILE.min(cam.height - y0));
     let buffer = raster::rasterize_tile(tris, list, scene.samples, (x0, y0, tw, th));
     let n = scene.samples.count();
-    let exposure = scene.exposure_ev.exp2();
+    let exposure = math::exp2(f64::from(scene.exposure_ev)) as f32;
     let mut display = Vec::with_capacity(tw * th);
     let mut linear = Vec::with_capacity(tw * th);
     let mut covered = 0;
