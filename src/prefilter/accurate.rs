@@ -507,9 +507,7 @@ impl Run<'_, '_> {
     /// The value at `r` summed in `f64` relative to the nearest texel (the
     /// narrow-lobe path, and the fallback for an empty cone), counted.
     fn f64_value(&self, r: DVec3, stats: &mut Stats) -> Rgb {
-        let (value, empty) = self
-            .source
-            .narrow_lobe_value(r, self.lobe, self.cmin);
+        let (value, empty) = self.source.narrow_lobe_value(r, self.lobe, self.cmin);
         stats.f64_texels += 1;
         stats.empty_cones += u64::from(empty);
         value

@@ -194,18 +194,12 @@ fn options(method: Method) -> Options {
 
 #[test]
 fn white_furnace_for_every_method_and_roughness() {
-    // A constant map comes back as itself from every method: the accurate
-    // sums are normalised by their weight, SH's rho_0 = 1 multiplies an
-    // projection, a pyramid of a constant is constant,
-    // and roughness 0 resamples: to 1e-5. SH (and auto, which may pick
-    // it) to 2e-3 on 9 bands: today's projection samples the basis at
-    // texel centres, so a constant projects onto higher degrees too
-    // (measured through a narrow lobe, whose rho_l stay near 1: 1.0e-4 of
-    // the value from 256 x 128, 1.2e-3 from a 32 cube; at 35 bands from
-    // 64 x 32, l = 34 gets 0.015 of L_00). Issue 12's exact projection
-    // should bring SH to 1e-5 as well. Until then this still pins
-    // rho_0 = 1 to 0.2 %, whose
-    // quadrature is also checked to 1e-10 beside it (ggx.rs).
+    // A constant map comes back as itself from every method, to 1e-5: the
+    // accurate sums are normalised by their weight, SH's rho_0 = 1
+    // multiplies an exact projection (each basis function integrated over
+    // each texel, so a constant has no higher degrees; rho_0's quadrature
+    // is checked to 1e-10 in ggx.rs), a pyramid of a constant is constant,
+    // and roughness 0 resamples.
     let value = [0.7f32, 1.3, 2.0];
     for input in [
         EnvMap::constant(Grid::equirect(128), value),
@@ -220,10 +214,7 @@ fn white_furnace_for_every_method_and_roughness() {
                     let out = prefilter(&input, lobe, grid, &opts, &NoProgress);
                     for (t, texel) in out.map.texels().iter().enumerate() {
                         for (g, v) in texel.iter().zip(value) {
-                            let tolerance = match out.method {
-                                Method::Sh => 2e-3,
-                                _ => 1e-5,
-                            };
+                            let tolerance = 1e-5;
                             assert!(
                                 ((g - v) / v).abs() < tolerance,
                                 "{:?} {method:?} r = {roughness} -> {grid:?} texel {t}: {g}",
