@@ -10,9 +10,10 @@
 //! on the mesh, so every query answers the same on any thread.
 //!
 //! The renderer asks its geometry one thing, through [`Occluder`]; this
-//! hierarchy is the implementation it uses because it measured faster
-//! than the maintained crates on the dragon's own rays
-//! (`cargo bench --bench bvh`, figures in the README).
+//! hierarchy is the implementation it uses. `cargo bench --bench bvh`
+//! measures it against the maintained crates on the dragon's own rays:
+//! faster on the shadow rays, slower to build, and on AO rays tied with or
+//! slower than `obvhs` (figures and the decision in the README).
 
 use glam::Vec3;
 
