@@ -1,5 +1,5 @@
 //! The GGX (Trowbridge-Reitz) split-sum lobe as a function of `c = r.l`
-//! alone (THEORY section 11, from Karis 2013 with `n = v = r`):
+//! alone (docs/GGX.md, from Karis 2013 with `n = v = r`):
 //!
 //! ```text
 //!   k(c) = D(cos(theta/2)) max(c, 0),   cos^2(theta/2) = (1 + c) / 2,

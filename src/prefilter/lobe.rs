@@ -1,4 +1,4 @@
-//! The filter lobes of CONVENTIONS.md section 4 and THEORY section 11,
+//! The filter lobes of CONVENTIONS.md section 4 and docs/GGX.md,
 //! and their cut-off cones. Every lobe is a function of `c = r.l` alone,
 //! the cosine between the lobe axis and a direction, peaked at `c = 1`:
 //!
@@ -39,7 +39,7 @@ pub enum Lobe {
     },
     /// The GGX split-sum prefiltered radiance (Karis 2013, `n = v = r`):
     /// `R(r) = integral L(l) k(r.l) dl / integral k(r.l) dl` with
-    /// `k(c) = D(cos(theta/2)) max(0, c)` (THEORY section 11).
+    /// `k(c) = D(cos(theta/2)) max(0, c)` (docs/GGX.md).
     Ggx {
         /// Perceptual roughness in `[0, 1]` (`alpha = roughness^2`, as
         /// glTF, Filament and three.js define it); 0 is a delta: the

@@ -1,4 +1,4 @@
-//! The GGX lobe (issue 13, THEORY section 11) against numbers derived
+//! The GGX lobe (issue 13, docs/GGX.md) against numbers derived
 //! here: a slow `f64` twin written from the issue's formula, the bounds
 //! against summing everything on the bundled probes (the sun included),
 //! white furnaces for every method, and roughness 1 (and 0.5) against
@@ -150,7 +150,7 @@ fn the_cone_is_the_one_the_twin_integrates() {
 
 #[test]
 fn bounds_hold_over_a_grid_of_roughness_on_the_bundled_probes() {
-    // THEORY section 3 and 11: |R_b - R| = |sum_out (L_t - R_b) k dw| / W
+    // THEORY section 3 and docs/GGX.md: |R_b - R| = |sum_out (L_t - R_b) k dw| / W
     // <= (W_out / W) max(L), and the cone holds W_out / W to about eps (of
     // the continuous integral; 2 eps leaves room for the discretisation).
     // With the sun 6500 times the sky, a cone cut where the weight falls
