@@ -245,6 +245,13 @@ impl EnvMap {
 
     fn sample_equirect(&self, d: DVec3, width: usize, height: usize) -> Rgb {
         let (u, v) = equirect_dir_to_uv(d);
+        self.sample_equirect_uv(u, v, width, height)
+    }
+
+    /// The bilinear part of an equirect lookup, from `(u, v)` on a `width x
+    /// height` grid (this map's): wraps in u and crosses the poles. The
+    /// renderer calls it with `(u, v)` from its own libm-free atan2.
+    pub(crate) fn sample_equirect_uv(&self, u: f64, v: f64, width: usize, height: usize) -> Rgb {
         let x = u * width as f64 - 0.5;
         let y = v * height as f64 - 0.5;
         let (x0, y0) = (x.floor(), y.floor());

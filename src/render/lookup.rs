@@ -3,9 +3,9 @@
 //!
 //! Cube maps are looked up with the library's bilinear, seam-correct cube
 //! sampling, which needs no transcendental function (face by the largest
-//! component, face coordinates by division). Equirect maps follow the same
-//! rules as the library's lookup (CONVENTIONS section 2), written here with
-//! [`math::atan2`]:
+//! component, face coordinates by division). Equirect maps take `(u, v)`
+//! from [`math::atan2`] here and the library's bilinear part
+//! (`EnvMap::sample_equirect_uv`, CONVENTIONS section 2):
 //!
 //! ```text
 //!   u = 0.5 + atan2(d.z, d.x) / (2 pi)        v = atan2(sqrt(x^2 + z^2), y) / pi
@@ -28,34 +28,7 @@ pub fn sample(map: &EnvMap, d: DVec3) -> Rgb {
     };
     let u = 0.5 + math::atan2(d.z, d.x) / (2.0 * PI);
     let v = math::atan2((d.x * d.x + d.z * d.z).sqrt(), d.y) / PI;
-    let x = u * width as f64 - 0.5;
-    let y = v * height as f64 - 0.5;
-    let (x0, y0) = (x.floor(), y.floor());
-    let (fx, fy) = ((x - x0) as f32, (y - y0) as f32);
-    let (x0, y0) = (x0 as i64, y0 as i64);
-    let (w, h) = (width as i64, height as i64);
-    let texels = map.texels();
-    let texel = |i: i64, j: i64| {
-        let (i, j) = if j < 0 {
-            (i + w / 2, 0)
-        } else if j >= h {
-            (i + w / 2, h - 1)
-        } else {
-            (i, j)
-        };
-        texels[(j * w + i.rem_euclid(w)) as usize]
-    };
-    let (a, b, c, e) = (
-        texel(x0, y0),
-        texel(x0 + 1, y0),
-        texel(x0, y0 + 1),
-        texel(x0 + 1, y0 + 1),
-    );
-    std::array::from_fn(|k| {
-        let top = a[k] + (b[k] - a[k]) * fx;
-        let bottom = c[k] + (e[k] - c[k]) * fx;
-        top + (bottom - top) * fy
-    })
+    map.sample_equirect_uv(u, v, width, height)
 }
 
 /// The unit direction of the centre of texel `(i, j)` of a `W x H`
