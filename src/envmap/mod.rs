@@ -10,10 +10,12 @@
 mod hygiene;
 mod pyramid;
 mod resample;
+mod texel_table;
 
 pub use hygiene::{check_radiance, describe_texel, sanitize, RadianceReport};
 pub use pyramid::Pyramid;
 pub use resample::resample;
+pub use texel_table::TexelTable;
 
 use crate::sphere::{
     cube_texel_solid_angle, equirect_dir_to_uv, equirect_row_solid_angle, equirect_texel_dir,

@@ -32,12 +32,13 @@
 use super::bounds::{face_row_columns, face_rows, BoundingCap, Columns, EquirectCap, COS_MARGIN};
 use super::kernel::{self, Accumulator, Power, Span, Texels};
 use super::{Bounds, Lobe, Progress, Stats};
-use crate::envmap::{EnvMap, Grid, Rgb};
+use crate::envmap::{EnvMap, Grid, Rgb, TexelTable};
 use crate::sphere::{
     cube_texel_solid_angle, equirect_row_solid_angle, face_texel_dir, texel_centre, Face,
 };
 use glam::DVec3;
 use rayon::prelude::*;
+use std::sync::OnceLock;
 
 /// One equirect input row.
 struct Row {
@@ -76,6 +77,9 @@ pub(crate) struct Source<'a> {
     /// a tile gathers (see [`Tile`]).
     dir: [Vec<f32>; 3],
     solid_angle: Vec<f32>,
+    /// The `f64` directions and solid angles of the narrow-lobe path, made
+    /// on its first use.
+    table: OnceLock<TexelTable>,
 }
 
 /// The values followed by the [`kernel::LANES`] texels of padding that a
@@ -167,6 +171,7 @@ impl<'a> Source<'a> {
                     .map(|t| grid.texel_solid_angle(t) as f32)
                     .collect::<Vec<f32>>(),
             ),
+            table: OnceLock::new(),
         }
     }
 
@@ -285,7 +290,7 @@ impl<'a> Source<'a> {
     /// 2^-80 of the least peak weight.
     fn narrow_lobe_value(&self, r: DVec3, lobe: Lobe, cmin: Option<f64>) -> (Rgb, bool) {
         let exponent = lobe.exponent();
-        let grid = self.map.grid();
+        let table = self.table.get_or_init(|| TexelTable::new(self.map.grid()));
         // Only texels near the peak matter: the nearest centre is within the
         // largest texel radius, so c_max >= cos(radius), and a texel with
         // c < cos(radius) 2^(-80 / e) weighs under 2^-80 of it. The spans of
@@ -296,25 +301,38 @@ impl<'a> Source<'a> {
             }
             _ => self.max_texel_radius.cos() * FLUSH_WEIGHT.powf(1.0 / exponent),
         };
-        let mut spans = Vec::new();
-        self.spans(r, Some(near - COS_MARGIN), &mut spans);
-        let texels: Vec<(usize, f64)> = spans
-            .iter()
-            .flat_map(|(span, _)| span.first..span.first + span.len)
-            .map(|t| (t, grid.texel_dir(t).dot(r)))
-            .collect();
-        let c_max = texels.iter().map(|&(_, c)| c).fold(f64::MIN, f64::max);
+        // GGX's tails fall off polynomially, so its 2^-80 cap is nearly the
+        // hemisphere: the cut-off cone, when it is tighter, bounds the
+        // gathering instead (the texels outside it are dropped below), unless
+        // it holds no texel centre, when the cap's texels decide.
+        let gather = |cap: f64| {
+            let mut spans = Vec::new();
+            self.spans(r, Some(cap - COS_MARGIN), &mut spans);
+            let texels: Vec<(usize, f64)> = spans
+                .iter()
+                .flat_map(|(span, _)| span.first..span.first + span.len)
+                .map(|t| (t, table.dir(t).dot(r)))
+                .collect();
+            let c_max = texels.iter().map(|&(_, c)| c).fold(f64::MIN, f64::max);
+            (texels, c_max)
+        };
+        let cone = cmin.filter(|&k| k > near);
+        let (mut texels, mut c_max) = gather(cone.unwrap_or(near));
+        if cone.is_some_and(|k| c_max < k) {
+            (texels, c_max) = gather(near);
+        }
         let empty = cmin.is_some_and(|k| c_max < k);
         let cut = cmin.filter(|_| !empty).unwrap_or(0.0);
         let mut weight = 0.0;
         let mut rgb = [0.0f64; 3];
+        let peak = lobe.weight(c_max);
         for &(t, c) in &texels {
             if c > 0.0 && c >= cut {
                 let relative = match lobe {
-                    Lobe::Ggx { .. } => lobe.weight(c) / lobe.weight(c_max),
+                    Lobe::Ggx { .. } => lobe.weight(c) / peak,
                     _ => (exponent * (c / c_max).ln()).exp(),
                 };
-                let w = relative * grid.texel_solid_angle(t);
+                let w = relative * table.solid_angle(t);
                 weight += w;
                 for (k, sum) in rgb.iter_mut().enumerate() {
                     *sum += w * self.map.texels()[t][k] as f64;
