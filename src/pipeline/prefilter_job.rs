@@ -205,6 +205,15 @@ pub fn run_prefilter(job: &PrefilterJob, report: &dyn JobReport) -> Result<Manif
         }));
     // One pyramid, projection or set of texel arrays for all outputs.
     let prepared = Prepared::new(&input, &job.options);
+    let lobes: Vec<(Lobe, String)> = lobes.collect();
+    if job.options.method == Method::Auto {
+        if job.sh_coefficients.is_some() {
+            // Made anyway for the coefficients file: auto's SH is then free
+            // of its projection.
+            prepared.sh_projection();
+        }
+        prepared.plan(&planned_outputs(job, &lobes, input.grid()));
+    }
     match &job.mip_chain {
         None => {
             for (lobe, name) in lobes {
@@ -320,6 +329,62 @@ fn output_grid(job: &PrefilterJob, lobe: Lobe, input: Grid) -> Grid {
     }
 }
 
+/// Every `(lobe, grid)` the job filters, in order, for auto's plan: the
+/// single maps of `lobes` (or the irradiance map beside a chain) and the
+/// chain's filtered levels.
+fn planned_outputs(job: &PrefilterJob, lobes: &[(Lobe, String)], input: Grid) -> Vec<(Lobe, Grid)> {
+    match &job.mip_chain {
+        None => lobes
+            .iter()
+            .map(|&(lobe, _)| (lobe, single_grid(job, lobe, input)))
+            .collect(),
+        Some(chain) => job
+            .irradiance
+            .then(|| (Lobe::Irradiance, single_grid(job, Lobe::Irradiance, input)))
+            .into_iter()
+            .chain(
+                chain_lobes(chain)
+                    .into_iter()
+                    .enumerate()
+                    .filter(|&(m, _)| !(m == 0 && chain.exclude_base))
+                    .map(|(m, lobe)| {
+                        let size = io::level_side(chain.size, m);
+                        (lobe, Grid::Cube { size })
+                    }),
+            )
+            .collect(),
+    }
+}
+
+/// The grid of a map written on its own: the job's size and layout, or
+/// the lobe's default; beside a chain the irradiance map's default cube.
+fn single_grid(job: &PrefilterJob, lobe: Lobe, input: Grid) -> Grid {
+    match (lobe, &job.mip_chain) {
+        (Lobe::Irradiance, Some(_)) => Grid::Cube {
+            size: lobe.default_grid(true, input).side(),
+        },
+        _ => output_grid(job, lobe, input),
+    }
+}
+
+/// A chain's level lobes: its roughness values for GGX, else its shininess
+/// values.
+fn chain_lobes(chain: &MipChain) -> Vec<Lobe> {
+    if chain.roughness.is_empty() {
+        chain
+            .shininess
+            .iter()
+            .map(|&shininess| Lobe::Phong { shininess })
+            .collect()
+    } else {
+        chain
+            .roughness
+            .iter()
+            .map(|&roughness| Lobe::Ggx { roughness })
+            .collect()
+    }
+}
+
 fn filter_one(
     job: &PrefilterJob,
     prepared: &Prepared,
@@ -328,13 +393,7 @@ fn filter_one(
     staging: &Staging,
     report: &dyn JobReport,
 ) -> Result<ManifestOutput, JobError> {
-    let grid = match (lobe, &job.mip_chain) {
-        // The irradiance map beside a chain: its own default size.
-        (Lobe::Irradiance, Some(_)) => Grid::Cube {
-            size: lobe.default_grid(true, prepared.input().grid()).side(),
-        },
-        _ => output_grid(job, lobe, prepared.input().grid()),
-    };
+    let grid = single_grid(job, lobe, prepared.input().grid());
     report.output_started(name, grid.rows() as u64);
     let start = Instant::now();
     let filtered = prepared.filter(lobe, grid, report);
@@ -456,21 +515,7 @@ fn filter_chain(
     staging: &Staging,
     report: &dyn JobReport,
 ) -> Result<ManifestOutput, JobError> {
-    // A GGX chain's levels are its roughness values, a Phong chain's its
-    // shininess values.
-    let lobes: Vec<Lobe> = if chain.roughness.is_empty() {
-        chain
-            .shininess
-            .iter()
-            .map(|&shininess| Lobe::Phong { shininess })
-            .collect()
-    } else {
-        chain
-            .roughness
-            .iter()
-            .map(|&roughness| Lobe::Ggx { roughness })
-            .collect()
-    };
+    let lobes = chain_lobes(chain);
     let mut maps = Vec::with_capacity(lobes.len());
     let mut levels = Vec::with_capacity(lobes.len());
     let (mut evaluations, mut in_cone) = (0, 0);

@@ -449,8 +449,7 @@ pub(crate) fn filter(
     // While that is above NARROW_PEAK the flushed weights are negligible;
     // below it, sum in f64.
     // A GGX lobe too sharp for f32 cosines is summed in f64 too.
-    let narrow =
-        lobe.weight(source.max_texel_radius.cos()) < NARROW_PEAK || !lobe.f32_cosines_suffice();
+    let narrow = sums_in_f64(source.map.grid(), lobe);
     let run = Run {
         source,
         cut: &cut,
@@ -482,6 +481,15 @@ pub(crate) fn filter(
         EnvMap::new(grid, texels).expect("grid and texels agree"),
         stats,
     )
+}
+
+/// Whether [`filter`] sums `lobe` in `f64` from an input on `grid` (every
+/// output texel through [`Source::narrow_lobe_value`]): when the lobe's
+/// guaranteed peak weight, at the largest texel radius, is under
+/// [`NARROW_PEAK`], or when `f32` cosines cannot resolve it (GGX below
+/// roughness ~0.088).
+pub(crate) fn sums_in_f64(grid: Grid, lobe: Lobe) -> bool {
+    lobe.weight(max_texel_radius(grid).cos()) < NARROW_PEAK || !lobe.f32_cosines_suffice()
 }
 
 /// What every output texel of one filter run shares.

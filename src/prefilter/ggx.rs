@@ -169,6 +169,26 @@ pub(crate) fn legendre_energy(h: f64) -> f64 {
     2.0 * sum[0] / (f1 * f1)
 }
 
+/// `integral_0^1 (Lap w)^2 dc / integral_0^1 w^2 dc`, the sphere's
+/// Laplacian `Lap w = (1 - c^2) w'' - 2 c w'` of the lobe against the lobe
+/// (see [`super::Lobe::laplacian_ratio`]), with `u = 1 + h (1 - c)`,
+/// `w' = 1 / u^2 + 2 h c / u^3` and `w'' = 4 h / u^3 + 6 h^2 c / u^4`, by
+/// converged quadrature. The kink of `w` at `c = 0` is left out: its
+/// Laplacian is a line of weight `w'(0) = 1 / (1 + h)^2` on the horizon.
+pub(crate) fn laplacian_ratio(h: f64) -> f64 {
+    let (sums, _) = integrate_converged(peak_width(h), 2, |c, out| {
+        let u = 1.0 + h * (1.0 - c);
+        let (u2, u3) = (u * u, u * u * u);
+        let w1 = 1.0 / u2 + 2.0 * h * c / u3;
+        let w2 = 4.0 * h / u3 + 6.0 * h * h * c / (u2 * u2);
+        let laplacian = (1.0 - c * c) * w2 - 2.0 * c * w1;
+        out[0] = laplacian * laplacian;
+        let w = weight(h, c);
+        out[1] = w * w;
+    });
+    sums[0] / sums[1]
+}
+
 /// The peak's width in `1 - c`: `w` halves by about `1 - c = 0.4 / h`.
 fn peak_width(h: f64) -> f64 {
     (1.0 / h.max(1e-300)).min(1.0)

@@ -169,6 +169,37 @@ impl Lobe {
         }
     }
 
+    /// `integral (Lap k)^2 dw / integral k^2 dw`, where `Lap` is the
+    /// sphere's Laplacian, for a zonal `k(c)` `(1 - c^2) k'' - 2 c k'`: how
+    /// far sampling the lobe at texel centres (the midpoint rule) is from
+    /// integrating it over texels. A texel of width `h` is off by `h^2 / 24`
+    /// times `Lap k` at its centre, so a point light's filtered image is off
+    /// by `h^2 / 24` times the square root of this, relative (RMS over the
+    /// sphere; `prefilter::auto`).
+    ///
+    /// Cosine powers `c^e`, in closed form from `integral_0^1 c^p dc = 1 /
+    /// (p + 1)`: `8 e^2 (e - 1)^2 / ((2e - 3)(2e - 1)) - 8 e^2 (e - 1) /
+    /// (2e - 1) + 4 e^2`, which is `2 e^2 (1 + O(1 / e))`, 4 for irradiance
+    /// and 16 at `e = 2`. For `1 < e < 2` the value at `e = 2`: below that the
+    /// lobe's second derivative is unbounded at the horizon, where its
+    /// weight is small. GGX by quadrature (`ggx.rs`). A delta: infinite.
+    pub(crate) fn laplacian_ratio(&self) -> f64 {
+        match *self {
+            _ if self.is_delta() => f64::INFINITY,
+            Lobe::Ggx { roughness } => ggx::laplacian_ratio(ggx::h_of(roughness)),
+            _ => {
+                let e = self.exponent();
+                if e == 1.0 {
+                    return 4.0;
+                }
+                let e = e.max(2.0);
+                8.0 * e * e * (e - 1.0) * (e - 1.0) / ((2.0 * e - 3.0) * (2.0 * e - 1.0))
+                    - 8.0 * e * e * (e - 1.0) / (2.0 * e - 1.0)
+                    + 4.0 * e * e
+            }
+        }
+    }
+
     /// The output grid a lobe gets when no size is asked for, on an
     /// equirect (`cube == false`) or cube grid, for an input on `input`.
     ///
@@ -266,6 +297,45 @@ mod tests {
             Lobe::Irradiance.default_grid(false, Grid::equirect(16)),
             Grid::equirect(16)
         );
+    }
+
+    /// `integral_0^1 (Lap k)^2 dc / integral_0^1 k^2 dc` by a plain midpoint
+    /// sum, the Laplacian from central differences of [`Lobe::weight`]
+    /// (an independent twin of the closed forms and the quadrature).
+    fn laplacian_ratio_slowly(lobe: Lobe) -> f64 {
+        let n = 400_000;
+        let (mut num, mut den) = (0.0, 0.0);
+        for i in 0..n {
+            let c = (i as f64 + 0.5) / n as f64;
+            let d = 1e-4 * (1.0 - c).min(c).max(1e-7);
+            let (k, lo, hi) = (lobe.weight(c), lobe.weight(c - d), lobe.weight(c + d));
+            let k1 = (hi - lo) / (2.0 * d);
+            let k2 = (hi - 2.0 * k + lo) / (d * d);
+            let lap = (1.0 - c * c) * k2 - 2.0 * c * k1;
+            num += lap * lap;
+            den += k * k;
+        }
+        num / den
+    }
+
+    #[test]
+    fn laplacian_ratios_match_a_slow_twin() {
+        // Large e: 2 e^2 to O(1 / e), the 2D Gaussian's (Lap = (s^2 r^2 -
+        // 2 s) k, integral of (x - 2)^2 e^-x = 2).
+        let big = Lobe::Phong { shininess: 2048.0 }.laplacian_ratio();
+        assert!((big / (2.0 * 2048.0 * 2048.0) - 1.0).abs() < 2e-3, "{big}");
+        assert_eq!(Lobe::Irradiance.laplacian_ratio(), 4.0);
+        for lobe in [
+            Lobe::Phong { shininess: 3.0 },
+            Lobe::Phong { shininess: 10.0 },
+            Lobe::Phong { shininess: 100.0 },
+            Lobe::Ggx { roughness: 1.0 },
+            Lobe::Ggx { roughness: 0.6 },
+            Lobe::Ggx { roughness: 0.3 },
+        ] {
+            let (got, want) = (lobe.laplacian_ratio(), laplacian_ratio_slowly(lobe));
+            assert!((got / want - 1.0).abs() < 1e-3, "{lobe:?}: {got} vs {want}");
+        }
     }
 
     #[test]

@@ -18,7 +18,9 @@ mod sh;
 mod sh_three;
 
 pub use auto::{
-    choose, Choice, ACCURATE_RATE, MIPMAP_MEASURED_WORST, SH_PROJECT_RATE, SH_RECONSTRUCT_RATE,
+    choose, expected_sh_error, midpoint_error, plan, Choice, ACCURATE_F64_RATE, ACCURATE_GGX_RATE,
+    ACCURATE_RATE, ACCURATE_REAL_RATE, MIPMAP_MEASURED_WORST, SH_CUBE_PROJECT_RATE,
+    SH_PROJECT_RATE, SH_RECONSTRUCT_RATE,
 };
 pub use ggx::lobe_integral as ggx_lobe_integral;
 pub use lobe::Lobe;
@@ -178,6 +180,8 @@ pub struct Prepared<'a> {
     source: OnceLock<accurate::Source<'a>>,
     projection: OnceLock<ShCoefficients>,
     pyramid: OnceLock<Pyramid>,
+    /// Auto's choices for the outputs given to [`Prepared::plan`].
+    plan: OnceLock<Vec<((Lobe, Grid), auto::Choice)>>,
 }
 
 impl<'a> Prepared<'a> {
@@ -189,7 +193,43 @@ impl<'a> Prepared<'a> {
             source: OnceLock::new(),
             projection: OnceLock::new(),
             pyramid: OnceLock::new(),
+            plan: OnceLock::new(),
         }
+    }
+
+    /// Under [`Method::Auto`], chooses the methods of all of `outputs` at
+    /// once ([`auto::plan`]: the SH outputs share one projection, which
+    /// costs nothing if [`Prepared::sh_projection`] was already made), for
+    /// [`Prepared::filter`] to use when it is asked for one of them; an
+    /// output not in the plan is chosen alone. Only the first plan counts;
+    /// under the other methods it does nothing.
+    pub fn plan(&self, outputs: &[(Lobe, Grid)]) {
+        if self.options.method != Method::Auto {
+            return;
+        }
+        let outputs: Vec<(Lobe, Grid)> = outputs
+            .iter()
+            .copied()
+            .filter(|(lobe, _)| !lobe.is_delta())
+            .collect();
+        let choices = auto::plan(
+            self.input.grid(),
+            &outputs,
+            &self.options,
+            self.options.max_error,
+            rayon::current_num_threads(),
+            self.projection.get().is_some(),
+        );
+        let _ = self.plan.set(outputs.into_iter().zip(choices).collect());
+    }
+
+    /// The planned choice for `lobe` on `grid`, if there is one.
+    fn planned(&self, lobe: Lobe, grid: Grid) -> Option<auto::Choice> {
+        self.plan
+            .get()?
+            .iter()
+            .find(|(output, _)| *output == (lobe, grid))
+            .map(|(_, choice)| choice.clone())
     }
 
     /// The input.
@@ -226,15 +266,16 @@ impl<'a> Prepared<'a> {
         }
         match options.method {
             Method::Auto => {
-                let threads = rayon::current_num_threads();
-                let choice = choose(
-                    self.input.grid(),
-                    lobe,
-                    grid,
-                    options,
-                    options.max_error,
-                    threads,
-                );
+                let choice = self.planned(lobe, grid).unwrap_or_else(|| {
+                    choose(
+                        self.input.grid(),
+                        lobe,
+                        grid,
+                        options,
+                        options.max_error,
+                        rayon::current_num_threads(),
+                    )
+                });
                 Filtered {
                     why: Some(choice.why),
                     ..self.filter_by(choice.method, lobe, grid, progress)
@@ -304,7 +345,10 @@ mod tests {
                     bands: 9,
                     ..ShOptions::default()
                 },
-                max_error: 0.02,
+                // 9 bands and 32 x 16 texels: SH's expected error is 2.2 %
+                // for irradiance, 3.7 % at s = 10 (truncation and the
+                // midpoint term) and far more at s = 2000.
+                max_error: 0.05,
                 ..Options::default()
             };
             let prepared = Prepared::new(&input, &options);
@@ -337,7 +381,7 @@ mod tests {
                     assert_eq!(shared.stats, stats);
                     if method == Method::Auto {
                         let threads = rayon::current_num_threads();
-                        let choice = choose(input.grid(), lobe, grid, &options, 0.02, threads);
+                        let choice = choose(input.grid(), lobe, grid, &options, 0.05, threads);
                         assert_eq!(
                             (shared.method, shared.why),
                             (choice.method, Some(choice.why))

@@ -932,7 +932,7 @@ pub const CUBE_CHEAP_NODES: usize = 1 << 17;
 /// complex plane, and their own term (below) is added. The bound is a
 /// guide, not a proof: the tests check convergence against finer rules,
 /// closed-form texel integrals and the white furnace.
-fn cube_nodes(grid: Grid, bands: usize) -> usize {
+pub(crate) fn cube_nodes(grid: Grid, bands: usize) -> usize {
     let Grid::Cube { size } = grid else {
         return 1;
     };

@@ -502,3 +502,55 @@ fn mip_chain_and_container_usage_errors() {
         assert!(!out.exists(), "{extra:?} wrote something");
     }
 }
+
+#[test]
+fn auto_plans_a_chain_with_one_shared_projection() {
+    // Under auto the job plans every output at once: the SH outputs (the
+    // irradiance map and the chain's broad levels) share one projection,
+    // and each one's reason says how many share it; the sharp levels
+    // (s = 2048 and 203 from a 32 cube down to 4, beyond 35 bands) stay
+    // accurate.
+    let tmp = tempfile::tempdir().unwrap();
+    let probe = crate::common::write_small_probe(tmp.path(), 128, 0.97, 20.0);
+    let out = tmp.path().join("chain");
+    let run = prefilter(&[
+        probe.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--format",
+        "ktx2",
+        "--mip-chain",
+        "--size",
+        "32",
+        "--method",
+        "auto",
+        "-q",
+    ]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let manifest = Manifest::read(&out.join("manifest.json")).unwrap();
+    let levels = manifest.outputs[1].levels.as_ref().unwrap();
+    let mut whys: Vec<(&str, &str)> = vec![(
+        manifest.outputs[0].method.as_str(),
+        manifest.outputs[0].why.as_deref().unwrap(),
+    )];
+    whys.extend(
+        levels
+            .iter()
+            .map(|l| (l.method.as_str(), l.why.as_deref().unwrap())),
+    );
+    let methods: Vec<&str> = whys.iter().map(|w| w.0).collect();
+    assert_eq!(
+        methods,
+        ["sh", "accurate", "accurate", "sh", "sh"],
+        "{whys:?}"
+    );
+    for (method, why) in &whys {
+        if *method == "sh" {
+            assert!(why.contains("shared by 3 outputs"), "{why}");
+        }
+    }
+}

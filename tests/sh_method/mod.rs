@@ -9,8 +9,8 @@ use glam::DVec3;
 use lightprobe::envmap::{resample, EnvMap, Grid};
 use lightprobe::io::{read_map, ReadOptions};
 use lightprobe::prefilter::{
-    prefilter, sh_project, Bounds, Lobe, Method, NoProgress, Options, ShOptions, ShWindow,
-    DEFAULT_SLOAN_GAMMA,
+    expected_sh_error, prefilter, sh_project, sh_truncation_error, Bounds, Lobe, Method,
+    NoProgress, Options, ShOptions, ShWindow, DEFAULT_SLOAN_GAMMA,
 };
 use lightprobe::sphere::sh::{sh_count, sh_eval, sh_index};
 use std::f64::consts::PI;
@@ -440,8 +440,9 @@ const UP_TO_100: [Lobe; 4] = [
 /// 35-band SH against accurate (no bounds) on a 64 x 32 output for each of
 /// [`UP_TO_100`]: every relative RMSE must be within 10 % above its
 /// `measured` value (in the order of [`UP_TO_100`]).
-fn check_35_bands(name: &str, input: &EnvMap, measured: [f64; 4]) {
+fn check_35_bands(name: &str, input: &EnvMap, measured: [f64; 4]) -> Vec<f64> {
     let grid = Grid::equirect(32);
+    let mut errors = Vec::new();
     for (lobe, want) in UP_TO_100.into_iter().zip(measured) {
         let reference = accurate(input, lobe, grid, Bounds::Off);
         let ours = sh(input, lobe, grid, 35, ShWindow::None);
@@ -455,7 +456,16 @@ fn check_35_bands(name: &str, input: &EnvMap, measured: [f64; 4]) {
             err <= 1.1 * want,
             "{name} {lobe:?}: {err:e} > 1.1 x {want:e}"
         );
+        // Auto's expected SH error (truncation plus the accurate method's
+        // midpoint term) must stay above what was measured.
+        let expected = expected_sh_error(lobe, input.grid(), 35);
+        assert!(
+            err <= expected,
+            "{name} {lobe:?}: measured {err:e} above auto's expected {expected:e}"
+        );
+        errors.push(err);
     }
+    errors
 }
 
 #[test]
@@ -497,10 +507,19 @@ fn thirty_five_bands_match_accurate_up_to_s_100_on_the_bundled_probes() {
     // 0.0472, 0.0331, 0.1566, 0.2999 %; sunset 0.0155, 0.0129, 0.0476, 0.1217 %. (With texel-centre projection: studio
     // 0.047, 0.0027, 0.0031, 0.073 %, sunset 0.015, 0.0038, 0.0062,
     // 0.057 %.)
-    check_35_bands(
+    let studio = check_35_bands(
         "studio",
         &bundled_256("tests/data/studio.exr"),
         [4.72e-4, 3.31e-4, 1.566e-3, 2.999e-3],
+    );
+    // At s = 100 the studio is further from accurate than the series'
+    // truncation alone (0.20 %) predicts: auto's expected error needs the
+    // midpoint term, which check_35_bands holds it to.
+    let truncation = sh_truncation_error(UP_TO_100[3], 35);
+    assert!(
+        studio[3] > 1.3 * truncation,
+        "{} vs {truncation}",
+        studio[3]
     );
     check_35_bands(
         "venice_sunset",
