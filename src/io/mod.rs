@@ -12,6 +12,9 @@
 //! | `.png` | 8/16-bit sRGB, grey or colour, alpha ignored | 8-bit sRGB preview, `2^exposure_ev`, clamped |
 //! | `.jpg` `.jpeg` | 8-bit sRGB | refused |
 //!
+//! Data tables that are not maps (the BRDF table) are written by
+//! [`write_table`], linear, as `.exr` or 16-bit `.png` (`table.rs`).
+//!
 //! Decisions callers must know (details in the format's file):
 //! - RGBE decodes with Radiance's own rule, `(m + 0.5) 2^(e - 136)`, and
 //!   the values are divided by the product of the header's `EXPOSURE`s.
@@ -88,6 +91,7 @@ mod manifest;
 mod openexr;
 mod options;
 mod raster;
+mod table;
 
 pub use atomic::write_atomic;
 pub use container::{level_side, TexelFormat};
@@ -97,6 +101,7 @@ pub use image::{read_image, write_images, Image};
 pub use layout::{face_paths, faces_base};
 pub use manifest::{ChainLevel, Manifest, ManifestOutput};
 pub use options::{Format, Layout, Limits, ReadOptions, WriteOptions};
+pub use table::write_table;
 
 use crate::envmap::{resample, EnvMap, Grid};
 

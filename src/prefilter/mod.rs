@@ -9,6 +9,7 @@
 mod accurate;
 mod auto;
 mod bounds;
+mod dfg;
 mod ggx;
 mod kernel;
 mod lobe;
@@ -20,6 +21,7 @@ mod sh_three;
 pub use auto::{
     choose, Choice, ACCURATE_RATE, MIPMAP_MEASURED_WORST, SH_PROJECT_RATE, SH_RECONSTRUCT_RATE,
 };
+pub use dfg::{dfg, dfg_table, DfgTable, DFG_DEFAULT_SIZE, DFG_STATED_ERROR};
 pub use ggx::lobe_integral as ggx_lobe_integral;
 pub use lobe::Lobe;
 pub use mipmap::{mipmap_level, prefilter_lobes_with_pyramid, prefilter_with_pyramid};
