@@ -6,9 +6,12 @@ mod cli;
 use clap::parser::ValueSource;
 use clap::{CommandFactory, FromArgMatches, Parser, ValueEnum};
 use lightprobe::io::{Format, Layout};
-use lightprobe::pipeline::{run_prefilter, JobReport, MipChain, PrefilterJob, Shininess};
+use lightprobe::pipeline::{
+    run_prefilter, BrdfLut, JobReport, MipChain, PrefilterJob, RoughnessLadder, Shininess,
+};
 use lightprobe::prefilter::{
     Bounds, Method, Options, ShOptions, ShWindow, DEFAULT_BOUNDS_TOLERANCE, DEFAULT_MAX_ERROR,
+    DFG_DEFAULT_SIZE,
 };
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -18,6 +21,10 @@ const MAX_SH_BANDS: i64 = 100;
 
 /// Largest output side accepted (an equirect map of 32768 x 16384).
 const MAX_SIZE: usize = 16384;
+
+/// Largest --brdf-lut-size accepted (1024 x 1024 takes about a minute
+/// per core).
+const MAX_LUT_SIZE: usize = 1024;
 
 /// Side of a --mip-chain's level 0 without --size (cmft's and the glTF
 /// IBL sampler's usual 256).
@@ -102,7 +109,7 @@ struct Args {
     /// (alpha = roughness^2, as glTF, Filament and three.js), comma-
     /// separated, each in [0, 1]; 0 is the input resampled. Files are
     /// named as typed (reflection_r0.25.exr). With --mip-chain: one value
-    /// per level, smallest first [default there: m / (M - 1)].
+    /// per level, smallest first [default there: --roughness-ladder].
     // Hyphen values: see --max-error.
     #[arg(long, value_delimiter = ',', value_parser = parse_roughness, default_value = "0.25,0.5,1", allow_hyphen_values = true)]
     roughness: Vec<Shininess>,
@@ -157,6 +164,33 @@ struct Args {
     /// own cube file beside it.
     #[arg(long)]
     mip_chain: bool,
+
+    /// --mip-chain --lobe ggx: which roughness level m of M holds, the
+    /// inverse of the engine's level-from-roughness (t = m / (M - 1)):
+    /// linear r = t (Khronos glTF IBL sampler lib/source/lib.cpp, glTF
+    /// Sample Viewer, Bevy environment_map.wgsl); filament r = 1 -
+    /// sqrt(1 - t) (Filament shaders/src/light_indirect.fs
+    /// perceptualRoughnessToLod, lod = (M-1) r (2 - r)); unity r = (1.7 -
+    /// sqrt(2.89 - 2.8 t)) / 1.4 (Unity SRP core ImageBasedLighting.hlsl
+    /// PerceptualRoughnessToMipmapLevel, lod = 6 r (1.7 - 0.7 r): exact
+    /// with 7 levels). The manifest's roughness_ladder names it.
+    #[arg(long, value_name = "NAME", value_parser = parse_ladder)]
+    roughness_ladder: Option<RoughnessLadder>,
+
+    /// Also write the split-sum DFG table of GGX (height-correlated Smith
+    /// visibility) to FILE: red the scale and green the bias of F0 (specular
+    /// = F0 * R + G), blue 0, alpha 1; column i at n.v = (i + 0.5) / W, row
+    /// j (top row first) at perceptual roughness (j + 0.5) / H. .exr
+    /// (float32 RGBA) or .png (16-bit RGBA, linear codes, no sRGB curve).
+    /// Inside OUTDIR it is written with the maps and listed in the
+    /// manifest (kind brdf_lut); it does not depend on the input or the
+    /// lobe.
+    #[arg(long, value_name = "FILE", value_parser = parse_lut_path)]
+    brdf_lut: Option<PathBuf>,
+
+    /// Side N of the --brdf-lut table (N x N), 1 to 1024.
+    #[arg(long, value_name = "N", default_value_t = DFG_DEFAULT_SIZE, requires = "brdf_lut", value_parser = parse_lut_size)]
+    brdf_lut_size: usize,
 
     /// Levels of --mip-chain [default: down to 4x4, 7 from 256].
     #[arg(long, value_name = "M", value_parser = clap::value_parser!(u16).range(1..=32), requires = "mip_chain")]
@@ -291,6 +325,30 @@ fn parse_roughness(text: &str) -> Result<Shininess, String> {
     })
 }
 
+fn parse_ladder(text: &str) -> Result<RoughnessLadder, String> {
+    text.parse().map_err(|e| format!("{e}"))
+}
+
+fn parse_lut_path(text: &str) -> Result<PathBuf, String> {
+    let path = PathBuf::from(text);
+    let ext = path
+        .extension()
+        .map(|e| e.to_string_lossy().to_ascii_lowercase());
+    match ext.as_deref() {
+        Some("exr" | "png") => Ok(path),
+        _ => Err(format!("{text:?}: the table is written as .exr or .png")),
+    }
+}
+
+fn parse_lut_size(text: &str) -> Result<usize, String> {
+    match text.parse::<usize>() {
+        Ok(n) if (1..=MAX_LUT_SIZE).contains(&n) => Ok(n),
+        _ => Err(format!(
+            "{text:?} is not a table side from 1 to {MAX_LUT_SIZE}"
+        )),
+    }
+}
+
 fn parse_finite(text: &str) -> Result<f64, String> {
     match text.parse::<f64>() {
         Ok(v) if v.is_finite() => Ok(v),
@@ -349,7 +407,17 @@ fn job_from(args: Args, typed: Typed) -> Result<PrefilterJob, clap::Error> {
             "--gloss-scale and --gloss-bias make cmft's Phong ladder; --lobe ggx takes --roughness",
         ));
     }
-    if args.no_irradiance && args.shininess.is_empty() && !ggx {
+    if args.roughness_ladder.is_some() && !(ggx && args.mip_chain) {
+        return Err(usage(
+            "--roughness-ladder applies to --mip-chain --lobe ggx",
+        ));
+    }
+    if args.roughness_ladder.is_some() && typed.roughness {
+        return Err(usage(
+            "--roughness-ladder and a typed --roughness list both set the chain's levels; give one",
+        ));
+    }
+    if args.no_irradiance && args.shininess.is_empty() && !ggx && args.brdf_lut.is_none() {
         return Err(usage("nothing to do: --no-irradiance and no --shininess"));
     }
     let format = match args.format {
@@ -400,10 +468,10 @@ fn job_from(args: Args, typed: Typed) -> Result<PrefilterJob, clap::Error> {
                 }
                 (list, Some("typed: --roughness".to_string()))
             }
-            (true, false) => (
-                MipChain::linear_roughness_ladder(count),
-                Some(MipChain::LINEAR_LADDER.to_string()),
-            ),
+            (true, false) => {
+                let ladder = args.roughness_ladder.unwrap_or(RoughnessLadder::Linear);
+                (ladder.levels(count), Some(ladder.describe().to_string()))
+            }
         };
         let shininess = if ggx {
             Vec::new()
@@ -502,6 +570,10 @@ fn job_from(args: Args, typed: Typed) -> Result<PrefilterJob, clap::Error> {
         sh_coefficients: args.sh_coefficients,
         mip_chain,
         sh_three: matches!(args.sh_export, Some(ShExportArg::Three)),
+        brdf_lut: args.brdf_lut.map(|path| BrdfLut {
+            path,
+            size: args.brdf_lut_size,
+        }),
     })
 }
 

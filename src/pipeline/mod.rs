@@ -9,6 +9,7 @@ mod capture_job;
 mod compare_job;
 mod prefilter_job;
 mod render_job;
+mod roughness_ladder;
 mod staging;
 
 pub use capture_job::{
@@ -19,8 +20,11 @@ pub use capture_job::{
 pub use compare_job::{
     check_gates, compare_dirs, compare_files, run_study, CompareError, Exceeded, Gates, StudyJob,
 };
-pub use prefilter_job::{run_prefilter, JobError, JobReport, MipChain, PrefilterJob, Shininess};
+pub use prefilter_job::{
+    run_prefilter, BrdfLut, JobError, JobReport, MipChain, PrefilterJob, Shininess,
+};
 pub use render_job::{rgb, run_render, MapSource, MapUsed, RenderError, RenderJob, RenderSummary};
+pub use roughness_ladder::{ParseLadderError, RoughnessLadder};
 
 /// The count of NaN or infinite texels of `map` and where the first one is
 /// (`column 3, row 7`), or `None` when every texel is finite: what every

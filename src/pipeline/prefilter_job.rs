@@ -68,6 +68,21 @@ pub struct PrefilterJob {
     /// Also write `sh_three.json`, the input's 3-band irradiance probe for
     /// three.js (`--sh-export three`), into the output folder.
     pub sh_three: bool,
+    /// Also write the split-sum DFG table (`--brdf-lut`).
+    pub brdf_lut: Option<BrdfLut>,
+}
+
+/// The split-sum DFG table a run writes beside its maps
+/// ([`crate::prefilter::dfg_table`]): red the scale and green the bias of
+/// `F0`, blue 0, alpha 1, as `.exr` (float32) or 16-bit `.png` (linear
+/// codes). Inside the output folder it is staged with the maps (all or
+/// nothing); elsewhere it is written atomically once they are in place.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BrdfLut {
+    /// Where it goes: `.exr` or `.png`.
+    pub path: PathBuf,
+    /// Its side: `size x size` texels.
+    pub size: usize,
 }
 
 /// The file `--sh-export three` writes in the output folder.
@@ -86,8 +101,9 @@ pub struct MipChain {
     /// (roughness 0 is the input resampled), and the ladder's name for the
     /// manifest. Empty for a Phong chain.
     pub roughness: Vec<f64>,
-    /// How the GGX levels' roughness follows from the level (see
-    /// [`MipChain::LINEAR_LADDER`]).
+    /// How the GGX levels' roughness follows from the level, as the
+    /// manifest's `roughness_ladder` says it
+    /// ([`super::RoughnessLadder::describe`], or a typed list).
     pub ladder: Option<String>,
     /// Level 0 is the input itself resampled, unfiltered (cmft's
     /// `--excludeBase`).
@@ -110,24 +126,6 @@ impl MipChain {
             })
             .collect()
     }
-
-    /// The GGX roughness ladder engines sample: level `m` of `count` at
-    /// roughness `m / (count - 1)`, level 0 unfiltered (0 for a single
-    /// level).
-    pub fn linear_roughness_ladder(count: usize) -> Vec<f64> {
-        (0..count)
-            .map(|m| {
-                if count > 1 {
-                    m as f64 / (count - 1) as f64
-                } else {
-                    0.0
-                }
-            })
-            .collect()
-    }
-
-    /// The manifest's name for [`MipChain::linear_roughness_ladder`].
-    pub const LINEAR_LADDER: &'static str = "linear: roughness = m / (M - 1)";
 
     /// Levels down to 4x4 (at least one): 7 for a side of 256.
     pub fn default_count(size: usize) -> usize {
@@ -186,6 +184,7 @@ pub fn run_prefilter(job: &PrefilterJob, report: &dyn JobReport) -> Result<Manif
         source,
     })?;
     let staged_coefficients = check_targets(job, &staging)?;
+    let staged_lut = check_lut_target(job, &staging)?;
     let mut outputs = Vec::new();
     let lobes = job
         .irradiance
@@ -260,6 +259,18 @@ pub fn run_prefilter(job: &PrefilterJob, report: &dyn JobReport) -> Result<Manif
                 })
         })?;
     }
+    let lut = match &job.brdf_lut {
+        Some(lut) => {
+            let (output, texels) = brdf_table(lut, staged_lut.is_some(), report);
+            if let Some(at) = &staged_lut {
+                io::write_table(at, lut.size, lut.size, &texels)
+                    .map_err(|e| staging.rename_error(e))?;
+            }
+            outputs.push(output);
+            Some(texels)
+        }
+        None => None,
+    };
     let manifest = manifest(job, &input, outputs);
     let manifest_path = staging.path("manifest.json");
     io::write_atomic(&manifest_path, |w| {
@@ -274,6 +285,9 @@ pub fn run_prefilter(job: &PrefilterJob, report: &dyn JobReport) -> Result<Manif
     staging.commit(&["manifest.json"])?;
     if let (Some((path, text)), None) = (&coefficients, &staged_coefficients) {
         write_coefficients(path, path, text)?;
+    }
+    if let (Some(lut), Some(texels), None) = (&job.brdf_lut, &lut, &staged_lut) {
+        io::write_table(&lut.path, lut.size, lut.size, texels)?;
     }
     remove_stale(job, &manifest, stale, report);
     Ok(manifest)
@@ -610,6 +624,104 @@ fn check_targets(job: &PrefilterJob, staging: &Staging) -> Result<Option<PathBuf
     Ok(Some(staging.path(name)))
 }
 
+/// Where the `--brdf-lut` table is staged when it goes into the output
+/// folder, `None` when it is written elsewhere (or not at all). Refused
+/// before any work: a folder that does not exist, or a name that would
+/// replace the input, the manifest, the coefficients or another output.
+fn check_lut_target(job: &PrefilterJob, staging: &Staging) -> Result<Option<PathBuf>, JobError> {
+    let Some(lut) = &job.brdf_lut else {
+        return Ok(None);
+    };
+    let path = &lut.path;
+    let refuse = |why: &str| {
+        Err(JobError::Io(IoError::Write {
+            path: path.clone(),
+            source: std::io::Error::other(why.to_string()),
+        }))
+    };
+    let folder = path.parent().filter(|p| !p.as_os_str().is_empty());
+    let folder = folder.unwrap_or(std::path::Path::new("."));
+    if !folder.is_dir() {
+        return refuse("its folder does not exist");
+    }
+    if path.is_dir() {
+        return refuse("it is a folder");
+    }
+    if input_files(job).iter().any(|i| same_file(i, path))
+        || job.sh_coefficients.as_ref().is_some_and(|c| {
+            c.file_name() == path.file_name()
+                && c.parent().map(|p| p.canonicalize().ok()) == Some(folder.canonicalize().ok())
+        })
+    {
+        return refuse("it would replace the input or the SH coefficients");
+    }
+    if folder.canonicalize().ok() != job.out_dir.canonicalize().ok() {
+        return Ok(None);
+    }
+    let name = path.file_name().unwrap_or_default();
+    let planned = planned_files(job);
+    if name == "manifest.json"
+        || name == SH_THREE_FILE
+        || planned.iter().any(|f| f.file_name() == Some(name))
+    {
+        return refuse("it would replace one of the outputs");
+    }
+    Ok(Some(staging.path(name)))
+}
+
+/// Computes the `--brdf-lut` table: its texels (scale, bias, 0, 1) and its
+/// manifest entry (`path` the plain name when `inside` the output folder,
+/// else the path as given).
+fn brdf_table(
+    lut: &BrdfLut,
+    inside: bool,
+    report: &dyn JobReport,
+) -> (ManifestOutput, Vec<[f32; 4]>) {
+    let name = if inside {
+        lut.path
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default()
+    } else {
+        lut.path.display().to_string()
+    };
+    report.output_started("brdf_lut", lut.size as u64);
+    let start = Instant::now();
+    let table = crate::prefilter::dfg_table(lut.size, lut.size, report);
+    let seconds = start.elapsed().as_secs_f64();
+    report.output_finished();
+    let texels = table
+        .texels
+        .iter()
+        .map(|&[scale, bias]| [scale as f32, bias as f32, 0.0, 1.0])
+        .collect();
+    let output = ManifestOutput {
+        kind: "brdf_lut".into(),
+        shininess: None,
+        roughness: None,
+        path: name,
+        faces: None,
+        method: "quadrature".into(),
+        layout: "table".into(),
+        width: lut.size,
+        height: lut.size,
+        seconds,
+        bounds_tolerance: None,
+        evaluations: 0,
+        in_cone: 0,
+        why: Some(
+            "split-sum DFG of GGX, height-correlated Smith: R = scale of F0, G = bias, B = 0, A = 1; \
+             column i at n.v = (i + 0.5) / W, row j (top first) at roughness (j + 0.5) / H"
+                .into(),
+        ),
+        sh: None,
+        preview: None,
+        preview_faces: None,
+        levels: None,
+    };
+    (output, texels)
+}
+
 /// The previous run's outputs that this one does not write again: a
 /// script that globs the folder should not find them beside the new ones.
 /// Only files the old manifest lists, by plain name, are candidates.
@@ -664,6 +776,7 @@ fn remove_stale(
                 .map(|f| job.out_dir.join(f)),
         )
         .chain(job.sh_coefficients.clone())
+        .chain(job.brdf_lut.as_ref().map(|l| l.path.clone()))
         .collect();
     for path in stale {
         if keep.iter().any(|k| same_file(k, &path)) {
@@ -781,6 +894,12 @@ fn manifest(job: &PrefilterJob, input: &EnvMap, outputs: Vec<ManifestOutput>) ->
             described["roughness_ladder"] = json!(chain.ladder);
         }
         params.insert("mip_chain".into(), described);
+    }
+    if let Some(lut) = &job.brdf_lut {
+        params.insert(
+            "brdf_lut".into(),
+            json!({"path": lut.path.display().to_string(), "size": lut.size}),
+        );
     }
     params.insert("size".into(), json!(job.size));
     params.insert("layout".into(), json!(job.layout.name()));

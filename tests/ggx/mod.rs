@@ -4,6 +4,8 @@
 //! white furnaces for every method, and roughness 1 (and 0.5) against
 //! Legendre coefficients integrated in the test.
 
+mod brdf_lut;
+
 use crate::common::{accurate, max_channel, rel_rmse, sphere_texels};
 use glam::DVec3;
 use lightprobe::envmap::{resample, EnvMap, Grid};
