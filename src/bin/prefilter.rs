@@ -160,7 +160,8 @@ struct Args {
     /// cmft's ladder s_m = 2^(gloss_scale (1 - m/(M-1)) + gloss_bias), or a
     /// typed --shininess list of --mip-count values, largest first. With
     /// --lobe ggx, level m holds roughness m/(M-1) (level 0 the input
-    /// resampled), or a typed --roughness list. The irradiance map is its
+    /// resampled) by default, or --roughness-ladder's, or a typed --roughness
+    /// list. The irradiance map is its
     /// own cube file beside it.
     #[arg(long)]
     mip_chain: bool,

@@ -639,19 +639,23 @@ fn check_lut_target(job: &PrefilterJob, staging: &Staging) -> Result<Option<Path
             source: std::io::Error::other(why.to_string()),
         }))
     };
-    let folder = path.parent().filter(|p| !p.as_os_str().is_empty());
-    let folder = folder.unwrap_or(std::path::Path::new("."));
+    let folder_of = |p: &std::path::Path| {
+        let folder = p.parent().filter(|f| !f.as_os_str().is_empty());
+        folder.unwrap_or(std::path::Path::new(".")).to_path_buf()
+    };
+    let folder = folder_of(path);
     if !folder.is_dir() {
         return refuse("its folder does not exist");
     }
     if path.is_dir() {
         return refuse("it is a folder");
     }
+    let same_target = |other: &PathBuf| {
+        other.file_name() == path.file_name()
+            && folder_of(other).canonicalize().ok() == folder.canonicalize().ok()
+    };
     if input_files(job).iter().any(|i| same_file(i, path))
-        || job.sh_coefficients.as_ref().is_some_and(|c| {
-            c.file_name() == path.file_name()
-                && c.parent().map(|p| p.canonicalize().ok()) == Some(folder.canonicalize().ok())
-        })
+        || job.sh_coefficients.as_ref().is_some_and(same_target)
     {
         return refuse("it would replace the input or the SH coefficients");
     }
@@ -709,11 +713,7 @@ fn brdf_table(
         bounds_tolerance: None,
         evaluations: 0,
         in_cone: 0,
-        why: Some(
-            "split-sum DFG of GGX, height-correlated Smith: R = scale of F0, G = bias, B = 0, A = 1; \
-             column i at n.v = (i + 0.5) / W, row j (top first) at roughness (j + 0.5) / H"
-                .into(),
-        ),
+        why: None,
         sh: None,
         preview: None,
         preview_faces: None,
@@ -898,7 +898,9 @@ fn manifest(job: &PrefilterJob, input: &EnvMap, outputs: Vec<ManifestOutput>) ->
     if let Some(lut) = &job.brdf_lut {
         params.insert(
             "brdf_lut".into(),
-            json!({"path": lut.path.display().to_string(), "size": lut.size}),
+            json!({"path": lut.path.display().to_string(), "size": lut.size,
+                   "channels": "R scale of F0, G bias, B 0, A 1 (GGX, height-correlated Smith)",
+                   "texels": "column i at n.v = (i + 0.5) / W, row j (top first) at roughness (j + 0.5) / H"}),
         );
     }
     params.insert("size".into(), json!(job.size));

@@ -286,6 +286,14 @@ fn bad_lut_arguments_are_one_line_errors_and_leave_earlier_files() {
         assert!(err.contains(message), "{err}");
         assert_eq!(snapshot(&out), before, "{target:?}");
     }
+    // The table and the SH coefficients in one file: refused.
+    let same = out.join("x.png");
+    let same = same.to_str().unwrap();
+    let failed = run(&["--brdf-lut", same, "--sh-coefficients", same]);
+    assert_eq!(failed.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&failed.stderr);
+    assert!(err.contains("the SH coefficients"), "{err}");
+    assert_eq!(snapshot(&out), before);
 }
 
 #[test]
