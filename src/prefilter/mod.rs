@@ -9,6 +9,7 @@
 mod accurate;
 mod auto;
 mod bounds;
+mod dfg;
 mod ggx;
 mod kernel;
 mod lobe;
@@ -22,6 +23,7 @@ pub use auto::{
     ACCURATE_RATE, ACCURATE_REAL_RATE, MIPMAP_MEASURED_WORST, SH_CUBE_PROJECT_RATE,
     SH_PROJECT_RATE, SH_RECONSTRUCT_RATE,
 };
+pub use dfg::{dfg, dfg_table, DfgTable, DFG_DEFAULT_SIZE, DFG_STATED_ERROR};
 pub use ggx::lobe_integral as ggx_lobe_integral;
 pub use lobe::Lobe;
 pub use mipmap::{mipmap_level, prefilter_lobes_with_pyramid, prefilter_with_pyramid};
