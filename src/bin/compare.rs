@@ -2,13 +2,18 @@
 //! the README and `compare --help`).
 
 mod cli;
+#[path = "cli/lobe.rs"]
+mod lobe;
 
-use clap::{Args as ClapArgs, Parser, Subcommand, ValueEnum};
+use clap::parser::ValueSource;
+use clap::{Args as ClapArgs, CommandFactory, FromArgMatches, Parser, Subcommand, ValueEnum};
 use lightprobe::compare::Report;
 use lightprobe::pipeline::{
-    check_gates, compare_dirs, compare_files, run_study, CompareError, Gates, JobReport, StudyJob,
+    check_gates, compare_dirs, compare_files, run_study, CompareError, Gates, JobReport, Shininess,
+    StudyJob,
 };
-use lightprobe::prefilter::{Method, ShOptions, ShWindow};
+use lightprobe::prefilter::{Lobe, Method, ShOptions, ShWindow};
+use lobe::LobeArg;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -23,10 +28,12 @@ const EXIT_OVER_THRESHOLD: u8 = 3;
 /// .jpg; equirect 2:1 or cross 4:3, any sizes: the candidate is looked up
 /// bilinearly at the reference's texels). compare REF_DIR CAND_DIR compares
 /// two prefilter output folders, pairing outputs by the manifests' kind and
-/// shininess; outputs found on one side only are listed on stderr and in
-/// the JSON's "unmatched" and do not change the exit status (a folder pair
-/// with no output in common is an error). compare study INPUT... -o DIR times and compares every
-/// prefilter method against the accurate one (see compare study --help).
+/// shininess (Phong) or roughness (GGX; never paired with a Phong output),
+/// mip chains level by level; outputs found on one side only are listed on
+/// stderr and in the JSON's "unmatched" and do not change the exit status
+/// (a folder pair with no output in common is an error). compare study
+/// INPUT... -o DIR times and compares every prefilter method against the
+/// accurate one (see compare study --help).
 #[derive(Parser, Debug)]
 #[command(
     version,
@@ -64,11 +71,12 @@ const MAX_SIZE: usize = 16384;
 #[derive(Subcommand, Debug)]
 enum Command {
     /// Run the accurate method and every --methods on each probe and
-    /// shininess, time each (median of --repeat runs) and write report.md,
-    /// report.csv, report.json and, in DIR/errors, a false-colour PNG of
-    /// each method's relative error (0.01 % to 100 %, log scale, legend
-    /// below) and contact_sheet.png (rows = methods, columns = shininess,
-    /// each cell the tone-mapped map); the Markdown table is also printed.
+    /// shininess (or, with --lobe ggx, roughness), time each (median of
+    /// --repeat runs) and write report.md, report.csv, report.json and, in
+    /// DIR/errors, a false-colour PNG of each method's relative error
+    /// (0.01 % to 100 %, log scale, legend below) and contact_sheet.png
+    /// (rows = methods, columns = shininess or roughness, each cell the
+    /// tone-mapped map); the Markdown table is also printed.
     #[command(after_help = EXIT_CODES)]
     Study(StudyArgs),
 }
@@ -97,6 +105,20 @@ struct StudyArgs {
     /// Phong shininess of each reflection map, comma-separated, > 0.
     #[arg(long, value_delimiter = ',', value_parser = parse_shininess, default_value = "1,10,80,320,1000", allow_hyphen_values = true)]
     shininess: Vec<f64>,
+
+    /// Lobe of the reflection maps, as in prefilter: phong (normalised
+    /// Phong, --shininess) or ggx (split-sum GGX, --roughness).
+    #[arg(long, value_enum, default_value_t = LobeArg::Phong)]
+    lobe: LobeArg,
+
+    /// With --lobe ggx: the perceptual roughness of each reflection map
+    /// (alpha = roughness^2), comma-separated, each in [0, 1]. Roughness 0
+    /// is a delta: every method returns the input resampled, so its rows
+    /// show error 0 and time the resampling. GGX lobes are wide, so the
+    /// accurate reference is slow at large sizes: mind --size.
+    // Hyphen values: see --max-rel-rmse.
+    #[arg(long, value_delimiter = ',', value_parser = lobe::parse_roughness, default_value = "0.25,0.5,1", allow_hyphen_values = true)]
+    roughness: Vec<Shininess>,
 
     /// Output side N (equirect 2N x N). Default: each lobe's default size,
     /// as prefilter chooses it.
@@ -213,6 +235,30 @@ fn run_pair(reference: &Path, candidate: &Path) -> Result<Report, CompareError> 
     }
 }
 
+/// The study's lobes, each value once (the same number typed twice is
+/// one column).
+fn study_lobes(args: &StudyArgs) -> Vec<Lobe> {
+    let lobes: Vec<Lobe> = match args.lobe {
+        LobeArg::Phong => args
+            .shininess
+            .iter()
+            .map(|&shininess| Lobe::Phong { shininess })
+            .collect(),
+        LobeArg::Ggx => args
+            .roughness
+            .iter()
+            .map(|r| Lobe::Ggx { roughness: r.value })
+            .collect(),
+    };
+    let mut unique: Vec<Lobe> = Vec::new();
+    for lobe in lobes {
+        if !unique.contains(&lobe) {
+            unique.push(lobe);
+        }
+    }
+    unique
+}
+
 fn study_job(args: &StudyArgs) -> StudyJob {
     let mut methods: Vec<Method> = Vec::new();
     for m in &args.methods {
@@ -220,17 +266,11 @@ fn study_job(args: &StudyArgs) -> StudyJob {
             methods.push(Method::from(*m));
         }
     }
-    let mut shininess: Vec<f64> = Vec::new();
-    for s in &args.shininess {
-        if !shininess.contains(s) {
-            shininess.push(*s);
-        }
-    }
     StudyJob {
         inputs: args.inputs.clone(),
         out_dir: args.out_dir.clone(),
         methods,
-        shininess,
+        lobes: study_lobes(args),
         size: args.size,
         sh: ShOptions {
             bands: args.sh_bands.into(),
@@ -287,13 +327,11 @@ fn finish(report: &Report, output: &OutputArgs, reporter: &cli::Reporter) -> Exi
         reporter.warn(w);
     }
     for u in &report.unmatched {
-        let what = match u.shininess {
-            Some(s) => format!("{} s={s}", u.kind),
-            None => u.kind.clone(),
-        };
         reporter.warn(&format!(
-            "unmatched: {what} only in the {}: {}",
-            u.side, u.path
+            "unmatched: {} only in the {}: {}",
+            u.label(),
+            u.side,
+            u.path
         ));
     }
     let gates = Gates {
@@ -310,9 +348,25 @@ fn finish(report: &Report, output: &OutputArgs, reporter: &cli::Reporter) -> Exi
 }
 
 fn main() -> ExitCode {
-    let args = Args::try_parse().unwrap_or_else(|e| cli::exit_usage(e));
+    // Args::parse in two steps, to keep the matches: only they tell a
+    // typed --shininess or --roughness from its default.
+    let mut matches = Args::command()
+        .try_get_matches()
+        .unwrap_or_else(|e| cli::exit_usage(e));
+    let typed = |id: &str| {
+        matches
+            .subcommand_matches("study")
+            .is_some_and(|m| m.value_source(id) == Some(ValueSource::CommandLine))
+    };
+    let (shininess_typed, roughness_typed) = (typed("shininess"), typed("roughness"));
+    let args = Args::from_arg_matches_mut(&mut matches)
+        .unwrap_or_else(|e| cli::exit_usage(e.format(&mut Args::command())));
     let (reference, candidate) = match (&args.command, &args.reference, &args.candidate) {
-        (Some(Command::Study(study_args)), _, _) => return study(study_args),
+        (Some(Command::Study(study_args)), _, _) => {
+            lobe::check_typed(study_args.lobe, shininess_typed, roughness_typed)
+                .unwrap_or_else(|e| cli::exit_usage(e));
+            return study(study_args);
+        }
         (None, Some(r), Some(c)) => (r, c),
         _ => cli::exit_usage(usage(
             "give REFERENCE and CANDIDATE, or the study subcommand",

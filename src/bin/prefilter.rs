@@ -2,6 +2,8 @@
 //! reflection maps out (see the README and `prefilter --help`).
 
 mod cli;
+#[path = "cli/lobe.rs"]
+mod lobe;
 
 use clap::parser::ValueSource;
 use clap::{CommandFactory, FromArgMatches, Parser, ValueEnum};
@@ -10,6 +12,7 @@ use lightprobe::pipeline::{run_prefilter, JobReport, MipChain, PrefilterJob, Shi
 use lightprobe::prefilter::{
     Bounds, Method, Options, ShOptions, ShWindow, DEFAULT_BOUNDS_TOLERANCE, DEFAULT_MAX_ERROR,
 };
+use lobe::LobeArg;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -104,7 +107,7 @@ struct Args {
     /// named as typed (reflection_r0.25.exr). With --mip-chain: one value
     /// per level, smallest first [default there: m / (M - 1)].
     // Hyphen values: see --max-error.
-    #[arg(long, value_delimiter = ',', value_parser = parse_roughness, default_value = "0.25,0.5,1", allow_hyphen_values = true)]
+    #[arg(long, value_delimiter = ',', value_parser = lobe::parse_roughness, default_value = "0.25,0.5,1", allow_hyphen_values = true)]
     roughness: Vec<Shininess>,
 
     /// Do not write the irradiance map.
@@ -217,12 +220,6 @@ enum MethodArg {
     Auto,
 }
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-enum LobeArg {
-    Phong,
-    Ggx,
-}
-
 #[derive(Clone, Copy, Debug, ValueEnum)]
 enum ShExportArg {
     Three,
@@ -277,20 +274,6 @@ fn parse_shininess(text: &str) -> Result<Shininess, String> {
     })
 }
 
-fn parse_roughness(text: &str) -> Result<Shininess, String> {
-    let text = text.trim();
-    let value: f64 = text
-        .parse()
-        .map_err(|_| format!("{text:?} is not a number"))?;
-    if !(0.0..=1.0).contains(&value) {
-        return Err(format!("{text} is not a roughness in [0, 1]"));
-    }
-    Ok(Shininess {
-        value,
-        text: text.to_string(),
-    })
-}
-
 fn parse_finite(text: &str) -> Result<f64, String> {
     match text.parse::<f64>() {
         Ok(v) if v.is_finite() => Ok(v),
@@ -336,14 +319,7 @@ fn job_from(args: Args, typed: Typed) -> Result<PrefilterJob, clap::Error> {
         |message: &str| clap::Error::raw(ErrorKind::ArgumentConflict, format!("{message}\n"));
     let shininess_typed = typed.shininess;
     let ggx = args.lobe == LobeArg::Ggx;
-    if ggx && typed.shininess {
-        return Err(usage(
-            "--shininess applies to --lobe phong; --lobe ggx takes --roughness",
-        ));
-    }
-    if !ggx && typed.roughness {
-        return Err(usage("--roughness applies to --lobe ggx"));
-    }
+    lobe::check_typed(args.lobe, typed.shininess, typed.roughness)?;
     if ggx && typed.gloss {
         return Err(usage(
             "--gloss-scale and --gloss-bias make cmft's Phong ladder; --lobe ggx takes --roughness",

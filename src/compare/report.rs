@@ -6,9 +6,15 @@
 //! `psnr_db` and `psnr_log_db` pool the three channels; `luminance` holds
 //! the same metrics on Rec. 709 luminance and `channels` on R, G, B alone.
 //! Non-finite numbers (an infinite PSNR of identical maps) are `null`.
+//! A reflection row names its `lobe` (`"phong"` or `"ggx"`) and the lobe's
+//! parameter: `shininess` for Phong, `roughness` for GGX (its `shininess`
+//! is then `null`).
 //!
 //! The Markdown and CSV forms give five lines per row, one per channel
-//! set: `R`, `G`, `B`, `RGB` (pooled) and `Y` (luminance).
+//! set: `R`, `G`, `B`, `RGB` (pooled) and `Y` (luminance). Tables of Phong
+//! rows only keep the columns they had before GGX (`s`, `shininess`); a
+//! table with a GGX row adds a `lobe` column and shows the roughness in
+//! the parameter column (CSV: a `roughness` column beside `shininess`).
 
 use super::{Comparison, Metrics};
 use serde::{Deserialize, Serialize};
@@ -25,8 +31,15 @@ pub struct Row {
     pub candidate: String,
     /// `"irradiance"` or `"reflection"`, `None` for two plain maps.
     pub kind: Option<String>,
-    /// The Phong shininess of a reflection map.
+    /// The Phong shininess of a reflection map (`None` for a GGX one).
     pub shininess: Option<f64>,
+    /// The lobe of a reflection map, `"phong"` or `"ggx"`; `None` for
+    /// irradiance, plain maps and an unfiltered chain level.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lobe: Option<String>,
+    /// The GGX roughness of a reflection map (`None` for a Phong one).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub roughness: Option<f64>,
     /// The level of a `reflection_chain` (paired level by level).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub level: Option<usize>,
@@ -63,6 +76,8 @@ impl Row {
             candidate,
             kind: None,
             shininess: None,
+            lobe: None,
+            roughness: None,
             level: None,
             pooled: comparison.pooled,
             luminance: comparison.luminance,
@@ -75,17 +90,43 @@ impl Row {
         }
     }
 
-    /// `irradiance` or `reflection s=80`, or the candidate for plain maps.
+    /// Sets the lobe parameter of a reflection row: a shininess makes it
+    /// a Phong row, a roughness a GGX row, neither no lobe.
+    pub fn set_lobe(&mut self, shininess: Option<f64>, roughness: Option<f64>) {
+        self.shininess = shininess;
+        self.roughness = roughness;
+        self.lobe = match (shininess, roughness) {
+            (_, Some(_)) => Some("ggx".into()),
+            (Some(_), None) => Some("phong".into()),
+            (None, None) => None,
+        };
+    }
+
+    /// `s=80` (Phong), `r=0.25` (GGX), or `None`.
+    pub fn parameter(&self) -> Option<String> {
+        parameter(self.shininess, self.roughness)
+    }
+
+    /// `irradiance`, `reflection s=80` or `reflection r=0.25`, or the
+    /// candidate for plain maps.
     pub fn label(&self) -> String {
         let kind = self.kind.as_ref().map(|k| match self.level {
             Some(m) => format!("{k} level {m}"),
             None => k.clone(),
         });
-        match (&kind, self.shininess) {
-            (Some(kind), Some(s)) => format!("{kind} s={}", number(s)),
+        match (&kind, self.parameter()) {
+            (Some(kind), Some(p)) => format!("{kind} {p}"),
             (Some(kind), None) => kind.clone(),
             _ => self.candidate.clone(),
         }
+    }
+
+    /// The lobe parameter's cell: the roughness of a GGX row, else the
+    /// shininess, else `-`.
+    fn parameter_cell(&self) -> String {
+        self.roughness
+            .or(self.shininess)
+            .map_or_else(|| "-".into(), number)
     }
 
     fn channel_sets(&self) -> [(&'static str, &Metrics); 5] {
@@ -110,10 +151,46 @@ pub struct Unmatched {
     pub side: String,
     /// Its kind.
     pub kind: String,
-    /// Its shininess.
+    /// Its shininess (Phong).
     pub shininess: Option<f64>,
+    /// Its roughness (GGX).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub roughness: Option<f64>,
     /// Its file.
     pub path: String,
+}
+
+impl Unmatched {
+    /// `irradiance`, `reflection s=80` or `reflection r=0.25`.
+    pub fn label(&self) -> String {
+        match parameter(self.shininess, self.roughness) {
+            Some(p) => format!("{} {p}", self.kind),
+            None => self.kind.clone(),
+        }
+    }
+}
+
+/// `s=80`, `r=0.25` or `None`.
+fn parameter(shininess: Option<f64>, roughness: Option<f64>) -> Option<String> {
+    match (shininess, roughness) {
+        (_, Some(r)) => Some(format!("r={}", number(r))),
+        (Some(s), None) => Some(format!("s={}", number(s))),
+        (None, None) => None,
+    }
+}
+
+/// The columns a table gives the lobe: Phong-only tables keep the `s`
+/// column they always had; a table with a GGX row adds a `lobe` column
+/// and heads the parameter column `roughness` (`s / roughness` when
+/// Phong rows share it). `None` for the former, the header for the latter.
+fn ggx_parameter_head(rows: &[Row]) -> Option<&'static str> {
+    if !rows.iter().any(|r| r.roughness.is_some()) {
+        None
+    } else if rows.iter().any(|r| r.shininess.is_some()) {
+        Some("s / roughness")
+    } else {
+        Some("roughness")
+    }
 }
 
 /// The whole `--json` document.
@@ -151,10 +228,18 @@ impl Report {
     }
 
     /// Every row as a Markdown table, five lines per row (R, G, B, RGB
-    /// pooled, Y luminance); study rows add method, seconds and speed-up.
+    /// pooled, Y luminance); study rows add method, seconds and speed-up;
+    /// a table with GGX rows adds the lobe and heads the parameter column
+    /// `roughness`.
     pub fn to_markdown(&self) -> String {
         let study = self.rows.iter().any(Row::is_study);
-        let mut head = vec!["reference", "candidate", "kind", "s"];
+        let ggx = ggx_parameter_head(&self.rows);
+        let mut head = vec!["reference", "candidate", "kind"];
+        if let Some(parameter) = ggx {
+            head.extend(["lobe", parameter]);
+        } else {
+            head.push("s");
+        }
         if study {
             head.splice(0..0, ["probe", "method"]);
         }
@@ -175,9 +260,11 @@ impl Report {
                     row.reference.clone(),
                     row.candidate.clone(),
                     opt_text(&row.kind),
-                    row.shininess.map_or_else(|| "-".into(), number),
-                    set.to_string(),
                 ]);
+                if ggx.is_some() {
+                    cells.push(opt_text(&row.lobe));
+                }
+                cells.extend([row.parameter_cell(), set.to_string()]);
                 cells.extend(
                     metric_cells(m)
                         .into_iter()
@@ -195,10 +282,18 @@ impl Report {
 
     /// Every row as CSV with a header line, five lines per row like
     /// [`Report::to_markdown`]; numbers at full precision, empty cells for
-    /// none.
+    /// none. A table with GGX rows adds a `lobe` column before `shininess`
+    /// and a `roughness` column after it.
     pub fn to_csv(&self) -> String {
         let study = self.rows.iter().any(Row::is_study);
-        let mut head = vec!["reference", "candidate", "kind", "shininess", "channel"];
+        let ggx = ggx_parameter_head(&self.rows).is_some();
+        let mut head = vec!["reference", "candidate", "kind"];
+        if ggx {
+            head.extend(["lobe", "shininess", "roughness"]);
+        } else {
+            head.push("shininess");
+        }
+        head.push("channel");
         if study {
             head.splice(0..0, ["probe", "method"]);
         }
@@ -218,9 +313,15 @@ impl Report {
                     csv_text(&row.reference),
                     csv_text(&row.candidate),
                     csv_text(row.kind.as_deref().unwrap_or("")),
-                    row.shininess.map_or_else(String::new, number),
-                    set.to_string(),
                 ]);
+                if ggx {
+                    cells.push(csv_text(row.lobe.as_deref().unwrap_or("")));
+                }
+                cells.push(row.shininess.map_or_else(String::new, number));
+                if ggx {
+                    cells.push(row.roughness.map_or_else(String::new, number));
+                }
+                cells.push(set.to_string());
                 cells.extend(metric_cells(m).into_iter().map(csv_number));
                 if study {
                     cells.push(csv_number(row.seconds));
@@ -234,26 +335,32 @@ impl Report {
 
     /// The study table of a paper: probe, method, s, relative RMSE, max
     /// relative error, PSNR (pooled RGB), seconds and speed-up over the
-    /// accurate method, one line per row.
+    /// accurate method, one line per row; with GGX rows, the lobe and
+    /// `roughness` in place of `s`.
     pub fn to_study_markdown(&self) -> String {
-        let head = [
-            "probe",
-            "method",
-            "s",
+        let ggx = ggx_parameter_head(&self.rows);
+        let mut head = vec!["probe", "method"];
+        match ggx {
+            Some(parameter) => head.extend(["lobe", parameter]),
+            None => head.push("s"),
+        }
+        head.extend([
             "rel. RMSE",
             "max rel. error",
             "PSNR (dB)",
             "seconds",
             "speed-up",
-        ];
+        ]);
         let mut text = markdown_line(head.iter().map(|h| h.to_string()));
         text += &markdown_line(head.iter().map(|_| "---".to_string()));
         for row in &self.rows {
+            let mut cells = vec![opt_text(&row.probe), opt_text(&row.method)];
+            if ggx.is_some() {
+                cells.push(opt_text(&row.lobe));
+            }
+            cells.push(row.parameter_cell());
             text += &markdown_line(
-                [
-                    opt_text(&row.probe),
-                    opt_text(&row.method),
-                    row.shininess.map_or_else(|| "-".into(), number),
+                cells.into_iter().chain([
                     short(row.pooled.rel_rmse),
                     short(row.pooled.max_rel),
                     row.pooled
@@ -261,8 +368,7 @@ impl Report {
                         .map_or("inf".into(), |p| format!("{p:.1}")),
                     row.seconds.map_or("-".into(), short),
                     row.speedup.map_or("-".into(), |x| format!("{x:.1}x")),
-                ]
-                .into_iter(),
+                ]),
             );
         }
         text
@@ -311,7 +417,7 @@ fn opt_text(text: &Option<String>) -> String {
     text.clone().unwrap_or_else(|| "-".into())
 }
 
-/// A shininess as a user writes it: `80`, `2.5`.
+/// A shininess or roughness as a user writes it: `80`, `2.5`, `0.25`.
 fn number(v: f64) -> String {
     format!("{v}")
 }
@@ -391,6 +497,46 @@ mod tests {
             "{}",
             lines[4]
         );
+    }
+
+    #[test]
+    fn phong_tables_keep_their_columns_and_ggx_rows_add_the_lobe() {
+        let mut phong = row();
+        phong.kind = Some("reflection".into());
+        phong.set_lobe(Some(80.0), None);
+        let mut ggx = row();
+        ggx.kind = Some("reflection".into());
+        ggx.set_lobe(None, Some(0.25));
+        assert_eq!(
+            (phong.lobe.as_deref(), ggx.lobe.as_deref()),
+            (Some("phong"), Some("ggx"))
+        );
+        assert_eq!(
+            (phong.label().as_str(), ggx.label().as_str()),
+            ("reflection s=80", "reflection r=0.25")
+        );
+        let first = |text: String| text.lines().next().unwrap().to_string();
+        let only_phong = Report::new(vec![phong.clone()], vec![]);
+        assert_eq!(
+            first(only_phong.to_csv()),
+            "reference,candidate,kind,shininess,channel,rmse,rel_rmse,bias,max_abs,max_rel,psnr_db,psnr_log_db"
+        );
+        assert!(first(only_phong.to_markdown())
+            .starts_with("| reference | candidate | kind | s | channel |"));
+        let only_ggx = Report::new(vec![ggx.clone()], vec![]);
+        assert!(first(only_ggx.to_markdown())
+            .starts_with("| reference | candidate | kind | lobe | roughness | channel |"));
+        assert!(only_ggx
+            .to_markdown()
+            .contains("| reflection | ggx | 0.25 | RGB |"));
+        let both = Report::new(vec![phong, ggx], vec![]);
+        assert!(first(both.to_markdown()).contains("| kind | lobe | s / roughness | channel |"));
+        let csv = both.to_csv();
+        assert!(csv.starts_with("reference,candidate,kind,lobe,shininess,roughness,channel,"));
+        // Pooled lines: Phong s=80 then GGX r=0.25, each in its own column.
+        let pooled: Vec<&str> = csv.lines().filter(|l| l.contains(",RGB,")).collect();
+        assert!(pooled[0].contains(",reflection,phong,80,,RGB,"), "{csv}");
+        assert!(pooled[1].contains(",reflection,ggx,,0.25,RGB,"), "{csv}");
     }
 
     #[test]

@@ -4,16 +4,22 @@
 //! - [`compare_files`]: two map files, any layouts and sizes `io` reads;
 //!   the candidate is looked up bilinearly at the reference's texels.
 //! - [`compare_dirs`]: two `prefilter` output folders, outputs paired by
-//!   the manifests' kind and shininess; outputs on one side only are
-//!   returned as [`Unmatched`], not an error, unless nothing pairs.
+//!   the manifests' kind and lobe parameter: shininess for Phong outputs,
+//!   roughness for GGX ones (a GGX output never pairs with a Phong output
+//!   of the same number), chains level by level on the level's number and
+//!   parameter; outputs on one side only are returned as [`Unmatched`],
+//!   not an error, unless nothing pairs.
 //! - [`check_gates`]: the worst row over `--max-rel-rmse` / `--max-abs`,
 //!   both on the pooled RGB metrics.
 //! - [`run_study`]: every method against the accurate one on each probe
-//!   and shininess, timed in process (median of `repeat` runs of the
-//!   filtering alone, no file I/O), written as `report.md`, `report.csv`
-//!   and `report.json`, with a false-colour relative error image per
-//!   method, probe and shininess in `errors/`
-//!   (`<probe stem>_<method>_s<s>.png`, see [`crate::compare::error_image`])
+//!   and reflection lobe (Phong shininess or GGX roughness), timed in
+//!   process (median of `repeat` runs of the filtering alone, no file
+//!   I/O), written as `report.md`, `report.csv` and `report.json`, with a
+//!   false-colour relative error image per method, probe and lobe in
+//!   `errors/` (`<probe stem>_<method>_s<s>.png`, `..._r<r>.png` for GGX,
+//!   see [`crate::compare::error_image`]). GGX at roughness 0 is a delta:
+//!   every method returns the input resampled onto the output grid, so its
+//!   rows are 0 error and their seconds time the resampling
 //!   and a contact sheet per probe ([`crate::compare::contact_sheet`]:
 //!   `contact_sheet.png` for one probe, `contact_sheet_<probe stem>.png`
 //!   for several).
@@ -75,7 +81,7 @@ pub enum CompareError {
         source: std::io::Error,
     },
     /// Two folders without a single output in common.
-    #[error("{} and {}: no output of one folder has a kind and shininess found in the other", reference.display(), candidate.display())]
+    #[error("{} and {}: no output of one folder has a kind and shininess or roughness found in the other", reference.display(), candidate.display())]
     NothingPaired {
         /// The reference folder.
         reference: PathBuf,
@@ -97,14 +103,18 @@ pub fn compare_files(reference: &Path, candidate: &Path) -> Result<Row, CompareE
 }
 
 /// Compares every output of the `prefilter` folder `candidate` with the
-/// output of `reference` of the same kind and shininess; rows follow the
-/// reference manifest's order, then the unmatched outputs (reference side
-/// first).
+/// output of `reference` of the same kind, shininess and roughness (a
+/// Phong output has no roughness and a GGX one no shininess, so the two
+/// never pair); rows follow the reference manifest's order, then the
+/// unmatched outputs (reference side first).
 pub fn compare_dirs(reference: &Path, candidate: &Path) -> Result<Report, CompareError> {
     let ref_manifest = read_manifest(reference)?;
     let cand_manifest = read_manifest(candidate)?;
     let same = |a: &ManifestOutput, b: &ManifestOutput| {
-        a.kind == b.kind && a.shininess.map(f64::to_bits) == b.shininess.map(f64::to_bits)
+        a.kind == b.kind && same_parameter((a.shininess, a.roughness), (b.shininess, b.roughness))
+    };
+    let same_level = |a: &ChainLevel, b: &ChainLevel| {
+        a.level == b.level && same_parameter((a.shininess, a.roughness), (b.shininess, b.roughness))
     };
     let mut rows = Vec::new();
     let mut unmatched = Vec::new();
@@ -120,11 +130,10 @@ pub fn compare_dirs(reference: &Path, candidate: &Path) -> Result<Report, Compar
                     let y = read_chain(reference, out)?;
                     let x = read_chain(candidate, cand)?;
                     for (level, y) in ref_levels.iter().zip(&y) {
-                        let found = cand_levels.iter().zip(&x).find(|(c, _)| {
-                            c.level == level.level
-                                && c.shininess.map(f64::to_bits)
-                                    == level.shininess.map(f64::to_bits)
-                        });
+                        let found = cand_levels
+                            .iter()
+                            .zip(&x)
+                            .find(|(c, _)| same_level(level, c));
                         let Some((_, x)) = found else {
                             unmatched.push(unmatched_level("reference", reference, out, level));
                             continue;
@@ -135,16 +144,12 @@ pub fn compare_dirs(reference: &Path, candidate: &Path) -> Result<Report, Compar
                             &compare_maps(y, x),
                         );
                         row.kind = Some(out.kind.clone());
-                        row.shininess = level.shininess;
+                        row.set_lobe(level.shininess, level.roughness);
                         row.level = Some(level.level);
                         rows.push(row);
                     }
                     for level in cand_levels {
-                        if !ref_levels.iter().any(|r| {
-                            r.level == level.level
-                                && r.shininess.map(f64::to_bits)
-                                    == level.shininess.map(f64::to_bits)
-                        }) {
+                        if !ref_levels.iter().any(|r| same_level(r, level)) {
                             unmatched.push(unmatched_level("candidate", candidate, cand, level));
                         }
                     }
@@ -158,7 +163,7 @@ pub fn compare_dirs(reference: &Path, candidate: &Path) -> Result<Report, Compar
                     &compare_maps(&y, &x),
                 );
                 row.kind = Some(out.kind.clone());
-                row.shininess = out.shininess;
+                row.set_lobe(out.shininess, out.roughness);
                 rows.push(row);
             }
             None => unmatched.push(unmatched_of("reference", reference, out)),
@@ -190,6 +195,13 @@ pub fn compare_dirs(reference: &Path, candidate: &Path) -> Result<Report, Compar
     Ok(report)
 }
 
+/// Whether two (shininess, roughness) pairs are the same lobe: equal bit
+/// for bit, absent on both sides alike.
+fn same_parameter(a: (Option<f64>, Option<f64>), b: (Option<f64>, Option<f64>)) -> bool {
+    let bits = |(s, r): (Option<f64>, Option<f64>)| (s.map(f64::to_bits), r.map(f64::to_bits));
+    bits(a) == bits(b)
+}
+
 /// Whether `out` of `manifest` is a cube file written before the face rule
 /// of CONVENTIONS section 3 (no `cube_rule` key) and `other`, the manifest
 /// it is paired with, has the rule: the pair is mirrored against itself.
@@ -202,6 +214,7 @@ fn unmatched_of(side: &str, dir: &Path, out: &ManifestOutput) -> Unmatched {
         side: side.into(),
         kind: out.kind.clone(),
         shininess: out.shininess,
+        roughness: out.roughness,
         path: dir.join(&out.path).display().to_string(),
     }
 }
@@ -211,6 +224,7 @@ fn unmatched_level(side: &str, dir: &Path, out: &ManifestOutput, level: &ChainLe
         side: side.into(),
         kind: format!("{} level {}", out.kind, level.level),
         shininess: level.shininess,
+        roughness: level.roughness,
         path: dir.join(&out.path).display().to_string(),
     }
 }
@@ -317,9 +331,9 @@ pub fn check_gates(rows: &[Row], gates: &Gates) -> Option<Exceeded> {
                 if worst.as_ref().is_none_or(|(f, _)| factor > *f) {
                     let output = match (&row.kind, &row.method) {
                         (_, Some(method)) => format!(
-                            "{} {method} s={}",
+                            "{} {method} {}",
                             row.probe.as_deref().unwrap_or(""),
-                            row.shininess.unwrap_or(f64::NAN)
+                            row.parameter().unwrap_or_default()
                         ),
                         (Some(_), None) => format!("{} ({})", row.label(), row.candidate),
                         (None, None) => row.candidate.clone(),
@@ -353,8 +367,9 @@ pub struct StudyJob {
     /// The methods compared with the accurate one (which is always run as
     /// the reference; listing it adds its own row, error 0, speed-up 1).
     pub methods: Vec<Method>,
-    /// The Phong shininess of each reflection map.
-    pub shininess: Vec<f64>,
+    /// The lobe of each reflection map: Phong shininess or GGX roughness
+    /// (the study's columns, in order).
+    pub lobes: Vec<Lobe>,
     /// Output side `N` (equirect `2N x N`), or `None` for each lobe's
     /// default grid.
     pub size: Option<usize>,
@@ -403,8 +418,8 @@ pub fn run_study(job: &StudyJob, report: &dyn JobReport) -> Result<Report, Compa
             name: job.inputs[index].display().to_string(),
             stem: image_stem(&job.inputs, index),
         };
-        for &s in &job.shininess {
-            let (new_rows, maps) = study_one(job, input, &probe, s, &staging, report)?;
+        for &lobe in &job.lobes {
+            let (new_rows, maps) = study_one(job, input, &probe, lobe, &staging, report)?;
             rows.extend(new_rows);
             for (method, map) in maps {
                 match sheet_rows.iter_mut().find(|(m, _)| *m == method) {
@@ -414,9 +429,9 @@ pub fn run_study(job: &StudyJob, report: &dyn JobReport) -> Result<Report, Compa
             }
         }
         let sheet = contact_sheet(
-            &job.shininess
+            &job.lobes
                 .iter()
-                .map(|s| format!("s={s}"))
+                .map(|&lobe| lobe_label(lobe, "="))
                 .collect::<Vec<_>>(),
             &sheet_rows
                 .into_iter()
@@ -495,23 +510,32 @@ fn write_png(image: &Image, path: &Path) -> Result<(), IoError> {
     })
 }
 
-/// A probe and shininess' rows, and the maps of the contact sheet (the
+/// A probe and lobe's rows, and the maps of the contact sheet (the
 /// accurate one first).
 type StudyOutput = (Vec<Row>, Vec<(Method, EnvMap)>);
 
-/// The rows of one probe and shininess: the accurate reference, then
-/// each method against it, with their error images.
+/// A lobe's parameter as the study names it: `s80` / `r0.25` in file
+/// names (`sep` empty), `s=80` / `r=0.25` in labels (`sep` `=`).
+fn lobe_label(lobe: Lobe, sep: &str) -> String {
+    match lobe {
+        Lobe::Irradiance => "irradiance".into(),
+        Lobe::Phong { shininess } => format!("s{sep}{shininess}"),
+        Lobe::Ggx { roughness } => format!("r{sep}{roughness}"),
+    }
+}
+
+/// The rows of one probe and lobe: the accurate reference, then each
+/// method against it, with their error images.
 fn study_one(
     job: &StudyJob,
     input: &EnvMap,
     probe: &Probe,
-    s: f64,
+    lobe: Lobe,
     staging: &Staging,
     report: &dyn JobReport,
 ) -> Result<StudyOutput, CompareError> {
     let probe_stem = &probe.stem;
     let probe = probe.name.as_str();
-    let lobe = Lobe::Phong { shininess: s };
     let grid = match job.size {
         Some(n) => Grid::equirect(n),
         None => lobe.default_grid(false, input.grid()),
@@ -531,14 +555,27 @@ fn study_one(
             format!("{probe} {}", method.name()),
             &compare_maps(&reference, &map),
         );
-        row.kind = Some("reflection".into());
-        row.shininess = Some(s);
+        match lobe {
+            Lobe::Irradiance => row.kind = Some("irradiance".into()),
+            Lobe::Phong { shininess } => {
+                row.kind = Some("reflection".into());
+                row.set_lobe(Some(shininess), None);
+            }
+            Lobe::Ggx { roughness } => {
+                row.kind = Some("reflection".into());
+                row.set_lobe(None, Some(roughness));
+            }
+        }
         row.probe = Some(probe.to_string());
         row.method = Some(method.name().to_string());
         row.seconds = Some(seconds);
         row.speedup = (seconds > 0.0).then(|| accurate_seconds / seconds);
         if method != Method::Accurate {
-            let name = format!("{ERRORS_DIR}/{probe_stem}_{}_s{s}.png", method.name());
+            let name = format!(
+                "{ERRORS_DIR}/{probe_stem}_{}_{}.png",
+                method.name(),
+                lobe_label(lobe, "")
+            );
             write_png(&error_image(&reference, &map), &staging.path(&name))
                 .map_err(|e| staging.rename_error(e))?;
             row.error_image = Some(name);
@@ -565,7 +602,7 @@ fn timed(
         ..Options::default()
     };
     let repeat = job.repeat.max(1);
-    let name = format!("{probe} {} s={}", method.name(), lobe.exponent());
+    let name = format!("{probe} {} {}", method.name(), lobe_label(lobe, "="));
     report.output_started(&name, (grid.rows() * repeat) as u64);
     let mut seconds = Vec::with_capacity(repeat);
     let mut map = None;
@@ -596,7 +633,8 @@ fn study_markdown(job: &StudyJob, report: &Report) -> String {
          - errors: against the accurate method (bounds tolerance {:e}), RGB pooled, \
          solid-angle weighted; max relative error with a floor of {} x the mean; \
          PSNR on Reinhard v / (1 + v)\n\
-         - SH: {} bands\n\n{}",
+         - SH: {} bands\n\
+         - lobe: {}\n\n{}",
         job.command,
         job.threads,
         std::env::consts::OS,
@@ -605,8 +643,27 @@ fn study_markdown(job: &StudyJob, report: &Report) -> String {
         crate::prefilter::DEFAULT_BOUNDS_TOLERANCE,
         crate::compare::MAX_REL_FLOOR,
         job.sh.bands,
+        lobes_line(&job.lobes),
         report.to_study_markdown()
     )
+}
+
+/// The header's description of the study's lobes.
+fn lobes_line(lobes: &[Lobe]) -> String {
+    let mut names = Vec::new();
+    if lobes.iter().any(|l| matches!(l, Lobe::Phong { .. })) {
+        names.push("phong (normalised Phong, column s: the shininess)");
+    }
+    if lobes.iter().any(|l| matches!(l, Lobe::Ggx { .. })) {
+        names.push(
+            "ggx (split-sum GGX, column roughness: the perceptual roughness, alpha = roughness^2; \
+             roughness 0 is a delta, which every method returns as the input resampled)",
+        );
+    }
+    if lobes.iter().any(|l| matches!(l, Lobe::Irradiance)) {
+        names.push("irradiance");
+    }
+    names.join("; ")
 }
 
 #[cfg(test)]
