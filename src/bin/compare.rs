@@ -102,7 +102,8 @@ struct StudyArgs {
     )]
     methods: Vec<MethodArg>,
 
-    /// Phong shininess of each reflection map, comma-separated, > 0.
+    /// With --lobe phong (the default): the Phong shininess of each
+    /// reflection map, comma-separated, > 0.
     #[arg(long, value_delimiter = ',', value_parser = parse_shininess, default_value = "1,10,80,320,1000", allow_hyphen_values = true)]
     shininess: Vec<f64>,
 
@@ -114,8 +115,10 @@ struct StudyArgs {
     /// With --lobe ggx: the perceptual roughness of each reflection map
     /// (alpha = roughness^2), comma-separated, each in [0, 1]. Roughness 0
     /// is a delta: every method returns the input resampled, so its rows
-    /// show error 0 and time the resampling. GGX lobes are wide, so the
-    /// accurate reference is slow at large sizes: mind --size.
+    /// show error 0 and time the resampling. GGX's long tails make the
+    /// accurate reference sum nearly the whole sphere at every roughness
+    /// (seconds per 128 x 64 output from a 1024 x 512 probe, see the
+    /// README): keep --size modest.
     // Hyphen values: see --max-rel-rmse.
     #[arg(long, value_delimiter = ',', value_parser = lobe::parse_roughness, default_value = "0.25,0.5,1", allow_hyphen_values = true)]
     roughness: Vec<Shininess>,
