@@ -108,8 +108,8 @@ pub fn compare_files(reference: &Path, candidate: &Path) -> Result<Row, CompareE
 /// never pair); rows follow the reference manifest's order, then the
 /// unmatched outputs (reference side first).
 pub fn compare_dirs(reference: &Path, candidate: &Path) -> Result<Report, CompareError> {
-    let ref_manifest = read_manifest(reference)?;
-    let cand_manifest = read_manifest(candidate)?;
+    let (ref_manifest, ref_tables) = without_tables(read_manifest(reference)?);
+    let (cand_manifest, cand_tables) = without_tables(read_manifest(candidate)?);
     let same = |a: &ManifestOutput, b: &ManifestOutput| {
         a.kind == b.kind && same_parameter((a.shininess, a.roughness), (b.shininess, b.roughness))
     };
@@ -181,6 +181,14 @@ pub fn compare_dirs(reference: &Path, candidate: &Path) -> Result<Report, Compar
         });
     }
     let mut report = Report::new(rows, unmatched);
+    for (dir, tables) in [(reference, ref_tables), (candidate, cand_tables)] {
+        for table in tables {
+            report.warnings.push(format!(
+                "{}: a BRDF table ({BRDF_LUT_KIND}), not an environment map: not compared",
+                dir.join(table).display()
+            ));
+        }
+    }
     let sides = [(reference, candidate), (candidate, reference)];
     for ((dir, other), old) in sides.into_iter().zip(old_rule_cubes) {
         if old {
@@ -193,6 +201,22 @@ pub fn compare_dirs(reference: &Path, candidate: &Path) -> Result<Report, Compar
         }
     }
     Ok(report)
+}
+
+/// The manifest's kind of `prefilter --brdf-lut`'s table.
+const BRDF_LUT_KIND: &str = "brdf_lut";
+
+/// `manifest` without its BRDF tables (they depend on no input and are no
+/// map on the sphere, so folder comparison leaves them out), and their
+/// paths.
+fn without_tables(mut manifest: Manifest) -> (Manifest, Vec<String>) {
+    let (tables, maps) = manifest
+        .outputs
+        .into_iter()
+        .partition(|o| o.kind == BRDF_LUT_KIND);
+    manifest.outputs = maps;
+    let tables: Vec<ManifestOutput> = tables;
+    (manifest, tables.into_iter().map(|t| t.path).collect())
 }
 
 /// Whether two (shininess, roughness) pairs are the same lobe: equal bit

@@ -875,3 +875,58 @@ fn ggx_ktx2_chains_pair_level_by_level_with_roughness() {
     );
     assert!(report.unmatched[3..].iter().all(|u| u.shininess.is_some()));
 }
+
+#[test]
+fn folders_with_brdf_tables_compare_their_maps_and_say_so() {
+    // A BRDF table (prefilter --brdf-lut inside the folder) is listed in the
+    // manifest as an output, but it is no map on the sphere: the folders'
+    // maps pair as before, the tables are left out with a warning each.
+    let tmp = tempfile::tempdir().unwrap();
+    let probe = small_probe(tmp.path());
+    let mut folders = Vec::new();
+    for (name, method) in [("ref", "accurate"), ("cand", "sh")] {
+        let out = tmp.path().join(name);
+        let lut = out.join("lut.exr");
+        let run = Command::new(env!("CARGO_BIN_EXE_prefilter"))
+            .args([
+                s(&probe),
+                "-o",
+                s(&out),
+                "--method",
+                method,
+                "--lobe",
+                "ggx",
+                "--roughness",
+                "0.5",
+                "--size",
+                "4",
+                "--brdf-lut",
+                s(&lut),
+                "--brdf-lut-size",
+                "8",
+                "--quiet",
+            ])
+            .output()
+            .expect("prefilter runs");
+        assert!(run.status.success(), "{}", stderr(&run));
+        folders.push(out);
+    }
+    let run = compare(&[s(&folders[0]), s(&folders[1]), "--json"]);
+    assert!(run.status.success(), "{}", stderr(&run));
+    let report = json_report(&run);
+    let rows: Vec<(Option<&str>, Option<f64>)> = report
+        .rows
+        .iter()
+        .map(|r| (r.kind.as_deref(), r.roughness))
+        .collect();
+    assert_eq!(
+        rows,
+        [(Some("irradiance"), None), (Some("reflection"), Some(0.5))]
+    );
+    assert!(report.unmatched.is_empty());
+    assert_eq!(report.warnings.len(), 2, "{:?}", report.warnings);
+    assert!(report
+        .warnings
+        .iter()
+        .all(|w| w.contains("lut.exr") && w.contains("not compared")));
+}
