@@ -25,12 +25,16 @@
 //! building a pyramid per output. These take milliseconds, so each is the
 //! median of [`MIPMAP_RUNS`] runs. `-- mipmap` runs only them.
 //!
-//! Last, the reflection mip chains of `--mip-chain` (issue 12), by the
-//! accurate and auto methods, through one `Prepared` input as the job
+//! Last, the reflection mip chains of `--mip-chain` (issues 12 and 13), by
+//! the accurate and auto methods, through one `Prepared` input as the job
 //! does: the default chain from the 1024 x 512 probe (256, 7 levels, gloss
-//! scale 10, bias 1), and cmft's README job (its 256 cube in, 8 levels,
-//! gloss scale 8, bias 1, its `phongbrdf` exponent s + 1). `-- chain` runs
-//! only them.
+//! scale 10, bias 1), cmft's README job (its 256 cube in, 8 levels, gloss
+//! scale 8, bias 1, its `phongbrdf` exponent s + 1), and the GGX chain from
+//! the probe (256, 7 levels, roughness m / 6, level 0 the input resampled).
+//! Each level's wall and CPU seconds (the threads' run time from
+//! `/proc/self/task/*/schedstat`, steadier than wall time on a shared
+//! machine). `-- chain` runs only them (and skips the SH tables); `--
+//! "chain cmft accurate"` and the like one chain and method.
 
 use lightprobe::envmap::{resample, EnvMap, Grid, Pyramid};
 use lightprobe::io::{read_map, ReadOptions};
@@ -112,77 +116,114 @@ fn main() {
             );
         }
     }
-    sh_cases(&input, &cube_input, &cases, filter.as_deref());
+    // The chains and the mipmap cases alone skip the SH tables (whose
+    // projections run whatever the filter).
+    if filter
+        .as_ref()
+        .is_none_or(|f| !f.contains("chain") && !"mipmap".contains(f.as_str()))
+    {
+        sh_cases(&input, &cube_input, &cases, filter.as_deref());
+    }
     if filter
         .as_ref()
         .is_none_or(|f| "mipmap".contains(f.as_str()))
     {
         mipmap_cases(&input);
     }
-    if filter.as_ref().is_none_or(|f| "chain".contains(f.as_str())) {
-        chain_cases(&input, &cube_input);
+    if filter.as_ref().is_none_or(|f| f.contains("chain")) {
+        chain_cases(&input, &cube_input, filter.as_deref());
     }
 }
 
+/// One `--mip-chain` job: its name, short name, input and one lobe per
+/// level (level `m` at side `256 >> m`).
+struct Chain<'a> {
+    name: &'static str,
+    short: &'static str,
+    input: &'a EnvMap,
+    lobes: Vec<Lobe>,
+}
+
 /// The `--mip-chain` ladders, each level filtered at its own size from the
-/// full input: total seconds per chain and method, and each level's.
-fn chain_cases(input: &EnvMap, cube_input: &EnvMap) {
-    println!("\n| chain | method | seconds | CPU seconds | per level (s, seconds, method) |");
-    println!("|---|---|---:|---:|---|");
-    let jobs: [(&str, &EnvMap, usize, f64, f64, f64); 2] = [
-        (
-            "default: equirect 1024 -> 256, 7 levels, scale 10, bias 1",
-            input,
-            7,
-            10.0,
-            1.0,
-            0.0,
-        ),
-        (
-            "cmft README: cube 256 -> 256, 8 levels, scale 8, bias 1, s + 1",
-            cube_input,
-            8,
-            8.0,
-            1.0,
-            1.0,
-        ),
-    ];
-    // Per level: the work done, printed after the totals.
-    let short = ["default", "cmft"];
-    let mut work = Vec::new();
-    for (name, map, count, scale, bias, plus) in jobs {
-        let ladder: Vec<f64> = MipChain::gloss_ladder(count, scale, bias)
+/// full input: total seconds per chain and method, and each level's. With
+/// a filter other than `chain`, only the chains and methods whose label
+/// (`chain SHORT METHOD`, e.g. `chain cmft accurate`) contains it.
+fn chain_cases(input: &EnvMap, cube_input: &EnvMap, filter: Option<&str>) {
+    let phong = |count: usize, scale: f64, bias: f64, plus: f64| -> Vec<Lobe> {
+        MipChain::gloss_ladder(count, scale, bias)
             .into_iter()
-            .map(|s| s + plus)
-            .collect();
+            .map(|s| Lobe::Phong {
+                shininess: s + plus,
+            })
+            .collect()
+    };
+    let chains = [
+        Chain {
+            name: "default: equirect 1024 -> 256, 7 levels, scale 10, bias 1",
+            short: "default",
+            input,
+            lobes: phong(7, 10.0, 1.0, 0.0),
+        },
+        Chain {
+            name: "cmft README: cube 256 -> 256, 8 levels, scale 8, bias 1, s + 1",
+            short: "cmft",
+            input: cube_input,
+            lobes: phong(8, 8.0, 1.0, 1.0),
+        },
+        Chain {
+            name: "GGX: equirect 1024 -> 256, 7 levels, roughness m / 6",
+            short: "ggx",
+            input,
+            lobes: MipChain::linear_roughness_ladder(7)
+                .into_iter()
+                .map(|roughness| Lobe::Ggx { roughness })
+                .collect(),
+        },
+    ];
+    let everything = filter.is_none_or(|f| "chain".contains(f));
+    println!("\n| chain | method | seconds | CPU seconds | per level (lobe, seconds, method) |");
+    println!("|---|---|---:|---:|---|");
+    // Per level: the work done, printed after the totals.
+    let mut work = Vec::new();
+    for chain in &chains {
         for method in [Method::Accurate, Method::Auto] {
+            let label = format!("chain {} {}", chain.short, method.name());
+            if !everything && filter.is_some_and(|f| !label.contains(f)) {
+                continue;
+            }
             let options = Options {
                 method,
                 ..Options::default()
             };
             let (start, cpu_start) = (Instant::now(), cpu_seconds());
-            let prepared = Prepared::new(map, &options);
+            let prepared = Prepared::new(chain.input, &options);
             let mut levels = Vec::new();
-            for (m, &s) in ladder.iter().enumerate() {
+            for (m, &lobe) in chain.lobes.iter().enumerate() {
                 let grid = Grid::Cube {
                     size: (256usize >> m).max(1),
                 };
-                let t = Instant::now();
-                let out = prepared.filter(Lobe::Phong { shininess: s }, grid, &NoProgress);
-                let seconds = t.elapsed().as_secs_f64();
-                levels.push(format!("{s:.0}: {seconds:.3} {}", out.method.name()));
+                let (t, cpu) = (Instant::now(), cpu_seconds());
+                let out = prepared.filter(lobe, grid, &NoProgress);
+                let (seconds, cpu) = (t.elapsed().as_secs_f64(), cpu_seconds() - cpu);
+                let lobe = match lobe {
+                    Lobe::Phong { shininess } => format!("s = {shininess:.1}"),
+                    Lobe::Ggx { roughness } => format!("r = {roughness:.3}"),
+                    Lobe::Irradiance => "irradiance".to_string(),
+                };
+                levels.push(format!("{lobe}: {seconds:.3} {}", out.method.name()));
                 work.push(format!(
-                    "| {} | {} | {m} | {s:.1} | {} | {seconds:.3} | {:.3e} | {:.3e} | {:.2} |",
-                    short[usize::from(plus != 0.0)],
+                    "| {} | {} | {m} | {lobe} | {} | {seconds:.3} | {cpu:.3} | {:.3e} | {:.3e} | {:.2} |",
+                    chain.short,
                     method.name(),
                     out.method.name(),
                     out.stats.in_cone as f64,
                     out.stats.evaluated as f64,
-                    out.stats.in_cone as f64 / seconds / 1e9,
+                    out.stats.evaluated as f64 / cpu.max(1e-9) / 1e9,
                 ));
             }
             println!(
-                "| {name} | {} | {:.2} | {:.2} | {} |",
+                "| {} | {} | {:.2} | {:.2} | {} |",
+                chain.name,
                 method.name(),
                 start.elapsed().as_secs_f64(),
                 cpu_seconds() - cpu_start,
@@ -191,30 +232,28 @@ fn chain_cases(input: &EnvMap, cube_input: &EnvMap) {
         }
     }
     println!(
-        "\n| chain | method | level | s | ran | seconds | in-cone | evaluated | in-cone G/s |"
+        "\n| chain | method | level | lobe | ran | seconds | CPU seconds | in-cone | evaluated | evaluated G/s per CPU s |"
     );
-    println!("|---|---|---:|---:|---|---:|---:|---:|---:|");
+    println!("|---|---|---:|---|---|---:|---:|---:|---:|---:|");
     for line in work {
         println!("{line}");
     }
 }
 
-/// User and system time of this process so far, from `/proc/self/stat`
-/// (0 where that is missing): on a shared machine the wall time of a case
-/// grows with the other work, its CPU time much less.
+/// CPU time of this process's threads so far, from the nanosecond run
+/// times of `/proc/self/task/*/schedstat` (0 where that is missing): on a
+/// shared machine the wall time of a case grows with the other work, its
+/// CPU time much less.
 fn cpu_seconds() -> f64 {
-    let Ok(stat) = std::fs::read_to_string("/proc/self/stat") else {
+    let Ok(tasks) = std::fs::read_dir("/proc/self/task") else {
         return 0.0;
     };
-    // Fields after the parenthesised command name; utime and stime are the
-    // 14th and 15th fields of the whole line, in clock ticks of 1/100 s.
-    let rest = stat.rsplit_once(')').map_or("", |(_, r)| r);
-    let fields: Vec<&str> = rest.split_whitespace().collect();
-    let ticks = |i: usize| fields.get(i).and_then(|f| f.parse::<f64>().ok());
-    match (ticks(11), ticks(12)) {
-        (Some(user), Some(system)) => (user + system) / 100.0,
-        _ => 0.0,
-    }
+    tasks
+        .flatten()
+        .filter_map(|task| std::fs::read_to_string(task.path().join("schedstat")).ok())
+        .filter_map(|stat| stat.split_whitespace().next()?.parse::<f64>().ok())
+        .sum::<f64>()
+        * 1e-9
 }
 
 /// The SH method on the cases from the equirect input: a table of seconds

@@ -18,7 +18,11 @@
 //! `c^e` is `exp2(e log2 c)` with both functions written out in plain
 //! arithmetic so that the compiler vectorises them; their error is about
 //! 1e-7 relative (fits derived by `scripts/fit_pow.py`, checked in the
-//! tests against the standard library).
+//! tests against the standard library). On a narrow cone (`cmin` near 1)
+//! a real power is `c^n exp(f ln c)` instead, by repeated squaring and two
+//! short series in `1 - c` whose truncation is bounded below `2^-27` (see
+//! [`Narrow`]): the cmft ladder's s = 232.9 at 128 took 0.61-0.78 of the
+//! CPU time of `exp2(e log2 c)`.
 
 /// Independent accumulators per span, and texels per chunk: two AVX-512
 /// registers, four AVX2 ones. Two registers' worth, not one, because a
@@ -113,6 +117,126 @@ const LINEAR: u8 = 0;
 const INTEGER: u8 = 1;
 const REAL: u8 = 2;
 const GGX: u8 = 3;
+/// A real power on a narrow cone (see [`Narrow`]).
+const NARROW: u8 = 4;
+
+/// `c^e` on a narrow cone `[cmin, 1]`, `cmin` close to 1, for a real `e`
+/// with whole part `n >= 1` and fraction `f`: `c^e = c^n exp(f ln c)`, with
+/// `c^n` by repeated squaring and, with `u = 1 - c` (exact in `f32` for
+/// `c >= 1/2`, Sterbenz), the two short series
+/// `ln c = -u (1 + u/2 + u^2/3 + ...)` and `exp x = 1 + x + x^2/2 + ...`.
+/// Cheaper than `exp2(e log2 c)` where few terms suffice: the `log2` and
+/// `exp2` fits need 9 and 7 terms plus range reductions on any `c`.
+///
+/// Truncation bounds (`0 <= u <= umax = 1 - cmin < 1`): the log series cut
+/// after `K` terms leaves `sum_{k >= K} u^(k+1) / (k+1) <= u^(K+1) /
+/// ((K+1)(1-u))`, relative to `|ln c| >= u` at most `umax^K / ((K+1)(1-umax))`;
+/// the exponential series of `x` in `[-L, 0]`, `L = -ln cmin`, cut after
+/// `J` terms leaves at most its first omitted term `L^J / J!`
+/// (alternating, decreasing terms for `L < 1`), relative to `exp x >=
+/// exp(-L)` at most `L^J e^L / J!`. Both are held below [`SERIES_ERROR`],
+/// under the `f32` rounding of the result's factors, so the power is as
+/// accurate as the general path's (the rounding of `c`, amplified `e`
+/// times, stays the floor).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Narrow {
+    n: u32,
+    f: f32,
+    log_terms: usize,
+    exp_terms: usize,
+}
+
+/// Bound on each series' relative truncation error (`2^-27`).
+const SERIES_ERROR: f64 = 1.0 / (1u64 << 27) as f64;
+
+/// Most vector operations per chunk for the narrow path, four fifths of
+/// the general path's 30 or so: `log2` (five on the bits, nine
+/// multiply-adds), the product with `e`, and `exp2` (eight on the range,
+/// six multiply-adds, the scaling). At about equal counts its longer
+/// dependency chain (the squarings) lost: s = 106 from a 256 cube (8 log
+/// and 6 exp terms) ran 10-20 % slower than the general path.
+const NARROW_MAX_OPS: usize = 24;
+
+/// Most terms of either series before the general path is cheaper.
+const MAX_SERIES_TERMS: usize = 8;
+
+/// `1 / (k + 1)` and `1 / k!`, the two series' coefficients.
+const LOG_SERIES: [f32; MAX_SERIES_TERMS] = [
+    1.0,
+    1.0 / 2.0,
+    1.0 / 3.0,
+    1.0 / 4.0,
+    1.0 / 5.0,
+    1.0 / 6.0,
+    1.0 / 7.0,
+    1.0 / 8.0,
+];
+const EXP_SERIES: [f32; MAX_SERIES_TERMS] = [
+    1.0,
+    1.0,
+    1.0 / 2.0,
+    1.0 / 6.0,
+    1.0 / 24.0,
+    1.0 / 120.0,
+    1.0 / 720.0,
+    1.0 / 5040.0,
+];
+
+impl Narrow {
+    /// The plan for `c^e` on `[cmin, 1]`, or `None` where the series
+    /// would need more than [`MAX_SERIES_TERMS`] terms (or `e < 1`).
+    fn plan(cmin: f32, e: f32) -> Option<Narrow> {
+        let (cmin, e64) = (cmin as f64, e as f64);
+        if !((1.0..=MAX_INTEGER_POWER as f64).contains(&e64) && (0.5..1.0).contains(&cmin)) {
+            return None;
+        }
+        let umax = 1.0 - cmin;
+        let big_l = -cmin.ln();
+        let log_terms = (1..=MAX_SERIES_TERMS)
+            .find(|&k| umax.powi(k as i32) / ((k + 1) as f64 * (1.0 - umax)) <= SERIES_ERROR)?;
+        let mut factorial = 1.0;
+        let exp_terms = (1..=MAX_SERIES_TERMS).find(|&j| {
+            factorial *= j as f64;
+            big_l.powi(j as i32) * big_l.exp() / factorial <= SERIES_ERROR
+        })?;
+        let n = e64.floor();
+        let whole = n as u32;
+        // Vector operations per chunk: the squarings and multiplies of c^n,
+        // the two series' multiply-adds, u, x and the final product.
+        let squarings = 31 - whole.leading_zeros();
+        let ops = (squarings + whole.count_ones()) as usize + log_terms + exp_terms + 2;
+        (ops <= NARROW_MAX_OPS).then_some(Narrow {
+            n: whole,
+            f: (e64 - n) as f32,
+            log_terms,
+            exp_terms,
+        })
+    }
+}
+
+/// What the power modes need besides `c`: the real exponent (or GGX's
+/// `h`), the whole exponent, and the narrow plan.
+#[derive(Clone, Copy)]
+struct PowerArgs {
+    e: f32,
+    n: u32,
+    narrow: Narrow,
+}
+
+impl PowerArgs {
+    fn new(e: f32, n: u32) -> PowerArgs {
+        PowerArgs {
+            e,
+            n,
+            narrow: Narrow {
+                n: 0,
+                f: 0.0,
+                log_terms: 0,
+                exp_terms: 0,
+            },
+        }
+    }
+}
 
 /// Sums of many spans: [`LANES`] `f32` accumulators per quantity, folded
 /// into `f64` totals every [`FLUSH_TEXELS`] texels (a fixed schedule that
@@ -204,44 +328,43 @@ fn add_spans_with<const FMA: bool>(
 ) {
     let (cmin, t) = (cut.cmin, texels);
     debug_assert!(t.z.is_none() || t.dw.is_some(), "z comes with solid angles");
-    match (cut.power, texels.dw, texels.z) {
-        (Power::Linear, None, _) => {
-            spans_loop::<FMA, LINEAR, false, false>(acc, cmin, 0.0, 0, t, &[], &[], spans)
-        }
-        (Power::Linear, Some(dw), None) => {
-            spans_loop::<FMA, LINEAR, true, false>(acc, cmin, 0.0, 0, t, dw, &[], spans)
-        }
-        (Power::Linear, Some(dw), Some(z)) => {
-            spans_loop::<FMA, LINEAR, true, true>(acc, cmin, 0.0, 0, t, dw, z, spans)
-        }
-        (Power::Integer(n), None, _) => {
-            spans_loop::<FMA, INTEGER, false, false>(acc, cmin, 0.0, n, t, &[], &[], spans)
-        }
-        (Power::Integer(n), Some(dw), None) => {
-            spans_loop::<FMA, INTEGER, true, false>(acc, cmin, 0.0, n, t, dw, &[], spans)
-        }
-        (Power::Integer(n), Some(dw), Some(z)) => {
-            spans_loop::<FMA, INTEGER, true, true>(acc, cmin, 0.0, n, t, dw, z, spans)
-        }
-        (Power::Real(e), None, _) => {
-            spans_loop::<FMA, REAL, false, false>(acc, cmin, e, 0, t, &[], &[], spans)
-        }
-        (Power::Real(e), Some(dw), None) => {
-            spans_loop::<FMA, REAL, true, false>(acc, cmin, e, 0, t, dw, &[], spans)
-        }
-        (Power::Real(e), Some(dw), Some(z)) => {
-            spans_loop::<FMA, REAL, true, true>(acc, cmin, e, 0, t, dw, z, spans)
-        }
+    let (mode, args) = match cut.power {
+        Power::Linear => (LINEAR, PowerArgs::new(0.0, 0)),
+        Power::Integer(n) => (INTEGER, PowerArgs::new(0.0, n)),
+        Power::Real(e) => match Narrow::plan(cmin, e) {
+            Some(narrow) => (
+                NARROW,
+                PowerArgs {
+                    narrow,
+                    ..PowerArgs::new(e, 0)
+                },
+            ),
+            None => (REAL, PowerArgs::new(e, 0)),
+        },
         // The lobe's parameter h travels in e's place.
-        (Power::Ggx(h), None, _) => {
-            spans_loop::<FMA, GGX, false, false>(acc, cmin, h, 0, t, &[], &[], spans)
-        }
-        (Power::Ggx(h), Some(dw), None) => {
-            spans_loop::<FMA, GGX, true, false>(acc, cmin, h, 0, t, dw, &[], spans)
-        }
-        (Power::Ggx(h), Some(dw), Some(z)) => {
-            spans_loop::<FMA, GGX, true, true>(acc, cmin, h, 0, t, dw, z, spans)
-        }
+        Power::Ggx(h) => (GGX, PowerArgs::new(h, 0)),
+    };
+    macro_rules! with_arrays {
+        ($mode:expr) => {
+            match (texels.dw, texels.z) {
+                (None, _) => {
+                    spans_loop::<FMA, { $mode }, false, false>(acc, cmin, &args, t, &[], &[], spans)
+                }
+                (Some(dw), None) => {
+                    spans_loop::<FMA, { $mode }, true, false>(acc, cmin, &args, t, dw, &[], spans)
+                }
+                (Some(dw), Some(z)) => {
+                    spans_loop::<FMA, { $mode }, true, true>(acc, cmin, &args, t, dw, z, spans)
+                }
+            }
+        };
+    }
+    match mode {
+        LINEAR => with_arrays!(LINEAR),
+        INTEGER => with_arrays!(INTEGER),
+        REAL => with_arrays!(REAL),
+        NARROW => with_arrays!(NARROW),
+        _ => with_arrays!(GGX),
     }
 }
 
@@ -250,8 +373,7 @@ fn add_spans_with<const FMA: bool>(
 fn spans_loop<const FMA: bool, const MODE: u8, const DW: bool, const Z: bool>(
     acc: &mut Accumulator,
     cmin: f32,
-    e: f32,
-    n: u32,
+    args: &PowerArgs,
     texels: &Texels,
     dw: &[f32],
     z: &[f32],
@@ -268,8 +390,7 @@ fn spans_loop<const FMA: bool, const MODE: u8, const DW: bool, const Z: bool>(
             &mut lanes,
             span,
             cmin,
-            e,
-            n,
+            args,
             &texels.a[ab.clone()],
             &texels.b[ab.clone()],
             if Z { &z[ab] } else { z },
@@ -325,6 +446,33 @@ impl Lanes {
     };
 }
 
+/// `x^n` lane by lane by binary exponentiation, `n >= 1`: the bits of `n`
+/// are the same in every lane, so the control flow is scalar and the
+/// multiplies are whole vectors (the first, by 1, is exact). A macro, not a
+/// function: as a function returning the array, inlined or not, the
+/// compiler split the lanes into mismatched vector pieces through the
+/// stack (the integer path ran 3x slower).
+macro_rules! integer_power {
+    ($x:expr, $n:expr) => {{
+        let mut power = [1.0f32; LANES];
+        let (mut x, mut m) = ($x, $n);
+        loop {
+            if m & 1 == 1 {
+                for l in 0..LANES {
+                    power[l] *= x[l];
+                }
+            }
+            m >>= 1;
+            if m == 0 {
+                break power;
+            }
+            for v in &mut x {
+                *v *= *v;
+            }
+        }
+    }};
+}
+
 /// One chunk of [`LANES`] texels into the lane accumulators: the only
 /// place the sums are formed. Lanes at or past `valid` contribute nothing
 /// (the padding of a span's last chunk). Each stage is a loop over the
@@ -335,8 +483,7 @@ fn accumulate<const FMA: bool, const MODE: u8, const DW: bool, const Z: bool>(
     acc: &mut Lanes,
     span: &Span,
     cmin: f32,
-    e: f32,
-    n: u32,
+    args: &PowerArgs,
     valid: usize,
     a: &[f32],
     b: &[f32],
@@ -358,28 +505,40 @@ fn accumulate<const FMA: bool, const MODE: u8, const DW: bool, const Z: bool>(
         keep[l] = c >= cmin && l < valid;
         safe[l] = if keep[l] { c } else { 1.0 };
     }
+    let e = args.e;
     let k = match MODE {
         LINEAR => safe,
-        INTEGER => {
-            // Binary exponentiation; the bits of n are the same in every
-            // lane, so the control flow is scalar and the multiplies are
-            // whole vectors.
-            let mut power = [1.0f32; LANES];
-            let (mut x, mut m) = (safe, n);
-            loop {
-                if m & 1 == 1 {
-                    for l in 0..LANES {
-                        power[l] *= x[l];
-                    }
-                }
-                m >>= 1;
-                if m == 0 {
-                    break power;
-                }
-                for v in &mut x {
-                    *v *= *v;
+        INTEGER => integer_power!(safe, args.n),
+        NARROW => {
+            let plan = &args.narrow;
+            let mut power = integer_power!(safe, plan.n);
+            // u = 1 - c, ln c = -u L(u), x = f ln c, c^f = E(x): Horner
+            // over the first terms of each series (scalar loop counts,
+            // whole-vector multiply-adds).
+            let mut u = safe;
+            for v in &mut u {
+                *v = 1.0 - *v;
+            }
+            let mut series = [LOG_SERIES[plan.log_terms - 1]; LANES];
+            for &coefficient in LOG_SERIES[..plan.log_terms - 1].iter().rev() {
+                for l in 0..LANES {
+                    series[l] = madd::<FMA>(series[l], u[l], coefficient);
                 }
             }
+            let mut x = series;
+            for l in 0..LANES {
+                x[l] = -plan.f * (u[l] * series[l]);
+            }
+            let mut series = [EXP_SERIES[plan.exp_terms - 1]; LANES];
+            for &coefficient in EXP_SERIES[..plan.exp_terms - 1].iter().rev() {
+                for l in 0..LANES {
+                    series[l] = madd::<FMA>(series[l], x[l], coefficient);
+                }
+            }
+            for l in 0..LANES {
+                power[l] *= series[l];
+            }
+            power
         }
         GGX => {
             // e holds h: k = c / (1 + h (1 - c))^2, one division per lane.
@@ -419,8 +578,7 @@ fn sums<const FMA: bool, const MODE: u8, const DW: bool, const Z: bool>(
     acc: &mut Lanes,
     span: &Span,
     cmin: f32,
-    e: f32,
-    n: u32,
+    args: &PowerArgs,
     a: &[f32],
     b: &[f32],
     z: &[f32],
@@ -443,8 +601,7 @@ fn sums<const FMA: bool, const MODE: u8, const DW: bool, const Z: bool>(
             acc,
             span,
             cmin,
-            e,
-            n,
+            args,
             left,
             a,
             b,
@@ -604,6 +761,85 @@ mod tests {
         assert_eq!(pow::<false>(1.0, 80.0), 1.0);
     }
 
+    #[test]
+    fn narrow_cone_powers_are_as_accurate_as_the_general_path() {
+        // c^e = c^n exp(f ln c) by the short series, against f64 powf over
+        // each plan's whole cone, for the cmft ladder's real exponents and
+        // cones narrow enough for the plan: within the general path's
+        // 3e-6 plus the repeated squaring's rounding, n 2^-24 (the error
+        // that c's own rounding already has).
+        let mut planned = 0;
+        for e in [1.5f32, 10.8, 22.5, 48.6, 106.5, 232.9, 1000.25, 4000.5] {
+            for cmin in [0.5f32, 0.8, 0.9, 0.95, 0.99, 0.999, 0.99999] {
+                // The kernel's cut-off is never below the flush, c^e >= 2^-80.
+                let cmin = cmin.max(2f32.powf(-80.0 / e));
+                let Some(plan) = Narrow::plan(cmin, e) else {
+                    continue;
+                };
+                planned += 1;
+                assert!(plan.log_terms <= MAX_SERIES_TERMS && plan.exp_terms <= MAX_SERIES_TERMS);
+                assert_eq!(plan.n as f32 + plan.f, e);
+                let n = plan.n as f64;
+                let tol = 3e-6 + n * f64::from(f32::EPSILON) / 2.0;
+                let args = PowerArgs {
+                    narrow: plan,
+                    ..PowerArgs::new(e, 0)
+                };
+                for k in 0..=2000 {
+                    let c = cmin + (1.0 - cmin) * k as f32 / 2000.0;
+                    let want = (c as f64).powf(e as f64);
+                    let got = narrow_pow_one(c, &args) as f64;
+                    assert!(
+                        ((got - want) / want).abs() < tol,
+                        "{c}^{e} (plan {plan:?}): {got} vs {want}"
+                    );
+                }
+            }
+        }
+        // Too wide a cone or too small an exponent takes the general path.
+        assert!(planned >= 20, "{planned} plans");
+        assert_eq!(Narrow::plan(0.5, 232.9), None);
+        assert_eq!(Narrow::plan(0.99, 0.5), None);
+        // s = 106 from a 256 cube (cmin 0.897): 8 + 6 series terms and 9
+        // multiplies, no cheaper than the general path.
+        assert_eq!(Narrow::plan(0.897, 106.03), None);
+        assert!(Narrow::plan(0.9518, 232.9).is_some());
+        // The series lengths follow the bound: 1 - c <= 1e-3 needs three
+        // log terms (1e-9 / 4 <= 2^-27, 1e-6 / 3 is not).
+        assert_eq!(Narrow::plan(0.999, 232.9).map(|p| p.log_terms), Some(3));
+    }
+
+    /// One lane of the kernel's narrow-cone power (the kernel's code, on a
+    /// chunk whose lanes all hold `c`).
+    fn narrow_pow_one(c: f32, args: &PowerArgs) -> f32 {
+        let texels_of = vec![c; 2 * LANES];
+        let ones = vec![1.0f32; 2 * LANES];
+        let zeros = vec![0.0f32; 2 * LANES];
+        let texels = Texels {
+            a: &ones,
+            b: &zeros,
+            z: None,
+            dw: None,
+            red: &texels_of,
+            green: &texels_of,
+            blue: &texels_of,
+        };
+        // c = 1 * a: p = c, a = 1; the weight is c^e times scale 1.
+        let span = Span {
+            p: c,
+            q: 0.0,
+            r: 0.0,
+            scale: 1.0,
+            ab: 0,
+            first: 0,
+            len: 1,
+        };
+        let mut acc = Accumulator::new();
+        spans_loop::<false, NARROW, false, false>(&mut acc, 0.0, args, &texels, &[], &[], &[span]);
+        acc.flush();
+        acc.weight as f32
+    }
+
     /// The plain `f64` sums over one span, for the pseudo-random arrays.
     fn plain_sums(cut: &Cut, texels: &Texels, span: &Span) -> (f64, [f64; 3], u64) {
         let mut w = 0.0;
@@ -664,6 +900,9 @@ mod tests {
                 (Power::Real(7.5), 0.3, true, false),
                 (Power::Real(7.5), 0.2, true, true),
                 (Power::Real(300.0), 0.9, false, false),
+                // The narrow-cone series (Narrow::plan takes these).
+                (Power::Real(232.9), 0.96, true, true),
+                (Power::Real(40.5), 0.9, false, false),
                 (Power::Integer(80), 0.5, true, false),
                 (Power::Integer(80), 0.4, true, true),
                 (Power::Integer(1000), 0.95, false, false),
