@@ -718,8 +718,11 @@ const GATHER_MARGIN: f64 = 1e-6;
 /// `sin phi` and solid angle).
 const LONG_RUN: usize = 256;
 
-/// Floats moved at once when gathering: one AVX-512 register, so that a
-/// run's copy is a few vector moves rather than a call per array.
+/// Gathered runs are copied in whole multiples of this many floats (one
+/// AVX-512 register), so a copy may spill past its run into the next one
+/// or the padding. One `copy_from_slice` per run and array: against a loop
+/// of 16-float chunk copies with their bounds checks, 0.93-0.99 of the CPU
+/// time on the cmft ladder's top four levels (mostly within the noise).
 const COPY_CHUNK: usize = 16;
 
 /// Copies `src[from..from + len]` to `dst[at..at + len]` in whole chunks
@@ -728,11 +731,10 @@ const COPY_CHUNK: usize = 16;
 /// the source's padding).
 #[inline(always)]
 fn copy_run(dst: &mut [f32], at: usize, src: &[f32], from: usize, len: usize) {
-    let mut k = 0;
-    while k < len {
-        dst[at + k..at + k + COPY_CHUNK].copy_from_slice(&src[from + k..from + k + COPY_CHUNK]);
-        k += COPY_CHUNK;
-    }
+    // One copy of the whole rounded length (the library's vector memcpy),
+    // not a loop of chunk copies each with its bounds checks.
+    let whole = len.div_ceil(COPY_CHUNK) * COPY_CHUNK;
+    dst[at..at + whole].copy_from_slice(&src[from..from + whole]);
 }
 
 impl Tile {
