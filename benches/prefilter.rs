@@ -38,7 +38,7 @@
 
 use lightprobe::envmap::{resample, EnvMap, Grid, Pyramid};
 use lightprobe::io::{read_map, ReadOptions};
-use lightprobe::pipeline::MipChain;
+use lightprobe::pipeline::{MipChain, RoughnessLadder};
 use lightprobe::prefilter::{
     prefilter, prefilter_lobes_with_pyramid, prefilter_with_pyramid, sh_project, Bounds, Lobe,
     Method, NoProgress, Options, Prepared, DEFAULT_SH_BANDS,
@@ -174,7 +174,8 @@ fn chain_cases(input: &EnvMap, cube_input: &EnvMap, filter: Option<&str>) {
             name: "GGX: equirect 1024 -> 256, 7 levels, roughness m / 6",
             short: "ggx",
             input,
-            lobes: MipChain::linear_roughness_ladder(7)
+            lobes: RoughnessLadder::Linear
+                .levels(7)
                 .into_iter()
                 .map(|roughness| Lobe::Ggx { roughness })
                 .collect(),
@@ -197,6 +198,18 @@ fn chain_cases(input: &EnvMap, cube_input: &EnvMap, filter: Option<&str>) {
             };
             let (start, cpu_start) = (Instant::now(), cpu_seconds());
             let prepared = Prepared::new(chain.input, &options);
+            // Auto plans the levels together (one shared SH projection), as
+            // the job does; the other methods ignore the plan.
+            let planned: Vec<(Lobe, Grid)> = chain
+                .lobes
+                .iter()
+                .enumerate()
+                .map(|(m, &lobe)| {
+                    let size = (256usize >> m).max(1);
+                    (lobe, Grid::Cube { size })
+                })
+                .collect();
+            prepared.plan(&planned);
             let mut levels = Vec::new();
             for (m, &lobe) in chain.lobes.iter().enumerate() {
                 let grid = Grid::Cube {

@@ -73,10 +73,10 @@ pub const ACCURATE_RATE: f64 = 1.0e9;
 /// 48.6 of cmft's chain 0.70 to 0.75 G/s, the default chain's s = 645 and
 /// 203 0.55 to 0.58 G/s).
 pub const ACCURATE_REAL_RATE: f64 = 0.6e9;
-/// The same for GGX in `f32` (`prefilter --lobe ggx --roughness 0.3
-/// --size 64` from the 1024 x 512 probe: 2.1e9 in the cone in 2.1 s on
-/// two threads).
-pub const ACCURATE_GGX_RATE: f64 = 0.5e9;
+/// The same for GGX in `f32` (bench, the GGX chain from the 1024 x 512
+/// probe: 2.3 to 2.65 G/s per CPU second at roughness 1/6 to 2/3, whose
+/// cones are hemispheres of long spans).
+pub const ACCURATE_GGX_RATE: f64 = 2.0e9;
 /// Texels per second and thread of the `f64` narrow-lobe path (`--roughness
 /// 0.05 --size 16`: 512 outputs of 7.7e4 texels in about 0.55 s).
 pub const ACCURATE_F64_RATE: f64 = 7e7;
