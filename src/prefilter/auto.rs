@@ -256,7 +256,8 @@ pub fn plan(
                     why: format!(
                         "accurate: expected {}, faster than sh's {}",
                         expected_time(e.accurate_s),
-                        expected_time(e.reconstruct_s + projection_s)
+                        // The projection counts unless other outputs pay it.
+                        expected_time(e.reconstruct_s + if sh_pays { 0.0 } else { projection_s })
                     ),
                 }
             }
