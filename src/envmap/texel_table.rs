@@ -20,9 +20,10 @@ use std::f64::consts::PI;
 #[derive(Clone, Debug)]
 pub struct TexelTable {
     grid: Grid,
-    /// Equirect: per row `(sin theta, cos theta, solid angle)`; cube: per
-    /// texel of a face, row-major, `(0, 0, solid angle)`.
-    rows: Vec<(f64, f64, f64)>,
+    /// Equirect: per row; cube: per texel of a face, row-major.
+    solid_angles: Vec<f64>,
+    /// Equirect: per row `(sin theta, cos theta)`; empty for a cube.
+    rows: Vec<(f64, f64)>,
     /// Equirect: per column `(sin phi, cos phi)`; empty for a cube.
     columns: Vec<(f64, f64)>,
 }
@@ -33,27 +34,24 @@ impl TexelTable {
         match grid {
             Grid::Equirect { width, height } => TexelTable {
                 grid,
+                solid_angles: (0..height)
+                    .map(|j| equirect_row_solid_angle(j, width, height))
+                    .collect(),
                 // The expressions of `sphere::equirect_uv_to_dir`, texel centre
                 // by texel centre.
                 rows: (0..height)
-                    .map(|j| {
-                        let v = (j as f64 + 0.5) / height as f64;
-                        let (st, ct) = (PI * v).sin_cos();
-                        (st, ct, equirect_row_solid_angle(j, width, height))
-                    })
+                    .map(|j| (PI * ((j as f64 + 0.5) / height as f64)).sin_cos())
                     .collect(),
                 columns: (0..width)
-                    .map(|i| {
-                        let u = (i as f64 + 0.5) / width as f64;
-                        (2.0 * PI * (u - 0.5)).sin_cos()
-                    })
+                    .map(|i| (2.0 * PI * ((i as f64 + 0.5) / width as f64 - 0.5)).sin_cos())
                     .collect(),
             },
             Grid::Cube { size } => TexelTable {
                 grid,
-                rows: (0..size * size)
-                    .map(|t| (0.0, 0.0, cube_texel_solid_angle(t % size, t / size, size)))
+                solid_angles: (0..size * size)
+                    .map(|t| cube_texel_solid_angle(t % size, t / size, size))
                     .collect(),
+                rows: Vec::new(),
                 columns: Vec::new(),
             },
         }
@@ -65,7 +63,7 @@ impl TexelTable {
     pub fn dir(&self, index: usize) -> DVec3 {
         match self.grid {
             Grid::Equirect { width, .. } => {
-                let (st, ct, _) = self.rows[index / width];
+                let (st, ct) = self.rows[index / width];
                 let (sp, cp) = self.columns[index % width];
                 DVec3::new(st * cp, ct, st * sp)
             }
@@ -82,8 +80,8 @@ impl TexelTable {
     #[inline]
     pub fn solid_angle(&self, index: usize) -> f64 {
         match self.grid {
-            Grid::Equirect { width, .. } => self.rows[index / width].2,
-            Grid::Cube { size } => self.rows[index % (size * size)].2,
+            Grid::Equirect { width, .. } => self.solid_angles[index / width],
+            Grid::Cube { size } => self.solid_angles[index % (size * size)],
         }
     }
 }

@@ -361,10 +361,7 @@ fn planned_outputs(job: &PrefilterJob, lobes: &[(Lobe, String)], input: Grid) ->
                     .into_iter()
                     .enumerate()
                     .filter(|&(m, _)| !(m == 0 && chain.exclude_base))
-                    .map(|(m, lobe)| {
-                        let size = io::level_side(chain.size, m);
-                        (lobe, Grid::Cube { size })
-                    }),
+                    .map(|(m, lobe)| (lobe, level_grid(chain, m))),
             )
             .collect(),
     }
@@ -378,6 +375,13 @@ fn single_grid(job: &PrefilterJob, lobe: Lobe, input: Grid) -> Grid {
             size: lobe.default_grid(true, input).side(),
         },
         _ => output_grid(job, lobe, input),
+    }
+}
+
+/// Level `m` of `chain`: a cube of side `max(1, N >> m)`.
+fn level_grid(chain: &MipChain, m: usize) -> Grid {
+    Grid::Cube {
+        size: io::level_side(chain.size, m),
     }
 }
 
@@ -534,8 +538,8 @@ fn filter_chain(
     let mut levels = Vec::with_capacity(lobes.len());
     let (mut evaluations, mut in_cone) = (0, 0);
     for (m, &lobe) in lobes.iter().enumerate() {
-        let size = io::level_side(chain.size, m);
-        let grid = Grid::Cube { size };
+        let grid = level_grid(chain, m);
+        let size = grid.side();
         let start = Instant::now();
         let roughness = match lobe {
             Lobe::Ggx { roughness } => Some(roughness),

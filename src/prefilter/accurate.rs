@@ -353,6 +353,19 @@ struct Geometry {
     r: DVec3,
 }
 
+impl Geometry {
+    /// `span` with its cosine constants for the lobe axis `r`.
+    #[inline]
+    fn span_for(&self, r: DVec3, span: &Span) -> Span {
+        Span {
+            p: r.dot(self.p) as f32,
+            q: r.dot(self.q) as f32,
+            r: r.dot(self.r) as f32,
+            ..*span
+        }
+    }
+}
+
 /// Lobe weights below this are dropped (`2^-80`).
 const FLUSH_WEIGHT: f64 = 1.0 / (1u128 << 80) as f64;
 
@@ -558,12 +571,7 @@ impl Run<'_, '_> {
                     return self.f64_value(r, &mut stats);
                 }
                 kernel_spans.clear();
-                kernel_spans.extend(spans.iter().map(|(span, g)| Span {
-                    p: r.dot(g.p) as f32,
-                    q: r.dot(g.q) as f32,
-                    r: r.dot(g.r) as f32,
-                    ..*span
-                }));
+                kernel_spans.extend(spans.iter().map(|(span, g)| g.span_for(r, span)));
                 let mut acc = Accumulator::new();
                 acc.add_spans(&self.cut.kernel, &texels_in, &kernel_spans);
                 acc.flush();
@@ -622,12 +630,7 @@ impl Run<'_, '_> {
             for segment in segments(&tile.long) {
                 for (acc, &(_, r)) in accs.iter_mut().zip(&members) {
                     kernel_spans.clear();
-                    kernel_spans.extend(segment.iter().map(|(span, g)| Span {
-                        p: r.dot(g.p) as f32,
-                        q: r.dot(g.q) as f32,
-                        r: r.dot(g.r) as f32,
-                        ..*span
-                    }));
+                    kernel_spans.extend(segment.iter().map(|(span, g)| g.span_for(r, span)));
                     acc.add_spans(&self.cut.kernel, &in_place, &kernel_spans);
                 }
             }
