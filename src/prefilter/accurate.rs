@@ -70,9 +70,13 @@ pub(crate) struct Source<'a> {
     /// See [`max_texel_radius`].
     max_texel_radius: f64,
     shape: Shape,
-    red: Vec<f32>,
-    green: Vec<f32>,
-    blue: Vec<f32>,
+    /// The radiance channels, for the equirect layout's own form (whose
+    /// spans carry their row's solid angle); empty for a cube.
+    radiance: [Vec<f32>; 3],
+    /// Every texel's radiance times its solid angle, `L dw` (rounded once
+    /// from `f64`): what a cube's spans and a tile's gathered texels sum
+    /// (see [`kernel::Texels`]).
+    weighted: [Vec<f32>; 3],
     /// Every texel's unit direction and solid angle, in texel order: what
     /// a tile gathers (see [`Tile`]).
     dir: [Vec<f32>; 3],
@@ -157,42 +161,52 @@ impl<'a> Source<'a> {
             .into_par_iter()
             .map(|t| grid.texel_dir(t))
             .collect();
+        let solid_angle: Vec<f64> = (0..grid.len())
+            .into_par_iter()
+            .map(|t| grid.texel_solid_angle(t))
+            .collect();
+        let radiance = match grid {
+            Grid::Equirect { .. } => [0, 1, 2].map(|k| padded(texels.iter().map(|t| t[k]))),
+            Grid::Cube { .. } => [Vec::new(), Vec::new(), Vec::new()],
+        };
+        let weighted = [0, 1, 2].map(|k| {
+            padded(
+                texels
+                    .iter()
+                    .zip(&solid_angle)
+                    .map(|(t, &dw)| (t[k] as f64 * dw) as f32),
+            )
+        });
         Source {
             map,
             max_texel_radius: max_texel_radius(grid),
             shape,
-            red: padded(texels.iter().map(|t| t[0])),
-            green: padded(texels.iter().map(|t| t[1])),
-            blue: padded(texels.iter().map(|t| t[2])),
+            radiance,
+            weighted,
             dir: [0, 1, 2].map(|k| padded(dirs.iter().map(|d| d[k] as f32))),
-            solid_angle: padded(
-                (0..grid.len())
-                    .into_par_iter()
-                    .map(|t| grid.texel_solid_angle(t) as f32)
-                    .collect::<Vec<f32>>(),
-            ),
+            solid_angle: padded(solid_angle.iter().map(|&dw| dw as f32)),
             table: OnceLock::new(),
         }
     }
 
     /// The arrays the kernel reads.
     fn texels(&self) -> Texels<'_> {
-        let (a, b, dw) = match &self.shape {
+        let (a, b, dw, [red, green, blue]) = match &self.shape {
             Shape::Equirect {
                 cos_phi, sin_phi, ..
-            } => (cos_phi, sin_phi, None),
+            } => (cos_phi, sin_phi, None, &self.radiance),
             Shape::Cube {
                 a, b, solid_angle, ..
-            } => (a, b, Some(&solid_angle[..])),
+            } => (a, b, Some(&solid_angle[..]), &self.weighted),
         };
         Texels {
             a,
             b,
             z: None,
             dw,
-            red: &self.red,
-            green: &self.green,
-            blue: &self.blue,
+            red,
+            green,
+            blue,
         }
     }
 
@@ -798,7 +812,7 @@ impl Tile {
         if self.solid_angle.len() < room {
             self.solid_angle.resize(room, 0.0);
         }
-        let rgb = [&source.red, &source.green, &source.blue];
+        let rgb = &source.weighted;
         self.long.clear();
         let mut n = 0;
         for (span, geometry) in spans.iter() {

@@ -10,7 +10,11 @@
 //!
 //! The loop runs over [`LANES`] independent accumulators and the span's tail
 //! goes through the same per-lane arithmetic, so the result depends only on
-//! the span and the instruction set, never on threads or scheduling. The
+//! the span and the instruction set, never on threads or scheduling. Whole
+//! chunks form their powers two at a time ([`PAIR`]) and skip the test for
+//! lanes past the span's end; only the last chunk or pair is masked. With
+//! per-texel solid angles the radiance comes already multiplied by them, so
+//! a texel's weight `k` goes into the four sums by four multiply-adds. The
 //! AVX2 and AVX-512 builds (chosen at run time, both with fused
 //! multiply-adds) give identical bits; the portable build, without fused
 //! multiply-adds, differs from them in the last bits only.
@@ -51,6 +55,10 @@ pub(crate) struct Texels<'a> {
     /// Per-texel solid angles, or `None` when every span has one
     /// ([`Span::scale`], an equirect row).
     pub dw: Option<&'a [f32]>,
+    /// The radiance channels, each texel's already multiplied by its solid
+    /// angle when [`Texels::dw`] is given (`L dw`: a weight is then one
+    /// multiply-add into each sum, `k dw` and `k L dw`), and plain when the
+    /// span's [`Span::scale`] is the solid angle.
     pub red: &'a [f32],
     pub green: &'a [f32],
     pub blue: &'a [f32],
@@ -386,21 +394,16 @@ fn spans_loop<const FMA: bool, const MODE: u8, const DW: bool, const Z: bool>(
         let padded = padded_len(span.len);
         let ab = span.ab..span.ab + padded;
         let first = span.first..span.first + padded;
-        sums::<FMA, MODE, DW, Z>(
-            &mut lanes,
-            span,
-            cmin,
-            args,
-            &texels.a[ab.clone()],
-            &texels.b[ab.clone()],
-            if Z { &z[ab] } else { z },
-            if DW { &dw[first.clone()] } else { dw },
-            [
-                &texels.red[first.clone()],
-                &texels.green[first.clone()],
-                &texels.blue[first],
-            ],
-        );
+        let slices = Slices {
+            a: &texels.a[ab.clone()],
+            b: &texels.b[ab.clone()],
+            z: if Z { &z[ab] } else { z },
+            dw: if DW { &dw[first.clone()] } else { dw },
+            red: &texels.red[first.clone()],
+            green: &texels.green[first.clone()],
+            blue: &texels.blue[first],
+        };
+        sums::<FMA, MODE, DW, Z>(&mut lanes, span, cmin, args, &slices);
         acc.evaluated += span.len as u64;
         acc.pending += span.len;
         if acc.pending >= FLUSH_TEXELS {
@@ -446,72 +449,73 @@ impl Lanes {
     };
 }
 
-/// `x^n` lane by lane by binary exponentiation, `n >= 1`: the bits of `n`
-/// are the same in every lane, so the control flow is scalar and the
-/// multiplies are whole vectors (the first, by 1, is exact). A macro, not a
-/// function: as a function returning the array, inlined or not, the
-/// compiler split the lanes into mismatched vector pieces through the
-/// stack (the integer path ran 3x slower).
+/// `x^n` lane by lane by binary exponentiation, `n >= 1`, for the chunk
+/// `$x` and, when `$pair`, the chunk `$y` beside it: the bits of `n` are
+/// the same in every lane, so the control flow is scalar and the
+/// multiplies are whole vectors, and the two chunks' chains of squarings
+/// are independent (see [`PAIR`]). A macro, not a function: as a function
+/// returning the array, inlined or not, the compiler split the lanes into
+/// mismatched vector pieces through the stack (the integer path ran 3x
+/// slower).
 macro_rules! integer_power {
-    ($x:expr, $n:expr) => {{
-        let mut power = [1.0f32; LANES];
-        let (mut x, mut m) = ($x, $n);
-        loop {
-            if m & 1 == 1 {
-                for l in 0..LANES {
-                    power[l] *= x[l];
+    ($pair:expr, $x:expr, $y:expr, $n:expr) => {{
+        let (mut x, mut y, mut m) = ($x, $y, $n);
+        // The lowest set bit starts the product (no multiply by 1).
+        while m & 1 == 0 {
+            for l in 0..LANES {
+                x[l] *= x[l];
+                if $pair {
+                    y[l] *= y[l];
                 }
             }
             m >>= 1;
-            if m == 0 {
-                break power;
-            }
-            for v in &mut x {
-                *v *= *v;
-            }
         }
+        let (mut px, mut py) = (x, y);
+        m >>= 1;
+        while m != 0 {
+            for l in 0..LANES {
+                x[l] *= x[l];
+                if $pair {
+                    y[l] *= y[l];
+                }
+            }
+            if m & 1 == 1 {
+                for l in 0..LANES {
+                    px[l] *= x[l];
+                    if $pair {
+                        py[l] *= y[l];
+                    }
+                }
+            }
+            m >>= 1;
+        }
+        (px, py)
     }};
 }
 
-/// One chunk of [`LANES`] texels into the lane accumulators: the only
-/// place the sums are formed. Lanes at or past `valid` contribute nothing
-/// (the padding of a span's last chunk). Each stage is a loop over the
-/// lanes, which the compiler turns into one vector operation each.
+/// Whole chunks whose powers are formed together: two, whose independent
+/// chains of dependent multiplies (`c^513` is nine squarings deep) fill
+/// the pipeline where one chunk's would wait, and which halve the scalar
+/// work of the power's loop per texel. Their sums still go into the lanes
+/// chunk after chunk, so the bits are those of one chunk at a time.
+const PAIR: usize = 2;
+
+/// The lobe's weight `k(c)` of one chunk's cosines `safe` (0 outside the
+/// cone, 1 for [`REAL`]), with the integer part `integer` of the power
+/// already taken (`c^n` for [`INTEGER`] and [`NARROW`]).
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn accumulate<const FMA: bool, const MODE: u8, const DW: bool, const Z: bool>(
-    acc: &mut Lanes,
-    span: &Span,
-    cmin: f32,
+fn weights<const FMA: bool, const MODE: u8>(
+    safe: [f32; LANES],
+    integer: [f32; LANES],
     args: &PowerArgs,
-    valid: usize,
-    a: &[f32],
-    b: &[f32],
-    z: &[f32],
-    dw: &[f32],
-    rgb: [&[f32]; 3],
-) {
-    let (a, b) = (&a[..LANES], &b[..LANES]);
-    let z = if Z { &z[..LANES] } else { z };
-    let dw = if DW { &dw[..LANES] } else { dw };
-    let (red, green, blue) = (&rgb[0][..LANES], &rgb[1][..LANES], &rgb[2][..LANES]);
-    let mut keep = [false; LANES];
-    // Outside the cone the power is evaluated on 1 and then dropped, which
-    // keeps log2 in its domain without a branch.
-    let mut safe = [1.0f32; LANES];
-    for l in 0..LANES {
-        let r = if Z { span.r * z[l] } else { span.r };
-        let c = madd::<FMA>(span.p, a[l], madd::<FMA>(span.q, b[l], r));
-        keep[l] = c >= cmin && l < valid;
-        safe[l] = if keep[l] { c } else { 1.0 };
-    }
+) -> [f32; LANES] {
     let e = args.e;
-    let k = match MODE {
+    match MODE {
         LINEAR => safe,
-        INTEGER => integer_power!(safe, args.n),
+        INTEGER => integer,
         NARROW => {
             let plan = &args.narrow;
-            let mut power = integer_power!(safe, plan.n);
+            let mut power = integer;
             // u = 1 - c, ln c = -u L(u), x = f ln c, c^f = E(x): Horner
             // over the first terms of each series (scalar loop counts,
             // whole-vector multiply-adds).
@@ -558,59 +562,148 @@ fn accumulate<const FMA: bool, const MODE: u8, const DW: bool, const Z: bool>(
             }
             power
         }
-    };
-    for l in 0..LANES {
-        let w = if keep[l] { k[l] } else { 0.0 };
-        let w = if DW { w * dw[l] } else { w * span.scale };
-        acc.weight[l] += w;
-        acc.red[l] = madd::<FMA>(w, red[l], acc.red[l]);
-        acc.green[l] = madd::<FMA>(w, green[l], acc.green[l]);
-        acc.blue[l] = madd::<FMA>(w, blue[l], acc.blue[l]);
-        acc.in_cone[l] += keep[l] as u32;
     }
 }
 
-/// One span's texels into the lanes. The slices start at the span's first
-/// texel and hold its padded length.
+/// The cosines of the chunk at texel `at` (0 outside the cone, 1 there for
+/// [`REAL`]), which lanes are kept (with `MASKED`, only those before
+/// `valid`), and their count.
+#[inline(always)]
+fn cosines<const FMA: bool, const MODE: u8, const Z: bool, const MASKED: bool>(
+    acc: &mut Lanes,
+    span: &Span,
+    cmin: f32,
+    at: usize,
+    valid: usize,
+    t: &Slices,
+) -> ([f32; LANES], [bool; LANES]) {
+    let outside = if MODE == REAL { 1.0 } else { 0.0 };
+    let (a, b) = (&t.a[at..at + LANES], &t.b[at..at + LANES]);
+    let z = if Z { &t.z[at..at + LANES] } else { t.z };
+    let mut keep = [false; LANES];
+    let mut safe = [0.0f32; LANES];
+    for l in 0..LANES {
+        let r = if Z { span.r * z[l] } else { span.r };
+        let c = madd::<FMA>(span.p, a[l], madd::<FMA>(span.q, b[l], r));
+        keep[l] = c >= cmin && (!MASKED || l < valid);
+        safe[l] = if keep[l] { c } else { outside };
+        acc.in_cone[l] += keep[l] as u32;
+    }
+    (safe, keep)
+}
+
+/// One chunk of [`LANES`] texels from texel `at` of the span's slices,
+/// and with `PAIR2` the next chunk too, into the lane accumulators: the
+/// only place the sums are formed. With `MASKED`, texels at or past
+/// `valid` (counted from `at`) contribute nothing (the padding of a span's
+/// end); whole chunks skip that test. Each stage is a loop over the
+/// lanes, which the compiler turns into one vector operation each.
+///
+/// A texel outside the cone has its power evaluated on 0 and so weighs 0
+/// (`0^n`, the narrow path's `0^n exp(...)`, GGX's `0 / (1 + h)^2`), with
+/// no select after the power; the general real power, whose `log2` needs
+/// a positive argument, takes 1 and is dropped after.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
+fn accumulate<
+    const FMA: bool,
+    const MODE: u8,
+    const DW: bool,
+    const Z: bool,
+    const PAIR2: bool,
+    const MASKED: bool,
+>(
+    acc: &mut Lanes,
+    span: &Span,
+    cmin: f32,
+    args: &PowerArgs,
+    at: usize,
+    valid: usize,
+    t: &Slices,
+) {
+    let (safe0, keep0) = cosines::<FMA, MODE, Z, MASKED>(acc, span, cmin, at, valid, t);
+    let (safe1, keep1) = if PAIR2 {
+        cosines::<FMA, MODE, Z, MASKED>(acc, span, cmin, at + LANES, valid.wrapping_sub(LANES), t)
+    } else {
+        (safe0, keep0)
+    };
+    let n = match MODE {
+        INTEGER => args.n,
+        NARROW => args.narrow.n,
+        _ => 0,
+    };
+    let (int0, int1) = if n > 0 {
+        integer_power!(PAIR2, safe0, safe1, n)
+    } else {
+        (safe0, safe1)
+    };
+    let chunks = [(safe0, int0, keep0), (safe1, int1, keep1)];
+    for (ch, &(safe, integer, keep)) in chunks[..if PAIR2 { 2 } else { 1 }].iter().enumerate() {
+        let k = weights::<FMA, MODE>(safe, integer, args);
+        let i = at + ch * LANES;
+        let dw = if DW { &t.dw[i..i + LANES] } else { t.dw };
+        let (red, green, blue) = (
+            &t.red[i..i + LANES],
+            &t.green[i..i + LANES],
+            &t.blue[i..i + LANES],
+        );
+        for l in 0..LANES {
+            let k = if MODE == REAL && !keep[l] { 0.0 } else { k[l] };
+            if DW {
+                // The radiance arrays hold L dw: four multiply-adds.
+                acc.weight[l] = madd::<FMA>(k, dw[l], acc.weight[l]);
+                acc.red[l] = madd::<FMA>(k, red[l], acc.red[l]);
+                acc.green[l] = madd::<FMA>(k, green[l], acc.green[l]);
+                acc.blue[l] = madd::<FMA>(k, blue[l], acc.blue[l]);
+            } else {
+                let w = k * span.scale;
+                acc.weight[l] += w;
+                acc.red[l] = madd::<FMA>(w, red[l], acc.red[l]);
+                acc.green[l] = madd::<FMA>(w, green[l], acc.green[l]);
+                acc.blue[l] = madd::<FMA>(w, blue[l], acc.blue[l]);
+            }
+        }
+    }
+}
+
+/// One span's arrays, each starting at the span's first texel and holding
+/// its padded length (`z` and `dw` empty where the mode has none).
+struct Slices<'a> {
+    a: &'a [f32],
+    b: &'a [f32],
+    z: &'a [f32],
+    dw: &'a [f32],
+    red: &'a [f32],
+    green: &'a [f32],
+    blue: &'a [f32],
+}
+
+/// One span's texels into the lanes: its whole chunks [`PAIR`] at a time,
+/// then what is left (one whole chunk, a pair whose second is cut short,
+/// or one short chunk) with the lanes past the span's end masked.
+#[inline(always)]
 fn sums<const FMA: bool, const MODE: u8, const DW: bool, const Z: bool>(
     acc: &mut Lanes,
     span: &Span,
     cmin: f32,
     args: &PowerArgs,
-    a: &[f32],
-    b: &[f32],
-    z: &[f32],
-    dw: &[f32],
-    rgb: [&[f32]; 3],
+    t: &Slices,
 ) {
-    let chunks = a
-        .chunks_exact(LANES)
-        .zip(b.chunks_exact(LANES))
-        .zip(rgb[0].chunks_exact(LANES))
-        .zip(rgb[1].chunks_exact(LANES))
-        .zip(rgb[2].chunks_exact(LANES));
-    let mut dws = dw.chunks_exact(LANES);
-    let mut zs = z.chunks_exact(LANES);
-    let mut left = span.len;
-    for ((((a, b), red), green), blue) in chunks {
-        let dw = if DW { dws.next().unwrap_or(&[]) } else { dw };
-        let z = if Z { zs.next().unwrap_or(&[]) } else { z };
-        accumulate::<FMA, MODE, DW, Z>(
-            acc,
-            span,
-            cmin,
-            args,
-            left,
-            a,
-            b,
-            z,
-            dw,
-            [red, green, blue],
-        );
-        left = left.saturating_sub(LANES);
+    // A copy that never leaves this function stays in registers; through
+    // the reference every chunk stored the accumulators back.
+    let mut lanes = *acc;
+    let mut at = 0;
+    while at + PAIR * LANES <= span.len {
+        accumulate::<FMA, MODE, DW, Z, true, false>(&mut lanes, span, cmin, args, at, 0, t);
+        at += PAIR * LANES;
     }
+    let left = span.len - at;
+    if left > LANES {
+        accumulate::<FMA, MODE, DW, Z, true, true>(&mut lanes, span, cmin, args, at, left, t);
+    } else if left > 0 {
+        accumulate::<FMA, MODE, DW, Z, false, true>(&mut lanes, span, cmin, args, at, left, t);
+    }
+    *acc = lanes;
 }
 
 /// Pairwise sum of the lanes in a fixed order.
@@ -859,11 +952,15 @@ mod tests {
                         c / (u * u)
                     }
                 };
-                let weight = lobe * texels.dw.map_or(span.scale as f64, |d| d[k] as f64);
+                // With per-texel solid angles the channels hold L dw.
+                let (weight, per_radiance) = match texels.dw {
+                    Some(d) => (lobe * d[k] as f64, lobe),
+                    None => (lobe * span.scale as f64, lobe * span.scale as f64),
+                };
                 w += weight;
-                rgb[0] += weight * texels.red[k] as f64;
-                rgb[1] += weight * texels.green[k] as f64;
-                rgb[2] += weight * texels.blue[k] as f64;
+                rgb[0] += per_radiance * texels.red[k] as f64;
+                rgb[1] += per_radiance * texels.green[k] as f64;
+                rgb[2] += per_radiance * texels.blue[k] as f64;
                 n += 1;
             }
         }
@@ -892,7 +989,9 @@ mod tests {
         let v: Vec<Vec<f32>> = (0..7)
             .map(|_| (0..n + LANES).map(|_| next()).collect())
             .collect();
-        for len in [0usize, 1, 5, 15, 16, 17, 33, 100, 1000] {
+        // Lengths round the chunk (32) and the pair (64): a pair alone, a
+        // pair cut short, a short chunk alone, and each after whole pairs.
+        for len in [0usize, 1, 5, 15, 16, 17, 33, 64, 96, 100, 129, 1000] {
             // Per-texel solid angles without and with the third factor z.
             for (power, cmin, per_texel, third) in [
                 (Power::Linear, 0.1, false, false),
