@@ -129,95 +129,83 @@ const GGX: u8 = 3;
 const NARROW: u8 = 4;
 
 /// `c^e` on a narrow cone `[cmin, 1]`, `cmin` close to 1, for a real `e`
-/// with whole part `n >= 1` and fraction `f`: `c^e = c^n exp(f ln c)`, with
-/// `c^n` by repeated squaring and, with `u = 1 - c` (exact in `f32` for
-/// `c >= 1/2`, Sterbenz), the two short series
-/// `ln c = -u (1 + u/2 + u^2/3 + ...)` and `exp x = 1 + x + x^2/2 + ...`.
-/// Cheaper than `exp2(e log2 c)` where few terms suffice: the `log2` and
-/// `exp2` fits need 9 and 7 terms plus range reductions on any `c`.
+/// with whole part `n >= 1` and fraction `f` in `(0, 1)`: `c^e = c^n c^f`,
+/// with `c^n` by repeated squaring and, with `u = 1 - c` (exact in `f32`
+/// for `c >= 1/2`, Sterbenz), `c^f = (1 - u)^f` by its binomial series
+/// `sum_k a_k u^k`, `a_0 = 1`, `a_k = a_(k-1) (k - 1 - f) / k`, cut after
+/// `K` terms (Horner: `K` multiply-adds). Cheaper than `exp2(e log2 c)`
+/// where few terms suffice: the `log2` and `exp2` fits need 9 and 7 terms
+/// plus range reductions on any `c`.
 ///
-/// Truncation bounds (`0 <= u <= umax = 1 - cmin < 1`): the log series cut
-/// after `K` terms leaves `sum_{k >= K} u^(k+1) / (k+1) <= u^(K+1) /
-/// ((K+1)(1-u))`, relative to `|ln c| >= u` at most `umax^K / ((K+1)(1-umax))`;
-/// the exponential series of `x` in `[-L, 0]`, `L = -ln cmin`, cut after
-/// `J` terms leaves at most its first omitted term `L^J / J!`
-/// (alternating, decreasing terms for `L < 1`), relative to `exp x >=
-/// exp(-L)` at most `L^J e^L / J!`. Both are held below [`SERIES_ERROR`],
-/// under the `f32` rounding of the result's factors, so the power is as
-/// accurate as the general path's (the rounding of `c`, amplified `e`
-/// times, stays the floor).
+/// Truncation bound (`0 <= u <= umax = 1 - cmin < 1`): `|a_k| = f (1 - f)
+/// (2 - f) ... (k - 1 - f) / k! <= f / k`, so the terms past `K` sum to at
+/// most `f umax^(K+1) / ((K+1) (1 - umax))`, relative to `c^f >= 1 - umax`
+/// at most `f umax^(K+1) / ((K+1) (1 - umax)^2)`, held below
+/// [`SERIES_ERROR`]: under the `f32` rounding of the result's factors, so
+/// the power is as accurate as the general path's (the rounding of `c`,
+/// amplified `e` times, stays the floor).
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Narrow {
     n: u32,
     f: f32,
-    log_terms: usize,
-    exp_terms: usize,
+    /// `a_K` first, `a_0 = 1` last (`terms + 1` coefficients used).
+    series: [f32; MAX_SERIES_TERMS + 1],
+    terms: usize,
 }
 
-/// Bound on each series' relative truncation error (`2^-27`).
+/// Bound on the series' relative truncation error (`2^-27`).
 const SERIES_ERROR: f64 = 1.0 / (1u64 << 27) as f64;
 
 /// Most vector operations per chunk for the narrow path, four fifths of
 /// the general path's 30 or so: `log2` (five on the bits, nine
 /// multiply-adds), the product with `e`, and `exp2` (eight on the range,
 /// six multiply-adds, the scaling). At about equal counts its longer
-/// dependency chain (the squarings) lost: s = 106 from a 256 cube (8 log
-/// and 6 exp terms) ran 10-20 % slower than the general path.
+/// dependency chain (the squarings) lost: s = 106 from a 256 cube (then by
+/// two series, 8 log and 6 exp terms) ran 10-20 % slower than the general
+/// path.
 const NARROW_MAX_OPS: usize = 24;
 
-/// Most terms of either series before the general path is cheaper.
-const MAX_SERIES_TERMS: usize = 8;
-
-/// `1 / (k + 1)` and `1 / k!`, the two series' coefficients.
-const LOG_SERIES: [f32; MAX_SERIES_TERMS] = [
-    1.0,
-    1.0 / 2.0,
-    1.0 / 3.0,
-    1.0 / 4.0,
-    1.0 / 5.0,
-    1.0 / 6.0,
-    1.0 / 7.0,
-    1.0 / 8.0,
-];
-const EXP_SERIES: [f32; MAX_SERIES_TERMS] = [
-    1.0,
-    1.0,
-    1.0 / 2.0,
-    1.0 / 6.0,
-    1.0 / 24.0,
-    1.0 / 120.0,
-    1.0 / 720.0,
-    1.0 / 5040.0,
-];
+/// Most terms of the series before the general path is cheaper.
+const MAX_SERIES_TERMS: usize = 12;
 
 impl Narrow {
     /// The plan for `c^e` on `[cmin, 1]`, or `None` where the series
-    /// would need more than [`MAX_SERIES_TERMS`] terms (or `e < 1`).
+    /// would need more than [`MAX_SERIES_TERMS`] terms, or the whole plan
+    /// more than [`NARROW_MAX_OPS`] operations (or `e < 1`).
     fn plan(cmin: f32, e: f32) -> Option<Narrow> {
         let (cmin, e64) = (cmin as f64, e as f64);
         if !((1.0..=MAX_INTEGER_POWER as f64).contains(&e64) && (0.5..1.0).contains(&cmin)) {
             return None;
         }
-        let umax = 1.0 - cmin;
-        let big_l = -cmin.ln();
-        let log_terms = (1..=MAX_SERIES_TERMS)
-            .find(|&k| umax.powi(k as i32) / ((k + 1) as f64 * (1.0 - umax)) <= SERIES_ERROR)?;
-        let mut factorial = 1.0;
-        let exp_terms = (1..=MAX_SERIES_TERMS).find(|&j| {
-            factorial *= j as f64;
-            big_l.powi(j as i32) * big_l.exp() / factorial <= SERIES_ERROR
-        })?;
         let n = e64.floor();
+        let f = e64 - n;
+        let umax = 1.0 - cmin;
+        let terms = (1..=MAX_SERIES_TERMS).find(|&k| {
+            f * umax.powi(k as i32 + 1) / ((k + 1) as f64 * (1.0 - umax).powi(2)) <= SERIES_ERROR
+        })?;
         let whole = n as u32;
-        // Vector operations per chunk: the squarings and multiplies of c^n,
-        // the two series' multiply-adds, u, x and the final product.
+        // Vector operations per chunk: the squarings and multiplies of c^n
+        // (the lowest set bit starts the product), u, the series'
+        // multiply-adds and the final product.
         let squarings = 31 - whole.leading_zeros();
-        let ops = (squarings + whole.count_ones()) as usize + log_terms + exp_terms + 2;
-        (ops <= NARROW_MAX_OPS).then_some(Narrow {
+        let ops = (squarings + whole.count_ones() - 1) as usize + terms + 2;
+        if ops > NARROW_MAX_OPS {
+            return None;
+        }
+        let mut coefficients = [0.0f64; MAX_SERIES_TERMS + 1];
+        coefficients[0] = 1.0;
+        for k in 1..=terms {
+            coefficients[k] = coefficients[k - 1] * (k as f64 - 1.0 - f) / k as f64;
+        }
+        let mut series = [0.0f32; MAX_SERIES_TERMS + 1];
+        for (i, a) in coefficients[..=terms].iter().rev().enumerate() {
+            series[i] = *a as f32;
+        }
+        Some(Narrow {
             n: whole,
-            f: (e64 - n) as f32,
-            log_terms,
-            exp_terms,
+            f: f as f32,
+            series,
+            terms,
         })
     }
 }
@@ -239,8 +227,8 @@ impl PowerArgs {
             narrow: Narrow {
                 n: 0,
                 f: 0.0,
-                log_terms: 0,
-                exp_terms: 0,
+                series: [0.0; MAX_SERIES_TERMS + 1],
+                terms: 0,
             },
         }
     }
@@ -516,27 +504,16 @@ fn weights<const FMA: bool, const MODE: u8>(
         NARROW => {
             let plan = &args.narrow;
             let mut power = integer;
-            // u = 1 - c, ln c = -u L(u), x = f ln c, c^f = E(x): Horner
-            // over the first terms of each series (scalar loop counts,
-            // whole-vector multiply-adds).
+            // u = 1 - c, c^f = sum_k a_k u^k by Horner (a scalar loop
+            // count, whole-vector multiply-adds).
             let mut u = safe;
             for v in &mut u {
                 *v = 1.0 - *v;
             }
-            let mut series = [LOG_SERIES[plan.log_terms - 1]; LANES];
-            for &coefficient in LOG_SERIES[..plan.log_terms - 1].iter().rev() {
+            let mut series = [plan.series[0]; LANES];
+            for &coefficient in &plan.series[1..=plan.terms] {
                 for l in 0..LANES {
                     series[l] = madd::<FMA>(series[l], u[l], coefficient);
-                }
-            }
-            let mut x = series;
-            for l in 0..LANES {
-                x[l] = -plan.f * (u[l] * series[l]);
-            }
-            let mut series = [EXP_SERIES[plan.exp_terms - 1]; LANES];
-            for &coefficient in EXP_SERIES[..plan.exp_terms - 1].iter().rev() {
-                for l in 0..LANES {
-                    series[l] = madd::<FMA>(series[l], x[l], coefficient);
                 }
             }
             for l in 0..LANES {
@@ -870,7 +847,7 @@ mod tests {
                     continue;
                 };
                 planned += 1;
-                assert!(plan.log_terms <= MAX_SERIES_TERMS && plan.exp_terms <= MAX_SERIES_TERMS);
+                assert!(plan.terms <= MAX_SERIES_TERMS);
                 assert_eq!(plan.n as f32 + plan.f, e);
                 let n = plan.n as f64;
                 let tol = 3e-6 + n * f64::from(f32::EPSILON) / 2.0;
@@ -893,13 +870,19 @@ mod tests {
         assert!(planned >= 20, "{planned} plans");
         assert_eq!(Narrow::plan(0.5, 232.9), None);
         assert_eq!(Narrow::plan(0.99, 0.5), None);
-        // s = 106 from a 256 cube (cmin 0.897): 8 + 6 series terms and 9
-        // multiplies, no cheaper than the general path.
-        assert_eq!(Narrow::plan(0.897, 106.03), None);
-        assert!(Narrow::plan(0.9518, 232.9).is_some());
-        // The series lengths follow the bound: 1 - c <= 1e-3 needs three
-        // log terms (1e-9 / 4 <= 2^-27, 1e-6 / 3 is not).
-        assert_eq!(Narrow::plan(0.999, 232.9).map(|p| p.log_terms), Some(3));
+        // s = 2000.5 on c >= 0.6: 16 multiplies, and the series would need
+        // 0.5 0.4^(K+1) / ((K+1) 0.36) <= 2^-27, K = 17 terms.
+        assert_eq!(Narrow::plan(0.6, 2000.5), None);
+        // The series lengths follow the bound f umax^(K+1) / ((K+1) (1 -
+        // umax)^2) <= 2^-27 = 7.45e-9: for s = 232.9 (f = 0.9) on umax =
+        // 1e-3, K = 1 leaves 4.5e-7 and K = 2 3.0e-10; on umax = 0.0482
+        // (cmft's level 1), K = 4 leaves 5.2e-8 and K = 5 2.1e-9.
+        let terms = |cmin: f32, e: f32| Narrow::plan(cmin, e).map(|p| p.terms);
+        assert_eq!(terms(0.999, 232.9), Some(2));
+        assert_eq!(terms(0.9518, 232.9), Some(5));
+        // s = 106 from a 256 cube (cmin 0.897, f = 0.03): K = 4 leaves
+        // 8.6e-8 and K = 5 7.4e-9; with nine multiplies, 16 operations.
+        assert_eq!(terms(0.897, 106.03), Some(5));
     }
 
     /// One lane of the kernel's narrow-cone power (the kernel's code, on a
