@@ -128,27 +128,32 @@ const GGX: u8 = 3;
 /// A real power on a narrow cone (see [`Narrow`]).
 const NARROW: u8 = 4;
 
-/// `c^e` on a narrow cone `[cmin, 1]`, `cmin` close to 1, for a real `e`
-/// with whole part `n >= 1` and fraction `f` in `(0, 1)`: `c^e = c^n c^f`,
-/// with `c^n` by repeated squaring and, with `u = 1 - c` (exact in `f32`
-/// for `c >= 1/2`, Sterbenz), `c^f = (1 - u)^f` by its binomial series
-/// `sum_k a_k u^k`, `a_0 = 1`, `a_k = a_(k-1) (k - 1 - f) / k`, cut after
-/// `K` terms (Horner: `K` multiply-adds). Cheaper than `exp2(e log2 c)`
-/// where few terms suffice: the `log2` and `exp2` fits need 9 and 7 terms
-/// plus range reductions on any `c`.
+/// `c^e` on a cone `[cmin, 1]`, `cmin >= 1/4`, for a real `e` with whole
+/// part `n >= 1` and fraction `f` in `(0, 1)`: `c^e = c^n c^f`, with `c^n`
+/// by repeated squaring and `c^f` by its binomial series about the middle
+/// of the cone, `c0 = (1 + cmin) / 2`: with `v = c / c0 - 1` (one
+/// multiply-add), `c^f = c0^f (1 + v)^f = sum_k c0^f a_k v^k`, `a_0 = 1`,
+/// `a_k = a_(k-1) (f - k + 1) / k`, cut after `K` terms (Horner: `K`
+/// multiply-adds). Cheaper than `exp2(e log2 c)` where few terms suffice:
+/// the `log2` and `exp2` fits need 9 and 7 terms plus range reductions on
+/// any `c`.
 ///
-/// Truncation bound (`0 <= u <= umax = 1 - cmin < 1`): `|a_k| = f (1 - f)
-/// (2 - f) ... (k - 1 - f) / k! <= f / k`, so the terms past `K` sum to at
-/// most `f umax^(K+1) / ((K+1) (1 - umax))`, relative to `c^f >= 1 - umax`
-/// at most `f umax^(K+1) / ((K+1) (1 - umax)^2)`, held below
-/// [`SERIES_ERROR`]: under the `f32` rounding of the result's factors, so
-/// the power is as accurate as the general path's (the rounding of `c`,
-/// amplified `e` times, stays the floor).
+/// Truncation bound (`|v| <= vmax = (1 - cmin) / (1 + cmin) < 1`): `|a_k| =
+/// f (1 - f) (2 - f) ... (k - 1 - f) / k! <= f / k`, so the terms past `K`
+/// sum to at most `c0^f f vmax^(K+1) / ((K+1) (1 - vmax))`, relative to
+/// `c^f >= c0^f (1 - vmax)` at most `f vmax^(K+1) / ((K+1) (1 - vmax)^2)`,
+/// held below [`SERIES_ERROR`]: under the `f32` rounding of the result's
+/// factors, so the power is as accurate as the general path's (the
+/// rounding of `c`, amplified `e` times, stays the floor; `v`'s own
+/// rounding, `2^-24` absolute, moves `c^f` by `f 2^-24` relative).
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Narrow {
     n: u32,
     f: f32,
-    /// `a_K` first, `a_0 = 1` last (`terms + 1` coefficients used).
+    /// The expansion point `c0` and `1 / c0`.
+    c0: f64,
+    inv_c0: f32,
+    /// `c0^f a_K` first, `c0^f a_0` last (`terms + 1` coefficients used).
     series: [f32; MAX_SERIES_TERMS + 1],
     terms: usize,
 }
@@ -174,18 +179,19 @@ impl Narrow {
     /// more than [`NARROW_MAX_OPS`] operations (or `e < 1`).
     fn plan(cmin: f32, e: f32) -> Option<Narrow> {
         let (cmin, e64) = (cmin as f64, e as f64);
-        if !((1.0..=MAX_INTEGER_POWER as f64).contains(&e64) && (0.5..1.0).contains(&cmin)) {
+        if !((1.0..=MAX_INTEGER_POWER as f64).contains(&e64) && (0.25..1.0).contains(&cmin)) {
             return None;
         }
         let n = e64.floor();
         let f = e64 - n;
-        let umax = 1.0 - cmin;
+        let c0 = (1.0 + cmin) / 2.0;
+        let vmax = (1.0 - cmin) / (1.0 + cmin);
         let terms = (1..=MAX_SERIES_TERMS).find(|&k| {
-            f * umax.powi(k as i32 + 1) / ((k + 1) as f64 * (1.0 - umax).powi(2)) <= SERIES_ERROR
+            f * vmax.powi(k as i32 + 1) / ((k + 1) as f64 * (1.0 - vmax).powi(2)) <= SERIES_ERROR
         })?;
         let whole = n as u32;
         // Vector operations per chunk: the squarings and multiplies of c^n
-        // (the lowest set bit starts the product), u, the series'
+        // (the lowest set bit starts the product), v, the series'
         // multiply-adds and the final product.
         let squarings = 31 - whole.leading_zeros();
         let ops = (squarings + whole.count_ones() - 1) as usize + terms + 2;
@@ -193,9 +199,9 @@ impl Narrow {
             return None;
         }
         let mut coefficients = [0.0f64; MAX_SERIES_TERMS + 1];
-        coefficients[0] = 1.0;
+        coefficients[0] = c0.powf(f);
         for k in 1..=terms {
-            coefficients[k] = coefficients[k - 1] * (k as f64 - 1.0 - f) / k as f64;
+            coefficients[k] = coefficients[k - 1] * (f - k as f64 + 1.0) / k as f64;
         }
         let mut series = [0.0f32; MAX_SERIES_TERMS + 1];
         for (i, a) in coefficients[..=terms].iter().rev().enumerate() {
@@ -204,6 +210,8 @@ impl Narrow {
         Some(Narrow {
             n: whole,
             f: f as f32,
+            c0,
+            inv_c0: (1.0 / c0) as f32,
             series,
             terms,
         })
@@ -227,6 +235,8 @@ impl PowerArgs {
             narrow: Narrow {
                 n: 0,
                 f: 0.0,
+                c0: 1.0,
+                inv_c0: 1.0,
                 series: [0.0; MAX_SERIES_TERMS + 1],
                 terms: 0,
             },
@@ -504,16 +514,16 @@ fn weights<const FMA: bool, const MODE: u8>(
         NARROW => {
             let plan = &args.narrow;
             let mut power = integer;
-            // u = 1 - c, c^f = sum_k a_k u^k by Horner (a scalar loop
-            // count, whole-vector multiply-adds).
-            let mut u = safe;
-            for v in &mut u {
-                *v = 1.0 - *v;
+            // v = c / c0 - 1, c^f = sum_k c0^f a_k v^k by Horner (a scalar
+            // loop count, whole-vector multiply-adds).
+            let mut v = safe;
+            for x in &mut v {
+                *x = madd::<FMA>(*x, plan.inv_c0, -1.0);
             }
             let mut series = [plan.series[0]; LANES];
             for &coefficient in &plan.series[1..=plan.terms] {
                 for l in 0..LANES {
-                    series[l] = madd::<FMA>(series[l], u[l], coefficient);
+                    series[l] = madd::<FMA>(series[l], v[l], coefficient);
                 }
             }
             for l in 0..LANES {
@@ -833,14 +843,14 @@ mod tests {
 
     #[test]
     fn narrow_cone_powers_are_as_accurate_as_the_general_path() {
-        // c^e = c^n exp(f ln c) by the short series, against f64 powf over
-        // each plan's whole cone, for the cmft ladder's real exponents and
-        // cones narrow enough for the plan: within the general path's
+        // c^e = c^n c0^f (1 + v)^f by the short series, against f64 powf
+        // over each plan's whole cone, for the cmft ladder's real exponents
+        // and cones narrow enough for the plan: within the general path's
         // 3e-6 plus the repeated squaring's rounding, n 2^-24 (the error
         // that c's own rounding already has).
         let mut planned = 0;
         for e in [1.5f32, 10.8, 22.5, 48.6, 106.5, 232.9, 1000.25, 4000.5] {
-            for cmin in [0.5f32, 0.8, 0.9, 0.95, 0.99, 0.999, 0.99999] {
+            for cmin in [0.25f32, 0.5, 0.6, 0.8, 0.9, 0.95, 0.99, 0.999, 0.99999] {
                 // The kernel's cut-off is never below the flush, c^e >= 2^-80.
                 let cmin = cmin.max(2f32.powf(-80.0 / e));
                 let Some(plan) = Narrow::plan(cmin, e) else {
@@ -870,19 +880,61 @@ mod tests {
         assert!(planned >= 20, "{planned} plans");
         assert_eq!(Narrow::plan(0.5, 232.9), None);
         assert_eq!(Narrow::plan(0.99, 0.5), None);
-        // s = 2000.5 on c >= 0.6: 16 multiplies, and the series would need
-        // 0.5 0.4^(K+1) / ((K+1) 0.36) <= 2^-27, K = 17 terms.
+        // s = 2000.5 on c >= 0.6 (vmax = 0.25): 16 multiplies and 11 terms
+        // (0.5 0.25^12 / (12 0.5625) = 4.4e-9), 29 operations in all.
         assert_eq!(Narrow::plan(0.6, 2000.5), None);
-        // The series lengths follow the bound f umax^(K+1) / ((K+1) (1 -
-        // umax)^2) <= 2^-27 = 7.45e-9: for s = 232.9 (f = 0.9) on umax =
-        // 1e-3, K = 1 leaves 4.5e-7 and K = 2 3.0e-10; on umax = 0.0482
-        // (cmft's level 1), K = 4 leaves 5.2e-8 and K = 5 2.1e-9.
+        // The series lengths follow the bound f vmax^(K+1) / ((K+1) (1 -
+        // vmax)^2) <= 2^-27 = 7.45e-9, vmax = (1 - cmin) / (1 + cmin): for
+        // s = 232.9 (f = 0.9) on cmin = 0.999, K = 1 leaves 1.1e-7 and
+        // K = 2 3.8e-11; on cmin = 0.9518 (cmft's level 1), K = 3 leaves
+        // 8.8e-8 and K = 4 1.7e-9.
         let terms = |cmin: f32, e: f32| Narrow::plan(cmin, e).map(|p| p.terms);
         assert_eq!(terms(0.999, 232.9), Some(2));
-        assert_eq!(terms(0.9518, 232.9), Some(5));
-        // s = 106 from a 256 cube (cmin 0.897, f = 0.03): K = 4 leaves
-        // 8.6e-8 and K = 5 7.4e-9; with nine multiplies, 16 operations.
-        assert_eq!(terms(0.897, 106.03), Some(5));
+        assert_eq!(terms(0.9518, 232.9), Some(4));
+        // s = 106 from a 256 cube (cmin 0.897, f = 0.03): K = 3 leaves
+        // 7.3e-8 and K = 4 3.2e-9; with nine multiplies, 15 operations.
+        assert_eq!(terms(0.897, 106.03), Some(4));
+        // A wide cone: s = 22.53 on cmin = 0.61 (cmft's level 4), K = 10
+        // leaves 1.4e-8 and K = 11 3.1e-9: 19 operations, under the general
+        // path's 30.
+        assert_eq!(terms(0.61, 22.53), Some(11));
+    }
+
+    #[test]
+    fn narrow_plans_truncate_their_series_below_the_bound() {
+        // In f64, so that only the truncation counts: c^f against the
+        // plan's K + 1 terms of the binomial series about its c0, with the
+        // coefficients binom(f, k) = f (f - 1) ... (f - k + 1) / k! formed
+        // here, over the whole cone; within SERIES_ERROR relative. A term
+        // count or an expansion point that the bound does not justify
+        // fails here, below the f32 rounding the kernel test sees.
+        let mut planned = 0;
+        for e in [1.5f32, 10.8, 20.2, 22.53, 48.6, 106.03, 232.9, 1000.25] {
+            for cmin in [0.25f32, 0.4, 0.58, 0.61, 0.8, 0.897, 0.9518, 0.999] {
+                let Some(plan) = Narrow::plan(cmin, e) else {
+                    continue;
+                };
+                planned += 1;
+                let f = e as f64 - (e as f64).floor();
+                let binomial =
+                    |k: usize| -> f64 { (0..k).map(|j| (f - j as f64) / (j + 1) as f64).product() };
+                for i in 0..=1000 {
+                    let c = cmin as f64 + (1.0 - cmin as f64) * i as f64 / 1000.0;
+                    let v = c / plan.c0 - 1.0;
+                    let series: f64 = (0..=plan.terms)
+                        .map(|k| binomial(k) * v.powi(k as i32))
+                        .sum();
+                    let got = plan.c0.powf(f) * series;
+                    let want = c.powf(f);
+                    assert!(
+                        ((got - want) / want).abs() <= SERIES_ERROR,
+                        "{c}^{f} (e = {e}, cmin = {cmin}, {} terms): {got} vs {want}",
+                        plan.terms
+                    );
+                }
+            }
+        }
+        assert!(planned >= 20, "{planned} plans");
     }
 
     /// One lane of the kernel's narrow-cone power (the kernel's code, on a
