@@ -230,10 +230,7 @@ impl<'a> Source<'a> {
             }
         };
         let cut = Cut {
-            kernel: kernel::Cut {
-                cmin: 0.0,
-                power: Power::Linear,
-            },
+            kernel: kernel::Cut::new(0.0, Power::Linear),
             span_cos,
         };
         match &self.shape {
@@ -439,19 +436,13 @@ impl Cut {
             Bounds::Tolerance(eps) => {
                 let cmin = lobe.cutoff_cos(eps);
                 Cut {
-                    kernel: kernel::Cut {
-                        cmin: cmin.max(flush) as f32,
-                        power,
-                    },
+                    kernel: kernel::Cut::new(cmin.max(flush) as f32, power),
                     span_cos: Some(cmin - COS_MARGIN),
                 }
             }
             // Any positive cosine: the clamp max(0, c) of the lobe.
             Bounds::Off => Cut {
-                kernel: kernel::Cut {
-                    cmin: flush.max(f32::MIN_POSITIVE as f64) as f32,
-                    power,
-                },
+                kernel: kernel::Cut::new(flush.max(f32::MIN_POSITIVE as f64) as f32, power),
                 span_cos: None,
             },
         }
@@ -488,6 +479,13 @@ pub(crate) fn filter(
     let bands = match (cut.span_cos, narrow) {
         (Some(span_cos), false) => {
             let side = tile_side(source.map.grid(), grid, span_cos.clamp(-1.0, 1.0).acos());
+            let side = std::env::var("LP_SIDE")
+                .ok()
+                .and_then(|v| v.parse().ok())
+                .unwrap_or(side);
+            if std::env::var("LP_SIDE_PRINT").is_ok() {
+                eprintln!("side {side}");
+            }
             bands(grid, side)
                 .into_par_iter()
                 .map(|band| run.tiled_band(band, side, span_cos))
@@ -878,11 +876,15 @@ const ROW_COST: f64 = 150.0;
 /// The tile side for lobes whose cone has radius `cone` (radians) from an
 /// input on `input` onto `output`. A tile of side `T` gathers the cone
 /// widened by its half-diagonal `delta_T`, which every member evaluates,
-/// and pays for the gathering and the spans once for its `T^2` members:
-/// per output texel about `n(cone + delta_T) (1 + g / T^2) + 40 rows /
-/// T^2` evaluations, with `n(a)` the input texels in a cap of radius `a`
-/// and `g` [`GATHER_COST`]. The side with the least is taken; it is the
-/// same for every tile, so it depends on the grids and the lobe alone.
+/// and pays for the gathering and the spans once for all its members: in
+/// all about `tiles(T) (g n(cone + delta_T) + 150 rows) + N_out n(cone +
+/// delta_T)` evaluations, with `n(a)` the input texels in a cap of radius
+/// `a`, `g` [`GATHER_COST`] and `tiles(T)` the tiles that cover the
+/// output's faces, those cut short at a face's edge included (a side that
+/// does not divide the face leaves narrow tiles there, each paying a whole
+/// gather: cmft's s = 22.5 at 16 took 0.25-0.47 s with tiles of 3 and 0.14 s
+/// with tiles of 4). The side with the least is taken; it is the same for
+/// every tile, so it depends on the grids and the lobe alone.
 fn tile_side(input: Grid, output: Grid, cone: f64) -> usize {
     use std::f64::consts::{FRAC_1_SQRT_2, PI};
     // Largest distance between neighbouring texel centres: 2 / N radians
@@ -891,18 +893,20 @@ fn tile_side(input: Grid, output: Grid, cone: f64) -> usize {
         Grid::Cube { size } => 2.0 / size as f64,
         Grid::Equirect { height, .. } => PI / height as f64,
     };
+    // Rows and columns of one face, and the faces.
+    let (face_rows, face_cols, faces) = match output {
+        Grid::Cube { size } => (size, size, 6),
+        Grid::Equirect { width, height } => (height, width, 1),
+    };
     let cost = |side: usize| {
         let delta = (side - 1) as f64 * FRAC_1_SQRT_2 * spacing;
         let a = (cone + delta).min(PI);
         let texels = input.len() as f64 * (1.0 - a.cos()) / 2.0;
         let rows = (2.0 * a / input.texel_angle() + 2.0).min(input.rows() as f64);
-        let members = (side * side) as f64;
-        texels * (1.0 + GATHER_COST / members) + ROW_COST * rows / members
+        let tiles = (faces * face_rows.div_ceil(side) * face_cols.div_ceil(side)) as f64;
+        tiles * (GATHER_COST * texels + ROW_COST * rows) + output.len() as f64 * texels
     };
-    let most = output.row_len().min(match output {
-        Grid::Cube { size } => size,
-        Grid::Equirect { height, .. } => height,
-    });
+    let most = face_rows.min(face_cols);
     TILE_SIDES
         .into_iter()
         .filter(|&side| side <= most.max(1))
@@ -1044,5 +1048,10 @@ mod tests {
             8
         );
         assert_eq!(tile_side(input, Grid::Cube { size: 8 }, 0.05), 1);
+        // A side that leaves narrow tiles at the face's edges pays a whole
+        // gather for each: cmft's s = 22.5 at 16 takes a side that divides
+        // 16 (it took 3 before the rule counted them).
+        let side = tile_side(input, Grid::Cube { size: 16 }, cone(22.53));
+        assert_eq!(16 % side, 0, "side {side}");
     }
 }

@@ -79,11 +79,28 @@ pub(crate) struct Span {
     pub len: usize,
 }
 
-/// The cut-off cosine (`c < cmin` is skipped) and the lobe's power.
+/// The cut-off cosine (`c < cmin` is skipped) and the lobe's power, with
+/// the narrow-cone plan for a real power made once ([`Cut::new`]), not on
+/// every call.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Cut {
     pub cmin: f32,
     pub power: Power,
+    narrow: Option<Narrow>,
+}
+
+impl Cut {
+    pub(crate) fn new(cmin: f32, power: Power) -> Cut {
+        let narrow = match power {
+            Power::Real(e) => Narrow::plan(cmin, e),
+            _ => None,
+        };
+        Cut {
+            cmin,
+            power,
+            narrow,
+        }
+    }
 }
 
 /// The lobe's cosine power, by how the kernel evaluates it.
@@ -337,7 +354,7 @@ fn add_spans_with<const FMA: bool>(
     let (mode, args) = match cut.power {
         Power::Linear => (LINEAR, PowerArgs::new(0.0, 0)),
         Power::Integer(n) => (INTEGER, PowerArgs::new(0.0, n)),
-        Power::Real(e) => match Narrow::plan(cmin, e) {
+        Power::Real(e) => match cut.narrow {
             Some(narrow) => (
                 NARROW,
                 PowerArgs {
@@ -1045,7 +1062,7 @@ mod tests {
                 (Power::Ggx(40.0), 0.3, true, true),
                 (Power::Ggx(5000.0), 0.9, true, false),
             ] {
-                let cut = Cut { cmin, power };
+                let cut = Cut::new(cmin, power);
                 let texels = Texels {
                     a: &v[0],
                     b: &v[1],
@@ -1140,10 +1157,7 @@ mod tests {
             green: &values,
             blue: &values,
         };
-        let cut = Cut {
-            cmin: 0.0,
-            power: Power::Linear,
-        };
+        let cut = Cut::new(0.0, Power::Linear);
         let span = Span {
             p: 0.5,
             q: 0.4,
