@@ -74,7 +74,8 @@ pub struct ManifestOutput {
     /// Under `--method auto`, why this output's method was chosen.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub why: Option<String>,
-    /// For SH outputs: bands, window, and whether the window applied.
+    /// For SH outputs: bands (under auto the output's own, at most
+    /// `--sh-bands`), window, and whether the window applied.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sh: Option<serde_json::Value>,
     /// The tone-mapped PNG preview written beside the map (`--preview`;
@@ -113,6 +114,10 @@ pub struct ChainLevel {
     /// estimate.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub why: Option<String>,
+    /// For an SH level, as [`ManifestOutput::sh`]: its bands (under auto
+    /// the level's own), window, and whether the window applied.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sh: Option<serde_json::Value>,
 }
 
 impl ManifestOutput {

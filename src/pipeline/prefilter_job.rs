@@ -10,7 +10,7 @@ use crate::envmap::{check_radiance, describe_texel, sanitize, EnvMap, Grid};
 use crate::io::{
     self, Format, IoError, Layout, Manifest, ManifestOutput, ReadOptions, WriteOptions,
 };
-use crate::prefilter::{Bounds, Lobe, Method, Options, Prepared, Progress};
+use crate::prefilter::{Bounds, Filtered, Lobe, Method, Options, Prepared, Progress};
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -484,14 +484,20 @@ fn filter_one(
         evaluations: filtered.stats.evaluated,
         in_cone: filtered.stats.in_cone,
         why: filtered.why.clone(),
-        sh: (filtered.method == Method::Sh).then(|| {
-            let mut described = job.options.sh.describe();
-            described["window_applied"] = serde_json::json!(job.options.sh.window_applies(lobe));
-            described
-        }),
+        sh: sh_described(&filtered, lobe),
         preview: previews.first().cloned(),
         preview_faces: (job.layout == Layout::Faces && !previews.is_empty()).then_some(previews),
         levels: None,
+    })
+}
+
+/// The manifest's `sh` of an SH map: the bands and window it was made
+/// with ([`Filtered::sh`]) and whether the window applied to `lobe`.
+fn sh_described(filtered: &Filtered, lobe: Lobe) -> Option<serde_json::Value> {
+    filtered.sh.map(|sh| {
+        let mut described = sh.describe();
+        described["window_applied"] = serde_json::json!(sh.window_applies(lobe));
+        described
     })
 }
 
@@ -545,9 +551,10 @@ fn filter_chain(
             Lobe::Ggx { roughness } => Some(roughness),
             _ => None,
         };
-        let (map, shininess, method, why) = if (m == 0 && chain.exclude_base) || lobe.is_delta() {
+        let (map, shininess, method, why, sh) = if (m == 0 && chain.exclude_base) || lobe.is_delta()
+        {
             let map = crate::envmap::resample(prepared.input(), grid);
-            (map, None, "none".to_string(), None)
+            (map, None, "none".to_string(), None, None)
         } else {
             let s = match lobe {
                 Lobe::Phong { shininess } => Some(shininess),
@@ -559,7 +566,8 @@ fn filter_chain(
             evaluations += filtered.stats.evaluated;
             in_cone += filtered.stats.in_cone;
             let method = filtered.method.name().to_string();
-            (filtered.map, s, method, filtered.why)
+            let sh = sh_described(&filtered, lobe);
+            (filtered.map, s, method, filtered.why, sh)
         };
         levels.push(io::ChainLevel {
             level: m,
@@ -569,6 +577,7 @@ fn filter_chain(
             method,
             seconds: start.elapsed().as_secs_f64(),
             why,
+            sh,
         });
         maps.push(map);
     }

@@ -37,19 +37,29 @@
 //!     [`ACCURATE_GGX_RATE`]) or, for the lobes the accurate method sums in
 //!     `f64` (narrower than a texel, or GGX below roughness ~0.088),
 //!     [`ACCURATE_F64_RATE`].
-//!   - SH: one projection of the input, shared by every SH output of the
-//!     run, `B^2` multiply-adds per input texel on an equirect grid
-//!     (separable, [`SH_PROJECT_RATE`]) or per quadrature node on a cube
-//!     grid (`n^2` nodes per texel, [`SH_CUBE_PROJECT_RATE`]); then `B^2`
-//!     per output texel ([`SH_RECONSTRUCT_RATE`]).
+//!   - SH: one projection of the input on `P` bands, shared by every SH
+//!     output of the run, `P^2` multiply-adds per input texel on an
+//!     equirect grid (separable, [`SH_PROJECT_RATE`]) or per quadrature
+//!     node on a cube grid (`n^2` nodes per texel, `n` from the rule for
+//!     `P` bands, [`SH_CUBE_PROJECT_RATE`]); then `B^2` per output texel
+//!     on the output's own `B <= P` bands ([`SH_RECONSTRUCT_RATE`]).
 //!
 //!   All rates were measured with `cargo bench --bench prefilter` on this
 //!   project's two-core machine (see the README).
-//! - **The shared projection.** Among the outputs SH may take (within the
-//!   target, reconstruction faster than accurate), SH takes them all when
-//!   the time they save together exceeds the projection's, and none
-//!   otherwise; a projection the run makes anyway (`--sh-coefficients`)
-//!   costs nothing.
+//! - **The bands.** `--sh-bands` is the most auto may use. Each output's
+//!   SH would use the fewest bands `B` whose expected error is within the
+//!   target (its reconstruction costs `B^2`, and a window keeps the rule
+//!   of `--method sh`, see [`fewest_bands`]); the projection on `P` bands
+//!   holds every `B <= P` as its first `B^2` coefficients
+//!   ([`super::ShCoefficients::prefix`]).
+//! - **The shared projection.** Auto tries every `P` from 1 to
+//!   `--sh-bands`, and no projection at all: with a projection on `P`,
+//!   each output takes the faster of accurate and (when `P` holds its
+//!   `B`) SH's reconstruction, and the run costs the projection plus
+//!   those; the least expected total wins, ties to fewer bands (no
+//!   projection the fewest). A projection the run makes anyway
+//!   (`--sh-coefficients`) is on `--sh-bands` and costs nothing; the
+//!   outputs still reconstruct on their own `B`.
 //! - **Mipmap** is the fastest by far but its error has no useful bound:
 //!   `compare study` on the bundled probes measured 13 % to 437 % relative
 //!   RMSE (growing with s, see the README), so auto only takes it when the
@@ -59,8 +69,8 @@
 
 use super::accurate::sums_in_f64;
 use super::kernel::Power;
-use super::sh::{cube_nodes, sh_truncation_error};
-use super::{Bounds, Lobe, Method, Options};
+use super::sh::{cube_nodes, sh_truncation_error, sh_truncation_errors, WINDOW_MIN_TRUNCATION};
+use super::{Bounds, Lobe, Method, Options, ShOptions, ShWindow};
 use crate::envmap::Grid;
 use std::f64::consts::PI;
 
@@ -104,6 +114,19 @@ pub struct Choice {
     pub method: Method,
     /// One line for the manifest: the expected errors and times compared.
     pub why: String,
+    /// Under [`Method::Sh`], the band counts it uses; `None` otherwise.
+    pub sh: Option<ShBands>,
+}
+
+/// The band counts of an SH choice.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ShBands {
+    /// The bands the output is reconstructed on: the fewest within the
+    /// target.
+    pub bands: usize,
+    /// The bands of the run's one projection, `>= bands`: the output uses
+    /// its first `bands^2` coefficients ([`super::ShCoefficients::prefix`]).
+    pub projection: usize,
 }
 
 /// SH's expected relative RMSE against accurate for `lobe` from an input
@@ -140,10 +163,50 @@ pub fn choose(
         .expect("one output, one choice")
 }
 
+/// The fewest bands, 1 to `sh.bands`, at which SH's expected error for
+/// `lobe` from `input` is within `max_error`, and SH's expected error
+/// there (at `sh.bands` if there are none).
+///
+/// A window keeps its rule ([`ShOptions::window_applies`], decided at
+/// `sh.bands`): for a lobe it applies to, only `sh.bands` qualifies (the
+/// windowed series of `sh.bands` is the one that rule makes); for the
+/// others, only counts at which the rule would still leave the lobe
+/// unwindowed (truncation within [`WINDOW_MIN_TRUNCATION`]). So auto's
+/// SH map is windowed exactly when `--method sh`'s is, and unwindowed
+/// maps are the plain series the error estimate is for.
+fn fewest_bands(lobe: Lobe, input: Grid, sh: &ShOptions, max_error: f64) -> (Option<usize>, f64) {
+    let most = sh.bands;
+    let truncation = sh_truncation_errors(lobe, most);
+    let midpoint = midpoint_error(lobe, input);
+    let windowed = sh.window_applies(lobe);
+    let allowed = |b: usize| {
+        if sh.window == ShWindow::None {
+            true
+        } else if windowed {
+            b == most
+        } else {
+            truncation[b] <= WINDOW_MIN_TRUNCATION
+        }
+    };
+    match (1..=most).find(|&b| allowed(b) && truncation[b] + midpoint <= max_error) {
+        Some(b) => (Some(b), truncation[b] + midpoint),
+        None => (None, truncation[most] + midpoint),
+    }
+}
+
 /// The methods for `outputs` (lobe and grid each) from an input on `input`
 /// within `max_error`, with `threads` threads; `projection_made` says the
-/// run computes the input's SH projection anyway. One choice per output,
-/// in order.
+/// run computes the input's SH projection on `options.sh.bands` anyway.
+/// One choice per output, in order.
+///
+/// Each output's SH would use the fewest bands within the target
+/// ([`fewest_bands`]); the run's projection is made on some `P` of at most
+/// `options.sh.bands` bands and serves every SH output of `P` bands or
+/// fewer. Over every `P` (and no projection at all), auto takes the least
+/// expected total time: the projection's, plus per output the faster of
+/// accurate and (if `P` holds its bands) SH's reconstruction. Ties go to
+/// fewer bands. A projection the run makes anyway is on
+/// `options.sh.bands` and free.
 pub fn plan(
     input: Grid,
     outputs: &[(Lobe, Grid)],
@@ -164,105 +227,196 @@ pub fn plan(
             .map(|_| Choice {
                 method: Method::Mipmap,
                 why: why.clone(),
+                sh: None,
             })
             .collect();
     }
     let threads = threads.max(1) as f64;
-    let bands = options.sh.bands;
-    let coefficients = (bands * bands) as f64;
-    let projection_s = if projection_made {
-        0.0
-    } else {
+    let most = options.sh.bands;
+    let projection_s = |bands: usize| {
+        if projection_made {
+            return 0.0;
+        }
         let nodes = cube_nodes(input, bands).pow(2) as f64;
         let rate = match input {
             Grid::Equirect { .. } => SH_PROJECT_RATE,
             Grid::Cube { .. } => SH_CUBE_PROJECT_RATE,
         };
-        input.len() as f64 * nodes * coefficients / (rate * threads)
+        input.len() as f64 * nodes * (bands * bands) as f64 / (rate * threads)
     };
-    struct Estimate {
-        accurate_s: f64,
-        reconstruct_s: f64,
-        sh_error: f64,
-        sh_may: bool,
-    }
     let estimates: Vec<Estimate> = outputs
         .iter()
         .map(|&(lobe, output)| {
-            let accurate_s = accurate_seconds(input, lobe, output, options.bounds) / threads;
-            let reconstruct_s =
-                output.len() as f64 * coefficients / (SH_RECONSTRUCT_RATE * threads);
-            let sh_error = expected_sh_error(lobe, input, bands);
+            let (bands, sh_error) = fewest_bands(lobe, input, &options.sh, max_error);
+            let coefficients = bands.map_or(0, |b| b * b) as f64;
             Estimate {
-                accurate_s,
-                reconstruct_s,
+                accurate_s: accurate_seconds(input, lobe, output, options.bounds) / threads,
+                bands,
                 sh_error,
-                sh_may: sh_error <= max_error && reconstruct_s < accurate_s,
+                reconstruct_s: output.len() as f64 * coefficients / (SH_RECONSTRUCT_RATE * threads),
             }
         })
         .collect();
-    let (taken, saved) = estimates
-        .iter()
-        .filter(|e| e.sh_may)
-        .fold((0, 0.0), |(n, s), e| {
-            (n + 1, s + e.accurate_s - e.reconstruct_s)
-        });
-    let sh_pays = saved > projection_s;
-    let projection_text = if projection_made {
-        "the run's own projection".to_string()
-    } else if taken > 1 {
-        format!(
-            "a projection of {} shared by {taken} outputs",
-            expected_time(projection_s)
-        )
+    // The run with a projection on `bands` bands.
+    let assign = |bands: usize| {
+        let mut run = Assignment {
+            bands,
+            projection_s: projection_s(bands),
+            total_s: 0.0,
+            taken: 0,
+            saved_s: 0.0,
+        };
+        for e in &estimates {
+            if e.takes_sh(bands) {
+                run.taken += 1;
+                run.saved_s += e.accurate_s - e.reconstruct_s;
+                run.total_s += e.reconstruct_s;
+            } else {
+                run.total_s += e.accurate_s;
+            }
+        }
+        run.total_s += run.projection_s;
+        run
+    };
+    let candidates: Vec<usize> = if projection_made {
+        vec![most]
     } else {
-        format!("a projection of {}", expected_time(projection_s))
+        (1..=most).collect()
+    };
+    // The fastest run whose projection has at least `least` bands and
+    // serves some output (ascending, so ties keep the fewer bands).
+    let best_from = |least: usize| {
+        candidates
+            .iter()
+            .filter(|&&bands| bands >= least)
+            .map(|&bands| assign(bands))
+            .filter(|run| run.taken > 0)
+            .fold(None, |best: Option<Assignment>, run| match best {
+                Some(b) if b.total_s <= run.total_s => Some(b),
+                _ => Some(run),
+            })
+    };
+    let all_accurate_s: f64 = estimates.iter().map(|e| e.accurate_s).sum();
+    let chosen = best_from(1).filter(|run| run.total_s < all_accurate_s);
+    let projection_text = |run: &Assignment| {
+        if projection_made {
+            format!("the run's own projection ({most} bands)")
+        } else if run.taken > 1 {
+            format!(
+                "a projection on {} bands of {} shared by {} outputs",
+                run.bands,
+                expected_time(run.projection_s),
+                run.taken
+            )
+        } else {
+            format!(
+                "a projection on {} bands of {}",
+                run.bands,
+                expected_time(run.projection_s)
+            )
+        }
     };
     estimates
         .iter()
         .map(|e| {
-            if e.sh_may && sh_pays {
-                Choice {
+            let accurate = |why: String| Choice {
+                method: Method::Accurate,
+                why,
+                sh: None,
+            };
+            let Some(bands) = e.bands else {
+                return accurate(format!(
+                    "accurate: sh ({most} bands) could be off by {} > {}",
+                    percent(e.sh_error),
+                    percent(max_error)
+                ));
+            };
+            match chosen {
+                Some(run) if e.takes_sh(run.bands) => Choice {
                     method: Method::Sh,
                     why: format!(
-                        "sh ({bands} bands): worst-case error {} <= {}, expected {} and {projection_text} against {} accurate",
+                        "sh ({bands} bands): worst-case error {} <= {}, expected {} and {} against {} accurate",
                         percent(e.sh_error),
                         percent(max_error),
                         expected_time(e.reconstruct_s),
+                        projection_text(&run),
                         expected_time(e.accurate_s)
                     ),
-                }
-            } else if e.sh_error > max_error {
-                Choice {
-                    method: Method::Accurate,
-                    why: format!(
-                        "accurate: sh ({bands} bands) could be off by {} > {}",
-                        percent(e.sh_error),
-                        percent(max_error)
-                    ),
-                }
-            } else if e.sh_may {
-                Choice {
-                    method: Method::Accurate,
-                    why: format!(
-                        "accurate: expected {}; sh would save {} on {taken} output(s), less than {projection_text}",
+                    sh: Some(ShBands {
+                        bands,
+                        projection: run.bands,
+                    }),
+                },
+                _ if e.reconstruct_s >= e.accurate_s => {
+                    // The projection counts unless the plan's serves it.
+                    let projection = match chosen {
+                        Some(run) if run.bands >= bands => 0.0,
+                        _ => projection_s(bands),
+                    };
+                    accurate(format!(
+                        "accurate: expected {}, faster than sh's {} on {bands} bands",
                         expected_time(e.accurate_s),
-                        expected_time(saved)
-                    ),
+                        expected_time(e.reconstruct_s + projection)
+                    ))
                 }
-            } else {
-                Choice {
-                    method: Method::Accurate,
-                    why: format!(
-                        "accurate: expected {}, faster than sh's {}",
-                        expected_time(e.accurate_s),
-                        // The projection counts unless other outputs pay it.
-                        expected_time(e.reconstruct_s + if sh_pays { 0.0 } else { projection_s })
-                    ),
+                _ => {
+                    // SH would serve this output with a projection on
+                    // `bands` or more; the best such run is slower.
+                    let alternative = best_from(bands).expect("this output takes sh there");
+                    match chosen {
+                        None => accurate(format!(
+                            "accurate: expected {}; sh ({bands} bands) would save {} on {} output(s), less than {}",
+                            expected_time(e.accurate_s),
+                            expected_time(alternative.saved_s),
+                            alternative.taken,
+                            projection_text(&alternative)
+                        )),
+                        Some(run) => accurate(format!(
+                            "accurate: expected {}; sh needs {bands} bands, and projecting {} instead of {} would add {} to the run",
+                            expected_time(e.accurate_s),
+                            alternative.bands,
+                            run.bands,
+                            expected_time(alternative.total_s - run.total_s)
+                        )),
+                    }
                 }
             }
         })
         .collect()
+}
+
+/// One output's expected seconds (on the run's threads) and SH's bands.
+struct Estimate {
+    accurate_s: f64,
+    /// The fewest bands within the target ([`fewest_bands`]).
+    bands: Option<usize>,
+    /// SH's expected error on those bands (on `options.sh.bands` if none).
+    sh_error: f64,
+    /// SH's reconstruction on those bands.
+    reconstruct_s: f64,
+}
+
+impl Estimate {
+    /// Whether the output goes to SH when the projection has `bands`
+    /// bands: they hold it within the target and its reconstruction is
+    /// faster than accurate.
+    fn takes_sh(&self, bands: usize) -> bool {
+        self.bands.is_some_and(|b| b <= bands) && self.reconstruct_s < self.accurate_s
+    }
+}
+
+/// A run with its projection on `bands` bands, every output on the faster
+/// of accurate and SH.
+#[derive(Clone, Copy)]
+struct Assignment {
+    bands: usize,
+    projection_s: f64,
+    /// Expected seconds of the whole run.
+    total_s: f64,
+    /// Outputs on SH.
+    taken: usize,
+    /// What they save against accurate, the projection not counted.
+    saved_s: f64,
 }
 
 /// The accurate method's expected thread-seconds for one output.
@@ -350,7 +504,27 @@ mod tests {
             2,
         );
         assert_eq!(loose.method, Method::Sh, "{}", loose.why);
-        assert!(loose.why.contains("14."), "{}", loose.why);
+        // On its own output, with the fewest bands within 20 %: 35 bands
+        // miss 14.8 % of s = 320 (THEORY), fewer miss more.
+        let lobe = Lobe::Phong { shininess: 320.0 };
+        let fewest = (1..=35)
+            .find(|&b| expected_sh_error(lobe, input, b) <= 0.2)
+            .unwrap();
+        assert!(fewest < 35, "{fewest}");
+        assert_eq!(
+            loose.sh,
+            Some(ShBands {
+                bands: fewest,
+                projection: fewest
+            })
+        );
+        let error = expected_sh_error(lobe, input, fewest);
+        assert!(error > 0.148, "{error}");
+        let named = format!(
+            "sh ({fewest} bands): worst-case error {:.3} %",
+            100.0 * error
+        );
+        assert!(loose.why.starts_with(&named), "{}", loose.why);
         let anything = choose(
             input,
             Lobe::Phong { shininess: 80.0 },
@@ -423,6 +597,202 @@ mod tests {
         let choices = plan(input, &outputs, &options, 0.01, 2, false);
         assert_eq!(choices[0].method, Method::Sh);
         assert_eq!(choices[many].method, Method::Accurate);
+    }
+
+    /// cmft's chain job (issue 12): a 256 cube in, Phong `s + 1` of the
+    /// gloss ladder (scale 8, bias 1) at sizes 256 down to 2.
+    const CMFT_SHININESS: [f64; 8] = [513.0, 232.9, 106.0, 48.6, 22.5, 10.8, 5.4, 3.0];
+
+    fn cmft_chain() -> Vec<(Lobe, Grid)> {
+        CMFT_SHININESS
+            .iter()
+            .enumerate()
+            .map(|(m, &shininess)| (Lobe::Phong { shininess }, Grid::Cube { size: 256 >> m }))
+            .collect()
+    }
+
+    /// One output's expected thread-seconds by each method, from the
+    /// module's rates but by the test's own arithmetic, and SH's fewest
+    /// bands within `target` up to `most` by a direct loop over
+    /// [`expected_sh_error`].
+    struct Costs {
+        accurate: f64,
+        fewest: Option<usize>,
+        output_texels: f64,
+    }
+
+    fn costs(input: Grid, outputs: &[(Lobe, Grid)], most: usize, target: f64) -> Vec<Costs> {
+        outputs
+            .iter()
+            .map(|&(lobe, output)| Costs {
+                accurate: accurate_seconds(input, lobe, output, Options::default().bounds),
+                fewest: (1..=most).find(|&b| expected_sh_error(lobe, input, b) <= target),
+                output_texels: output.len() as f64,
+            })
+            .collect()
+    }
+
+    fn reconstruction(c: &Costs, bands: usize) -> f64 {
+        c.output_texels * (bands * bands) as f64 / SH_RECONSTRUCT_RATE
+    }
+
+    /// A 256 cube's projection on `bands` bands, in thread-seconds.
+    fn cube_projection(bands: usize) -> f64 {
+        let input = Grid::Cube { size: 256 };
+        let nodes = cube_nodes(input, bands).pow(2);
+        (input.len() * nodes * bands * bands) as f64 / SH_CUBE_PROJECT_RATE
+    }
+
+    /// The run's expected thread-seconds: SH on `on_sh` outputs (with
+    /// each one's fewest bands) from a projection on `projection` bands,
+    /// accurate for the rest.
+    fn run_seconds(costs: &[Costs], on_sh: &[bool], projection: usize) -> f64 {
+        let mut total = 0.0;
+        for (c, &sh) in costs.iter().zip(on_sh) {
+            total += if sh {
+                let bands = c.fewest.expect("sh holds it");
+                assert!(bands <= projection);
+                reconstruction(c, bands)
+            } else {
+                c.accurate
+            };
+        }
+        if on_sh.iter().any(|&sh| sh) {
+            total += cube_projection(projection);
+        }
+        total
+    }
+
+    #[test]
+    fn cmft_chain_projects_fewer_bands_for_its_broad_levels() {
+        let input = Grid::Cube { size: 256 };
+        let outputs = cmft_chain();
+        let options = Options::default();
+        let target = 0.01;
+        let choices = plan(input, &outputs, &options, target, 2, false);
+        let whys: Vec<&str> = choices.iter().map(|c| c.why.as_str()).collect();
+        let costs = costs(input, &outputs, 35, target);
+        // The sharp levels stay accurate, the broad ones go to SH.
+        let methods: Vec<Method> = choices.iter().map(|c| c.method).collect();
+        assert_eq!(methods[..2], [Method::Accurate; 2], "{whys:#?}");
+        assert_eq!(methods[3..], [Method::Sh; 5], "{whys:#?}");
+        // One projection, on fewer than 35 bands and no more than the SH
+        // levels need; each of them on its fewest bands within 1 %.
+        let projection = choices[3].sh.unwrap().projection;
+        assert!(projection < 35, "{whys:#?}");
+        let mut most_needed = 0;
+        for ((choice, c), (lobe, _)) in choices.iter().zip(&costs).zip(&outputs) {
+            let Some(sh) = choice.sh else {
+                assert_ne!(choice.method, Method::Sh);
+                continue;
+            };
+            assert_eq!(choice.method, Method::Sh);
+            assert_eq!(sh.projection, projection);
+            assert_eq!(Some(sh.bands), c.fewest, "{lobe:?}: {}", choice.why);
+            assert!(choice.why.starts_with(&format!("sh ({} bands)", sh.bands)));
+            most_needed = most_needed.max(sh.bands);
+        }
+        assert_eq!(projection, most_needed);
+        assert!(choices[3].why.contains(&format!(
+            "a projection on {projection} bands of {} shared by 5 outputs",
+            expected_time(cube_projection(projection) / 2.0)
+        )));
+        // The plan's expected time against the old rule's: a projection on
+        // all 35 bands, taken by every output within the target whose
+        // reconstruction beats accurate if they save more than it costs,
+        // by none otherwise.
+        let on_sh: Vec<bool> = choices.iter().map(|c| c.method == Method::Sh).collect();
+        let planned = run_seconds(&costs, &on_sh, projection);
+        let old_takers: Vec<bool> = costs
+            .iter()
+            // Within the target on 35 bands: some count up to 35 is.
+            .map(|c| c.fewest.is_some() && reconstruction(c, 35) < c.accurate)
+            .collect();
+        let saved: f64 = costs
+            .iter()
+            .zip(&old_takers)
+            .filter(|(_, &t)| t)
+            .map(|(c, _)| c.accurate - reconstruction(c, 35))
+            .sum();
+        let all_accurate: f64 = costs.iter().map(|c| c.accurate).sum();
+        let old = if saved > cube_projection(35) {
+            // At 35 bands every taker reconstructs on all of them.
+            all_accurate - saved + cube_projection(35)
+        } else {
+            all_accurate
+        };
+        eprintln!("cmft chain: planned {planned:.3} thread-s, fixed 35 bands {old:.3}, all accurate {all_accurate:.3}");
+        assert!(planned < old, "{planned} vs {old}");
+        // And no assignment does better: every subset of the levels on SH
+        // with every projection that holds them.
+        let n = outputs.len();
+        for subset in 0u32..1 << n {
+            let on: Vec<bool> = (0..n).map(|i| subset & (1 << i) != 0).collect();
+            let fits = |i: usize| costs[i].fewest.is_some();
+            if (0..n).any(|i| on[i] && !fits(i)) {
+                continue;
+            }
+            let least = (0..n)
+                .filter(|&i| on[i])
+                .map(|i| costs[i].fewest.unwrap())
+                .max()
+                .unwrap_or(1);
+            for p in least..=35 {
+                let other = run_seconds(&costs, &on, p);
+                assert!(
+                    planned <= other * (1.0 + 1e-12),
+                    "{on:?} on {p} bands: {other} < {planned}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn a_window_keeps_its_rule_on_fewer_bands() {
+        // A window applies where the series of `--sh-bands` misses more
+        // than 1 % of the lobe (s = 320 at 35 bands misses 14.8 %): such a
+        // lobe keeps all 35 bands and the window, as under --method sh.
+        // The others take no fewer bands than keep the window off (the
+        // estimate is the plain series'); without a window, fewer still.
+        let input = Grid::equirect(512);
+        let output = Grid::Cube { size: 128 };
+        let none = Options::default();
+        let hann = Options {
+            sh: ShOptions {
+                window: ShWindow::Hann,
+                ..ShOptions::default()
+            },
+            ..Options::default()
+        };
+        let bands = |options: &Options, lobe: Lobe, target: f64| {
+            let choice = choose(input, lobe, output, options, target, 2);
+            assert_eq!(choice.method, Method::Sh, "{}", choice.why);
+            choice.sh.unwrap().bands
+        };
+        let sharp = Lobe::Phong { shininess: 320.0 };
+        assert!(hann.sh.window_applies(sharp));
+        assert_eq!(bands(&hann, sharp, 0.2), 35);
+        assert!(bands(&none, sharp, 0.2) < 35);
+        // s = 48.6 within 5 %: the window's rule needs truncation <= 1 %.
+        let broad = Lobe::Phong { shininess: 48.6 };
+        assert!(!hann.sh.window_applies(broad));
+        let windowed = bands(&hann, broad, 0.05);
+        let kept_off = (1..=35)
+            .find(|&b| sh_truncation_error(broad, b) <= WINDOW_MIN_TRUNCATION)
+            .unwrap();
+        assert_eq!(windowed, kept_off);
+        let at = ShOptions {
+            bands: windowed,
+            ..hann.sh
+        };
+        assert!(!at.window_applies(broad));
+        let plain = bands(&none, broad, 0.05);
+        assert!(plain < windowed, "{plain} {windowed}");
+        assert!(ShOptions {
+            bands: plain,
+            ..hann.sh
+        }
+        .window_applies(broad));
     }
 
     #[test]

@@ -120,6 +120,7 @@ pub fn prefilter_lobes_with_pyramid(
             stats: Stats::default(),
             method: super::Method::Mipmap,
             why: None,
+            sh: None,
         })
         .collect()
 }

@@ -19,17 +19,17 @@ mod sh;
 mod sh_three;
 
 pub use auto::{
-    choose, expected_sh_error, midpoint_error, plan, Choice, ACCURATE_F64_RATE, ACCURATE_GGX_RATE,
-    ACCURATE_RATE, ACCURATE_REAL_RATE, MIPMAP_MEASURED_WORST, SH_CUBE_PROJECT_RATE,
-    SH_PROJECT_RATE, SH_RECONSTRUCT_RATE,
+    choose, expected_sh_error, midpoint_error, plan, Choice, ShBands, ACCURATE_F64_RATE,
+    ACCURATE_GGX_RATE, ACCURATE_RATE, ACCURATE_REAL_RATE, MIPMAP_MEASURED_WORST,
+    SH_CUBE_PROJECT_RATE, SH_PROJECT_RATE, SH_RECONSTRUCT_RATE,
 };
 pub use dfg::{dfg, dfg_table, DfgTable, DFG_DEFAULT_SIZE, DFG_STATED_ERROR};
 pub use ggx::lobe_integral as ggx_lobe_integral;
 pub use lobe::Lobe;
 pub use mipmap::{mipmap_level, prefilter_lobes_with_pyramid, prefilter_with_pyramid};
 pub use sh::{
-    sh_project, sh_truncation_error, ParseShWindowError, ShCoefficients, ShOptions, ShWindow,
-    DEFAULT_SH_BANDS, DEFAULT_SLOAN_GAMMA, WINDOW_MIN_TRUNCATION,
+    sh_project, sh_truncation_error, sh_truncation_errors, ParseShWindowError, ShCoefficients,
+    ShOptions, ShWindow, DEFAULT_SH_BANDS, DEFAULT_SLOAN_GAMMA, WINDOW_MIN_TRUNCATION,
 };
 pub use sh_three::{three_coefficients, three_json};
 
@@ -157,6 +157,11 @@ pub struct Filtered {
     pub method: Method,
     /// Under [`Method::Auto`], why that method was chosen.
     pub why: Option<String>,
+    /// For an SH map, the settings it was made with: the options' under
+    /// [`Method::Sh`]; under [`Method::Auto`] the output's own bands
+    /// ([`ShBands::bands`], the fewest within the target) with the
+    /// options' window.
+    pub sh: Option<ShOptions>,
 }
 
 /// `input` filtered with `lobe` onto `grid`: one output through a fresh
@@ -175,12 +180,18 @@ pub fn prefilter(
 /// several outputs: what a method derives from the input alone (the
 /// accurate method's texel arrays, the SH projection, the mipmap pyramid)
 /// is derived once, by the first output that needs it, and shared by the
-/// others. The maps are the same as [`prefilter`]'s, bit for bit.
+/// others. The maps are the same as [`prefilter`]'s, bit for bit, for the
+/// same method; under [`Method::Auto`] an SH output's map is
+/// `sh_project(input, P).prefix(B)` filtered on `B` bands, where its
+/// choice's [`ShBands`] give `P` (planned for all outputs together, see
+/// [`Prepared::plan`]) and `B`.
 pub struct Prepared<'a> {
     input: &'a EnvMap,
     options: Options,
     source: OnceLock<accurate::Source<'a>>,
     projection: OnceLock<ShCoefficients>,
+    /// Auto's projection, on the bands its plan chose.
+    auto_projection: OnceLock<ShCoefficients>,
     pyramid: OnceLock<Pyramid>,
     /// Auto's choices for the outputs given to [`Prepared::plan`].
     plan: OnceLock<Vec<((Lobe, Grid), auto::Choice)>>,
@@ -194,14 +205,16 @@ impl<'a> Prepared<'a> {
             options: *options,
             source: OnceLock::new(),
             projection: OnceLock::new(),
+            auto_projection: OnceLock::new(),
             pyramid: OnceLock::new(),
             plan: OnceLock::new(),
         }
     }
 
     /// Under [`Method::Auto`], chooses the methods of all of `outputs` at
-    /// once ([`auto::plan`]: the SH outputs share one projection, which
-    /// costs nothing if [`Prepared::sh_projection`] was already made), for
+    /// once ([`auto::plan`]: the SH outputs share one projection, on the
+    /// bands the plan chooses, or on the options' bands at no cost if
+    /// [`Prepared::sh_projection`] was already made), for
     /// [`Prepared::filter`] to use when it is asked for one of them; an
     /// output not in the plan is chosen alone. Only the first plan counts;
     /// under the other methods it does nothing.
@@ -264,6 +277,7 @@ impl<'a> Prepared<'a> {
                     method => method,
                 },
                 why: Some("roughness 0: a delta lobe, the input resampled".into()),
+                sh: None,
             };
         }
         match options.method {
@@ -278,9 +292,13 @@ impl<'a> Prepared<'a> {
                         rayon::current_num_threads(),
                     )
                 });
+                let filtered = match choice.sh {
+                    Some(bands) => self.filter_auto_sh(lobe, grid, bands, progress),
+                    None => self.filter_by(choice.method, lobe, grid, progress),
+                };
                 Filtered {
                     why: Some(choice.why),
-                    ..self.filter_by(choice.method, lobe, grid, progress)
+                    ..filtered
                 }
             }
             method => self.filter_by(method, lobe, grid, progress),
@@ -304,7 +322,13 @@ impl<'a> Prepared<'a> {
             }
             Method::Sh => {
                 let map = sh::filter(self.sh_projection(), lobe, grid, &self.options.sh, progress);
-                (map, Stats::default())
+                return Filtered {
+                    map,
+                    stats: Stats::default(),
+                    method,
+                    why: None,
+                    sh: Some(self.options.sh),
+                };
             }
             Method::Mipmap => {
                 let pyramid = self.pyramid.get_or_init(|| Pyramid::new(self.input));
@@ -317,6 +341,48 @@ impl<'a> Prepared<'a> {
             stats,
             method,
             why: None,
+            sh: None,
+        }
+    }
+
+    /// Auto's SH for `lobe` on `grid`: the projection on
+    /// `bands.projection` bands (the options' own if that is the one
+    /// already made, else auto's, made on first use; an output chosen
+    /// outside the plan for another count gets its own), filtered on its
+    /// first `bands.bands`.
+    fn filter_auto_sh(
+        &self,
+        lobe: Lobe,
+        grid: Grid,
+        bands: ShBands,
+        progress: &dyn Progress,
+    ) -> Filtered {
+        let on_count = |p: &ShCoefficients| p.bands == bands.projection;
+        let own;
+        let projection = match self.projection.get().filter(|p| on_count(p)) {
+            Some(p) => p,
+            None => {
+                let p = self
+                    .auto_projection
+                    .get_or_init(|| sh_project(self.input, bands.projection));
+                if on_count(p) {
+                    p
+                } else {
+                    own = sh_project(self.input, bands.projection);
+                    &own
+                }
+            }
+        };
+        let sh = ShOptions {
+            bands: bands.bands,
+            ..self.options.sh
+        };
+        Filtered {
+            map: sh::filter(&projection.prefix(bands.bands), lobe, grid, &sh, progress),
+            stats: Stats::default(),
+            method: Method::Sh,
+            why: None,
+            sh: Some(sh),
         }
     }
 }
@@ -354,16 +420,32 @@ mod tests {
                 ..Options::default()
             };
             let prepared = Prepared::new(&input, &options);
-            // Each method's own entry point, on state derived afresh.
-            let alone = |method: Method, lobe: Lobe, grid: Grid| -> (EnvMap, Stats) {
-                match method {
+            // Each method's own entry point, on state derived afresh; auto's
+            // SH on the projection and bands it chose.
+            let alone = |filtered: &Filtered, lobe: Lobe, grid: Grid| -> (EnvMap, Stats) {
+                match filtered.method {
                     Method::Accurate => {
                         let source = accurate::Source::new(&input);
                         accurate::filter(&source, lobe, grid, options.bounds, &NoProgress)
                     }
                     Method::Sh => {
-                        let projection = sh_project(&input, options.sh.bands);
-                        let map = sh::filter(&projection, lobe, grid, &options.sh, &NoProgress);
+                        let (projection, sh) = match method {
+                            Method::Auto => {
+                                let threads = rayon::current_num_threads();
+                                let choice =
+                                    choose(input.grid(), lobe, grid, &options, 0.05, threads);
+                                let bands = choice.sh.expect("sh has bands");
+                                let sh = ShOptions {
+                                    bands: bands.bands,
+                                    ..options.sh
+                                };
+                                let p = sh_project(&input, bands.projection).prefix(bands.bands);
+                                (p, sh)
+                            }
+                            _ => (sh_project(&input, options.sh.bands), options.sh),
+                        };
+                        assert_eq!(filtered.sh, Some(sh));
+                        let map = sh::filter(&projection, lobe, grid, &sh, &NoProgress);
                         (map, Stats::default())
                     }
                     Method::Mipmap => {
@@ -378,7 +460,7 @@ mod tests {
             for grid in [Grid::Cube { size: 4 }, Grid::equirect(6)] {
                 for lobe in lobes {
                     let shared = prepared.filter(lobe, grid, &NoProgress);
-                    let (map, stats) = alone(shared.method, lobe, grid);
+                    let (map, stats) = alone(&shared, lobe, grid);
                     assert_eq!(shared.map, map, "{method:?} {lobe:?} {grid:?}");
                     assert_eq!(shared.stats, stats);
                     if method == Method::Auto {
@@ -407,5 +489,54 @@ mod tests {
             prepared.sh_projection(),
             &sh_project(&input, DEFAULT_SH_BANDS)
         );
+    }
+
+    #[test]
+    fn planned_sh_outputs_share_one_projection_on_the_plans_bands() {
+        // A plan sends outputs to SH on different band counts; they all
+        // read one projection on the plan's count, each its own prefix.
+        let input = EnvMap::from_fn(Grid::equirect(32), |d| {
+            let sun = d.dot(glam::DVec3::new(0.6, 0.8, 0.0)).max(0.0).powi(40);
+            [(0.2 + 50.0 * sun) as f32, (0.3 + d.y.abs()) as f32, 0.1]
+        });
+        let options = Options {
+            method: Method::Auto,
+            sh: ShOptions {
+                bands: 20,
+                ..ShOptions::default()
+            },
+            max_error: 0.05,
+            ..Options::default()
+        };
+        let outputs = [
+            (Lobe::Irradiance, Grid::equirect(64)),
+            (Lobe::Phong { shininess: 30.0 }, Grid::Cube { size: 48 }),
+        ];
+        let prepared = Prepared::new(&input, &options);
+        prepared.plan(&outputs);
+        let filtered: Vec<Filtered> = outputs
+            .iter()
+            .map(|&(lobe, grid)| prepared.filter(lobe, grid, &NoProgress))
+            .collect();
+        let bands: Vec<usize> = filtered.iter().map(|f| f.sh.unwrap().bands).collect();
+        assert!(bands[0] < bands[1] && bands[1] < 20, "{bands:?}");
+        let projection = prepared.auto_projection.get().expect("auto projected");
+        assert_eq!(projection.bands, bands[1]);
+        assert!(prepared.projection.get().is_none());
+        for (f, &(lobe, grid)) in filtered.iter().zip(&outputs) {
+            assert_eq!(f.method, Method::Sh);
+            let sh = f.sh.unwrap();
+            let own = sh_project(&input, projection.bands).prefix(sh.bands);
+            assert_eq!(f.map, sh::filter(&own, lobe, grid, &sh, &NoProgress));
+            let why = f.why.as_deref().unwrap();
+            assert!(
+                why.starts_with(&format!("sh ({} bands)", sh.bands)),
+                "{why}"
+            );
+            assert!(
+                why.contains(&format!("a projection on {} bands", bands[1])),
+                "{why}"
+            );
+        }
     }
 }

@@ -38,12 +38,22 @@
 //!   the same bound across the texel's width ([`CUBE_TEXEL_TOLERANCE`],
 //!   tightened to [`CUBE_TEXEL_TOLERANCE_CHEAP`] on small maps): at 35
 //!   bands 2 nodes per axis from a 128 or 256 cube, 3 from 64, 7 from 16,
-//!   33 from a cube of side 1. Measured, the largest other coefficient of
+//!   33 from a cube of side 1, and never fewer than [`CUBE_MIN_NODES`]
+//!   (2; the centre rule's bias does not cancel). Measured, the largest other coefficient of
 //!   a constant map: 6e-8 (side 1), 1e-10 (3), 2e-12 (16), 9e-10 (64),
 //!   4e-8 (128) at 35 bands; at 100 bands 3e-11, 2e-12, 1e-6 (16, the
 //!   loosest), 3e-10 (64).
 //! - The filtered white furnace is then `c` to `f32` rounding (under
 //!   1e-7, asserted 1e-5) at every size tested, for every lobe.
+//! - **Fewer bands are a prefix.** Every coefficient is its own integral
+//!   over the map, and `i = l (l + 1) + m` orders them by band, so the
+//!   first `b^2` coefficients of a projection on `B > b` bands are the
+//!   projection on `b` bands ([`ShCoefficients::prefix`]): bit for bit
+//!   when both use the same quadrature nodes (the recurrences and sums of
+//!   each coefficient do not depend on `B`), to the rules' tolerances
+//!   otherwise (the equirect polar rule and the cube's nodes per axis are
+//!   chosen for the top band, so `B` may get more nodes than `b`). Auto
+//!   projects once and reconstructs each output on its own band count.
 //! - The accurate method (CONVENTIONS section 4) evaluates the lobe at
 //!   texel centres: it is the midpoint rule of the same texel integrals,
 //!   normalised by the discrete weight sum (this method uses the analytic
@@ -320,20 +330,31 @@ fn phong_kernel(s: f64, bands: usize) -> Vec<f64> {
 /// (`s = 1` for irradiance). THEORY section 4 at 35 bands: irradiance
 /// 0.27 %, `s = 100` 0.20 %, `s = 200` 4.7 %.
 pub fn sh_truncation_error(lobe: Lobe, bands: usize) -> f64 {
+    sh_truncation_errors(lobe, bands)[bands]
+}
+
+/// [`sh_truncation_error`] of `lobe` for every band count `0..=bands`
+/// (entry `b` for `b` bands), from one kernel: the kept energy of `b`
+/// bands is the running sum of the first `b` terms, so each entry is the
+/// one [`sh_truncation_error`] gives for its count. Non-increasing in `b`.
+pub fn sh_truncation_errors(lobe: Lobe, bands: usize) -> Vec<f64> {
     let s = lobe.exponent();
     let total = lobe
         .ggx_legendre_energy()
         .unwrap_or(2.0 * (s + 1.0) * (s + 1.0) / (2.0 * s + 1.0));
     if total.is_infinite() {
         // A delta (GGX at roughness 0): no band limit holds it.
-        return 1.0;
+        return vec![1.0; bands + 1];
     }
-    let kept: f64 = lobe_kernel(lobe, bands)
-        .iter()
-        .enumerate()
-        .map(|(l, rho)| (2 * l + 1) as f64 * rho * rho)
-        .sum();
-    ((total - kept).max(0.0) / total).sqrt()
+    let error = |kept: f64| ((total - kept).max(0.0) / total).sqrt();
+    let mut kept = 0.0;
+    let mut errors = Vec::with_capacity(bands + 1);
+    errors.push(error(kept));
+    for (l, rho) in lobe_kernel(lobe, bands).iter().enumerate() {
+        kept += (2 * l + 1) as f64 * rho * rho;
+        errors.push(error(kept));
+    }
+    errors
 }
 
 /// A map's SH coefficients, RGB, in `f64`.
@@ -360,6 +381,20 @@ impl ShCoefficients {
             "frame": "CONVENTIONS.md world axes",
             "coefficients": self.coefficients,
         })
+    }
+
+    /// The first `bands` bands: the coefficients `i < bands^2`, since `i =
+    /// l (l + 1) + m` orders them by band. Each coefficient is its own
+    /// integral over the map, so these are the projection on `bands`
+    /// bands, up to the quadrature's tolerance (bit for bit where that
+    /// projection's rule has the same nodes; see the module doc). Panics
+    /// if `bands > self.bands`.
+    pub fn prefix(&self, bands: usize) -> ShCoefficients {
+        assert!(bands <= self.bands, "{bands} of {} bands", self.bands);
+        ShCoefficients {
+            bands,
+            coefficients: self.coefficients[..sh_count(bands)].to_vec(),
+        }
     }
 
     /// Every coefficient of band `l` times `factors[l]`.
@@ -919,8 +954,15 @@ pub const CUBE_TEXEL_TOLERANCE_CHEAP: f64 = 1e-10;
 /// per 1000 functions (a 64-cube's texel count times 2/3).
 pub const CUBE_CHEAP_NODES: usize = 1 << 17;
 
+/// The fewest Gauss-Legendre nodes per axis of a cube texel. One node is
+/// the centre rule, whose `O(h^2)` bias has one sign over a face and does
+/// not cancel: the bound below accepted it for up to 6 bands from a 256
+/// cube, where a constant map's `L_40` came out 2.6e-5 of `c` and the
+/// white furnace 1.1e-5 off (two nodes: 1e-10 and `f32` rounding).
+pub const CUBE_MIN_NODES: usize = 2;
+
 /// Gauss-Legendre nodes per axis of a cube texel for `bands` bands: the
-/// fewest whose bound, for a trigonometric polynomial of degree `bands`
+/// fewest, and at least [`CUBE_MIN_NODES`], whose bound, for a trigonometric polynomial of degree `bands`
 /// over the texel's width `2 / N` in face coordinates, is within
 /// [`CUBE_TEXEL_TOLERANCE`], or within [`CUBE_TEXEL_TOLERANCE_CHEAP`] if
 /// the map then has at most [`CUBE_CHEAP_NODES`] nodes (small faces, where
@@ -943,7 +985,7 @@ pub(crate) fn cube_nodes(grid: Grid, bands: usize) -> usize {
     // ellipse through them), whatever the bands.
     let rho = size as f64 + ((size * size) as f64 + 1.0).sqrt();
     let needed = |tolerance: f64| {
-        let mut n = 1;
+        let mut n = CUBE_MIN_NODES;
         while gauss_legendre_error_bound(n, x) > tolerance || rho.powi(-2 * n as i32) > tolerance {
             n += 1;
         }
@@ -1449,6 +1491,104 @@ mod tests {
             eprintln!("cube {size}, {bands} bands, {n} nodes: {got:.1e} (centre rule {old:.1e})");
             assert!(got < 1e-6, "cube {size}, {bands} bands, {n} nodes: {got:e}");
             assert!(old > 1e-3, "cube {size}: {old:e}");
+        }
+    }
+
+    #[test]
+    fn fewer_bands_are_a_prefix() {
+        // Coefficient i is the map's integral of Y_i, whatever else is
+        // projected, and i = l (l + 1) + m orders them by band: the first
+        // b^2 coefficients on B > b bands are the projection on b bands.
+        // With the same nodes, bit for bit: each coefficient's recurrence
+        // (in l for its m), lane sums and block order do not depend on B.
+        let largest = |p: &ShCoefficients| {
+            p.coefficients
+                .iter()
+                .flatten()
+                .fold(0.0f64, |m, v| m.max(v.abs()))
+        };
+        let worst = |a: &ShCoefficients, b: &ShCoefficients| {
+            assert_eq!(a.coefficients.len(), b.coefficients.len());
+            a.coefficients
+                .iter()
+                .flatten()
+                .zip(b.coefficients.iter().flatten())
+                .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()))
+                / largest(b).max(1e-300)
+        };
+        let cube = random_map(Grid::Cube { size: 9 }, 11);
+        let big = sh_project_with(&cube, 13, 4);
+        for b in [0, 1, 2, 5, 12, 13] {
+            assert_eq!(
+                big.prefix(b),
+                sh_project_with(&cube, b, 4),
+                "cube, {b} bands"
+            );
+        }
+        // Equirect rows take the polar rule their top band needs (more
+        // nodes for more bands, each within 1e-15 of the row's share), so
+        // there the prefix agrees to rounding, not bit for bit.
+        let equirect = random_map(Grid::equirect(24), 11);
+        let big = sh_project(&equirect, 35);
+        let row_nodes = |b: usize| ShPolarIntegral::new(ShPolar::new(b), PI / 24.0).nodes();
+        for b in [1, 2, 5, 12, 34] {
+            let small = sh_project(&equirect, b);
+            let got = worst(&big.prefix(b), &small);
+            let nodes = (row_nodes(b), row_nodes(35));
+            eprintln!("equirect 48 x 24, {b} of 35 bands, row nodes {nodes:?}: {got:.1e}");
+            assert!(got < 1e-12, "equirect, {b} bands: {got:e}");
+            if nodes.0 == nodes.1 {
+                assert_eq!(big.prefix(b), small, "equirect, {b} bands");
+            }
+        }
+        assert_ne!(row_nodes(1), row_nodes(35));
+        // Cubes take the nodes their top band needs: a 64 cube 3 per axis
+        // on 35 bands and 2 on 12, so the prefix agrees to the rule's
+        // tolerance (as in cube_rule_has_converged).
+        let cube = random_map(Grid::Cube { size: 64 }, 13);
+        let big = sh_project(&cube, 35);
+        for b in [1, 5, 12, 30] {
+            let nodes = (cube_nodes(cube.grid(), b), cube_nodes(cube.grid(), 35));
+            let got = worst(&big.prefix(b), &sh_project(&cube, b));
+            eprintln!("cube 64, {b} of 35 bands, nodes {nodes:?}: {got:.1e}");
+            assert!(got < 1e-6, "cube 64, {b} bands: {got:e}");
+            if nodes.0 == nodes.1 {
+                assert_eq!(big.prefix(b), sh_project(&cube, b), "cube 64, {b} bands");
+            }
+        }
+        assert_eq!(cube_nodes(cube.grid(), 30), 3);
+        assert_eq!(cube_nodes(cube.grid(), 12), 2);
+        assert_eq!(cube_nodes(cube.grid(), 35), 3);
+    }
+
+    #[test]
+    fn cube_texels_take_at_least_two_nodes() {
+        // The Gauss bound alone allows the centre rule for up to 6 bands
+        // from a 256 cube (x^2 / 24 <= 1e-4 for x = 2 B / N); its bias
+        // left a constant map's L_40 at 2.6e-5 c and the furnace 1.1e-5
+        // off. Two nodes keep both at the other sizes' level.
+        let grid = Grid::Cube { size: 256 };
+        let c = 0.7f32 as f64;
+        let map = EnvMap::constant(grid, [c as f32; 3]);
+        for bands in [5, 6] {
+            assert_eq!(cube_nodes(grid, bands), CUBE_MIN_NODES);
+            let p = sh_project(&map, bands);
+            let other = p.coefficients[1..]
+                .iter()
+                .flatten()
+                .fold(0.0f64, |m, v| m.max(v.abs()))
+                / c;
+            assert!(other < 2e-7, "{bands} bands: {other:e}");
+            let options = ShOptions {
+                bands,
+                window: ShWindow::None,
+            };
+            for lobe in [Lobe::Irradiance, Lobe::Phong { shininess: 20.0 }] {
+                let out = filter(&p, lobe, Grid::Cube { size: 8 }, &options, &NoProgress);
+                for t in out.texels() {
+                    assert!((t[0] as f64 / c - 1.0).abs() < 1e-6, "{bands}: {t:?}");
+                }
+            }
         }
     }
 

@@ -784,7 +784,32 @@ fn sh_and_auto_record_their_method_and_why() {
     // truncation 1.9 % and 1.4 %) but not s = 1000 (96 %).
     assert_eq!(methods, ["sh", "sh", "accurate"], "{manifest:?}");
     assert!(manifest.outputs.iter().all(|o| o.why.is_some()));
-    assert_eq!(manifest.outputs[0].sh.as_ref().unwrap()["bands"], 9);
+    // The coefficients file's projection is on all 9 bands and free; each
+    // output reconstructs on the fewest within 5 %. For the clamped cosine
+    // (rho = 1, 2/3, 1/4, 0, -1/24; energy 8/3 in all) 5 bands miss
+    // sqrt(1 - (1 + 4/3 + 5/16 + 9/576) / (8/3)) = 4.4 %, 3 miss 8.8 %.
+    let why = |i: usize| manifest.outputs[i].why.as_deref().unwrap();
+    let irradiance = manifest.outputs[0].sh.as_ref().unwrap();
+    assert_eq!(irradiance["bands"], 5, "{}", why(0));
+    assert_eq!(irradiance["window_applied"], false);
+    assert!(why(0).starts_with("sh (5 bands): "), "{}", why(0));
+    assert!(
+        why(0).contains("the run's own projection (9 bands)"),
+        "{}",
+        why(0)
+    );
+    let lobe = lightprobe::prefilter::Lobe::Phong { shininess: 10.0 };
+    let grid = read_map(&input, &ReadOptions::default()).unwrap().grid();
+    let fewest = (1..=9)
+        .find(|&b| lightprobe::prefilter::expected_sh_error(lobe, grid, b) <= 0.05)
+        .unwrap();
+    assert_eq!(manifest.outputs[1].sh.as_ref().unwrap()["bands"], fewest);
+    assert!(
+        why(1).starts_with(&format!("sh ({fewest} bands): ")),
+        "{}",
+        why(1)
+    );
+    assert!(manifest.outputs[2].sh.is_none());
     let json: serde_json::Value =
         serde_json::from_slice(&std::fs::read(&coefficients).unwrap()).unwrap();
     assert_eq!(json["bands"], 9);
@@ -802,11 +827,13 @@ fn sh_and_auto_record_their_method_and_why() {
 
 #[test]
 fn auto_prints_expected_times_that_differ_as_different() {
-    // With 100 bands SH's projection alone is 2048 texels x 10^4
-    // coefficients, about 3 ms, while accurate's s = 1000 cone covers 0.6 %
-    // of the sphere, about a microsecond: accurate wins on time, and
-    // a target of 4 (400 %) lets SH's error pass, so the reason is the
-    // time comparison. Two decimals of a second printed both as 0.00 s.
+    // A target of 1.2 (120 %) lets SH hold s = 1000 from this 64 x 32
+    // probe on about 31 of the 100 bands allowed (the midpoint term is
+    // 57 % here, and 30 bands miss 64 % of the lobe, 35 bands 54 %), whose
+    // projection alone is 2048 texels x ~960 coefficients, about 0.2 ms,
+    // while accurate's cone covers 0.6 % of the sphere, about a
+    // microsecond: accurate wins on time, so the reason is the time
+    // comparison. Two decimals of a second printed both as 0.00 s.
     let tmp = tempfile::tempdir().unwrap();
     let input = small_probe(tmp.path());
     let out = tmp.path().join("out");
@@ -817,7 +844,7 @@ fn auto_prints_expected_times_that_differ_as_different() {
         "--method",
         "auto",
         "--max-error",
-        "4",
+        "1.2",
         "--sh-bands",
         "100",
         "--no-irradiance",
@@ -834,8 +861,12 @@ fn auto_prints_expected_times_that_differ_as_different() {
     let why = manifest.outputs[0].why.as_deref().unwrap();
     let times = why
         .strip_prefix("accurate: expected ")
-        .and_then(|rest| rest.split_once(", faster than sh's "));
-    let (accurate, sh) = times.unwrap_or_else(|| panic!("{why}"));
+        .and_then(|rest| rest.split_once(", faster than sh's "))
+        .and_then(|(accurate, rest)| Some((accurate, rest.strip_suffix(" bands")?)))
+        .and_then(|(accurate, rest)| Some((accurate, rest.rsplit_once(" on ")?)));
+    let (accurate, (sh, bands)) = times.unwrap_or_else(|| panic!("{why}"));
+    let bands: usize = bands.parse().unwrap_or_else(|_| panic!("{why}"));
+    assert!(bands > 25 && bands < 40, "{why}");
     assert_ne!(accurate, sh, "{why}");
     // Both in milliseconds with two significant digits, the SH one the
     // larger (the figures themselves follow the measured rates).
