@@ -10,7 +10,7 @@ use lightprobe::envmap::{resample, EnvMap, Grid};
 use lightprobe::io::{read_map, ReadOptions};
 use lightprobe::prefilter::{
     expected_sh_error, prefilter, sh_project, sh_truncation_error, Bounds, Lobe, Method,
-    NoProgress, Options, ShOptions, ShWindow, DEFAULT_SLOAN_GAMMA,
+    NoProgress, Options, Prepared, ShOptions, ShWindow, DEFAULT_SLOAN_GAMMA,
 };
 use lightprobe::sphere::sh::{sh_count, sh_eval, sh_index};
 use std::f64::consts::PI;
@@ -873,4 +873,100 @@ fn the_sh_method_matches_a_twin_with_its_basis_written_out() {
         }
     }
     eprintln!("SH twin: worst difference {worst:.1e} of the mean");
+}
+
+/// cmft's chain ladder (Phong `s + 1`, gloss scale 8, bias 1), level 0
+/// first.
+const CMFT_SHININESS: [f64; 7] = [513.0, 232.9, 106.0, 48.6, 22.5, 10.8, 5.4];
+
+#[test]
+fn an_auto_chain_holds_its_target_on_fewer_bands() {
+    // cmft's ladder of lobes on 64 cubes from a 64 cube (outputs as large
+    // as the input, as at a chain's top, so that SH's projection pays for
+    // the broad ones), planned together under auto at 1 %: the broad
+    // lobes go to SH, each on the fewest bands whose expected error
+    // (truncation plus the midpoint term, the bound for a point light) is
+    // within the target, from one projection on the most of them.
+    // Against accurate they stay within the target on a point light (one
+    // bright texel), where the bound is nearly reached so that a band
+    // fewer misses it, and on the bundled sunset. Measured (bands, error,
+    // one band fewer): point light s = 48.6 22, 0.66 %, 1.03 %; 22.5 15,
+    // 0.57 %, 1.16 %; 10.8 10, 0.70 %, 2.1 %; 5.4 7, 0.41 %, 3.3 %;
+    // sunset 0.13, 0.08, 0.09, 0.05 %.
+    let grid = Grid::Cube { size: 64 };
+    let mut point = EnvMap::constant(grid, [0.0; 3]);
+    let toward = DVec3::new(0.3, 0.8, -0.5).normalize();
+    let sun = (0..grid.len())
+        .max_by(|&a, &b| {
+            let (a, b) = (grid.texel_dir(a).dot(toward), grid.texel_dir(b).dot(toward));
+            a.total_cmp(&b)
+        })
+        .unwrap();
+    point.texels_mut()[sun] = [100.0, 60.0, 30.0];
+    let sunset = resample(
+        &read(Path::new(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/tests/data/sunset.exr"
+        ))),
+        grid,
+    );
+    let outputs: Vec<(Lobe, Grid)> = CMFT_SHININESS
+        .iter()
+        .map(|&shininess| (Lobe::Phong { shininess }, grid))
+        .collect();
+    let options = Options {
+        method: Method::Auto,
+        max_error: 0.01,
+        ..Options::default()
+    };
+    for (name, input) in [("point light", &point), ("sunset", &sunset)] {
+        let prepared = Prepared::new(input, &options);
+        prepared.plan(&outputs);
+        let filtered: Vec<_> = outputs
+            .iter()
+            .map(|&(lobe, out)| prepared.filter(lobe, out, &NoProgress))
+            .collect();
+        let projection = filtered
+            .iter()
+            .filter_map(|f| f.sh)
+            .map(|sh| sh.bands)
+            .max();
+        let projection = projection.unwrap_or_else(|| panic!("{name}: no output on sh"));
+        assert!(projection < 35, "{name}: {projection}");
+        let mut on_sh = 0;
+        for (f, &(lobe, out)) in filtered.iter().zip(&outputs) {
+            let why = f.why.as_deref().unwrap();
+            let Some(sh) = f.sh else {
+                assert_eq!(f.method, Method::Accurate, "{why}");
+                continue;
+            };
+            on_sh += 1;
+            let fewest = (1..=35)
+                .find(|&b| expected_sh_error(lobe, grid, b) <= options.max_error)
+                .unwrap();
+            assert_eq!(sh.bands, fewest, "{name} {lobe:?}: {why}");
+            assert!(why.starts_with(&format!("sh ({fewest} bands)")), "{why}");
+            assert!(
+                why.contains(&format!("a projection on {projection} bands")),
+                "{why}"
+            );
+            let reference = accurate(input, lobe, out, options.bounds);
+            let error = rel_rmse(&f.map, &reference);
+            let fewer = sh_options(sh.bands - 1, ShWindow::None);
+            let fewer = prefilter(input, lobe, out, &fewer, &NoProgress).map;
+            let one_fewer = rel_rmse(&fewer, &reference);
+            eprintln!(
+                "{name} {lobe:?}: {} bands {error:.4}, one fewer {one_fewer:.4}",
+                sh.bands
+            );
+            assert!(
+                error <= options.max_error,
+                "{name} {lobe:?}: {error} ({why})"
+            );
+            if name == "point light" {
+                assert!(one_fewer > options.max_error, "{lobe:?}: {one_fewer}");
+            }
+        }
+        assert!(on_sh >= 4, "{name}: {on_sh}");
+    }
 }
