@@ -62,13 +62,15 @@ struct Args {
     #[arg(long, value_enum, default_value_t = MethodArg::Accurate)]
     method: MethodArg,
 
-    /// SH bands B (l < B, B^2 coefficients) for --method sh and auto.
+    /// SH bands B (l < B, B^2 coefficients) for --method sh; for --method
+    /// auto the most it may use (each SH output takes the fewest within
+    /// --max-error, and the projection no more than they need).
     #[arg(long, value_name = "B", default_value_t = 35, value_parser = clap::value_parser!(u16).range(1..=MAX_SH_BANDS))]
     sh_bands: u16,
 
     /// SH ringing control: none, hann, lanczos, sloan or sloan:GAMMA
-    /// (applied only to lobes whose 35-band truncation error exceeds 1 %;
-    /// the manifest says when).
+    /// (applied only to lobes whose truncation error on --sh-bands bands
+    /// exceeds 1 %, under auto too; the manifest says when).
     #[arg(long, value_name = "WINDOW", default_value = "none")]
     sh_window: ShWindow,
 

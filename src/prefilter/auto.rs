@@ -599,15 +599,20 @@ mod tests {
         assert_eq!(choices[many].method, Method::Accurate);
     }
 
-    /// cmft's chain job (issue 12): a 256 cube in, Phong `s + 1` of the
-    /// gloss ladder (scale 8, bias 1) at sizes 256 down to 2.
-    const CMFT_SHININESS: [f64; 8] = [513.0, 232.9, 106.0, 48.6, 22.5, 10.8, 5.4, 3.0];
-
+    /// cmft's chain job (issue 12, the bench's): a 256 cube in, level `m`
+    /// of 8 at side `256 >> m` with Phong `s + 1` of the gloss ladder,
+    /// `s = 2^(8 (1 - m / 7) + 1)`: 513, 232.9, 106.0, 48.6, 22.5, 10.8,
+    /// 5.4, 3 (real exponents but the first and last, which the accurate
+    /// kernel runs at different rates).
     fn cmft_chain() -> Vec<(Lobe, Grid)> {
-        CMFT_SHININESS
-            .iter()
-            .enumerate()
-            .map(|(m, &shininess)| (Lobe::Phong { shininess }, Grid::Cube { size: 256 >> m }))
+        (0..8)
+            .map(|m| {
+                let s = (8.0 * (1.0 - m as f64 / 7.0) + 1.0).exp2();
+                (
+                    Lobe::Phong { shininess: s + 1.0 },
+                    Grid::Cube { size: 256 >> m },
+                )
+            })
             .collect()
     }
 
@@ -693,10 +698,15 @@ mod tests {
             most_needed = most_needed.max(sh.bands);
         }
         assert_eq!(projection, most_needed);
-        assert!(choices[3].why.contains(&format!(
-            "a projection on {projection} bands of {} shared by 5 outputs",
-            expected_time(cube_projection(projection) / 2.0)
-        )));
+        let taken = methods.iter().filter(|&&m| m == Method::Sh).count();
+        assert!(
+            choices[3].why.contains(&format!(
+                "a projection on {projection} bands of {} shared by {taken} outputs",
+                expected_time(cube_projection(projection) / 2.0)
+            )),
+            "{}",
+            choices[3].why
+        );
         // The plan's expected time against the old rule's: a projection on
         // all 35 bands, taken by every output within the target whose
         // reconstruction beats accurate if they save more than it costs,
