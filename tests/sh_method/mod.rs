@@ -941,15 +941,6 @@ fn an_auto_chain_holds_its_target_on_fewer_bands() {
                 continue;
             };
             on_sh += 1;
-            let fewest = (1..=35)
-                .find(|&b| expected_sh_error(lobe, grid, b) <= options.max_error)
-                .unwrap();
-            assert_eq!(sh.bands, fewest, "{name} {lobe:?}: {why}");
-            assert!(why.starts_with(&format!("sh ({fewest} bands)")), "{why}");
-            assert!(
-                why.contains(&format!("a projection on {projection} bands")),
-                "{why}"
-            );
             let reference = accurate(input, lobe, out, options.bounds);
             let error = rel_rmse(&f.map, &reference);
             let fewer = sh_options(sh.bands - 1, ShWindow::None);
@@ -966,6 +957,15 @@ fn an_auto_chain_holds_its_target_on_fewer_bands() {
             if name == "point light" {
                 assert!(one_fewer > options.max_error, "{lobe:?}: {one_fewer}");
             }
+            let fewest = (1..=35)
+                .find(|&b| expected_sh_error(lobe, grid, b) <= options.max_error)
+                .unwrap();
+            assert_eq!(sh.bands, fewest, "{name} {lobe:?}: {why}");
+            assert!(why.starts_with(&format!("sh ({fewest} bands)")), "{why}");
+            assert!(
+                why.contains(&format!("a projection on {projection} bands")),
+                "{why}"
+            );
         }
         assert!(on_sh >= 4, "{name}: {on_sh}");
     }
