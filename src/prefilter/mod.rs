@@ -538,5 +538,22 @@ mod tests {
                 "{why}"
             );
         }
+        // They read that one projection and make no other: given another
+        // map's projection on those bands, a fresh Prepared filters that
+        // map instead.
+        let other = EnvMap::from_fn(input.grid(), |d| {
+            [(1.0 + d.x) as f32, 0.5, (2.0 - d.z) as f32]
+        });
+        let seeded = Prepared::new(&input, &options);
+        seeded.plan(&outputs);
+        let planted = sh_project(&other, projection.bands);
+        assert!(seeded.auto_projection.set(planted.clone()).is_ok());
+        for (f, &(lobe, grid)) in filtered.iter().zip(&outputs) {
+            let sh = f.sh.unwrap();
+            let got = seeded.filter(lobe, grid, &NoProgress).map;
+            let want = sh::filter(&planted.prefix(sh.bands), lobe, grid, &sh, &NoProgress);
+            assert_eq!(got, want, "{lobe:?}");
+            assert_ne!(got, f.map);
+        }
     }
 }
