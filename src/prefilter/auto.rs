@@ -199,10 +199,10 @@ fn fewest_bands(lobe: Lobe, input: Grid, sh: &ShOptions, max_error: f64) -> (Opt
 /// run computes the input's SH projection on `options.sh.bands` anyway.
 /// One choice per output, in order.
 ///
-/// Each output's SH would use the fewest bands within the target
-/// ([`fewest_bands`]); the run's projection is made on some `P` of at most
-/// `options.sh.bands` bands and serves every SH output of `P` bands or
-/// fewer. Over every `P` (and no projection at all), auto takes the least
+/// Each output's SH would use the fewest bands within the target (under
+/// a window, among the counts that keep its rule); the run's projection
+/// is made on some `P` of at most `options.sh.bands` bands and serves
+/// every SH output of `P` bands or fewer. Over every `P` (and no projection at all), auto takes the least
 /// expected total time: the projection's, plus per output the faster of
 /// accurate and (if `P` holds its bands) SH's reconstruction. Ties go to
 /// fewer bands. A projection the run makes anyway is on
