@@ -457,10 +457,14 @@ fn sh_project_with(map: &EnvMap, bands: usize, cube_nodes: usize) -> ShCoefficie
             let rule = TexelRule::new(size, cube_nodes);
             blocks
                 .map(|rows| {
-                    let mut m_acc = vec![[0.0; 6]; sh_polar_count(bands)];
-                    for &row in rows {
-                        project_cube_row(&recurrence, &rule, map, row, &mut m_acc);
-                    }
+                    let mut lanes = vec![[[0.0; PROJECT_LANES]; 6]; sh_polar_count(bands)];
+                    project_cube_rows(&recurrence, &rule, map, rows, &mut lanes);
+                    // The lanes in a fixed order: the bits depend on the
+                    // block alone.
+                    let m_acc: Vec<[f64; 6]> = lanes
+                        .iter()
+                        .map(|channels| channels.map(|lane| lane.iter().sum::<f64>()))
+                        .collect();
                     let mut acc = vec![[0.0; 3]; sh_count(bands)];
                     for ((l, m), v) in recurrence.pairs().zip(&m_acc) {
                         acc[sh_index(l, m as isize)] = [v[0], v[1], v[2]];
@@ -914,10 +918,15 @@ impl Visitor<LANES> for Reconstruct<'_> {
 struct Project<'a> {
     l: [[f64; PROJECT_LANES]; 3],
     weights: [[f64; PROJECT_LANES]; 6],
-    acc: &'a mut [[f64; 6]],
+    /// Per coefficient (`m`-major) and channel, one sum per lane: a
+    /// lane's nodes add in order, and the lanes are added once per block
+    /// (a sum across the lanes per coefficient and chunk was a chain of
+    /// dependent adds, and the projection's bottleneck).
+    acc: &'a mut [[[f64; PROJECT_LANES]; 6]],
 }
 
 impl Visitor<PROJECT_LANES> for Project<'_> {
+    #[inline(always)]
     fn begin(&mut self, cos_m: &[f64; PROJECT_LANES], sin_m: &[f64; PROJECT_LANES]) {
         for c in 0..3 {
             for k in 0..PROJECT_LANES {
@@ -927,16 +936,16 @@ impl Visitor<PROJECT_LANES> for Project<'_> {
         }
     }
 
+    #[inline(always)]
     fn band(&mut self, at: usize, q: &[f64; PROJECT_LANES]) {
         for (acc, w) in self.acc[at].iter_mut().zip(&self.weights) {
-            let mut sum = 0.0;
             for k in 0..PROJECT_LANES {
-                sum += q[k] * w[k];
+                acc[k] += q[k] * w[k];
             }
-            *acc += sum;
         }
     }
 
+    #[inline(always)]
     fn end(&mut self, _: &[f64; PROJECT_LANES], _: &[f64; PROJECT_LANES]) {}
 }
 
@@ -1050,12 +1059,78 @@ impl TexelRule {
 /// Adds cube row `row` (face-major) of `map` to the `m`-major accumulator:
 /// every node of every texel of the row, [`PROJECT_LANES`] at a time, with
 /// the weight `L_t w_node`.
+/// [`project_cube_row`] for each of `rows`, in order, with the widest
+/// vector instructions the CPU has (chosen at run time). The arithmetic is
+/// the same IEEE operations whatever the width (no fused multiply-adds), so
+/// the bits are too.
+fn project_cube_rows(
+    recurrence: &Recurrence,
+    rule: &TexelRule,
+    map: &EnvMap,
+    rows: &[usize],
+    acc: &mut [[[f64; PROJECT_LANES]; 6]],
+) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the CPU has just been checked for the feature the
+            // function is compiled for.
+            #[allow(unsafe_code)]
+            return unsafe { project_cube_rows_avx512(recurrence, rule, map, rows, acc) };
+        }
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: as above.
+            #[allow(unsafe_code)]
+            return unsafe { project_cube_rows_avx2(recurrence, rule, map, rows, acc) };
+        }
+    }
+    project_cube_rows_portable(recurrence, rule, map, rows, acc)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+fn project_cube_rows_avx512(
+    recurrence: &Recurrence,
+    rule: &TexelRule,
+    map: &EnvMap,
+    rows: &[usize],
+    acc: &mut [[[f64; PROJECT_LANES]; 6]],
+) {
+    project_cube_rows_portable(recurrence, rule, map, rows, acc)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn project_cube_rows_avx2(
+    recurrence: &Recurrence,
+    rule: &TexelRule,
+    map: &EnvMap,
+    rows: &[usize],
+    acc: &mut [[[f64; PROJECT_LANES]; 6]],
+) {
+    project_cube_rows_portable(recurrence, rule, map, rows, acc)
+}
+
+#[inline(always)]
+fn project_cube_rows_portable(
+    recurrence: &Recurrence,
+    rule: &TexelRule,
+    map: &EnvMap,
+    rows: &[usize],
+    acc: &mut [[[f64; PROJECT_LANES]; 6]],
+) {
+    for &row in rows {
+        project_cube_row(recurrence, rule, map, row, acc);
+    }
+}
+
+#[inline(always)]
 fn project_cube_row(
     recurrence: &Recurrence,
     rule: &TexelRule,
     map: &EnvMap,
     row: usize,
-    acc: &mut [[f64; 6]],
+    acc: &mut [[[f64; PROJECT_LANES]; 6]],
 ) {
     let size = map.grid().row_len();
     let (face, j) = (Face::ALL[row / size], row % size);
@@ -1063,14 +1138,22 @@ fn project_cube_row(
     let mut dirs = [DVec3::Y; PROJECT_LANES];
     let mut l = [[0.0; PROJECT_LANES]; 3];
     let mut filled = 0;
-    let mut flush = |dirs: &[DVec3; PROJECT_LANES], l: [[f64; PROJECT_LANES]; 3]| {
+    // A function, not a closure: a closure would not inherit the caller's
+    // target features.
+    #[inline(always)]
+    fn flush(
+        recurrence: &Recurrence,
+        acc: &mut [[[f64; PROJECT_LANES]; 6]],
+        dirs: &[DVec3; PROJECT_LANES],
+        l: [[f64; PROJECT_LANES]; 3],
+    ) {
         let mut visit = Project {
             l,
             weights: [[0.0; PROJECT_LANES]; 6],
-            acc: &mut *acc,
+            acc,
         };
         recurrence.walk(dirs, &mut visit);
-    };
+    }
     for i in 0..size {
         rule.texel(face, i, j, &mut nodes);
         let texel = map.texels()[row * size + i];
@@ -1081,7 +1164,7 @@ fn project_cube_row(
             }
             filled += 1;
             if filled == PROJECT_LANES {
-                flush(&dirs, l);
+                flush(recurrence, acc, &dirs, l);
                 filled = 0;
             }
         }
@@ -1094,7 +1177,7 @@ fn project_cube_row(
                 lc[k] = 0.0;
             }
         }
-        flush(&dirs, l);
+        flush(recurrence, acc, &dirs, l);
     }
 }
 
