@@ -517,6 +517,38 @@ pub(crate) fn sums_in_f64(grid: Grid, lobe: Lobe) -> bool {
     lobe.weight(max_texel_radius(grid).cos()) < NARROW_PEAK || !lobe.f32_cosines_suffice()
 }
 
+/// How [`filter`] forms a lobe's weights: the kernel path, which sets the
+/// method's speed (auto's time model reads it).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum WeightPath {
+    /// A whole exponent by repeated squaring (irradiance's linear weight
+    /// too).
+    Whole,
+    /// A real exponent by the narrow-cone series (`kernel.rs`).
+    Series,
+    /// A real exponent by `exp2(e log2 c)`.
+    Real,
+    /// GGX in `f32`.
+    Ggx,
+    /// Every output texel summed in `f64` ([`sums_in_f64`]).
+    F64,
+}
+
+/// The [`WeightPath`] of `lobe` from an input on `grid` with `bounds`,
+/// decided as [`filter`] decides it.
+pub(crate) fn weight_path(grid: Grid, lobe: Lobe, bounds: Bounds) -> WeightPath {
+    if sums_in_f64(grid, lobe) {
+        return WeightPath::F64;
+    }
+    let cut = Cut::new(lobe, bounds).kernel;
+    match cut.power {
+        Power::Ggx(_) => WeightPath::Ggx,
+        Power::Real(_) if cut.takes_series() => WeightPath::Series,
+        Power::Real(_) => WeightPath::Real,
+        Power::Linear | Power::Integer(_) => WeightPath::Whole,
+    }
+}
+
 /// What every output texel of one filter run shares.
 struct Run<'s, 'a> {
     source: &'s Source<'a>,

@@ -32,8 +32,10 @@
 //! - **Expected time**, seconds on `threads` threads:
 //!   - Accurate: the texels in the lobe's cone, output texels x input
 //!     texels x the cone's share of the sphere `(1 - cmin) / 2`, at the
-//!     kernel's measured rate for the lobe's power ([`ACCURATE_RATE`] for
-//!     whole exponents, [`ACCURATE_REAL_RATE`] for real ones,
+//!     kernel's measured rate for the path its weights take
+//!     (`accurate::weight_path`: [`ACCURATE_RATE`] for whole exponents,
+//!     [`ACCURATE_SERIES_RATE`] for real ones on cones the narrow-cone
+//!     series takes, [`ACCURATE_REAL_RATE`] for the others,
 //!     [`ACCURATE_GGX_RATE`]) or, for the lobes the accurate method sums in
 //!     `f64` (narrower than a texel, or GGX below roughness ~0.088),
 //!     [`ACCURATE_F64_RATE`].
@@ -67,21 +69,26 @@
 //!
 //! The accurate method always qualifies.
 
-use super::accurate::sums_in_f64;
-use super::kernel::Power;
+use super::accurate::{weight_path, WeightPath};
 use super::sh::{cube_nodes, sh_truncation_error, sh_truncation_errors, WINDOW_MIN_TRUNCATION};
 use super::{Bounds, Lobe, Method, Options, ShOptions, ShWindow};
 use crate::envmap::Grid;
 use std::f64::consts::PI;
 
 /// Accurate-method lobe evaluations (in the cone) per second and thread
-/// for a whole exponent (bench: cmft's chain, s = 513 at 256 from a 256
-/// cube, 1.3 G/s; the default chain's s = 2048 and 64 from the 1024 x 512
-/// probe, 0.7 and 0.9 G/s).
-pub const ACCURATE_RATE: f64 = 1.0e9;
-/// The same for a real exponent, `exp2(e log2 c)` (bench: s = 232.9, 106,
-/// 48.6 of cmft's chain 0.70 to 0.75 G/s, the default chain's s = 645 and
-/// 203 0.55 to 0.58 G/s).
+/// for a whole exponent (bench, in-cone evaluations per CPU second:
+/// cmft's chain, s = 513 at 256 from a 256 cube, 1.65 G/s; the default
+/// chain's s = 2048, 64 and 2 from the 1024 x 512 probe, 1.15, 1.58 and
+/// 1.93 G/s).
+pub const ACCURATE_RATE: f64 = 1.4e9;
+/// The same for a real exponent on a cone the kernel's series takes
+/// (bench: s = 232.9, 106, 48.6 and 22.5 of cmft's chain 1.47, 1.29, 1.09
+/// and 0.90 G/s; the default chain's s = 645, 203 and 20.2 1.15 to 1.19
+/// G/s).
+pub const ACCURATE_SERIES_RATE: f64 = 1.1e9;
+/// The same for a real exponent by `exp2(e log2 c)`, on wider cones
+/// (bench: cmft's s = 10.8 and 5.4 0.54 and 0.41 G/s at 8 and 4 texels a
+/// side, the default chain's s = 6.3 at 8 0.84 G/s).
 pub const ACCURATE_REAL_RATE: f64 = 0.6e9;
 /// The same for GGX in `f32` (bench, the GGX chain from the 1024 x 512
 /// probe: 2.3 to 2.65 G/s per CPU second at roughness 1/6 to 2/3, whose
@@ -95,9 +102,10 @@ pub const ACCURATE_F64_RATE: f64 = 7e7;
 /// 6.4e8, in about 0.02 s on two threads).
 pub const SH_PROJECT_RATE: f64 = 1.0e10;
 /// SH projection multiply-adds (quadrature nodes x coefficients) per
-/// second and thread on a cube input (bench: a 256 cube at 35 bands, 2 x 2
-/// nodes per texel, 1.9e9, in 0.70 s on two threads).
-pub const SH_CUBE_PROJECT_RATE: f64 = 1.2e9;
+/// second and thread on a cube input (a 256 cube, 2 x 2 nodes per texel:
+/// 32 bands, 1.6e9, in 0.90-0.92 s on one thread; 35 bands, 1.9e9, in
+/// 0.55 s on two).
+pub const SH_CUBE_PROJECT_RATE: f64 = 1.7e9;
 /// SH reconstruction multiply-adds per second and thread (bench: a 256
 /// cube at 35 bands, 4.8e8, in about 0.24 s).
 pub const SH_RECONSTRUCT_RATE: f64 = 1.0e9;
@@ -426,15 +434,12 @@ fn accurate_seconds(input: Grid, lobe: Lobe, output: Grid, bounds: Bounds) -> f6
         Bounds::Off => 0.0,
     };
     let cone_share = (1.0 - lobe.cutoff_cos(eps)) / 2.0;
-    let rate = if sums_in_f64(input, lobe) {
-        ACCURATE_F64_RATE
-    } else if lobe.ggx_h().is_some() {
-        ACCURATE_GGX_RATE
-    } else {
-        match Power::of(lobe.exponent()) {
-            Power::Real(_) => ACCURATE_REAL_RATE,
-            _ => ACCURATE_RATE,
-        }
+    let rate = match weight_path(input, lobe, bounds) {
+        WeightPath::Whole => ACCURATE_RATE,
+        WeightPath::Series => ACCURATE_SERIES_RATE,
+        WeightPath::Real => ACCURATE_REAL_RATE,
+        WeightPath::Ggx => ACCURATE_GGX_RATE,
+        WeightPath::F64 => ACCURATE_F64_RATE,
     };
     output.len() as f64 * input.len() as f64 * cone_share / rate
 }
@@ -677,13 +682,21 @@ mod tests {
         let choices = plan(input, &outputs, &options, target, 2, false);
         let whys: Vec<&str> = choices.iter().map(|c| c.why.as_str()).collect();
         let costs = costs(input, &outputs, 35, target);
-        // The sharp levels stay accurate, the broad ones go to SH.
+        // The sharp levels stay accurate (SH is off by 30 % and 7 %), the
+        // broadest go to SH; which of the levels between go where follows
+        // the rates, and the search below checks that no other split does
+        // better.
         let methods: Vec<Method> = choices.iter().map(|c| c.method).collect();
         assert_eq!(methods[..2], [Method::Accurate; 2], "{whys:#?}");
-        assert_eq!(methods[3..], [Method::Sh; 5], "{whys:#?}");
+        assert_eq!(methods[7], Method::Sh, "{whys:#?}");
+        let first_sh = methods.iter().position(|&m| m == Method::Sh).unwrap();
+        assert!(
+            methods[first_sh..].iter().all(|&m| m == Method::Sh),
+            "{whys:#?}"
+        );
         // One projection, on fewer than 35 bands and no more than the SH
         // levels need; each of them on its fewest bands within 1 %.
-        let projection = choices[3].sh.unwrap().projection;
+        let projection = choices[first_sh].sh.unwrap().projection;
         assert!(projection < 35, "{whys:#?}");
         let mut most_needed = 0;
         for ((choice, c), (lobe, _)) in choices.iter().zip(&costs).zip(&outputs) {
@@ -700,12 +713,12 @@ mod tests {
         assert_eq!(projection, most_needed);
         let taken = methods.iter().filter(|&&m| m == Method::Sh).count();
         assert!(
-            choices[3].why.contains(&format!(
+            choices[first_sh].why.contains(&format!(
                 "a projection on {projection} bands of {} shared by {taken} outputs",
                 expected_time(cube_projection(projection) / 2.0)
             )),
             "{}",
-            choices[3].why
+            choices[first_sh].why
         );
         // The plan's expected time against the old rule's: a projection on
         // all 35 bands, taken by every output within the target whose

@@ -90,6 +90,12 @@ pub(crate) struct Cut {
 }
 
 impl Cut {
+    /// Whether a real power takes the narrow-cone series ([`Narrow`])
+    /// rather than `exp2(e log2 c)`.
+    pub(crate) fn takes_series(&self) -> bool {
+        self.narrow.is_some()
+    }
+
     pub(crate) fn new(cmin: f32, power: Power) -> Cut {
         let narrow = match power {
             Power::Real(e) => Narrow::plan(cmin, e),
