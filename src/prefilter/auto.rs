@@ -43,7 +43,8 @@
 //!     output of the run, `P^2` multiply-adds per input texel on an
 //!     equirect grid (separable, [`SH_PROJECT_RATE`]) or per quadrature
 //!     node on a cube grid (`n^2` nodes per texel, `n` from the rule for
-//!     `P` bands, [`SH_CUBE_PROJECT_RATE`]); then `B^2` per output texel
+//!     `P` bands, [`SH_CUBE_PROJECT_RATE`], plus [`SH_CUBE_NODE_SECONDS`]
+//!     per node whatever the bands); then `B^2` per output texel
 //!     on the output's own `B <= P` bands ([`SH_RECONSTRUCT_RATE`]).
 //!
 //!   All rates were measured with `cargo bench --bench prefilter` on this
@@ -102,10 +103,14 @@ pub const ACCURATE_F64_RATE: f64 = 7e7;
 /// 6.4e8, in about 0.02 s on two threads).
 pub const SH_PROJECT_RATE: f64 = 1.0e10;
 /// SH projection multiply-adds (quadrature nodes x coefficients) per
-/// second and thread on a cube input (a 256 cube, 2 x 2 nodes per texel:
-/// 32 bands, 1.6e9, in 0.90-0.92 s on one thread; 35 bands, 1.9e9, in
-/// 0.55 s on two).
-pub const SH_CUBE_PROJECT_RATE: f64 = 1.7e9;
+/// second and thread on a cube input, beside [`SH_CUBE_NODE_SECONDS`]
+/// (a 256 cube, 2 x 2 nodes per texel, one thread: 0.063 s on 1 band,
+/// 0.114 s on 10, 0.395 s on 20, 0.824 s on 32).
+pub const SH_CUBE_PROJECT_RATE: f64 = 2.0e9;
+/// Thread-seconds per quadrature node of a cube projection whatever the
+/// bands (its direction, angles and weight): 1.57e6 nodes of a 256 cube in
+/// 0.063 s on one band.
+pub const SH_CUBE_NODE_SECONDS: f64 = 4.0e-8;
 /// SH reconstruction multiply-adds per second and thread (bench: a 256
 /// cube at 35 bands, 4.8e8, in about 0.24 s).
 pub const SH_RECONSTRUCT_RATE: f64 = 1.0e9;
@@ -245,12 +250,15 @@ pub fn plan(
         if projection_made {
             return 0.0;
         }
-        let nodes = cube_nodes(input, bands).pow(2) as f64;
-        let rate = match input {
-            Grid::Equirect { .. } => SH_PROJECT_RATE,
-            Grid::Cube { .. } => SH_CUBE_PROJECT_RATE,
+        let nodes = input.len() as f64 * cube_nodes(input, bands).pow(2) as f64;
+        let coefficients = (bands * bands) as f64;
+        let thread_seconds = match input {
+            Grid::Equirect { .. } => nodes * coefficients / SH_PROJECT_RATE,
+            Grid::Cube { .. } => {
+                nodes * (SH_CUBE_NODE_SECONDS + coefficients / SH_CUBE_PROJECT_RATE)
+            }
         };
-        input.len() as f64 * nodes * (bands * bands) as f64 / (rate * threads)
+        thread_seconds / threads
     };
     let estimates: Vec<Estimate> = outputs
         .iter()
@@ -649,8 +657,8 @@ mod tests {
     /// A 256 cube's projection on `bands` bands, in thread-seconds.
     fn cube_projection(bands: usize) -> f64 {
         let input = Grid::Cube { size: 256 };
-        let nodes = cube_nodes(input, bands).pow(2);
-        (input.len() * nodes * bands * bands) as f64 / SH_CUBE_PROJECT_RATE
+        let nodes = (input.len() * cube_nodes(input, bands).pow(2)) as f64;
+        nodes * (SH_CUBE_NODE_SECONDS + (bands * bands) as f64 / SH_CUBE_PROJECT_RATE)
     }
 
     /// The run's expected thread-seconds: SH on `on_sh` outputs (with
