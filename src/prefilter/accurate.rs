@@ -435,8 +435,16 @@ impl Cut {
         match bounds {
             Bounds::Tolerance(eps) => {
                 let cmin = lobe.cutoff_cos(eps);
+                let kernel = match lobe.ggx_h() {
+                    // Too sharp for f32 cosines: the distance form, on
+                    // tiles that gather every run (see Tile::gather).
+                    Some(h) if !lobe.f32_cosines_suffice() => {
+                        kernel::Cut::ggx_near(cmin.max(flush), h as f32)
+                    }
+                    _ => kernel::Cut::new(cmin.max(flush) as f32, power),
+                };
                 Cut {
-                    kernel: kernel::Cut::new(cmin.max(flush) as f32, power),
+                    kernel,
                     span_cos: Some(cmin - COS_MARGIN),
                 }
             }
@@ -466,8 +474,10 @@ pub(crate) fn filter(
     // texel radius, so the lobe's peak weight is at least cos(radius)^e.
     // While that is above NARROW_PEAK the flushed weights are negligible;
     // below it, sum in f64.
-    // A GGX lobe too sharp for f32 cosines is summed in f64 too.
-    let narrow = sums_in_f64(source.map.grid(), lobe);
+    // A GGX lobe too sharp for f32 cosines takes the distance form with
+    // bounds (tiles gather the directions), and is summed in f64 without
+    // them or when even the distances cannot resolve it.
+    let narrow = sums_in_f64(source.map.grid(), lobe, bounds);
     let run = Run {
         source,
         cut: &cut,
@@ -508,13 +518,16 @@ pub(crate) fn filter(
     )
 }
 
-/// Whether [`filter`] sums `lobe` in `f64` from an input on `grid` (every
-/// output texel through [`Source::narrow_lobe_value`]): when the lobe's
-/// guaranteed peak weight, at the largest texel radius, is under
-/// [`NARROW_PEAK`], or when `f32` cosines cannot resolve it (GGX below
-/// roughness ~0.088).
-pub(crate) fn sums_in_f64(grid: Grid, lobe: Lobe) -> bool {
-    lobe.weight(max_texel_radius(grid).cos()) < NARROW_PEAK || !lobe.f32_cosines_suffice()
+/// Whether [`filter`] sums `lobe` in `f64` from an input on `grid` with
+/// `bounds` (every output texel through [`Source::narrow_lobe_value`]):
+/// when the lobe's guaranteed peak weight, at the largest texel radius, is
+/// under [`NARROW_PEAK`], or when `f32` cannot resolve it: GGX below
+/// roughness ~0.088 without bounds (the rows' own form has no directions
+/// for the distance form), below ~0.011 with them.
+pub(crate) fn sums_in_f64(grid: Grid, lobe: Lobe, bounds: Bounds) -> bool {
+    let resolved = lobe.f32_cosines_suffice()
+        || (matches!(bounds, Bounds::Tolerance(_)) && lobe.f32_distances_suffice());
+    lobe.weight(max_texel_radius(grid).cos()) < NARROW_PEAK || !resolved
 }
 
 /// How [`filter`] forms a lobe's weights: the kernel path, which sets the
@@ -537,12 +550,12 @@ pub(crate) enum WeightPath {
 /// The [`WeightPath`] of `lobe` from an input on `grid` with `bounds`,
 /// decided as [`filter`] decides it.
 pub(crate) fn weight_path(grid: Grid, lobe: Lobe, bounds: Bounds) -> WeightPath {
-    if sums_in_f64(grid, lobe) {
+    if sums_in_f64(grid, lobe, bounds) {
         return WeightPath::F64;
     }
     let cut = Cut::new(lobe, bounds).kernel;
     match cut.power {
-        Power::Ggx(_) => WeightPath::Ggx,
+        Power::Ggx(_) | Power::GgxNear(_) => WeightPath::Ggx,
         Power::Real(_) if cut.takes_series() => WeightPath::Series,
         Power::Real(_) => WeightPath::Real,
         Power::Linear | Power::Integer(_) => WeightPath::Whole,
@@ -657,7 +670,10 @@ impl Run<'_, '_> {
                 .map(|o| (o, self.grid.texel_dir(band.start * row_len + o)))
                 .collect();
             let (centre, tile_cos) = tile_cap(members.iter().map(|&(_, d)| d), span_cos);
-            tile.gather(self.source, centre, tile_cos, &mut spans);
+            // The distance form reads directions, which only gathered
+            // runs carry: gather them all.
+            let pack_all = matches!(self.cut.kernel.power, Power::GgxNear(_));
+            tile.gather(self.source, centre, tile_cos, pack_all, &mut spans);
             accs.clear();
             accs.resize_with(members.len(), Accumulator::new);
             // Segment by segment, every member: a segment stays in cache
@@ -812,14 +828,17 @@ fn copy_run(dst: &mut [f32], at: usize, src: &[f32], from: usize, len: usize) {
 
 impl Tile {
     /// Gathers the texels of `source` for the cap `{w : centre.w >=
-    /// tile_cos}` (every texel for `None`); `spans` is scratch space.
+    /// tile_cos}` (every texel for `None`), the long runs too with
+    /// `pack_all`; `spans` is scratch space.
     fn gather(
         &mut self,
         source: &Source,
         centre: DVec3,
         tile_cos: Option<f64>,
+        pack_all: bool,
         spans: &mut Vec<(Span, Geometry)>,
     ) {
+        let long_run = if pack_all { usize::MAX } else { LONG_RUN };
         source.spans(centre, tile_cos, spans);
         let [x, y, z] = &source.dir;
         let inside = |t: usize| {
@@ -831,7 +850,7 @@ impl Tile {
         let short: usize = spans
             .iter()
             .map(|(span, _)| span.len)
-            .filter(|&len| len < LONG_RUN)
+            .filter(|&len| len < long_run)
             .sum();
         let room = short + kernel::LANES + COPY_CHUNK;
         for v in self.dir.iter_mut().chain(self.rgb.iter_mut()) {
@@ -854,7 +873,7 @@ impl Tile {
                 hi -= 1;
             }
             let len = hi - lo;
-            if span.len >= LONG_RUN {
+            if span.len >= long_run {
                 if len > 0 {
                     let trimmed = Span {
                         ab: span.ab + (lo - span.first),
@@ -972,7 +991,7 @@ mod tests {
         let source = Source::new(input);
         let (centre, tile_cos) = tile_cap(members.iter().copied(), cmin - COS_MARGIN);
         let mut tile = Tile::default();
-        tile.gather(&source, centre, tile_cos, &mut Vec::new());
+        tile.gather(&source, centre, tile_cos, false, &mut Vec::new());
         let mut gathered = HashSet::new();
         let mut count = tile.len;
         for i in 0..tile.len {
@@ -1051,7 +1070,7 @@ mod tests {
         for (cmin, long) in [(0.5, true), (0.999, false)] {
             let r = DVec3::new(1.0, 0.1, 0.2).normalize();
             let (centre, tile_cos) = tile_cap([r].into_iter(), cmin - COS_MARGIN);
-            tile.gather(&source, centre, tile_cos, &mut Vec::new());
+            tile.gather(&source, centre, tile_cos, false, &mut Vec::new());
             assert_eq!(!tile.long.is_empty(), long, "cmin = {cmin}");
             assert!(long || tile.len > 0, "cmin = {cmin}");
             let held = tile.len + tile.long.iter().map(|(s, _)| s.len).sum::<usize>();

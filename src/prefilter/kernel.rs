@@ -87,6 +87,8 @@ pub(crate) struct Cut {
     pub cmin: f32,
     pub power: Power,
     narrow: Option<Narrow>,
+    /// [`Power::GgxNear`]'s cut-off, `2 (1 - cmin)` rounded once from `f64`.
+    d2max: f32,
 }
 
 impl Cut {
@@ -105,6 +107,18 @@ impl Cut {
             cmin,
             power,
             narrow,
+            d2max: 2.0 * (1.0 - cmin),
+        }
+    }
+
+    /// The cut of [`Power::GgxNear`] for GGX's `h` at the cut-off cosine
+    /// `cmin` (in `f64`, so that `1 - cmin` keeps its digits).
+    pub(crate) fn ggx_near(cmin: f64, h: f32) -> Cut {
+        Cut {
+            cmin: cmin as f32,
+            power: Power::GgxNear(h),
+            narrow: None,
+            d2max: (2.0 * (1.0 - cmin)) as f32,
         }
     }
 }
@@ -125,6 +139,13 @@ pub(crate) enum Power {
     /// (`lobe.rs`, `ggx.rs`): a multiply-add, a multiply and a division,
     /// cheaper than a real power.
     Ggx(f32),
+    /// The same lobe from the distance to the axis, `1 - c = d2 / 2` with
+    /// `d2 = |w - r|^2` from the gathered directions (the span's `p, q, r`
+    /// are the axis, and [`Texels::z`] must be given): `k = (1 - d2 / 2) /
+    /// (1 + h d2 / 2)^2`, kept where `d2 <= 2 (1 - cmin)`. Near `c = 1`
+    /// the distance keeps its relative precision where `1 - c` from an
+    /// `f32` cosine has none left (`Lobe::f32_distances_suffice`).
+    GgxNear(f32),
 }
 
 /// Largest exponent evaluated by repeated squaring.
@@ -150,6 +171,8 @@ const REAL: u8 = 2;
 const GGX: u8 = 3;
 /// A real power on a narrow cone (see [`Narrow`]).
 const NARROW: u8 = 4;
+/// GGX from the distance to the axis ([`Power::GgxNear`]).
+const GGX_NEAR: u8 = 5;
 
 /// `c^e` on a cone `[cmin, 1]`, `cmin >= 1/4`, for a real `e` with whole
 /// part `n >= 1` and fraction `f` in `(0, 1)`: `c^e = c^n c^f`, with `c^n`
@@ -370,9 +393,13 @@ fn add_spans_with<const FMA: bool>(
             ),
             None => (REAL, PowerArgs::new(e, 0)),
         },
-        // The lobe's parameter h travels in e's place.
+        // The lobe's parameter h travels in e's place (halved for the
+        // distance form, whose d2 is twice 1 - c).
         Power::Ggx(h) => (GGX, PowerArgs::new(h, 0)),
+        Power::GgxNear(h) => (GGX_NEAR, PowerArgs::new(0.5 * h, 0)),
     };
+    // The distance form tests d2 against its own cut-off.
+    let cmin = if mode == GGX_NEAR { cut.d2max } else { cmin };
     macro_rules! with_arrays {
         ($mode:expr) => {
             match (texels.dw, texels.z) {
@@ -393,6 +420,12 @@ fn add_spans_with<const FMA: bool>(
         INTEGER => with_arrays!(INTEGER),
         REAL => with_arrays!(REAL),
         NARROW => with_arrays!(NARROW),
+        GGX_NEAR => {
+            let (Some(dw), Some(z)) = (texels.dw, texels.z) else {
+                panic!("the distance form needs gathered directions");
+            };
+            spans_loop::<FMA, GGX_NEAR, true, true>(acc, cmin, &args, t, dw, z, spans)
+        }
         _ => with_arrays!(GGX),
     }
 }
@@ -563,6 +596,16 @@ fn weights<const FMA: bool, const MODE: u8>(
             }
             k
         }
+        GGX_NEAR => {
+            // safe holds d2 and e holds h / 2: k = (1 - d2 / 2) / (1 + h
+            // d2 / 2)^2.
+            let mut k = safe;
+            for v in &mut k {
+                let u = madd::<FMA>(e, *v, 1.0);
+                *v = madd::<FMA>(-0.5, *v, 1.0) / (u * u);
+            }
+            k
+        }
         _ => {
             // A loop, not `map`: a closure would not inherit the caller's
             // target features and would call a software fused multiply-add.
@@ -587,16 +630,29 @@ fn cosines<const FMA: bool, const MODE: u8, const Z: bool, const MASKED: bool>(
     valid: usize,
     t: &Slices,
 ) -> ([f32; LANES], [bool; LANES]) {
-    let outside = if MODE == REAL { 1.0 } else { 0.0 };
+    let outside = match MODE {
+        REAL => 1.0,
+        // d2 = 2 is c = 0, weight 0.
+        GGX_NEAR => 2.0,
+        _ => 0.0,
+    };
     let (a, b) = (&t.a[at..at + LANES], &t.b[at..at + LANES]);
     let z = if Z { &t.z[at..at + LANES] } else { t.z };
     let mut keep = [false; LANES];
     let mut safe = [0.0f32; LANES];
     for l in 0..LANES {
-        let r = if Z { span.r * z[l] } else { span.r };
-        let c = madd::<FMA>(span.p, a[l], madd::<FMA>(span.q, b[l], r));
-        keep[l] = c >= cmin && (!MASKED || l < valid);
-        safe[l] = if keep[l] { c } else { outside };
+        if MODE == GGX_NEAR {
+            // `cmin` holds the cut-off of d2 = |w - r|^2.
+            let (dx, dy, dz) = (a[l] - span.p, b[l] - span.q, z[l] - span.r);
+            let d2 = madd::<FMA>(dx, dx, madd::<FMA>(dy, dy, dz * dz));
+            keep[l] = d2 <= cmin && (!MASKED || l < valid);
+            safe[l] = if keep[l] { d2 } else { outside };
+        } else {
+            let r = if Z { span.r * z[l] } else { span.r };
+            let c = madd::<FMA>(span.p, a[l], madd::<FMA>(span.q, b[l], r));
+            keep[l] = c >= cmin && (!MASKED || l < valid);
+            safe[l] = if keep[l] { c } else { outside };
+        }
         acc.in_cone[l] += keep[l] as u32;
     }
     (safe, keep)
@@ -999,13 +1055,25 @@ mod tests {
         for t in 0..span.len {
             let (i, k) = (span.ab + t, span.first + t);
             let z = texels.z.map_or(1.0, |z| z[i]);
-            let c = (span.p * texels.a[i] + span.q * texels.b[i] + span.r * z) as f64;
-            if c >= cut.cmin as f64 {
+            let mut c = (span.p * texels.a[i] + span.q * texels.b[i] + span.r * z) as f64;
+            let mut kept = c >= cut.cmin as f64;
+            if let Power::GgxNear(_) = cut.power {
+                // For unit vectors r . w = 1 - |w - r|^2 / 2: the cosine
+                // from the distance, in f64.
+                let d = [
+                    texels.a[i] as f64 - span.p as f64,
+                    texels.b[i] as f64 - span.q as f64,
+                    z as f64 - span.r as f64,
+                ];
+                let d2: f64 = d.iter().map(|x| x * x).sum();
+                (c, kept) = (1.0 - d2 / 2.0, d2 <= cut.d2max as f64);
+            }
+            if kept {
                 let lobe = match cut.power {
                     Power::Linear => c,
                     Power::Integer(n) => c.powf(n as f64),
                     Power::Real(e) => c.powf(e as f64),
-                    Power::Ggx(h) => {
+                    Power::Ggx(h) | Power::GgxNear(h) => {
                         let u = 1.0 + h as f64 * (1.0 - c);
                         c / (u * u)
                     }
@@ -1067,8 +1135,15 @@ mod tests {
                 (Power::Ggx(40.0), 0.3, false, false),
                 (Power::Ggx(40.0), 0.3, true, true),
                 (Power::Ggx(5000.0), 0.9, true, false),
+                // The distance form (d2 <= 0.6 and 0.2 of the arrays'
+                // d2 in [0, 1.3)).
+                (Power::GgxNear(40.0), 0.7, true, true),
+                (Power::GgxNear(5000.0), 0.9, true, true),
             ] {
-                let cut = Cut::new(cmin, power);
+                let cut = match power {
+                    Power::GgxNear(h) => Cut::ggx_near(cmin as f64, h),
+                    _ => Cut::new(cmin, power),
+                };
                 let texels = Texels {
                     a: &v[0],
                     b: &v[1],
@@ -1126,7 +1201,7 @@ mod tests {
                     Power::Integer(n) => n as f64,
                     Power::Real(e) => e as f64,
                     // d ln k / dc at c = 1: 1 + 2 h.
-                    Power::Ggx(h) => 1.0 + 2.0 * h as f64,
+                    Power::Ggx(h) | Power::GgxNear(h) => 1.0 + 2.0 * h as f64,
                 };
                 let tol = 1e-6 + e * 2.4e-7;
                 for acc in [&fast, &portable] {

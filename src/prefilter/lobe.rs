@@ -139,6 +139,26 @@ impl Lobe {
         }
     }
 
+    /// Whether the `f32` kernel resolves the lobe from gathered directions,
+    /// by the distance form `1 - c = |w - r|^2 / 2` (GGX only; `true` for
+    /// the others, whose rule is elsewhere). Each component of `w` and `r`
+    /// is within `2^-25` of its value once stored in `f32`, so `|w - r|` is
+    /// off by at most about `sqrt(3) 2^-24`, and `d = |w - r|^2 / 2` by
+    /// `|w - r|` times that; with `|d ln k / dd| <= 2h / (1 + h d) + 1 /
+    /// (1 - d)`, the weight's relative error is at most about
+    /// `2h sqrt(2d) sqrt(3) 2^-24 / (1 + h d) <= sqrt(6 h) 2^-24` (largest
+    /// at `h d = 1`), held within [`MAX_F32_WEIGHT_ERROR`] with a tenth to
+    /// spare: roughness down to about 0.011, where the cosine form stops
+    /// at 0.088.
+    pub(crate) fn f32_distances_suffice(&self) -> bool {
+        match self.ggx_h() {
+            Some(h) => {
+                1.1 * (6.0 * h).sqrt() * f64::from(f32::EPSILON) / 2.0 <= MAX_F32_WEIGHT_ERROR
+            }
+            None => true,
+        }
+    }
+
     /// Angle at which the lobe falls to half its peak, `acos(2^(-1 / e))`
     /// (by bisection for GGX; 0 for a delta).
     pub fn half_angle(&self) -> f64 {

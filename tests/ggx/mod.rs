@@ -122,6 +122,61 @@ fn accurate_matches_an_unbounded_f64_twin_on_the_bundled_probes() {
     assert!(worst.0 <= 1.0, "{}", worst.1);
 }
 
+/// The distance form's relative weight error, derived again from
+/// `lobe.rs`'s argument: stored directions put `|w - r|` off by about
+/// `sqrt(3) 2^-24`, and `d ln k / d(1 - c)` is at most `2h / (1 + h d)`,
+/// which with `|w - r| = sqrt(2d)` peaks at `sqrt(6 h) 2^-24`, `h = (1 -
+/// alpha^2) / (2 alpha^2)`; plus 1e-6 of f32 sums.
+fn distance_tolerance(roughness: f64) -> f64 {
+    let a2 = roughness.powi(4);
+    let h = (1.0 - a2) / (2.0 * a2);
+    1e-6 + 1.1 * (6.0 * h).sqrt() * 2f64.powi(-24)
+}
+
+#[test]
+fn sharp_lobes_from_f32_distances_match_the_f64_twin() {
+    // Below roughness ~0.088 an f32 cosine cannot resolve GGX (1 - c off
+    // by about 3e-7, amplified 1 / alpha^2 times past 1e-3); with bounds
+    // the accurate method forms 1 - c as |w - r|^2 / 2 from the gathered
+    // directions instead. Against the unbounded f64 twin, within the
+    // distance form's error and the bound's 2 eps max(L) (eps = 1e-9, so
+    // that the sun's share stays below the kernel's). The cosine form,
+    // forced on the same lobes, measured 17 times the allowance.
+    let eps = 1e-9;
+    let grid = Grid::Cube { size: 3 };
+    let out = sphere_texels(grid);
+    let mut worst = (0.0f64, String::new());
+    for (name, map) in bundled() {
+        let texels = sphere_texels(map.grid());
+        let l_max = max_channel(&map);
+        for roughness in [0.03, 0.06, 0.085] {
+            let got = accurate(&map, Lobe::Ggx { roughness }, grid, Bounds::Tolerance(eps));
+            let wants: Vec<[f64; 3]> = out
+                .par_iter()
+                .map(|&(r, _)| twin(&texels, &map, roughness, r))
+                .collect();
+            for (t, want) in wants.iter().enumerate() {
+                for (c, &want) in want.iter().enumerate() {
+                    let g = got.texels()[t][c] as f64;
+                    let allowed = distance_tolerance(roughness) * want + 2.0 * eps * l_max;
+                    let ratio = (g - want).abs() / allowed;
+                    if ratio > worst.0 {
+                        worst = (
+                            ratio,
+                            format!("{name} r = {roughness} texel {t}: {g} vs {want}"),
+                        );
+                    }
+                }
+            }
+        }
+    }
+    eprintln!(
+        "GGX from distances against the twin: worst {:.3} of the allowance ({})",
+        worst.0, worst.1
+    );
+    assert!(worst.0 <= 1.0, "{}", worst.1);
+}
+
 #[test]
 fn the_cone_is_the_one_the_twin_integrates() {
     // The share of the lobe's integral below c0, by the test's own
