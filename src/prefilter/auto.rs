@@ -37,7 +37,8 @@
 //!     [`ACCURATE_SERIES_RATE`] for real ones on cones the narrow-cone
 //!     series takes, [`ACCURATE_REAL_RATE`] for the others,
 //!     [`ACCURATE_GGX_RATE`]) or, for the lobes the accurate method sums in
-//!     `f64` (narrower than a texel, or GGX below roughness ~0.088),
+//!     `f64` (narrower than a texel, or GGX below roughness ~0.011, ~0.088
+//!     without bounds),
 //!     [`ACCURATE_F64_RATE`].
 //!   - SH: one projection of the input on `P` bands, shared by every SH
 //!     output of the run, `P^2` multiply-adds per input texel on an

@@ -48,10 +48,12 @@ pub enum Lobe {
     },
 }
 
-/// Largest relative weight error allowed from the `f32` kernel's cosines
-/// (`2^-24` near `c = 1`, times `d ln k / dc`, [`Lobe::exponent`]), for
-/// GGX: narrower lobes are summed in `f64` (`2^-10`: roughness below
-/// about 0.088). The cosine powers keep their own rule (`accurate.rs`).
+/// Largest relative weight error allowed from the `f32` kernel, for GGX
+/// (`2^-10`): by its cosines (`2^-24` near `c = 1`, times `d ln k / dc`,
+/// [`Lobe::exponent`]) down to roughness about 0.088, by its distances
+/// ([`Lobe::f32_distances_suffice`]) down to about 0.011; sharper lobes
+/// are summed in `f64`. The cosine powers keep their own rule
+/// (`accurate.rs`).
 const MAX_F32_WEIGHT_ERROR: f64 = 1.0 / 1024.0;
 
 impl Lobe {
