@@ -105,12 +105,12 @@ pub const ACCURATE_F64_RATE: f64 = 7e7;
 pub const SH_PROJECT_RATE: f64 = 1.0e10;
 /// SH projection multiply-adds (quadrature nodes x coefficients) per
 /// second and thread on a cube input, beside [`SH_CUBE_NODE_SECONDS`]
-/// (a 256 cube, 2 x 2 nodes per texel, one thread: 0.063 s on 1 band,
-/// 0.114 s on 10, 0.395 s on 20, 0.824 s on 32).
-pub const SH_CUBE_PROJECT_RATE: f64 = 2.0e9;
+/// (a 256 cube, 2 x 2 nodes per texel, one thread: 0.058 s on 1 band,
+/// 0.125 s on 10, 0.274 s on 20, 0.613 s on 32).
+pub const SH_CUBE_PROJECT_RATE: f64 = 2.9e9;
 /// Thread-seconds per quadrature node of a cube projection whatever the
 /// bands (its direction, angles and weight): 1.57e6 nodes of a 256 cube in
-/// 0.063 s on one band.
+/// 0.058 s on one band.
 pub const SH_CUBE_NODE_SECONDS: f64 = 4.0e-8;
 /// SH reconstruction multiply-adds per second and thread (bench: a 256
 /// cube at 35 bands, 4.8e8, in about 0.24 s).

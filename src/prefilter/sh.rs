@@ -765,10 +765,8 @@ const LANES: usize = if cfg!(target_feature = "avx512f") {
     2
 };
 
-/// Input texels projected together on cube grids: the accumulators are
-/// read and written once per chunk instead of once per texel (stores
-/// bounded the per-texel loop: a 256 cube took 0.45 s per texel, 0.37 s
-/// in chunks of 4, 0.19 s of 8, 0.18 s of 16).
+/// Lanes of the cube projection's sums: one AVX-512 register of `f64` per
+/// coefficient and channel (node `k` of a block adds to lane `k % 8`).
 const PROJECT_LANES: usize = 8;
 
 /// The polar recurrence constants `m`-major (for each `m`, `l = m .. B`),
@@ -912,43 +910,6 @@ impl Visitor<LANES> for Reconstruct<'_> {
     }
 }
 
-/// The cube projection of a chunk of texels with weights `L dw` per
-/// channel: adds `sum_k Q_l^m L_k cos (m phi_k)` (and `sin`) to the
-/// `m`-major accumulator.
-struct Project<'a> {
-    l: [[f64; PROJECT_LANES]; 3],
-    weights: [[f64; PROJECT_LANES]; 6],
-    /// Per coefficient (`m`-major) and channel, one sum per lane: a
-    /// lane's nodes add in order, and the lanes are added once per block
-    /// (a sum across the lanes per coefficient and chunk was a chain of
-    /// dependent adds, and the projection's bottleneck).
-    acc: &'a mut [[[f64; PROJECT_LANES]; 6]],
-}
-
-impl Visitor<PROJECT_LANES> for Project<'_> {
-    #[inline(always)]
-    fn begin(&mut self, cos_m: &[f64; PROJECT_LANES], sin_m: &[f64; PROJECT_LANES]) {
-        for c in 0..3 {
-            for k in 0..PROJECT_LANES {
-                self.weights[c][k] = self.l[c][k] * cos_m[k];
-                self.weights[3 + c][k] = self.l[c][k] * sin_m[k];
-            }
-        }
-    }
-
-    #[inline(always)]
-    fn band(&mut self, at: usize, q: &[f64; PROJECT_LANES]) {
-        for (acc, w) in self.acc[at].iter_mut().zip(&self.weights) {
-            for k in 0..PROJECT_LANES {
-                acc[k] += q[k] * w[k];
-            }
-        }
-    }
-
-    #[inline(always)]
-    fn end(&mut self, _: &[f64; PROJECT_LANES], _: &[f64; PROJECT_LANES]) {}
-}
-
 /// The cube texel quadrature's tolerance: the Gauss-Legendre bound
 /// ([`gauss_legendre_error_bound`]) for the top band across a texel's
 /// width in face coordinates, relative to the texel's share (see
@@ -1056,13 +1017,11 @@ impl TexelRule {
     }
 }
 
-/// Adds cube row `row` (face-major) of `map` to the `m`-major accumulator:
-/// every node of every texel of the row, [`PROJECT_LANES`] at a time, with
-/// the weight `L_t w_node`.
-/// [`project_cube_row`] for each of `rows`, in order, with the widest
-/// vector instructions the CPU has (chosen at run time). The arithmetic is
-/// the same IEEE operations whatever the width (no fused multiply-adds), so
-/// the bits are too.
+/// Adds cube rows `rows` (face-major) of `map` to the `m`-major lane sums:
+/// every node of every texel, in order, with the weight `L_t w_node`, in
+/// blocks of [`BLOCK_NODES`], with the widest vector instructions the CPU
+/// has (chosen at run time). The arithmetic is the same IEEE operations
+/// whatever the width (no fused multiply-adds), so the bits are too.
 fn project_cube_rows(
     recurrence: &Recurrence,
     rule: &TexelRule,
@@ -1119,65 +1078,165 @@ fn project_cube_rows_portable(
     rows: &[usize],
     acc: &mut [[[f64; PROJECT_LANES]; 6]],
 ) {
+    let size = map.grid().row_len();
+    let mut block = Box::new(NodeBlock::new());
+    let mut nodes = Vec::with_capacity(rule.nodes.len().pow(2));
     for &row in rows {
-        project_cube_row(recurrence, rule, map, row, acc);
+        let (face, j) = (Face::ALL[row / size], row % size);
+        for i in 0..size {
+            rule.texel(face, i, j, &mut nodes);
+            let texel = map.texels()[row * size + i];
+            for &(d, w) in &nodes {
+                block.push(d, texel, w);
+                if block.len == BLOCK_NODES {
+                    block.project(recurrence, acc);
+                }
+            }
+        }
+    }
+    if block.len > 0 {
+        block.project(recurrence, acc);
     }
 }
 
-#[inline(always)]
-fn project_cube_row(
-    recurrence: &Recurrence,
-    rule: &TexelRule,
-    map: &EnvMap,
-    row: usize,
-    acc: &mut [[[f64; PROJECT_LANES]; 6]],
-) {
-    let size = map.grid().row_len();
-    let (face, j) = (Face::ALL[row / size], row % size);
-    let mut nodes = Vec::with_capacity(rule.nodes.len().pow(2));
-    let mut dirs = [DVec3::Y; PROJECT_LANES];
-    let mut l = [[0.0; PROJECT_LANES]; 3];
-    let mut filled = 0;
-    // A function, not a closure: a closure would not inherit the caller's
-    // target features.
+/// Quadrature nodes projected together, per node in its own array slot:
+/// the recurrences run across all of them for one `(l, m)` at a time, so
+/// the nodes' chains are independent and each coefficient's lane sums are
+/// read and written once per block (per chunk of [`PROJECT_LANES`], they
+/// bounded the loop: a 256 cube on 32 bands took 0.90-0.92 s).
+const BLOCK_NODES: usize = 256;
+
+/// The nodes of one block: direction angles, weighted radiance, and the
+/// recurrences' state, `len` of them filled.
+struct NodeBlock {
+    len: usize,
+    x: [f64; BLOCK_NODES],
+    sin_t: [f64; BLOCK_NODES],
+    cos_p: [f64; BLOCK_NODES],
+    sin_p: [f64; BLOCK_NODES],
+    l: [[f64; BLOCK_NODES]; 3],
+    diagonal: [f64; BLOCK_NODES],
+    cos_m: [f64; BLOCK_NODES],
+    sin_m: [f64; BLOCK_NODES],
+    weights: [[f64; BLOCK_NODES]; 6],
+    p: [[f64; BLOCK_NODES]; 2],
+}
+
+impl NodeBlock {
+    fn new() -> NodeBlock {
+        NodeBlock {
+            len: 0,
+            x: [0.0; BLOCK_NODES],
+            sin_t: [0.0; BLOCK_NODES],
+            cos_p: [0.0; BLOCK_NODES],
+            sin_p: [0.0; BLOCK_NODES],
+            l: [[0.0; BLOCK_NODES]; 3],
+            diagonal: [0.0; BLOCK_NODES],
+            cos_m: [0.0; BLOCK_NODES],
+            sin_m: [0.0; BLOCK_NODES],
+            weights: [[0.0; BLOCK_NODES]; 6],
+            p: [[0.0; BLOCK_NODES]; 2],
+        }
+    }
+
     #[inline(always)]
-    fn flush(
-        recurrence: &Recurrence,
-        acc: &mut [[[f64; PROJECT_LANES]; 6]],
-        dirs: &[DVec3; PROJECT_LANES],
-        l: [[f64; PROJECT_LANES]; 3],
-    ) {
-        let mut visit = Project {
-            l,
-            weights: [[0.0; PROJECT_LANES]; 6],
-            acc,
-        };
-        recurrence.walk(dirs, &mut visit);
+    fn push(&mut self, d: DVec3, texel: Rgb, w: f64) {
+        let k = self.len;
+        (self.x[k], self.sin_t[k], self.cos_p[k], self.sin_p[k]) = sh_angles(d);
+        for (l, &v) in self.l.iter_mut().zip(&texel) {
+            l[k] = v as f64 * w;
+        }
+        self.len += 1;
     }
-    for i in 0..size {
-        rule.texel(face, i, j, &mut nodes);
-        let texel = map.texels()[row * size + i];
-        for &(d, w) in &nodes {
-            dirs[filled] = d;
+
+    /// Adds the filled nodes to `acc` (lane `k % PROJECT_LANES` of node
+    /// `k`, the lanes added in node order) and empties the block. The
+    /// values per node are those of [`Recurrence::walk`], the same
+    /// operations in the same order.
+    #[inline(always)]
+    fn project(&mut self, recurrence: &Recurrence, acc: &mut [[[f64; PROJECT_LANES]; 6]]) {
+        // A short block is padded to whole chunks with nodes of weight 0.
+        let n = self.len.div_ceil(PROJECT_LANES) * PROJECT_LANES;
+        for k in self.len..n {
+            (self.x[k], self.sin_t[k], self.cos_p[k], self.sin_p[k]) = (0.0, 1.0, 1.0, 0.0);
+            for l in self.l.iter_mut() {
+                l[k] = 0.0;
+            }
+        }
+        self.diagonal[..n].fill(SH_Y00);
+        self.cos_m[..n].fill(1.0);
+        self.sin_m[..n].fill(0.0);
+        let bands = recurrence.bands;
+        let mut at = 0;
+        for m in 0..bands {
+            if m > 0 {
+                let step = recurrence.diagonal[m];
+                for k in 0..n {
+                    self.diagonal[k] *= step * self.sin_t[k];
+                    let c = self.cos_m[k] * self.cos_p[k] - self.sin_m[k] * self.sin_p[k];
+                    self.sin_m[k] = self.sin_m[k] * self.cos_p[k] + self.cos_m[k] * self.sin_p[k];
+                    self.cos_m[k] = c;
+                }
+            }
             for c in 0..3 {
-                l[c][filled] = texel[c] as f64 * w;
+                for k in 0..n {
+                    self.weights[c][k] = self.l[c][k] * self.cos_m[k];
+                    self.weights[3 + c][k] = self.l[c][k] * self.sin_m[k];
+                }
             }
-            filled += 1;
-            if filled == PROJECT_LANES {
-                flush(recurrence, acc, &dirs, l);
-                filled = 0;
+            let scale = if m == 0 { 1.0 } else { SQRT_2 };
+            let [older, newer] = &mut self.p;
+            for (p, &d) in newer[..n].iter_mut().zip(&self.diagonal) {
+                *p = d * scale;
+            }
+            add_band(&self.weights, newer, n, &mut acc[at]);
+            at += 1;
+            if m + 1 < bands {
+                let f = ((2 * m + 3) as f64).sqrt();
+                for k in 0..n {
+                    older[k] = f * self.x[k] * newer[k];
+                }
+                add_band(&self.weights, older, n, &mut acc[at]);
+                at += 1;
+                // `older` now holds the newest values: the roles swap.
+                let (mut p1, mut p2) = (&mut *older, &mut *newer);
+                for _ in m + 2..bands {
+                    let (a, ab) = recurrence.steps[at];
+                    for k in 0..n {
+                        p2[k] = a * self.x[k] * p1[k] - ab * p2[k];
+                    }
+                    add_band(&self.weights, p2, n, &mut acc[at]);
+                    at += 1;
+                    std::mem::swap(&mut p1, &mut p2);
+                }
+            }
+        }
+        self.len = 0;
+    }
+}
+
+/// `acc[c][lane] += sum over the chunks of q * weights[c]` for the first
+/// `n` nodes (whole chunks), the chunks in order.
+#[inline(always)]
+fn add_band(
+    weights: &[[f64; BLOCK_NODES]; 6],
+    q: &[f64; BLOCK_NODES],
+    n: usize,
+    acc: &mut [[f64; PROJECT_LANES]; 6],
+) {
+    let mut sums = [[0.0; PROJECT_LANES]; 6];
+    for chunk in 0..n / PROJECT_LANES {
+        let at = chunk * PROJECT_LANES;
+        for (sum, w) in sums.iter_mut().zip(weights) {
+            for k in 0..PROJECT_LANES {
+                sum[k] += q[at + k] * w[at + k];
             }
         }
     }
-    if filled > 0 {
-        // A short last chunk is padded with nodes of weight 0.
-        for k in filled..PROJECT_LANES {
-            dirs[k] = DVec3::Y;
-            for lc in l.iter_mut() {
-                lc[k] = 0.0;
-            }
+    for (a, sum) in acc.iter_mut().zip(&sums) {
+        for k in 0..PROJECT_LANES {
+            a[k] += sum[k];
         }
-        flush(recurrence, acc, &dirs, l);
     }
 }
 
