@@ -84,35 +84,56 @@ fn kernel_tolerance(roughness: f64) -> f64 {
     1e-6 + 3e-7 / roughness.powi(4)
 }
 
+/// The worst ratio, over `grid`'s texels and channels, of the accurate
+/// method's distance from the twin to `allowed(want)` for `roughness` with
+/// `bounds`, kept in `worst` with where it was.
+fn against_twin(
+    (name, map): (&str, &EnvMap),
+    roughness: f64,
+    grid: Grid,
+    bounds: Bounds,
+    allowed: impl Fn(f64) -> f64,
+    worst: &mut (f64, String),
+) {
+    let texels = sphere_texels(map.grid());
+    let got = accurate(map, Lobe::Ggx { roughness }, grid, bounds);
+    let wants: Vec<[f64; 3]> = sphere_texels(grid)
+        .par_iter()
+        .map(|&(r, _)| twin(&texels, map, roughness, r))
+        .collect();
+    for (t, want) in wants.iter().enumerate() {
+        for (c, &want) in want.iter().enumerate() {
+            let g = got.texels()[t][c] as f64;
+            let ratio = (g - want).abs() / allowed(want);
+            if ratio > worst.0 {
+                *worst = (
+                    ratio,
+                    format!("{name} r = {roughness} {grid:?} texel {t}: {g} vs {want}"),
+                );
+            }
+        }
+    }
+}
+
 #[test]
 fn accurate_matches_an_unbounded_f64_twin_on_the_bundled_probes() {
     let mut worst = (0.0f64, String::new());
     for (name, map) in bundled() {
-        let texels = sphere_texels(map.grid());
         for (roughness, grid) in [
             (0.1, Grid::Cube { size: 3 }),
             (0.3, Grid::equirect(6)),
             (0.6, Grid::Cube { size: 3 }),
             (1.0, Grid::equirect(6)),
         ] {
-            let got = accurate(&map, Lobe::Ggx { roughness }, grid, Bounds::Off);
-            let out = sphere_texels(grid);
-            let wants: Vec<[f64; 3]> = out
-                .par_iter()
-                .map(|&(r, _)| twin(&texels, &map, roughness, r))
-                .collect();
-            for (t, want) in wants.iter().enumerate() {
-                for (c, &want) in want.iter().enumerate() {
-                    let g = got.texels()[t][c] as f64;
-                    let ratio = (g - want).abs() / (kernel_tolerance(roughness) * want);
-                    if ratio > worst.0 {
-                        worst = (
-                            ratio,
-                            format!("{name} r = {roughness} {grid:?} texel {t}: {g} vs {want}"),
-                        );
-                    }
-                }
-            }
+            let allowed = |want: f64| kernel_tolerance(roughness) * want;
+            against_twin(
+                (name, &map),
+                roughness,
+                grid,
+                Bounds::Off,
+                allowed,
+                &mut worst,
+            );
         }
     }
     eprintln!(
@@ -143,31 +164,13 @@ fn sharp_lobes_from_f32_distances_match_the_f64_twin() {
     // that the sun's share stays below the kernel's). The cosine form,
     // forced on the same lobes, measured 17 times the allowance.
     let eps = 1e-9;
-    let grid = Grid::Cube { size: 3 };
-    let out = sphere_texels(grid);
     let mut worst = (0.0f64, String::new());
     for (name, map) in bundled() {
-        let texels = sphere_texels(map.grid());
         let l_max = max_channel(&map);
         for roughness in [0.03, 0.06, 0.085] {
-            let got = accurate(&map, Lobe::Ggx { roughness }, grid, Bounds::Tolerance(eps));
-            let wants: Vec<[f64; 3]> = out
-                .par_iter()
-                .map(|&(r, _)| twin(&texels, &map, roughness, r))
-                .collect();
-            for (t, want) in wants.iter().enumerate() {
-                for (c, &want) in want.iter().enumerate() {
-                    let g = got.texels()[t][c] as f64;
-                    let allowed = distance_tolerance(roughness) * want + 2.0 * eps * l_max;
-                    let ratio = (g - want).abs() / allowed;
-                    if ratio > worst.0 {
-                        worst = (
-                            ratio,
-                            format!("{name} r = {roughness} texel {t}: {g} vs {want}"),
-                        );
-                    }
-                }
-            }
+            let allowed = |want: f64| distance_tolerance(roughness) * want + 2.0 * eps * l_max;
+            let (grid, bounds) = (Grid::Cube { size: 3 }, Bounds::Tolerance(eps));
+            against_twin((name, &map), roughness, grid, bounds, allowed, &mut worst);
         }
     }
     eprintln!(
