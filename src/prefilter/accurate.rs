@@ -489,13 +489,6 @@ pub(crate) fn filter(
     let bands = match (cut.span_cos, narrow) {
         (Some(span_cos), false) => {
             let side = tile_side(source.map.grid(), grid, span_cos.clamp(-1.0, 1.0).acos());
-            let side = std::env::var("LP_SIDE")
-                .ok()
-                .and_then(|v| v.parse().ok())
-                .unwrap_or(side);
-            if std::env::var("LP_SIDE_PRINT").is_ok() {
-                eprintln!("side {side}");
-            }
             bands(grid, side)
                 .into_par_iter()
                 .map(|band| run.tiled_band(band, side, span_cos))

@@ -22,11 +22,13 @@
 //! `c^e` is `exp2(e log2 c)` with both functions written out in plain
 //! arithmetic so that the compiler vectorises them; their error is about
 //! 1e-7 relative (fits derived by `scripts/fit_pow.py`, checked in the
-//! tests against the standard library). On a narrow cone (`cmin` near 1)
-//! a real power is `c^n exp(f ln c)` instead, by repeated squaring and two
-//! short series in `1 - c` whose truncation is bounded below `2^-27` (see
-//! [`Narrow`]): the cmft ladder's s = 232.9 at 128 took 0.61-0.78 of the
-//! CPU time of `exp2(e log2 c)`.
+//! tests against the standard library). On a cone of `cmin >= 1/4` short
+//! enough for it, a real power is `c^n c^f` instead, by repeated squaring
+//! and one binomial series about the cone's middle whose truncation is
+//! bounded below `2^-27` (see [`Narrow`]): the cmft ladder's s = 232.9 at
+//! 128 took about half the CPU time of `exp2(e log2 c)`. GGX sharper than
+//! `f32` cosines resolve takes its weight from the distance to the axis
+//! ([`Power::GgxNear`]).
 
 /// Independent accumulators per span, and texels per chunk: two AVX-512
 /// registers, four AVX2 ones. Two registers' worth, not one, because a
