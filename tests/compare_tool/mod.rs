@@ -410,12 +410,18 @@ fn study_writes_the_three_reports_and_gates() {
     assert_eq!(csv.lines().count(), 1 + 6 * 5);
 
     // The mipmap is far off: a 1 % gate fails naming it.
+    assert_gate_fails_naming(&args, " mipmap s=");
+}
+
+/// The study `args` without their last argument, quiet and gated at 1 %,
+/// exits 3 with `needle` (the failing method and lobe) on stderr.
+fn assert_gate_fails_naming(args: &[&str], needle: &str) {
     let mut gated = args.to_vec();
     gated.pop();
     gated.extend(["--quiet", "--max-rel-rmse", "0.01"]);
     let run = compare(&gated);
     assert_eq!(run.status.code(), Some(3), "{}", stderr(&run));
-    assert!(stderr(&run).contains(" mipmap s="), "{}", stderr(&run));
+    assert!(stderr(&run).contains(needle), "{}", stderr(&run));
 }
 
 #[test]
@@ -545,12 +551,7 @@ fn a_ggx_study_of_a_real_probe_measures_and_gates_with_roughness() {
             _ => assert!(r.pooled.rel_rmse > 0.01, "{r:?}"),
         }
     }
-    let mut gated = args.to_vec();
-    gated.pop();
-    gated.extend(["--quiet", "--max-rel-rmse", "0.01"]);
-    let run = compare(&gated);
-    assert_eq!(run.status.code(), Some(3), "{}", stderr(&run));
-    assert!(stderr(&run).contains(" mipmap r=0.6: "), "{}", stderr(&run));
+    assert_gate_fails_naming(&args, " mipmap r=0.6: ");
 }
 
 #[test]

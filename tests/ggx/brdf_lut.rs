@@ -119,15 +119,35 @@ fn manifest(dir: &Path) -> serde_json::Value {
         .expect("JSON")
 }
 
-#[test]
-fn the_cli_writes_the_table_as_exr_or_16_bit_png_and_lists_it() {
+/// A temporary folder, a small probe in it (16 texels high, with a sun)
+/// and the path of an output folder there, not yet made.
+fn probe_and_out() -> (tempfile::TempDir, std::path::PathBuf, std::path::PathBuf) {
     let dir = tempfile::tempdir().expect("temp dir");
     let probe = write_small_probe(dir.path(), 16, 0.99, 50.0);
-    let probe = probe.to_str().expect("utf-8");
     let out = dir.path().join("out");
-    let out_s = out.to_str().expect("utf-8");
-    let base = [probe, "-o", out_s, "--quiet", "--size", "8"];
-    let run = |extra: &[&str]| prefilter_bin(&[&base[..], extra].concat());
+    (dir, probe, out)
+}
+
+/// `prefilter PROBE -o OUT --quiet` with `base` and then `extra` arguments.
+fn prefilter_on(
+    probe: &std::path::Path,
+    out: &std::path::Path,
+    base: &[&str],
+    extra: &[&str],
+) -> std::process::Output {
+    let head = [
+        probe.to_str().expect("utf-8"),
+        "-o",
+        out.to_str().expect("utf-8"),
+        "--quiet",
+    ];
+    prefilter_bin(&[&head[..], base, extra].concat())
+}
+
+#[test]
+fn the_cli_writes_the_table_as_exr_or_16_bit_png_and_lists_it() {
+    let (dir, probe, out) = probe_and_out();
+    let run = |extra: &[&str]| prefilter_on(&probe, &out, &["--size", "8"], extra);
     let ok = |o: std::process::Output| {
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     };
@@ -222,13 +242,8 @@ fn the_cli_writes_the_table_as_exr_or_16_bit_png_and_lists_it() {
 
 #[test]
 fn bad_lut_arguments_are_one_line_errors_and_leave_earlier_files() {
-    let dir = tempfile::tempdir().expect("temp dir");
-    let probe = write_small_probe(dir.path(), 16, 0.99, 50.0);
-    let probe = probe.to_str().expect("utf-8");
-    let out = dir.path().join("out");
-    let out_s = out.to_str().expect("utf-8");
-    let base = [probe, "-o", out_s, "--quiet", "--size", "8"];
-    let run = |extra: &[&str]| prefilter_bin(&[&base[..], extra].concat());
+    let (dir, probe, out) = probe_and_out();
+    let run = |extra: &[&str]| prefilter_on(&probe, &out, &["--size", "8"], extra);
     for (args, message) in [
         (&["--brdf-lut", "t.tga"][..], "--brdf-lut"),
         (&["--brdf-lut", "t"][..], "written as .exr or .png"),
@@ -298,16 +313,8 @@ fn bad_lut_arguments_are_one_line_errors_and_leave_earlier_files() {
 
 #[test]
 fn the_roughness_ladders_are_the_engines_inverses() {
-    let dir = tempfile::tempdir().expect("temp dir");
-    let probe = write_small_probe(dir.path(), 16, 0.99, 50.0);
-    let probe = probe.to_str().expect("utf-8");
-    let out = dir.path().join("out");
-    let out_s = out.to_str().expect("utf-8");
+    let (_dir, probe, out) = probe_and_out();
     let base = [
-        probe,
-        "-o",
-        out_s,
-        "--quiet",
         "--lobe",
         "ggx",
         "--mip-chain",
@@ -319,7 +326,7 @@ fn the_roughness_ladders_are_the_engines_inverses() {
         "5",
         "--no-irradiance",
     ];
-    let run = |extra: &[&str]| prefilter_bin(&[&base[..], extra].concat());
+    let run = |extra: &[&str]| prefilter_on(&probe, &out, &base, extra);
     // Level m of 5 at t = m / 4. Filament picks lod = 4 r (2 - r); Unity
     // lod = 4 r (1.7 - 0.7 r) (its 6 steps scaled to this chain's 4):
     // each r below solves the engine's lod = m, on paper.
@@ -365,15 +372,12 @@ fn the_roughness_ladders_are_the_engines_inverses() {
     ] {
         assert_usage_error(&run(args), message);
     }
-    let plain = prefilter_bin(&[
-        probe,
-        "-o",
-        out_s,
-        "--lobe",
-        "ggx",
-        "--roughness-ladder",
-        "unity",
-    ]);
+    let plain = prefilter_on(
+        &probe,
+        &out,
+        &["--lobe", "ggx", "--roughness-ladder", "unity"],
+        &[],
+    );
     assert_usage_error(
         &plain,
         "--roughness-ladder applies to --mip-chain --lobe ggx",
