@@ -10,9 +10,11 @@
 //!
 //! The loop runs over [`LANES`] independent accumulators and the span's tail
 //! goes through the same per-lane arithmetic, so the result depends only on
-//! the span and the instruction set, never on threads or scheduling. Whole
-//! chunks form their powers two at a time ([`PAIR`]) and skip the test for
-//! lanes past the span's end; only the last chunk or pair is masked. With
+//! the span and the instruction set, never on threads or scheduling. On
+//! AVX-512 whole chunks form their powers two at a time ([`PAIR`]); on
+//! AVX2, with half the registers, one at a time. Whole chunks skip the
+//! test for lanes past the span's end; only the last chunk or pair is
+//! masked. With
 //! per-texel solid angles the radiance comes already multiplied by them, so
 //! a texel's weight `k` goes into the four sums by four multiply-adds. The
 //! AVX2 and AVX-512 builds (chosen at run time, both with fused
@@ -349,7 +351,7 @@ impl Accumulator {
         self.rgb[0] += reduce(&l.red) as f64;
         self.rgb[1] += reduce(&l.green) as f64;
         self.rgb[2] += reduce(&l.blue) as f64;
-        self.in_cone += l.in_cone.iter().map(|&n| n as u64).sum::<u64>();
+        self.in_cone += l.in_cone.iter().map(|&n| u64::from(n)).sum::<u64>();
         self.lanes = Lanes::ZERO;
         self.pending = 0;
     }
@@ -358,23 +360,33 @@ impl Accumulator {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,fma")]
 fn add_spans_avx512(acc: &mut Accumulator, cut: &Cut, texels: &Texels, spans: &[Span]) {
-    add_spans_with::<true>(acc, cut, texels, spans)
+    add_spans_with::<true, true>(acc, cut, texels, spans)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 fn add_spans_avx2(acc: &mut Accumulator, cut: &Cut, texels: &Texels, spans: &[Span]) {
-    add_spans_with::<true>(acc, cut, texels, spans)
+    add_spans_with::<true, false>(acc, cut, texels, spans)
+}
+
+/// The AVX2 kernel with chunks paired as on AVX-512: the tests' check, on
+/// any AVX2 machine, that pairing changes no bit.
+#[cfg(all(test, target_arch = "x86_64"))]
+#[target_feature(enable = "avx2,fma")]
+fn add_spans_avx2_paired(acc: &mut Accumulator, cut: &Cut, texels: &Texels, spans: &[Span]) {
+    add_spans_with::<true, true>(acc, cut, texels, spans)
 }
 
 /// The same loop for any CPU, with separate multiplies and adds (a
 /// software fused multiply-add would be slower than either).
 fn add_spans_portable(acc: &mut Accumulator, cut: &Cut, texels: &Texels, spans: &[Span]) {
-    add_spans_with::<false>(acc, cut, texels, spans)
+    add_spans_with::<false, false>(acc, cut, texels, spans)
 }
 
+/// The kernel for one instruction set: `PAIRED` forms the powers of whole
+/// chunks two at a time ([`PAIR`]).
 #[inline(always)]
-fn add_spans_with<const FMA: bool>(
+fn add_spans_with<const FMA: bool, const PAIRED: bool>(
     acc: &mut Accumulator,
     cut: &Cut,
     texels: &Texels,
@@ -405,15 +417,27 @@ fn add_spans_with<const FMA: bool>(
     macro_rules! with_arrays {
         ($mode:expr) => {
             match (texels.dw, texels.z) {
-                (None, _) => {
-                    spans_loop::<FMA, { $mode }, false, false>(acc, cmin, &args, t, &[], &[], spans)
-                }
-                (Some(dw), None) => {
-                    spans_loop::<FMA, { $mode }, true, false>(acc, cmin, &args, t, dw, &[], spans)
-                }
-                (Some(dw), Some(z)) => {
-                    spans_loop::<FMA, { $mode }, true, true>(acc, cmin, &args, t, dw, z, spans)
-                }
+                (None, _) => spans_loop::<FMA, { $mode }, false, false, PAIRED>(
+                    acc,
+                    cmin,
+                    &args,
+                    t,
+                    &[],
+                    &[],
+                    spans,
+                ),
+                (Some(dw), None) => spans_loop::<FMA, { $mode }, true, false, PAIRED>(
+                    acc,
+                    cmin,
+                    &args,
+                    t,
+                    dw,
+                    &[],
+                    spans,
+                ),
+                (Some(dw), Some(z)) => spans_loop::<FMA, { $mode }, true, true, PAIRED>(
+                    acc, cmin, &args, t, dw, z, spans,
+                ),
             }
         };
     }
@@ -426,7 +450,7 @@ fn add_spans_with<const FMA: bool>(
             let (Some(dw), Some(z)) = (texels.dw, texels.z) else {
                 panic!("the distance form needs gathered directions");
             };
-            spans_loop::<FMA, GGX_NEAR, true, true>(acc, cmin, &args, t, dw, z, spans)
+            spans_loop::<FMA, GGX_NEAR, true, true, PAIRED>(acc, cmin, &args, t, dw, z, spans)
         }
         _ => with_arrays!(GGX),
     }
@@ -434,7 +458,13 @@ fn add_spans_with<const FMA: bool>(
 
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn spans_loop<const FMA: bool, const MODE: u8, const DW: bool, const Z: bool>(
+fn spans_loop<
+    const FMA: bool,
+    const MODE: u8,
+    const DW: bool,
+    const Z: bool,
+    const PAIRED: bool,
+>(
     acc: &mut Accumulator,
     cmin: f32,
     args: &PowerArgs,
@@ -459,7 +489,7 @@ fn spans_loop<const FMA: bool, const MODE: u8, const DW: bool, const Z: bool>(
             green: &texels.green[first.clone()],
             blue: &texels.blue[first],
         };
-        sums::<FMA, MODE, DW, Z>(&mut lanes, span, cmin, args, &slices);
+        sums::<FMA, MODE, DW, Z, PAIRED>(&mut lanes, span, cmin, args, &slices);
         acc.evaluated += span.len as u64;
         acc.pending += span.len;
         if acc.pending >= FLUSH_TEXELS {
@@ -486,13 +516,18 @@ fn madd<const FMA: bool>(a: f32, b: f32, c: f32) -> f32 {
     }
 }
 
+/// The lane accumulators. The in-cone counts are 16-bit: half the
+/// registers of 32-bit counts (on AVX2, s = 513 went 1.50 -> 1.44 s on one
+/// thread), and a lane takes one texel in [`LANES`] between folds, so a
+/// count stays below `(FLUSH_TEXELS + span) / LANES`, far from 65535 for
+/// any row a map can have.
 #[derive(Clone, Copy)]
 struct Lanes {
     weight: [f32; LANES],
     red: [f32; LANES],
     green: [f32; LANES],
     blue: [f32; LANES],
-    in_cone: [u32; LANES],
+    in_cone: [u16; LANES],
 }
 
 impl Lanes {
@@ -554,6 +589,12 @@ macro_rules! integer_power {
 /// the pipeline where one chunk's would wait, and which halve the scalar
 /// work of the power's loop per texel. Their sums still go into the lanes
 /// chunk after chunk, so the bits are those of one chunk at a time.
+///
+/// Only on AVX-512, whose 32 registers hold both chunks' chains and the
+/// sums. AVX2's 16 do not: paired, each AVX2 register of a chunk's 32
+/// lanes spilled mid-chain, and cmft's s = 513, 232.9 and 106 on one
+/// thread took 1.82, 1.40 and 0.65 s against 1.54, 0.96 and 0.51 s
+/// unpaired (each level alone on one thread, best of three, one build).
 const PAIR: usize = 2;
 
 /// The lobe's weight `k(c)` of one chunk's cosines `safe` (0 outside the
@@ -655,7 +696,7 @@ fn cosines<const FMA: bool, const MODE: u8, const Z: bool, const MASKED: bool>(
             keep[l] = c >= cmin && (!MASKED || l < valid);
             safe[l] = if keep[l] { c } else { outside };
         }
-        acc.in_cone[l] += keep[l] as u32;
+        acc.in_cone[l] += keep[l] as u16;
     }
     (safe, keep)
 }
@@ -750,7 +791,7 @@ struct Slices<'a> {
 /// then what is left (one whole chunk, a pair whose second is cut short,
 /// or one short chunk) with the lanes past the span's end masked.
 #[inline(always)]
-fn sums<const FMA: bool, const MODE: u8, const DW: bool, const Z: bool>(
+fn sums<const FMA: bool, const MODE: u8, const DW: bool, const Z: bool, const PAIRED: bool>(
     acc: &mut Lanes,
     span: &Span,
     cmin: f32,
@@ -761,6 +802,18 @@ fn sums<const FMA: bool, const MODE: u8, const DW: bool, const Z: bool>(
     // the reference every chunk stored the accumulators back.
     let mut lanes = *acc;
     let mut at = 0;
+    if !PAIRED {
+        while at + LANES <= span.len {
+            accumulate::<FMA, MODE, DW, Z, false, false>(&mut lanes, span, cmin, args, at, 0, t);
+            at += LANES;
+        }
+        if at < span.len {
+            let left = span.len - at;
+            accumulate::<FMA, MODE, DW, Z, false, true>(&mut lanes, span, cmin, args, at, left, t);
+        }
+        *acc = lanes;
+        return;
+    }
     while at + PAIR * LANES <= span.len {
         accumulate::<FMA, MODE, DW, Z, true, false>(&mut lanes, span, cmin, args, at, 0, t);
         at += PAIR * LANES;
@@ -1044,7 +1097,15 @@ mod tests {
             len: 1,
         };
         let mut acc = Accumulator::new();
-        spans_loop::<false, NARROW, false, false>(&mut acc, 0.0, args, &texels, &[], &[], &[span]);
+        spans_loop::<false, NARROW, false, false, false>(
+            &mut acc,
+            0.0,
+            args,
+            &texels,
+            &[],
+            &[],
+            &[span],
+        );
         acc.flush();
         acc.weight as f32
     }
@@ -1167,6 +1228,34 @@ mod tests {
                 };
                 let spans = [span(3, 1000), span(0, 7)];
                 let fast = run(Accumulator::add_spans, &cut, &texels, &spans);
+                #[cfg(target_arch = "x86_64")]
+                if std::arch::is_x86_feature_detected!("avx2")
+                    && std::arch::is_x86_feature_detected!("fma")
+                {
+                    // SAFETY: the features were just checked.
+                    #[allow(unsafe_code)]
+                    let (single, paired) = unsafe {
+                        (
+                            run(
+                                |a, c, t, s| add_spans_avx2(a, c, t, s),
+                                &cut,
+                                &texels,
+                                &spans,
+                            ),
+                            run(
+                                |a, c, t, s| add_spans_avx2_paired(a, c, t, s),
+                                &cut,
+                                &texels,
+                                &spans,
+                            ),
+                        )
+                    };
+                    assert_eq!(
+                        (single.weight, single.rgb, single.in_cone),
+                        (paired.weight, paired.rgb, paired.in_cone),
+                        "len = {len}"
+                    );
+                }
                 #[cfg(target_arch = "x86_64")]
                 if std::arch::is_x86_feature_detected!("avx512f")
                     && std::arch::is_x86_feature_detected!("fma")
