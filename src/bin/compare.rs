@@ -149,6 +149,7 @@ enum MethodArg {
     Accurate,
     Mipmap,
     Sh,
+    Reduced,
     Auto,
 }
 
@@ -158,6 +159,7 @@ impl From<MethodArg> for Method {
             MethodArg::Accurate => Method::Accurate,
             MethodArg::Mipmap => Method::Mipmap,
             MethodArg::Sh => Method::Sh,
+            MethodArg::Reduced => Method::Reduced,
             MethodArg::Auto => Method::Auto,
         }
     }

@@ -57,8 +57,11 @@ struct Args {
     /// Prefilter method: accurate sums every input texel with its exact
     /// solid angle; mipmap reads a box-filtered pyramid at the level the
     /// shininess picks (fast, inaccurate); sh projects onto spherical harmonics (--sh-bands) and
-    /// convolves with the lobe's exact kernel; auto picks, per output, the
-    /// fastest method expected within --max-error.
+    /// convolves with the lobe's exact kernel; reduced runs accurate's sums
+    /// on the coarsest level of the input's pyramid whose error, measured
+    /// against accurate on a check lattice, is within --max-error
+    /// (accurate where none is); auto picks, per output, the fastest method
+    /// expected within --max-error.
     #[arg(long, value_enum, default_value_t = MethodArg::Accurate)]
     method: MethodArg,
 
@@ -86,8 +89,8 @@ struct Args {
     #[arg(long, value_name = "ENGINE")]
     sh_export: Option<ShExportArg>,
 
-    /// Error target of --method auto: relative RMSE against accurate
-    /// (0.01 = 1 %).
+    /// Error target of --method auto and reduced: relative RMSE against
+    /// accurate (0.01 = 1 %).
     // Hyphen values let `-1` reach parse_max_error and its message instead
     // of clap's "unexpected argument"; clap's own negative-number test
     // would still refuse `-1e-3`. One value per flag, so a flag after it
@@ -254,6 +257,7 @@ enum MethodArg {
     Accurate,
     Mipmap,
     Sh,
+    Reduced,
     Auto,
 }
 
@@ -520,6 +524,7 @@ fn job_from(args: Args, typed: Typed) -> Result<PrefilterJob, clap::Error> {
                 MethodArg::Accurate => Method::Accurate,
                 MethodArg::Mipmap => Method::Mipmap,
                 MethodArg::Sh => Method::Sh,
+                MethodArg::Reduced => Method::Reduced,
                 MethodArg::Auto => Method::Auto,
             },
             sh: ShOptions {
@@ -566,18 +571,22 @@ fn main() -> ExitCode {
     // Flags the chosen method never reads, with the methods that read
     // them: a user who typed one would otherwise believe it took effect.
     let method_flags: Vec<(&str, &[Method])> = [
-        ("max_error", "--max-error", &[Method::Auto][..]),
+        (
+            "max_error",
+            "--max-error",
+            &[Method::Reduced, Method::Auto][..],
+        ),
         ("sh_bands", "--sh-bands", &[Method::Sh, Method::Auto][..]),
         ("sh_window", "--sh-window", &[Method::Sh, Method::Auto][..]),
         (
             "bounds_tolerance",
             "--bounds-tolerance",
-            &[Method::Accurate, Method::Auto][..],
+            &[Method::Accurate, Method::Reduced, Method::Auto][..],
         ),
         (
             "no_bounds",
             "--no-bounds",
-            &[Method::Accurate, Method::Auto][..],
+            &[Method::Accurate, Method::Reduced, Method::Auto][..],
         ),
     ]
     .into_iter()
@@ -607,9 +616,12 @@ fn main() -> ExitCode {
     for (flag, methods) in method_flags {
         if !methods.contains(&method) {
             let names: Vec<&str> = methods.iter().map(|m| m.name()).collect();
+            let listed = match names.split_last() {
+                Some((last, rest)) if !rest.is_empty() => format!("{} or {last}", rest.join(", ")),
+                _ => names.join(""),
+            };
             reporter.warn(&format!(
-                "{flag} only applies to --method {}; ignored with --method {}",
-                names.join(" or "),
+                "{flag} only applies to --method {listed}; ignored with --method {}",
                 method.name()
             ));
         }

@@ -77,6 +77,20 @@ impl Pyramid {
         Pyramid { levels }
     }
 
+    /// The grids of every level of a map on `grid`, level 0 (`grid`
+    /// itself) first, without building them: what [`Pyramid::grid`] gives
+    /// for each level of [`Pyramid::new`].
+    pub fn level_grids(grid: Grid) -> Vec<Grid> {
+        let mut grids = vec![grid];
+        while let Some(side) = next_side(grids[grids.len() - 1].side()) {
+            grids.push(match grid {
+                Grid::Equirect { .. } => Grid::equirect(side),
+                Grid::Cube { .. } => Grid::Cube { size: side },
+            });
+        }
+        grids
+    }
+
     /// Number of levels, from the map itself (level 0) to the one-texel
     /// level.
     pub fn level_count(&self) -> usize {

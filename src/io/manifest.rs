@@ -78,6 +78,10 @@ pub struct ManifestOutput {
     /// `--sh-bands`), window, and whether the window applied.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sh: Option<serde_json::Value>,
+    /// For a reduced output: the pyramid level summed, its side, the check
+    /// lattice's side and the error measured there against accurate.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reduced: Option<serde_json::Value>,
     /// The tone-mapped PNG preview written beside the map (`--preview`;
     /// the first face for the faces layout).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -118,6 +122,9 @@ pub struct ChainLevel {
     /// the level's own), window, and whether the window applied.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sh: Option<serde_json::Value>,
+    /// For a reduced level, as [`ManifestOutput::reduced`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reduced: Option<serde_json::Value>,
 }
 
 impl ManifestOutput {
@@ -186,6 +193,7 @@ mod tests {
             in_cone: 9,
             why: None,
             sh: None,
+            reduced: None,
             preview: None,
             preview_faces: None,
             levels: None,

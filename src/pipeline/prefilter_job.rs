@@ -485,6 +485,7 @@ fn filter_one(
         in_cone: filtered.stats.in_cone,
         why: filtered.why.clone(),
         sh: sh_described(&filtered, lobe),
+        reduced: filtered.reduced.map(|r| r.describe()),
         preview: previews.first().cloned(),
         preview_faces: (job.layout == Layout::Faces && !previews.is_empty()).then_some(previews),
         levels: None,
@@ -551,24 +552,25 @@ fn filter_chain(
             Lobe::Ggx { roughness } => Some(roughness),
             _ => None,
         };
-        let (map, shininess, method, why, sh) = if (m == 0 && chain.exclude_base) || lobe.is_delta()
-        {
-            let map = crate::envmap::resample(prepared.input(), grid);
-            (map, None, "none".to_string(), None, None)
-        } else {
-            let s = match lobe {
-                Lobe::Phong { shininess } => Some(shininess),
-                _ => None,
+        let (map, shininess, method, why, sh, reduced) =
+            if (m == 0 && chain.exclude_base) || lobe.is_delta() {
+                let map = crate::envmap::resample(prepared.input(), grid);
+                (map, None, "none".to_string(), None, None, None)
+            } else {
+                let s = match lobe {
+                    Lobe::Phong { shininess } => Some(shininess),
+                    _ => None,
+                };
+                report.output_started(&format!("reflection_chain level {m}"), grid.rows() as u64);
+                let filtered = prepared.filter(lobe, grid, report);
+                report.output_finished();
+                evaluations += filtered.stats.evaluated;
+                in_cone += filtered.stats.in_cone;
+                let method = filtered.method.name().to_string();
+                let sh = sh_described(&filtered, lobe);
+                let reduced = filtered.reduced.map(|r| r.describe());
+                (filtered.map, s, method, filtered.why, sh, reduced)
             };
-            report.output_started(&format!("reflection_chain level {m}"), grid.rows() as u64);
-            let filtered = prepared.filter(lobe, grid, report);
-            report.output_finished();
-            evaluations += filtered.stats.evaluated;
-            in_cone += filtered.stats.in_cone;
-            let method = filtered.method.name().to_string();
-            let sh = sh_described(&filtered, lobe);
-            (filtered.map, s, method, filtered.why, sh)
-        };
         levels.push(io::ChainLevel {
             level: m,
             size,
@@ -578,6 +580,7 @@ fn filter_chain(
             seconds: start.elapsed().as_secs_f64(),
             why,
             sh,
+            reduced,
         });
         maps.push(map);
     }
@@ -635,6 +638,7 @@ fn filter_chain(
         in_cone,
         why: None,
         sh: None,
+        reduced: None,
         preview: None,
         preview_faces: None,
         levels: Some(levels),
@@ -773,6 +777,7 @@ fn brdf_table(
         in_cone: 0,
         why: None,
         sh: None,
+        reduced: None,
         preview: None,
         preview_faces: None,
         levels: None,

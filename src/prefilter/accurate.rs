@@ -38,6 +38,7 @@ use crate::sphere::{
 };
 use glam::DVec3;
 use rayon::prelude::*;
+use std::borrow::Cow;
 use std::sync::OnceLock;
 
 /// One equirect input row.
@@ -66,7 +67,7 @@ enum Shape {
 
 /// An input map laid out for the kernel.
 pub(crate) struct Source<'a> {
-    map: &'a EnvMap,
+    map: Cow<'a, EnvMap>,
     /// See [`max_texel_radius`].
     max_texel_radius: f64,
     shape: Shape,
@@ -96,6 +97,21 @@ fn padded(values: impl IntoIterator<Item = f32>) -> Vec<f32> {
 
 impl<'a> Source<'a> {
     pub(crate) fn new(map: &'a EnvMap) -> Source<'a> {
+        Source::of(Cow::Borrowed(map))
+    }
+
+    /// The source of a map it keeps (a pyramid level of the reduced
+    /// method, `reduced.rs`).
+    pub(crate) fn owned(map: EnvMap) -> Source<'static> {
+        Source::of(Cow::Owned(map))
+    }
+
+    /// The grid of the map it holds.
+    pub(crate) fn grid(&self) -> Grid {
+        self.map.grid()
+    }
+
+    fn of(map: Cow<'a, EnvMap>) -> Source<'a> {
         let texels = map.texels();
         let shape = match map.grid() {
             Grid::Equirect { width, height } => {
@@ -118,40 +134,37 @@ impl<'a> Source<'a> {
                 }
             }
             Grid::Cube { size } => {
-                let count = 6 * size * size;
-                let (mut a, mut b, mut solid_angle) = (
-                    Vec::with_capacity(count),
-                    Vec::with_capacity(count),
-                    Vec::with_capacity(count),
-                );
-                for _face in 0..6 {
-                    for j in 0..size {
-                        for i in 0..size {
-                            let (s, t) = (texel_centre(i, size), texel_centre(j, size));
-                            let len = (s * s + t * t + 1.0).sqrt();
-                            a.push((s / len) as f32);
-                            b.push((1.0 / len) as f32);
-                            solid_angle.push(cube_texel_solid_angle(i, j, size) as f32);
-                        }
-                    }
-                }
-                let row_caps = Face::ALL
-                    .iter()
-                    .flat_map(|&face| {
-                        (0..size).map(move |j| {
-                            let t = texel_centre(j, size);
-                            BoundingCap::around(
-                                face.point_dir(0.0, t).normalize(),
-                                (0..size).map(|i| face_texel_dir(face, i, j, size)),
-                            )
-                        })
+                // The factors and solid angles are the same on every face:
+                // one face's, six times.
+                let face: Vec<(f32, f32, f32)> = (0..size * size)
+                    .into_par_iter()
+                    .map(|t| {
+                        let (i, j) = (t % size, t / size);
+                        let (s, t) = (texel_centre(i, size), texel_centre(j, size));
+                        let len = (s * s + t * t + 1.0).sqrt();
+                        let dw = cube_texel_solid_angle(i, j, size) as f32;
+                        ((s / len) as f32, (1.0 / len) as f32, dw)
+                    })
+                    .collect();
+                let six = |k: fn(&(f32, f32, f32)) -> f32| {
+                    padded((0..6).flat_map(|_| face.iter().map(k)))
+                };
+                let row_caps = (0..6 * size)
+                    .into_par_iter()
+                    .map(|row| {
+                        let (face, j) = (Face::ALL[row / size], row % size);
+                        let t = texel_centre(j, size);
+                        BoundingCap::around(
+                            face.point_dir(0.0, t).normalize(),
+                            (0..size).map(|i| face_texel_dir(face, i, j, size)),
+                        )
                     })
                     .collect();
                 Shape::Cube {
                     size,
-                    a: padded(a),
-                    b: padded(b),
-                    solid_angle: padded(solid_angle),
+                    a: six(|f| f.0),
+                    b: six(|f| f.1),
+                    solid_angle: six(|f| f.2),
                     row_caps,
                 }
             }
@@ -161,10 +174,21 @@ impl<'a> Source<'a> {
             .into_par_iter()
             .map(|t| grid.texel_dir(t))
             .collect();
-        let solid_angle: Vec<f64> = (0..grid.len())
-            .into_par_iter()
-            .map(|t| grid.texel_solid_angle(t))
-            .collect();
+        let solid_angle: Vec<f64> = match grid {
+            // One face's, six times (`Grid::texel_solid_angle` is the same
+            // on every face).
+            Grid::Cube { size } => {
+                let face: Vec<f64> = (0..size * size)
+                    .into_par_iter()
+                    .map(|t| grid.texel_solid_angle(t))
+                    .collect();
+                (0..6).flat_map(|_| face.iter().copied()).collect()
+            }
+            Grid::Equirect { .. } => (0..grid.len())
+                .into_par_iter()
+                .map(|t| grid.texel_solid_angle(t))
+                .collect(),
+        };
         let radiance = match grid {
             Grid::Equirect { .. } => [0, 1, 2].map(|k| padded(texels.iter().map(|t| t[k]))),
             Grid::Cube { .. } => [Vec::new(), Vec::new(), Vec::new()],

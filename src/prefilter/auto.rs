@@ -72,9 +72,10 @@
 //! The accurate method always qualifies.
 
 use super::accurate::{weight_path, WeightPath};
+use super::reduced::{check_grid, check_is_coarser};
 use super::sh::{cube_nodes, sh_truncation_error, sh_truncation_errors, WINDOW_MIN_TRUNCATION};
 use super::{Bounds, Lobe, Method, Options, ShOptions, ShWindow};
-use crate::envmap::Grid;
+use crate::envmap::{Grid, Pyramid};
 use std::f64::consts::PI;
 
 /// Accurate-method lobe evaluations (in the cone) per second and thread
@@ -115,6 +116,22 @@ pub const SH_CUBE_NODE_SECONDS: f64 = 4.0e-8;
 /// SH reconstruction multiply-adds per second and thread (bench: a 256
 /// cube at 35 bands, 4.8e8, in about 0.24 s).
 pub const SH_RECONSTRUCT_RATE: f64 = 1.0e9;
+
+/// The reduced method's expected error at pyramid level `j`, for planning
+/// only, is this times `(4^j - 1)` times the accurate method's midpoint
+/// error ([`midpoint_error`]): the measured ratio on the bundled probes
+/// was 0.3 to 2.9 at levels 1 and 2 (README). The method measures its
+/// real error before it uses a level (`reduced.rs`), so a prior that is
+/// too low costs time, never accuracy.
+pub const REDUCED_PRIOR: f64 = 1.0;
+
+/// The accurate method on a check lattice takes this many times what
+/// [`ACCURATE_RATE`] and its kin predict: its texels are about a lobe
+/// width apart, so tiles share little and a cone's spans are many and
+/// short (one thread, cmft's s = 513 to 22.5 from a 256 cube on lattices
+/// of 36 to 8 a side: 0.066 to 0.076 s each against 0.024 to 0.028 s
+/// predicted, 2.4 to 2.9 times).
+pub const CHECK_COST_FACTOR: f64 = 2.7;
 
 /// The worst relative RMSE the mipmap method showed against accurate in
 /// `compare study` on the bundled probes (`tests/data/sunset.exr` at
@@ -266,8 +283,16 @@ pub fn plan(
         .map(|&(lobe, output)| {
             let (bands, sh_error) = fewest_bands(lobe, input, &options.sh, max_error);
             let coefficients = bands.map_or(0, |b| b * b) as f64;
+            let accurate_s = accurate_seconds(input, lobe, output, options.bounds) / threads;
+            let reduced = reduced_estimate(input, lobe, output, options.bounds, max_error)
+                .map(|r| ReducedEstimate {
+                    seconds: r.seconds / threads,
+                    ..r
+                })
+                .filter(|r| r.seconds < accurate_s);
             Estimate {
-                accurate_s: accurate_seconds(input, lobe, output, options.bounds) / threads,
+                accurate_s,
+                reduced,
                 bands,
                 sh_error,
                 reconstruct_s: output.len() as f64 * coefficients / (SH_RECONSTRUCT_RATE * threads),
@@ -286,10 +311,10 @@ pub fn plan(
         for e in &estimates {
             if e.takes_sh(bands) {
                 run.taken += 1;
-                run.saved_s += e.accurate_s - e.reconstruct_s;
+                run.saved_s += e.direct_s() - e.reconstruct_s;
                 run.total_s += e.reconstruct_s;
             } else {
-                run.total_s += e.accurate_s;
+                run.total_s += e.direct_s();
             }
         }
         run.total_s += run.projection_s;
@@ -313,8 +338,8 @@ pub fn plan(
                 _ => Some(run),
             })
     };
-    let all_accurate_s: f64 = estimates.iter().map(|e| e.accurate_s).sum();
-    let chosen = best_from(1).filter(|run| run.total_s < all_accurate_s);
+    let all_direct_s: f64 = estimates.iter().map(|e| e.direct_s()).sum();
+    let chosen = best_from(1).filter(|run| run.total_s < all_direct_s);
     let projection_text = |run: &Assignment| {
         if projection_made {
             format!("the run's own projection ({most} bands)")
@@ -336,14 +361,30 @@ pub fn plan(
     estimates
         .iter()
         .map(|e| {
-            let accurate = |why: String| Choice {
-                method: Method::Accurate,
-                why,
-                sh: None,
+            // Not SH: the faster of accurate and reduced, `why` saying why
+            // not SH after the method's name.
+            let accurate = |why: String| match e.reduced {
+                Some(r) => Choice {
+                    method: Method::Reduced,
+                    why: format!(
+                        "reduced: expected {} against accurate's {} (level {} predicted {} <= {}); {why}",
+                        expected_time(r.seconds),
+                        expected_time(e.accurate_s),
+                        r.level,
+                        percent(r.error),
+                        percent(max_error)
+                    ),
+                    sh: None,
+                },
+                None => Choice {
+                    method: Method::Accurate,
+                    why: format!("accurate: {why}"),
+                    sh: None,
+                },
             };
             let Some(bands) = e.bands else {
                 return accurate(format!(
-                    "accurate: sh ({most} bands) could be off by {} > {}",
+                    "sh ({most} bands) could be off by {} > {}",
                     percent(e.sh_error),
                     percent(max_error)
                 ));
@@ -352,27 +393,28 @@ pub fn plan(
                 Some(run) if e.takes_sh(run.bands) => Choice {
                     method: Method::Sh,
                     why: format!(
-                        "sh ({bands} bands): worst-case error {} <= {}, expected {} and {} against {} accurate",
+                        "sh ({bands} bands): worst-case error {} <= {}, expected {} and {} against {} {}",
                         percent(e.sh_error),
                         percent(max_error),
                         expected_time(e.reconstruct_s),
                         projection_text(&run),
-                        expected_time(e.accurate_s)
+                        expected_time(e.direct_s()),
+                        e.direct_name()
                     ),
                     sh: Some(ShBands {
                         bands,
                         projection: run.bands,
                     }),
                 },
-                _ if e.reconstruct_s >= e.accurate_s => {
+                _ if e.reconstruct_s >= e.direct_s() => {
                     // The projection counts unless the plan's serves it.
                     let projection = match chosen {
                         Some(run) if run.bands >= bands => 0.0,
                         _ => projection_s(bands),
                     };
                     accurate(format!(
-                        "accurate: expected {}, faster than sh's {} on {bands} bands",
-                        expected_time(e.accurate_s),
+                        "expected {}, faster than sh's {} on {bands} bands",
+                        expected_time(e.direct_s()),
                         expected_time(e.reconstruct_s + projection)
                     ))
                 }
@@ -382,15 +424,15 @@ pub fn plan(
                     let alternative = best_from(bands).expect("this output takes sh there");
                     match chosen {
                         None => accurate(format!(
-                            "accurate: expected {}; sh ({bands} bands) would save {} on {} output(s), less than {}",
-                            expected_time(e.accurate_s),
+                            "expected {}; sh ({bands} bands) would save {} on {} output(s), less than {}",
+                            expected_time(e.direct_s()),
                             expected_time(alternative.saved_s),
                             alternative.taken,
                             projection_text(&alternative)
                         )),
                         Some(run) => accurate(format!(
-                            "accurate: expected {}; sh needs {bands} bands, and projecting {} instead of {} would add {} to the run",
-                            expected_time(e.accurate_s),
+                            "expected {}; sh needs {bands} bands, and projecting {} instead of {} would add {} to the run",
+                            expected_time(e.direct_s()),
                             alternative.bands,
                             run.bands,
                             expected_time(alternative.total_s - run.total_s)
@@ -405,6 +447,8 @@ pub fn plan(
 /// One output's expected seconds (on the run's threads) and SH's bands.
 struct Estimate {
     accurate_s: f64,
+    /// The reduced method, where it is expected faster than accurate.
+    reduced: Option<ReducedEstimate>,
     /// The fewest bands within the target ([`fewest_bands`]).
     bands: Option<usize>,
     /// SH's expected error on those bands (on `options.sh.bands` if none).
@@ -414,12 +458,72 @@ struct Estimate {
 }
 
 impl Estimate {
+    /// The expected seconds without SH: the faster of accurate and
+    /// reduced.
+    fn direct_s(&self) -> f64 {
+        self.reduced.map_or(self.accurate_s, |r| r.seconds)
+    }
+
+    /// The method [`Estimate::direct_s`] is of.
+    fn direct_name(&self) -> &'static str {
+        if self.reduced.is_some() {
+            "reduced"
+        } else {
+            "accurate"
+        }
+    }
+
     /// Whether the output goes to SH when the projection has `bands`
     /// bands: they hold it within the target and its reconstruction is
-    /// faster than accurate.
+    /// faster than accurate (or reduced).
     fn takes_sh(&self, bands: usize) -> bool {
-        self.bands.is_some_and(|b| b <= bands) && self.reconstruct_s < self.accurate_s
+        self.bands.is_some_and(|b| b <= bands) && self.reconstruct_s < self.direct_s()
     }
+}
+
+/// The reduced method's plan for one output: the pyramid level expected
+/// to pass its check, that level's expected error, and the expected time
+/// (thread-seconds until divided by the threads).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ReducedEstimate {
+    pub level: usize,
+    pub error: f64,
+    pub seconds: f64,
+}
+
+/// The reduced method's expected level and thread-seconds for `lobe` on
+/// `output` from `input`: the coarsest level `j` whose prior error
+/// `REDUCED_PRIOR (4^j - 1) midpoint` is within `max_error`, costed as
+/// its own accurate sums plus the check (the accurate method and levels
+/// 1 to `j + 1` on the check lattice); `None` where no level is expected
+/// within the target or the lattice is not coarser than the output.
+pub fn reduced_estimate(
+    input: Grid,
+    lobe: Lobe,
+    output: Grid,
+    bounds: Bounds,
+    max_error: f64,
+) -> Option<ReducedEstimate> {
+    if !check_is_coarser(lobe, output) {
+        return None;
+    }
+    let grids = Pyramid::level_grids(input);
+    let midpoint = midpoint_error(lobe, input);
+    let prior = |j: usize| REDUCED_PRIOR * (4f64.powi(j as i32) - 1.0) * midpoint;
+    let level = (1..grids.len())
+        .take_while(|&j| prior(j) <= max_error)
+        .last()?;
+    let check = check_grid(lobe);
+    let tried = (level + 1).min(grids.len() - 1);
+    let checks: f64 = std::iter::once(input)
+        .chain((1..=tried).map(|j| grids[j]))
+        .map(|grid| CHECK_COST_FACTOR * accurate_seconds(grid, lobe, check, bounds))
+        .sum();
+    Some(ReducedEstimate {
+        level,
+        error: prior(level),
+        seconds: accurate_seconds(grids[level], lobe, output, bounds) + checks,
+    })
 }
 
 /// A run with its projection on `bands` bands, every output on the faster
@@ -490,7 +594,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn sh_for_broad_lobes_accurate_for_sharp_ones() {
+    fn sh_for_broad_lobes_reduced_or_accurate_for_sharp_ones() {
         let input = Grid::equirect(512);
         let options = Options::default();
         let pick = |lobe, out| choose(input, lobe, out, &options, 0.01, 2).method;
@@ -505,24 +609,30 @@ mod tests {
             pick(Lobe::Phong { shininess: 100.0 }, Grid::Cube { size: 256 }),
             Method::Sh
         );
-        assert_eq!(
-            pick(Lobe::Phong { shininess: 320.0 }, Grid::Cube { size: 256 }),
-            Method::Accurate
-        );
-        let loose = choose(
+        // SH cannot hold s = 320; the reduced method is expected to, for
+        // less than accurate, on a 256 cube (its check lattice is 29 a
+        // side); on a 16 cube the lattice would be finer than the output.
+        let sharp = choose(
             input,
             Lobe::Phong { shininess: 320.0 },
             Grid::Cube { size: 256 },
             &options,
-            0.2,
+            0.01,
             2,
         );
+        assert_eq!(sharp.method, Method::Reduced, "{}", sharp.why);
+        assert!(sharp.why.contains("sh (35 bands) could be off by 14.851 %"));
+        assert_eq!(
+            pick(Lobe::Phong { shininess: 320.0 }, Grid::Cube { size: 16 }),
+            Method::Accurate
+        );
+        // SH on its own output takes the fewest bands within the target,
+        // and projects on no more: s = 100 within 1 % on a 256 cube.
+        let lobe = Lobe::Phong { shininess: 100.0 };
+        let loose = choose(input, lobe, Grid::Cube { size: 256 }, &options, 0.01, 2);
         assert_eq!(loose.method, Method::Sh, "{}", loose.why);
-        // On its own output, with the fewest bands within 20 %: 35 bands
-        // miss 14.8 % of s = 320 (THEORY), fewer miss more.
-        let lobe = Lobe::Phong { shininess: 320.0 };
         let fewest = (1..=35)
-            .find(|&b| expected_sh_error(lobe, input, b) <= 0.2)
+            .find(|&b| expected_sh_error(lobe, input, b) <= 0.01)
             .unwrap();
         assert!(fewest < 35, "{fewest}");
         assert_eq!(
@@ -533,7 +643,7 @@ mod tests {
             })
         );
         let error = expected_sh_error(lobe, input, fewest);
-        assert!(error > 0.148, "{error}");
+        assert!(error > expected_sh_error(lobe, input, 35), "{error}");
         let named = format!(
             "sh ({fewest} bands): worst-case error {:.3} %",
             100.0 * error
@@ -581,8 +691,10 @@ mod tests {
         // as does one whose run makes the projection anyway.
         let input = Grid::Cube { size: 256 };
         let options = Options::default();
+        // On an 8 cube, finer than none of its check lattices, the reduced
+        // method does not compete.
         let lobe = Lobe::Phong { shininess: 20.0 };
-        let output = Grid::Cube { size: 16 };
+        let output = Grid::Cube { size: 8 };
         let alone = choose(input, lobe, output, &options, 0.01, 2);
         assert_eq!(alone.method, Method::Accurate, "{}", alone.why);
         assert!(
@@ -635,6 +747,8 @@ mod tests {
     /// bands within `target` up to `most` by a direct loop over
     /// [`expected_sh_error`].
     struct Costs {
+        /// Without SH: the faster of accurate and the reduced method's
+        /// estimate.
         accurate: f64,
         fewest: Option<usize>,
         output_texels: f64,
@@ -644,7 +758,12 @@ mod tests {
         outputs
             .iter()
             .map(|&(lobe, output)| Costs {
-                accurate: accurate_seconds(input, lobe, output, Options::default().bounds),
+                accurate: {
+                    let bounds = Options::default().bounds;
+                    let accurate = accurate_seconds(input, lobe, output, bounds);
+                    reduced_estimate(input, lobe, output, bounds, target)
+                        .map_or(accurate, |r| r.seconds.min(accurate))
+                },
                 fewest: (1..=most).find(|&b| expected_sh_error(lobe, input, b) <= target),
                 output_texels: output.len() as f64,
             })
@@ -691,12 +810,12 @@ mod tests {
         let choices = plan(input, &outputs, &options, target, 2, false);
         let whys: Vec<&str> = choices.iter().map(|c| c.why.as_str()).collect();
         let costs = costs(input, &outputs, 35, target);
-        // The sharp levels stay accurate (SH is off by 30 % and 7 %), the
-        // broadest go to SH; which of the levels between go where follows
-        // the rates, and the search below checks that no other split does
-        // better.
+        // The sharp levels stay off SH (it is off by 30 % and 7 %) and go
+        // to the reduced method, the broadest go to SH; which of the
+        // levels between go where follows the rates, and the search below
+        // checks that no other split does better.
         let methods: Vec<Method> = choices.iter().map(|c| c.method).collect();
-        assert_eq!(methods[..2], [Method::Accurate; 2], "{whys:#?}");
+        assert_eq!(methods[..2], [Method::Reduced; 2], "{whys:#?}");
         assert_eq!(methods[7], Method::Sh, "{whys:#?}");
         let first_sh = methods.iter().position(|&m| m == Method::Sh).unwrap();
         assert!(
@@ -787,7 +906,6 @@ mod tests {
         // The others take no fewer bands than keep the window off (the
         // estimate is the plain series'); without a window, fewer still.
         let input = Grid::equirect(512);
-        let output = Grid::Cube { size: 128 };
         let none = Options::default();
         let hann = Options {
             sh: ShOptions {
@@ -796,10 +914,12 @@ mod tests {
             },
             ..Options::default()
         };
+        // The bands SH would take (whether SH or the reduced method is the
+        // faster here: the reduced method is for s = 320 at 20 %).
         let bands = |options: &Options, lobe: Lobe, target: f64| {
-            let choice = choose(input, lobe, output, options, target, 2);
-            assert_eq!(choice.method, Method::Sh, "{}", choice.why);
-            choice.sh.unwrap().bands
+            fewest_bands(lobe, input, &options.sh, target)
+                .0
+                .expect("within the target")
         };
         let sharp = Lobe::Phong { shininess: 320.0 };
         assert!(hann.sh.window_applies(sharp));

@@ -121,6 +121,7 @@ pub fn prefilter_lobes_with_pyramid(
             method: super::Method::Mipmap,
             why: None,
             sh: None,
+            reduced: None,
         })
         .collect()
 }

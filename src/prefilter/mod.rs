@@ -15,6 +15,7 @@ mod kernel;
 mod lobe;
 mod mipmap;
 mod quadrature;
+mod reduced;
 mod sh;
 mod sh_three;
 
@@ -27,6 +28,7 @@ pub use dfg::{dfg, dfg_table, DfgTable, DFG_DEFAULT_SIZE, DFG_STATED_ERROR};
 pub use ggx::lobe_integral as ggx_lobe_integral;
 pub use lobe::Lobe;
 pub use mipmap::{mipmap_level, prefilter_lobes_with_pyramid, prefilter_with_pyramid};
+pub use reduced::{check_grid, check_is_coarser, lobe_width, ReducedLevel};
 pub use sh::{
     sh_project, sh_truncation_error, sh_truncation_errors, ParseShWindowError, ShCoefficients,
     ShOptions, ShWindow, DEFAULT_SH_BANDS, DEFAULT_SLOAN_GAMMA, WINDOW_MIN_TRUNCATION,
@@ -50,6 +52,11 @@ pub enum Method {
     /// One trilinear lookup per texel in a box-filtered pyramid (fast,
     /// inaccurate; THEORY section 5).
     Mipmap,
+    /// The accurate sums over the coarsest level of the input's pyramid
+    /// whose error, measured against the accurate method on a check
+    /// lattice, is within [`Options::max_error`] (`reduced.rs`); the
+    /// accurate method itself where no level is.
+    Reduced,
 }
 
 impl Method {
@@ -60,6 +67,7 @@ impl Method {
             Method::Sh => "sh",
             Method::Auto => "auto",
             Method::Mipmap => "mipmap",
+            Method::Reduced => "reduced",
         }
     }
 }
@@ -162,6 +170,8 @@ pub struct Filtered {
     /// ([`ShBands::bands`], the fewest within the target) with the
     /// options' window.
     pub sh: Option<ShOptions>,
+    /// For a reduced map, the level it was summed from and its check.
+    pub reduced: Option<ReducedLevel>,
 }
 
 /// `input` filtered with `lobe` onto `grid`: one output through a fresh
@@ -193,6 +203,9 @@ pub struct Prepared<'a> {
     /// Auto's projection, on the bands its plan chose.
     auto_projection: OnceLock<ShCoefficients>,
     pyramid: OnceLock<Pyramid>,
+    /// The reduced method's accurate sources of the pyramid's levels
+    /// (level `j` at index `j - 1`), each made on first use.
+    levels: OnceLock<Vec<OnceLock<accurate::Source<'static>>>>,
     /// Auto's choices for the outputs given to [`Prepared::plan`].
     plan: OnceLock<Vec<((Lobe, Grid), auto::Choice)>>,
 }
@@ -207,6 +220,7 @@ impl<'a> Prepared<'a> {
             projection: OnceLock::new(),
             auto_projection: OnceLock::new(),
             pyramid: OnceLock::new(),
+            levels: OnceLock::new(),
             plan: OnceLock::new(),
         }
     }
@@ -278,6 +292,7 @@ impl<'a> Prepared<'a> {
                 },
                 why: Some("roughness 0: a delta lobe, the input resampled".into()),
                 sh: None,
+                reduced: None,
             };
         }
         match options.method {
@@ -296,8 +311,14 @@ impl<'a> Prepared<'a> {
                     Some(bands) => self.filter_auto_sh(lobe, grid, bands, progress),
                     None => self.filter_by(choice.method, lobe, grid, progress),
                 };
+                // The chosen method's own note (the reduced method's
+                // measurement) follows auto's reason.
+                let why = match &filtered.why {
+                    Some(own) => format!("{}; {own}", choice.why),
+                    None => choice.why,
+                };
                 Filtered {
-                    why: Some(choice.why),
+                    why: Some(why),
                     ..filtered
                 }
             }
@@ -328,12 +349,14 @@ impl<'a> Prepared<'a> {
                     method,
                     why: None,
                     sh: Some(self.options.sh),
+                    reduced: None,
                 };
             }
             Method::Mipmap => {
                 let pyramid = self.pyramid.get_or_init(|| Pyramid::new(self.input));
                 return prefilter_with_pyramid(pyramid, lobe, grid, progress);
             }
+            Method::Reduced => return self.filter_reduced(lobe, grid, progress),
             Method::Auto => unreachable!("auto has chosen a method"),
         };
         Filtered {
@@ -342,6 +365,48 @@ impl<'a> Prepared<'a> {
             method,
             why: None,
             sh: None,
+            reduced: None,
+        }
+    }
+
+    /// The reduced method ([`reduced::filter`]) on the pyramid's levels,
+    /// or the accurate method where it declines (its `why` says why).
+    fn filter_reduced(&self, lobe: Lobe, grid: Grid, progress: &dyn Progress) -> Filtered {
+        let pyramid = self.pyramid.get_or_init(|| Pyramid::new(self.input));
+        let levels = self.levels.get_or_init(|| {
+            (1..pyramid.level_count())
+                .map(|_| OnceLock::new())
+                .collect()
+        });
+        let level =
+            |j: usize| levels[j - 1].get_or_init(|| accurate::Source::owned(pyramid.level(j)));
+        let full = self
+            .source
+            .get_or_init(|| accurate::Source::new(self.input));
+        let max_error = self.options.max_error;
+        let outcome = reduced::filter(
+            full,
+            level,
+            pyramid.level_count(),
+            lobe,
+            grid,
+            self.options.bounds,
+            max_error,
+            progress,
+        );
+        match outcome {
+            reduced::Outcome::Reduced(map, stats, level) => Filtered {
+                map,
+                stats,
+                method: Method::Reduced,
+                why: Some(level.note(max_error)),
+                sh: None,
+                reduced: Some(level),
+            },
+            reduced::Outcome::Declined(reason) => Filtered {
+                why: Some(format!("accurate: reduced declined, {reason}")),
+                ..self.filter_by(Method::Accurate, lobe, grid, progress)
+            },
         }
     }
 
@@ -383,6 +448,7 @@ impl<'a> Prepared<'a> {
             method: Method::Sh,
             why: None,
             sh: Some(sh),
+            reduced: None,
         }
     }
 }
@@ -406,7 +472,13 @@ mod tests {
             Lobe::Phong { shininess: 10.0 },
             Lobe::Phong { shininess: 2000.0 },
         ];
-        for method in [Method::Accurate, Method::Sh, Method::Mipmap, Method::Auto] {
+        for method in [
+            Method::Accurate,
+            Method::Sh,
+            Method::Mipmap,
+            Method::Reduced,
+            Method::Auto,
+        ] {
             let options = Options {
                 method,
                 sh: ShOptions {
@@ -453,6 +525,12 @@ mod tests {
                         let f = prefilter_with_pyramid(&pyramid, lobe, grid, &NoProgress);
                         (f.map, f.stats)
                     }
+                    Method::Reduced => {
+                        let level = filtered.reduced.expect("a reduced map names its level");
+                        let map = Pyramid::new(&input).level(level.level);
+                        let source = accurate::Source::owned(map);
+                        accurate::filter(&source, lobe, grid, options.bounds, &NoProgress)
+                    }
                     Method::Auto => unreachable!("auto names another method"),
                 }
             };
@@ -470,6 +548,11 @@ mod tests {
                             (shared.method, shared.why),
                             (choice.method, Some(choice.why))
                         );
+                    } else if method == Method::Reduced {
+                        // Reduced, or accurate where it declined; either
+                        // way with its note.
+                        assert!(matches!(shared.method, Method::Reduced | Method::Accurate));
+                        assert!(shared.why.is_some());
                     } else {
                         assert_eq!((shared.method, shared.why), (method, None));
                     }

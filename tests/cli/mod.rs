@@ -463,7 +463,7 @@ fn max_error_without_auto_warns_that_it_is_ignored() {
         assert_eq!(
             err,
             format!(
-                "warning: --max-error only applies to --method auto; ignored with --method {method}\n"
+                "warning: --max-error only applies to --method reduced or auto; ignored with --method {method}\n"
             )
         );
     }
@@ -475,6 +475,10 @@ fn max_error_without_auto_warns_that_it_is_ignored() {
     // Where it applies, nothing to warn about.
     assert_eq!(
         run_with("auto", &["--method", "auto", "--max-error", "0.05"]),
+        ""
+    );
+    assert_eq!(
+        run_with("reduced", &["--method", "reduced", "--max-error", "0.05"]),
         ""
     );
     // The same for the SH and bounds flags, each with the methods that
@@ -490,7 +494,7 @@ fn max_error_without_auto_warns_that_it_is_ignored() {
     );
     assert_eq!(
         err,
-        "warning: --no-bounds only applies to --method accurate or auto; ignored with --method sh\n"
+        "warning: --no-bounds only applies to --method accurate, reduced or auto; ignored with --method sh\n"
     );
     assert_eq!(
         run_with(
@@ -823,6 +827,45 @@ fn sh_and_auto_record_their_method_and_why() {
     assert_eq!(bad.status.code(), Some(2));
     let bad = prefilter(&[input.to_str().unwrap(), "-o", "x", "--sh-bands", "0"]);
     assert_eq!(bad.status.code(), Some(2));
+}
+
+#[test]
+fn reduced_records_its_level_and_what_it_measured() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("out");
+    let sample = Path::new(env!("CARGO_MANIFEST_DIR")).join("samples/venice_sunset_1k.hdr");
+    let run = prefilter(&[
+        sample.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--method",
+        "reduced",
+        "--shininess",
+        "100",
+        "--no-irradiance",
+        "--size",
+        "64",
+        "-q",
+    ]);
+    assert!(run.status.success(), "{}", stderr(&run));
+    let manifest = Manifest::read(&out.join("manifest.json")).unwrap();
+    assert_eq!(manifest.method, "reduced");
+    let output = &manifest.outputs[0];
+    assert_eq!(output.method, "reduced", "{:?}", output.why);
+    let reduced = output.reduced.as_ref().expect("the level and the check");
+    // s = 100: a check lattice of ceil((pi / 2) 10) = 16 a side; the
+    // 1024 x 512 input's level j has 512 >> j rows.
+    assert_eq!(reduced["check_size"], 16);
+    let level = reduced["level"].as_u64().unwrap();
+    assert!(level >= 1);
+    assert_eq!(reduced["input_side"], 512 >> level);
+    let measured = reduced["measured_error"].as_f64().unwrap();
+    assert!(measured > 0.0 && measured <= 0.01, "{measured}");
+    let why = output.why.as_deref().unwrap();
+    assert!(
+        why.starts_with(&format!("reduced: level {level} ")),
+        "{why}"
+    );
 }
 
 #[test]

@@ -420,7 +420,9 @@ fn mipmap_error_is_what_the_readme_says() {
 fn auto_chooses_per_output_from_the_measured_bounds() {
     // SH's expected error for GGX is its series' truncation error (24 % at
     // roughness 0.2, 0.02 % at 0.4 on 35 bands), and a wide GGX lobe's cone
-    // is a hemisphere: auto sends roughness 0.2 to accurate and 0.8 to SH.
+    // is a hemisphere: auto sends roughness 0.2 off SH (to the reduced
+    // method, whose check lattice is coarser than the 64 cube) and 0.8 to
+    // SH.
     let input = Grid::equirect(512);
     let options = options(Method::Auto);
     let pick = |roughness: f64| {
@@ -429,7 +431,7 @@ fn auto_chooses_per_output_from_the_measured_bounds() {
         lightprobe::prefilter::choose(input, lobe, output, &options, 0.01, 2)
     };
     let (narrow, wide) = (pick(0.2), pick(0.8));
-    assert_eq!(narrow.method, Method::Accurate, "{}", narrow.why);
+    assert_eq!(narrow.method, Method::Reduced, "{}", narrow.why);
     assert!(narrow.why.contains("could be off by 24."), "{}", narrow.why);
     assert_eq!(wide.method, Method::Sh, "{}", wide.why);
 }

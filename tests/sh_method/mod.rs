@@ -937,7 +937,17 @@ fn an_auto_chain_holds_its_target_on_fewer_bands() {
         for (f, &(lobe, out)) in filtered.iter().zip(&outputs) {
             let why = f.why.as_deref().unwrap();
             let Some(sh) = f.sh else {
-                assert_eq!(f.method, Method::Accurate, "{why}");
+                // Off SH: accurate, or the reduced method within the target.
+                match f.method {
+                    Method::Accurate => eprintln!("{name} {lobe:?}: accurate ({why})"),
+                    Method::Reduced => {
+                        let reference = accurate(input, lobe, out, options.bounds);
+                        let error = rel_rmse(&f.map, &reference);
+                        eprintln!("{name} {lobe:?}: reduced {error:.4} ({why})");
+                        assert!(error <= options.max_error, "{name} {lobe:?}: {error}");
+                    }
+                    other => panic!("{name} {lobe:?}: {other:?} ({why})"),
+                }
                 continue;
             };
             on_sh += 1;
@@ -967,6 +977,10 @@ fn an_auto_chain_holds_its_target_on_fewer_bands() {
                 "{why}"
             );
         }
-        assert!(on_sh >= 4, "{name}: {on_sh}");
+        // s = 22.5 and broader at least; s = 48.6 is a near tie that the
+        // plan gives the reduced method (which declines on the point
+        // light: its one bright texel, moved to a level-1 texel's centre,
+        // is off by 7 %).
+        assert!(on_sh >= 3, "{name}: {on_sh}");
     }
 }
