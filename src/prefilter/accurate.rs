@@ -414,7 +414,23 @@ const NARROW_PEAK: f64 = 1.0 / (1u64 << 20) as f64;
 /// The largest angle between a texel's centre and its corners, over `grid`
 /// (its texels are largest on the equator rows of an equirect map and in
 /// the middle of a cube face, so one column or one face is enough).
+///
+/// Kept per grid once computed: a 256 cube's face is 262144 arc cosines
+/// (about 5 ms), and auto's plan asks for a few grids many times (it took
+/// 0.23 s of the cmft chain's plan).
 fn max_texel_radius(grid: Grid) -> f64 {
+    static KNOWN: std::sync::Mutex<Vec<(Grid, f64)>> = std::sync::Mutex::new(Vec::new());
+    let known = |k: &Vec<(Grid, f64)>| k.iter().find(|(g, _)| *g == grid).map(|&(_, r)| r);
+    if let Some(r) = known(&KNOWN.lock().expect("not poisoned")) {
+        return r;
+    }
+    let r = texel_radius_over(grid);
+    KNOWN.lock().expect("not poisoned").push((grid, r));
+    r
+}
+
+/// [`max_texel_radius`], computed.
+fn texel_radius_over(grid: Grid) -> f64 {
     let texels: Vec<usize> = match grid {
         Grid::Equirect { width, height } => (0..height).map(|j| j * width).collect(),
         Grid::Cube { size } => (0..size * size).collect(),

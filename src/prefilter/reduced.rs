@@ -113,7 +113,7 @@ pub(crate) enum Outcome {
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn filter<'s>(
     full: &Source,
-    levels: impl Fn(usize) -> &'s Source<'static>,
+    levels: impl Fn(usize) -> &'s Source<'static> + Sync,
     level_count: usize,
     lobe: Lobe,
     grid: Grid,
@@ -128,12 +128,19 @@ pub(crate) fn filter<'s>(
             check.side()
         ));
     }
-    let (reference, _) = accurate::filter(full, lobe, check, bounds, &NoProgress);
+    let on_check = |source: &Source| accurate::filter(source, lobe, check, bounds, &NoProgress).0;
+    if level_count < 2 {
+        return Outcome::Declined("the input has no coarser level".to_string());
+    }
+    // The reference and the first level side by side: each alone is too
+    // small a job to keep both cores busy.
+    let (reference, first) = rayon::join(|| on_check(full), || on_check(levels(1)));
+    let mut first = Some(first);
     let mut chosen = None;
     let mut first_over = None;
     for j in 1..level_count {
         let source = levels(j);
-        let (candidate, _) = accurate::filter(source, lobe, check, bounds, &NoProgress);
+        let candidate = first.take().unwrap_or_else(|| on_check(source));
         let measured = compare_maps(&reference, &candidate).pooled.rel_rmse;
         if measured.is_nan() || measured > max_error {
             first_over = Some((j, measured));
