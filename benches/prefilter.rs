@@ -187,7 +187,7 @@ fn chain_cases(input: &EnvMap, cube_input: &EnvMap, filter: Option<&str>) {
     // Per level: the work done, printed after the totals.
     let mut work = Vec::new();
     for chain in &chains {
-        for method in [Method::Accurate, Method::Auto] {
+        for method in [Method::Accurate, Method::Reduced, Method::Auto] {
             let label = format!("chain {} {}", chain.short, method.name());
             if !everything && filter.is_some_and(|f| !label.contains(f)) {
                 continue;

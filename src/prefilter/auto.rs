@@ -64,6 +64,15 @@
 //!   projection the fewest). A projection the run makes anyway
 //!   (`--sh-coefficients`) is on `--sh-bands` and costs nothing; the
 //!   outputs still reconstruct on their own `B`.
+//! - **Reduced** (`reduced.rs`): planned at the coarsest pyramid level
+//!   `j` whose prior error, [`REDUCED_PRIOR`] `(4^j - 1)` times the
+//!   midpoint term, is within the target, where its check lattice is
+//!   coarser than the output; priced as the level's accurate sums onto
+//!   the output plus the check (the accurate method and levels 1 to `j +
+//!   1` on the lattice, at [`CHECK_COST_FACTOR`] times the rate model).
+//!   Without SH, each output takes the faster of accurate and reduced.
+//!   The method then measures its error before it uses a level, so a
+//!   wrong prior costs the check, never accuracy.
 //! - **Mipmap** is the fastest by far but its error has no useful bound:
 //!   `compare study` on the bundled probes measured 13 % to 437 % relative
 //!   RMSE (growing with s, see the README), so auto only takes it when the
@@ -119,10 +128,13 @@ pub const SH_RECONSTRUCT_RATE: f64 = 1.0e9;
 
 /// The reduced method's expected error at pyramid level `j`, for planning
 /// only, is this times `(4^j - 1)` times the accurate method's midpoint
-/// error ([`midpoint_error`]): the measured ratio on the bundled probes
-/// was 0.3 to 2.9 at levels 1 and 2 (README). The method measures its
-/// real error before it uses a level (`reduced.rs`), so a prior that is
-/// too low costs time, never accuracy.
+/// error ([`midpoint_error`]): the measured ratio on the bundled probes'
+/// 256 cubes was 0.3 to 2.9 at levels 1 and 2 (README), but 4.9 to 5.6
+/// from the bundled 1024 x 512 equirect (a sharper sun) and 3.4 for GGX
+/// at roughness 1/6. The method measures its real error before it uses a
+/// level (`reduced.rs`), so a prior that is too low costs the check, never
+/// accuracy; one of 2 would have kept cmft's s = 513 (0.55 % by the
+/// model, 0.76 % measured) off the method.
 pub const REDUCED_PRIOR: f64 = 1.0;
 
 /// The accurate method on a check lattice takes this many times what

@@ -28,9 +28,10 @@
 //!   RMSE, every texel weighted by its solid angle, channels pooled). The
 //!   error of a reduced map is a field as smooth as the lobe, which a
 //!   lattice one width apart integrates almost exactly: on the bundled
-//!   probes, at s = 3 to 513 and levels 1 to 3, the lattice's figure was
-//!   within 0.5 % of itself of the error over the whole output (0.761 %
-//!   and 0.761 %, 12.766 % and 12.782 %, ...; see the README).
+//!   probes, at s = 10.8 to 513 and levels 1 to 3, the lattice's figure
+//!   was within 0.7 % of itself of the error over the whole output
+//!   (0.761 % and 0.761 %, 12.766 % and 12.782 %, 1.825 % and 1.838 %;
+//!   the README has the table).
 //! - **Which level.** Levels are tried from `j = 1` on, each measured,
 //!   and the last one within `max_error` before the first one over it is
 //!   used (the error grows with `j`). If even `j = 1` is over, or the
