@@ -1000,6 +1000,29 @@ fn tile_side(input: Grid, output: Grid, cone: f64) -> usize {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn the_texel_radius_is_kept_per_grid() {
+        // On paper: a 1-texel cube face reaches from its centre to a
+        // corner, acos(1 / sqrt 3); a 2 x 1 equirect texel from the
+        // equator to the poles, pi / 2.
+        let face = max_texel_radius(Grid::Cube { size: 1 });
+        assert!(
+            (face - (1.0f64 / 3.0).sqrt().acos()).abs() < 1e-12,
+            "{face}"
+        );
+        let half = max_texel_radius(Grid::equirect(1));
+        assert!((half - std::f64::consts::FRAC_PI_2).abs() < 1e-12, "{half}");
+        // Asked again, in any order, each grid gets its own.
+        for grid in [
+            Grid::Cube { size: 8 },
+            Grid::equirect(8),
+            Grid::Cube { size: 1 },
+            Grid::Cube { size: 8 },
+        ] {
+            assert_eq!(max_texel_radius(grid), texel_radius_over(grid));
+        }
+    }
+
     use super::*;
     use proptest::prelude::*;
     use std::collections::HashSet;
