@@ -34,7 +34,10 @@
 //!   the README has the table).
 //! - **Which level.** Levels are tried from `j = 1` on, each measured,
 //!   and the last one within `max_error` before the first one over it is
-//!   used (the error grows with `j`). If even `j = 1` is over, or the
+//!   used. The error mostly grows with `j` but not always (a sun can fall
+//!   better on a coarser texel: 1.9 %, 12.6 % and 4.4 % at levels 2 to 4
+//!   in a test); a coarser level within the target after one over it is
+//!   not used. If even `j = 1` is over, or the
 //!   lattice is no coarser than the output (the check would cost what the
 //!   accurate method costs), the output is the accurate method's, and
 //!   says so.
@@ -42,8 +45,10 @@
 //!   measured error ([`ReducedLevel`]), which the manifest lists.
 //!
 //! The cost beyond the level's own sums is the accurate method on the
-//! lattice, `(n / N)^2` of the output's (N its side), about 2 % for
-//! s = 513 onto a 256 cube, and each level tried on the lattice.
+//! lattice, `(n / N)^2` of the output's evaluations (N its side), about
+//! 2 % for s = 513 onto a 256 cube but at about a third of the kernel's
+//! rate (the lattice's texels are too far apart for tiles to share much),
+//! and each level tried on the lattice.
 
 use super::accurate::{self, Source};
 use super::{Bounds, Lobe, NoProgress, Progress, Stats};
