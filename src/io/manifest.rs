@@ -71,7 +71,8 @@ pub struct ManifestOutput {
     /// Of those, inside the lobe's cone.
     #[serde(default)]
     pub in_cone: u64,
-    /// Under `--method auto`, why this output's method was chosen.
+    /// Under `--method auto`, why this output's method was chosen; under
+    /// `--method reduced`, the level and its check, or why it declined.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub why: Option<String>,
     /// For SH outputs: bands (under auto the output's own, at most
@@ -115,7 +116,8 @@ pub struct ChainLevel {
     /// Wall-clock seconds spent filtering it.
     pub seconds: f64,
     /// Under `--method auto`, why the method was chosen, with its error
-    /// estimate.
+    /// estimate; under `--method reduced`, the level and its check, or why
+    /// it declined.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub why: Option<String>,
     /// For an SH level, as [`ManifestOutput::sh`]: its bands (under auto

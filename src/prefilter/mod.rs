@@ -163,7 +163,9 @@ pub struct Filtered {
     pub stats: Stats,
     /// The method that made the map (never [`Method::Auto`]).
     pub method: Method,
-    /// Under [`Method::Auto`], why that method was chosen.
+    /// Under [`Method::Auto`], why that method was chosen (followed by the
+    /// reduced method's own note when it ran); under [`Method::Reduced`]
+    /// the level and its check, or why it declined; for a delta lobe, so.
     pub why: Option<String>,
     /// For an SH map, the settings it was made with: the options' under
     /// [`Method::Sh`]; under [`Method::Auto`] the output's own bands
@@ -188,7 +190,8 @@ pub fn prefilter(
 
 /// An input made ready to be prefiltered with one set of [`Options`] into
 /// several outputs: what a method derives from the input alone (the
-/// accurate method's texel arrays, the SH projection, the mipmap pyramid)
+/// accurate method's texel arrays, the SH projection, the mipmap pyramid,
+/// the reduced method's sources of its levels)
 /// is derived once, by the first output that needs it, and shared by the
 /// others. The maps are the same as [`prefilter`]'s, bit for bit, for the
 /// same method; under [`Method::Auto`] an SH output's map is
