@@ -415,9 +415,9 @@ const NARROW_PEAK: f64 = 1.0 / (1u64 << 20) as f64;
 /// (its texels are largest on the equator rows of an equirect map and in
 /// the middle of a cube face, so one column or one face is enough).
 ///
-/// Kept per grid once computed: a 256 cube's face is 262144 arc cosines
-/// (about 5 ms), and auto's plan asks for a few grids many times (it took
-/// 0.23 s of the cmft chain's plan).
+/// Kept per grid once computed: a 256 cube's face is 262144 arc cosines,
+/// and auto's plan asks for a few grids many times (scanning each time,
+/// the cmft chain's plan took 0.23 s; now 0.019 s).
 fn max_texel_radius(grid: Grid) -> f64 {
     static KNOWN: std::sync::Mutex<Vec<(Grid, f64)>> = std::sync::Mutex::new(Vec::new());
     let known = |k: &Vec<(Grid, f64)>| k.iter().find(|(g, _)| *g == grid).map(|&(_, r)| r);

@@ -498,8 +498,11 @@ impl Estimate {
 /// (thread-seconds until divided by the threads).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ReducedEstimate {
+    /// The pyramid level expected to pass.
     pub level: usize,
+    /// Its prior error, relative RMSE.
     pub error: f64,
+    /// Expected seconds, the check included.
     pub seconds: f64,
 }
 

@@ -517,8 +517,10 @@ fn madd<const FMA: bool>(a: f32, b: f32, c: f32) -> f32 {
 }
 
 /// The lane accumulators. The in-cone counts are 16-bit: half the
-/// registers of 32-bit counts (on AVX2, s = 513 went 1.50 -> 1.44 s on one
-/// thread), and a lane takes one texel in [`LANES`] between folds, so a
+/// registers of 32-bit counts (on AVX2, s = 513 on one thread took 1.50 s
+/// with 32-bit counts, 1.44 and 1.54 s with 16-bit: within the noise, kept
+/// for the registers; without any count it took 1.30 s), and a lane takes
+/// one texel in [`LANES`] between folds, so a
 /// count stays below `(FLUSH_TEXELS + span) / LANES`, far from 65535 for
 /// any row a map can have.
 #[derive(Clone, Copy)]

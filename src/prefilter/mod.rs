@@ -95,8 +95,8 @@ pub struct Options {
     pub bounds: Bounds,
     /// Settings of the SH method.
     pub sh: ShOptions,
-    /// The error target of [`Method::Auto`]: relative RMSE against the
-    /// accurate method.
+    /// The error target of [`Method::Auto`] and [`Method::Reduced`]:
+    /// relative RMSE against the accurate method.
     pub max_error: f64,
 }
 
