@@ -705,6 +705,23 @@ impl Sum {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn level_grids_are_the_built_pyramids_grids() {
+        // Even, odd (125 -> 64, 5 -> 2) and equirect sides.
+        for grid in [
+            Grid::Cube { size: 16 },
+            Grid::Cube { size: 5 },
+            Grid::equirect(125),
+            Grid::equirect(8),
+        ] {
+            let pyramid = Pyramid::new(&EnvMap::constant(grid, [1.0; 3]));
+            let built: Vec<Grid> = (0..pyramid.level_count())
+                .map(|k| pyramid.grid(k))
+                .collect();
+            assert_eq!(Pyramid::level_grids(grid), built, "{grid:?}");
+        }
+    }
     use crate::sphere::{cube_texel_solid_angle, equirect_row_solid_angle};
 
     #[test]
