@@ -33,9 +33,7 @@ use super::bounds::{face_row_columns, face_rows, BoundingCap, Columns, EquirectC
 use super::kernel::{self, Accumulator, Power, Span, Texels};
 use super::{Bounds, Lobe, Progress, Stats};
 use crate::envmap::{EnvMap, Grid, Rgb, TexelTable};
-use crate::sphere::{
-    cube_texel_solid_angle, equirect_row_solid_angle, face_texel_dir, texel_centre, Face,
-};
+use crate::sphere::{equirect_row_solid_angle, face_texel_dir, texel_centre, Face};
 use glam::DVec3;
 use rayon::prelude::*;
 use std::borrow::Cow;
@@ -113,7 +111,23 @@ impl<'a> Source<'a> {
 
     fn of(map: Cow<'a, EnvMap>) -> Source<'a> {
         let texels = map.texels();
-        let shape = match map.grid() {
+        let grid = map.grid();
+        let solid_angle: Vec<f64> = match grid {
+            // One face's, six times (`Grid::texel_solid_angle` is the same
+            // on every face).
+            Grid::Cube { size } => {
+                let face: Vec<f64> = (0..size * size)
+                    .into_par_iter()
+                    .map(|t| grid.texel_solid_angle(t))
+                    .collect();
+                (0..6).flat_map(|_| face.iter().copied()).collect()
+            }
+            Grid::Equirect { .. } => (0..grid.len())
+                .into_par_iter()
+                .map(|t| grid.texel_solid_angle(t))
+                .collect(),
+        };
+        let shape = match grid {
             Grid::Equirect { width, height } => {
                 let phi =
                     |i: usize| 2.0 * std::f64::consts::PI * ((i as f64 + 0.5) / width as f64 - 0.5);
@@ -134,21 +148,18 @@ impl<'a> Source<'a> {
                 }
             }
             Grid::Cube { size } => {
-                // The factors and solid angles are the same on every face:
-                // one face's, six times.
-                let face: Vec<(f32, f32, f32)> = (0..size * size)
+                // The factors are the same on every face: one face's, six
+                // times.
+                let face: Vec<(f32, f32)> = (0..size * size)
                     .into_par_iter()
                     .map(|t| {
-                        let (i, j) = (t % size, t / size);
-                        let (s, t) = (texel_centre(i, size), texel_centre(j, size));
+                        let (s, t) = (texel_centre(t % size, size), texel_centre(t / size, size));
                         let len = (s * s + t * t + 1.0).sqrt();
-                        let dw = cube_texel_solid_angle(i, j, size) as f32;
-                        ((s / len) as f32, (1.0 / len) as f32, dw)
+                        ((s / len) as f32, (1.0 / len) as f32)
                     })
                     .collect();
-                let six = |k: fn(&(f32, f32, f32)) -> f32| {
-                    padded((0..6).flat_map(|_| face.iter().map(k)))
-                };
+                let six =
+                    |k: fn(&(f32, f32)) -> f32| padded((0..6).flat_map(|_| face.iter().map(k)));
                 let row_caps = (0..6 * size)
                     .into_par_iter()
                     .map(|row| {
@@ -164,31 +175,15 @@ impl<'a> Source<'a> {
                     size,
                     a: six(|f| f.0),
                     b: six(|f| f.1),
-                    solid_angle: six(|f| f.2),
+                    solid_angle: padded(solid_angle.iter().map(|&dw| dw as f32)),
                     row_caps,
                 }
             }
         };
-        let grid = map.grid();
         let dirs: Vec<DVec3> = (0..grid.len())
             .into_par_iter()
             .map(|t| grid.texel_dir(t))
             .collect();
-        let solid_angle: Vec<f64> = match grid {
-            // One face's, six times (`Grid::texel_solid_angle` is the same
-            // on every face).
-            Grid::Cube { size } => {
-                let face: Vec<f64> = (0..size * size)
-                    .into_par_iter()
-                    .map(|t| grid.texel_solid_angle(t))
-                    .collect();
-                (0..6).flat_map(|_| face.iter().copied()).collect()
-            }
-            Grid::Equirect { .. } => (0..grid.len())
-                .into_par_iter()
-                .map(|t| grid.texel_solid_angle(t))
-                .collect(),
-        };
         let radiance = match grid {
             Grid::Equirect { .. } => [0, 1, 2].map(|k| padded(texels.iter().map(|t| t[k]))),
             Grid::Cube { .. } => [Vec::new(), Vec::new(), Vec::new()],

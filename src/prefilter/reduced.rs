@@ -160,15 +160,14 @@ pub(crate) fn filter<'s>(
         });
     }
     let Some(chosen) = chosen else {
-        return Outcome::Declined(match first_over {
-            Some((j, measured)) => format!(
-                "level {j} measured {} > {} on the {} check lattice",
-                percent(measured),
-                percent(max_error),
-                check.side()
-            ),
-            None => "the input has no coarser level".to_string(),
-        });
+        // Level 1 was tried, so the first level over is known.
+        let (j, measured) = first_over.expect("level 1 was measured");
+        return Outcome::Declined(format!(
+            "level {j} measured {} > {} on the {} check lattice",
+            percent(measured),
+            percent(max_error),
+            check.side()
+        ));
     };
     let (map, stats) = accurate::filter(levels(chosen.level), lobe, grid, bounds, progress);
     Outcome::Reduced(map, stats, chosen)
