@@ -113,8 +113,8 @@ struct CalibrateArgs {
 
     /// Smoothness lambda: each smoothness row lambda w(z) g''(z) is scaled
     /// by lambda before squaring, so the objective carries lambda^2, as in
-    /// Debevec and Malik's gsolve.m and OpenCV's CalibrateDebevec (THEORY
-    /// section 6's lambda, outside the square, is this one squared).
+    /// Debevec and Malik's gsolve.m, OpenCV's CalibrateDebevec and THEORY
+    /// section 6 (the paper's equation writes it outside the square).
     #[arg(long, value_name = "L", default_value_t = DEFAULT_LAMBDA, value_parser = parse_lambda)]
     lambda: f64,
 
