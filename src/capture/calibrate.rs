@@ -20,6 +20,7 @@
 //!   observation: it moves to the nearest unmasked pixel of its cell, or
 //!   is dropped.
 
+use super::clip::Clip;
 use super::response::{solve_debevec_malik, InverseResponse, Observation};
 use super::Frame;
 
@@ -137,7 +138,7 @@ pub fn calibrate(frames: &[Frame], ln_t: &[f64], lambda: f64) -> Calibration {
             });
         }
     }
-    let (response, monotone_fixes) = solve_debevec_malik(&obs, pixels.len(), lambda);
+    let (response, monotone_fixes) = solve_debevec_malik(&obs, pixels.len(), lambda, &Clip::EXACT);
     Calibration {
         response,
         monotone_fixes,

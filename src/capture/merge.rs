@@ -15,13 +15,21 @@
 //!   [`FEATHER_FRACTION`] of the frame's smaller side).
 //! - **Merge**: `ln E = sum w (g(Z) - ln t) / sum w` per channel (Debevec
 //!   and Malik; OpenCV's MergeDebevec).
-//! - **Saturation**: a channel whose weight sum is 0 although frames see
-//!   it was clipped in all of them. If the shortest exposure that sees it
-//!   reads bright (mean code at least 128) the channel takes the value that
-//!   exposure implies, `g(Z) - ln t_min` with bilinear `b_k` only: a lower
-//!   bound, never a small number (the sun stays bright), and the texel is
-//!   flagged saturated. If it reads dark, the longest exposure's value is
-//!   used (an upper bound on a black texel).
+//! - **Clipped means clipped** ([`super::clip`]): a tap whose code is
+//!   clipped adds nothing to the sums. A frame is clipped at `d` in a
+//!   channel when its clipped taps carry at least half of the bilinear
+//!   weight (the nearest pixel is clipped); it then proves the lower
+//!   bound `ln E >= g(255) - ln t`, and its other taps are left out too.
+//!   The channel's value is the larger of the weighted estimate over the
+//!   frames not clipped there and the largest bound, so a near-clipped
+//!   long exposure can never pull a texel below what a shorter clipped
+//!   one proves.
+//! - **Saturation**: a channel with no unclipped tap but a bound was
+//!   clipped in every frame that sees it: it takes the largest bound (the
+//!   shortest clipped exposure's; the sun stays bright) and the texel is
+//!   flagged saturated. A channel with neither (black in every frame,
+//!   weight 0 at code 0) takes the longest exposure's bilinear value: an
+//!   upper bound on a black texel.
 //! - **Fill**: texels no frame saw are `0` ([`Fill::None`]), the mean of
 //!   their already-known 4-neighbours grown ring by ring
 //!   ([`Fill::Nearest`]), or a pull-push pyramid fill ([`Fill::Blur`]:
@@ -31,6 +39,7 @@
 //!   the result is the same bytes for any thread count.
 
 use super::camera::Camera;
+use super::clip::{Clip, CLIP_CODE};
 use super::response::{weight, InverseResponse};
 use super::Frame;
 use crate::envmap::{EnvMap, Grid, Rgb};
@@ -127,6 +136,7 @@ pub fn merge(
     frames: &[Placed<'_>],
     camera: &Camera,
     response: &InverseResponse,
+    clip: &Clip,
     width: usize,
     fill: Fill,
     rows_done: &(dyn Fn(u64) + Sync),
@@ -172,7 +182,7 @@ pub fn merge(
             let row = (0..width)
                 .map(|i| {
                     let d = grid.texel_dir(j * width + i);
-                    merge_texel(&prepared, camera, response, d, feather_px)
+                    merge_texel(&prepared, camera, response, clip, d, feather_px)
                 })
                 .collect();
             rows_done(1);
@@ -215,15 +225,16 @@ fn merge_texel(
     frames: &[Prepared],
     camera: &Camera,
     response: &InverseResponse,
+    clip: &Clip,
     d: DVec3,
     feather_px: f64,
 ) -> (Rgb, TexelState) {
     let mut wsum = [0.0f64; 3];
     let mut lsum = [0.0f64; 3];
-    // (ln t, per-channel bilinear ln E, mean code) of the shortest and
-    // longest exposures that see d.
-    let mut shortest: Option<(f64, [f64; 3], f64)> = None;
-    let mut longest: Option<(f64, [f64; 3], f64)> = None;
+    // Per channel, the largest lower bound a clipped frame proves.
+    let mut bound = [f64::NEG_INFINITY; 3];
+    // (ln t, per-channel bilinear ln E) of the longest exposure that sees d.
+    let mut longest: Option<(f64, [f64; 3])> = None;
     for f in frames {
         if f.axis.dot(d) < f.cos_radius {
             continue;
@@ -232,38 +243,43 @@ fn merge_texel(
             continue;
         };
         let taps = bilinear_taps(camera, x, y);
+        let lt = f.placed.ln_t;
         let mut plain = [0.0f64; 3];
-        let mut mean_code = 0.0;
-        for &((px, py), b) in &taps {
-            let z = f.placed.frame.pixel(px, py);
-            for c in 0..3 {
-                let g = response.ln(z[c], c) - f.placed.ln_t;
-                let w = b * weight(z[c]) * feather;
-                wsum[c] += w;
-                lsum[c] += w * g;
+        for c in 0..3 {
+            let clipped: f64 = taps
+                .iter()
+                .filter(|((px, py), _)| clip.is_clipped(f.placed.frame.pixel(*px, *py)[c], c))
+                .map(|(_, b)| b)
+                .sum();
+            if clipped >= 0.5 {
+                bound[c] = bound[c].max(response.ln(CLIP_CODE, c) - lt);
+            }
+            for &((px, py), b) in &taps {
+                let z = f.placed.frame.pixel(px, py)[c];
+                let g = response.ln(z, c) - lt;
                 plain[c] += b * g;
-                mean_code += b * f64::from(z[c]) / 3.0;
+                if clipped < 0.5 && !clip.is_clipped(z, c) {
+                    let w = b * weight(z) * feather;
+                    wsum[c] += w;
+                    lsum[c] += w * g;
+                }
             }
         }
-        let lt = f.placed.ln_t;
-        if shortest.is_none_or(|s| lt < s.0) {
-            shortest = Some((lt, plain, mean_code));
-        }
         if longest.is_none_or(|s| lt > s.0) {
-            longest = Some((lt, plain, mean_code));
+            longest = Some((lt, plain));
         }
     }
-    let (Some(short), Some(long)) = (shortest, longest) else {
+    let Some(long) = longest else {
         return ([0.0; 3], TexelState::Unseen);
     };
     let mut state = TexelState::Seen;
     let mut out = [0.0f32; 3];
     for c in 0..3 {
         let ln_e = if wsum[c] > 0.0 {
-            lsum[c] / wsum[c]
-        } else if short.2 >= 128.0 {
+            (lsum[c] / wsum[c]).max(bound[c])
+        } else if bound[c] > f64::NEG_INFINITY {
             state = TexelState::Saturated;
-            short.1[c]
+            bound[c]
         } else {
             long.1[c]
         };
@@ -425,7 +441,15 @@ mod tests {
             q: DQuat::IDENTITY,
             ln_t: 0.25f64.ln(),
         }];
-        let m = merge(&placed, &cam, &response, 256, Fill::None, &|_| {});
+        let m = merge(
+            &placed,
+            &cam,
+            &response,
+            &Clip::EXACT,
+            256,
+            Fill::None,
+            &|_| {},
+        );
         for (t, s) in m.map.texels().iter().zip(&m.state) {
             if *s == TexelState::Seen {
                 assert!((t[0] - 4.0).abs() < 1e-5, "{t:?}");
@@ -464,7 +488,15 @@ mod tests {
                 ln_t: -3.0,
             },
         ];
-        let m = merge(&placed, &cam, &response, 64, Fill::Blur, &|_| {});
+        let m = merge(
+            &placed,
+            &cam,
+            &response,
+            &Clip::EXACT,
+            64,
+            Fill::Blur,
+            &|_| {},
+        );
         let want = (response.ln(255, 0) + 3.0).exp() as f32;
         let k = m
             .state

@@ -23,7 +23,9 @@
 
 pub mod calibrate;
 pub mod camera;
+pub mod clip;
 pub mod merge;
+pub mod noise;
 pub mod orientation;
 pub mod recover;
 pub mod refine;

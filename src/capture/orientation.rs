@@ -12,8 +12,9 @@
 //! The log must be sorted with no repeated time; a frame may not fall
 //! outside it, nor in a gap wider than [`MAX_GAP_S`] between samples.
 //!
-//! **Smoothing.** Refinement starts from [`ImuLog::smoothed_at`] (placement
-//! without refinement, and the report's `q_imu`, keep the slerp): the orientation
+//! **Smoothing.** Refinement's IMU terms use [`ImuLog::smoothed_at`] (placement
+//! without refinement, the report's `q_imu` and a frame refinement cannot
+//! match keep the slerp): the orientation
 //! a local straight-line fit of the samples within [`SMOOTH_HALF_S`] of
 //! `t` gives at `t` (a first-order Savitzky-Golay filter on the rotation
 //! vectors `r_i = log(q_i s^-1)` of the samples relative to the slerp `s`
@@ -27,6 +28,14 @@
 //! acceleration within the window biases it (by at most `alpha h^2 / 6`
 //! for angular acceleration `alpha` and half-window `h`). With fewer than
 //! three samples in the window the slerp is used as it is.
+//!
+//! **The ends of the log.** A frame time up to one sample interval
+//! before the first sample or after the last (the interval between the
+//! two samples at that end) takes the end sample's orientation
+//! ([`ImuLog::at_frame`], which says so); further out it is an error. A
+//! camera and a sensor started together may stamp the first frame a
+//! fraction of a sample before the first reading; a frame a whole interval
+//! away was taken when the sensor was not logging.
 
 use glam::{DQuat, DVec3};
 
@@ -151,6 +160,62 @@ impl ImuLog {
         let a = mr - b * mt;
         Ok((DQuat::from_scaled_axis(a) * s).normalize())
     }
+
+    /// The orientation at frame time `t` (module rules): as
+    /// [`ImuLog::at`], but a time within one sample interval outside the
+    /// log takes the end sample, and the second value says which end and
+    /// by how much.
+    pub fn at_frame(&self, t: f64) -> Result<(DQuat, Option<Snapped>), OrientationError> {
+        let n = self.times.len();
+        if n >= 2 {
+            let (first, last) = (self.times[0], self.times[n - 1]);
+            if t < first && first - t <= self.times[1] - first {
+                return Ok((
+                    self.quats[0],
+                    Some(Snapped {
+                        end: LogEnd::First,
+                        time: first,
+                        by: first - t,
+                        interval: self.times[1] - first,
+                    }),
+                ));
+            }
+            if t > last && t - last <= last - self.times[n - 2] {
+                return Ok((
+                    self.quats[n - 1],
+                    Some(Snapped {
+                        end: LogEnd::Last,
+                        time: last,
+                        by: t - last,
+                        interval: last - self.times[n - 2],
+                    }),
+                ));
+            }
+        }
+        self.at(t).map(|q| (q, None))
+    }
+}
+
+/// Which end of the log a frame time was moved to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LogEnd {
+    /// Before the first sample.
+    First,
+    /// After the last.
+    Last,
+}
+
+/// A frame time just outside the log, given the end sample.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Snapped {
+    /// The end.
+    pub end: LogEnd,
+    /// The end sample's time, seconds.
+    pub time: f64,
+    /// How far outside, seconds.
+    pub by: f64,
+    /// The sample interval at that end, seconds.
+    pub interval: f64,
 }
 
 /// The angle in degrees of the rotation taking `a` to `b`.
@@ -247,5 +312,34 @@ mod tests {
             (smooth - want).abs() < 0.15 * want,
             "smoothed RMS {smooth}, want {want}"
         );
+    }
+
+    /// The end tolerance is one sample interval, on paper: samples at 0,
+    /// 0.01, ..., 0.05 s and one more at 0.08 s; a frame at -0.01 s (one
+    /// interval before) takes the first sample, -0.0101 s is outside; at
+    /// the end the interval is 0.03 s, so 0.109 s takes the last sample
+    /// and 0.1101 s is outside.
+    #[test]
+    fn frames_just_outside_the_log_take_the_end_sample() {
+        let times = vec![0.0, 0.01, 0.02, 0.03, 0.04, 0.05, 0.08];
+        let quats: Vec<DQuat> = (0..7)
+            .map(|k| DQuat::from_rotation_y(0.1 * k as f64))
+            .collect();
+        let log = ImuLog::new(times, quats.clone());
+        let (q, s) = log.at_frame(-0.01).unwrap();
+        assert_eq!(q, quats[0]);
+        let s = s.unwrap();
+        assert_eq!(s.end, LogEnd::First);
+        assert!((s.by - 0.01).abs() < 1e-12 && (s.interval - 0.01).abs() < 1e-12);
+        assert!(matches!(
+            log.at_frame(-0.0101),
+            Err(OrientationError::Outside { .. })
+        ));
+        let (q, s) = log.at_frame(0.109).unwrap();
+        assert_eq!((q, s.unwrap().end), (quats[6], LogEnd::Last));
+        assert!(log.at_frame(0.1101).is_err());
+        // Inside, it is the slerp and no note.
+        let (q, s) = log.at_frame(0.015).unwrap();
+        assert!(s.is_none() && angle_between_deg(q, DQuat::from_rotation_y(0.15)) < 1e-9);
     }
 }

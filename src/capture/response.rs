@@ -19,12 +19,14 @@
 //!   inside the square**. The smoothness rows of the least-squares system
 //!   are `lambda w(z) (g(z-1) - 2 g(z) + g(z+1))`, as in Debevec and
 //!   Malik's own `gsolve.m` and OpenCV's `CalibrateDebevec`, so the
-//!   objective carries `lambda^2`. THEORY section 6 writes `lambda sum_z
-//!   [w(z) g''(z)]^2`, lambda outside the square: its lambda is this one
-//!   squared (OpenCV's default 10 here is 100 there). The per-sample unknowns `x_i = ln E_i`
+//!   objective carries `lambda^2`, as THEORY section 6 writes it (the
+//!   paper's equation puts lambda outside the square: its lambda is this
+//!   one squared, and OpenCV's default 10 here is 100 there). The per-sample unknowns `x_i = ln E_i`
 //!   are eliminated exactly (each couples only with `g`), leaving a
 //!   256 x 256 symmetric positive definite system solved by Cholesky in
 //!   `f64`: any number of samples costs `O(samples * frames^2)`.
+
+use super::clip::Clip;
 
 /// Pixel codes per channel.
 pub const LEVELS: usize = 256;
@@ -183,12 +185,15 @@ pub struct Observation {
 }
 
 /// Debevec-Malik recovery of `g` for each channel from observations of
-/// `samples` scene points (see the module rules), made increasing.
+/// `samples` scene points (see the module rules), made increasing. A
+/// clipped code ([`Clip`]) says nothing about its exposure and adds no
+/// data row.
 /// Returns the response and the monotone fixes per channel.
 pub fn solve_debevec_malik(
     observations: &[Observation],
     samples: usize,
     lambda: f64,
+    clip: &Clip,
 ) -> (InverseResponse, [usize; 3]) {
     let mut by_sample: Vec<Vec<&Observation>> = vec![Vec::new(); samples];
     for o in observations {
@@ -196,7 +201,7 @@ pub fn solve_debevec_malik(
     }
     let mut ln = vec![[0.0; 3]; LEVELS];
     for c in 0..3 {
-        let g = solve_channel(&by_sample, c, lambda);
+        let g = solve_channel(&by_sample, c, lambda, clip);
         for (row, v) in ln.iter_mut().zip(g) {
             row[c] = v;
         }
@@ -210,7 +215,7 @@ pub fn solve_debevec_malik(
 /// coupling `B[z]` of its sample, `w^2` to the sample's `D`, `w^2 ln t` to
 /// `r[z]` and `-w^2 ln t` to the sample's `s`. Eliminating `x = (s - B^T
 /// g) / D` gives `(N - B B^T / D) g = r - B s / D` (Schur complement).
-fn solve_channel(by_sample: &[Vec<&Observation>], c: usize, lambda: f64) -> Vec<f64> {
+fn solve_channel(by_sample: &[Vec<&Observation>], c: usize, lambda: f64, clip: &Clip) -> Vec<f64> {
     let n = LEVELS;
     let mut a = vec![0.0f64; n * n];
     let mut rhs = vec![0.0f64; n];
@@ -221,7 +226,7 @@ fn solve_channel(by_sample: &[Vec<&Observation>], c: usize, lambda: f64) -> Vec<
         for o in obs {
             let z = o.codes[c];
             let w2 = weight(z).powi(2);
-            if w2 == 0.0 {
+            if w2 == 0.0 || clip.is_clipped(z, c) {
                 continue;
             }
             let z = usize::from(z);
@@ -245,8 +250,8 @@ fn solve_channel(by_sample: &[Vec<&Observation>], c: usize, lambda: f64) -> Vec<
         }
     }
     // Smoothness rows lambda w(z) (g[z-1] - 2 g[z] + g[z+1]), z = 1..=254:
-    // lambda scales the row, so lambda^2 weights its square (gsolve.m and
-    // OpenCV; THEORY section 6 puts lambda outside the square).
+    // lambda scales the row, so lambda^2 weights its square (gsolve.m,
+    // OpenCV and THEORY section 6).
     for z in 1..n - 1 {
         let w = lambda * weight(z as u8);
         let coef = [(z - 1, w), (z, -2.0 * w), (z + 1, w)];
@@ -322,7 +327,7 @@ mod tests {
                 });
             }
         }
-        let (g, _) = solve_debevec_malik(&obs, samples, DEFAULT_LAMBDA);
+        let (g, _) = solve_debevec_malik(&obs, samples, DEFAULT_LAMBDA, &Clip::EXACT);
         let mut se = 0.0;
         for z in 16..=240u8 {
             let truth = 2.2 * (f64::from(z) / 128.0).ln();
@@ -349,7 +354,7 @@ mod tests {
                 });
             }
         }
-        let (a, _) = solve_debevec_malik(&obs, 200, DEFAULT_LAMBDA);
+        let (a, _) = solve_debevec_malik(&obs, 200, DEFAULT_LAMBDA, &Clip::EXACT);
         for i in 0..200 {
             obs.push(Observation {
                 sample: i,
@@ -357,7 +362,7 @@ mod tests {
                 ln_t: 3f64.ln(),
             });
         }
-        let (b, _) = solve_debevec_malik(&obs, 200, DEFAULT_LAMBDA);
+        let (b, _) = solve_debevec_malik(&obs, 200, DEFAULT_LAMBDA, &Clip::EXACT);
         for z in 0..=255u8 {
             for c in 0..3 {
                 assert!((a.ln(z, c) - b.ln(z, c)).abs() < 1e-9, "{z} {c}");

@@ -22,11 +22,13 @@ use super::staging::Staging;
 use super::JobReport;
 use crate::capture::calibrate::{calibrate, Calibration};
 use crate::capture::camera::Camera;
+use crate::capture::clip::{Clip, ClipMeasure};
 use crate::capture::merge::{merge, Fill, Merged, Placed, TexelState};
+use crate::capture::noise::frame_noise;
 use crate::capture::orientation::angle_between_deg;
-use crate::capture::orientation::{ImuLog, SMOOTH_HALF_S};
+use crate::capture::orientation::{ImuLog, LogEnd, SMOOTH_HALF_S};
 use crate::capture::recover::recover_response;
-use crate::capture::refine::{refine, Rejection};
+use crate::capture::refine::{refine, Model, RefineFrame, Refinement};
 use crate::capture::response::{InverseResponse, DEFAULT_LAMBDA};
 use crate::capture::set::{
     parse_capture_json, parse_exposures_txt, parse_imu_csv, parse_response_json, response_json,
@@ -347,14 +349,6 @@ pub enum Refine {
     None,
 }
 
-/// Width of the running map refinement matches against: about one texel
-/// per frame pixel, even, at most 2048.
-fn refine_grid_width(camera: &Camera) -> usize {
-    let pixel_deg = camera.hfov_deg() / camera.width as f64;
-    let w = (360.0 / pixel_deg).round() as usize;
-    (w.div_ceil(2) * 2).clamp(64, 2048)
-}
-
 /// A capture set read and checked.
 pub struct LoadedCapture {
     /// The camera.
@@ -367,17 +361,23 @@ pub struct LoadedCapture {
     pub ln_t: Vec<f64>,
     /// IMU orientation at each frame: the slerp of the two samples around
     /// its time, as CONVENTIONS section 6 defines it. Placement without
-    /// refinement uses it, and the report gives it as `q_imu`.
+    /// refinement uses it, a frame refinement cannot match keeps it, and
+    /// the report gives it as `q_imu`.
     pub q_imu: Vec<DQuat>,
     /// The same, smoothed around the frame's time
-    /// ([`ImuLog::smoothed_at`]): refinement's prior, where the raw log's
-    /// white noise would otherwise pass into frames that borrow a
-    /// neighbour's correction.
+    /// ([`ImuLog::smoothed_at`]): refinement's IMU terms, where the raw
+    /// log's white noise would otherwise pass into the world frame of every
+    /// matched set.
     pub q_prior: Vec<DQuat>,
     /// Each frame's time on the IMU clock.
     pub times: Vec<f64>,
     /// The response named by the capture, if any.
     pub response: Option<PathBuf>,
+    /// Which codes are clipped, measured from the frames.
+    pub clip: ClipMeasure,
+    /// Per frame and channel, the sensor noise in codes, measured on the
+    /// frame ([`crate::capture::noise`]).
+    pub noise: Vec<[f64; 3]>,
 }
 
 /// Reads and checks a capture set (CONVENTIONS section 6); warnings go to
@@ -430,8 +430,23 @@ pub fn load_capture(dir: &Path, report: &dyn JobReport) -> Result<LoadedCapture,
                 )
             })?;
         let in_log = |e| frame_err(&path, format!("{e} in {}", imu_path.display()));
-        let q = log.at(fs.t).map_err(in_log)?;
-        q_prior.push(log.smoothed_at(fs.t, SMOOTH_HALF_S).map_err(in_log)?);
+        let (q, snapped) = log.at_frame(fs.t).map_err(in_log)?;
+        if let Some(s) = snapped {
+            report.warn(&format!(
+                "{}: frame time {} s is {:.4} s {} IMU sample in {} (within one sample interval, {:.4} s): it takes that sample's orientation",
+                path.display(),
+                fs.t,
+                s.by,
+                match s.end {
+                    LogEnd::First => "before the first",
+                    LogEnd::Last => "after the last",
+                },
+                imu_path.display(),
+                s.interval
+            ));
+        }
+        let at = snapped.map_or(fs.t, |s| s.time);
+        q_prior.push(log.smoothed_at(at, SMOOTH_HALF_S).map_err(in_log)?);
         times.push(t);
         isos.push(fs.iso.or(exif.and_then(|e| e.iso)));
         q_imu.push(q);
@@ -455,6 +470,14 @@ pub fn load_capture(dir: &Path, report: &dyn JobReport) -> Result<LoadedCapture,
         .zip(&gains)
         .map(|(t, g)| (t * g).ln())
         .collect();
+    let clip = Clip::measure(&frames.iter().collect::<Vec<_>>());
+    let noise = {
+        use rayon::prelude::*;
+        frames
+            .par_iter()
+            .map(|f| frame_noise(f, &clip.clip))
+            .collect()
+    };
     Ok(LoadedCapture {
         camera: spec.camera,
         files: spec.frames.iter().map(|f| f.file.clone()).collect(),
@@ -464,6 +487,8 @@ pub fn load_capture(dir: &Path, report: &dyn JobReport) -> Result<LoadedCapture,
         q_prior,
         times: spec.frames.iter().map(|f| f.t).collect(),
         response: spec.response.map(|r| dir.join(r)),
+        clip,
+        noise,
     })
 }
 
@@ -505,17 +530,12 @@ pub fn run_merge(job: &MergeJob, report: &dyn JobReport) -> Result<MergeOutcome,
     // a staging folder behind.
     let staged = StagedOutputs::new(&targets, "capture-merge")?;
     let named = job.response.clone().or(cap.response.clone());
-    // Without refinement frames are placed by the IMU's orientation as
-    // CONVENTIONS section 6 defines it; refinement (and the response
-    // recovered before it) starts from the smoothed log.
-    let start = match job.refine {
-        Refine::None => &cap.q_imu,
-        Refine::Features => &cap.q_prior,
-    };
+    let clip = cap.clip.clip;
+    // Frames start where the IMU puts them (CONVENTIONS section 6).
     let placed: Vec<Placed> = cap
         .frames
         .iter()
-        .zip(start)
+        .zip(&cap.q_imu)
         .zip(&cap.ln_t)
         .map(|((frame, &q), &ln_t)| Placed { frame, q, ln_t })
         .collect();
@@ -529,7 +549,7 @@ pub fn run_merge(job: &MergeJob, report: &dyn JobReport) -> Result<MergeOutcome,
             (r, ResponseSource::File(path), None)
         }
         None => {
-            let rec = recover_response(&placed, &cap.camera, DEFAULT_LAMBDA).ok_or_else(|| {
+            let rec = recover_response(&placed, &cap.camera, DEFAULT_LAMBDA, &clip, &cap.noise).ok_or_else(|| {
                 frame_err(
                     &job.capture,
                     "no response given and no scene point is seen at two exposures to recover one; pass --response FILE",
@@ -538,21 +558,24 @@ pub fn run_merge(job: &MergeJob, report: &dyn JobReport) -> Result<MergeOutcome,
             (rec.response, ResponseSource::Capture, Some(rec.samples))
         }
     };
-    let refined = match job.refine {
+    let refined: Option<Refinement> = match job.refine {
         Refine::None => None,
         Refine::Features => {
             report.output_started("refine", 1);
-            let input: Vec<_> = placed
+            let input: Vec<RefineFrame> = placed
                 .iter()
+                .zip(&cap.q_prior)
                 .zip(&cap.times)
-                .map(|(p, &t)| (p.frame, p.q, p.ln_t, t))
+                .zip(&cap.noise)
+                .map(|(((p, &prior), &t), noise)| RefineFrame {
+                    frame: p.frame,
+                    imu: p.q,
+                    prior,
+                    t,
+                    noise: noise[1],
+                })
                 .collect();
-            let r = refine(
-                &input,
-                &cap.camera,
-                &response,
-                refine_grid_width(&cap.camera),
-            );
+            let r = refine(&input, &cap.camera, &response, &clip);
             report.advance(1);
             report.output_finished();
             Some(r)
@@ -562,7 +585,7 @@ pub fn run_merge(job: &MergeJob, report: &dyn JobReport) -> Result<MergeOutcome,
         None => placed,
         Some(r) => placed
             .iter()
-            .zip(r)
+            .zip(&r.frames)
             .map(|(p, r)| Placed { q: r.q, ..*p })
             .collect(),
     };
@@ -574,7 +597,7 @@ pub fn run_merge(job: &MergeJob, report: &dyn JobReport) -> Result<MergeOutcome,
     // scripts/pipeline.sh's capture before this pass).
     let (response, samples) = match (&source, &refined) {
         (ResponseSource::Capture, Some(_)) => {
-            match recover_response(&placed, &cap.camera, DEFAULT_LAMBDA) {
+            match recover_response(&placed, &cap.camera, DEFAULT_LAMBDA, &clip, &cap.noise) {
                 Some(rec) => (rec.response, Some(rec.samples)),
                 None => (response, samples),
             }
@@ -583,9 +606,15 @@ pub fn run_merge(job: &MergeJob, report: &dyn JobReport) -> Result<MergeOutcome,
     };
     let height = job.width / 2;
     report.output_started("merge", height as u64);
-    let merged = merge(&placed, &cap.camera, &response, job.width, job.fill, &|n| {
-        report.advance(n)
-    });
+    let merged = merge(
+        &placed,
+        &cap.camera,
+        &response,
+        &clip,
+        job.width,
+        job.fill,
+        &|n| report.advance(n),
+    );
     report.output_finished();
     let frames_json: Vec<Value> = cap
         .files
@@ -595,23 +624,26 @@ pub fn run_merge(job: &MergeJob, report: &dyn JobReport) -> Result<MergeOutcome,
         .map(|(k, (f, &q))| match &refined {
             None => json!({"file": f, "q_imu": quat_json(q), "q_refined": quat_json(q),
                            "correction_deg": 0.0, "inliers": Value::Null, "refined": false}),
-            Some(r) => json!({"file": f, "q_imu": quat_json(q), "q_refined": quat_json(r[k].q),
-            "correction_deg": angle_between_deg(q, r[k].q),
-            "inliers": r[k].inliers, "refined": r[k].accepted,
-            "rejected": match r[k].rejection {
-                None => Value::Null,
-                Some(Rejection::TooFewInliers) => json!("too few inliers"),
-                Some(Rejection::DisagreesWithImu) => json!("disagrees with the IMU's drift"),
-            }}),
+            Some(r) => {
+                let r = &r.frames[k];
+                json!({"file": f, "q_imu": quat_json(q), "q_refined": quat_json(r.q),
+                       "correction_deg": angle_between_deg(q, r.q),
+                       "inliers": r.inliers, "edges": r.edges, "refined": r.linked,
+                       "rejected": r.unlinked.map(|u| u.describe())})
+            }
         })
         .collect();
     if let Some(r) = &refined {
-        let rejected = r.iter().skip(1).filter(|x| !x.accepted).count();
-        if rejected > 0 {
+        let alone = r.frames.iter().filter(|x| !x.linked).count();
+        if alone > 0 {
             report.warn(&format!(
-                "{}: {rejected} of {} frames were not refined (too few inliers, or a correction the IMU contradicts; see the report)",
+                "{}: {alone} of {} frames matched no other frame and keep their IMU orientation{} (see the report)",
                 job.capture.display(),
-                r.len()
+                r.frames.len(),
+                match r.model {
+                    Model::Drift { .. } => ", less the IMU's drift",
+                    _ => "",
+                }
             ));
         }
     }
@@ -631,6 +663,8 @@ pub fn run_merge(job: &MergeJob, report: &dyn JobReport) -> Result<MergeOutcome,
         "width": job.width,
         "height": height,
         "refine": match job.refine { Refine::Features => "features", Refine::None => "none" },
+        "refinement": refined.as_ref().map(refinement_json),
+        "clip": {"margin": cap.clip.clip.margin, "samples": cap.clip.samples},
         "frames": frames_json,
         "response": response_doc,
         "coverage": merged.coverage,
@@ -659,6 +693,51 @@ pub fn run_merge(job: &MergeJob, report: &dyn JobReport) -> Result<MergeOutcome,
     Ok(MergeOutcome {
         merged,
         report: doc,
+    })
+}
+
+/// The report's account of a refinement: what was done with the IMU and
+/// why, and the measured noise levels.
+fn refinement_json(r: &Refinement) -> Value {
+    let confidence = 100.0 * crate::capture::refine::solve::DRIFT_CONFIDENCE;
+    let (model, why, drift) = match r.model {
+        Model::Drift {
+            rate,
+            standard_error,
+            chi2,
+        } => (
+            "drift",
+            format!(
+                "the IMU's drift differs from zero at {confidence} % confidence (chi-square {chi2:.1} with 3 degrees of freedom): removed"
+            ),
+            json!({"deg_per_s": [rate.x.to_degrees(), rate.y.to_degrees(), rate.z.to_degrees()],
+                   "standard_error_deg_per_s": standard_error.to_degrees(), "chi2": chi2}),
+        ),
+        Model::Offset { chi2 } => (
+            "offset",
+            format!(
+                "the drift the matched frames show (chi-square {chi2:.1} with 3 degrees of freedom) does not differ from zero at {confidence} % confidence: each matched set keeps the IMU's mean orientation"
+            ),
+            json!({"chi2": chi2}),
+        ),
+        Model::None => (
+            "none",
+            "no pair of frames matched: every frame keeps its IMU orientation".to_string(),
+            Value::Null,
+        ),
+    };
+    let finite = |v: f64| if v.is_finite() { json!(v) } else { Value::Null };
+    json!({
+        "model": model,
+        "why": why,
+        "drift": drift,
+        "pairs": r.pairs,
+        "edges": r.edges,
+        "edges_kept": r.kept,
+        "sets": r.sets,
+        "rounds": r.rounds,
+        "match_noise_px": finite(r.match_noise_px),
+        "imu_noise_deg": finite(r.imu_noise_deg),
     })
 }
 

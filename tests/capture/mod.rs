@@ -11,6 +11,9 @@ use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
+mod clipped;
+mod refinement;
+
 const MERGE: &str = env!("CARGO_BIN_EXE_capture-merge");
 const SIMULATE: &str = env!("CARGO_BIN_EXE_capture-simulate");
 const PROBE: &str = "samples/venice_sunset_1k.hdr";
@@ -813,7 +816,9 @@ fn capture_merge_bad_inputs_are_one_line_errors_and_write_nothing() {
 }
 
 /// A quaternion off unit length by less than 1e-3 is normalised with a
-/// warning; a response that dips is made monotone with a warning.
+/// warning; a response that dips is made monotone with a warning; a frame
+/// time within one IMU sample interval before the log takes the first
+/// sample with a note (and further out is an error).
 #[test]
 fn capture_merge_warns_and_goes_on_for_small_faults() {
     let dir = tempfile::tempdir().unwrap();
@@ -839,19 +844,22 @@ fn capture_merge_warns_and_goes_on_for_small_faults() {
     edit_json(&resp, |v| {
         v["values"][1] = serde_json::json!([0.5, 0.5, 0.5])
     });
+    // The log starts at 0 s with samples every 0.01 s: a frame half an
+    // interval before it takes the first sample, with a note.
+    edit_json(&dir.path().join("capture.json"), |v| {
+        v["frames"][0]["t"] = (-0.005).into();
+    });
     let map = dir.path().join("m.exr");
-    let out = run(
-        MERGE,
-        &[
-            dir.path().to_str().unwrap(),
-            "-o",
-            map.to_str().unwrap(),
-            "--width",
-            "64",
-            "--response",
-            resp.to_str().unwrap(),
-        ],
-    );
+    let args = [
+        dir.path().to_str().unwrap(),
+        "-o",
+        map.to_str().unwrap(),
+        "--width",
+        "64",
+        "--response",
+        resp.to_str().unwrap(),
+    ];
+    let out = run(MERGE, &args);
     ok(&out);
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(
@@ -859,6 +867,23 @@ fn capture_merge_warns_and_goes_on_for_small_faults() {
         "{stderr}"
     );
     assert!(stderr.contains("made monotone"), "{stderr}");
+    assert!(
+        stderr.contains(
+            "frames/0000.png: frame time -0.005 s is 0.0050 s before the first IMU sample"
+        ),
+        "{stderr}"
+    );
+    // One and a half intervals before is outside the log: an error.
+    edit_json(&dir.path().join("capture.json"), |v| {
+        v["frames"][0]["t"] = (-0.015).into();
+    });
+    let out = run(MERGE, &args);
+    assert_eq!(out.status.code(), Some(1));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("frames/0000.png: frame time -0.015 s is outside the log"),
+        "{stderr}"
+    );
 }
 
 #[test]
@@ -913,8 +938,7 @@ fn capture_calibrate_bad_brackets_are_one_line_errors() {
     assert!(!out_path.exists());
 }
 
-// ------------------------------------------------------------- refinement
-
+/// A quaternion as the report and truth.json write it, `[w, x, y, z]`.
 fn quat(v: &Value) -> glam::DQuat {
     let t: Vec<f64> = v
         .as_array()
@@ -923,163 +947,6 @@ fn quat(v: &Value) -> glam::DQuat {
         .map(|x| x.as_f64().unwrap())
         .collect();
     glam::DQuat::from_xyzw(t[1], t[2], t[3], t[0])
-}
-
-/// Median angle (degrees) between `q_key` orientations and the truth,
-/// after the one global rotation that best aligns them (chordal mean of
-/// `q_true q^-1` over the frames `fit` selects): the world frame of a
-/// capture is only known to the IMU's absolute accuracy, and a map turned
-/// as a whole by a fraction of a degree is the same light.
-fn median_error(
-    report: &Value,
-    truth: &Value,
-    key: &str,
-    fit: impl Fn(&Value) -> bool,
-) -> (f64, f64) {
-    let frames = report["frames"].as_array().unwrap();
-    let tf = truth["frames"].as_array().unwrap();
-    let mut acc = glam::DVec4::ZERO;
-    for (f, t) in frames.iter().zip(tf) {
-        if fit(f) {
-            let d = quat(&t["q_wxyz"]) * quat(&f[key]).inverse();
-            let v = glam::DVec4::new(d.x, d.y, d.z, d.w);
-            acc += if v.dot(acc) < 0.0 { -v } else { v };
-        }
-    }
-    // No frame selected: no global fit (an all-zero sum has no direction).
-    let g = if acc.length() > 0.0 {
-        let acc = acc.normalize();
-        glam::DQuat::from_xyzw(acc.x, acc.y, acc.z, acc.w)
-    } else {
-        glam::DQuat::IDENTITY
-    };
-    let angle = lightprobe::capture::orientation::angle_between_deg;
-    let mut fixed: Vec<f64> = frames
-        .iter()
-        .zip(tf)
-        .map(|(f, t)| angle(g * quat(&f[key]), quat(&t["q_wxyz"])))
-        .collect();
-    let mut raw: Vec<f64> = frames
-        .iter()
-        .zip(tf)
-        .map(|(f, t)| angle(quat(&f[key]), quat(&t["q_wxyz"])))
-        .collect();
-    fixed.sort_by(f64::total_cmp);
-    raw.sort_by(f64::total_cmp);
-    (fixed[fixed.len() / 2], raw[raw.len() / 2])
-}
-
-/// IMU noise 0.5 degrees and drift 3 degrees over the path, the response
-/// recovered from the capture, refinement on (the default): the median
-/// orientation error falls under 0.15 degrees and the map stays within
-/// 0.1 of the probe.
-#[test]
-fn capture_merge_refinement_corrects_a_drifting_imu() {
-    let dir = tempfile::tempdir().unwrap();
-    simulate(
-        dir.path(),
-        PROBE,
-        &[
-            "--exposure",
-            WIDE_BRACKET,
-            "--noise",
-            "0.003",
-            "--imu-noise-deg",
-            "0.5",
-            "--imu-drift-deg",
-            "3",
-        ],
-    );
-    let truth = read_json(&dir.path().join("truth.json"));
-    let (map, cov, report) = merge(dir.path(), "refined", &["--threads", "2"]);
-    assert_eq!(report["refine"], "features");
-    let accepted = |f: &Value| f["refined"] == true;
-    let (imu, imu_raw) = median_error(&report, &truth, "q_imu", |_| true);
-    let (refined, refined_raw) = median_error(&report, &truth, "q_refined", accepted);
-    let n_acc = report["frames"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .filter(|f| accepted(f))
-        .count();
-    let (err, _) = map_error(&map, &cov, &probe());
-    let [wb_r, wb_b] = channel_balance(&map, &cov, &probe());
-    println!(
-        "refinement: white balance against the probe R {:+.2} %, B {:+.2} % (relative to G)",
-        100.0 * ((-wb_r).exp() - 1.0),
-        100.0 * ((-wb_b).exp() - 1.0)
-    );
-    assert!(
-        wb_r.abs() < 0.02 && wb_b.abs() < 0.02,
-        "cast R {wb_r}, B {wb_b} in ln"
-    );
-    println!(
-        "refinement: median orientation error IMU {imu:.3} deg ({imu_raw:.3} before the global fit), refined {refined:.3} deg ({refined_raw:.3}); {n_acc} of {} frames accepted; map error {err:.4}",
-        report["frames"].as_array().unwrap().len()
-    );
-    assert!(
-        3 * n_acc >= report["frames"].as_array().unwrap().len(),
-        "{n_acc} accepted"
-    );
-    // Scored as is against truth.json: the refined set's world frame
-    // must come out right too, not only its frames relative to each other.
-    assert!(
-        refined_raw < 0.15,
-        "median error {refined_raw} degrees against truth.json ({refined} after a global rotation)"
-    );
-    assert!(refined_raw < imu_raw / 3.0);
-    assert!(err < 0.1, "map error {err}");
-    // Without refinement the same capture is visibly worse.
-    let (map0, cov0, _) = merge(dir.path(), "imu_only", &["--refine", "none"]);
-    let (err0, _) = map_error(&map0, &cov0, &probe());
-    println!("refinement: map error without it {err0:.4}");
-    assert!(err0 > err);
-    // Refinement too gives the same bytes on one thread as on two: the
-    // map, the coverage and every frame's orientation in the report.
-    let (map1, cov1, report1) = merge(dir.path(), "one_thread", &["--threads", "1"]);
-    assert!(
-        std::fs::read(&map).unwrap() == std::fs::read(&map1).unwrap(),
-        "thread count changed the map's bytes"
-    );
-    assert!(std::fs::read(&cov).unwrap() == std::fs::read(&cov1).unwrap());
-    assert_eq!(report["frames"], report1["frames"]);
-}
-
-/// The same capture with another seed, one whose top rings (sky, few
-/// corners) drew false matches that ran away by degrees, frame after
-/// frame, and turned the whole set by 0.8 degrees before corrections
-/// were checked against the IMU's drift: scored against truth.json, the
-/// median stays under 0.15 degrees there too.
-#[test]
-fn capture_merge_refinement_corrects_a_drifting_imu_seed_3() {
-    let dir = tempfile::tempdir().unwrap();
-    simulate(
-        dir.path(),
-        PROBE,
-        &[
-            "--exposure",
-            WIDE_BRACKET,
-            "--noise",
-            "0.003",
-            "--imu-noise-deg",
-            "0.5",
-            "--imu-drift-deg",
-            "3",
-            "--seed",
-            "3",
-        ],
-    );
-    let truth = read_json(&dir.path().join("truth.json"));
-    let (_, _, report) = merge(dir.path(), "refined", &[]);
-    let (_, raw) = median_error(&report, &truth, "q_refined", |_| false);
-    let rejected = report["frames"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .filter(|f| f["rejected"] == "disagrees with the IMU's drift")
-        .count();
-    println!("refinement, seed 3: median orientation error {raw:.3} deg; {rejected} corrections contradicted by the IMU");
-    assert!(raw < 0.15, "median error {raw} degrees against truth.json");
 }
 
 // ------------------------------------------------------- all or nothing

@@ -1,0 +1,648 @@
+//! Pairwise matching: the corners of one frame found in another frame
+//! that overlaps it, and the rotation between the two.
+//!
+//! Rules:
+//! - **Pairs.** Two frames are tried when their fields can overlap: the
+//!   angle between their optical axes is under twice the angle from the
+//!   axis to a corner of the image ([`candidate_pairs`]). The earlier
+//!   frame's corners are searched for in the later one.
+//! - **Guided search.** With the predicted rotation `R` from camera `i`
+//!   to camera `j` (the current orientations), each corner's
+//!   neighbourhood in frame `j` is resampled onto frame `i`'s pixel grid:
+//!   the point `s` of frame `i` reads frame `j` bilinearly where `R
+//!   dir_i(s)` projects. The corner's [`PATCH`] patch of log intensity is
+//!   then compared, by normalised cross-correlation (NCC), at every
+//!   integer offset within `search` pixels. Exposure differences vanish in
+//!   it (a constant in log intensity), and so do the two views'
+//!   perspective differences (the resampling undoes them up to the small
+//!   error of `R`).
+//! - **A match** is the best offset when (a) its NCC is at least
+//!   [`MIN_NCC`], (b) it is not on the border of the search window and its
+//!   four neighbours were compared (a peak, not a slope running out of the
+//!   window), and (c) it is distinct: Lowe's ratio test (2004) on the
+//!   distances `sqrt(2 (1 - NCC))` of unit patches, against the best
+//!   offset more than [`DISTINCT_PX`] pixels away, at [`LOWE_RATIO`]. A
+//!   smooth gradient or a flat sky correlates as well at every offset and
+//!   fails (c). The peak is placed to a fraction of a pixel by a parabola
+//!   through it and its neighbours, along each axis.
+//! - The match is the bearing pair `(a, b)`: `a` the corner's bearing in
+//!   camera `i`, `b` the matched point's bearing in camera `j`, so that the
+//!   true orientations satisfy `q_i a = q_j b`.
+//! - **RANSAC.** The rotation `b ~ R a` with most inliers (angle under
+//!   [`INLIER_PX`] pixels over `f`) among the rotations through every two
+//!   of the [`RANSAC_HEAD`] best-correlated matches (deterministic), then
+//!   refitted by least squares (Kabsch, in Horn's quaternion form) on its
+//!   inliers and its inliers taken again. A pair with at least
+//!   [`MIN_INLIERS`] inliers is an **edge**: its inliers go to the global
+//!   solve.
+
+use super::features::{Prepared, PATCH};
+use crate::capture::camera::Camera;
+use glam::{DMat3, DQuat, DVec3};
+
+/// Smallest correlation of a match.
+pub const MIN_NCC: f64 = 0.8;
+/// Lowe's distance ratio: the best match's distance must be under this
+/// share of the runner-up's.
+pub const LOWE_RATIO: f64 = 0.8;
+/// How far (pixels, Chebyshev) the runner-up of the ratio test must lie
+/// from the best offset.
+pub const DISTINCT_PX: i64 = 2;
+/// Inlier threshold in pixels.
+pub const INLIER_PX: f64 = 1.5;
+/// Fewest inliers for a pair to count.
+pub const MIN_INLIERS: usize = 8;
+/// A window whose log intensities spread less than this (standard
+/// deviation, a tenth of a percent of intensity, far under one code step)
+/// is flat: it has no texture to correlate, and its NCC would be the
+/// rounding of the sums.
+pub const FLAT: f64 = 1e-3;
+/// Matches whose pairs make RANSAC's hypotheses.
+pub const RANSAC_HEAD: usize = 40;
+
+/// One correspondence: `q_i a = q_j b` for the true orientations.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Match {
+    /// Unit bearing in camera `i`.
+    pub a: DVec3,
+    /// Unit bearing in camera `j`.
+    pub b: DVec3,
+}
+
+/// A pair of frames that matched.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Edge {
+    /// The earlier frame.
+    pub i: usize,
+    /// The later frame.
+    pub j: usize,
+    /// RANSAC's inliers.
+    pub matches: Vec<Match>,
+    /// The pair's own least-squares rotation from camera `i` to camera
+    /// `j` (`b ~ R a`).
+    pub rotation: DQuat,
+}
+
+/// The cosine of the angle from the optical axis to the image's farthest
+/// corner.
+pub fn corner_cos(camera: &Camera) -> f64 {
+    let (w, h) = (camera.width as f64, camera.height as f64);
+    [(0.0, 0.0), (w, 0.0), (0.0, h), (w, h)]
+        .iter()
+        .map(|&(x, y)| camera.point_dir(x, y).normalize().dot(DVec3::NEG_Z))
+        .fold(1.0, f64::min)
+}
+
+/// Every pair `(i, j)`, `i < j`, whose fields can overlap under
+/// orientations `q` (module rules).
+pub fn candidate_pairs(q: &[DQuat], camera: &Camera) -> Vec<(usize, usize)> {
+    let half = corner_cos(camera).clamp(-1.0, 1.0).acos();
+    let limit = (2.0 * half).min(std::f64::consts::PI).cos();
+    let axes: Vec<DVec3> = q.iter().map(|q| *q * DVec3::NEG_Z).collect();
+    let mut out = Vec::new();
+    for i in 0..axes.len() {
+        for j in i + 1..axes.len() {
+            if axes[i].dot(axes[j]) > limit {
+                out.push((i, j));
+            }
+        }
+    }
+    out
+}
+
+/// A match candidate: the pair and its correlation.
+struct Found {
+    m: Match,
+    ncc: f64,
+}
+
+/// The map from frame `i`'s image points to frame `j`'s under rotation
+/// `r_ij` (a homography, as pure rotations give): the camera-`j` direction
+/// `m (x, y, 1)` of image point `(x, y)`, projected.
+struct Warp {
+    m: DMat3,
+    camera: Camera,
+}
+
+impl Warp {
+    fn new(r_ij: DQuat, camera: &Camera) -> Warp {
+        // point_dir(x, y) = a (x, y, 1) (camera module).
+        let a = DMat3::from_cols(
+            DVec3::new(1.0 / camera.fx, 0.0, 0.0),
+            DVec3::new(0.0, -1.0 / camera.fy, 0.0),
+            DVec3::new(-camera.cx / camera.fx, camera.cy / camera.fy, -1.0),
+        );
+        Warp {
+            m: DMat3::from_quat(r_ij) * a,
+            camera: *camera,
+        }
+    }
+
+    /// The camera-`j` direction (not normalised) of frame `i`'s point.
+    fn dir(&self, x: f64, y: f64) -> DVec3 {
+        self.m * DVec3::new(x, y, 1.0)
+    }
+
+    /// Frame `j`'s image point of direction `d`, or `None` behind it.
+    fn project(&self, d: DVec3) -> Option<(f64, f64)> {
+        self.camera.project(d)
+    }
+}
+
+/// Scratch space of one corner's search.
+struct Search {
+    /// Frame `j` resampled around the corner, `side x side`, measured from
+    /// its first usable sample, 0 where unusable.
+    grid: Vec<f32>,
+    /// Summed-area tables `(side + 1)^2` of the grid, its square and its
+    /// unusable samples.
+    sum: Vec<f64>,
+    sum2: Vec<f64>,
+    bad: Vec<u32>,
+    /// Template dot products per offset, `span x span`.
+    dot: Vec<f32>,
+    scores: Vec<f64>,
+}
+
+/// Matches frame `i`'s corners in frame `j` under the predicted rotation
+/// `r_ij` (camera `i` to camera `j`), searching `search` pixels around each
+/// prediction; the edge, or `None` with fewer than [`MIN_INLIERS`].
+pub fn match_pair(
+    (i, pi): (usize, &Prepared),
+    (j, pj): (usize, &Prepared),
+    r_ij: DQuat,
+    camera: &Camera,
+    search: usize,
+) -> Option<Edge> {
+    let s = search;
+    let side = 2 * (PATCH + s) + 1;
+    let span = 2 * s + 1;
+    let w = 2 * PATCH + 1;
+    let n = (w * w) as f64;
+    let warp = Warp::new(r_ij, camera);
+    let inside = |x: f64, y: f64, m: f64| {
+        x >= m && y >= m && x <= camera.width as f64 - m && y <= camera.height as f64 - m
+    };
+    let mut sc = Search {
+        grid: vec![0.0; side * side],
+        sum: vec![0.0; (side + 1) * (side + 1)],
+        sum2: vec![0.0; (side + 1) * (side + 1)],
+        bad: vec![0; (side + 1) * (side + 1)],
+        dot: vec![0.0; span * span],
+        scores: vec![f64::NAN; span * span],
+    };
+    let mut found = Vec::new();
+    let mut t = vec![0.0f64; w * w];
+    for &(x, y) in &pi.corners {
+        let (xc, yc) = (x as f64 + 0.5, y as f64 + 0.5);
+        let Some((xj, yj)) = warp.project(warp.dir(xc, yc)) else {
+            continue;
+        };
+        if !inside(xj, yj, PATCH as f64 + 1.0) || pj.sample(xj, yj).is_nan() {
+            continue;
+        }
+        // The template, zero mean and unit norm.
+        for (k, v) in t.iter_mut().enumerate() {
+            *v = f64::from(pi.log(x + k % w - PATCH, y + k / w - PATCH));
+        }
+        let mean = t.iter().sum::<f64>() / n;
+        t.iter_mut().for_each(|v| *v -= mean);
+        let norm = t.iter().map(|v| v * v).sum::<f64>().sqrt();
+        if !(norm > 0.0 && norm.is_finite()) {
+            continue;
+        }
+        t.iter_mut().for_each(|v| *v /= norm);
+        resample(&mut sc, &warp, pj, (xc, yc), side, PATCH + s);
+        correlate(&mut sc, &t, side, span, n);
+        let Some(m) = peak(&sc.scores, span) else {
+            continue;
+        };
+        let b = warp
+            .dir(xc + m.dx - s as f64, yc + m.dy - s as f64)
+            .normalize();
+        found.push(Found {
+            m: Match {
+                a: camera.point_dir(xc, yc).normalize(),
+                b,
+            },
+            ncc: m.ncc,
+        });
+    }
+    let (rotation, matches) = ransac(found, camera)?;
+    Some(Edge {
+        i,
+        j,
+        matches,
+        rotation,
+    })
+}
+
+/// Frame `j` read onto frame `i`'s pixel grid around `centre`, `reach`
+/// pixels each way, and the summed-area tables of the search.
+fn resample(
+    sc: &mut Search,
+    warp: &Warp,
+    pj: &Prepared,
+    centre: (f64, f64),
+    side: usize,
+    reach: usize,
+) {
+    let r = reach as f64;
+    // Samples are measured from the grid's first usable value, so that the
+    // sums of squares do not cancel (log intensities sit far from 0).
+    let mut reference = None;
+    for v in 0..side {
+        for u in 0..side {
+            let d = warp.dir(centre.0 + u as f64 - r, centre.1 + v as f64 - r);
+            let value = match warp.project(d) {
+                Some((sx, sy)) => pj.sample(sx, sy),
+                None => f32::NAN,
+            };
+            sc.grid[v * side + u] = value;
+            if reference.is_none() && value.is_finite() {
+                reference = Some(value);
+            }
+        }
+    }
+    let reference = reference.unwrap_or(0.0);
+    let stride = side + 1;
+    for v in 0..side {
+        let (mut rs, mut rs2, mut rb) = (0.0f64, 0.0f64, 0u32);
+        for u in 0..side {
+            let g = &mut sc.grid[v * side + u];
+            if g.is_finite() {
+                *g -= reference;
+            } else {
+                *g = 0.0;
+                rb += 1;
+            }
+            let gv = f64::from(*g);
+            rs += gv;
+            rs2 += gv * gv;
+            let k = (v + 1) * stride + u + 1;
+            sc.sum[k] = sc.sum[v * stride + u + 1] + rs;
+            sc.sum2[k] = sc.sum2[v * stride + u + 1] + rs2;
+            sc.bad[k] = sc.bad[v * stride + u + 1] + rb;
+        }
+    }
+}
+
+/// The NCC of the unit template `t` at every offset of the search, `NaN`
+/// where the window holds an unusable sample or is flat.
+fn correlate(sc: &mut Search, t: &[f64], side: usize, span: usize, n: f64) {
+    let w = 2 * PATCH + 1;
+    sc.dot.iter_mut().for_each(|d| *d = 0.0);
+    // Offsets innermost, so that the inner loop runs along a grid row.
+    for r in 0..w {
+        for c in 0..w {
+            let tv = t[r * w + c] as f32;
+            for oy in 0..span {
+                let start = (oy + r) * side + c;
+                let row = &sc.grid[start..start + span];
+                let acc = &mut sc.dot[oy * span..(oy + 1) * span];
+                for (a, &g) in acc.iter_mut().zip(row) {
+                    *a += tv * g;
+                }
+            }
+        }
+    }
+    let stride = side + 1;
+    let rect = |x: usize, y: usize, at: &dyn Fn(usize) -> f64| {
+        at((y + w) * stride + x + w) + at(y * stride + x)
+            - at(y * stride + x + w)
+            - at((y + w) * stride + x)
+    };
+    for oy in 0..span {
+        for ox in 0..span {
+            let k = oy * span + ox;
+            let bad = rect(ox, oy, &|i| f64::from(sc.bad[i]));
+            if bad > 0.0 {
+                sc.scores[k] = f64::NAN;
+                continue;
+            }
+            let sb = rect(ox, oy, &|i| sc.sum[i]);
+            let var = rect(ox, oy, &|i| sc.sum2[i]) - sb * sb / n;
+            // The template has zero mean, so its dot product with the
+            // window needs no mean removed from the window.
+            sc.scores[k] = if var > n * FLAT * FLAT {
+                f64::from(sc.dot[k]) / var.sqrt()
+            } else {
+                f64::NAN
+            };
+        }
+    }
+}
+
+struct Peak {
+    /// Offset within the score grid, sub-pixel.
+    dx: f64,
+    dy: f64,
+    ncc: f64,
+}
+
+/// The match rules (a)-(c) on a `span x span` grid of scores whose centre
+/// is offset 0.
+fn peak(scores: &[f64], span: usize) -> Option<Peak> {
+    let mut best: Option<(usize, f64)> = None;
+    for (k, &v) in scores.iter().enumerate() {
+        if v.is_finite() && best.is_none_or(|(_, b)| v > b) {
+            best = Some((k, v));
+        }
+    }
+    let (k, v) = best?;
+    if v < MIN_NCC {
+        return None;
+    }
+    let (bx, by) = ((k % span) as i64, (k / span) as i64);
+    let last = span as i64 - 1;
+    if bx == 0 || by == 0 || bx == last || by == last {
+        return None;
+    }
+    let at = |x: i64, y: i64| scores[(y as usize) * span + x as usize];
+    let (l, r, u, d) = (
+        at(bx - 1, by),
+        at(bx + 1, by),
+        at(bx, by - 1),
+        at(bx, by + 1),
+    );
+    if ![l, r, u, d].iter().all(|v| v.is_finite()) {
+        return None;
+    }
+    let mut second = f64::NEG_INFINITY;
+    for (k2, &v2) in scores.iter().enumerate() {
+        let (x2, y2) = ((k2 % span) as i64, (k2 / span) as i64);
+        if (x2 - bx).abs().max((y2 - by).abs()) > DISTINCT_PX && v2.is_finite() {
+            second = second.max(v2);
+        }
+    }
+    // Distances of unit patches: |a - b|^2 = 2 (1 - ncc). Without a
+    // runner-up the peak's distinctness is unknown: no match.
+    if second == f64::NEG_INFINITY || (1.0 - v) >= LOWE_RATIO * LOWE_RATIO * (1.0 - second) {
+        return None;
+    }
+    let vertex = |m: f64, p: f64| {
+        let den = m - 2.0 * v + p;
+        if den < 0.0 {
+            (0.5 * (m - p) / den).clamp(-0.5, 0.5)
+        } else {
+            0.0
+        }
+    };
+    Some(Peak {
+        dx: bx as f64 + vertex(l, r),
+        dy: by as f64 + vertex(u, d),
+        ncc: v,
+    })
+}
+
+/// RANSAC and the least-squares refit (module rules): the rotation and
+/// its inliers, or `None` with fewer than [`MIN_INLIERS`].
+fn ransac(mut found: Vec<Found>, camera: &Camera) -> Option<(DQuat, Vec<Match>)> {
+    if found.len() < MIN_INLIERS {
+        return None;
+    }
+    // Best-correlated first; the sort is stable, so ties keep corner order.
+    found.sort_by(|a, b| b.ncc.total_cmp(&a.ncc));
+    let matches: Vec<Match> = found.into_iter().map(|f| f.m).collect();
+    let cos_in = (INLIER_PX / camera.fx.max(camera.fy)).cos();
+    let inliers = |r: DQuat| -> Vec<usize> {
+        (0..matches.len())
+            .filter(|&m| (r * matches[m].a).dot(matches[m].b) > cos_in)
+            .collect()
+    };
+    let head = matches.len().min(RANSAC_HEAD);
+    let mut best: Vec<usize> = Vec::new();
+    for p in 0..head {
+        for q in p + 1..head {
+            let Some(r) =
+                rotation_from_two([matches[p].a, matches[q].a], [matches[p].b, matches[q].b])
+            else {
+                continue;
+            };
+            let inl = inliers(r);
+            if inl.len() > best.len() {
+                best = inl;
+            }
+        }
+    }
+    if best.len() < MIN_INLIERS {
+        return None;
+    }
+    let fit = |set: &[usize]| {
+        kabsch(
+            &set.iter()
+                .map(|&m| (matches[m].a, matches[m].b))
+                .collect::<Vec<_>>(),
+        )
+    };
+    let r = fit(&best);
+    let again = inliers(r);
+    if again.len() < MIN_INLIERS {
+        return None;
+    }
+    let r = fit(&again);
+    Some((r, again.iter().map(|&m| matches[m]).collect()))
+}
+
+/// Least-squares rotation `R` with `R a_i ~ b_i` (Horn's quaternion form
+/// of Kabsch): the eigenvector of the largest eigenvalue of Horn's `N`.
+pub fn kabsch(pairs: &[(DVec3, DVec3)]) -> DQuat {
+    let mut s = [[0.0f64; 3]; 3];
+    for (a, b) in pairs {
+        let (a, b) = (a.to_array(), b.to_array());
+        for i in 0..3 {
+            for j in 0..3 {
+                s[i][j] += a[i] * b[j];
+            }
+        }
+    }
+    let [[sxx, sxy, sxz], [syx, syy, syz], [szx, szy, szz]] = s;
+    let n = [
+        [sxx + syy + szz, syz - szy, szx - sxz, sxy - syx],
+        [syz - szy, sxx - syy - szz, sxy + syx, szx + sxz],
+        [szx - sxz, sxy + syx, -sxx + syy - szz, syz + szy],
+        [sxy - syx, szx + sxz, syz + szy, -sxx - syy + szz],
+    ];
+    let (values, vectors) = jacobi_eigen4(n);
+    let best = (0..4)
+        .max_by(|&a, &b| values[a].total_cmp(&values[b]))
+        .unwrap_or(0);
+    let v = vectors[best];
+    DQuat::from_xyzw(v[1], v[2], v[3], v[0]).normalize()
+}
+
+/// Eigenvalues and eigenvectors (as rows) of a symmetric 4 x 4 matrix by
+/// cyclic Jacobi rotations.
+fn jacobi_eigen4(mut n: [[f64; 4]; 4]) -> ([f64; 4], [[f64; 4]; 4]) {
+    let mut v = [[0.0f64; 4]; 4];
+    for (i, row) in v.iter_mut().enumerate() {
+        row[i] = 1.0;
+    }
+    for _ in 0..50 {
+        let off: f64 = (0..4)
+            .flat_map(|i| (0..4).filter(move |&j| j != i).map(move |j| (i, j)))
+            .map(|(i, j)| n[i][j] * n[i][j])
+            .sum();
+        if off < 1e-30 {
+            break;
+        }
+        for p in 0..3 {
+            for q in p + 1..4 {
+                if n[p][q].abs() < 1e-300 {
+                    continue;
+                }
+                let theta = (n[q][q] - n[p][p]) / (2.0 * n[p][q]);
+                let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
+                let t = if theta == 0.0 { 1.0 } else { t };
+                let c = 1.0 / (t * t + 1.0).sqrt();
+                let s = t * c;
+                for row in n.iter_mut() {
+                    let (nkp, nkq) = (row[p], row[q]);
+                    row[p] = c * nkp - s * nkq;
+                    row[q] = s * nkp + c * nkq;
+                }
+                let (rp, rq) = (n[p], n[q]);
+                n[p] = std::array::from_fn(|k| c * rp[k] - s * rq[k]);
+                n[q] = std::array::from_fn(|k| s * rp[k] + c * rq[k]);
+                for row in v.iter_mut() {
+                    let (vkp, vkq) = (row[p], row[q]);
+                    row[p] = c * vkp - s * vkq;
+                    row[q] = s * vkp + c * vkq;
+                }
+            }
+        }
+    }
+    let values = std::array::from_fn(|k| n[k][k]);
+    let vectors = std::array::from_fn(|k| std::array::from_fn(|r| v[r][k]));
+    (values, vectors)
+}
+
+/// The rotation taking bearings `a` to bearings `b` exactly in the plane
+/// of the first two (the first pair exactly, the second's plane).
+pub fn rotation_from_two(a: [DVec3; 2], b: [DVec3; 2]) -> Option<DQuat> {
+    let frame = |u: DVec3, v: DVec3| {
+        let e1 = u.normalize();
+        let e3 = u.cross(v);
+        if e3.length() < 1e-9 {
+            return None;
+        }
+        let e3 = e3.normalize();
+        Some(DMat3::from_cols(e1, e3.cross(e1), e3))
+    };
+    let (fa, fb) = (frame(a[0], a[1])?, frame(b[0], b[1])?);
+    Some(DQuat::from_mat3(&(fb * fa.transpose())).normalize())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::capture::orientation::angle_between_deg;
+
+    /// Bearings turned by a known rotation come back from Kabsch exactly,
+    /// and from two of them.
+    #[test]
+    fn kabsch_recovers_a_known_rotation() {
+        let r = DQuat::from_axis_angle(DVec3::new(0.3, -1.0, 0.2).normalize(), 0.7);
+        let a: Vec<DVec3> = (0..10)
+            .map(|k| DVec3::new((k as f64).sin(), (k as f64 * 1.7).cos(), -1.0).normalize())
+            .collect();
+        let pairs: Vec<(DVec3, DVec3)> = a.iter().map(|&v| (v, r * v)).collect();
+        assert!(angle_between_deg(kabsch(&pairs), r) < 1e-7);
+        let q2 = rotation_from_two([a[0], a[3]], [r * a[0], r * a[3]]).unwrap();
+        assert!(angle_between_deg(q2, r) < 1e-7);
+    }
+
+    /// A 640 x 480 frame of 60 degrees reaches `atan(1.25 tan 30)` = 35.8
+    /// degrees from its axis to a corner, so frames up to 71.7 degrees
+    /// apart are tried: 40 and 70 degrees apart are, 110 are not.
+    #[test]
+    fn pairs_are_the_frames_that_can_overlap() {
+        let cam = Camera::from_hfov(640, 480, 60.0);
+        let look = crate::capture::simulate::look;
+        let q = [look(0.0, 0.0), look(40.0, 0.0), look(110.0, 0.0)];
+        assert_eq!(candidate_pairs(&q, &cam), vec![(0, 1), (1, 2)]);
+        let half = corner_cos(&cam).acos().to_degrees();
+        // tan(half) = sqrt(tan^2 30 + (0.75 tan 30)^2) = 1.25 tan 30.
+        let want = (1.25 * 30f64.to_radians().tan()).atan().to_degrees();
+        assert!((half - want).abs() < 1e-9, "{half} vs {want}");
+    }
+
+    /// The peak rules on hand-made score grids: a clear peak is found with
+    /// its parabola vertex; a plateau (a smooth gradient correlates as well
+    /// everywhere) fails the ratio test; a peak on the window's border
+    /// fails.
+    #[test]
+    fn peaks_are_distinct_interior_maxima() {
+        let span = 7;
+        let mut g = vec![0.3; span * span];
+        g[3 * span + 3] = 0.95;
+        g[3 * span + 2] = 0.85;
+        g[3 * span + 4] = 0.75;
+        g[2 * span + 3] = 0.8;
+        g[4 * span + 3] = 0.8;
+        let p = peak(&g, span).unwrap();
+        // Vertex of the parabola through (-1, 0.85), (0, 0.95), (1, 0.75):
+        // 0.5 (0.85 - 0.75) / (0.85 - 1.9 + 0.75) = -1/6.
+        assert!((p.dx - (3.0 - 1.0 / 6.0)).abs() < 1e-12, "{}", p.dx);
+        assert!((p.dy - 3.0).abs() < 1e-12);
+        let mut plateau = vec![0.97; span * span];
+        plateau[3 * span + 3] = 0.98;
+        assert!(peak(&plateau, span).is_none());
+        let mut edge = vec![0.3; span * span];
+        edge[3 * span] = 0.99;
+        assert!(peak(&edge, span).is_none());
+    }
+}
+
+#[cfg(test)]
+mod pair_tests {
+    use super::*;
+    use crate::capture::clip::Clip;
+    use crate::capture::orientation::angle_between_deg;
+    use crate::capture::refine::features::Prepared;
+    use crate::capture::simulate::{expose, look, render_radiance, Curve, Rng};
+    use crate::capture::Frame;
+    use crate::envmap::{EnvMap, Grid};
+
+    /// A probe with texture at every scale: a sum of sinusoids in the
+    /// direction's components.
+    fn textured() -> EnvMap {
+        EnvMap::from_fn(Grid::equirect(512), |d| {
+            let v = 1.0
+                + 0.5 * (9.0 * d.x + 4.0 * d.y).sin() * (7.0 * d.z).cos()
+                + 0.3 * (31.0 * d.y + 17.0 * d.z).sin()
+                + 0.2 * (53.0 * d.x - 29.0 * d.z).cos();
+            [v as f32; 3]
+        })
+    }
+
+    /// Two views 25 degrees apart in yaw, exposed a stop apart, noise-free:
+    /// searched from a prediction 0.5 degrees off, the pair's rotation
+    /// comes back within a tenth of a pixel of the truth, its matches all
+    /// within the inlier threshold of it.
+    #[test]
+    fn a_pair_gives_back_its_rotation() {
+        let probe = textured();
+        let cam = Camera::from_hfov(160, 120, 60.0);
+        let (qi, qj) = (look(0.0, 10.0), look(25.0, 12.0));
+        let curve = Curve::Gamma22;
+        let mut rng = Rng::new(1);
+        let frame = |q: DQuat, t: f64, rng: &mut Rng| Frame {
+            width: 160,
+            height: 120,
+            codes: expose(&render_radiance(&probe, &cam, q), t, &curve, 0.0, rng),
+        };
+        let (fi, fj) = (frame(qi, 0.12, &mut rng), frame(qj, 0.24, &mut rng));
+        let response = curve.inverse_response();
+        let pi = Prepared::new(&fi, &response, &Clip::EXACT, 0.0);
+        let pj = Prepared::new(&fj, &response, &Clip::EXACT, 0.0);
+        let truth = qj.inverse() * qi;
+        let off = DQuat::from_rotation_z(0.5f64.to_radians()) * truth;
+        let search = (1.5f64.to_radians() * cam.fx).ceil() as usize;
+        let e = match_pair((0, &pi), (1, &pj), off, &cam, search).expect("an edge");
+        let pixel = (1.0 / cam.fx).to_degrees();
+        let err = angle_between_deg(e.rotation, truth);
+        assert!(err < 0.1 * pixel, "{err} degrees, {} pixels", err / pixel);
+        assert!(e.matches.len() >= 20, "{} matches", e.matches.len());
+    }
+}
