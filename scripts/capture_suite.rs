@@ -6,13 +6,17 @@
 //! the merge against the truth: the orientation errors of the IMU and of
 //! the refined orientations, how far refinement moved the frames, and the
 //! map error of issue 20 (log-luminance RMSE at 256 x 128 after one
-//! global scale, over texels the merge saw). One Markdown row per case on
+//! global scale, over texels the merge saw). Each case is also merged
+//! ideally, with the true orientations and response and no refinement
+//! (see [`ideal_merge`]): its map error is the floor the frames themselves
+//! set. One Markdown row per case on
 //! stdout as it finishes, a summary at the end; `OUT/suite.md` and
 //! `OUT/suite.json` hold the same. Exit status: 0 every row passed, 1 some
 //! row failed, 2 usage error.
 #![warn(missing_docs)]
 
 use clap::Parser;
+use glam::DQuat;
 use lightprobe::envmap::{EnvMap, Grid};
 use lightprobe::io::{read_frame, read_map, Limits, ReadOptions};
 use lightprobe::sphere::equirect_row_solid_angle;
@@ -529,6 +533,9 @@ struct Metrics {
     moved_px: f64,
     map_error: f64,
     map_scale: f64,
+    /// The map error of the ideal merge ([`ideal_merge`]); `None` when it
+    /// failed.
+    ideal_map_error: Option<f64>,
     saturated_pct: f64,
     coverage_pct: f64,
 }
@@ -594,43 +601,75 @@ fn score(case_dir: &Path, probe_low: &[[f64; 3]]) -> Result<Metrics, String> {
         moved_px: moved_deg / deg_per_px,
         map_error,
         map_scale,
+        ideal_map_error: None,
         saturated_pct: 100.0 * report["saturated"].as_f64().unwrap_or(f64::NAN),
         coverage_pct: 100.0 * report["coverage"].as_f64().unwrap_or(f64::NAN),
     })
 }
 
-/// The issue's targets the metrics miss, each as a phrase.
-fn missed_targets(m: &Metrics, exact: bool) -> Vec<String> {
-    let mut v = Vec::new();
-    let mut check = |ok: bool, what: String| {
-        if !ok {
-            v.push(what);
-        }
-    };
+/// A target missed.
+#[derive(Clone, Debug)]
+struct Miss {
+    /// What was missed, as a phrase.
+    text: String,
+    /// The map-error target, which the ideal merge misses too.
+    ideal_misses_too: bool,
+}
+
+/// The map-error target: 0.06 for the exact cases, 0.1 for the noisy.
+fn map_error_target(exact: bool) -> f64 {
     if exact {
-        check(
-            m.map_error < 0.06,
-            format!("map error {:.4} >= 0.06", m.map_error),
-        );
-        check(
-            m.moved_px <= 0.2,
-            format!("moved {:.2} px > 0.2", m.moved_px),
-        );
+        0.06
     } else {
-        check(
-            m.refined_median_deg < 0.15,
-            format!("refined median {:.3} deg >= 0.15", m.refined_median_deg),
-        );
-        check(
-            m.worse_deg <= 0.5,
-            format!("worse {:.3} deg > 0.5", m.worse_deg),
-        );
-        check(
-            m.map_error < 0.1,
-            format!("map error {:.4} >= 0.1", m.map_error),
-        );
+        0.1
     }
-    v
+}
+
+/// The issue's targets the metrics miss. A missed map-error target says
+/// so when the ideal merge misses it too.
+fn missed_targets(m: &Metrics, exact: bool) -> Vec<Miss> {
+    let target = map_error_target(exact);
+    // NaN misses too.
+    let misses = |e: f64| e >= target || e.is_nan();
+    let map_miss = misses(m.map_error).then(|| {
+        let ideal_too = m.ideal_map_error.filter(|&e| misses(e));
+        let mut text = format!("map error {:.4} >= {target}", m.map_error);
+        if let Some(e) = ideal_too {
+            text.push_str(&format!(" (the ideal merge misses it too: {e:.4})"));
+        }
+        Miss {
+            text,
+            ideal_misses_too: ideal_too.is_some(),
+        }
+    });
+    let check = |ok: bool, text: String| {
+        (!ok).then_some(Miss {
+            text,
+            ideal_misses_too: false,
+        })
+    };
+    let misses = if exact {
+        vec![
+            map_miss,
+            check(
+                m.moved_px <= 0.2,
+                format!("moved {:.2} px > 0.2", m.moved_px),
+            ),
+        ]
+    } else {
+        vec![
+            check(
+                m.refined_median_deg < 0.15,
+                format!("refined median {:.3} deg >= 0.15", m.refined_median_deg),
+            ),
+            check(
+                m.worse_deg <= 0.5,
+                format!("worse {:.3} deg > 0.5", m.worse_deg),
+            ),
+            map_miss,
+        ]
+    };
+    misses.into_iter().flatten().collect()
 }
 
 // ----------------------------------------------------------------- output
@@ -647,17 +686,32 @@ struct Row {
     merge_s: Option<f64>,
     merge_cpu_s: Option<f64>,
     /// Targets missed.
-    failures: Vec<String>,
+    failures: Vec<Miss>,
     /// A tool or the scoring failed.
     error: Option<String>,
+    /// Why the ideal merge gave no map error, when it did not (the row is
+    /// not failed for it).
+    ideal_error: Option<String>,
     case_dir: String,
     simulate_cmd: String,
     merge_cmd: String,
+    ideal_merge_cmd: String,
 }
 
 impl Row {
     fn passed(&self) -> bool {
         self.error.is_none() && self.failures.is_empty()
+    }
+
+    /// Failed, but only targets that the ideal merge misses too.
+    fn fails_only_where_ideal_does(&self) -> bool {
+        self.error.is_none()
+            && !self.failures.is_empty()
+            && self.failures.iter().all(|f| f.ideal_misses_too)
+    }
+
+    fn failure_texts(&self) -> Vec<String> {
+        self.failures.iter().map(|f| f.text.clone()).collect()
     }
 
     fn to_json(&self) -> Value {
@@ -679,27 +733,33 @@ impl Row {
             "moved_px": f(|m| m.moved_px),
             "map_error": f(|m| m.map_error),
             "map_scale": f(|m| m.map_scale),
+            "ideal_map_error": m.and_then(|m| m.ideal_map_error),
             "saturated_pct": f(|m| m.saturated_pct),
             "coverage_pct": f(|m| m.coverage_pct),
             "simulate_s": self.simulate_s,
             "merge_s": self.merge_s,
             "merge_cpu_s": self.merge_cpu_s,
             "passed": self.passed(),
-            "failed_targets": self.failures,
+            "failed_targets": self.failure_texts(),
             "error": self.error,
+            "ideal_error": self.ideal_error,
             "case_dir": self.case_dir,
             "simulate_cmd": self.simulate_cmd,
             "merge_cmd": self.merge_cmd,
+            "ideal_merge_cmd": self.ideal_merge_cmd,
         })
     }
 
     fn markdown(&self) -> String {
         let opt = |v: Option<f64>, p: usize| v.map_or("-".to_string(), |x| format!("{x:.p$}"));
-        let result = match (&self.error, self.failures.is_empty()) {
+        let mut result = match (&self.error, self.failures.is_empty()) {
             (Some(e), _) => format!("FAIL: {e}"),
             (None, true) => "pass".to_string(),
-            (None, false) => format!("FAIL: {}", self.failures.join("; ")),
+            (None, false) => format!("FAIL: {}", self.failure_texts().join("; ")),
         };
+        if let Some(e) = &self.ideal_error {
+            result.push_str(&format!(" (no ideal merge: {e})"));
+        }
         let mut cells = vec![self.probe.clone(), self.case.clone(), self.seed.to_string()];
         match &self.metrics {
             Some(m) => cells.extend([
@@ -713,9 +773,10 @@ impl Row {
                 format!("{:.3}", m.moved_deg),
                 format!("{:.2}", m.moved_px),
                 format!("{:.4}", m.map_error),
+                opt(m.ideal_map_error, 4),
                 format!("{:.3}", m.saturated_pct),
             ]),
-            None => cells.extend(std::iter::repeat_n("-".to_string(), 11)),
+            None => cells.extend(std::iter::repeat_n("-".to_string(), 12)),
         }
         cells.extend([opt(self.merge_s, 1), opt(self.merge_cpu_s, 1), result]);
         let cells: Vec<String> = cells
@@ -726,18 +787,23 @@ impl Row {
     }
 }
 
-const TABLE_HEAD: &str = "| probe | case | seed | frames | refined | IMU median (deg) | IMU max (deg) | refined median (deg) | refined max (deg) | worse (deg) | moved (deg) | moved (px) | map error | saturated (%) | merge (s) | merge CPU (s) | result |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|";
+const TABLE_HEAD: &str = "| probe | case | seed | frames | refined | IMU median (deg) | IMU max (deg) | refined median (deg) | refined max (deg) | worse (deg) | moved (deg) | moved (px) | map error | ideal map error | saturated (%) | merge (s) | merge CPU (s) | result |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|";
 
 /// The summary: counts, and per case the median and max over its rows of
-/// the refined median error and of the map error.
+/// the refined median error, of the map error and of the ideal merge's
+/// map error.
 fn summary(rows: &[Row], cases: &[Case]) -> String {
     let passed = rows.iter().filter(|r| r.passed()).count();
+    let floor_only = rows
+        .iter()
+        .filter(|r| r.fails_only_where_ideal_does())
+        .count();
     let mut s = format!(
-        "\n## Summary\n\nrows: {}, passed: {passed}, failed: {}\n\n",
+        "\n## Summary\n\nrows: {}, passed: {passed}, failed: {}\n\nrows failing only targets that the ideal merge misses too: {floor_only}\n\n",
         rows.len(),
         rows.len() - passed
     );
-    s.push_str("| case | rows | passed | refined median: median (deg) | refined median: max (deg) | map error: median | map error: max |\n|---|---|---|---|---|---|---|\n");
+    s.push_str("| case | rows | passed | refined median: median (deg) | refined median: max (deg) | map error: median | map error: max | ideal map error: median | ideal map error: max |\n|---|---|---|---|---|---|---|---|---|\n");
     let fmt = |x: f64, p: usize| {
         if x.is_nan() {
             "-".to_string()
@@ -753,8 +819,9 @@ fn summary(rows: &[Row], cases: &[Case]) -> String {
         let ms: Vec<&Metrics> = of.iter().filter_map(|r| r.metrics.as_ref()).collect();
         let rm: Vec<f64> = ms.iter().map(|m| m.refined_median_deg).collect();
         let me: Vec<f64> = ms.iter().map(|m| m.map_error).collect();
+        let ie: Vec<f64> = ms.iter().filter_map(|m| m.ideal_map_error).collect();
         s.push_str(&format!(
-            "| {} | {} | {} | {} | {} | {} | {} |\n",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
             c.name,
             of.len(),
             of.iter().filter(|r| r.passed()).count(),
@@ -762,6 +829,8 @@ fn summary(rows: &[Row], cases: &[Case]) -> String {
             fmt(max(&rm), 3),
             fmt(median(&me), 4),
             fmt(max(&me), 4),
+            fmt(median(&ie), 4),
+            fmt(max(&ie), 4),
         ));
     }
     s
@@ -1039,6 +1108,26 @@ fn run_case(rc: &RunCase) -> Row {
     }
     let cap_text = cap.to_string_lossy().into_owned();
     merge_args.extend(rc.merge_extra.iter().map(|a| a.replace("{cap}", &cap_text)));
+    let ideal = dir.join("ideal");
+    let ip = |name: &str| ideal.join(name).to_string_lossy().into_owned();
+    let ideal_args: Vec<String> = vec![
+        ideal.to_string_lossy().into_owned(),
+        "-o".into(),
+        ip("env.exr"),
+        "--width".into(),
+        rc.args.width.to_string(),
+        "--fill".into(),
+        "none".into(),
+        "--refine".into(),
+        "none".into(),
+        "--response".into(),
+        cap.join("response_truth.json")
+            .to_string_lossy()
+            .into_owned(),
+        "--coverage".into(),
+        ip("coverage.png"),
+        "--quiet".into(),
+    ];
 
     let mut row = Row {
         probe: rc.probe.label.clone(),
@@ -1051,9 +1140,11 @@ fn run_case(rc: &RunCase) -> Row {
         merge_cpu_s: None,
         failures: Vec::new(),
         error: None,
+        ideal_error: None,
         case_dir: dir.to_string_lossy().into_owned(),
         simulate_cmd: shell_line(rc.simulate_bin, &sim_args),
         merge_cmd: shell_line(rc.merge_bin, &merge_args),
+        ideal_merge_cmd: shell_line(rc.merge_bin, &ideal_args),
     };
 
     // A fresh case folder: nothing of an earlier run is scored.
@@ -1092,12 +1183,19 @@ fn run_case(rc: &RunCase) -> Row {
                 Ok(low) => score(dir, low),
                 Err(e) => Err(e.clone()),
             };
-            match scored {
-                Ok(m) => {
+            match (scored, rc.probe_low) {
+                (Ok(mut m), Ok(low)) => {
+                    let (ideal, stderr) = ideal_merge(dir, rc.merge_bin, &ideal_args, low);
+                    save("ideal_merge.stderr", &stderr);
+                    match ideal {
+                        Ok(e) => m.ideal_map_error = Some(e),
+                        Err(e) => row.ideal_error = Some(e),
+                    }
                     row.failures = missed_targets(&m, rc.case.exact);
                     row.metrics = Some(m);
                 }
-                Err(e) => row.error = Some(format!("scoring: {e}")),
+                (Ok(_), Err(e)) => row.error = Some(format!("scoring: {e}")),
+                (Err(e), _) => row.error = Some(format!("scoring: {e}")),
             }
         } else {
             row.error = Some(merge.failure);
@@ -1105,10 +1203,133 @@ fn run_case(rc: &RunCase) -> Row {
     } else {
         row.error = Some(sim.failure);
     }
-    if !rc.args.keep && cap.exists() {
-        if let Err(e) = std::fs::remove_dir_all(&cap) {
-            eprintln!("warning: cannot delete {}: {e}", cap.display());
+    if !rc.args.keep {
+        for d in [&ideal, &cap] {
+            if d.exists() {
+                if let Err(e) = std::fs::remove_dir_all(d) {
+                    eprintln!("warning: cannot delete {}: {e}", d.display());
+                }
+            }
         }
     }
     row
+}
+
+/// Writes `CASE/ideal/`, the capture `CASE/cap/` with its IMU log replaced
+/// by the true orientations (truth.json) and no response: `frames` a
+/// symlink to `../cap/frames`, `capture.json` with `"imu": "imu.csv"` and
+/// `"response": null`, and `imu.csv` sampling the truth 0.01 s before the
+/// first frame, at every frame (its true orientation), midway between
+/// consecutive frames (their slerp) and 0.01 s after the last frame.
+fn write_ideal_capture(case_dir: &Path) -> Result<(), String> {
+    let cap = case_dir.join("cap");
+    let ideal = case_dir.join("ideal");
+    let mut capture = read_json(&cap.join("capture.json"))?;
+    let truth = read_json(&cap.join("truth.json"))?;
+    let c_frames = capture["frames"]
+        .as_array()
+        .ok_or("capture.json has no frames")?;
+    let t_frames = truth["frames"]
+        .as_array()
+        .ok_or("truth.json has no frames")?;
+    if c_frames.len() != t_frames.len() || c_frames.is_empty() {
+        return Err(format!(
+            "capture.json has {} frames, truth.json {}",
+            c_frames.len(),
+            t_frames.len()
+        ));
+    }
+    let mut samples: Vec<(f64, DQuat)> = Vec::with_capacity(c_frames.len());
+    for (k, (c, t)) in c_frames.iter().zip(t_frames).enumerate() {
+        if c["file"] != t["file"] {
+            return Err(format!(
+                "frame {k} is {} in capture.json, {} in truth.json",
+                c["file"], t["file"]
+            ));
+        }
+        let time = c["t"]
+            .as_f64()
+            .filter(|x| x.is_finite())
+            .ok_or_else(|| format!("capture.json frames[{k}].t is not a number"))?;
+        if let Some(&(prev, _)) = samples.last() {
+            if time <= prev {
+                return Err(format!(
+                    "capture.json's frame times do not increase: frames[{k}].t = {time} after {prev}"
+                ));
+            }
+        }
+        let [w, x, y, z] = quat(&t["q_wxyz"], &format!("truth frame {k} q_wxyz"))?;
+        samples.push((time, DQuat::from_xyzw(x, y, z, w)));
+    }
+    let mut log = vec![(samples[0].0 - 0.01, samples[0].1)];
+    for (k, &(t, q)) in samples.iter().enumerate() {
+        if k > 0 {
+            let (t0, q0) = samples[k - 1];
+            log.push((0.5 * (t0 + t), q0.slerp(q, 0.5).normalize()));
+        }
+        log.push((t, q));
+    }
+    let &(t_last, q_last) = samples.last().ok_or("no frame")?;
+    log.push((t_last + 0.01, q_last));
+    let mut csv = String::from("t,qw,qx,qy,qz\n");
+    let mut prev: Option<f64> = None;
+    for (t, q) in log {
+        let time = format!("{t:.6}");
+        // As capture-merge reads it back: the times printed must increase.
+        let printed: f64 = time.parse().map_err(|e| format!("time {time}: {e}"))?;
+        if prev.is_some_and(|p| printed <= p) {
+            return Err(format!(
+                "frame times too close for 6 decimals: {time} after {}",
+                prev.unwrap_or_default()
+            ));
+        }
+        prev = Some(printed);
+        csv.push_str(&format!(
+            "{time},{:.12},{:.12},{:.12},{:.12}\n",
+            q.w, q.x, q.y, q.z
+        ));
+    }
+    capture["imu"] = json!("imu.csv");
+    capture["response"] = Value::Null;
+    std::fs::create_dir_all(&ideal).map_err(|e| format!("creating {}: {e}", ideal.display()))?;
+    let link = ideal.join("frames");
+    std::os::unix::fs::symlink("../cap/frames", &link)
+        .map_err(|e| format!("linking {}: {e}", link.display()))?;
+    let write = |name: &str, text: String| {
+        let path = ideal.join(name);
+        std::fs::write(&path, text).map_err(|e| format!("writing {}: {e}", path.display()))
+    };
+    let text = serde_json::to_string_pretty(&capture).map_err(|e| e.to_string())?;
+    write("capture.json", text + "\n")?;
+    write("imu.csv", csv)
+}
+
+/// The ideal merge of the case in `case_dir`: the frames of `CASE/cap`
+/// merged (`ideal_args`, see [`run_case`]) with the true orientations
+/// ([`write_ideal_capture`]), the true response and no refinement, scored
+/// with [`map_error`] on its own coverage. Returns its map error, or why
+/// there is none (capture-merge's stderr's first line when it failed), and
+/// capture-merge's stderr.
+fn ideal_merge(
+    case_dir: &Path,
+    merge_bin: &Path,
+    ideal_args: &[String],
+    probe_low: &[[f64; 3]],
+) -> (Result<f64, String>, String) {
+    if let Err(e) = write_ideal_capture(case_dir) {
+        return (Err(format!("ideal capture: {e}")), String::new());
+    }
+    let run = run_tool(merge_bin, ideal_args, None);
+    if !run.ok {
+        return (Err(run.failure), run.stderr);
+    }
+    let ideal = case_dir.join("ideal");
+    let scored = map_error(
+        &ideal.join("env.exr"),
+        &ideal.join("coverage.png"),
+        probe_low,
+    )
+    .map(|(e, _)| e)
+    .map_err(|e| format!("scoring the ideal merge: {e}"));
+    (scored, run.stderr)
 }

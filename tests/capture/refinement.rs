@@ -152,8 +152,10 @@ fn capture_of(dir: &Path, probe: &EnvMap, noise: &str) -> PathBuf {
 #[test]
 fn refinement_leaves_a_capture_without_texture_where_the_imu_put_it() {
     let constant = EnvMap::from_fn(Grid::equirect(256), |_| [1.0; 3]);
+    // Smooth everywhere, poles included (a term in the longitude would
+    // make a pinwheel at each pole: texture, rightly matched).
     let gradient = EnvMap::from_fn(Grid::equirect(256), |d| {
-        let v = 0.2 + 1.0 * (1.0 + d.y) + 0.3 * (d.x.atan2(d.z)).sin();
+        let v = 0.2 + (1.0 + d.y) + 0.3 * d.x;
         [v as f32; 3]
     });
     for (name, probe) in [("constant", &constant), ("gradient", &gradient)] {

@@ -12,7 +12,11 @@
 //!   the point `s` of frame `i` reads frame `j` bilinearly where `R
 //!   dir_i(s)` projects. The corner's [`PATCH`] patch of log intensity is
 //!   then compared, by normalised cross-correlation (NCC), at every
-//!   integer offset within `search` pixels. Exposure differences vanish in
+//!   integer offset within `search` pixels. Both the patch and the
+//!   resampled neighbourhood are first smoothed by the 3 x 3 binomial
+//!   ([`smooth`]), which leaves 3/8 of white noise's standard deviation
+//!   and little of a texture a corner stands on: at sensor noise 0.01
+//!   (2.5 codes) it links half again as many frames of an overcast probe. Exposure differences vanish in
 //!   it (a constant in log intensity), and so do the two views'
 //!   perspective differences (the resampling undoes them up to the small
 //!   error of `R`).
@@ -151,8 +155,10 @@ impl Warp {
 
 /// Scratch space of one corner's search.
 struct Search {
-    /// Frame `j` resampled around the corner, `side x side`, measured from
-    /// its first usable sample, 0 where unusable.
+    /// Frame `j` resampled around the corner, `side + 2` square.
+    wide: Vec<f32>,
+    /// The same smoothed ([`smooth`]), `side x side`, measured from its
+    /// first usable sample, 0 where unusable.
     grid: Vec<f32>,
     /// Summed-area tables `(side + 1)^2` of the grid, its square and its
     /// unusable samples.
@@ -184,6 +190,7 @@ pub fn match_pair(
         x >= m && y >= m && x <= camera.width as f64 - m && y <= camera.height as f64 - m
     };
     let mut sc = Search {
+        wide: vec![0.0; (side + 2) * (side + 2)],
         grid: vec![0.0; side * side],
         sum: vec![0.0; (side + 1) * (side + 1)],
         sum2: vec![0.0; (side + 1) * (side + 1)],
@@ -193,6 +200,8 @@ pub fn match_pair(
     };
     let mut found = Vec::new();
     let mut t = vec![0.0f64; w * w];
+    let mut raw = vec![0.0f32; (w + 2) * (w + 2)];
+    let mut smoothed = vec![0.0f32; w * w];
     for &(x, y) in &pi.corners {
         let (xc, yc) = (x as f64 + 0.5, y as f64 + 0.5);
         let Some((xj, yj)) = warp.project(warp.dir(xc, yc)) else {
@@ -201,9 +210,22 @@ pub fn match_pair(
         if !inside(xj, yj, PATCH as f64 + 1.0) || pj.sample(xj, yj).is_nan() {
             continue;
         }
-        // The template, zero mean and unit norm.
-        for (k, v) in t.iter_mut().enumerate() {
-            *v = f64::from(pi.log(x + k % w - PATCH, y + k / w - PATCH));
+        // The template, smoothed as the search is, zero mean and unit
+        // norm.
+        if x <= PATCH
+            || y <= PATCH
+            || x + PATCH + 1 >= camera.width
+            || y + PATCH + 1 >= camera.height
+        {
+            continue;
+        }
+        let ww = w + 2;
+        for (k, v) in raw.iter_mut().enumerate() {
+            *v = pi.log(x + k % ww - PATCH - 1, y + k / ww - PATCH - 1);
+        }
+        smooth(&raw, ww, &mut smoothed);
+        for (v, &s) in t.iter_mut().zip(&smoothed) {
+            *v = f64::from(s);
         }
         let mean = t.iter().sum::<f64>() / n;
         t.iter_mut().for_each(|v| *v -= mean);
@@ -247,23 +269,21 @@ fn resample(
     side: usize,
     reach: usize,
 ) {
-    let r = reach as f64;
-    // Samples are measured from the grid's first usable value, so that the
-    // sums of squares do not cancel (log intensities sit far from 0).
-    let mut reference = None;
-    for v in 0..side {
-        for u in 0..side {
+    let r = reach as f64 + 1.0;
+    let wide = side + 2;
+    for v in 0..wide {
+        for u in 0..wide {
             let d = warp.dir(centre.0 + u as f64 - r, centre.1 + v as f64 - r);
-            let value = match warp.project(d) {
+            sc.wide[v * wide + u] = match warp.project(d) {
                 Some((sx, sy)) => pj.sample(sx, sy),
                 None => f32::NAN,
             };
-            sc.grid[v * side + u] = value;
-            if reference.is_none() && value.is_finite() {
-                reference = Some(value);
-            }
         }
     }
+    smooth(&sc.wide, wide, &mut sc.grid);
+    // Samples are measured from the grid's first usable value, so that the
+    // sums of squares do not cancel (log intensities sit far from 0).
+    let reference = sc.grid.iter().copied().find(|v| v.is_finite());
     let reference = reference.unwrap_or(0.0);
     let stride = side + 1;
     for v in 0..side {
@@ -283,6 +303,24 @@ fn resample(
             sc.sum[k] = sc.sum[v * stride + u + 1] + rs;
             sc.sum2[k] = sc.sum2[v * stride + u + 1] + rs2;
             sc.bad[k] = sc.bad[v * stride + u + 1] + rb;
+        }
+    }
+}
+
+/// The 3 x 3 binomial `[1 2 1]^T [1 2 1] / 16` of a square grid of side
+/// `wide` into one of side `wide - 2` (`NaN` where a tap is).
+fn smooth(src: &[f32], wide: usize, dst: &mut [f32]) {
+    let side = wide - 2;
+    const K: [f32; 3] = [0.25, 0.5, 0.25];
+    for v in 0..side {
+        for u in 0..side {
+            let mut acc = 0.0;
+            for (dy, ky) in K.iter().enumerate() {
+                for (dx, kx) in K.iter().enumerate() {
+                    acc += ky * kx * src[(v + dy) * wide + u + dx];
+                }
+            }
+            dst[v * side + u] = acc;
         }
     }
 }
