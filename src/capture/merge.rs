@@ -243,19 +243,21 @@ fn merge_texel(
             continue;
         };
         let taps = bilinear_taps(camera, x, y);
+        let codes = taps.map(|((px, py), _)| f.placed.frame.pixel(px, py));
         let lt = f.placed.ln_t;
         let mut plain = [0.0f64; 3];
         for c in 0..3 {
             let clipped: f64 = taps
                 .iter()
-                .filter(|((px, py), _)| clip.is_clipped(f.placed.frame.pixel(*px, *py)[c], c))
-                .map(|(_, b)| b)
+                .zip(&codes)
+                .filter(|(_, z)| clip.is_clipped(z[c], c))
+                .map(|((_, b), _)| b)
                 .sum();
             if clipped >= 0.5 {
                 bound[c] = bound[c].max(response.ln(CLIP_CODE, c) - lt);
             }
-            for &((px, py), b) in &taps {
-                let z = f.placed.frame.pixel(px, py)[c];
+            for (&(_, b), z) in taps.iter().zip(&codes) {
+                let z = z[c];
                 let g = response.ln(z, c) - lt;
                 plain[c] += b * g;
                 if clipped < 0.5 && !clip.is_clipped(z, c) {

@@ -10,7 +10,8 @@
 //!   (the median of `|N(0, 1)|`), so that edges and texture, a minority
 //!   of a frame's pixels, do not count. Only pixels whose whole 3 x 3
 //!   neighbourhood is usable (neither black nor clipped, as the caller
-//!   says) take part: a clipped area would read as noise-free.
+//!   says) take part: a clipped area would read as noise-free. Every
+//!   other pixel of every other row is enough for a median.
 //! - The result is in codes. A noise-free frame measures 0 (its rounding
 //!   is a staircase, and the median passes over the steps); on a noisy one
 //!   the rounding adds its `1/12` to the variance.
@@ -21,6 +22,9 @@ use super::Frame;
 const HALF_NORMAL_MEDIAN: f64 = 0.6745;
 /// The gain of the operator on white noise.
 const GAIN: f64 = 6.0;
+/// Every this many pixels along a row, and rows: a median of a quarter of
+/// a frame's pixels is as good and four times cheaper.
+const STRIDE: usize = 2;
 
 /// Per channel, the noise of `frame` over the codes `clip` leaves usable
 /// (neither 0 nor clipped).
@@ -37,8 +41,8 @@ pub fn noise_sigma(frame: &Frame, c: usize, usable: impl Fn(u8) -> bool) -> f64 
     let mut hist = vec![0u64; 16 * 255 + 1];
     let mut count = 0u64;
     const MASK: [[i32; 3]; 3] = [[1, -2, 1], [-2, 4, -2], [1, -2, 1]];
-    for y in 1..h.saturating_sub(1) {
-        for x in 1..w.saturating_sub(1) {
+    for y in (1..h.saturating_sub(1)).step_by(STRIDE) {
+        for x in (1..w.saturating_sub(1)).step_by(STRIDE) {
             let mut ok = true;
             let mut r = 0i32;
             for (dy, row) in MASK.iter().enumerate() {

@@ -376,8 +376,23 @@ pub struct LoadedCapture {
     /// Which codes are clipped, measured from the frames.
     pub clip: ClipMeasure,
     /// Per frame and channel, the sensor noise in codes, measured on the
-    /// frame ([`crate::capture::noise`]).
-    pub noise: Vec<[f64; 3]>,
+    /// frame when first asked for ([`LoadedCapture::noise`]).
+    noise: std::sync::OnceLock<Vec<[f64; 3]>>,
+}
+
+impl LoadedCapture {
+    /// Per frame and channel, the sensor noise in codes
+    /// ([`crate::capture::noise`]): measured on first use, since a merge
+    /// with a known response and no refinement never needs it.
+    pub fn noise(&self) -> &[[f64; 3]] {
+        self.noise.get_or_init(|| {
+            use rayon::prelude::*;
+            self.frames
+                .par_iter()
+                .map(|f| frame_noise(f, &self.clip.clip))
+                .collect()
+        })
+    }
 }
 
 /// Reads and checks a capture set (CONVENTIONS section 6); warnings go to
@@ -471,13 +486,6 @@ pub fn load_capture(dir: &Path, report: &dyn JobReport) -> Result<LoadedCapture,
         .map(|(t, g)| (t * g).ln())
         .collect();
     let clip = Clip::measure(&frames.iter().collect::<Vec<_>>());
-    let noise = {
-        use rayon::prelude::*;
-        frames
-            .par_iter()
-            .map(|f| frame_noise(f, &clip.clip))
-            .collect()
-    };
     Ok(LoadedCapture {
         camera: spec.camera,
         files: spec.frames.iter().map(|f| f.file.clone()).collect(),
@@ -488,7 +496,7 @@ pub fn load_capture(dir: &Path, report: &dyn JobReport) -> Result<LoadedCapture,
         times: spec.frames.iter().map(|f| f.t).collect(),
         response: spec.response.map(|r| dir.join(r)),
         clip,
-        noise,
+        noise: std::sync::OnceLock::new(),
     })
 }
 
@@ -549,7 +557,7 @@ pub fn run_merge(job: &MergeJob, report: &dyn JobReport) -> Result<MergeOutcome,
             (r, ResponseSource::File(path), None)
         }
         None => {
-            let rec = recover_response(&placed, &cap.camera, DEFAULT_LAMBDA, &clip, &cap.noise).ok_or_else(|| {
+            let rec = recover_response(&placed, &cap.camera, DEFAULT_LAMBDA, &clip, cap.noise()).ok_or_else(|| {
                 frame_err(
                     &job.capture,
                     "no response given and no scene point is seen at two exposures to recover one; pass --response FILE",
@@ -566,7 +574,7 @@ pub fn run_merge(job: &MergeJob, report: &dyn JobReport) -> Result<MergeOutcome,
                 .iter()
                 .zip(&cap.q_prior)
                 .zip(&cap.times)
-                .zip(&cap.noise)
+                .zip(cap.noise())
                 .map(|(((p, &prior), &t), noise)| RefineFrame {
                     frame: p.frame,
                     imu: p.q,
@@ -597,7 +605,7 @@ pub fn run_merge(job: &MergeJob, report: &dyn JobReport) -> Result<MergeOutcome,
     // scripts/pipeline.sh's capture before this pass).
     let (response, samples) = match (&source, &refined) {
         (ResponseSource::Capture, Some(_)) => {
-            match recover_response(&placed, &cap.camera, DEFAULT_LAMBDA, &clip, &cap.noise) {
+            match recover_response(&placed, &cap.camera, DEFAULT_LAMBDA, &clip, cap.noise()) {
                 Some(rec) => (rec.response, Some(rec.samples)),
                 None => (response, samples),
             }
