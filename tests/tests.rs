@@ -8,6 +8,7 @@ mod compare_tool;
 mod containers;
 mod cube_rule;
 mod geometry;
+mod hostile;
 mod ggx;
 mod metrics;
 mod mipmap_method;

@@ -1,0 +1,1 @@
+//! Hostile DDS and KTX2 files.

@@ -1,0 +1,1 @@
+//! Hostile meshes: glTF node graphs, accessors and buffers, PLY files.

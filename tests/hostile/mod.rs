@@ -1,0 +1,6 @@
+//! Hostile and careless inputs (issue 21): every mutant of a mesh, a
+//! capture set or a cube file gives exit 0, 1 or 2 and at most one line on
+//! stderr, never a panic, a crash or unbounded memory.
+
+mod containers;
+mod mesh;
