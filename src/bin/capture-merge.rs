@@ -16,8 +16,9 @@ use std::process::ExitCode;
 /// every frame that sees it (pinhole camera, orientation slerped from the
 /// IMU log), linearised by the inverse response and merged in the log
 /// domain, weighted by the response's hat weight and a feather towards
-/// frame borders. Texels clipped in every frame keep the value the
-/// shortest exposure implies (a lower bound) and are flagged.
+/// frame borders. A code within the measured clip margin of 255 is clipped
+/// and proves a lower bound; a texel keeps the largest bound its frames
+/// prove, and one clipped in every frame is flagged saturated.
 #[derive(Parser, Debug)]
 #[command(
     version,
@@ -48,10 +49,12 @@ struct Args {
     #[arg(long, value_name = "FILE")]
     response: Option<PathBuf>,
 
-    /// Orientation refinement: features (corners of each frame matched
-    /// against the running merge, guided by the IMU; the rotation by
-    /// Kabsch in RANSAC; a correction with too few inliers is rejected and
-    /// reported) or none (the IMU orientations as they are).
+    /// Orientation refinement: features (every pair of overlapping frames
+    /// matched by corners, guided by the IMU, and all orientations solved
+    /// at once with the IMU as a prior whose noise and drift the matches
+    /// measure; a frame no pair links keeps its IMU orientation; the
+    /// report's "refinement" says what was done with the IMU and why) or
+    /// none (the IMU orientations as they are).
     #[arg(long, value_enum, default_value = "features")]
     refine: RefineArg,
 
@@ -68,9 +71,11 @@ struct Args {
     coverage: Option<PathBuf>,
 
     /// Also write the report JSON: per frame the IMU orientation (the
-    /// slerp of the two log samples around the frame time), the refined one, the
-    /// correction, inliers and why a frame was not refined; the response
-    /// used; coverage and saturated solid-angle fractions.
+    /// slerp of the two log samples around the frame time), the refined
+    /// one, the correction, its matched pairs and inliers and why a frame
+    /// was not linked; what refinement did with the IMU (drift, offset or
+    /// none, and why); the response used; the clip margin; coverage and
+    /// saturated solid-angle fractions.
     #[arg(long, value_name = "FILE.json")]
     report: Option<PathBuf>,
 

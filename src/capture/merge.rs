@@ -18,7 +18,7 @@
 //! - **Clipped means clipped** ([`super::clip`]): a tap whose code is
 //!   clipped adds nothing to the sums. A frame is clipped at `d` in a
 //!   channel when its clipped taps carry at least half of the bilinear
-//!   weight (the nearest pixel is clipped); it then proves the lower
+//!   weight; it then proves the lower
 //!   bound `ln E >= g(255) - ln t`, and its other taps are left out too.
 //!   The channel's value is the larger of the weighted estimate over the
 //!   frames not clipped there and the largest bound, so a near-clipped

@@ -645,7 +645,7 @@ pub fn run_merge(job: &MergeJob, report: &dyn JobReport) -> Result<MergeOutcome,
         let alone = r.frames.iter().filter(|x| !x.linked).count();
         if alone > 0 {
             report.warn(&format!(
-                "{}: {alone} of {} frames matched no other frame and keep their IMU orientation{} (see the report)",
+                "{}: {alone} of {} frames matched no other frame and keep their IMU orientation{} (see the report's refinement)",
                 job.capture.display(),
                 r.frames.len(),
                 match r.model {
