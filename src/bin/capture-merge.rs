@@ -7,7 +7,9 @@ mod cli;
 use clap::{Args as ClapArgs, Parser, Subcommand, ValueEnum};
 use lightprobe::capture::merge::Fill;
 use lightprobe::capture::response::DEFAULT_LAMBDA;
-use lightprobe::pipeline::{run_calibrate, run_merge, CalibrateJob, MergeJob, Refine};
+use lightprobe::pipeline::{
+    run_calibrate, run_merge, CalibrateJob, CaptureJobError, MergeJob, Refine,
+};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -185,6 +187,7 @@ fn calibrate(args: &CalibrateArgs) -> ExitCode {
             }
             ExitCode::SUCCESS
         }
+        Err(CaptureJobError::Overwrite(o)) => cli::fail_usage(&o),
         Err(e) => cli::fail(&e),
     }
 }
@@ -242,6 +245,7 @@ fn main() -> ExitCode {
             }
             ExitCode::SUCCESS
         }
+        Err(CaptureJobError::Overwrite(o)) => cli::fail_usage(&o),
         Err(e) => cli::fail(&e),
     }
 }

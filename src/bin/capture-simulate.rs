@@ -7,7 +7,7 @@ use clap::{Parser, ValueEnum};
 use lightprobe::capture::camera::Camera;
 use lightprobe::capture::set::parse_response_json;
 use lightprobe::capture::simulate::{rings_path, spiral_path, Curve, SimOptions};
-use lightprobe::pipeline::{run_simulate, SimulateJob};
+use lightprobe::pipeline::{run_simulate, CaptureJobError, SimulateJob};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -203,6 +203,8 @@ fn main() -> ExitCode {
             FormatArg::Png => "png".into(),
             FormatArg::Jpg => "jpg".into(),
         },
+        response_file: (!matches!(args.response.as_str(), "gamma2.2" | "scurve"))
+            .then(|| PathBuf::from(&args.response)),
     };
     let reporter = cli::Reporter::new(args.quiet);
     match run_simulate(&job, &reporter) {
@@ -219,6 +221,7 @@ fn main() -> ExitCode {
             }
             ExitCode::SUCCESS
         }
+        Err(CaptureJobError::Overwrite(o)) => cli::fail_usage(&o),
         Err(e) => cli::fail(&e),
     }
 }

@@ -315,6 +315,7 @@ fn study(args: &StudyArgs) -> ExitCode {
             }
             finish(&report, &args.output, &reporter)
         }
+        Err(CompareError::Overwrite(o)) => cli::fail_usage(&o),
         Err(e) => cli::fail(&e),
     }
 }

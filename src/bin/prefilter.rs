@@ -9,7 +9,7 @@ use clap::parser::ValueSource;
 use clap::{CommandFactory, FromArgMatches, Parser, ValueEnum};
 use lightprobe::io::{Format, Layout};
 use lightprobe::pipeline::{
-    run_prefilter, BrdfLut, JobReport, MipChain, PrefilterJob, RoughnessLadder, Shininess,
+    run_prefilter, BrdfLut, JobError, JobReport, MipChain, PrefilterJob, RoughnessLadder, Shininess,
 };
 use lightprobe::prefilter::{
     Bounds, Method, Options, ShOptions, ShWindow, DEFAULT_BOUNDS_TOLERANCE, DEFAULT_MAX_ERROR,
@@ -644,6 +644,7 @@ fn main() -> ExitCode {
             }
             ExitCode::SUCCESS
         }
+        Err(JobError::Overwrite(o)) => cli::fail_usage(&o),
         Err(e) => cli::fail(&e),
     }
 }

@@ -7,7 +7,7 @@ use clap::parser::ValueSource;
 use clap::{ArgGroup, CommandFactory, FromArgMatches, Parser, ValueEnum};
 use glam::{DVec3, Vec3};
 use lightprobe::mesh::{Placement, Transform};
-use lightprobe::pipeline::{rgb, run_render, JobReport, MapSource, RenderJob};
+use lightprobe::pipeline::{rgb, run_render, JobReport, MapSource, RenderError, RenderJob};
 use lightprobe::render::{Camera, Material, Samples, ToneMap};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -421,6 +421,7 @@ fn main() -> ExitCode {
             }
             ExitCode::SUCCESS
         }
+        Err(RenderError::Overwrite(o)) => cli::fail_usage(&o),
         Err(e) => cli::fail(&e),
     }
 }

@@ -18,7 +18,7 @@
 //!   failing after the checks, in a second folder, could leave the first
 //!   folder's files new.
 
-use super::staging::Staging;
+use super::staging::{refuse_overwrite, Overwrite, Staging};
 use super::JobReport;
 use crate::capture::calibrate::{calibrate, Calibration};
 use crate::capture::camera::Camera;
@@ -51,6 +51,9 @@ pub enum CaptureJobError {
     /// A capture set or side file is malformed.
     #[error(transparent)]
     Capture(#[from] CaptureError),
+    /// An output would replace an input (a usage error).
+    #[error(transparent)]
+    Overwrite(#[from] Overwrite),
 }
 
 fn read_text(path: &Path) -> Result<String, CaptureError> {
@@ -261,6 +264,12 @@ pub fn run_calibrate(
 ) -> Result<(Calibration, Value), CaptureJobError> {
     check_output(&job.output)?;
     let entries = bracket_frames(&job.bracket)?;
+    let inputs: Vec<PathBuf> = entries
+        .iter()
+        .map(|(p, _)| p.clone())
+        .chain(Some(job.bracket.join("exposures.txt")).filter(|p| p.is_file()))
+        .collect();
+    refuse_overwrite([job.output.as_path()], &inputs)?;
     if entries.len() < 2 {
         return Err(frame_err(&job.bracket, "a bracket needs at least 2 frames").into());
     }
@@ -373,6 +382,9 @@ pub struct LoadedCapture {
     pub times: Vec<f64>,
     /// The response named by the capture, if any.
     pub response: Option<PathBuf>,
+    /// Every file the capture set names, as joined to its folder:
+    /// `capture.json`, the log, the frames and the response.
+    pub files_read: Vec<PathBuf>,
     /// Which codes are clipped, measured from the frames.
     pub clip: ClipMeasure,
     /// Per frame and channel, the sensor noise in codes, measured on the
@@ -486,6 +498,12 @@ pub fn load_capture(dir: &Path, report: &dyn JobReport) -> Result<LoadedCapture,
         .map(|(t, g)| (t * g).ln())
         .collect();
     let clip = Clip::measure(&frames.iter().collect::<Vec<_>>());
+    let response = spec.response.map(|r| dir.join(r));
+    let files_read = [json_path.clone(), imu_path.clone()]
+        .into_iter()
+        .chain(spec.frames.iter().map(|f| dir.join(&f.file)))
+        .chain(response.clone())
+        .collect();
     Ok(LoadedCapture {
         camera: spec.camera,
         files: spec.frames.iter().map(|f| f.file.clone()).collect(),
@@ -494,7 +512,8 @@ pub fn load_capture(dir: &Path, report: &dyn JobReport) -> Result<LoadedCapture,
         q_imu,
         q_prior,
         times: spec.frames.iter().map(|f| f.t).collect(),
-        response: spec.response.map(|r| dir.join(r)),
+        response,
+        files_read,
         clip,
         noise: std::sync::OnceLock::new(),
     })
@@ -534,6 +553,13 @@ pub fn run_merge(job: &MergeJob, report: &dyn JobReport) -> Result<MergeOutcome,
         }
     }
     let cap = load_capture(&job.capture, report)?;
+    let inputs: Vec<PathBuf> = cap
+        .files_read
+        .iter()
+        .cloned()
+        .chain(job.response.clone())
+        .collect();
+    refuse_overwrite(targets.iter().copied(), &inputs)?;
     // Staged once the inputs are known good: a bad input leaves not even
     // a staging folder behind.
     let staged = StagedOutputs::new(&targets, "capture-merge")?;
@@ -792,11 +818,31 @@ pub struct SimulateJob {
     pub options: SimOptions,
     /// Frame format: `png` or `jpg`.
     pub format: String,
+    /// The `response.json` the curve was read from, when it was one (an
+    /// input the capture may not replace).
+    pub response_file: Option<PathBuf>,
 }
 
 /// Simulates a capture and writes `capture.json`, `imu.csv`, the frames,
 /// `truth.json` and `response_truth.json` (the curve's inverse response).
 pub fn run_simulate(job: &SimulateJob, report: &dyn JobReport) -> Result<Value, CaptureJobError> {
+    let written: Vec<PathBuf> = [
+        "capture.json",
+        "imu.csv",
+        "truth.json",
+        "response_truth.json",
+    ]
+    .iter()
+    .map(|n| job.out_dir.join(n))
+    .chain(
+        (0..job.options.path.len() * job.options.bracket.len())
+            .map(|k| job.out_dir.join(format!("frames/{k:04}.{}", job.format))),
+    )
+    .collect();
+    let inputs: Vec<PathBuf> = std::iter::once(job.probe.clone())
+        .chain(job.response_file.clone())
+        .collect();
+    refuse_overwrite(written.iter().map(PathBuf::as_path), &inputs)?;
     let probe = io::read_map(&job.probe, &ReadOptions::default())?;
     if let Some((count, first)) = super::non_finite(&probe) {
         return Err(frame_err(

@@ -24,7 +24,7 @@
 //!   `contact_sheet.png` for one probe, `contact_sheet_<probe stem>.png`
 //!   for several).
 
-use super::staging::Staging;
+use super::staging::{refuse_overwrite, Overwrite, Staging};
 use super::JobReport;
 use crate::compare::{compare_maps, contact_sheet, error_image, Image, Report, Row, Unmatched};
 use crate::envmap::{EnvMap, Grid};
@@ -40,6 +40,9 @@ pub enum CompareError {
     /// Reading a map or a manifest.
     #[error(transparent)]
     Io(#[from] IoError),
+    /// A study output would replace a probe (a usage error).
+    #[error(transparent)]
+    Overwrite(#[from] Overwrite),
     /// A manifest file with no bytes.
     #[error("{}: empty manifest", path.display())]
     EmptyManifest {
@@ -414,6 +417,7 @@ pub struct StudyJob {
 /// last report is written (the reports last), so a study that fails leaves
 /// its output folder as it was.
 pub fn run_study(job: &StudyJob, report: &dyn JobReport) -> Result<Report, CompareError> {
+    refuse_overwrite(study_files(job).iter().map(PathBuf::as_path), &job.inputs)?;
     let inputs = job
         .inputs
         .iter()
@@ -644,6 +648,34 @@ fn timed(
         0.5 * (seconds[repeat / 2 - 1] + seconds[repeat / 2])
     };
     (map.expect("at least one run"), median)
+}
+
+/// Every file a study writes: the three reports, a contact sheet per probe
+/// and an error image per probe, method (but accurate) and lobe.
+fn study_files(job: &StudyJob) -> Vec<PathBuf> {
+    let out = &job.out_dir;
+    let mut files: Vec<PathBuf> = ["report.md", "report.csv", "report.json"]
+        .iter()
+        .map(|n| out.join(n))
+        .collect();
+    for index in 0..job.inputs.len() {
+        let stem = image_stem(&job.inputs, index);
+        files.push(out.join(if job.inputs.len() == 1 {
+            "contact_sheet.png".to_string()
+        } else {
+            format!("contact_sheet_{stem}.png")
+        }));
+        for method in job.methods.iter().filter(|&&m| m != Method::Accurate) {
+            for &lobe in &job.lobes {
+                files.push(out.join(format!(
+                    "{ERRORS_DIR}/{stem}_{}_{}.png",
+                    method.name(),
+                    lobe_label(lobe, "")
+                )));
+            }
+        }
+    }
+    files
 }
 
 /// `report.md`: a header with the command and the machine, then the table.

@@ -5,7 +5,7 @@
 //! renamed into place once every map and the manifest are written, so a bad
 //! input or a full disk leaves the folder as it was.
 
-use super::staging::{same_file, Staging};
+use super::staging::{refuse_overwrite, same_file, Overwrite, Staging};
 use crate::envmap::{check_radiance, describe_texel, sanitize, EnvMap, Grid};
 use crate::io::{
     self, Format, IoError, Layout, Manifest, ManifestOutput, ReadOptions, WriteOptions,
@@ -166,6 +166,9 @@ pub enum JobError {
         /// Where the first one is.
         first: String,
     },
+    /// An output would replace the input (a usage error).
+    #[error(transparent)]
+    Overwrite(#[from] Overwrite),
     /// The output folder cannot be made or used.
     #[error("{}: cannot create or write in the output folder: {source}", path.display())]
     OutDir {
@@ -178,6 +181,10 @@ pub enum JobError {
 
 /// Runs the job; returns the manifest it wrote.
 pub fn run_prefilter(job: &PrefilterJob, report: &dyn JobReport) -> Result<Manifest, JobError> {
+    refuse_overwrite(
+        written_files(job).iter().map(PathBuf::as_path),
+        &input_files(job),
+    )?;
     let input = read_clean_input(job, report)?;
     let staging = Staging::new(&job.out_dir, "prefilter").map_err(|source| JobError::OutDir {
         path: job.out_dir.clone(),
@@ -652,16 +659,6 @@ fn filter_chain(
 /// elsewhere once the maps are in place.
 fn check_targets(job: &PrefilterJob, staging: &Staging) -> Result<Option<PathBuf>, JobError> {
     let planned = planned_files(job);
-    let inputs = input_files(job);
-    if let Some(file) = planned
-        .iter()
-        .find(|f| inputs.iter().any(|i| same_file(i, f)))
-    {
-        return Err(JobError::Io(IoError::Write {
-            path: file.clone(),
-            source: std::io::Error::other("it is the input; choose another output folder"),
-        }));
-    }
     let Some(path) = &job.sh_coefficients else {
         return Ok(None);
     };
@@ -716,10 +713,8 @@ fn check_lut_target(job: &PrefilterJob, staging: &Staging) -> Result<Option<Path
         other.file_name() == path.file_name()
             && folder_of(other).canonicalize().ok() == folder.canonicalize().ok()
     };
-    if input_files(job).iter().any(|i| same_file(i, path))
-        || job.sh_coefficients.as_ref().is_some_and(same_target)
-    {
-        return refuse("it would replace the input or the SH coefficients");
+    if job.sh_coefficients.as_ref().is_some_and(same_target) {
+        return refuse("it would replace the SH coefficients");
     }
     if folder.canonicalize().ok() != job.out_dir.canonicalize().ok() {
         return Ok(None);
@@ -890,6 +885,19 @@ fn planned_files(job: &PrefilterJob) -> Vec<PathBuf> {
             }
         }
     }
+    files
+}
+
+/// Every file the job may write: the maps and previews, the manifest, the
+/// coefficients, the three.js export and the BRDF table.
+fn written_files(job: &PrefilterJob) -> Vec<PathBuf> {
+    let mut files = planned_files(job);
+    files.push(job.out_dir.join("manifest.json"));
+    if job.sh_three {
+        files.push(job.out_dir.join(SH_THREE_FILE));
+    }
+    files.extend(job.sh_coefficients.iter().cloned());
+    files.extend(job.brdf_lut.iter().map(|l| l.path.clone()));
     files
 }
 

@@ -8,6 +8,7 @@
 //! the range of the folder, the nearest one alone (blending two maps on
 //! one side would extrapolate). Both cases are a note on stderr.
 
+use super::staging::{refuse_overwrite, Overwrite};
 use super::JobReport;
 use crate::envmap::{EnvMap, Grid, Rgb};
 use crate::io::{self, Image, IoError, Layout, Limits, Manifest, ReadOptions};
@@ -106,6 +107,9 @@ pub enum RenderError {
     /// The camera cannot be built.
     #[error("camera: {0}")]
     Camera(#[from] CameraError),
+    /// An output would replace an input (a usage error).
+    #[error(transparent)]
+    Overwrite(#[from] Overwrite),
 }
 
 fn input_error(path: &Path, detail: impl Into<String>) -> RenderError {
@@ -263,33 +267,37 @@ pub fn run_render(job: &RenderJob, report: &dyn JobReport) -> Result<RenderSumma
     })
 }
 
-/// Outputs must not overwrite an input.
+/// Outputs must not overwrite an input ([`refuse_overwrite`]): the mesh,
+/// the background, the maps (given, or a folder's manifest and every map
+/// it lists) and the environment (given, or the manifest's input where it
+/// may be found).
 fn check_outputs(job: &RenderJob) -> Result<(), RenderError> {
     let mut inputs = vec![job.mesh.clone(), job.background.clone()];
-    if let MapSource::Files {
-        irradiance,
-        reflection,
-    } = &job.maps
-    {
-        inputs.push(irradiance.clone());
-        inputs.push(reflection.clone());
-    }
-    inputs.extend(job.env.clone());
-    let same = |a: &Path, b: &Path| match (a.canonicalize(), b.canonicalize()) {
-        (Ok(a), Ok(b)) => a == b,
-        _ => false,
-    };
-    for out in std::iter::once(&job.png).chain(job.exr.as_ref()) {
-        if let Some(input) = inputs.iter().find(|i| same(out, i)) {
-            return Err(input_error(
-                out,
-                format!(
-                    "is also an input ({}); refusing to overwrite it",
-                    input.display()
-                ),
-            ));
+    match &job.maps {
+        MapSource::Files {
+            irradiance,
+            reflection,
+        } => {
+            inputs.push(irradiance.clone());
+            inputs.push(reflection.clone());
+        }
+        MapSource::Folder(dir) => {
+            let manifest_path = dir.join("manifest.json");
+            // An unreadable manifest fails later, with its own message.
+            if let Ok(manifest) = Manifest::read(&manifest_path) {
+                for o in &manifest.outputs {
+                    inputs.push(dir.join(&o.path));
+                    inputs.extend(o.faces.iter().flatten().map(|f| dir.join(f)));
+                }
+                inputs.push(PathBuf::from(&manifest.input));
+                inputs.push(dir.join(&manifest.input));
+            }
+            inputs.push(manifest_path);
         }
     }
+    inputs.extend(job.env.clone());
+    let outputs = std::iter::once(job.png.as_path()).chain(job.exr.as_deref());
+    refuse_overwrite(outputs, &inputs)?;
     Ok(())
 }
 

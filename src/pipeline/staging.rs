@@ -231,6 +231,37 @@ fn remove_abandoned(out_dir: &Path, tool: &str) {
     }
 }
 
+/// An output that would replace a file the run reads: a usage error (exit
+/// 2), found before anything is written.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{}: is also an input ({}); choose another output", output.display(), input.display())]
+pub struct Overwrite {
+    /// The output as named.
+    pub output: PathBuf,
+    /// The input it is, as the run names it.
+    pub input: PathBuf,
+}
+
+/// No output may replace an input (issue 21), the one rule every tool
+/// applies as soon as it knows what it reads and before it writes: each
+/// path in `outputs` is compared with each in `inputs` by [`same_file`]
+/// (symlinks, `..` and hard links resolve to one file). An output that does
+/// not exist yet cannot be an input.
+pub(crate) fn refuse_overwrite<'a>(
+    outputs: impl IntoIterator<Item = &'a Path>,
+    inputs: &[PathBuf],
+) -> Result<(), Overwrite> {
+    for output in outputs {
+        if let Some(input) = inputs.iter().find(|i| same_file(output, i)) {
+            return Err(Overwrite {
+                output: output.to_path_buf(),
+                input: input.clone(),
+            });
+        }
+    }
+    Ok(())
+}
+
 /// Whether two paths name one existing file (through links, or spellings
 /// a case-insensitive disk takes as one).
 pub(crate) fn same_file(a: &Path, b: &Path) -> bool {

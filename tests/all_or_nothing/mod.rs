@@ -346,9 +346,14 @@ fn an_output_that_would_replace_the_input_is_refused() {
     std::fs::copy(&probe, &input).unwrap();
     let before = snapshot(&out);
     let run_out = prefilter(&[s(&input), "-o", s(&out), "--size", "4", "--shininess", "10"]);
-    assert_failed_naming(&run_out, "reflection_s10.exr");
+    // A usage error (issue 21), found before anything is written.
     let err = String::from_utf8_lossy(&run_out.stderr);
-    assert!(err.contains("it is the input"), "{err}");
+    assert_eq!(run_out.status.code(), Some(2), "{err}");
+    assert_eq!(err.lines().count(), 1, "{err:?}");
+    assert!(
+        err.contains("reflection_s10.exr") && err.contains("is also an input"),
+        "{err}"
+    );
     assert_unchanged(&before, &snapshot(&out));
 }
 

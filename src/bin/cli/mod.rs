@@ -14,6 +14,19 @@ pub const EXIT_ERROR: u8 = 1;
 /// Prints an error as the one line CONVENTIONS asks for: `error: ` and the
 /// whole cause chain joined by `: `.
 pub fn fail(error: &dyn std::error::Error) -> ExitCode {
+    eprintln!("error: {}", cause_line(error));
+    ExitCode::from(EXIT_ERROR)
+}
+
+/// Prints a usage error the run found once it knew its inputs (an output
+/// that would replace one) as [`fail`] does, with the usage exit status.
+pub fn fail_usage(error: &dyn std::error::Error) -> ExitCode {
+    eprintln!("error: {}", cause_line(error));
+    ExitCode::from(EXIT_USAGE as u8)
+}
+
+/// The error and its whole cause chain joined by `: `.
+fn cause_line(error: &dyn std::error::Error) -> String {
     let mut line = error.to_string();
     let mut cause = error.source();
     while let Some(c) = cause {
@@ -24,8 +37,7 @@ pub fn fail(error: &dyn std::error::Error) -> ExitCode {
         }
         cause = c.source();
     }
-    eprintln!("error: {line}");
-    ExitCode::from(EXIT_ERROR)
+    line
 }
 
 /// Exit status of a usage error.
