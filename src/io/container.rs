@@ -9,16 +9,25 @@
 //!   (the top row), as OpenGL, Vulkan and Direct3D sample them
 //!   (CONVENTIONS section 7).
 //! - Level `m` of a chain whose level 0 has side `N` has side
-//!   `max(1, N >> m)`, the only sizes either container can hold.
+//!   `max(1, N >> m)`, the only sizes either container can hold, and a
+//!   chain ends at 1 x 1 at the latest: at most `floor(log2 N) + 1`
+//!   levels (KTX 2.0 `levelCount`, DDS `dwMipMapCount`).
 //! - Texels are RGBA with alpha 1: `f32` or, on request, `f16`, little
 //!   endian; or, in KTX2 only, RGB in one 32-bit word with a shared
 //!   exponent (`E5B9G9R9`, Vulkan's packing rule: values clamped to
 //!   `[0, 65408]`, NaN to 0). Reading takes RGB and ignores alpha.
+//! - Reading trusts nothing: every header field is checked against the
+//!   others and against the file's length before texel memory is
+//!   allocated, and the file is read in steps ([`Source`]), never past
+//!   the length its header announces, so a device or a huge file named
+//!   as a cube map costs no more than the header allows.
 
 use super::layout::mirrored_in_x;
 use super::{IoError, Limits};
 use crate::envmap::{EnvMap, Grid, Rgb};
 use exr::prelude::f16;
+use std::fs::File;
+use std::io::Read;
 use std::path::Path;
 
 /// How a container stores one texel.
@@ -102,6 +111,16 @@ pub(crate) fn check_chain(path: &Path, levels: &[EnvMap]) -> Result<usize, IoErr
         .first()
         .and_then(side)
         .ok_or_else(|| IoError::unsupported(path, "a container holds a cube map, not this map"))?;
+    if levels.len() > max_levels(n) {
+        return Err(IoError::unsupported(
+            path,
+            format!(
+                "{} levels for a cube of side {n}: a chain ends at 1x1, after {} levels",
+                levels.len(),
+                max_levels(n)
+            ),
+        ));
+    }
     for (m, level) in levels.iter().enumerate() {
         if side(level) != Some(level_side(n, m)) {
             return Err(IoError::unsupported(
@@ -170,22 +189,92 @@ pub(crate) fn level_bytes(n: usize, m: usize, format: TexelFormat) -> usize {
     6 * side * side * format.bytes()
 }
 
-/// Checks a container's announced cube side and level count against
-/// `limits` (each face as an image) before anything is allocated.
-pub(crate) fn check_limits(
-    path: &Path,
-    n: usize,
-    levels: usize,
-    limits: &Limits,
-) -> Result<(), IoError> {
-    limits.check(path, n, n)?;
-    if levels == 0 || levels > 32 || level_side(n, levels - 1) == 0 {
-        return Err(IoError::decode(
+/// The bytes of one face of level `m` of a chain of side `n` as a header
+/// announces it, `None` past `usize` (no file can hold it).
+pub(crate) fn checked_face_bytes(n: usize, m: usize, format: TexelFormat) -> Option<usize> {
+    let side = level_side(n, m);
+    side.checked_mul(side)?.checked_mul(format.bytes())
+}
+
+/// The most levels a chain of side `n >= 1` has: sides `n, n / 2, ..., 1`,
+/// `floor(log2 n) + 1`.
+pub(crate) fn max_levels(n: usize) -> usize {
+    (usize::BITS - n.max(1).leading_zeros()) as usize
+}
+
+/// Checks a container's announced cube side against `limits` (each face
+/// as an image) before anything is allocated.
+pub(crate) fn check_limits(path: &Path, n: usize, limits: &Limits) -> Result<(), IoError> {
+    limits.check(path, n, n)
+}
+
+/// The error for a layout whose byte count does not fit in memory at all.
+pub(crate) fn too_large(path: &Path, what: &str) -> IoError {
+    IoError::truncated(path, format!("{what} need more bytes than a file can hold"))
+}
+
+/// A container file read in steps, never past what its header has
+/// announced: `fill` up to a length (the header's, then the index's),
+/// then `exactly` the whole length the header implies. A file that ends
+/// early is [`IoError::Truncated`]; one with bytes past that length is
+/// [`IoError::Decode`] (the header does not describe it).
+pub(crate) struct Source<'a> {
+    path: &'a Path,
+    file: File,
+    data: Vec<u8>,
+    ended: bool,
+}
+
+impl<'a> Source<'a> {
+    /// Opens `path` (the errors of [`super::open_for_read`]: a folder, an
+    /// empty file).
+    pub(crate) fn open(path: &'a Path) -> Result<Source<'a>, IoError> {
+        Ok(Source {
             path,
-            format!("{levels} levels for a cube of side {n}"),
-        ));
+            file: super::open_for_read(path)?,
+            data: Vec::new(),
+            ended: false,
+        })
     }
-    Ok(())
+
+    /// The file's first `len` bytes, or all of them when it is shorter.
+    pub(crate) fn fill(&mut self, len: usize) -> Result<&[u8], IoError> {
+        if self.data.len() < len && !self.ended {
+            let want = (len - self.data.len()) as u64;
+            let got = (&mut self.file)
+                .take(want)
+                .read_to_end(&mut self.data)
+                .map_err(|e| IoError::read(self.path, e))?;
+            self.ended = (got as u64) < want;
+        }
+        Ok(&self.data)
+    }
+
+    /// The whole file when it has exactly `len` bytes; `what` names what
+    /// the header says lies in them, for the error.
+    pub(crate) fn exactly(mut self, len: usize, what: &str) -> Result<Vec<u8>, IoError> {
+        let found = self.fill(len.saturating_add(1))?.len();
+        if found < len {
+            return Err(IoError::truncated(
+                self.path,
+                format!("{what} need {len} bytes but the file has {found}"),
+            ));
+        }
+        if found > len {
+            // The whole size, for the message, when the system knows it.
+            let size = self
+                .file
+                .metadata()
+                .ok()
+                .filter(|m| m.is_file())
+                .map_or_else(|| "more".to_string(), |m| m.len().to_string());
+            return Err(IoError::decode(
+                self.path,
+                format!("{what} need {len} bytes but the file has {size}: bytes past the data its header describes"),
+            ));
+        }
+        Ok(self.data)
+    }
 }
 
 /// A little-endian reader over a whole file's bytes that reports a short

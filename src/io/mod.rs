@@ -323,17 +323,6 @@ fn read_raster(path: &Path, format: Format, limits: &Limits) -> Result<Raster, I
     }
 }
 
-/// A whole file's bytes, for the containers (their level data is read in
-/// one piece anyway); the errors of [`open_for_read`].
-fn read_whole(path: &Path) -> Result<Vec<u8>, IoError> {
-    use std::io::Read;
-    let mut file = open_for_read(path)?;
-    let mut data = Vec::new();
-    file.read_to_end(&mut data)
-        .map_err(|e| IoError::read(path, e))?;
-    Ok(data)
-}
-
 /// Encodes one image; errors name `path`, the target.
 fn encode(
     format: Format,
