@@ -95,6 +95,28 @@ pub enum IoError {
         /// The sizes found and the layout expected.
         detail: String,
     },
+    /// The path names a device, a pipe or a socket, not a regular file:
+    /// refused before reading, so `/dev/zero` cannot be read until memory
+    /// runs out.
+    #[error("{}: not a regular file ({kind})", path.display())]
+    NotAFile {
+        /// The file.
+        path: PathBuf,
+        /// What it is instead, e.g. `a character device`.
+        kind: &'static str,
+    },
+    /// The file holds more bytes than what it should hold can take.
+    #[error("{}: {size} bytes, more than the {limit} {what} can take", path.display())]
+    TooLarge {
+        /// The file.
+        path: PathBuf,
+        /// Its size in bytes (at least `limit + 1` when it grew while read).
+        size: u64,
+        /// The most bytes allowed.
+        limit: u64,
+        /// What the file should hold, e.g. `an IMU log`.
+        what: &'static str,
+    },
     /// The extension names no format this module knows.
     #[error(
         "{}: {} (expected .hdr, .exr, .png, .jpg, .ktx2, .dds)",
@@ -129,6 +151,8 @@ impl IoError {
             | IoError::Unsupported { path, .. }
             | IoError::Limits { path, .. }
             | IoError::Layout { path, .. }
+            | IoError::NotAFile { path, .. }
+            | IoError::TooLarge { path, .. }
             | IoError::Extension { path, .. } => path,
         }
     }

@@ -354,12 +354,79 @@ fn open_for_read(path: &Path) -> Result<File, IoError> {
             std::io::ErrorKind::IsADirectory,
         )));
     }
-    if meta.is_file() && meta.len() == 0 {
+    if !meta.is_file() {
+        return Err(IoError::NotAFile {
+            path: path.to_path_buf(),
+            kind: file_kind(&meta),
+        });
+    }
+    if meta.len() == 0 {
         return Err(IoError::Empty {
             path: path.to_path_buf(),
         });
     }
     Ok(file)
+}
+
+/// What a path that is not a regular file names, for [`IoError::NotAFile`].
+fn file_kind(meta: &std::fs::Metadata) -> &'static str {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::FileTypeExt;
+        let t = meta.file_type();
+        if t.is_char_device() {
+            return "a character device";
+        }
+        if t.is_block_device() {
+            return "a block device";
+        }
+        if t.is_fifo() {
+            return "a pipe";
+        }
+        if t.is_socket() {
+            return "a socket";
+        }
+    }
+    let _ = meta;
+    "not a file"
+}
+
+/// Reads a whole small file (a JSON document, a log, a mesh buffer) that
+/// should hold at most `limit` bytes: a regular file, not empty, refused
+/// from its size before reading when it is larger, and never read past
+/// `limit + 1` bytes should it grow while read. `what` names what it should
+/// hold, for the error.
+pub fn read_bounded(path: &Path, limit: u64, what: &'static str) -> Result<Vec<u8>, IoError> {
+    use std::io::Read;
+    let file = open_for_read(path)?;
+    let size = file.metadata().map_err(|e| IoError::read(path, e))?.len();
+    let too_large = |size| IoError::TooLarge {
+        path: path.to_path_buf(),
+        size,
+        limit,
+        what,
+    };
+    if size > limit {
+        return Err(too_large(size));
+    }
+    let mut data = Vec::with_capacity(size as usize);
+    file.take(limit + 1)
+        .read_to_end(&mut data)
+        .map_err(|e| IoError::read(path, e))?;
+    if data.len() as u64 > limit {
+        return Err(too_large(data.len() as u64));
+    }
+    Ok(data)
+}
+
+/// [`read_bounded`] for a text file: its bytes must be UTF-8.
+pub fn read_text_bounded(path: &Path, limit: u64, what: &'static str) -> Result<String, IoError> {
+    String::from_utf8(read_bounded(path, limit, what)?).map_err(|e| {
+        IoError::decode(
+            path,
+            format!("not UTF-8 text (byte {})", e.utf8_error().valid_up_to()),
+        )
+    })
 }
 
 /// Runs a third-party decoder so that a panic on malformed bytes becomes

@@ -558,3 +558,57 @@ fn the_hdr_and_exr_sunsets_agree() {
     assert!(median.abs() < 0.01, "median relative difference {median}");
     assert!(flipped > 50.0 * same, "{same} vs flipped {flipped}");
 }
+
+#[test]
+fn bounded_reads_refuse_devices_and_files_past_their_limit() {
+    let dir = tempfile::tempdir().unwrap();
+    let small = dir.path().join("small.csv");
+    std::fs::write(&small, b"0123456789").unwrap();
+    // Exactly at the limit reads; one byte under it is refused from the size.
+    assert_eq!(read_bounded(&small, 10, "a log").unwrap(), b"0123456789");
+    let err = read_bounded(&small, 9, "a log").unwrap_err();
+    assert!(
+        matches!(
+            err,
+            IoError::TooLarge {
+                size: 10,
+                limit: 9,
+                ..
+            }
+        ),
+        "{err}"
+    );
+    assert_eq!(
+        err.to_string(),
+        format!(
+            "{}: 10 bytes, more than the 9 a log can take",
+            small.display()
+        )
+    );
+    #[cfg(unix)]
+    {
+        // A device would be read until memory ran out; it is refused unread.
+        let err = read_bounded(Path::new("/dev/zero"), 1 << 20, "a log").unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "/dev/zero: not a regular file (a character device)"
+        );
+        let link = dir.path().join("zero.bin");
+        std::os::unix::fs::symlink("/dev/zero", &link).unwrap();
+        assert!(matches!(
+            read_bounded(&link, 1 << 20, "a log"),
+            Err(IoError::NotAFile { .. })
+        ));
+        // Every reader of the module shares the rule.
+        let hdr = dir.path().join("zero.hdr");
+        std::os::unix::fs::symlink("/dev/zero", &hdr).unwrap();
+        let err = read_image(&hdr, &Limits::default()).unwrap_err();
+        assert!(matches!(err, IoError::NotAFile { .. }), "{err}");
+    }
+    let bad = dir.path().join("bad.json");
+    std::fs::write(&bad, [b'{', 0xff, b'}']).unwrap();
+    assert!(read_text_bounded(&bad, 100, "a document")
+        .unwrap_err()
+        .to_string()
+        .contains("not UTF-8"));
+}
