@@ -19,6 +19,9 @@
 //!   masked all the same, so that a grid point keeps every frame's
 //!   observation: it moves to the nearest unmasked pixel of its cell, or
 //!   is dropped.
+//! - Codes within the bracket's measured clip margin of 255
+//!   ([`super::clip`]) drop out as 255 does: noise around the clip is no
+//!   exposure information.
 
 use super::clip::Clip;
 use super::response::{solve_debevec_malik, InverseResponse, Observation};
@@ -138,7 +141,10 @@ pub fn calibrate(frames: &[Frame], ln_t: &[f64], lambda: f64) -> Calibration {
             });
         }
     }
-    let (response, monotone_fixes) = solve_debevec_malik(&obs, pixels.len(), lambda, &Clip::EXACT);
+    // Codes the bracket's own clipped areas show to be clipped say nothing
+    // about the exposure, as in a merge ([`Clip`]).
+    let clip = Clip::measure(&frames.iter().collect::<Vec<_>>()).clip;
+    let (response, monotone_fixes) = solve_debevec_malik(&obs, pixels.len(), lambda, &clip);
     Calibration {
         response,
         monotone_fixes,

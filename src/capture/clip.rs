@@ -9,25 +9,36 @@
 //!   So per channel a **margin** `m` is measured, and every code
 //!   `z >= 255 - m` is clipped ([`Clip::is_clipped`]).
 //! - The margin comes from the codes the capture's clipped areas actually
-//!   hold, never from a constant: a pixel lies inside a clipped area of a
-//!   channel when a strict majority of the codes of its
-//!   [`WINDOW`]` x `[`WINDOW`] neighbourhood (itself included) are 255 in
-//!   that channel (noise pushes a saturated pixel below 255 at most half
-//!   of the time, since it also rounds up to 255 from above the clip; an
-//!   unclipped area reads 255 at most where it is within half a code of
-//!   the clip). The deficits `255 - z` of those pixels, over every frame,
-//!   are the spread of a clipped code, and the margin is their
-//!   [`QUANTILE`] (nearest rank; the rest are the edges of clipped areas,
-//!   whose majority is clipped but whose centre is not).
-//! - A capture without clipped areas has margin 0: only 255 is clipped.
+//!   hold, never from a constant. A pixel lies inside a clipped area of a
+//!   channel when a strict majority of its `WINDOW x WINDOW - 1`
+//!   neighbours (itself left out, so the choice says nothing about its own
+//!   draw) read 255 in that channel. Its deficit `255 - z` is noise when at
+//!   most [`MAX_DEFICIT`] codes; a larger one is detail (a dark window bar,
+//!   a wire across a lamp) and is left out.
+//! - Noise is modelled as Gaussian of spread `sigma` on a value at the
+//!   clip, rounded: a clipped pixel reads 255 when its noise is above
+//!   -1/2, with probability `p0 = Phi(1/2 / sigma)`. So `sigma` follows
+//!   from the share `p0` of deficits 0 alone, which thin dark detail close
+//!   to the clip can only raise (a conservative margin), and the margin is
+//!   the smallest `m` with `P(deficit > m) = Phi(-(m + 1/2) / sigma)` at
+//!   most `1 - `[`COVER`]: `m = ceil(z sigma - 1/2)`, `z = Phi^-1(COVER)`,
+//!   capped at [`MAX_DEFICIT`]. Values above the clip read 255 more often,
+//!   so the spread of the values exactly at it, which need the margin most,
+//!   is if anything underestimated by a capture's mix; the tests measure
+//!   how far.
+//! - A capture without clipped areas has margin 0: only 255 is clipped, as
+//!   does one whose clipped areas all read 255.
 
 use super::Frame;
 
 /// Side of the neighbourhood that decides whether a pixel is inside a
 /// clipped area.
 pub const WINDOW: usize = 5;
-/// The share of clipped-area deficits the margin covers.
-pub const QUANTILE: f64 = 0.99;
+/// The share of a clipped code's noise the margin covers.
+pub const COVER: f64 = 0.999;
+/// The largest deficit taken for noise inside a clipped area; larger ones
+/// are detail.
+pub const MAX_DEFICIT: u8 = 32;
 /// The code a saturated pixel reads without noise.
 pub const CLIP_CODE: u8 = 255;
 
@@ -43,7 +54,8 @@ pub struct Clip {
 pub struct ClipMeasure {
     /// The clip rule.
     pub clip: Clip,
-    /// Per channel, the pixels found inside clipped areas.
+    /// Per channel, the pixels found inside clipped areas with a deficit
+    /// taken for noise (at most [`MAX_DEFICIT`]).
     pub samples: [usize; 3],
 }
 
@@ -78,28 +90,33 @@ impl Clip {
         let mut margin = [0u8; 3];
         let mut samples = [0usize; 3];
         for c in 0..3 {
-            let n: u64 = total[c].iter().sum();
+            let noise = &total[c][..=usize::from(MAX_DEFICIT)];
+            let n: u64 = noise.iter().sum();
             samples[c] = n as usize;
-            if n == 0 {
+            if n == 0 || noise[0] == n {
                 continue;
             }
-            // Nearest rank: the smallest deficit with at least
-            // ceil(QUANTILE n) samples at or below it.
-            let rank = (QUANTILE * n as f64).ceil() as u64;
-            let mut acc = 0;
-            for (d, &count) in total[c].iter().enumerate() {
-                acc += count;
-                if acc >= rank {
-                    margin[c] = d as u8;
-                    break;
-                }
-            }
+            margin[c] = margin_for(noise[0] as f64 / n as f64);
         }
         ClipMeasure {
             clip: Clip { margin },
             samples,
         }
     }
+}
+
+/// The margin for a share `p0` of clipped-area codes that read 255, `0 <
+/// p0 < 1` (module rules).
+fn margin_for(p0: f64) -> u8 {
+    use super::stats::normal_quantile;
+    // p0 <= 1/2 means more than half the area reads below 255: no noise
+    // at the clip does that, so the margin is the cap.
+    if p0 <= 0.5 {
+        return MAX_DEFICIT;
+    }
+    let sigma = 0.5 / normal_quantile(p0);
+    let m = (normal_quantile(COVER) * sigma - 0.5).ceil().max(0.0);
+    m.min(f64::from(MAX_DEFICIT)) as u8
 }
 
 /// Per channel, the histogram of `255 - z` over one frame's pixels inside
@@ -122,15 +139,15 @@ fn deficits(frame: &Frame) -> [[u64; 256]; 3] {
                 sat[(y + 1) * stride + x + 1] = sat[y * stride + x + 1] + row;
             }
         }
-        let majority = (WINDOW * WINDOW / 2 + 1) as u32;
+        let majority = ((WINDOW * WINDOW - 1) / 2 + 1) as u32;
         for y in r..h - r {
             for x in r..w - r {
                 let (x0, y0, x1, y1) = (x - r, y - r, x + r + 1, y + r + 1);
                 let n = sat[y1 * stride + x1] + sat[y0 * stride + x0]
                     - sat[y0 * stride + x1]
                     - sat[y1 * stride + x0];
-                if n >= majority {
-                    let z = frame.codes[3 * (y * w + x) + c];
+                let z = frame.codes[3 * (y * w + x) + c];
+                if n - u32::from(z == CLIP_CODE) >= majority {
                     hist[usize::from(CLIP_CODE - z)] += 1;
                 }
             }
@@ -181,28 +198,81 @@ mod tests {
         assert_eq!(Clip::measure(&[&dark]).samples, [0; 3]);
     }
 
-    /// A clipped area whose codes are 255, 254 and 253 with
-    /// probabilities 0.6, 0.3 and 0.1, drawn independently per pixel:
-    /// 10 % of the deficits are 2, so the 99 % margin is 2 (a window's
-    /// majority of 255s says nothing about its centre's draw); channel B,
-    /// all 255, stays 0.
-    #[test]
-    fn the_margin_covers_the_spread_of_clipped_codes() {
-        let mut rng = crate::capture::simulate::Rng::new(5);
-        let draws: Vec<u8> = (0..60 * 60)
-            .map(|_| match rng.uniform() {
-                u if u < 0.1 => 253,
-                u if u < 0.4 => 254,
-                _ => 255,
+    /// `frames` frames of side `n` whose channel R lies at the clip and
+    /// channel G two codes above it, both with Gaussian noise of spread
+    /// `sigma`, rounded and clipped at 255 as a sensor does; channel B is
+    /// 100 (no clipped area). `line` > 0 draws a dark wire (code 60) across
+    /// every `line`-th row of R and G.
+    fn noisy_clip(frames: usize, n: usize, sigma: f64, line: usize, seed: u64) -> Vec<Frame> {
+        let mut rng = crate::capture::simulate::Rng::new(seed);
+        (0..frames)
+            .map(|_| {
+                let mut code = |v: f64| (v + sigma * rng.normal()).round().min(255.0) as u8;
+                let mut codes = Vec::with_capacity(3 * n * n);
+                for y in 0..n {
+                    for _ in 0..n {
+                        let (r, g) = (code(255.0), code(257.0));
+                        if line > 0 && y % line == line / 2 {
+                            codes.extend_from_slice(&[60, 60, 100]);
+                        } else {
+                            codes.extend_from_slice(&[r, g, 100]);
+                        }
+                    }
+                }
+                Frame {
+                    width: n,
+                    height: n,
+                    codes,
+                }
             })
-            .collect();
-        let f = frame(60, 60, |x, y| {
-            let g = draws[y * 60 + x];
-            [g, g, 255]
-        });
-        let m = Clip::measure(&[&f]);
-        assert_eq!(m.clip.margin, [2, 2, 0]);
-        assert!(m.clip.is_clipped(253, 0) && !m.clip.is_clipped(252, 0));
-        assert!(m.clip.is_clipped(255, 2) && !m.clip.is_clipped(254, 2));
+            .collect()
+    }
+
+    /// The margin on paper for noise of spread `sigma` at the clip: the
+    /// smallest `m` with `Phi(-(m + 1/2) / sigma) <= 0.001`, from the
+    /// table value `Phi^-1(0.999) = 3.0902`.
+    fn margin_on_paper(sigma: f64) -> u8 {
+        (3.0902 * sigma - 0.5).ceil() as u8
+    }
+
+    /// Gaussian noise of four spreads at the clip: the margin is the one
+    /// on paper (one code more at most, where the sample's share of 255s
+    /// lands just past a boundary), and over every pixel of channel R the
+    /// share of codes below the lowest clipped one stays under 0.2 %.
+    /// Channel G, two codes above the clip, reads 255 more often and needs
+    /// no larger margin; channel B has none.
+    #[test]
+    fn the_margin_covers_gaussian_noise_at_the_clip() {
+        for (k, sigma) in [0.5, 1.0, 2.0, 3.0].into_iter().enumerate() {
+            let frames = noisy_clip(4, 100, sigma, 0, 11 + k as u64);
+            let m = Clip::measure(&frames.iter().collect::<Vec<_>>());
+            let paper = margin_on_paper(sigma);
+            let [r, g, b] = m.clip.margin;
+            assert!(
+                r == paper || r == paper + 1,
+                "sigma {sigma}: {r} vs {paper}"
+            );
+            assert!(g <= r && b == 0, "sigma {sigma}: {:?}", m.clip.margin);
+            let below = frames
+                .iter()
+                .flat_map(|f| f.codes.chunks(3))
+                .filter(|p| !m.clip.is_clipped(p[0], 0))
+                .count();
+            let share = below as f64 / (4 * 100 * 100) as f64;
+            assert!(share < 0.002, "sigma {sigma}: {share}");
+        }
+    }
+
+    /// A wire across a clipped lamp is detail, not noise: one dark row in
+    /// eight (12.5 % of the area, far past any quantile of the deficits)
+    /// leaves the margin where it is without the wire.
+    #[test]
+    fn thin_dark_detail_does_not_widen_the_margin() {
+        let plain = noisy_clip(4, 100, 0.5, 0, 3);
+        let wired = noisy_clip(4, 100, 0.5, 8, 3);
+        let m_plain = Clip::measure(&plain.iter().collect::<Vec<_>>());
+        let m_wired = Clip::measure(&wired.iter().collect::<Vec<_>>());
+        assert_eq!(m_plain.clip.margin[0], margin_on_paper(0.5));
+        assert_eq!(m_wired.clip.margin, m_plain.clip.margin);
     }
 }

@@ -17,6 +17,8 @@
 //! - [`refine`]: IMU orientations corrected by matching features against
 //!   the running merge (Kabsch in RANSAC).
 //! - [`simulate`]: captures rendered from a probe through the same model.
+//! - [`stats`]: the normal and F distributions the clip margin and the
+//!   drift test use.
 //!
 //! Nothing here reads or writes files: `crate::pipeline` does, and hands
 //! over decoded 8-bit [`Frame`]s.
@@ -32,6 +34,7 @@ pub mod refine;
 pub mod response;
 pub mod set;
 pub mod simulate;
+pub mod stats;
 
 /// An 8-bit RGB frame as the camera wrote it: codes, not radiance.
 #[derive(Clone, Debug, PartialEq, Eq)]
