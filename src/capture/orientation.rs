@@ -31,7 +31,8 @@
 //!
 //! **The ends of the log.** A frame time up to one sample interval
 //! before the first sample or after the last (the interval between the
-//! two samples at that end) takes the end sample's orientation
+//! two samples at that end, and never more than [`MAX_GAP_S`], the widest
+//! gap a frame may fall in inside the log) takes the end sample's orientation
 //! ([`ImuLog::at_frame`], which says so); further out it is an error. A
 //! camera and a sensor started together may stamp the first frame a
 //! fraction of a sample before the first reading; a frame a whole interval
@@ -128,8 +129,9 @@ impl ImuLog {
     pub fn smoothed_at(&self, t: f64, half_s: f64) -> Result<DQuat, OrientationError> {
         let s = self.at(t)?;
         // A sample exactly half_s away counts, whatever the rounding of
-        // the times as printed.
-        let h = half_s + 1e-9;
+        // the times as printed and as stored: a clock that counts from the
+        // Unix epoch holds times to 2.4e-7 s only.
+        let h = half_s + 1e-9 + 16.0 * f64::EPSILON * t.abs();
         let lo = self.times.partition_point(|&x| x < t - h);
         let hi = self.times.partition_point(|&x| x <= t + h);
         if hi - lo < 3 {
@@ -169,25 +171,26 @@ impl ImuLog {
         let n = self.times.len();
         if n >= 2 {
             let (first, last) = (self.times[0], self.times[n - 1]);
-            if t < first && first - t <= self.times[1] - first {
+            let (head, tail) = (self.times[1] - first, last - self.times[n - 2]);
+            if t < first && first - t <= head.min(MAX_GAP_S) {
                 return Ok((
                     self.quats[0],
                     Some(Snapped {
                         end: LogEnd::First,
                         time: first,
                         by: first - t,
-                        interval: self.times[1] - first,
+                        interval: head,
                     }),
                 ));
             }
-            if t > last && t - last <= last - self.times[n - 2] {
+            if t > last && t - last <= tail.min(MAX_GAP_S) {
                 return Ok((
                     self.quats[n - 1],
                     Some(Snapped {
                         end: LogEnd::Last,
                         time: last,
                         by: t - last,
-                        interval: last - self.times[n - 2],
+                        interval: tail,
                     }),
                 ));
             }
@@ -341,5 +344,18 @@ mod tests {
         // Inside, it is the slerp and no note.
         let (q, s) = log.at_frame(0.015).unwrap();
         assert!(s.is_none() && angle_between_deg(q, DQuat::from_rotation_y(0.15)) < 1e-9);
+    }
+
+    /// An end interval wider than a gap a frame may fall in does not widen
+    /// the tolerance: with samples at 0 and 2 s the tolerance is
+    /// `MAX_GAP_S` = 0.5 s, not 2 s, at both ends.
+    #[test]
+    fn the_end_tolerance_is_at_most_the_widest_gap() {
+        let q = DQuat::IDENTITY;
+        let log = ImuLog::new(vec![0.0, 2.0], vec![q; 2]);
+        assert!(log.at_frame(-0.5).unwrap().1.is_some());
+        assert!(log.at_frame(-0.51).is_err());
+        assert!(log.at_frame(2.5).unwrap().1.is_some());
+        assert!(log.at_frame(2.51).is_err());
     }
 }

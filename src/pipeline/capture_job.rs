@@ -378,7 +378,10 @@ pub struct LoadedCapture {
     /// log's white noise would otherwise pass into the world frame of every
     /// matched set.
     pub q_prior: Vec<DQuat>,
-    /// Each frame's time on the IMU clock.
+    /// Each frame's time in seconds since the IMU log's first sample: the
+    /// origin of refinement's drift model, where the IMU's world is the
+    /// log's, so that a clock that starts at a phone's uptime or the Unix
+    /// epoch changes nothing.
     pub times: Vec<f64>,
     /// The response named by the capture, if any.
     pub response: Option<PathBuf>,
@@ -511,7 +514,7 @@ pub fn load_capture(dir: &Path, report: &dyn JobReport) -> Result<LoadedCapture,
         ln_t,
         q_imu,
         q_prior,
-        times: spec.frames.iter().map(|f| f.t).collect(),
+        times: spec.frames.iter().map(|f| f.t - log.times()[0]).collect(),
         response,
         files_read,
         clip,

@@ -249,3 +249,68 @@ fn refinement_reports_what_it_did() {
         }
     }
 }
+
+/// The drift model's origin is the log's first sample, not the clock's
+/// zero: the same capture with every time (log and frames) moved by 1.7e9
+/// s, as a log stamped in Unix time is, refines to the same orientations
+/// (within the rounding of the times as printed, far under 0.001 degrees)
+/// with the same model.
+#[test]
+fn refinement_does_not_depend_on_the_clocks_origin() {
+    const SHIFT: f64 = 1.7e9;
+    let dir = tempfile::tempdir().unwrap();
+    let plain = dir.path().join("plain");
+    let mut args = vec!["--exposure", WIDE_BRACKET, "--orientations", "12"];
+    args.extend_from_slice(&NOISY_IMU);
+    simulate(&plain, PROBE, &args);
+    let shifted = dir.path().join("shifted");
+    std::fs::create_dir(&shifted).unwrap();
+    for entry in std::fs::read_dir(&plain).unwrap() {
+        let p = entry.unwrap().path();
+        if p.is_file() {
+            std::fs::copy(&p, shifted.join(p.file_name().unwrap())).unwrap();
+        }
+    }
+    std::fs::create_dir(shifted.join("frames")).unwrap();
+    for entry in std::fs::read_dir(plain.join("frames")).unwrap() {
+        let p = entry.unwrap().path();
+        std::fs::copy(&p, shifted.join("frames").join(p.file_name().unwrap())).unwrap();
+    }
+    let mut doc = read_json(&shifted.join("capture.json"));
+    let imu_name = doc["imu"].as_str().unwrap().to_string();
+    for f in doc["frames"].as_array_mut().unwrap() {
+        let t = f["t"].as_f64().unwrap();
+        f["t"] = serde_json::json!(t + SHIFT);
+    }
+    std::fs::write(
+        shifted.join("capture.json"),
+        serde_json::to_string_pretty(&doc).unwrap(),
+    )
+    .unwrap();
+    let log = std::fs::read_to_string(plain.join(&imu_name)).unwrap();
+    let moved: String = log
+        .lines()
+        .map(|line| match line.split_once(',') {
+            Some((t, rest)) if t.trim().parse::<f64>().is_ok() => {
+                format!("{:.9},{rest}\n", t.trim().parse::<f64>().unwrap() + SHIFT)
+            }
+            _ => format!("{line}\n"),
+        })
+        .collect();
+    std::fs::write(shifted.join(&imu_name), moved).unwrap();
+    let (_, _, a) = merge(&plain, "m", &[]);
+    let (_, _, b) = merge(&shifted, "m", &[]);
+    assert_eq!(a["refinement"]["model"], b["refinement"]["model"]);
+    let worst = a["frames"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .zip(b["frames"].as_array().unwrap())
+        .map(|(x, y)| angle(quat(&x["q_refined"]), quat(&y["q_refined"])))
+        .fold(0.0, f64::max);
+    println!(
+        "clock moved by {SHIFT} s: refined orientations differ by at most {worst:.2e} deg; model {}",
+        a["refinement"]["model"]
+    );
+    assert!(worst < 1e-3, "{worst} deg");
+}

@@ -80,7 +80,8 @@ pub struct RefineFrame<'a> {
     /// The same, smoothed ([`super::orientation::ImuLog::smoothed_at`]):
     /// the solve's IMU term.
     pub prior: DQuat,
-    /// Its time on the IMU's clock, seconds.
+    /// Its time in seconds since the IMU log's first sample (the drift
+    /// model's origin).
     pub t: f64,
     /// Its green channel's noise, codes ([`super::noise`]).
     pub noise: f64,
