@@ -54,7 +54,8 @@ struct Args {
     /// Orientation refinement: features (every pair of overlapping frames
     /// matched by corners, guided by the IMU, and all orientations solved
     /// at once with the IMU as a prior whose noise and drift the matches
-    /// measure; a frame no pair links keeps its IMU orientation; the
+    /// measure; a frame no pair links keeps its IMU orientation, or follows
+    /// the bracket mates it shares IMU samples with; the
     /// report's "refinement" says what was done with the IMU and why) or
     /// none (the IMU orientations as they are).
     #[arg(long, value_enum, default_value = "features")]

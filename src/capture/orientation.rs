@@ -12,9 +12,11 @@
 //! The log must be sorted with no repeated time; a frame may not fall
 //! outside it, nor in a gap wider than [`MAX_GAP_S`] between samples.
 //!
-//! **Smoothing.** Refinement's IMU terms use [`ImuLog::smoothed_at`] (placement
-//! without refinement, the report's `q_imu` and a frame refinement cannot
-//! match keep the slerp): the orientation
+//! **Smoothing.** Refinement's IMU terms use [`ImuLog::smoothed_at`]
+//! (placement without refinement, the report's `q_imu`, and every frame
+//! when refinement links none keep the slerp), and
+//! [`ImuLog::smoothed_weights`] says how the priors of nearby frames share
+//! its error: the orientation
 //! a local straight-line fit of the samples within [`SMOOTH_HALF_S`] of
 //! `t` gives at `t` (a first-order Savitzky-Golay filter on the rotation
 //! vectors `r_i = log(q_i s^-1)` of the samples relative to the slerp `s`
@@ -161,6 +163,48 @@ impl ImuLog {
         // The line at dt = 0.
         let a = mr - b * mt;
         Ok((DQuat::from_scaled_axis(a) * s).normalize())
+    }
+
+    /// How the error of [`ImuLog::smoothed_at`]`(t, half_s)` is made of the
+    /// samples' own errors, to first order: pairs `(sample index, weight)`
+    /// with `error = sum weight_i n_i` for white sample errors `n_i`, the
+    /// weights summing to 1. For the straight-line fit, `w_i = 1 / n -
+    /// m (d_i - m) / S` with `d_i = t_i - t`, `m` their mean and
+    /// `S = sum (d_i - m)^2`; for the slerp, `1 - f` and `f` on the two samples around `t`
+    /// (1 on a sample at `t`). Two frames whose windows share samples have
+    /// correlated errors, `cov = sigma^2 sum_i w_i w'_i`: the frames of a
+    /// bracket, 40 ms apart, share most of a 100 ms window. The same errors
+    /// as [`ImuLog::at`].
+    pub fn smoothed_weights(
+        &self,
+        t: f64,
+        half_s: f64,
+    ) -> Result<Vec<(usize, f64)>, OrientationError> {
+        self.at(t)?;
+        let h = half_s + 1e-9 + 16.0 * f64::EPSILON * t.abs();
+        let lo = self.times.partition_point(|&x| x < t - h);
+        let hi = self.times.partition_point(|&x| x <= t + h);
+        if hi - lo < 3 {
+            let k = self.times.partition_point(|&s| s < t);
+            if self.times[k] == t {
+                return Ok(vec![(k, 1.0)]);
+            }
+            let f = (t - self.times[k - 1]) / (self.times[k] - self.times[k - 1]);
+            return Ok(vec![(k - 1, 1.0 - f), (k, f)]);
+        }
+        let n = (hi - lo) as f64;
+        let mt = (lo..hi).map(|i| self.times[i] - t).sum::<f64>() / n;
+        let stt: f64 = (lo..hi).map(|i| (self.times[i] - t - mt).powi(2)).sum();
+        Ok((lo..hi)
+            .map(|i| {
+                let slope = if stt > 0.0 {
+                    mt * (self.times[i] - t - mt) / stt
+                } else {
+                    0.0
+                };
+                (i, 1.0 / n - slope)
+            })
+            .collect())
     }
 
     /// The orientation at frame time `t` (module rules): as
@@ -344,6 +388,38 @@ mod tests {
         // Inside, it is the slerp and no note.
         let (q, s) = log.at_frame(0.015).unwrap();
         assert!(s.is_none() && angle_between_deg(q, DQuat::from_rotation_y(0.15)) < 1e-9);
+    }
+
+    /// On paper: samples every 10 ms, a frame on a sample's time has the 11
+    /// samples of its window at weight 1/11 each (their mean time is the
+    /// frame's, so the slope's term is 0); a frame 40 ms later shares 7 of
+    /// them, so the two priors' covariance is 7/121 of a sample's variance
+    /// and each one's variance 11/121: correlation 7/11. Off a sample's
+    /// time the weights still sum to 1 and reproduce the fit: a noise that
+    /// is a straight line in time passes through them exactly.
+    #[test]
+    fn smoothing_weights_give_the_priors_covariance() {
+        let times: Vec<f64> = (0..200).map(|i| i as f64 / 100.0).collect();
+        let log = ImuLog::new(times.clone(), vec![DQuat::IDENTITY; 200]);
+        let a = log.smoothed_weights(0.5, SMOOTH_HALF_S).unwrap();
+        let b = log.smoothed_weights(0.54, SMOOTH_HALF_S).unwrap();
+        assert_eq!(a.len(), 11);
+        assert!(a.iter().all(|&(_, w)| (w - 1.0 / 11.0).abs() < 1e-12));
+        let cov: f64 = a
+            .iter()
+            .filter_map(|&(i, wa)| b.iter().find(|p| p.0 == i).map(|p| wa * p.1))
+            .sum();
+        assert!((cov - 7.0 / 121.0).abs() < 1e-12, "{cov}");
+        let off = log.smoothed_weights(0.5037, SMOOTH_HALF_S).unwrap();
+        let sum: f64 = off.iter().map(|p| p.1).sum();
+        let line: f64 = off.iter().map(|&(i, w)| w * (3.0 + 2.0 * times[i])).sum();
+        assert!((sum - 1.0).abs() < 1e-12);
+        assert!((line - (3.0 + 2.0 * 0.5037)).abs() < 1e-12, "{line}");
+        // Fewer than three samples in the window: the slerp's weights.
+        let sparse = ImuLog::new(vec![0.0, 0.4], vec![DQuat::IDENTITY; 2]);
+        let w = sparse.smoothed_weights(0.1, SMOOTH_HALF_S).unwrap();
+        assert_eq!(w.len(), 2);
+        assert!((w[0].1 - 0.75).abs() < 1e-12 && (w[1].1 - 0.25).abs() < 1e-12);
     }
 
     /// An end interval wider than a gap a frame may fall in does not widen

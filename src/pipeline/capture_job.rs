@@ -378,6 +378,9 @@ pub struct LoadedCapture {
     /// log's white noise would otherwise pass into the world frame of every
     /// matched set.
     pub q_prior: Vec<DQuat>,
+    /// The log samples each `q_prior` averages, with their weights
+    /// ([`ImuLog::smoothed_weights`]).
+    pub prior_weights: Vec<Vec<(usize, f64)>>,
     /// Each frame's time in seconds since the IMU log's first sample: the
     /// origin of refinement's drift model, where the IMU's world is the
     /// log's, so that a clock that starts at a phone's uptime or the Unix
@@ -425,6 +428,7 @@ pub fn load_capture(dir: &Path, report: &dyn JobReport) -> Result<LoadedCapture,
     let mut isos = Vec::new();
     let mut q_imu = Vec::new();
     let mut q_prior = Vec::new();
+    let mut prior_weights = Vec::new();
     for fs in &spec.frames {
         let path = dir.join(&fs.file);
         let frame = read_frame(&path)?;
@@ -477,6 +481,7 @@ pub fn load_capture(dir: &Path, report: &dyn JobReport) -> Result<LoadedCapture,
         }
         let at = snapped.map_or(fs.t, |s| s.time);
         q_prior.push(log.smoothed_at(at, SMOOTH_HALF_S).map_err(in_log)?);
+        prior_weights.push(log.smoothed_weights(at, SMOOTH_HALF_S).map_err(in_log)?);
         times.push(t);
         isos.push(fs.iso.or(exif.and_then(|e| e.iso)));
         q_imu.push(q);
@@ -514,6 +519,7 @@ pub fn load_capture(dir: &Path, report: &dyn JobReport) -> Result<LoadedCapture,
         ln_t,
         q_imu,
         q_prior,
+        prior_weights,
         times: spec.frames.iter().map(|f| f.t - log.times()[0]).collect(),
         response,
         files_read,
@@ -604,12 +610,14 @@ pub fn run_merge(job: &MergeJob, report: &dyn JobReport) -> Result<MergeOutcome,
                 .zip(&cap.q_prior)
                 .zip(&cap.times)
                 .zip(cap.noise())
-                .map(|(((p, &prior), &t), noise)| RefineFrame {
+                .zip(&cap.prior_weights)
+                .map(|((((p, &prior), &t), noise), weights)| RefineFrame {
                     frame: p.frame,
                     imu: p.q,
                     prior,
                     t,
                     noise: noise[1],
+                    weights,
                 })
                 .collect();
             let r = refine(&input, &cap.camera, &response, &clip);
@@ -674,7 +682,7 @@ pub fn run_merge(job: &MergeJob, report: &dyn JobReport) -> Result<MergeOutcome,
         let alone = r.frames.iter().filter(|x| !x.linked).count();
         if alone > 0 {
             report.warn(&format!(
-                "{}: {alone} of {} frames matched no other frame and keep their IMU orientation{} (see the report's refinement)",
+                "{}: {alone} of {} frames matched no other frame and keep their IMU orientation{}, or follow the bracket mates they share IMU samples with (see the report's refinement)",
                 job.capture.display(),
                 r.frames.len(),
                 match r.model {
@@ -737,25 +745,43 @@ pub fn run_merge(job: &MergeJob, report: &dyn JobReport) -> Result<MergeOutcome,
 /// why, and the measured noise levels.
 fn refinement_json(r: &Refinement) -> Value {
     let confidence = 100.0 * crate::capture::refine::solve::DRIFT_CONFIDENCE;
+    let test = |chi2: f64, redundancy: f64| {
+        format!(
+            "chi-square {chi2:.1}, against {:.1} for 3 and {redundancy:.0} degrees of freedom (3 times F's quantile, the IMU's noise being measured)",
+            crate::capture::refine::solve::drift_threshold(redundancy.max(1.0))
+        )
+    };
     let (model, why, drift) = match r.model {
         Model::Drift {
             rate,
             standard_error,
             chi2,
+            redundancy,
         } => (
             "drift",
             format!(
-                "the IMU's drift differs from zero at {confidence} % confidence (chi-square {chi2:.1} with 3 degrees of freedom): removed"
+                "the IMU's drift differs from zero at {confidence} % confidence ({}): removed",
+                test(chi2, redundancy)
             ),
             json!({"deg_per_s": [rate.x.to_degrees(), rate.y.to_degrees(), rate.z.to_degrees()],
-                   "standard_error_deg_per_s": standard_error.to_degrees(), "chi2": chi2}),
+                   "standard_error_deg_per_s": standard_error.to_degrees(), "chi2": chi2,
+                   "redundancy": redundancy}),
         ),
-        Model::Offset { chi2 } => (
+        Model::Offset { chi2, redundancy } => (
             "offset",
             format!(
-                "the drift the matched frames show (chi-square {chi2:.1} with 3 degrees of freedom) does not differ from zero at {confidence} % confidence: each matched set keeps the IMU's mean orientation"
+                "the drift the matched frames show ({}) does not differ from zero at {confidence} % confidence: each matched set keeps the IMU's mean orientation",
+                test(chi2, redundancy)
             ),
-            json!({"chi2": chi2}),
+            json!({"chi2": chi2, "redundancy": redundancy}),
+        ),
+        Model::None if r.edges > 0 => (
+            "none",
+            format!(
+                "{} pairs matched, but none agreed with the IMU and the other pairs: every frame keeps its IMU orientation",
+                r.edges
+            ),
+            Value::Null,
         ),
         Model::None => (
             "none",

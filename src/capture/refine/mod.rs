@@ -15,7 +15,10 @@
 //!   frame's IMU orientation as a prior whose noise and drift the data
 //!   measure, as the best stitchers do (OpenCV's `BundleAdjusterRay`,
 //!   Hugin's optimiser), so that one bad pair cannot drag the rest and a
-//!   frame that matched nothing keeps its IMU orientation.
+//!   frame that matched nothing keeps its IMU orientation (or follows the
+//!   bracket mates its IMU error is shared with).
+//! - [`correlation`]: how the frames' smoothed IMU priors err together,
+//!   from the log samples each one averages.
 //! - [`skyline`]: the solver's linear algebra.
 //!
 //! Rules:
@@ -47,6 +50,7 @@
 //! against that drift rejected every correct match, while the drift it
 //! removed from the rejected frames turned them 16 to 57 degrees off.
 
+pub mod correlation;
 pub mod features;
 pub mod matching;
 pub mod skyline;
@@ -57,6 +61,7 @@ use super::clip::Clip;
 use super::orientation::angle_between_deg;
 use super::response::InverseResponse;
 use super::Frame;
+use correlation::PriorCorrelation;
 use features::Prepared;
 use glam::DQuat;
 use matching::{candidate_pairs, match_pair};
@@ -85,6 +90,10 @@ pub struct RefineFrame<'a> {
     pub t: f64,
     /// Its green channel's noise, codes ([`super::noise`]).
     pub noise: f64,
+    /// The log samples `prior` averages, with their weights
+    /// ([`super::orientation::ImuLog::smoothed_weights`]): how its error is
+    /// shared with other frames'.
+    pub weights: &'a [(usize, f64)],
 }
 
 /// The refined orientation of one frame.
@@ -160,6 +169,8 @@ pub fn refine(
         .collect();
     let priors: Vec<DQuat> = frames.iter().map(|f| f.prior).collect();
     let times: Vec<f64> = frames.iter().map(|f| f.t).collect();
+    let weights: Vec<Vec<(usize, f64)>> = frames.iter().map(|f| f.weights.to_vec()).collect();
+    let corr = PriorCorrelation::from_weights(&weights);
     let focal = camera.fx.max(camera.fy);
     let search = ((SEARCH_DEG.to_radians() * focal).ceil() as usize).max(2);
     let pixel_deg = (1.0 / focal).to_degrees();
@@ -203,14 +214,14 @@ pub fn refine(
         }
         let index: Vec<usize> = (0..pairs.len()).filter(|&p| found[p].is_some()).collect();
         let edges: Vec<Edge> = index.iter().filter_map(|&p| found[p].clone()).collect();
-        let solution = solve::solve(&edges, &priors, &times, focal);
+        let solution = solve::solve(&edges, &priors, &times, focal, &corr);
         q = solution.q.clone();
         last = Some((index, solution));
     }
     let edges: Vec<&Edge> = found.iter().flatten().collect();
     let mut solution = match last {
         Some((_, s)) => s,
-        None => solve::solve(&[], &priors, &times, focal),
+        None => solve::solve(&[], &priors, &times, focal, &corr),
     };
     if solution.model == Model::None {
         solution.q = frames.iter().map(|f| f.imu).collect();

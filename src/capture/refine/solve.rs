@@ -9,21 +9,29 @@
 //!   should agree, `R_i a - R_j b = 0` (the ray residual of OpenCV's
 //!   `BundleAdjusterRay`), with standard deviation `sigma_m` (radians)
 //!   and Huber's weight (constant [`HUBER_K`]) against the odd bad match.
-//! - **IMU terms**, one per frame: `log(P_k R_k^-1) - w t_k = 0` for the
-//!   frame's (smoothed) IMU orientation `P_k` at time `t_k`, standard
-//!   deviation `sigma_n`. The IMU's error is modelled as its drift, a
-//!   gyroscope bias integrated from the start of the log (0 at `t = 0`,
-//!   which fixes the world frame: the IMU's own at the start), plus noise.
-//!   A frame no pair matched is held by its IMU term alone: it keeps its
-//!   IMU orientation, less the drift when there is one.
+//! - **IMU terms**: the residual of each frame `e_k = log(P_k R_k^-1) - w
+//!   t_k` for its (smoothed) IMU orientation `P_k` at time `t_k` (seconds
+//!   from the log's first sample), one joint term per cluster of frames
+//!   whose priors share log samples, `e_c^T (sigma_n^2 C_c)^-1 e_c`
+//!   ([`super::correlation`]): `sigma_n` is the noise of one log sample
+//!   (each axis) and `C_c` the priors' covariance in those units. The
+//!   IMU's error is modelled as its drift, a gyroscope bias integrated
+//!   from the start of the log (0 there, which fixes the world frame: the
+//!   IMU's own at the start), plus the samples' noise. A frame no pair
+//!   matched is held by its IMU term: alone in its cluster it keeps its
+//!   IMU orientation, less the drift when there is one; with bracket mates
+//!   that matched, it follows them as far as their priors' correlation
+//!   says (the conditional mean of its prior error given theirs).
 //! - **Noise levels from the data.** `sigma_m` is the robust scale of the
 //!   match residuals (their median over the Rayleigh median
 //!   `sqrt(2 ln 2)`: a residual is a 2-D error across the bearing);
 //!   `sigma_n` is a variance component (Foerstner 1979): the IMU terms'
-//!   squared residuals over their redundancy, which per frame is
-//!   `tr(I_k (I_k + I / sigma_n^2)^-1)` for the frame's image information
-//!   `I_k`, less 3 per matched set of frames (its rotation as a whole is
-//!   the IMU's to fix) and 3 for the drift. So a noisy IMU (large
+//!   whitened squared residuals over their redundancy, which per cluster
+//!   is `tr(N_c^-1 I_c)` for its frames' image information `I_c` and `N_c
+//!   = I_c + C_c^-1 / sigma_n^2` (per frame `tr(I_k (I_k + I /
+//!   sigma_n^2)^-1)` when the priors are independent), less 3 per matched
+//!   set of frames (its rotation as a whole is the IMU's to fix) and 3 for
+//!   the drift. So a noisy IMU (large
 //!   residuals) gives way to the images, and an exact one (residuals as
 //!   small as the images' own error) keeps the frames where it put them.
 //! - **Edges the IMU contradicts** leave first: an edge's rotation
@@ -34,8 +42,11 @@
 //!   (the median disagreement), not on the solution: a wrong edge bends
 //!   the solution away from the IMU as a whole (half a ring turned by its
 //!   error), which would widen a test read from the solution until it hid
-//!   the edge. A wrong edge the IMU cannot tell from a right one is wrong
-//!   by less than the IMU's own noise.
+//!   the edge. Each edge's expected disagreement is its own pair's: the
+//!   IMU's relative rotation of two bracket mates, which share most of
+//!   their samples, is far more precise than that of two frames a turn
+//!   apart (see [`contradicted_edges`]). A wrong edge the IMU cannot tell
+//!   from a right one is wrong by less than the IMU's own noise.
 //! - **Edges that disagree** with the solution, fitting fewer than half
 //!   of their matches within [`INLIER_PX`] pixels, are left out one at a
 //!   time, the one whose matches the solution fits worst first (by their
@@ -45,8 +56,11 @@
 //!   misfit too, but it misfits most.
 //! - **The drift model** is kept only when the data support it: the
 //!   estimated `w` must differ from zero by more than chance, its
-//!   Mahalanobis distance under its own covariance above the
-//!   [`DRIFT_CONFIDENCE`] quantile of chi-square with 3 degrees of freedom.
+//!   Mahalanobis distance squared under its own covariance, over 3, above
+//!   the [`DRIFT_CONFIDENCE`] quantile of Fisher's F with 3 and the IMU
+//!   terms' redundancy as degrees of freedom (the covariance rests on a
+//!   measured `sigma_n`; the test tends to chi-square's as the redundancy
+//!   grows).
 //!   The covariance says at once how many frames constrain the drift, how
 //!   spread they are in time and how consistent their residuals are.
 //!   Otherwise the solve is repeated without it (an offset per matched
@@ -56,17 +70,22 @@
 //!   envelope storage in reverse Cuthill-McKee order of the frames, the
 //!   drift last ([`super::skyline`]).
 
+use super::correlation::{invert_spd, PriorCorrelation};
 use super::matching::{Edge, INLIER_PX};
 use super::skyline::{reverse_cuthill_mckee, Skyline};
+use crate::capture::stats::f_quantile;
 use glam::{DMat3, DQuat, DVec3};
 
-/// Huber's constant, in standard deviations (95 % efficiency under
-/// Gaussian errors).
-pub const HUBER_K: f64 = 1.345;
+/// Huber's constant, in standard deviations of each axis: a match
+/// residual is a 2-D error across the bearing, whose length under Gaussian
+/// noise is Rayleigh, and 95 % of good matches fall within `sqrt(-2 ln
+/// 0.05)` = 2.448 and keep their full weight.
+pub const HUBER_K: f64 = 2.448;
 /// The confidence at which the drift must differ from zero.
 pub const DRIFT_CONFIDENCE: f64 = 0.999;
 /// The chi-square quantile with 3 degrees of freedom at
-/// [`DRIFT_CONFIDENCE`].
+/// [`DRIFT_CONFIDENCE`]: the contradicted-edge test, whose IMU noise is a
+/// median over many edges.
 const CHI2_3: f64 = 16.266;
 /// The IMU's noise assumed before the data say otherwise, radians (a
 /// third of the search window, 1.5 degrees).
@@ -100,12 +119,17 @@ pub enum Model {
         standard_error: f64,
         /// Its Mahalanobis distance squared from zero.
         chi2: f64,
+        /// The IMU terms' redundancy, the F test's second degrees of
+        /// freedom.
+        redundancy: f64,
     },
     /// The drift was not significant (its chi-square given): each matched
     /// set takes the IMU's mean orientation.
     Offset {
         /// The drift's Mahalanobis distance squared, under the threshold.
         chi2: f64,
+        /// The IMU terms' redundancy when it was tested.
+        redundancy: f64,
     },
     /// No frame matched another: the IMU orientations stand.
     None,
@@ -129,9 +153,16 @@ pub struct Solution {
 }
 
 /// Solves for every frame's orientation (module rules). `priors` are the
-/// IMU orientations, `times` the frame times, `focal` the focal length in
-/// pixels.
-pub fn solve(edges: &[Edge], priors: &[DQuat], times: &[f64], focal: f64) -> Solution {
+/// IMU orientations, `times` the frame times (seconds from the log's
+/// start), `focal` the focal length in pixels, `corr` how the priors err
+/// together ([`PriorCorrelation`]).
+pub fn solve(
+    edges: &[Edge],
+    priors: &[DQuat],
+    times: &[f64],
+    focal: f64,
+    corr: &PriorCorrelation,
+) -> Solution {
     let n = priors.len();
     let mut state = State {
         q: priors.to_vec(),
@@ -154,8 +185,11 @@ pub fn solve(edges: &[Edge], priors: &[DQuat], times: &[f64], focal: f64) -> Sol
     let mut kept = vec![true; edges.len()];
     let mut drift = true;
     let mut last = Info::default();
-    // The drift's chi-square when it was tested.
+    // The drift's chi-square when it was tested, and the IMU terms'
+    // redundancy then.
     let mut tested = 0.0;
+    let mut redundancy = 0.0;
+    let mut tested_redundancy = 0.0;
     loop {
         let mut rounds = 0;
         while rounds < MAX_ROUNDS {
@@ -165,6 +199,7 @@ pub fn solve(edges: &[Edge], priors: &[DQuat], times: &[f64], focal: f64) -> Sol
                 kept: &kept,
                 priors,
                 times,
+                corr,
                 sigma_m,
                 sigma_n,
                 drift,
@@ -173,7 +208,11 @@ pub fn solve(edges: &[Edge], priors: &[DQuat], times: &[f64], focal: f64) -> Sol
             // Edges the IMU contradicts leave, and the solve runs again.
             let contradicted = contradicted_edges(&system, &state, &shapes);
             let new_m = match_scale(edges, &kept, &state).unwrap_or(sigma_m);
-            let new_n = imu_scale(&system, &state, &last, &sets).unwrap_or(sigma_n);
+            let (new_n, nu) = match imu_scale(&system, &state, &last, &sets) {
+                Some((scale, nu)) => (scale, nu),
+                None => (sigma_n, 0.0),
+            };
+            redundancy = nu;
             if !contradicted.is_empty() {
                 for k in contradicted {
                     kept[k] = false;
@@ -202,8 +241,9 @@ pub fn solve(edges: &[Edge], priors: &[DQuat], times: &[f64], focal: f64) -> Sol
         }
         if drift {
             tested = last.drift_chi2;
+            tested_redundancy = redundancy;
         }
-        if drift && tested < CHI2_3 {
+        if drift && !drift_significant(tested, redundancy) {
             drift = false;
             state.w = DVec3::ZERO;
             continue;
@@ -219,9 +259,13 @@ pub fn solve(edges: &[Edge], priors: &[DQuat], times: &[f64], focal: f64) -> Sol
             rate: state.w,
             standard_error: last.drift_se,
             chi2: last.drift_chi2,
+            redundancy,
         }
     } else {
-        Model::Offset { chi2: tested }
+        Model::Offset {
+            chi2: tested,
+            redundancy: tested_redundancy,
+        }
     };
     if !any_set {
         state.q = priors.to_vec();
@@ -239,6 +283,25 @@ pub fn solve(edges: &[Edge], priors: &[DQuat], times: &[f64], focal: f64) -> Sol
 struct State {
     q: Vec<DQuat>,
     w: DVec3,
+}
+
+/// The least `chi2` a drift needs to be significant with `redundancy`
+/// degrees of freedom in the IMU's noise ([`drift_significant`]).
+pub fn drift_threshold(redundancy: f64) -> f64 {
+    3.0 * f_quantile(DRIFT_CONFIDENCE, 3.0, redundancy)
+}
+
+/// Whether a drift with Mahalanobis distance squared `chi2` (under the
+/// IMU noise the data measured with `redundancy` degrees of freedom)
+/// differs from zero at [`DRIFT_CONFIDENCE`]: `chi2 / 3` against the F
+/// quantile with 3 and `redundancy` degrees of freedom, since the noise
+/// is itself estimated (chi-square's quantile over 3 as the redundancy
+/// grows; none below one degree of freedom, where nothing is measured).
+fn drift_significant(chi2: f64, redundancy: f64) -> bool {
+    if redundancy < 1.0 {
+        return false;
+    }
+    chi2 > drift_threshold(redundancy)
 }
 
 /// The same rotation with `w >= 0`, whose log is the short rotation vector.
@@ -290,12 +353,17 @@ fn shape(e: &Edge) -> DMat3 {
 
 /// The kept edges the IMU contradicts (module rules): each edge's
 /// rotation against the IMU's relative rotation of its two frames, drift
-/// removed, `r = log(R_edge R_imu^-1)`; the IMU's relative noise `s` (each
-/// axis) is measured on the edges themselves, robustly, as the median
-/// `|r|` over the median of a chi with 3 degrees of freedom; an edge leaves
-/// when `r^T (C_edge + s^2 I)^-1 r` exceeds the chi-square quantile, `C_edge`
-/// its own covariance (`sigma_m^2` over its information). With fewer than
-/// three edges a median says nothing and none leaves.
+/// removed, `r = log(R_edge R_imu^-1)`. The IMU's relative rotation of
+/// frames `i, j` errs with variance `s^2 v_ij` (each axis), `v_ij = C_ii +
+/// C_jj - 2 C_ij` from the priors' correlation: two frames of a bracket
+/// share most of their samples and their relative rotation is nearly
+/// exact, two frames of different turns are independent. The scale `s` is
+/// measured on the edges themselves, robustly, as the median of `|r| /
+/// sqrt(v_ij)` over the median of a chi with 3 degrees of freedom; an edge
+/// leaves when `r^T (C_edge + s^2 v_ij I)^-1 r` exceeds the chi-square
+/// quantile, `C_edge` its own covariance (`sigma_m^2` over its
+/// information). With fewer than three edges a median says nothing and
+/// none leaves.
 fn contradicted_edges(g: &Gauss, s: &State, shapes: &[DMat3]) -> Vec<usize> {
     let imu = |k: usize| {
         let p = g.priors[k];
@@ -316,18 +384,36 @@ fn contradicted_edges(g: &Gauss, s: &State, shapes: &[DMat3]) -> Vec<usize> {
             log_diff(e.rotation, imu(e.j).inverse() * imu(e.i))
         })
         .collect();
-    let mut lengths: Vec<f64> = r.iter().map(|v| v.length()).collect();
+    let v: Vec<f64> = kept
+        .iter()
+        .map(|&k| {
+            let (i, j) = (g.edges[k].i, g.edges[k].j);
+            let v = g.corr.cov(i, i) + g.corr.cov(j, j) - 2.0 * g.corr.cov(i, j);
+            v.max(RELATIVE_FLOOR * (g.corr.cov(i, i) + g.corr.cov(j, j)))
+        })
+        .collect();
+    let mut lengths: Vec<f64> = r
+        .iter()
+        .zip(&v)
+        .map(|(r, v)| r.length() / v.sqrt())
+        .collect();
     let spread = median(&mut lengths).map_or(0.0, |m| m / CHI3_MEDIAN);
-    let imu_cov = DMat3::from_diagonal(DVec3::splat(spread * spread));
     kept.iter()
         .zip(&r)
-        .filter(|&(&k, r)| {
+        .zip(&v)
+        .filter(|&((&k, r), &v)| {
+            let imu_cov = DMat3::from_diagonal(DVec3::splat(spread * spread * v));
             let cov = (shapes[k] / (g.sigma_m * g.sigma_m)).inverse() + imu_cov;
             r.dot(cov.inverse() * *r) > CHI2_3
         })
-        .map(|(&k, _)| k)
+        .map(|((&k, _), _)| k)
         .collect()
 }
+
+/// The smallest relative variance of two priors, relative to the sum of
+/// theirs: two frames at one time share every sample, and their relative
+/// rotation is then held to the images' precision rather than exactly.
+const RELATIVE_FLOOR: f64 = 1e-3;
 
 /// How much worse the solution fits an edge's matches than the edge's own
 /// rotation does: the difference of their sums of squared residuals (in
@@ -377,28 +463,56 @@ fn match_scale(edges: &[Edge], kept: &[bool], s: &State) -> Option<f64> {
     median(&mut r).map(|m| m / RAYLEIGH_MEDIAN)
 }
 
-/// The IMU's variance component (module rules), or `None` when its
-/// redundancy is too small to say.
-fn imu_scale(g: &Gauss, s: &State, info: &Info, sets: &[Option<usize>]) -> Option<f64> {
+/// The IMU's variance component (module rules) and its redundancy, or
+/// `None` when the redundancy is too small to say. The squared residuals
+/// are whitened cluster by cluster, `e_c^T C_c^-1 e_c`, and a cluster's
+/// redundancy is `tr(N_c^-1 I_c)` for its frames' image information `I_c`
+/// (block diagonal) and `N_c = I_c + C_c^-1 / sigma_n^2`: per frame
+/// `tr(I_k (I_k + I / sigma_n^2)^-1)` when the priors are independent.
+fn imu_scale(g: &Gauss, s: &State, info: &Info, sets: &[Option<usize>]) -> Option<(f64, f64)> {
     let omega = 1.0 / (g.sigma_n * g.sigma_n);
     let (mut sum, mut redundancy) = (0.0, 0.0);
-    for k in 0..g.priors.len() {
-        let e = g.imu_residual(s, k);
-        sum += e.length_squared();
-        let img = info.image[k];
-        let total = img + DMat3::from_diagonal(DVec3::splat(omega));
-        redundancy += (img * total.inverse())
-            .to_cols_array()
-            .iter()
-            .step_by(4)
-            .sum::<f64>();
+    for (frames, cinfo) in g.corr.clusters() {
+        let m = frames.len();
+        let e: Vec<DVec3> = frames.iter().map(|&k| g.imu_residual(s, k)).collect();
+        for a in 0..m {
+            for b in 0..m {
+                sum += cinfo[a * m + b] * e[a].dot(e[b]);
+            }
+        }
+        // N_c, 3m x 3m, row-major.
+        let d = 3 * m;
+        let mut normal = vec![0.0; d * d];
+        for a in 0..m {
+            let img = info.image[frames[a]];
+            for r in 0..3 {
+                for c in 0..3 {
+                    normal[(3 * a + r) * d + 3 * a + c] += img.col(c)[r];
+                }
+            }
+            for b in 0..m {
+                for r in 0..3 {
+                    normal[(3 * a + r) * d + 3 * b + r] += omega * cinfo[a * m + b];
+                }
+            }
+        }
+        let inverse = invert_spd(&normal, d);
+        // tr(N^-1 I_c): I_c is block diagonal.
+        for a in 0..m {
+            let img = info.image[frames[a]];
+            for r in 0..3 {
+                for c in 0..3 {
+                    redundancy += inverse[(3 * a + r) * d + 3 * a + c] * img.col(r)[c];
+                }
+            }
+        }
     }
     let count = sets.iter().flatten().max().map_or(0, |m| m + 1);
     redundancy -= 3.0 * count as f64;
     if g.drift {
         redundancy -= 3.0;
     }
-    (redundancy >= 1.0).then(|| (sum / redundancy).sqrt())
+    (redundancy >= 1.0).then(|| ((sum / redundancy).sqrt(), redundancy))
 }
 
 /// The frames joined by kept edges: a set index per frame in a set of two
@@ -446,6 +560,7 @@ struct Gauss<'a> {
     kept: &'a [bool],
     priors: &'a [DQuat],
     times: &'a [f64],
+    corr: &'a PriorCorrelation,
     sigma_m: f64,
     sigma_n: f64,
     drift: bool,
@@ -480,6 +595,10 @@ impl Gauss<'_> {
         for (e, _) in self.edges.iter().zip(self.kept).filter(|(_, &k)| k) {
             neighbours[e.i].push(e.j);
             neighbours[e.j].push(e.i);
+        }
+        // The IMU terms of a cluster join its frames too.
+        for (k, list) in neighbours.iter_mut().enumerate() {
+            list.extend(self.corr.mates(k));
         }
         let order = reverse_cuthill_mckee(&neighbours);
         let mut pos = vec![0usize; n];
@@ -576,29 +695,45 @@ impl Gauss<'_> {
         }
     }
 
+    /// The IMU terms, one joint term per cluster of correlated priors:
+    /// `e_c^T (sigma_n^2 C_c)^-1 e_c` with `e_k` the frame's residual, whose
+    /// Jacobian is `-I` in its own orientation and `-t_k I` in the drift.
     fn add_imu(&self, s: &State, pos: &[usize], n: usize, h: &mut Skyline, g: &mut [f64]) {
         let omega = 1.0 / (self.sigma_n * self.sigma_n);
-        for (k, &at) in pos.iter().enumerate().take(n) {
-            let e = self.imu_residual(s, k);
-            let p = 3 * at;
-            for a in 0..3 {
-                h.add(p + a, p + a, omega);
-            }
-            // J_k = -I: the gradient J^T e omega.
-            add_vec(g, p, -e * omega);
-            if self.drift {
-                let t = self.times[k];
-                let wr = 3 * n;
-                for a in 0..3 {
-                    h.add(wr + a, wr + a, omega * t * t);
-                    // J_w^T J_k = (-t I)(-I).
-                    h.add(wr + a, p + a, omega * t);
+        let wr = 3 * n;
+        for (frames, cinfo) in self.corr.clusters() {
+            let m = frames.len();
+            let e: Vec<DVec3> = frames.iter().map(|&k| self.imu_residual(s, k)).collect();
+            for a in 0..m {
+                let (ka, pa) = (frames[a], 3 * pos[frames[a]]);
+                // (C^-1 e)_a, and its weight on the drift.
+                let mut pe = DVec3::ZERO;
+                let mut pt = 0.0;
+                for b in 0..m {
+                    let l = omega * cinfo[a * m + b];
+                    pe += e[b] * l;
+                    pt += l * self.times[frames[b]];
+                    let pb = 3 * pos[frames[b]];
+                    // Lower triangle of the frame blocks: (-I) l (-I).
+                    if pb <= pa {
+                        for x in 0..3 {
+                            h.add(pa + x, pb + x, l);
+                        }
+                    }
                 }
-                add_vec(g, wr, -e * omega * t);
+                add_vec(g, pa, -pe);
+                if self.drift {
+                    let t = self.times[ka];
+                    for x in 0..3 {
+                        // J_w^T P J_a: sum_b (-t_b) l_ba (-1).
+                        h.add(wr + x, pa + x, pt);
+                        h.add(wr + x, wr + x, pt * t);
+                    }
+                    add_vec(g, wr, -pe * t);
+                }
             }
         }
         if self.drift {
-            let wr = 3 * n;
             for a in 0..3 {
                 h.add(wr + a, wr + a, 1.0 / (DRIFT_PRIOR * DRIFT_PRIOR));
             }
@@ -682,7 +817,13 @@ mod tests {
             .zip(&times)
             .map(|(q, &t)| DQuat::from_scaled_axis(w * t) * *q)
             .collect();
-        let s = solve(&edges, &priors, &times, FOCAL);
+        let s = solve(
+            &edges,
+            &priors,
+            &times,
+            FOCAL,
+            &PriorCorrelation::independent(priors.len()),
+        );
         for (q, t) in s.q.iter().zip(&truth) {
             assert!(
                 angle_between_deg(*q, *t) < 1e-7,
@@ -708,7 +849,13 @@ mod tests {
     fn an_exact_imu_keeps_the_frames() {
         let mut rng = Rng::new(2);
         let (truth, times, edges) = ring(12, 0.2 / FOCAL, &mut rng);
-        let exact = solve(&edges, &truth, &times, FOCAL);
+        let exact = solve(
+            &edges,
+            &truth,
+            &times,
+            FOCAL,
+            &PriorCorrelation::independent(truth.len()),
+        );
         let moved = exact
             .q
             .iter()
@@ -724,7 +871,13 @@ mod tests {
                 ) * *q
             })
             .collect();
-        let images = solve(&edges, &noisy, &times, FOCAL);
+        let images = solve(
+            &edges,
+            &noisy,
+            &times,
+            FOCAL,
+            &PriorCorrelation::independent(noisy.len()),
+        );
         // The set's best rotation onto the truth: the chordal mean of
         // q_true q^-1.
         let mut acc = glam::DVec4::ZERO;
@@ -754,7 +907,13 @@ mod tests {
     #[test]
     fn no_edge_no_change() {
         let priors = vec![look(0.0, 0.0), look(50.0, 10.0)];
-        let s = solve(&[], &priors, &[0.0, 1.0], FOCAL);
+        let s = solve(
+            &[],
+            &priors,
+            &[0.0, 1.0],
+            FOCAL,
+            &PriorCorrelation::independent(priors.len()),
+        );
         assert_eq!(s.q, priors);
         assert_eq!(s.model, Model::None);
         assert_eq!(s.set, vec![None, None]);
@@ -795,7 +954,13 @@ mod tests {
             matches,
             rotation: wrong,
         });
-        let s = solve(&edges, &priors, &times, FOCAL);
+        let s = solve(
+            &edges,
+            &priors,
+            &times,
+            FOCAL,
+            &PriorCorrelation::independent(priors.len()),
+        );
         assert!(!s.kept[12], "the wrong edge was kept");
         assert!(s.kept[..12].iter().all(|&k| k));
         assert!(matches!(s.model, Model::Offset { .. }), "{:?}", s.model);
@@ -806,5 +971,154 @@ mod tests {
                 angle_between_deg(*q, *t)
             );
         }
+    }
+
+    /// A bracketed ring: 12 views one second apart, three frames each at
+    /// +0, +40 and +80 ms, their priors smoothed from a 100 Hz log with
+    /// white noise (`sigma` each axis a sample) and no drift, exactly as
+    /// capture-merge forms them. Bracket mates are matched to each other
+    /// and the first frames of neighbouring views to each other. Returns,
+    /// per frame, the truth, the prior and its sample weights, and the
+    /// edges.
+    #[allow(clippy::type_complexity)]
+    fn bracketed_ring(
+        sigma: f64,
+        rng: &mut Rng,
+    ) -> (
+        Vec<DQuat>,
+        Vec<DQuat>,
+        Vec<Vec<(usize, f64)>>,
+        Vec<f64>,
+        Vec<Edge>,
+    ) {
+        use crate::capture::orientation::{ImuLog, SMOOTH_HALF_S};
+        let views = 12;
+        let view = |k: usize| look(30.0 * k as f64, 5.0);
+        let samples: Vec<f64> = (0..views * 100).map(|i| i as f64 / 100.0).collect();
+        let log_q: Vec<DQuat> = samples
+            .iter()
+            .map(|&t| {
+                let n = DVec3::new(rng.normal(), rng.normal(), rng.normal()) * sigma;
+                DQuat::from_scaled_axis(n) * view((t + 0.5) as usize % views)
+            })
+            .collect();
+        let log = ImuLog::new(samples, log_q);
+        let (mut truth, mut priors, mut weights, mut times) = (vec![], vec![], vec![], vec![]);
+        for k in 0..views {
+            for b in 0..3 {
+                let t = k as f64 + 0.04 * b as f64;
+                truth.push(view(k));
+                priors.push(log.smoothed_at(t, SMOOTH_HALF_S).unwrap());
+                weights.push(log.smoothed_weights(t, SMOOTH_HALF_S).unwrap());
+                times.push(t);
+            }
+        }
+        let mut edges = Vec::new();
+        let mut edge = |i: usize, j: usize, rng: &mut Rng| {
+            let r = truth[j].inverse() * truth[i];
+            let matches = (0..40)
+                .map(|_| {
+                    let a = DVec3::new(0.6 * rng.uniform() - 0.3, 0.5 * rng.uniform() - 0.25, -1.0)
+                        .normalize();
+                    let noise = DVec3::new(rng.normal(), rng.normal(), rng.normal()) * 0.1 / FOCAL;
+                    Match {
+                        a,
+                        b: (r * a + noise).normalize(),
+                    }
+                })
+                .collect();
+            edges.push(Edge {
+                i,
+                j,
+                matches,
+                rotation: r,
+            });
+        };
+        for k in 0..views {
+            edge(3 * k, 3 * k + 1, rng);
+            edge(3 * k + 1, 3 * k + 2, rng);
+            let next = 3 * ((k + 1) % views);
+            edge((3 * k).min(next), (3 * k).max(next), rng);
+        }
+        (truth, priors, weights, times, edges)
+    }
+
+    /// Over 20 bracketed rings without drift, the drift test at 99.9 %
+    /// should fire about 0.02 times; with the priors' correlation modelled
+    /// it fires at most once, and no frame ends further from the truth
+    /// than its prior by more than a tenth of the IMU's sample noise.
+    /// Counted as independent, the bracket's three priors are three
+    /// agreeing measurements of one error: the drift's chi-square
+    /// inflates and the test fires on chance (the count printed beside).
+    #[test]
+    fn correlated_bracket_priors_without_drift_are_an_offset() {
+        let sigma = 0.5f64.to_radians() / 3f64.sqrt();
+        let (mut drifts, mut drifts_independent) = (0, 0);
+        let mut worst = f64::NEG_INFINITY;
+        for seed in 1..=20 {
+            let mut rng = Rng::new(100 + seed);
+            let (truth, priors, weights, times, edges) = bracketed_ring(sigma, &mut rng);
+            let corr = PriorCorrelation::from_weights(&weights);
+            let s = solve(&edges, &priors, &times, FOCAL, &corr);
+            if matches!(s.model, Model::Drift { .. }) {
+                drifts += 1;
+            }
+            for ((q, p), t) in s.q.iter().zip(&priors).zip(&truth) {
+                worst = worst.max(angle_between_deg(*q, *t) - angle_between_deg(*p, *t));
+            }
+            let independent = PriorCorrelation::independent(priors.len());
+            if matches!(
+                solve(&edges, &priors, &times, FOCAL, &independent).model,
+                Model::Drift { .. }
+            ) {
+                drifts_independent += 1;
+            }
+        }
+        println!(
+            "20 rings without drift: drift found {drifts} times (independent priors: {drifts_independent}); worst loss against the prior {worst:+.4} deg"
+        );
+        assert!(drifts <= 1, "{drifts} false drifts");
+        assert!(worst <= 0.1 * 0.5, "{worst} deg");
+    }
+
+    /// The IMU's relative rotation of two bracket mates is nearly exact
+    /// (they share most samples), of two views a second apart it errs by
+    /// the whole prior noise: the contradicted-edge test weighs each edge
+    /// by its own pair's relative variance. Over 10 bracketed rings a
+    /// bracket edge whose rotation is 0.5 degrees wrong (a repeated texture
+    /// matched one period off) leaves every time, though 0.5 degrees is
+    /// within 4 standard deviations of a cross edge's IMU rotation (0.12
+    /// degrees each axis here), and of the 360 good edges at most 1 %
+    /// leave (each test runs at 99.9 %, and a good edge may also leave
+    /// with a wrong one whose loops it closes).
+    #[test]
+    fn contradicted_edges_are_judged_by_their_pairs_relative_noise() {
+        let sigma = 0.5f64.to_radians() / 3f64.sqrt();
+        let (mut good_left, mut good) = (0, 0);
+        for seed in 1..=10 {
+            let mut rng = Rng::new(200 + seed);
+            let (_, priors, weights, times, mut edges) = bracketed_ring(sigma, &mut rng);
+            let corr = PriorCorrelation::from_weights(&weights);
+            let s = solve(&edges, &priors, &times, FOCAL, &corr);
+            good_left += s.kept.iter().filter(|&&k| !k).count();
+            good += edges.len();
+            // Edge 3 joins frames 3 and 4, mates of view 1.
+            let wrong = DQuat::from_rotation_y(0.5f64.to_radians()) * edges[3].rotation;
+            for m in &mut edges[3].matches {
+                m.b = wrong * m.a;
+            }
+            edges[3].rotation = wrong;
+            let s = solve(&edges, &priors, &times, FOCAL, &corr);
+            assert!(!s.kept[3], "seed {seed}: the wrong bracket edge was kept");
+            good_left += s
+                .kept
+                .iter()
+                .enumerate()
+                .filter(|&(k, &kept)| k != 3 && !kept)
+                .count();
+            good += edges.len() - 1;
+        }
+        println!("good edges left out: {good_left} of {good}");
+        assert!(good_left * 100 <= good, "{good_left} of {good}");
     }
 }

@@ -1,0 +1,231 @@
+//! How the frames' IMU priors err together: the covariance of their
+//! smoothed orientations, from the log samples each one averages.
+//!
+//! Rules:
+//! - A frame's prior is a weighted sum of log samples
+//!   ([`crate::capture::orientation::ImuLog::smoothed_weights`]), so with
+//!   white sample noise of variance `sigma^2` (each axis) two priors have
+//!   covariance `sigma^2 C_kl`, `C_kl = sum_i w_ki w_li` over the samples
+//!   they share. Frames that share no sample are independent.
+//! - Frames linked by shared samples, transitively, form a **cluster**; `C`
+//!   is block diagonal over clusters, and the solve's IMU terms are one
+//!   joint term per cluster, `e_c^T (sigma^2 C_c)^-1 e_c`. The frames of a
+//!   bracket, 40 ms apart in a 100 ms window, are one cluster with
+//!   correlation about 0.6: counted as independent they would weigh the
+//!   IMU three times and pass its error on to the drift test as three
+//!   agreeing measurements.
+//! - Frames at one time have equal priors and a singular `C_c`; each
+//!   cluster's `C_c` is inverted with a ridge of [`RIDGE`] times its mean
+//!   diagonal, so such priors are held equal to a few percent of their
+//!   noise rather than infinitely.
+//! - [`PriorCorrelation::independent`] is `C = I`: each prior with the
+//!   variance `sigma^2` of its own, the model before issue 20's review.
+
+/// The ridge added to a cluster's covariance, relative to its mean
+/// diagonal.
+pub const RIDGE: f64 = 1e-3;
+
+/// The priors' correlation, cluster by cluster.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PriorCorrelation {
+    /// The clusters; a frame in none is a cluster of its own.
+    clusters: Vec<Cluster>,
+    /// Per frame, its cluster and its index in it.
+    of_frame: Vec<(usize, usize)>,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+struct Cluster {
+    /// Its frames, increasing.
+    frames: Vec<usize>,
+    /// `C_c`, row-major `m x m`.
+    cov: Vec<f64>,
+    /// `(C_c + ridge I)^-1`, row-major.
+    info: Vec<f64>,
+}
+
+impl PriorCorrelation {
+    /// Independent priors of unit relative variance (`C = I`).
+    pub fn independent(n: usize) -> PriorCorrelation {
+        PriorCorrelation {
+            clusters: (0..n)
+                .map(|k| Cluster {
+                    frames: vec![k],
+                    cov: vec![1.0],
+                    info: vec![1.0],
+                })
+                .collect(),
+            of_frame: (0..n).map(|k| (k, 0)).collect(),
+        }
+    }
+
+    /// From each frame's sample weights (module rules).
+    pub fn from_weights(weights: &[Vec<(usize, f64)>]) -> PriorCorrelation {
+        let n = weights.len();
+        // Union-find over frames sharing a sample.
+        let mut parent: Vec<usize> = (0..n).collect();
+        fn find(p: &mut [usize], mut k: usize) -> usize {
+            while p[k] != k {
+                p[k] = p[p[k]];
+                k = p[k];
+            }
+            k
+        }
+        let mut by_sample: std::collections::BTreeMap<usize, usize> = Default::default();
+        for (k, w) in weights.iter().enumerate() {
+            for &(i, _) in w {
+                if let Some(&other) = by_sample.get(&i) {
+                    let (a, b) = (find(&mut parent, k), find(&mut parent, other));
+                    if a != b {
+                        parent[a.max(b)] = a.min(b);
+                    }
+                } else {
+                    by_sample.insert(i, k);
+                }
+            }
+        }
+        let mut index_of_root = vec![usize::MAX; n];
+        let mut clusters: Vec<Cluster> = Vec::new();
+        let mut of_frame = Vec::with_capacity(n);
+        for k in 0..n {
+            let r = find(&mut parent, k);
+            if index_of_root[r] == usize::MAX {
+                index_of_root[r] = clusters.len();
+                clusters.push(Cluster {
+                    frames: Vec::new(),
+                    cov: Vec::new(),
+                    info: Vec::new(),
+                });
+            }
+            let c = index_of_root[r];
+            of_frame.push((c, clusters[c].frames.len()));
+            clusters[c].frames.push(k);
+        }
+        for c in &mut clusters {
+            let m = c.frames.len();
+            c.cov = vec![0.0; m * m];
+            for a in 0..m {
+                for b in 0..m {
+                    c.cov[a * m + b] = shared(&weights[c.frames[a]], &weights[c.frames[b]]);
+                }
+            }
+            let mean_diag = (0..m).map(|a| c.cov[a * m + a]).sum::<f64>() / m as f64;
+            let mut ridged = c.cov.clone();
+            for a in 0..m {
+                ridged[a * m + a] += RIDGE * mean_diag;
+            }
+            c.info = invert_spd(&ridged, m);
+        }
+        PriorCorrelation { clusters, of_frame }
+    }
+
+    /// The number of frames.
+    pub fn frames(&self) -> usize {
+        self.of_frame.len()
+    }
+
+    /// `C_kl`.
+    pub fn cov(&self, k: usize, l: usize) -> f64 {
+        let ((ck, ak), (cl, al)) = (self.of_frame[k], self.of_frame[l]);
+        if ck != cl {
+            return 0.0;
+        }
+        let c = &self.clusters[ck];
+        c.cov[ak * c.frames.len() + al]
+    }
+
+    /// The clusters: each one's frames and its information `C_c^-1`
+    /// (row-major, ridged).
+    pub fn clusters(&self) -> impl Iterator<Item = (&[usize], &[f64])> {
+        self.clusters
+            .iter()
+            .map(|c| (c.frames.as_slice(), c.info.as_slice()))
+    }
+
+    /// The frames that share a cluster with `k`, `k` left out.
+    pub fn mates(&self, k: usize) -> impl Iterator<Item = usize> + '_ {
+        let (c, _) = self.of_frame[k];
+        self.clusters[c]
+            .frames
+            .iter()
+            .copied()
+            .filter(move |&l| l != k)
+    }
+}
+
+/// `sum_i w_i w'_i` over the samples both weight lists name.
+fn shared(a: &[(usize, f64)], b: &[(usize, f64)]) -> f64 {
+    a.iter()
+        .filter_map(|&(i, wa)| b.iter().find(|p| p.0 == i).map(|p| wa * p.1))
+        .sum()
+}
+
+/// The inverse of a symmetric positive definite `m x m` matrix (row-major)
+/// by Gauss-Jordan elimination with the diagonal as pivot.
+pub(crate) fn invert_spd(a: &[f64], m: usize) -> Vec<f64> {
+    let mut a = a.to_vec();
+    let mut inv = vec![0.0; m * m];
+    for k in 0..m {
+        inv[k * m + k] = 1.0;
+    }
+    for p in 0..m {
+        let d = a[p * m + p];
+        for c in 0..m {
+            a[p * m + c] /= d;
+            inv[p * m + c] /= d;
+        }
+        for r in 0..m {
+            if r == p {
+                continue;
+            }
+            let f = a[r * m + p];
+            if f == 0.0 {
+                continue;
+            }
+            for c in 0..m {
+                a[r * m + c] -= f * a[p * m + c];
+                inv[r * m + c] -= f * inv[p * m + c];
+            }
+        }
+    }
+    inv
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Three frames: 0 and 1 share two samples, 2 shares none. On paper:
+    /// `C_00 = 0.5^2 + 0.5^2 = 0.5`, `C_01 = 0.5 * 0.25 + 0.5 * 0.25 =
+    /// 0.25`, `C_11 = 4 * 0.25^2 = 0.25`, frame 2 alone with `C_22 = 1`.
+    #[test]
+    fn clusters_and_covariances_on_paper() {
+        let w = vec![
+            vec![(3, 0.5), (4, 0.5)],
+            vec![(3, 0.25), (4, 0.25), (5, 0.25), (6, 0.25)],
+            vec![(9, 1.0)],
+        ];
+        let c = PriorCorrelation::from_weights(&w);
+        assert_eq!(c.clusters().count(), 2);
+        assert!((c.cov(0, 0) - 0.5).abs() < 1e-15);
+        assert!((c.cov(0, 1) - 0.25).abs() < 1e-15 && (c.cov(1, 0) - 0.25).abs() < 1e-15);
+        assert!((c.cov(1, 1) - 0.25).abs() < 1e-15);
+        assert_eq!(c.cov(0, 2), 0.0);
+        assert_eq!(c.mates(0).collect::<Vec<_>>(), vec![1]);
+        assert_eq!(c.mates(2).count(), 0);
+        // The information is the ridged inverse: [[0.5, 0.25], [0.25,
+        // 0.25]] + 0.000375 I, whose inverse times it is I.
+        let (frames, info) = c.clusters().next().unwrap();
+        assert_eq!(frames, &[0, 1]);
+        let r = RIDGE * 0.375;
+        let a = [0.5 + r, 0.25, 0.25, 0.25 + r];
+        let det = a[0] * a[3] - a[1] * a[2];
+        let want = [a[3] / det, -a[1] / det, -a[2] / det, a[0] / det];
+        for (g, w) in info.iter().zip(want) {
+            assert!(
+                (g - w).abs() < 1e-9 * w.abs().max(1.0),
+                "{info:?} vs {want:?}"
+            );
+        }
+    }
+}
