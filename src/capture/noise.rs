@@ -37,8 +37,9 @@ pub fn frame_noise(frame: &Frame, clip: &super::clip::Clip) -> [f64; 3] {
 pub fn noise_sigma(frame: &Frame, c: usize, usable: impl Fn(u8) -> bool) -> f64 {
     let (w, h) = (frame.width, frame.height);
     let code = |x: usize, y: usize| frame.codes[3 * (y * w + x) + c];
-    // |response| <= 16 * 255: a histogram finds the median in one pass.
-    let mut hist = vec![0u64; 16 * 255 + 1];
+    // |response| <= 8 * 255 (the mask's positive weights sum to 8, its
+    // negative ones to -8): a histogram finds the median in one pass.
+    let mut hist = vec![0u64; 8 * 255 + 1];
     let mut count = 0u64;
     const MASK: [[i32; 3]; 3] = [[1, -2, 1], [-2, 4, -2], [1, -2, 1]];
     for y in (1..h.saturating_sub(1)).step_by(STRIDE) {

@@ -30,8 +30,10 @@ use crate::sphere::equirect_texel_dir;
 pub const SAMPLE_GRID_HEIGHT: usize = 96;
 /// Largest code spread in a pixel's 3 x 3 neighbourhood for it to be used.
 pub const FLAT_CODES: u8 = 6;
-/// The 99 % quantile of the range of nine standard normal samples.
-pub const NOISE_RANGE: f64 = 4.97;
+/// The 99 % quantile of the range of nine standard normal samples (the
+/// studentized range with infinite degrees of freedom, Harter's table:
+/// 5.08).
+pub const NOISE_RANGE: f64 = 5.08;
 /// Smallest exposure ratio (ln) between two observations of a point.
 const MIN_LN_RATIO: f64 = 0.23;
 

@@ -14,7 +14,8 @@
 //!   measures its texture against the same noise in a dark part of the
 //!   frame as in a bright one (in logs a dark pixel's rounding alone is a
 //!   large step). A corner needs a usable code at every pixel of its
-//!   matched patch ([`PATCH`]), a score of at least [`QUALITY`] of the
+//!   matched patch ([`PATCH`]) and the ring around it that the patch's
+//!   3 x 3 smoothing reads (11 x 11 in all), a score of at least [`QUALITY`] of the
 //!   frame's best (OpenCV's `goodFeaturesToTrack` default), and to be the
 //!   strictly best score within [`NMS`] pixels (ties to the earlier in
 //!   row order).
@@ -149,7 +150,8 @@ impl<'a> Prepared<'a> {
 
     fn find_corners(&self) -> Vec<(usize, usize)> {
         let (w, h) = (self.frame.width, self.frame.height);
-        let margin = PATCH.max(TENSOR / 2 + 1);
+        // The patch, the ring its smoothing reads, and the tensor's window.
+        let margin = (PATCH + 1).max(TENSOR / 2 + 1);
         if w <= 2 * margin || h <= 2 * margin {
             return Vec::new();
         }
@@ -200,7 +202,8 @@ impl<'a> Prepared<'a> {
         let mut best = 0.0f64;
         for y in margin..h - margin {
             for x in margin..w - margin {
-                if bad_in(x - PATCH, y - PATCH, x + PATCH + 1, y + PATCH + 1) > 0 {
+                let p = PATCH + 1;
+                if bad_in(x - p, y - p, x + p + 1, y + p + 1) > 0 {
                     continue;
                 }
                 let [sxx, syy, sxy] = box_sum(x - r, y - r, x + r + 1, y + r + 1);
@@ -218,7 +221,9 @@ impl<'a> Prepared<'a> {
         let texture_floor = TEXTURE_RATIO * (self.noise * self.noise + 1.0 / 12.0).sqrt();
         let cell = w.max(h).div_ceil(CELLS);
         let (nx, ny) = (w.div_ceil(cell), h.div_ceil(cell));
-        let per_cell = MAX_FEATURES.div_ceil(nx * ny);
+        // Floor, so that the frame keeps at most MAX_FEATURES; one a cell
+        // at least.
+        let per_cell = (MAX_FEATURES / (nx * ny)).max(1);
         let mut cells: Vec<Vec<(f64, usize, usize)>> = vec![Vec::new(); nx * ny];
         for y in margin..h - margin {
             for x in margin..w - margin {

@@ -114,7 +114,8 @@ pub struct Refined {
 /// Why a frame matched no other frame.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Unlinked {
-    /// No corner and no pair: a featureless, clipped or black frame.
+    /// No corner of its own (whatever pairs it was in): a featureless,
+    /// clipped or black frame.
     NoCorners,
     /// No overlapping frame gave enough inliers.
     NoMatch,
@@ -148,7 +149,7 @@ pub struct Refinement {
     pub kept: usize,
     /// Matched sets of two or more frames.
     pub sets: usize,
-    /// Matching passes run.
+    /// Matching passes run (0 when no pair of frames could overlap).
     pub rounds: usize,
     /// The match noise, pixels.
     pub match_noise_px: f64,
@@ -191,7 +192,7 @@ pub fn refine(
                     && tried[p].is_none_or(|r| angle_between_deg(r, predicted(p)) > pixel_deg)
             })
             .collect();
-        if todo.is_empty() && last.is_some() {
+        if todo.is_empty() {
             break;
         }
         rounds += 1;
