@@ -341,25 +341,36 @@ fn encode(
 }
 
 /// Opens a file to read: [`IoError::Open`] if it cannot be opened or is a
-/// directory, [`IoError::Empty`] if it has no bytes.
-fn open_for_read(path: &Path) -> Result<File, IoError> {
+/// directory, [`IoError::NotAFile`] if it is a device, a pipe or a socket,
+/// [`IoError::Empty`] if it has no bytes.
+///
+/// The kind of file is asked of the path before it is opened, because
+/// opening a FIFO for reading waits for a writer (a tool would hang), and
+/// asked again of the open file, which may not be the one the path named
+/// a moment before.
+pub(crate) fn open_for_read(path: &Path) -> Result<File, IoError> {
     let open_error = |source| IoError::Open {
         path: path.to_path_buf(),
         source,
     };
+    let check = |meta: &std::fs::Metadata| {
+        if meta.is_dir() {
+            return Err(open_error(std::io::Error::from(
+                std::io::ErrorKind::IsADirectory,
+            )));
+        }
+        if !meta.is_file() {
+            return Err(IoError::NotAFile {
+                path: path.to_path_buf(),
+                kind: file_kind(meta),
+            });
+        }
+        Ok(())
+    };
+    check(&std::fs::metadata(path).map_err(open_error)?)?;
     let file = File::open(path).map_err(open_error)?;
     let meta = file.metadata().map_err(|e| IoError::read(path, e))?;
-    if meta.is_dir() {
-        return Err(open_error(std::io::Error::from(
-            std::io::ErrorKind::IsADirectory,
-        )));
-    }
-    if !meta.is_file() {
-        return Err(IoError::NotAFile {
-            path: path.to_path_buf(),
-            kind: file_kind(&meta),
-        });
-    }
+    check(&meta)?;
     if meta.len() == 0 {
         return Err(IoError::Empty {
             path: path.to_path_buf(),

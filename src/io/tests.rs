@@ -604,6 +604,20 @@ fn bounded_reads_refuse_devices_and_files_past_their_limit() {
         std::os::unix::fs::symlink("/dev/zero", &hdr).unwrap();
         let err = read_image(&hdr, &Limits::default()).unwrap_err();
         assert!(matches!(err, IoError::NotAFile { .. }), "{err}");
+        // A FIFO without a writer: opening it to read would wait forever,
+        // so it is refused from the path, unopened (this test would hang).
+        let fifo = dir.path().join("pipe.json");
+        let made = std::process::Command::new("mkfifo")
+            .arg(&fifo)
+            .status()
+            .is_ok_and(|s| s.success());
+        if made {
+            let err = read_bounded(&fifo, 1 << 20, "a log").unwrap_err();
+            assert_eq!(
+                err.to_string(),
+                format!("{}: not a regular file (a pipe)", fifo.display())
+            );
+        }
     }
     let bad = dir.path().join("bad.json");
     std::fs::write(&bad, [b'{', 0xff, b'}']).unwrap();
