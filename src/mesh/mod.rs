@@ -7,7 +7,8 @@
 //! - Polygons are split into fans of triangles; lines and points are
 //!   ignored.
 //! - Every position must be finite and every index in range; a mesh
-//!   without a triangle is an error. Errors name the file.
+//!   without a triangle is an error. Errors are one line that starts with
+//!   the file's path ([`MeshError`]), never a panic.
 //! - Normals from the file are used when every vertex has one; otherwise
 //!   the vertices are welded by position ([`weld`]) and smooth normals are
 //!   computed by angle-weighted averaging ([`normals`]), so a mesh whose
@@ -15,12 +16,56 @@
 //! - glTF node transforms are applied (positions by the node matrix,
 //!   normals by its inverse transpose).
 //!
+//! # Hostile files (issue 21)
+//! A mesh may come from anywhere, so nothing in it is trusted:
+//! - Only regular files are read (the rule of [`crate::io`]): a device, a
+//!   FIFO or a folder is refused unopened, the mesh and every glTF buffer.
+//! - Counts are checked before the data is read, against limits that keep
+//!   a run's memory in a few GB: [`MAX_VERTICES`] and [`MAX_TRIANGLES`]
+//!   for the whole mesh (a glTF scene's instances included: 2,000 nodes
+//!   that each draw one mesh count it 2,000 times), [`MAX_GLTF_BYTES`]
+//!   for a glTF or GLB file and for each of its buffers, [`MAX_LINE_BYTES`]
+//!   for a line of OBJ or ASCII PLY and [`MAX_PLY_HEADER_BYTES`] for a PLY
+//!   header, so that an endless line is not read into memory.
+//! - glTF node graphs are walked without recursion and must be the forest
+//!   the specification asks for: a node that lists itself as a child, a
+//!   node with two parents, a cycle, or a scene root that is also a child
+//!   is refused, naming the nodes; a scene deeper than [`MAX_NODE_DEPTH`]
+//!   levels is refused.
+//! - glTF accessors are checked before the `gltf` crate reads them: the
+//!   component type and type of each (`POSITION` and `NORMAL` FLOAT VEC3,
+//!   indices UNSIGNED_BYTE, UNSIGNED_SHORT or UNSIGNED_INT SCALAR), a count
+//!   of at least 1, a buffer view, `byteStride` at least an element,
+//!   a multiple of the component size and at most 252, the accessor inside
+//!   its buffer view and the view inside its buffer. Sparse accessors are
+//!   refused (no mesh this renders needs them).
+//! - glTF buffer URIs: `data:` URIs (base64) are decoded; any other URI
+//!   must be relative, as the specification says: no scheme (`file:`,
+//!   `http:`), no leading `/`, and, once percent-decoded (`sp%20ace.bin`
+//!   names `sp ace.bin`), no `..` that climbs out of the mesh's folder.
+//!   The rule is on the URI's text: a symbolic link inside the folder is
+//!   followed wherever it points (someone with access to the folder made
+//!   it; a downloaded file cannot), but the file it names must still be a
+//!   regular file. A buffer file is read with [`crate::io::read_bounded`],
+//!   its declared `byteLength` as the limit, and must be that long.
+//! - OBJ material libraries are never opened (materials are not used): an
+//!   `mtllib` naming a FIFO, a device or a file outside the folder changes
+//!   nothing.
+//! - The decoders run under [`std::panic::catch_unwind`] as a last guard
+//!   only (the checks above are meant to leave no panic to reach), with a
+//!   panic hook that stays silent on that thread, so what the user sees
+//!   is the one line of the error, with or without `RUST_BACKTRACE`.
+//!
+//! [`files_read`] lists the files a mesh reads (the mesh, and a glTF's
+//! buffer files), for the rule that no output may replace an input.
+//!
 //! [`Placement`] then puts the mesh into the world: scale, then rotate
 //! (about x, then y, then z), then translate; or fit it to the unit sphere
 //! and stand it on a point.
 
 mod error;
 mod gltf_file;
+mod guard;
 pub mod normals;
 mod obj;
 mod placement;
@@ -31,7 +76,49 @@ pub use error::MeshError;
 pub use placement::{Placement, Transform};
 
 use glam::Vec3;
-use std::path::Path;
+use std::path::{Path, PathBuf};
+
+/// The most vertices a mesh may have (2^27), counted before they are
+/// read: with a normal each, 3.2 GB.
+pub const MAX_VERTICES: u64 = 1 << 27;
+
+/// The most triangles a mesh may have (2^27), counted before they are
+/// read where the file says how many it holds.
+pub const MAX_TRIANGLES: u64 = 1 << 27;
+
+/// The largest glTF or GLB file, and the largest glTF buffer (4 GiB): a
+/// GLB file's length is a 32-bit field.
+pub const MAX_GLTF_BYTES: u64 = 1 << 32;
+
+/// The deepest glTF node hierarchy (levels from a scene's root). Real
+/// scenes nest a few dozen levels (a skeleton's joints); the bound keeps a
+/// hostile chain of nodes from costing time and memory.
+pub const MAX_NODE_DEPTH: usize = 1024;
+
+/// The longest line of an OBJ file or of ASCII PLY data (4 MiB).
+pub const MAX_LINE_BYTES: u64 = 1 << 22;
+
+/// The longest PLY header (1 MiB, all its lines).
+pub const MAX_PLY_HEADER_BYTES: u64 = 1 << 20;
+
+/// `n` with its digits in groups of three (`137,625,600`), as messages
+/// print counts.
+pub(crate) fn grouped(n: u64) -> String {
+    let digits = n.to_string();
+    let mut out = String::with_capacity(digits.len() + digits.len() / 3);
+    for (k, c) in digits.chars().enumerate() {
+        if k > 0 && (digits.len() - k) % 3 == 0 {
+            out.push(',');
+        }
+        out.push(c);
+    }
+    out
+}
+
+/// Opens a mesh file under the regular-file rule of [`crate::io`].
+pub(crate) fn open_mesh(path: &Path) -> Result<std::fs::File, MeshError> {
+    crate::io::open_for_read(path).map_err(MeshError::File)
+}
 
 /// A triangle mesh: one position and one unit normal per vertex, counter-
 /// clockwise triangles (the side the normals point to is the front).
@@ -105,18 +192,24 @@ pub fn load(path: &Path) -> Result<Mesh, MeshError> {
             source: std::io::Error::other("it is a folder, not a file"),
         });
     }
-    let raw = std::panic::catch_unwind(|| match format {
+    let raw = guard::guarded(path, || match format {
         MeshFormat::Obj => obj::read(path),
         MeshFormat::Ply => ply::read(path),
         MeshFormat::Gltf => gltf_file::read(path),
-    })
-    .unwrap_or_else(|_| {
-        Err(MeshError::decode(
-            path,
-            "the decoder failed on malformed data",
-        ))
     })?;
     Mesh::from_raw(path, raw)
+}
+
+/// The files that [`load`] reads for the mesh at `path`: the file itself
+/// and, for glTF, every buffer file its URIs name (not `data:` URIs, nor
+/// the binary chunk of a GLB file), resolved as [`load`] resolves them.
+/// Reads only the glTF JSON (a GLB file's first chunk), not the buffers.
+pub fn files_read(path: &Path) -> Result<Vec<PathBuf>, MeshError> {
+    let mut files = vec![path.to_path_buf()];
+    if MeshFormat::from_path(path)? == MeshFormat::Gltf {
+        files.extend(guard::guarded(path, || gltf_file::buffer_files(path))?);
+    }
+    Ok(files)
 }
 
 impl Mesh {
