@@ -66,6 +66,7 @@
 mod error;
 mod gltf_file;
 mod guard;
+mod lines;
 pub mod normals;
 mod obj;
 mod placement;
