@@ -267,12 +267,15 @@ pub fn run_render(job: &RenderJob, report: &dyn JobReport) -> Result<RenderSumma
     })
 }
 
-/// Outputs must not overwrite an input ([`refuse_overwrite`]): the mesh,
-/// the background, the maps (given, or a folder's manifest and every map
+/// Outputs must not overwrite an input ([`refuse_overwrite`]): the mesh
+/// and the files it reads (a glTF's buffers, [`mesh::files_read`]), the
+/// background, the maps (given, or a folder's manifest and every map
 /// it lists) and the environment (given, or the manifest's input where it
 /// may be found).
 fn check_outputs(job: &RenderJob) -> Result<(), RenderError> {
     let mut inputs = vec![job.mesh.clone(), job.background.clone()];
+    // A mesh that cannot be read fails later, with its own message.
+    inputs.extend(mesh::files_read(&job.mesh).unwrap_or_default());
     match &job.maps {
         MapSource::Files {
             irradiance,
