@@ -66,6 +66,15 @@ pub enum IoError {
         /// The feature, e.g. `deep data`.
         detail: String,
     },
+    /// A checksum in the file does not match the bytes it covers (a PNG
+    /// chunk's CRC): the file was damaged after it was written.
+    #[error("{}: corrupt (checksum of {} {chunk} chunk)", path.display(), article(chunk))]
+    Checksum {
+        /// The file.
+        path: PathBuf,
+        /// The chunk whose checksum failed, e.g. `IDAT`.
+        chunk: String,
+    },
     /// The image is larger than [`Limits`](super::Limits) allow; raised
     /// from the header, before any pixel memory is allocated.
     #[error(
@@ -131,6 +140,16 @@ pub enum IoError {
     },
 }
 
+/// "an" before a chunk name read letter by letter whose first letter's
+/// name starts with a vowel sound (IDAT, IHDR, sRGB), else "a" (PLTE,
+/// tEXt).
+fn article(chunk: &str) -> &'static str {
+    match chunk.chars().next().map(|c| c.to_ascii_uppercase()) {
+        Some('A' | 'E' | 'F' | 'H' | 'I' | 'L' | 'M' | 'N' | 'O' | 'R' | 'S' | 'X') => "an",
+        _ => "a",
+    }
+}
+
 fn describe_extension(extension: Option<&str>) -> String {
     match extension {
         Some(ext) => format!("unknown extension .{ext}"),
@@ -148,6 +167,7 @@ impl IoError {
             | IoError::Empty { path }
             | IoError::Truncated { path, .. }
             | IoError::Decode { path, .. }
+            | IoError::Checksum { path, .. }
             | IoError::Unsupported { path, .. }
             | IoError::Limits { path, .. }
             | IoError::Layout { path, .. }
@@ -228,6 +248,14 @@ mod tests {
                 path: "x.tga".into(),
                 extension: Some("tga".into()),
             },
+            IoError::Checksum {
+                path: "frame.png".into(),
+                chunk: "IDAT".into(),
+            },
+            IoError::Checksum {
+                path: "frame.png".into(),
+                chunk: "PLTE".into(),
+            },
         ];
         let expected_prefixes = [
             "missing.hdr: cannot open: ",
@@ -236,6 +264,8 @@ mod tests {
             "x.exr: unsupported: deep data",
             "x.hdr: 200000x100000 exceeds the size limit of 65536 x 65536 / 268435456 pixels",
             "x.tga: unknown extension .tga (expected .hdr, .exr, .png, .jpg, .ktx2, .dds)",
+            "frame.png: corrupt (checksum of an IDAT chunk)",
+            "frame.png: corrupt (checksum of a PLTE chunk)",
         ];
         for (e, want) in errors.iter().zip(expected_prefixes) {
             let s = e.to_string();

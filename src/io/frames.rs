@@ -9,12 +9,12 @@
 //! The exposure time and ISO of a frame come from its EXIF
 //! (`ExposureTime`, `PhotographicSensitivity`) through `kamadak-exif`.
 
-use super::{IoError, Limits};
-use image::codecs::jpeg::{JpegDecoder, JpegEncoder};
-use image::codecs::png::{PngDecoder, PngEncoder};
-use image::{DynamicImage, ExtendedColorType, ImageDecoder, ImageEncoder};
+use super::{ldr, IoError, Limits};
+use image::codecs::jpeg::JpegEncoder;
+use image::codecs::png::PngEncoder;
+use image::{ColorType, ExtendedColorType, ImageEncoder};
 use std::io::BufReader;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// An 8-bit RGB frame, row 0 at the top, `3 * width * height` codes.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -36,16 +36,29 @@ pub struct ExifExposure {
     pub iso: Option<f64>,
 }
 
-/// Reads a PNG or JPEG frame to its 8-bit codes (the format from the
-/// extension, the size checked against `limits` before decoding).
-pub fn read_frame(path: &Path, limits: &Limits) -> Result<Frame8, IoError> {
+/// A frame whose header has been read ([`open_frame`]): its size and
+/// pixel type are known and checked, nothing is decoded, so a caller
+/// that knows what size the frame must have refuses another before any
+/// pixel memory is allocated.
+pub struct FrameFile {
+    path: PathBuf,
+    opened: ldr::Opened,
+    width: usize,
+    height: usize,
+}
+
+/// Opens a PNG or JPEG frame (the format from the extension) and reads
+/// its header: the size checked against `limits`, 16-bit frames refused
+/// (a response curve has 256 rows), a PNG whose bytes cannot hold the
+/// size it claims and a JPEG cut short refused, all before decoding.
+pub fn open_frame(path: &Path, limits: &Limits) -> Result<FrameFile, IoError> {
     let ext = path
         .extension()
         .and_then(|e| e.to_str())
         .map(str::to_ascii_lowercase);
-    let png = match ext.as_deref() {
-        Some("png") => true,
-        Some("jpg" | "jpeg") => false,
+    let kind = match ext.as_deref() {
+        Some("png") => ldr::Ldr::Png,
+        Some("jpg" | "jpeg") => ldr::Ldr::Jpeg,
         _ => {
             return Err(IoError::unsupported(
                 path,
@@ -53,55 +66,69 @@ pub fn read_frame(path: &Path, limits: &Limits) -> Result<Frame8, IoError> {
             ))
         }
     };
-    let file = super::open_for_read(path)?;
-    let reader = BufReader::new(file);
-    super::guard_decoder(path, || {
-        let img = if png {
-            let d = PngDecoder::new(reader).map_err(|e| decode_error(path, e))?;
-            checked(d, path, limits)?
-        } else {
-            let d = JpegDecoder::new(reader).map_err(|e| decode_error(path, e))?;
-            checked(d, path, limits)?
-        };
-        let (width, height) = (img.width() as usize, img.height() as usize);
-        let codes = match img {
-            DynamicImage::ImageLuma8(_)
-            | DynamicImage::ImageLumaA8(_)
-            | DynamicImage::ImageRgb8(_)
-            | DynamicImage::ImageRgba8(_) => img.into_rgb8().into_raw(),
-            _ => {
-                return Err(IoError::unsupported(
-                    path,
-                    "a frame must have 8 bits per channel (a response curve has 256 rows)",
-                ))
-            }
-        };
-        Ok(Frame8 {
-            width,
-            height,
-            codes,
-        })
+    let opened = ldr::open(path, kind)?;
+    let (w, h) = opened.dimensions();
+    let (width, height) = (w as usize, h as usize);
+    limits.check(path, width, height)?;
+    if !matches!(
+        opened.color_type(),
+        ColorType::L8 | ColorType::La8 | ColorType::Rgb8 | ColorType::Rgba8
+    ) {
+        return Err(IoError::unsupported(
+            path,
+            "a frame must have 8 bits per channel (a response curve has 256 rows)",
+        ));
+    }
+    Ok(FrameFile {
+        path: path.to_path_buf(),
+        opened,
+        width,
+        height,
     })
 }
 
-fn checked(
-    decoder: impl ImageDecoder,
-    path: &Path,
-    limits: &Limits,
-) -> Result<DynamicImage, IoError> {
-    let (w, h) = decoder.dimensions();
-    limits.check(path, w as usize, h as usize)?;
-    DynamicImage::from_decoder(decoder).map_err(|e| decode_error(path, e))
+impl FrameFile {
+    /// Columns, from the header.
+    pub fn width(&self) -> usize {
+        self.width
+    }
+
+    /// Rows, from the header.
+    pub fn height(&self) -> usize {
+        self.height
+    }
+
+    /// Decodes the frame to its 8-bit codes, the decoder's memory bounded
+    /// by the size the header gave.
+    pub fn decode(self) -> Result<Frame8, IoError> {
+        let path = &self.path;
+        let bound = Limits {
+            max_pixels: self.width.saturating_mul(self.height),
+            ..Limits::default()
+        };
+        let img = self.opened.decode(path, ldr::decoder_limits(&bound))?;
+        let (width, height) = (img.width() as usize, img.height() as usize);
+        if (width, height) != (self.width, self.height) {
+            return Err(IoError::decode(
+                path,
+                format!(
+                    "decoded {width}x{height}, the header said {}x{}",
+                    self.width, self.height
+                ),
+            ));
+        }
+        Ok(Frame8 {
+            width,
+            height,
+            codes: img.into_rgb8().into_raw(),
+        })
+    }
 }
 
-fn decode_error(path: &Path, e: image::ImageError) -> IoError {
-    match e {
-        image::ImageError::IoError(e) if e.kind() == std::io::ErrorKind::UnexpectedEof => {
-            IoError::truncated(path, "the file ends early")
-        }
-        image::ImageError::IoError(e) => IoError::read(path, e),
-        other => IoError::decode(path, other.to_string()),
-    }
+/// Reads a PNG or JPEG frame to its 8-bit codes: [`open_frame`], then
+/// [`FrameFile::decode`].
+pub fn read_frame(path: &Path, limits: &Limits) -> Result<Frame8, IoError> {
+    open_frame(path, limits)?.decode()
 }
 
 /// The exposure time and ISO in a frame's EXIF; both `None` when the file
@@ -112,6 +139,11 @@ pub fn read_exif_exposure(path: &Path) -> ExifExposure {
         exposure_s: None,
         iso: None,
     };
+    // Only a regular file: a pipe named frame.jpg would block the open
+    // and a device would be read without end.
+    if !std::fs::metadata(path).is_ok_and(|m| m.is_file()) {
+        return none;
+    }
     let Ok(file) = std::fs::File::open(path) else {
         return none;
     };

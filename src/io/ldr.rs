@@ -10,8 +10,9 @@
 use super::{IoError, Limits, Raster, View};
 use image::codecs::jpeg::JpegDecoder;
 use image::codecs::png::{PngDecoder, PngEncoder};
-use image::{DynamicImage, ExtendedColorType, ImageDecoder, ImageEncoder, ImageError};
-use std::io::{BufReader, Write};
+use image::{ColorType, DynamicImage, ExtendedColorType, ImageDecoder, ImageEncoder, ImageError};
+use std::fs::File;
+use std::io::{BufReader, Cursor, Read, Seek, SeekFrom, Write};
 use std::path::Path;
 
 /// Decoding memory the `image` crate may use per pixel: the widest pixel
@@ -56,25 +57,235 @@ pub(crate) enum Ldr {
 
 /// Reads a PNG or JPEG file to linear RGB.
 pub(crate) fn read(path: &Path, kind: Ldr, limits: &Limits) -> Result<Raster, IoError> {
-    let file = super::open_for_read(path)?;
-    let reader = BufReader::new(file);
-    let image_limits = decoder_limits(limits);
-    super::guard_decoder(path, || match kind {
+    let opened = open(path, kind)?;
+    let (w, h) = opened.dimensions();
+    limits.check(path, w as usize, h as usize)?;
+    let img = opened.decode(path, decoder_limits(limits))?;
+    Ok(to_linear(img))
+}
+
+/// The most bytes deflate (RFC 1951) can expand one byte of its stream
+/// to: a 258-byte match coded in 2 bits (a 1-bit length code and a 1-bit
+/// distance code, neither with extra bits) is 1032 bytes a byte.
+const DEFLATE_MAX_RATIO: u128 = 1032;
+
+/// An LDR file opened and its header read: the size is known, no pixel
+/// has been decoded and no pixel memory allocated. What the header says
+/// is checked against the file before a decoder may trust it: a PNG's
+/// size against what its bytes can hold, a JPEG's end-of-image marker.
+pub(crate) enum Opened {
+    Png {
+        /// Boxed: the PNG decoder's state is some kilobytes, a JPEG's a
+        /// buffer.
+        decoder: Box<PngDecoder<BufReader<File>>>,
+        /// The file's length.
+        len: u64,
+        /// Bits per pixel from the IHDR, when it is well formed.
+        bits: Option<u32>,
+    },
+    Jpeg(JpegDecoder<Cursor<Vec<u8>>>),
+}
+
+/// Opens `path` as `kind` and reads its header (module rules of
+/// [`Opened`]).
+pub(crate) fn open(path: &Path, kind: Ldr) -> Result<Opened, IoError> {
+    let mut file = super::open_for_read(path)?;
+    let len = file.metadata().map_err(|e| IoError::read(path, e))?.len();
+    match kind {
         Ldr::Png => {
-            let d = PngDecoder::with_limits(reader, image_limits.clone())
-                .map_err(|e| map_err(path, e))?;
-            decode(d, path, limits, image_limits)
+            let bits = png_bits_per_pixel(&mut file).map_err(|e| IoError::read(path, e))?;
+            let reader = BufReader::new(file);
+            let decoder = super::guard_decoder(path, || {
+                PngDecoder::with_limits(reader, image::Limits::no_limits())
+                    .map_err(|e| map_err(path, e))
+            })?;
+            Ok(Opened::Png {
+                decoder: Box::new(decoder),
+                len,
+                bits,
+            })
         }
         Ldr::Jpeg => {
-            let d = JpegDecoder::new(reader).map_err(|e| map_err(path, e))?;
-            decode(d, path, limits, image_limits)
+            let mut bytes = Vec::with_capacity(usize::try_from(len).unwrap_or(0));
+            file.read_to_end(&mut bytes)
+                .map_err(|e| IoError::read(path, e))?;
+            jpeg_complete(path, &bytes)?;
+            let d = super::guard_decoder(path, || {
+                JpegDecoder::new(Cursor::new(bytes)).map_err(|e| map_err(path, e))
+            })?;
+            Ok(Opened::Jpeg(d))
         }
-    })
+    }
+}
+
+impl Opened {
+    /// Width and height, from the header.
+    pub(crate) fn dimensions(&self) -> (u32, u32) {
+        match self {
+            Opened::Png { decoder, .. } => decoder.dimensions(),
+            Opened::Jpeg(d) => d.dimensions(),
+        }
+    }
+
+    /// The decoded pixels' type, from the header.
+    pub(crate) fn color_type(&self) -> ColorType {
+        match self {
+            Opened::Png { decoder, .. } => decoder.color_type(),
+            Opened::Jpeg(d) => d.color_type(),
+        }
+    }
+
+    /// Decodes the pixels, the decoders' memory bounded by `limits`; a
+    /// PNG whose bytes cannot hold its size is refused first (checked
+    /// here, after the caller's own checks of the size, so that their
+    /// more specific message wins).
+    pub(crate) fn decode(
+        self,
+        path: &Path,
+        limits: image::Limits,
+    ) -> Result<DynamicImage, IoError> {
+        if let Opened::Png {
+            decoder,
+            len,
+            bits: Some(bits),
+        } = &self
+        {
+            let (w, h) = decoder.dimensions();
+            png_data_fits(path, *len, w, h, *bits)?;
+        }
+        super::guard_decoder(path, || {
+            let decoded = match self {
+                Opened::Png { mut decoder, .. } => decoder
+                    .set_limits(limits)
+                    .and_then(|()| DynamicImage::from_decoder(*decoder)),
+                Opened::Jpeg(mut d) => d
+                    .set_limits(limits)
+                    .and_then(|()| DynamicImage::from_decoder(d)),
+            };
+            decoded.map_err(|e| map_err(path, e))
+        })
+    }
+}
+
+/// Bits per pixel of a PNG from its IHDR (depth times channels), the
+/// file left at its start; `None` when the first chunk is not a
+/// well-formed IHDR (the decoder says what is wrong).
+fn png_bits_per_pixel(file: &mut File) -> std::io::Result<Option<u32>> {
+    let mut head = [0u8; 26];
+    let got = file.read(&mut head)?;
+    file.seek(SeekFrom::Start(0))?;
+    if got < head.len() || &head[12..16] != b"IHDR" {
+        return Ok(None);
+    }
+    let channels = match head[25] {
+        0 | 3 => 1,
+        2 => 3,
+        4 => 2,
+        6 => 4,
+        _ => return Ok(None),
+    };
+    Ok(Some(u32::from(head[24]) * channels))
+}
+
+/// Refuses a PNG whose header claims more pixel bytes than its file can
+/// hold: its pixel data is a deflate stream shorter than the file, which
+/// expands at most [`DEFLATE_MAX_RATIO`] times, so a few hundred bytes
+/// cannot be a 16384 x 16384 image (and the decoder would allocate the
+/// whole image before finding out).
+fn png_data_fits(path: &Path, len: u64, w: u32, h: u32, bits: u32) -> Result<(), IoError> {
+    let pixel_bytes = u128::from(w) * u128::from(h) * u128::from(bits) / 8;
+    if u128::from(len) * DEFLATE_MAX_RATIO < pixel_bytes {
+        return Err(IoError::truncated(
+            path,
+            format!(
+                "the header's {w}x{h} at {bits} bits a pixel is {pixel_bytes} bytes, more than \
+                 the file's {len} bytes can hold (deflate expands at most {DEFLATE_MAX_RATIO} times)"
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// Refuses a JPEG that stops before its end-of-image marker: the
+/// decoder would fill what is missing with grey and say nothing. Walks
+/// the markers (ITU-T T.81 annex B): segments by their length, the
+/// entropy-coded data after each start of scan up to the next marker
+/// (`FF` followed by neither `00`, a stuffed byte, nor a restart marker
+/// `D0`..`D7`). What is not a JPEG at all is left to the decoder.
+fn jpeg_complete(path: &Path, b: &[u8]) -> Result<(), IoError> {
+    if !b.starts_with(&[0xff, 0xd8]) {
+        return Ok(());
+    }
+    let ends = |what: String| Err(IoError::truncated(path, what));
+    let n = b.len();
+    let mut i = 2;
+    loop {
+        if i >= n {
+            return ends(format!(
+                "the file ends at byte {n} without the end-of-image marker"
+            ));
+        }
+        if b[i] != 0xff {
+            // Not a marker where one must be: corrupt, the decoder's to say.
+            return Ok(());
+        }
+        while i < n && b[i] == 0xff {
+            i += 1;
+        }
+        if i >= n {
+            return ends(format!("the file ends at byte {n} inside a marker"));
+        }
+        let marker = b[i];
+        i += 1;
+        match marker {
+            0xd9 => return Ok(()),
+            0x01 | 0xd0..=0xd8 => continue,
+            _ => {}
+        }
+        if i + 2 > n {
+            return ends(format!(
+                "the file ends at byte {n} in the length of marker FF{marker:02X}"
+            ));
+        }
+        let len = usize::from(u16::from_be_bytes([b[i], b[i + 1]]));
+        if len < 2 {
+            return Ok(());
+        }
+        if i + len > n {
+            return ends(format!(
+                "marker FF{marker:02X} at byte {} announces {len} bytes, the file ends at byte {n}",
+                i - 2
+            ));
+        }
+        i += len;
+        if marker == 0xda {
+            let scan = i;
+            loop {
+                match b[i..].iter().position(|&x| x == 0xff) {
+                    Some(k) if i + k + 1 < n => {
+                        let next = b[i + k + 1];
+                        if next == 0x00 || (0xd0..=0xd7).contains(&next) {
+                            i += k + 2;
+                            continue;
+                        }
+                        i += k;
+                        break;
+                    }
+                    _ => {
+                        return ends(format!(
+                            "the scan data from byte {scan} stops at byte {n}, the end of the \
+                             file, without the end-of-image marker"
+                        ))
+                    }
+                }
+            }
+        }
+    }
 }
 
 /// The `image` crate's limits: ours are checked first, with our message;
 /// these only bound the decoders' memory.
-fn decoder_limits(limits: &Limits) -> image::Limits {
+pub(crate) fn decoder_limits(limits: &Limits) -> image::Limits {
     let mut l = image::Limits::no_limits();
     let pixels = u64::try_from(limits.max_pixels).unwrap_or(u64::MAX);
     l.max_alloc = Some(
@@ -83,21 +294,6 @@ fn decoder_limits(limits: &Limits) -> image::Limits {
             .saturating_add(DECODE_SLACK_BYTES),
     );
     l
-}
-
-fn decode(
-    mut decoder: impl ImageDecoder,
-    path: &Path,
-    limits: &Limits,
-    image_limits: image::Limits,
-) -> Result<Raster, IoError> {
-    let (w, h) = decoder.dimensions();
-    limits.check(path, w as usize, h as usize)?;
-    decoder
-        .set_limits(image_limits)
-        .map_err(|e| map_err(path, e))?;
-    let img = DynamicImage::from_decoder(decoder).map_err(|e| map_err(path, e))?;
-    Ok(to_linear(img))
 }
 
 fn to_linear(img: DynamicImage) -> Raster {
@@ -126,16 +322,92 @@ fn to_linear(img: DynamicImage) -> Raster {
     }
 }
 
-fn map_err(path: &Path, e: ImageError) -> IoError {
+/// An `image` error as one readable line: the cause in words, never a
+/// Rust debug structure (the `png` crate prints chunk types as
+/// `ChunkType { type: IDAT, critical: true, ... }`).
+pub(crate) fn map_err(path: &Path, e: ImageError) -> IoError {
     match e {
         ImageError::IoError(e) if e.kind() == std::io::ErrorKind::UnexpectedEof => {
             IoError::truncated(path, "the file ends early")
         }
         ImageError::IoError(e) => IoError::read(path, e),
-        ImageError::Unsupported(u) => IoError::unsupported(path, u.to_string()),
+        ImageError::Unsupported(u) => IoError::unsupported(path, readable(&u.to_string())),
         ImageError::Limits(l) => IoError::unsupported(path, l.to_string()),
-        other => IoError::decode(path, other.to_string()),
+        ImageError::Decoding(d) => {
+            // The decoder's own message, without "Format error decoding Png: ".
+            let text =
+                std::error::Error::source(&d).map_or_else(|| d.to_string(), |s| s.to_string());
+            if let Some(chunk) = crc_chunk(&text) {
+                return IoError::Checksum {
+                    path: path.to_path_buf(),
+                    chunk,
+                };
+            }
+            IoError::decode(path, readable(&text))
+        }
+        other => IoError::decode(path, readable(&other.to_string())),
     }
+}
+
+/// The chunk of a `png` CRC error ("CRC error: expected 0x.. have 0x..
+/// while decoding ChunkType { type: IDAT, ... } chunk.").
+fn crc_chunk(text: &str) -> Option<String> {
+    if !text.starts_with("CRC error") {
+        return None;
+    }
+    let name = chunk_name(text)?;
+    Some(name.to_string())
+}
+
+/// The four letters after the first `type: `.
+fn chunk_name(text: &str) -> Option<&str> {
+    let at = text.find("type: ")? + "type: ".len();
+    let rest = &text[at..];
+    let end = rest.find([',', ' ', '}']).unwrap_or(rest.len());
+    Some(&rest[..end]).filter(|n| !n.is_empty())
+}
+
+/// A decoder's message as words: chunk types by name, quotes and a final
+/// full stop dropped, a leading capital lowered (not an acronym's), and
+/// anything still shaped like a debug structure cut off.
+fn readable(text: &str) -> String {
+    let mut s = text.trim().to_string();
+    while let Some(start) = s.find("ChunkType {") {
+        let end = s[start..].find('}').map_or(s.len(), |e| start + e + 1);
+        let name = chunk_name(&s[start..end]).unwrap_or("a").to_string();
+        s.replace_range(start..end, &name);
+    }
+    if let Some(rest) = s.strip_prefix("Corrupt deflate stream. ") {
+        s = format!("the compressed pixel data is corrupt ({})", words(rest));
+    }
+    let s = s.trim_matches('"').trim_end_matches('.').trim();
+    let cut = [s.find('{'), s.find("::")].into_iter().flatten().min();
+    let s = match cut {
+        Some(k) => s[..k].trim_end_matches([' ', ':', '(']).trim(),
+        None => s,
+    };
+    if s.is_empty() {
+        return "the data cannot be decoded".to_string();
+    }
+    let mut chars = s.chars();
+    match (chars.next(), chars.next()) {
+        (Some(a), Some(b)) if a.is_ascii_uppercase() && b.is_ascii_lowercase() => {
+            a.to_ascii_lowercase().to_string() + &s[1..]
+        }
+        _ => s.to_string(),
+    }
+}
+
+/// `InvalidDistanceCode` as `invalid distance code`.
+fn words(ident: &str) -> String {
+    let mut out = String::new();
+    for c in ident.trim().chars() {
+        if c.is_ascii_uppercase() && !out.is_empty() {
+            out.push(' ');
+        }
+        out.push(c.to_ascii_lowercase());
+    }
+    out
 }
 
 /// Writes an 8-bit sRGB preview of `img` scaled by `2^exposure_ev`.

@@ -96,7 +96,9 @@ mod table;
 pub use atomic::write_atomic;
 pub use container::{level_side, TexelFormat};
 pub use error::IoError;
-pub use frames::{read_exif_exposure, read_frame, write_frame, ExifExposure, Frame8};
+pub use frames::{
+    open_frame, read_exif_exposure, read_frame, write_frame, ExifExposure, Frame8, FrameFile,
+};
 pub use image::{read_image, write_images, Image};
 pub use layout::{face_paths, faces_base};
 pub use manifest::{ChainLevel, Manifest, ManifestOutput};
