@@ -1126,6 +1126,8 @@ fn run_case(rc: &RunCase) -> Row {
             .into_owned(),
         "--coverage".into(),
         ip("coverage.png"),
+        // Its frames are a symlink to the capture's (write_ideal_capture).
+        "--allow-outside-paths".into(),
         "--quiet".into(),
     ];
 

@@ -7,6 +7,7 @@ mod cli;
 use clap::{Args as ClapArgs, Parser, Subcommand, ValueEnum};
 use lightprobe::capture::merge::Fill;
 use lightprobe::capture::response::DEFAULT_LAMBDA;
+use lightprobe::capture::set::OutsidePaths;
 use lightprobe::pipeline::{
     run_calibrate, run_merge, CalibrateJob, CaptureJobError, MergeJob, Refine,
 };
@@ -80,6 +81,13 @@ struct Args {
     /// saturated solid-angle fractions.
     #[arg(long, value_name = "FILE.json")]
     report: Option<PathBuf>,
+
+    /// Let capture.json name files outside the capture folder: absolute
+    /// paths, paths whose .. climb above it, symlinks that lead out of it
+    /// [default: refused, so that a capture set from elsewhere reads only
+    /// its own files].
+    #[arg(long)]
+    allow_outside_paths: bool,
 
     /// Worker threads [default: one per core]. Output bytes do not depend on it.
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u16).range(1..))]
@@ -226,6 +234,11 @@ fn main() -> ExitCode {
         refine: match args.refine {
             RefineArg::Features => Refine::Features,
             RefineArg::None => Refine::None,
+        },
+        outside_paths: if args.allow_outside_paths {
+            OutsidePaths::Allow
+        } else {
+            OutsidePaths::Refuse
         },
     };
     let reporter = cli::Reporter::new(args.quiet);

@@ -5,9 +5,8 @@ mod cli;
 
 use clap::{Parser, ValueEnum};
 use lightprobe::capture::camera::Camera;
-use lightprobe::capture::set::parse_response_json;
 use lightprobe::capture::simulate::{rings_path, spiral_path, Curve, SimOptions};
-use lightprobe::pipeline::{run_simulate, CaptureJobError, SimulateJob};
+use lightprobe::pipeline::{read_response_file, run_simulate, CaptureJobError, SimulateJob};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -167,14 +166,7 @@ fn main() -> ExitCode {
         "scurve" => Curve::SCurve,
         file => {
             let path = PathBuf::from(file);
-            let text = match std::fs::read_to_string(&path) {
-                Ok(t) => t,
-                Err(e) => {
-                    eprintln!("error: {file}: cannot read: {e}");
-                    return ExitCode::from(cli::EXIT_ERROR);
-                }
-            };
-            match parse_response_json(&path, &text) {
+            match read_response_file(&path) {
                 Ok((r, _)) => Curve::Table(r),
                 Err(e) => return cli::fail(&e),
             }

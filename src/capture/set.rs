@@ -16,6 +16,20 @@
 //!   comments and blank lines allowed.
 //!
 //! Every error names the file it concerns.
+//!
+//! Sizes: each file is read whole, so each has a limit that follows from
+//! what it should hold, checked from its size before it is read
+//! ([`CAPTURE_JSON_MAX_BYTES`], [`IMU_MAX_BYTES`], [`RESPONSE_MAX_BYTES`],
+//! [`EXPOSURES_MAX_BYTES`]).
+//!
+//! Paths: the files `capture.json` names (`frames[k].file`, `imu`,
+//! `response`) are relative to the capture's folder and stay in it: an
+//! absolute path, one whose `..` climb above the folder, or one that
+//! resolves outside it through a symlink is refused
+//! ([`OutsidePaths::Refuse`], the default) unless the caller allows it
+//! ([`OutsidePaths::Allow`], `--allow-outside-paths`), so that a capture
+//! set from elsewhere cannot make a tool read (or report on) any file
+//! of the machine.
 
 use super::camera::Camera;
 use super::orientation::ImuLog;
@@ -23,6 +37,48 @@ use super::response::{InverseResponse, ResponseError};
 use glam::DQuat;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
+
+/// Frames a `capture.json` may list within [`CAPTURE_JSON_MAX_BYTES`]:
+/// a thousand frames is a dense capture, a hundred thousand would not fit
+/// in memory as frames anyway.
+pub const CAPTURE_JSON_MAX_FRAMES: u64 = 100_000;
+/// Bytes of one frame's entry: a file name of several hundred characters
+/// with `t`, `exposure_s` and `iso` printed at full precision, indented.
+pub const CAPTURE_JSON_BYTES_PER_FRAME: u64 = 1024;
+/// Largest `capture.json`, bytes: [`CAPTURE_JSON_MAX_FRAMES`] entries of
+/// [`CAPTURE_JSON_BYTES_PER_FRAME`] and 64 KiB for the camera and the
+/// rest (100 MiB and 64 KiB).
+pub const CAPTURE_JSON_MAX_BYTES: u64 =
+    CAPTURE_JSON_MAX_FRAMES * CAPTURE_JSON_BYTES_PER_FRAME + (64 << 10);
+/// Samples an IMU log may hold: an hour at 1 kHz, far more than a
+/// capture takes (minutes, at 100 to 500 Hz on a phone). A day at 1 kHz
+/// would be 5.5 GB of text, which no machine should be made to read
+/// whole for a capture.
+pub const IMU_MAX_SAMPLES: u64 = 3_600_000;
+/// Bytes of one IMU line at most: five numbers at 17 significant digits
+/// with sign and exponent (24 characters each), four commas, a CR LF.
+pub const IMU_BYTES_PER_LINE: u64 = 128;
+/// Largest IMU log, bytes: [`IMU_MAX_SAMPLES`] lines of
+/// [`IMU_BYTES_PER_LINE`] (460.8 MB).
+pub const IMU_MAX_BYTES: u64 = IMU_MAX_SAMPLES * IMU_BYTES_PER_LINE;
+/// Largest response file, bytes: 256 rows of at most 256 bytes (three
+/// numbers at full precision, pretty-printed one per line), 64 KiB; a
+/// response calibrate writes is about 25 KB.
+pub const RESPONSE_MAX_BYTES: u64 = 256 * 256;
+/// Largest `exposures.txt`, bytes: a bracket is a few to a few dozen
+/// frames; 1 MiB is a thousand lines of a kilobyte.
+pub const EXPOSURES_MAX_BYTES: u64 = 1 << 20;
+
+/// Whether the files a capture set names may lie outside its folder
+/// (module rules).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum OutsidePaths {
+    /// Refused with an error naming the key and the path.
+    #[default]
+    Refuse,
+    /// Read wherever they are (`--allow-outside-paths`).
+    Allow,
+}
 
 /// How far a quaternion's length may be from 1 before it is an error.
 pub const UNIT_TOLERANCE: f64 = 1e-3;
@@ -73,6 +129,22 @@ pub enum CaptureError {
         path: PathBuf,
         /// What is wrong.
         detail: String,
+    },
+    /// A file named in `capture.json` lies outside the capture's folder.
+    #[error(
+        "{}: {key} {file:?} is outside the capture's folder ({why}); pass --allow-outside-paths to read it",
+        path.display()
+    )]
+    Outside {
+        /// `capture.json`.
+        path: PathBuf,
+        /// The key that names the file, e.g. `frames[3].file`.
+        key: String,
+        /// The path as given.
+        file: String,
+        /// How it leaves: an absolute path, `..` above the folder, a
+        /// symlink.
+        why: &'static str,
     },
     /// `exposures.txt` is malformed.
     #[error("{}: line {line}: {detail}", path.display())]
@@ -232,6 +304,60 @@ pub fn parse_capture_json(path: &Path, text: &str) -> Result<CaptureSpec, Captur
     })
 }
 
+/// `file` (named by `key` in the capture set `json_path` of folder `dir`)
+/// joined to `dir`, refused when it leaves the folder and `policy` is
+/// [`OutsidePaths::Refuse`] (module rules). A path that does not exist
+/// is returned as it is: reading it says so.
+pub fn resolve_in_folder(
+    dir: &Path,
+    json_path: &Path,
+    key: &str,
+    file: &str,
+    policy: OutsidePaths,
+) -> Result<PathBuf, CaptureError> {
+    use std::path::Component;
+    let joined = dir.join(file);
+    if policy == OutsidePaths::Allow {
+        return Ok(joined);
+    }
+    let outside = |why| CaptureError::Outside {
+        path: json_path.to_path_buf(),
+        key: key.to_string(),
+        file: file.to_string(),
+        why,
+    };
+    let mut depth = 0usize;
+    for c in Path::new(file).components() {
+        match c {
+            Component::Prefix(_) | Component::RootDir => return Err(outside("an absolute path")),
+            Component::ParentDir if depth == 0 => {
+                return Err(outside("its .. climbs above the folder"))
+            }
+            Component::ParentDir => depth -= 1,
+            Component::Normal(_) => depth += 1,
+            Component::CurDir => {}
+        }
+    }
+    if let (Ok(folder), Ok(target)) = (dir.canonicalize(), joined.canonicalize()) {
+        if !target.starts_with(&folder) {
+            return Err(outside("it resolves there through a symlink"));
+        }
+    }
+    Ok(joined)
+}
+
+/// `line` quoted for an error, cut to its first [`QUOTED_CHARS`]
+/// characters: a malformed line can be the whole file.
+fn quoted(line: &str) -> String {
+    match line.char_indices().nth(QUOTED_CHARS) {
+        Some((at, _)) => format!("{:?}... ({} bytes)", &line[..at], line.len()),
+        None => format!("{line:?}"),
+    }
+}
+
+/// Characters of a malformed line an error quotes.
+const QUOTED_CHARS: usize = 80;
+
 /// Parses `imu.csv` (see the module rules); warnings are returned.
 pub fn parse_imu_csv(path: &Path, text: &str) -> Result<(ImuLog, Vec<String>), CaptureError> {
     let err = |line: usize, detail: String| CaptureError::Imu {
@@ -252,7 +378,7 @@ pub fn parse_imu_csv(path: &Path, text: &str) -> Result<(ImuLog, Vec<String>), C
     if header.trim_start_matches('\u{feff}') != "t,qw,qx,qy,qz" {
         return Err(err(
             1,
-            format!("header {header:?}, expected \"t,qw,qx,qy,qz\""),
+            format!("header {}, expected \"t,qw,qx,qy,qz\"", quoted(&header)),
         ));
     }
     let (mut times, mut quats) = (Vec::new(), Vec::new());
@@ -266,9 +392,12 @@ pub fn parse_imu_csv(path: &Path, text: &str) -> Result<(ImuLog, Vec<String>), C
             .split(',')
             .map(|f| f.trim().parse::<f64>())
             .collect::<Result<_, _>>()
-            .map_err(|_| err(n, format!("{line:?} is not five numbers")))?;
+            .map_err(|_| err(n, format!("{} is not five numbers", quoted(line))))?;
         if fields.len() != 5 || fields.iter().any(|v| !v.is_finite()) {
-            return Err(err(n, format!("{line:?} is not five finite numbers")));
+            return Err(err(
+                n,
+                format!("{} is not five finite numbers", quoted(line)),
+            ));
         }
         let t = fields[0];
         if let Some(&prev) = times.last() {
@@ -383,13 +512,13 @@ pub fn parse_exposures_txt(path: &Path, text: &str) -> Result<Vec<(String, f64)>
             return Err(CaptureError::Exposures {
                 path: path.to_path_buf(),
                 line: k + 1,
-                detail: format!("{line:?} is not \"file seconds\""),
+                detail: format!("{} is not \"file seconds\"", quoted(line)),
             });
         };
         let t = parse_seconds(secs).ok_or_else(|| CaptureError::Exposures {
             path: path.to_path_buf(),
             line: k + 1,
-            detail: format!("{secs:?} is not a positive number of seconds"),
+            detail: format!("{} is not a positive number of seconds", quoted(secs)),
         })?;
         out.push((file.to_string(), t));
     }
@@ -458,6 +587,50 @@ mod tests {
         .unwrap_err()
         .to_string();
         assert!(e.starts_with("capture.json: camera needs"), "{e}");
+    }
+
+    #[test]
+    fn paths_that_leave_the_folder_are_refused_unless_allowed() {
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = tmp.path().join("cap");
+        std::fs::create_dir_all(dir.join("frames")).unwrap();
+        std::fs::write(tmp.path().join("secret.csv"), "x").unwrap();
+        std::os::unix::fs::symlink("../secret.csv", dir.join("link.csv")).unwrap();
+        let json = dir.join("capture.json");
+        let check = |file: &str, policy| resolve_in_folder(&dir, &json, "imu", file, policy);
+        for (file, why) in [
+            ("/etc/passwd", "an absolute path"),
+            ("../secret.csv", "climbs above"),
+            ("frames/../../secret.csv", "climbs above"),
+            ("link.csv", "symlink"),
+        ] {
+            let e = check(file, OutsidePaths::Refuse).unwrap_err().to_string();
+            assert!(
+                e.contains("capture.json: imu") && e.contains(why) && !e.contains('\n'),
+                "{file}: {e}"
+            );
+            assert_eq!(
+                check(file, OutsidePaths::Allow).unwrap(),
+                dir.join(file),
+                "{file}"
+            );
+        }
+        for file in ["imu.csv", "./imu.csv", "frames/../imu.csv", "frames/x.png"] {
+            assert_eq!(check(file, OutsidePaths::Refuse).unwrap(), dir.join(file));
+        }
+    }
+
+    #[test]
+    fn a_huge_malformed_line_is_quoted_short() {
+        let line = "9".repeat(1 << 20);
+        let e = imu(&format!("t,qw,qx,qy,qz\n0,1,0,0,0\n{line},x\n"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.len() < 300 && e.contains("(1048578 bytes)"),
+            "{}",
+            &e[..300.min(e.len())]
+        );
     }
 
     #[test]

@@ -31,8 +31,9 @@ use crate::capture::recover::recover_response;
 use crate::capture::refine::{refine, Model, RefineFrame, Refinement};
 use crate::capture::response::{InverseResponse, DEFAULT_LAMBDA};
 use crate::capture::set::{
-    parse_capture_json, parse_exposures_txt, parse_imu_csv, parse_response_json, response_json,
-    CaptureError,
+    parse_capture_json, parse_exposures_txt, parse_imu_csv, parse_response_json, resolve_in_folder,
+    response_json, CaptureError, OutsidePaths, CAPTURE_JSON_MAX_BYTES, EXPOSURES_MAX_BYTES,
+    IMU_MAX_BYTES, RESPONSE_MAX_BYTES,
 };
 use crate::capture::simulate::{simulate, Curve, SimOptions};
 use crate::capture::Frame;
@@ -56,12 +57,21 @@ pub enum CaptureJobError {
     Overwrite(#[from] Overwrite),
 }
 
-fn read_text(path: &Path) -> Result<String, CaptureError> {
-    std::fs::read_to_string(path).map_err(|source| CaptureError::Read {
-        path: path.to_path_buf(),
-        source,
-    })
+/// A side file read whole, refused past `limit` bytes (what it should
+/// hold; the figures are in [`crate::capture::set`]) and when it is not
+/// a regular file, before it is read.
+fn read_text(path: &Path, limit: u64, what: &'static str) -> Result<String, IoError> {
+    io::read_text_bounded(path, limit, what)
 }
+
+/// Reads a response file (`response.json`, as calibrate writes it),
+/// bounded by [`RESPONSE_MAX_BYTES`]; warnings are returned.
+pub fn read_response_file(path: &Path) -> Result<(InverseResponse, Vec<String>), CaptureJobError> {
+    let text = read_text(path, RESPONSE_MAX_BYTES, RESPONSE_WHAT)?;
+    Ok(parse_response_json(path, &text)?)
+}
+
+const RESPONSE_WHAT: &str = "a response of 256 rows";
 
 fn frame_err(path: &Path, detail: impl Into<String>) -> CaptureError {
     CaptureError::Frame {
@@ -70,8 +80,20 @@ fn frame_err(path: &Path, detail: impl Into<String>) -> CaptureError {
     }
 }
 
-fn read_frame(path: &Path) -> Result<Frame, IoError> {
-    let f = io::read_frame(path, &Limits::default())?;
+/// Reads a frame that must be `expected` (width, height), when given:
+/// another size is refused from the header, before decoding, with
+/// `mismatch`'s words (the size found, then the expected one).
+fn read_frame(
+    path: &Path,
+    expected: Option<(usize, usize)>,
+    mismatch: impl FnOnce(usize, usize) -> String,
+) -> Result<Frame, CaptureJobError> {
+    let file = io::open_frame(path, &Limits::default())?;
+    let (w, h) = (file.width(), file.height());
+    if expected.is_some_and(|e| e != (w, h)) {
+        return Err(frame_err(path, mismatch(w, h)).into());
+    }
+    let f = file.decode()?;
     Ok(Frame {
         width: f.width,
         height: f.height,
@@ -197,8 +219,11 @@ pub struct CalibrateJob {
 /// The frames of a bracket folder and their exposure times.
 fn bracket_frames(dir: &Path) -> Result<Vec<(PathBuf, f64)>, CaptureJobError> {
     let list = dir.join("exposures.txt");
-    if list.is_file() {
-        let entries = parse_exposures_txt(&list, &read_text(&list)?)?;
+    // exists(), not is_file(): a device or a pipe of that name is refused
+    // by the bounded read, not skipped for the EXIF.
+    if list.exists() {
+        let text = read_text(&list, EXPOSURES_MAX_BYTES, "an exposures.txt")?;
+        let entries = parse_exposures_txt(&list, &text)?;
         return Ok(entries.into_iter().map(|(f, t)| (dir.join(f), t)).collect());
     }
     let read_dir = std::fs::read_dir(dir).map_err(|source| CaptureError::Read {
@@ -267,7 +292,7 @@ pub fn run_calibrate(
     let inputs: Vec<PathBuf> = entries
         .iter()
         .map(|(p, _)| p.clone())
-        .chain(Some(job.bracket.join("exposures.txt")).filter(|p| p.is_file()))
+        .chain(Some(job.bracket.join("exposures.txt")).filter(|p| p.exists()))
         .collect();
     refuse_overwrite([job.output.as_path()], &inputs)?;
     if entries.len() < 2 {
@@ -276,23 +301,13 @@ pub fn run_calibrate(
     let mut frames = Vec::with_capacity(entries.len());
     let mut ln_t = Vec::with_capacity(entries.len());
     for (path, t) in &entries {
-        let f = read_frame(path)?;
-        if let Some(first) = frames.first() {
-            let first: &Frame = first;
-            if (f.width, f.height) != (first.width + 2 * job.crop, first.height + 2 * job.crop) {
-                return Err(frame_err(
-                    path,
-                    format!(
-                        "{}x{} differs from the first frame's {}x{}",
-                        f.width,
-                        f.height,
-                        first.width + 2 * job.crop,
-                        first.height + 2 * job.crop
-                    ),
-                )
-                .into());
-            }
-        }
+        let first = frames
+            .first()
+            .map(|f: &Frame| (f.width + 2 * job.crop, f.height + 2 * job.crop));
+        let f = read_frame(path, first, |w, h| {
+            let (fw, fh) = first.unwrap_or_default();
+            format!("{w}x{h} differs from the first frame's {fw}x{fh}")
+        })?;
         if 2 * job.crop >= f.width.min(f.height) {
             return Err(frame_err(path, format!("--crop {} leaves no pixels", job.crop)).into());
         }
@@ -347,6 +362,8 @@ pub struct MergeJob {
     pub report: Option<PathBuf>,
     /// Whether to refine the IMU orientations by feature matching.
     pub refine: Refine,
+    /// Whether `capture.json` may name files outside the capture's folder.
+    pub outside_paths: OutsidePaths,
 }
 
 /// Orientation refinement.
@@ -407,13 +424,45 @@ impl LoadedCapture {
     }
 }
 
-/// Reads and checks a capture set (CONVENTIONS section 6); warnings go to
-/// `report`.
+/// Reads and checks a capture set (CONVENTIONS section 6), its files
+/// inside its folder ([`OutsidePaths::Refuse`]); warnings go to `report`.
 pub fn load_capture(dir: &Path, report: &dyn JobReport) -> Result<LoadedCapture, CaptureJobError> {
+    load_capture_with(dir, OutsidePaths::Refuse, report)
+}
+
+/// [`load_capture`] with files outside the folder refused or allowed as
+/// `outside` says. Every step is linear in the frames (each frame is
+/// read, checked and placed once, by a binary search in the log), with
+/// a progress stage counting them.
+pub fn load_capture_with(
+    dir: &Path,
+    outside: OutsidePaths,
+    report: &dyn JobReport,
+) -> Result<LoadedCapture, CaptureJobError> {
     let json_path = dir.join("capture.json");
-    let spec = parse_capture_json(&json_path, &read_text(&json_path)?)?;
-    let imu_path = dir.join(&spec.imu);
-    let (log, warnings): (ImuLog, _) = parse_imu_csv(&imu_path, &read_text(&imu_path)?)?;
+    let text = read_text(
+        &json_path,
+        CAPTURE_JSON_MAX_BYTES,
+        "a capture.json of up to 100,000 frames",
+    )?;
+    let spec = parse_capture_json(&json_path, &text)?;
+    drop(text);
+    let inside = |key: &str, file: &str| resolve_in_folder(dir, &json_path, key, file, outside);
+    let imu_path = inside("imu", &spec.imu)?;
+    let frame_paths: Vec<PathBuf> = spec
+        .frames
+        .iter()
+        .enumerate()
+        .map(|(k, f)| inside(&format!("frames[{k}].file"), &f.file))
+        .collect::<Result<_, _>>()?;
+    let response = spec
+        .response
+        .as_deref()
+        .map(|r| inside("response", r))
+        .transpose()?;
+    let imu_text = read_text(&imu_path, IMU_MAX_BYTES, "an IMU log of an hour at 1 kHz")?;
+    let (log, warnings): (ImuLog, _) = parse_imu_csv(&imu_path, &imu_text)?;
+    drop(imu_text);
     for w in warnings {
         report.warn(&w);
     }
@@ -422,23 +471,20 @@ pub fn load_capture(dir: &Path, report: &dyn JobReport) -> Result<LoadedCapture,
     let mut isos = Vec::new();
     let mut q_imu = Vec::new();
     let mut q_prior = Vec::new();
-    for fs in &spec.frames {
-        let path = dir.join(&fs.file);
-        let frame = read_frame(&path)?;
-        if (frame.width, frame.height) != (spec.camera.width, spec.camera.height) {
-            return Err(frame_err(
-                &path,
-                format!(
-                    "{}x{} differs from the camera's {}x{} in {}",
-                    frame.width,
-                    frame.height,
-                    spec.camera.width,
-                    spec.camera.height,
-                    json_path.display()
-                ),
+    report.stage_started("load", spec.frames.len() as u64, "frames");
+    let camera_size = (spec.camera.width, spec.camera.height);
+    for (fs, path) in spec.frames.iter().zip(&frame_paths) {
+        let path = path.clone();
+        // The size from the header, before decoding: a frame that claims
+        // 16384 x 16384 costs nothing.
+        let frame = read_frame(&path, Some(camera_size), |w, h| {
+            format!(
+                "{w}x{h} differs from the camera's {}x{} in {}",
+                camera_size.0,
+                camera_size.1,
+                json_path.display()
             )
-            .into());
-        }
+        })?;
         let exif = if fs.exposure_s.is_none() || fs.iso.is_none() {
             Some(io::read_exif_exposure(&path))
         } else {
@@ -478,7 +524,9 @@ pub fn load_capture(dir: &Path, report: &dyn JobReport) -> Result<LoadedCapture,
         isos.push(fs.iso.or(exif.and_then(|e| e.iso)));
         q_imu.push(q);
         frames.push(frame);
+        report.advance(1);
     }
+    report.output_finished();
     // ISO is a gain relative to the first frame's, when every frame has one.
     let gains: Vec<f64> = match isos.iter().copied().collect::<Option<Vec<f64>>>() {
         Some(v) => v.iter().map(|iso| iso / v[0]).collect(),
@@ -498,10 +546,9 @@ pub fn load_capture(dir: &Path, report: &dyn JobReport) -> Result<LoadedCapture,
         .map(|(t, g)| (t * g).ln())
         .collect();
     let clip = Clip::measure(&frames.iter().collect::<Vec<_>>());
-    let response = spec.response.map(|r| dir.join(r));
     let files_read = [json_path.clone(), imu_path.clone()]
         .into_iter()
-        .chain(spec.frames.iter().map(|f| dir.join(&f.file)))
+        .chain(frame_paths)
         .chain(response.clone())
         .collect();
     Ok(LoadedCapture {
@@ -552,7 +599,7 @@ pub fn run_merge(job: &MergeJob, report: &dyn JobReport) -> Result<MergeOutcome,
             .into());
         }
     }
-    let cap = load_capture(&job.capture, report)?;
+    let cap = load_capture_with(&job.capture, job.outside_paths, report)?;
     let inputs: Vec<PathBuf> = cap
         .files_read
         .iter()
@@ -576,7 +623,7 @@ pub fn run_merge(job: &MergeJob, report: &dyn JobReport) -> Result<MergeOutcome,
     let (response, source, samples): (InverseResponse, ResponseSource, Option<usize>) = match named
     {
         Some(path) => {
-            let (r, warnings) = parse_response_json(&path, &read_text(&path)?)?;
+            let (r, warnings) = read_response_file(&path)?;
             for w in warnings {
                 report.warn(&w);
             }

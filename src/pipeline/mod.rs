@@ -13,9 +13,9 @@ mod roughness_ladder;
 mod staging;
 
 pub use capture_job::{
-    load_capture, run_calibrate, run_merge, run_simulate, CalibrateJob, CaptureJobError,
-    LoadedCapture, MergeJob, MergeOutcome, Refine, ResponseSource, SimulateJob, COVERAGE_SATURATED,
-    COVERAGE_SEEN, COVERAGE_UNSEEN,
+    load_capture, load_capture_with, read_response_file, run_calibrate, run_merge, run_simulate,
+    CalibrateJob, CaptureJobError, LoadedCapture, MergeJob, MergeOutcome, Refine, ResponseSource,
+    SimulateJob, COVERAGE_SATURATED, COVERAGE_SEEN, COVERAGE_UNSEEN,
 };
 pub use compare_job::{
     check_gates, compare_dirs, compare_files, run_study, CompareError, Exceeded, Gates, StudyJob,

@@ -108,22 +108,34 @@ impl Progress for Reporter {
     }
 }
 
-impl JobReport for Reporter {
-    fn output_started(&self, name: &str, rows: u64) {
+impl Reporter {
+    /// Shows a bar of `total` steps counted in `unit`, with the rate.
+    fn start_bar(&self, name: &str, total: u64, unit: &str) {
         if !self.show_bars {
             return;
         }
-        let bar = ProgressBar::new(rows);
-        let style = ProgressStyle::with_template(
-            "{prefix:>16} [{bar:30}] {pos}/{len} rows, {elapsed} elapsed, {eta} left",
-        )
-        .unwrap_or_else(|_| ProgressStyle::default_bar())
-        .progress_chars("=> ");
+        let bar = ProgressBar::new(total);
+        let template = format!(
+            "{{prefix:>16}} [{{bar:30}}] {{pos}}/{{len}} {unit}, {{per_sec}}, {{elapsed}} elapsed, {{eta}} left"
+        );
+        let style = ProgressStyle::with_template(&template)
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> ");
         bar.set_style(style);
         bar.set_prefix(name.to_string());
         if let Ok(mut guard) = self.bar.lock() {
             *guard = Some(bar);
         }
+    }
+}
+
+impl JobReport for Reporter {
+    fn output_started(&self, name: &str, rows: u64) {
+        self.start_bar(name, rows, "rows");
+    }
+
+    fn stage_started(&self, name: &str, total: u64, unit: &'static str) {
+        self.start_bar(name, total, unit);
     }
 
     fn output_finished(&self) {
