@@ -349,6 +349,16 @@ fn open_for_read(path: &Path) -> Result<File, IoError> {
         path: path.to_path_buf(),
         source,
     };
+    // Looked at before opening: opening a pipe waits for a writer, so
+    // a pipe named imu.csv would hang the tool instead of being refused.
+    if let Ok(meta) = std::fs::metadata(path) {
+        if !meta.is_file() && !meta.is_dir() {
+            return Err(IoError::NotAFile {
+                path: path.to_path_buf(),
+                kind: file_kind(&meta),
+            });
+        }
+    }
     let file = File::open(path).map_err(open_error)?;
     let meta = file.metadata().map_err(|e| IoError::read(path, e))?;
     if meta.is_dir() {

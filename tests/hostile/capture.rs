@@ -646,3 +646,36 @@ fn loading_a_capture_reports_progress_in_frames() {
     );
     assert_eq!(r.steps.load(std::sync::atomic::Ordering::Relaxed), 4);
 }
+
+/// A pipe named as the IMU log is refused at once: opening it would wait
+/// for a writer that never comes.
+#[test]
+fn a_pipe_named_as_the_imu_log_is_refused_not_waited_on() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cap = capture(tmp.path(), "cap", "png");
+    std::fs::remove_file(cap.join("imu.csv")).unwrap();
+    let made = Command::new("mkfifo").arg(cap.join("imu.csv")).status();
+    if !made.is_ok_and(|s| s.success()) {
+        eprintln!("no mkfifo here: skipped");
+        return;
+    }
+    let mut child = Command::new(MERGE)
+        .args([s(&cap), "-o", s(&tmp.path().join("m.exr")), "--quiet"])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let started = Instant::now();
+    while child.try_wait().unwrap().is_none() {
+        if started.elapsed() > Duration::from_secs(20) {
+            child.kill().unwrap();
+            panic!("capture-merge waited on the pipe");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let out = child.wait_with_output().unwrap();
+    let line = one_error(&out, "pipe");
+    assert!(
+        line.contains("imu.csv: not a regular file (a pipe)"),
+        "{line}"
+    );
+}
