@@ -509,6 +509,125 @@ mod tests {
         assert!(m.saturated > 0.0 && (m.saturated - m.coverage).abs() < 1e-12);
     }
 
+    /// The larger of estimate and bound: a long exposure reading 250
+    /// (unclipped, `g = 2.2 ln(250 / 128)` on paper for the gamma-2.2
+    /// curve, at `ln t = 0`) and a short one clipped (`ln t = -3`, bound
+    /// `2.2 ln(254.75 / 128) + 3`: the simulator's curve reads code 255 a
+    /// quarter code inside the range) over the same view. The weighted estimate
+    /// alone would be 1.47, the bound is 4.52: every texel takes the bound
+    /// and stays seen, not saturated (an unclipped frame saw it).
+    #[test]
+    fn a_bound_above_the_estimate_wins() {
+        let cam = Camera::from_hfov(16, 16, 60.0);
+        let long = Frame {
+            width: 16,
+            height: 16,
+            codes: vec![250; 16 * 16 * 3],
+        };
+        let short = Frame {
+            codes: vec![255; 16 * 16 * 3],
+            ..long.clone()
+        };
+        let response = super::super::simulate::Curve::Gamma22.inverse_response();
+        let placed = [
+            Placed {
+                frame: &long,
+                q: DQuat::IDENTITY,
+                ln_t: 0.0,
+            },
+            Placed {
+                frame: &short,
+                q: DQuat::IDENTITY,
+                ln_t: -3.0,
+            },
+        ];
+        let m = merge(
+            &placed,
+            &cam,
+            &response,
+            &Clip::EXACT,
+            64,
+            Fill::None,
+            &|_| {},
+        );
+        let want = (2.2 * (254.75f64 / 128.0).ln() + 3.0).exp();
+        let mut seen = 0;
+        for (t, s) in m.map.texels().iter().zip(&m.state) {
+            if *s == TexelState::Unseen {
+                continue;
+            }
+            seen += 1;
+            assert_eq!(*s, TexelState::Seen);
+            assert!(
+                (f64::from(t[1]) - want).abs() < 1e-3 * want,
+                "{t:?} vs {want}"
+            );
+        }
+        assert!(seen > 0);
+    }
+
+    /// Half the bilinear weight decides: a frame whose left 8 columns are
+    /// clipped and right 8 read 100, looking along -z. A direction with
+    /// camera-space `x < 0` lands left of the frame's centre line (`px =
+    /// 8 + fx x / -z` in CONVENTIONS' pixel coordinates), where the two
+    /// taps around the line give the clipped column at least half the
+    /// weight: saturated, at the bound `exp(2.2 ln(254.75 / 128))`. Right of
+    /// it the unclipped taps alone decide, so the value is exactly
+    /// `exp(2.2 ln(100 / 128))`, never a blend with 255.
+    #[test]
+    fn a_frame_is_clipped_where_its_clipped_taps_carry_half_the_weight() {
+        let cam = Camera::from_hfov(16, 16, 60.0);
+        let mut codes = Vec::new();
+        for _ in 0..16 {
+            for x in 0..16 {
+                codes.extend_from_slice(&[if x < 8 { 255 } else { 100 }; 3]);
+            }
+        }
+        let frame = Frame {
+            width: 16,
+            height: 16,
+            codes,
+        };
+        let response = super::super::simulate::Curve::Gamma22.inverse_response();
+        let placed = [Placed {
+            frame: &frame,
+            q: DQuat::IDENTITY,
+            ln_t: 0.0,
+        }];
+        let m = merge(
+            &placed,
+            &cam,
+            &response,
+            &Clip::EXACT,
+            512,
+            Fill::None,
+            &|_| {},
+        );
+        let bound = (2.2 * (254.75f64 / 128.0).ln()).exp();
+        let plain = (2.2 * (100.0f64 / 128.0).ln()).exp();
+        let (mut left, mut right) = (0, 0);
+        for (k, (t, s)) in m.map.texels().iter().zip(&m.state).enumerate() {
+            if *s == TexelState::Unseen {
+                continue;
+            }
+            let d = m.map.grid().texel_dir(k);
+            let t = f64::from(t[0]);
+            if d.x < 0.0 {
+                left += 1;
+                assert_eq!(*s, TexelState::Saturated, "{d}");
+                assert!((t - bound).abs() < 1e-3 * bound, "{d}: {t}");
+            } else {
+                right += 1;
+                assert_eq!(*s, TexelState::Seen, "{d}");
+                assert!((t - plain).abs() < 1e-3 * plain, "{d}: {t}");
+            }
+        }
+        // At 512 texels around, 0.7 degrees apart, several columns of
+        // texels fall in the half pixel (1.9 degrees) on either side of the
+        // line where one tap is clipped and one is not.
+        assert!(left > 10 && right > 10, "{left} {right}");
+    }
+
     #[test]
     fn fills_reach_every_texel() {
         let (w, h) = (16, 8);

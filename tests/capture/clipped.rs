@@ -51,7 +51,7 @@ fn a_lamp_clipped_in_every_frame_keeps_its_lower_bound_under_noise() {
         &["--exposure", "bracket:4,0.125", "--noise", "0.004"],
     );
     let response = cap.join("response_truth.json");
-    let (map, _, report) = merge(
+    let (map, coverage, report) = merge(
         &cap,
         "lamp",
         &["--refine", "none", "--response", response.to_str().unwrap()],
@@ -101,6 +101,12 @@ fn a_lamp_clipped_in_every_frame_keeps_its_lower_bound_under_noise() {
         assert!((ratio - 1.0).abs() < 0.02, "channel {c} against G: {ratio}");
     }
     assert!(report["saturated"].as_f64().unwrap() > 0.0);
+    // The coverage PNG says so at the lamp: red, clipped in every frame
+    // that saw it (CONVENTIONS' coverage colours).
+    let cov = read_frame(&coverage, &Limits::default()).unwrap();
+    assert_eq!((cov.width, cov.height), (mw, mh));
+    let k = 3 * (j * mw + i);
+    assert_eq!(&cov.codes[k..k + 3], &[255, 0, 0], "coverage at the lamp");
     // One code of noise leaves clipped pixels within a few codes of 255.
     let margin = report["clip"]["margin"][1].as_u64().unwrap();
     assert!((1..=5).contains(&margin), "margin {margin}");
