@@ -515,7 +515,7 @@ pub fn load_capture_with(
             report.warn(&format!(
                 "{}: frame time {} s is {:.4} s {} IMU sample in {} (within one sample interval, {:.4} s): it takes that sample's orientation",
                 path.display(),
-                fs.t,
+                short_seconds(fs.t),
                 s.by,
                 match s.end {
                     LogEnd::First => "before the first",
@@ -573,6 +573,18 @@ pub fn load_capture_with(
         clip,
         noise: std::sync::OnceLock::new(),
     })
+}
+
+/// A time for a message: to the microsecond, trailing zeros dropped
+/// (`-0.005`, never 300 digits of `-1e-300`).
+fn short_seconds(t: f64) -> String {
+    let s = format!("{t:.6}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    if s == "-0" {
+        "0".to_string()
+    } else {
+        s.to_string()
+    }
 }
 
 /// What a merge produced.

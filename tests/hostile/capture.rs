@@ -37,11 +37,11 @@ fn run_bounded(bin: &str, args: &[&str]) -> Output {
 }
 
 /// The error line of a failed run: exit 1, exactly one line on stderr
-/// besides warnings, starting `error: `.
+/// (no warning beside it), starting `error: `.
 fn one_error(out: &Output, what: &str) -> String {
     let err = String::from_utf8_lossy(&out.stderr).into_owned();
     assert_eq!(out.status.code(), Some(1), "{what}: {err}");
-    let lines: Vec<&str> = err.lines().filter(|l| !l.starts_with("warning:")).collect();
+    let lines: Vec<&str> = err.lines().collect();
     assert_eq!(lines.len(), 1, "{what}: {err}");
     assert!(lines[0].starts_with("error: "), "{what}: {err}");
     lines[0].to_string()
@@ -678,4 +678,39 @@ fn a_pipe_named_as_the_imu_log_is_refused_not_waited_on() {
         line.contains("imu.csv: not a regular file (a pipe)"),
         "{line}"
     );
+}
+
+/// A warning the run gives (a frame a moment before the log's first
+/// sample takes that sample) is printed when the run succeeds, and is not
+/// printed when a later frame then fails it: a failure is one line (the
+/// campaign's mutant 1540 printed the warning, with its time written out
+/// to 300 digits, above the error).
+#[test]
+fn warnings_are_not_printed_above_an_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let good = capture(dir.path(), "cap", "png");
+    let log = std::fs::read_to_string(good.join("imu.csv")).unwrap();
+    let first: f64 = log
+        .lines()
+        .find_map(|l| l.split(',').next()?.trim().parse().ok())
+        .unwrap();
+    let early = dir.path().join("early");
+    copy_dir(&good, &early);
+    edit_capture(&early, |v| {
+        v["frames"][0]["t"] = serde_json::json!(first - 1e-300 - 0.001)
+    });
+    let out = merge(&early, &[]);
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(out.status.success(), "{err}");
+    let warnings: Vec<&str> = err.lines().filter(|l| l.starts_with("warning: ")).collect();
+    assert_eq!(warnings.len(), 1, "{err}");
+    assert!(warnings[0].contains("before the first"), "{err}");
+    assert!(warnings[0].len() < 400, "{err}");
+    let broken = dir.path().join("broken");
+    copy_dir(&early, &broken);
+    edit_capture(&broken, |v| {
+        v["frames"][1]["file"] = serde_json::json!("frames/missing.png")
+    });
+    let line = one_error(&merge(&broken, &[]), "warning then error");
+    assert!(line.contains("missing.png"), "{line}");
 }

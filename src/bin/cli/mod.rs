@@ -14,6 +14,7 @@ pub const EXIT_ERROR: u8 = 1;
 /// Prints an error as the one line CONVENTIONS asks for: `error: ` and the
 /// whole cause chain joined by `: `.
 pub fn fail(error: &dyn std::error::Error) -> ExitCode {
+    discard_warnings();
     eprintln!("error: {}", cause_line(error));
     ExitCode::from(EXIT_ERROR)
 }
@@ -21,6 +22,7 @@ pub fn fail(error: &dyn std::error::Error) -> ExitCode {
 /// Prints a usage error the run found once it knew its inputs (an output
 /// that would replace one) as [`fail`] does, with the usage exit status.
 pub fn fail_usage(error: &dyn std::error::Error) -> ExitCode {
+    discard_warnings();
     eprintln!("error: {}", cause_line(error));
     ExitCode::from(EXIT_USAGE as u8)
 }
@@ -78,8 +80,22 @@ fn one_line(rendered: &str) -> String {
     line + " (see --help)"
 }
 
+/// Warnings a run has given so far, printed when its [`Reporter`] goes
+/// (the run is over) unless the run failed: a failure is the one error
+/// line CONVENTIONS asks for, not warnings about a run that produced
+/// nothing.
+static PENDING: Mutex<Vec<String>> = Mutex::new(Vec::new());
+
+/// Drops the warnings not yet printed (the run failed).
+fn discard_warnings() {
+    if let Ok(mut pending) = PENDING.lock() {
+        pending.clear();
+    }
+}
+
 /// Progress on stderr: one bar per output, only when stderr is a terminal
-/// and the user did not ask for quiet; warnings always.
+/// and the user did not ask for quiet; warnings always, once the run is
+/// over and only when it did not fail ([`fail`], [`fail_usage`]).
 pub struct Reporter {
     show_bars: bool,
     bar: Mutex<Option<ProgressBar>>,
@@ -147,7 +163,23 @@ impl JobReport for Reporter {
     }
 
     fn warn(&self, message: &str) {
-        let print = || eprintln!("warning: {message}");
+        if let Ok(mut pending) = PENDING.lock() {
+            pending.push(message.to_string());
+        }
+    }
+}
+
+impl Drop for Reporter {
+    fn drop(&mut self) {
+        let pending = match PENDING.lock() {
+            Ok(mut pending) => std::mem::take(&mut *pending),
+            Err(_) => return,
+        };
+        let print = || {
+            for message in &pending {
+                eprintln!("warning: {message}");
+            }
+        };
         match self.bar.lock() {
             Ok(guard) => match guard.as_ref() {
                 Some(bar) => bar.suspend(print),
