@@ -3,7 +3,14 @@
 //!
 //! Built top-down with the surface area heuristic over binned centroids
 //! (Wald 2007), at most [`LEAF_SIZE`] triangles a leaf, nodes in one flat
-//! array (a node's left child follows it). Queries ask only "is anything
+//! array (a node's left child follows it). Bins and costs are computed in
+//! `f64`, so a mesh of denormal or vast coordinates bins as any other; a
+//! node whose boxes all have zero area (no cost to compare) and every
+//! node deeper than [`SAH_DEPTH`] are split at the median centroid of
+//! their widest axis instead, so no input makes the tree deeper than
+//! `SAH_DEPTH + log2(triangles)` (under the traversal's [`STACK`]) or the
+//! build quadratic (exponentially spaced coordinates peel one triangle
+//! per binned split). Queries ask only "is anything
 //! hit within `(t_min, t_max)`", the cheapest question: traversal stops at
 //! the first hit. Triangles are intersected with Moller and Trumbore's
 //! test, double-sided. The build is sequential and the tree depends only
@@ -21,9 +28,11 @@ use glam::Vec3;
 const LEAF_SIZE: usize = 4;
 /// Centroid bins per axis for the SAH.
 const BINS: usize = 12;
-/// Deepest traversal stack (a SAH tree over 2^32 triangles stays well
-/// under it).
+/// Deepest traversal stack: the tree is at most [`SAH_DEPTH`] plus 27
+/// levels deep for the renderer's 2^27 triangles.
 const STACK: usize = 64;
+/// Below this depth nodes are split at the median (module rules).
+const SAH_DEPTH: usize = 24;
 
 /// Marks an inner node in [`Node::count`]; the low bits hold its split
 /// axis.
@@ -82,7 +91,7 @@ impl Bvh {
         let centroids: Vec<Vec3> = corners.iter().map(|c| (c[0] + c[1] + c[2]) / 3.0).collect();
         let mut nodes = Vec::with_capacity(2 * corners.len() / LEAF_SIZE + 1);
         if !corners.is_empty() {
-            build(&corners, &centroids, &mut order, 0, &mut nodes);
+            build(&corners, &centroids, &mut order, 0, 0, &mut nodes);
         }
         let tris = order
             .iter()
@@ -150,6 +159,7 @@ fn build(
     centroids: &[Vec3],
     order: &mut [u32],
     first: usize,
+    depth: usize,
     nodes: &mut Vec<Node>,
 ) {
     let (lo, hi) = order
@@ -165,13 +175,18 @@ fn build(
     if order.len() <= LEAF_SIZE {
         return;
     }
-    let Some((split, axis)) = sah_split(corners, centroids, order) else {
+    let split = if depth < SAH_DEPTH {
+        sah_split(corners, centroids, order)
+    } else {
+        median_split(centroids, order)
+    };
+    let Some((split, axis)) = split else {
         return;
     };
     let (left, right) = order.split_at_mut(split);
-    build(corners, centroids, left, first, nodes);
+    build(corners, centroids, left, first, depth + 1, nodes);
     let right_index = nodes.len() as u32;
-    build(corners, centroids, right, first + split, nodes);
+    build(corners, centroids, right, first + split, depth + 1, nodes);
     nodes[me].index = right_index;
     nodes[me].count = INNER | axis as u32;
 }
@@ -201,15 +216,16 @@ fn sah_split(
     let (clo, chi) = order.iter().fold(EMPTY, |(lo, hi), &t| {
         (lo.min(centroids[t as usize]), hi.max(centroids[t as usize]))
     });
-    let extent = chi - clo;
+    let extent = chi.as_dvec3() - clo.as_dvec3();
     let bin_of = |t: u32, axis: usize| {
-        let scale = BINS as f32 / extent[axis];
-        (((centroids[t as usize][axis] - clo[axis]) * scale) as usize).min(BINS - 1)
+        let scale = BINS as f64 / extent[axis];
+        let offset = f64::from(centroids[t as usize][axis]) - f64::from(clo[axis]);
+        ((offset * scale) as usize).min(BINS - 1)
     };
     // (cost, axis, first bin of the right side)
-    let mut best: Option<(f32, usize, usize)> = None;
+    let mut best: Option<(f64, usize, usize)> = None;
     for axis in 0..3 {
-        if extent[axis].is_nan() || extent[axis] <= 0.0 {
+        if !extent[axis].is_finite() || extent[axis] <= 0.0 {
             continue;
         }
         let mut count = [0usize; BINS];
@@ -220,7 +236,7 @@ fn sah_split(
             boxes[b] = grow(boxes[b], &corners[t as usize]);
         }
         // Left sides swept left to right, right sides right to left.
-        let mut left = [(0.0f32, 0usize); BINS];
+        let mut left = [(0.0f64, 0usize); BINS];
         let (mut acc, mut n) = (EMPTY, 0);
         for b in 0..BINS - 1 {
             acc = union(acc, boxes[b]);
@@ -235,19 +251,23 @@ fn sah_split(
             if left_count == 0 || n == 0 {
                 continue;
             }
-            let cost = left_area * left_count as f32 + area(acc.0, acc.1) * n as f32;
+            let cost = left_area * left_count as f64 + area(acc.0, acc.1) * n as f64;
             if best.is_none_or(|(c, _, _)| cost < c) {
                 best = Some((cost, axis, b));
             }
         }
     }
     let (cost, axis, first_right) = best?;
+    if cost == 0.0 {
+        // Every box flat: the heuristic cannot tell splits apart.
+        return median_split(centroids, order);
+    }
     let all = order
         .iter()
         .fold(EMPTY, |b, &t| grow(b, &corners[t as usize]));
     // A leaf costs its area times its count (in the same units as the
     // split's cost, traversal taken as free): small nodes may stay leaves.
-    if cost >= area(all.0, all.1) * order.len() as f32 && order.len() <= 4 * LEAF_SIZE {
+    if cost >= area(all.0, all.1) * order.len() as f64 && order.len() <= 4 * LEAF_SIZE {
         return None;
     }
     let mut split = 0;
@@ -260,9 +280,31 @@ fn sah_split(
     (split > 0 && split < order.len()).then_some((split, axis))
 }
 
-fn area(lo: Vec3, hi: Vec3) -> f32 {
-    let d = (hi - lo).max(Vec3::ZERO);
+/// Half a box's surface area, in `f64` (a box of denormal sides has a
+/// non-zero one).
+fn area(lo: Vec3, hi: Vec3) -> f64 {
+    let d = (hi.as_dvec3() - lo.as_dvec3()).max(glam::DVec3::ZERO);
     d.x * d.y + d.y * d.z + d.z * d.x
+}
+
+/// Splits `order` in halves at the median centroid of the axis along which
+/// the centroids spread most (ties by triangle index, so the tree depends
+/// only on the mesh); `None` when they all coincide.
+fn median_split(centroids: &[Vec3], order: &mut [u32]) -> Option<(usize, usize)> {
+    let (clo, chi) = order.iter().fold(EMPTY, |(lo, hi), &t| {
+        (lo.min(centroids[t as usize]), hi.max(centroids[t as usize]))
+    });
+    let extent = chi.as_dvec3() - clo.as_dvec3();
+    let axis = (0..3)
+        .filter(|&a| extent[a].is_finite() && extent[a] > 0.0)
+        .max_by(|&a, &b| extent[a].total_cmp(&extent[b]))?;
+    let mid = order.len() / 2;
+    order.select_nth_unstable_by(mid, |&a, &b| {
+        centroids[a as usize][axis]
+            .total_cmp(&centroids[b as usize][axis])
+            .then(a.cmp(&b))
+    });
+    Some((mid, axis))
 }
 
 /// `min` and `max` without NaN handling (no NaN reaches them: see
@@ -367,5 +409,60 @@ mod tests {
         }
         // Both answers occur, so the comparison means something.
         assert!(hits > 100 && hits < 1900, "{hits}");
+    }
+
+    /// The depth of the tree below node `k`.
+    fn depth(bvh: &Bvh, k: usize) -> usize {
+        let node = &bvh.nodes[k];
+        if node.count & INNER == 0 {
+            1
+        } else {
+            1 + depth(bvh, k + 1).max(depth(bvh, node.index as usize))
+        }
+    }
+
+    /// Coordinates that defeat binning in `f32`: a strip of 20,000 tiny
+    /// triangles at denormal scale (positions read from index data, as a
+    /// mangled glTF gives), and 100 triangles at each of 200 exponentially
+    /// spaced places (`1.5^k`), where each binned split peels one place. Built
+    /// quadratically and 20,000 deep, they took seconds and overflowed the
+    /// traversal's stack (which then skipped subtrees); now each tree is at
+    /// most `SAH_DEPTH + log2(20,000 / 4) + 1` = 38 deep on paper, built
+    /// fast, and answers as testing every triangle does.
+    #[test]
+    fn degenerate_coordinates_keep_the_tree_shallow() {
+        let n = 20_000u32;
+        let scale = [1e-41f32, 1e-3];
+        for (case, place) in [
+            (0, Box::new(|k: u32| k as f32) as Box<dyn Fn(u32) -> f32>),
+            (1, Box::new(|k: u32| 1.5f32.powi((k % 200) as i32))),
+        ] {
+            let s = scale[case];
+            let mut positions = Vec::new();
+            let mut triangles = Vec::new();
+            for k in 0..n {
+                let x = place(k) * s;
+                positions.push(Vec3::new(x, 0.0, 0.0));
+                positions.push(Vec3::new(x + s, s, 0.0));
+                positions.push(Vec3::new(x, s, s));
+                triangles.push([3 * k, 3 * k + 1, 3 * k + 2]);
+            }
+            let start = std::time::Instant::now();
+            let bvh = Bvh::new(&positions, &triangles);
+            let built = start.elapsed();
+            let d = depth(&bvh, 0);
+            println!("case {case}: depth {d}, built in {built:?}");
+            assert!(d <= SAH_DEPTH + 14, "case {case}: depth {d}");
+            // Rays across the strip, against the slow twin.
+            for k in (0..n).step_by(997) {
+                let x = place(k) * s + 0.25 * s;
+                let ray = Ray {
+                    origin: Vec3::new(x, 0.4 * s, -1.0),
+                    dir: Vec3::Z,
+                };
+                let want = brute(&positions, &triangles, &ray, 2.0);
+                assert_eq!(bvh.occluded(&ray, 0.0, 2.0), want, "case {case}, k {k}");
+            }
+        }
     }
 }
