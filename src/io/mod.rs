@@ -82,6 +82,7 @@ mod container;
 mod dds;
 mod error;
 mod frames;
+pub(crate) mod guard;
 mod hdr;
 mod image;
 mod ktx2;
@@ -443,12 +444,13 @@ pub fn read_text_bounded(path: &Path, limit: u64, what: &'static str) -> Result<
 }
 
 /// Runs a third-party decoder so that a panic on malformed bytes becomes
-/// an error instead of ending the program.
+/// one line of error instead of ending the program, and prints nothing
+/// ([`guard::quietly`]).
 fn guard_decoder<T>(path: &Path, f: impl FnOnce() -> Result<T, IoError>) -> Result<T, IoError> {
-    std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)).unwrap_or_else(|_| {
+    guard::quietly(f).unwrap_or_else(|said| {
         Err(IoError::decode(
             path,
-            "the decoder failed on malformed data",
+            format!("the decoder failed on malformed data (a bug in the decoder: {said})"),
         ))
     })
 }

@@ -626,3 +626,39 @@ fn bounded_reads_refuse_devices_and_files_past_their_limit() {
         .to_string()
         .contains("not UTF-8"));
 }
+
+/// A panic inside a guarded image or EXR decoder is one line of error
+/// naming the file and prints nothing, even with backtraces asked for
+/// (run again as a child process, where the printing can be seen).
+#[test]
+fn a_panic_in_a_map_decoder_is_one_line_and_prints_nothing() {
+    const CHILD: &str = "LIGHTPROBE_IO_GUARD_CHILD";
+    let name = "io::tests::a_panic_in_a_map_decoder_is_one_line_and_prints_nothing";
+    if std::env::var_os(CHILD).is_some() {
+        let e = guard_decoder::<()>(Path::new("x.exr"), || panic!("bad\nchunk"));
+        eprintln!("RESULT {}", e.unwrap_err());
+        return;
+    }
+    let child = std::process::Command::new(std::env::current_exe().unwrap())
+        .args([name, "--exact", "--nocapture", "--test-threads=1"])
+        .env(CHILD, "1")
+        .env("RUST_BACKTRACE", "1")
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&child.stderr);
+    assert!(child.status.success(), "{stderr}");
+    assert!(
+        !stderr.contains("panicked") && !stderr.contains("backtrace"),
+        "{stderr}"
+    );
+    let result: Vec<&str> = stderr
+        .lines()
+        .filter(|l| l.starts_with("RESULT "))
+        .collect();
+    assert_eq!(result.len(), 1, "{stderr}");
+    assert!(
+        result[0].starts_with("RESULT x.exr: corrupt: the decoder failed")
+            && result[0].contains("bad chunk"),
+        "{stderr}"
+    );
+}
