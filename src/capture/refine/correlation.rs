@@ -18,12 +18,22 @@
 //!   cluster's `C_c` is inverted with a ridge of [`RIDGE`] times its mean
 //!   diagonal, so such priors are held equal to a few percent of their
 //!   noise rather than infinitely.
+//! - A cluster holds at most [`MAX_CLUSTER`] frames: a video-rate
+//!   capture chains every frame to the next through shared samples, and
+//!   one cluster of a thousand frames would cost a dense inverse of its
+//!   size. A longer chain is cut into consecutive runs of that many frames
+//!   (in frame order), and the correlation across a cut, between the last
+//!   frames of one run and the first of the next, is left out: an
+//!   approximation only where frames are closer than the smoothing window,
+//!   and linear in the frames.
 //! - [`PriorCorrelation::independent`] is `C = I`: each prior with the
 //!   variance `sigma^2` of its own, the model before issue 20's review.
 
 /// The ridge added to a cluster's covariance, relative to its mean
 /// diagonal.
 pub const RIDGE: f64 = 1e-3;
+/// The most frames a cluster holds (module rules).
+pub const MAX_CLUSTER: usize = 32;
 
 /// The priors' correlation, cluster by cluster.
 #[derive(Clone, Debug, PartialEq)]
@@ -97,7 +107,17 @@ impl PriorCorrelation {
                     info: Vec::new(),
                 });
             }
-            let c = index_of_root[r];
+            let mut c = index_of_root[r];
+            if clusters[c].frames.len() == MAX_CLUSTER {
+                // The chain goes on in a new run.
+                index_of_root[r] = clusters.len();
+                clusters.push(Cluster {
+                    frames: Vec::new(),
+                    cov: Vec::new(),
+                    info: Vec::new(),
+                });
+                c = index_of_root[r];
+            }
             of_frame.push((c, clusters[c].frames.len()));
             clusters[c].frames.push(k);
         }
@@ -227,5 +247,26 @@ mod tests {
                 "{info:?} vs {want:?}"
             );
         }
+    }
+
+    /// A video-rate chain of 1,000 frames 20 ms apart, each averaging the
+    /// 11 samples around it (every frame shares samples with the next):
+    /// runs of 32 frames, the correlation within a run kept and across a
+    /// cut dropped, and built in well under a second.
+    #[test]
+    fn long_chains_are_cut_into_runs() {
+        let w: Vec<Vec<(usize, f64)>> = (0..1000)
+            .map(|k| (2 * k..2 * k + 11).map(|i| (i, 1.0 / 11.0)).collect())
+            .collect();
+        let start = std::time::Instant::now();
+        let c = PriorCorrelation::from_weights(&w);
+        assert!(start.elapsed().as_secs_f64() < 1.0);
+        assert_eq!(c.clusters().count(), 1000usize.div_ceil(MAX_CLUSTER));
+        assert!(c.clusters().all(|(f, _)| f.len() <= MAX_CLUSTER));
+        // Frames 0 and 1 share 9 samples: 9/121. Frames 31 and 32 too, but
+        // a cut lies between them.
+        assert!((c.cov(0, 1) - 9.0 / 121.0).abs() < 1e-15);
+        assert_eq!(c.cov(31, 32), 0.0);
+        assert_eq!(c.mates(0).count(), MAX_CLUSTER - 1);
     }
 }
