@@ -24,7 +24,11 @@ fi
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 cd "$work"
-probe=$repo/samples/venice_sunset_1k.hdr
+# Inputs by relative paths, so that manifests (which record the input as
+# given) hash the same from any checkout.
+ln -s "$repo/samples" samples
+ln -s "$repo/tests/data" data
+probe=samples/venice_sunset_1k.hdr
 pf() { "$bin/prefilter" --threads 2 --quiet "$@" >/dev/null; }
 
 # prefilter: the quick start, every method, format, layout, lobe and export.
@@ -44,7 +48,7 @@ pf "$probe" -o ktx2_e5 --format ktx2 --rgb9e5 --size 16 --shininess 10
 pf "$probe" -o ggx --lobe ggx --roughness 0.1,0.5,1 --size 16 --brdf-lut lut.exr --brdf-lut-size 32
 pf "$probe" -o ggx_chain --lobe ggx --format dds --mip-chain --size 32 --mip-count 4 \
     --roughness-ladder filament --method auto
-pf "$repo/tests/data/venice_cmft_cube64.dds" -o from_dds --size 16 --shininess 10
+pf data/venice_cmft_cube64.dds -o from_dds --size 16 --shininess 10
 
 # compare: two folders, one map pair, a small study.
 "$bin/compare" quick mipmap --json >compare_folders.json || true
@@ -53,7 +57,7 @@ pf "$repo/tests/data/venice_cmft_cube64.dds" -o from_dds --size 16 --shininess 1
     --shininess 10,80 --methods mipmap,sh,accurate
 
 # render: the bunny under the quick start's maps, with its shadow.
-"$bin/render" --mesh "$repo/samples/bunny.obj" --maps quick --background "$repo/samples/coffee.png" \
+"$bin/render" --mesh samples/bunny.obj --maps quick --background samples/coffee.png \
     -o render.png --exr render.exr --width 160 --height 120 --threads 2 --quiet --json >render.json
 
 # capture: simulate, merge with and without refinement, calibrate.
@@ -62,7 +66,7 @@ pf "$repo/tests/data/venice_cmft_cube64.dds" -o from_dds --size 16 --shininess 1
 "$bin/capture-merge" cap -o merged.exr --width 256 --coverage coverage.png --report merge.json \
     --threads 2 --quiet
 "$bin/capture-merge" cap -o merged_none.exr --width 256 --refine none --threads 2 --quiet
-"$bin/capture-merge" calibrate "$repo/tests/data/memorial_crop30_step4" -o response.json >/dev/null
+"$bin/capture-merge" calibrate data/memorial_crop30_step4 -o response.json >/dev/null
 
 find . -type f | LC_ALL=C sort | while read -r f; do
     f=${f#./}
