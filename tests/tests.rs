@@ -1,19 +1,11 @@
-//! The one integration-test binary: every module below runs in it.
+//! The one integration-test binary: every module below runs in it. Each
+//! top-level folder groups its tests on one axis; tests/README.md says
+//! where a test goes.
 
-mod all_or_nothing;
-mod capture;
+mod accuracy;
 mod cli;
 mod common;
-mod compare_tool;
-mod containers;
-mod cube_rule;
-mod geometry;
-mod ggx;
+mod formats;
 mod hostile;
-mod metrics;
-mod mipmap_method;
-mod prefilter_accuracy;
-mod real_probes;
-mod render;
-mod sh_method;
-mod sh_three;
+mod invariants;
+mod methods;

@@ -5,15 +5,16 @@
 //! memory nor time; `--allow-outside-paths` lets a capture name files
 //! elsewhere.
 
-use crate::common::Rng;
+use super::{run_bounded, Bounds, Ran};
+use crate::common::capture::copy_dir;
+use crate::common::{run, s, Rng, MERGE, SIMULATE};
 use lightprobe::io::{read_frame, read_image, write_frame, Frame8, IoError, Limits};
 use serde_json::Value;
+use std::ffi::OsString;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Command;
 use std::time::{Duration, Instant};
 
-const MERGE: &str = env!("CARGO_BIN_EXE_capture-merge");
-const SIMULATE: &str = env!("CARGO_BIN_EXE_capture-simulate");
 const PROBE: &str = "samples/venice_sunset_1k.hdr";
 /// Address space a run may take, KiB: far above what a 32 x 24 capture
 /// needs (the threads' stacks and malloc arenas included), far below a
@@ -21,26 +22,31 @@ const PROBE: &str = "samples/venice_sunset_1k.hdr";
 /// so a regression aborts instead of eating the machine's memory.
 const ADDRESS_SPACE_KIB: u64 = 768 << 10;
 
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
+/// Past this a run is killed (and fails its test): far above what any of
+/// these runs takes, so only a run that waits or loops forever meets it.
+const TIMEOUT: Duration = Duration::from_secs(120);
 
-/// Runs `bin` under [`ADDRESS_SPACE_KIB`] of address space.
-fn run_bounded(bin: &str, args: &[&str]) -> Output {
-    Command::new("sh")
-        .arg("-c")
-        .arg(format!("ulimit -v {ADDRESS_SPACE_KIB}; exec \"$0\" \"$@\""))
-        .arg(bin)
-        .args(args)
-        .output()
-        .expect("the binary runs")
+/// Runs `bin` under [`ADDRESS_SPACE_KIB`] of address space, with the
+/// hostile tests' one bounded runner ([`run_bounded`]).
+fn bounded(bin: &str, args: &[&str]) -> Ran {
+    let scratch = crate::common::tempdir();
+    let args: Vec<OsString> = args.iter().map(OsString::from).collect();
+    let bounds = Bounds {
+        address_space_kib: ADDRESS_SPACE_KIB,
+        timeout: TIMEOUT,
+    };
+    run_bounded(bin, &args, scratch.path(), &bounds)
 }
 
 /// The error line of a failed run: exit 1, exactly one line on stderr
 /// (no warning beside it), starting `error: `.
-fn one_error(out: &Output, what: &str) -> String {
-    let err = String::from_utf8_lossy(&out.stderr).into_owned();
-    assert_eq!(out.status.code(), Some(1), "{what}: {err}");
+fn one_error(out: &Ran, what: &str) -> String {
+    one_error_of(out.code, &out.stderr, what)
+}
+
+/// [`one_error`] of a run's exit code and stderr.
+fn one_error_of(code: Option<i32>, err: &str, what: &str) -> String {
+    assert_eq!(code, Some(1), "{what}: {err}");
     let lines: Vec<&str> = err.lines().collect();
     assert_eq!(lines.len(), 1, "{what}: {err}");
     assert!(lines[0].starts_with("error: "), "{what}: {err}");
@@ -51,8 +57,9 @@ fn one_error(out: &Output, what: &str) -> String {
 /// 32 x 24 frames of `format`.
 fn capture(dir: &Path, name: &str, format: &str) -> PathBuf {
     let cap = dir.join(name);
-    let out = Command::new(SIMULATE)
-        .args([
+    let out = run(
+        SIMULATE,
+        [
             PROBE,
             "-o",
             s(&cap),
@@ -65,28 +72,10 @@ fn capture(dir: &Path, name: &str, format: &str) -> PathBuf {
             "--format",
             format,
             "--quiet",
-        ])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+        ],
     );
+    crate::common::ok(&out);
     cap
-}
-
-fn copy_dir(src: &Path, dst: &Path) {
-    std::fs::create_dir_all(dst).unwrap();
-    for e in std::fs::read_dir(src).unwrap() {
-        let p = e.unwrap().path();
-        let to = dst.join(p.file_name().unwrap());
-        if p.is_dir() {
-            copy_dir(&p, &to);
-        } else {
-            std::fs::copy(&p, &to).unwrap();
-        }
-    }
 }
 
 /// An edit that breaks a copy of a good capture.
@@ -101,13 +90,13 @@ fn edit_capture(cap: &Path, f: impl FnOnce(&mut Value)) {
 
 /// `capture-merge cap -o out/m.exr` with the known response (no
 /// recovery, no refinement: the fast path) and `extra`.
-fn merge(cap: &Path, extra: &[&str]) -> Output {
+fn merge(cap: &Path, extra: &[&str]) -> Ran {
     let out_dir = cap.with_extension("out");
     std::fs::create_dir_all(&out_dir).unwrap();
     let map = out_dir.join("m.exr");
     let mut args = vec![s(cap), "-o", s(&map), "--width", "32", "--refine", "none"];
     args.extend_from_slice(extra);
-    run_bounded(MERGE, &args)
+    bounded(MERGE, &args)
 }
 
 // ------------------------------------------------------------ side files
@@ -118,7 +107,7 @@ fn merge(cap: &Path, extra: &[&str]) -> Output {
 /// refused from its size, before it is read.
 #[test]
 fn side_files_that_are_devices_or_too_large_are_one_line_errors() {
-    let tmp = tempfile::tempdir().unwrap();
+    let tmp = crate::common::tempdir();
     let good = capture(tmp.path(), "good", "png");
     let cases: Vec<(&str, Break, Vec<&str>, &str)> = vec![
         (
@@ -211,7 +200,7 @@ fn side_files_that_are_devices_or_too_large_are_one_line_errors() {
 /// `capture-simulate --response` too.
 #[test]
 fn calibrate_and_simulate_side_files_are_bounded() {
-    let tmp = tempfile::tempdir().unwrap();
+    let tmp = crate::common::tempdir();
     let bracket = tmp.path().join("bracket");
     std::fs::create_dir(&bracket).unwrap();
     for (k, code) in [200u8, 50].iter().enumerate() {
@@ -226,7 +215,7 @@ fn calibrate_and_simulate_side_files_are_bounded() {
         .unwrap();
     }
     std::os::unix::fs::symlink("/dev/zero", bracket.join("exposures.txt")).unwrap();
-    let out = run_bounded(
+    let out = bounded(
         MERGE,
         &[
             "calibrate",
@@ -237,7 +226,7 @@ fn calibrate_and_simulate_side_files_are_bounded() {
     );
     let line = one_error(&out, "exposures.txt /dev/zero");
     assert!(line.contains("exposures.txt: not a regular file"), "{line}");
-    let out = run_bounded(
+    let out = bounded(
         SIMULATE,
         &[
             PROBE,
@@ -308,7 +297,7 @@ fn lying_png(w: u32, h: u32) -> Vec<u8> {
 /// size (a decode before the check aborts there).
 #[test]
 fn a_frame_whose_header_claims_16384_squared_is_refused_from_its_header() {
-    let tmp = tempfile::tempdir().unwrap();
+    let tmp = crate::common::tempdir();
     let cap = capture(tmp.path(), "cap", "png");
     std::fs::write(cap.join("frames/0001.png"), lying_png(16384, 16384)).unwrap();
     let started = Instant::now();
@@ -353,7 +342,7 @@ fn a_frame_whose_header_claims_16384_squared_is_refused_from_its_header() {
     std::fs::write(bracket.join("1.png"), lying_png(16384, 16384)).unwrap();
     std::fs::write(bracket.join("exposures.txt"), "0.png 0.01\n1.png 0.0025\n").unwrap();
     let started = Instant::now();
-    let out = run_bounded(
+    let out = bounded(
         MERGE,
         &[
             "calibrate",
@@ -372,7 +361,7 @@ fn a_frame_whose_header_claims_16384_squared_is_refused_from_its_header() {
 /// more than the file's bytes can hold is refused before a decode.
 #[test]
 fn ldr_inputs_check_the_header_before_decoding() {
-    let tmp = tempfile::tempdir().unwrap();
+    let tmp = crate::common::tempdir();
     let path = tmp.path().join("background.png");
     std::fs::write(&path, lying_png(16384, 16384)).unwrap();
     let tight = Limits {
@@ -410,7 +399,7 @@ fn ldr_inputs_check_the_header_before_decoding() {
 /// inside is fine.
 #[test]
 fn capture_paths_stay_inside_the_folder_unless_allowed() {
-    let tmp = tempfile::tempdir().unwrap();
+    let tmp = crate::common::tempdir();
     let good = capture(tmp.path(), "good", "png");
     let elsewhere = tmp.path().join("elsewhere");
     copy_dir(&good, &elsewhere);
@@ -468,11 +457,7 @@ fn capture_paths_stay_inside_the_folder_unless_allowed() {
         );
         assert!(line.contains("--allow-outside-paths"), "{what}: {line}");
         let out = merge(&cap, &["--allow-outside-paths"]);
-        assert!(
-            out.status.success(),
-            "{what} allowed: {}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        assert!(out.code == Some(0), "{what} allowed: {}", out.stderr);
     }
     let cap = tmp.path().join("inside");
     copy_dir(&good, &cap);
@@ -481,12 +466,8 @@ fn capture_paths_stay_inside_the_folder_unless_allowed() {
         v["response"] = "./response_truth.json".into();
     });
     let out = merge(&cap, &[]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let help = Command::new(MERGE).arg("--help").output().unwrap();
+    assert!(out.code == Some(0), "{}", out.stderr);
+    let help = run(MERGE, ["--help"]);
     let help = String::from_utf8_lossy(&help.stdout);
     assert!(help.contains("--allow-outside-paths"), "{help}");
 }
@@ -497,7 +478,7 @@ fn capture_paths_stay_inside_the_folder_unless_allowed() {
 /// a frame merged with its lower half grey.
 #[test]
 fn a_truncated_jpeg_frame_is_refused() {
-    let tmp = tempfile::tempdir().unwrap();
+    let tmp = crate::common::tempdir();
     let cap = capture(tmp.path(), "cap", "jpg");
     let frame = cap.join("frames/0001.jpg");
     let bytes = std::fs::read(&frame).unwrap();
@@ -530,7 +511,7 @@ fn png_chunks(png: &[u8]) -> Vec<([u8; 4], usize, usize)> {
 /// A flipped byte in IDAT's CRC says which checksum failed, in words.
 #[test]
 fn a_png_crc_error_says_which_checksum_in_words() {
-    let tmp = tempfile::tempdir().unwrap();
+    let tmp = crate::common::tempdir();
     let cap = capture(tmp.path(), "cap", "png");
     let frame = cap.join("frames/0000.png");
     let mut bytes = std::fs::read(&frame).unwrap();
@@ -558,7 +539,7 @@ fn a_png_crc_error_says_which_checksum_in_words() {
 /// debug structure (`{`, `::`, `ChunkType`).
 #[test]
 fn bit_flipped_frames_give_readable_errors() {
-    let tmp = tempfile::tempdir().unwrap();
+    let tmp = crate::common::tempdir();
     let mut rng = Rng::new(21);
     let codes: Vec<u8> = (0..24 * 16 * 3).map(|i| (i * 37 % 251) as u8).collect();
     let frame = Frame8 {
@@ -635,7 +616,7 @@ impl lightprobe::pipeline::JobReport for Recorder {
 /// frame (what capture-merge's bar shows on a terminal).
 #[test]
 fn loading_a_capture_reports_progress_in_frames() {
-    let tmp = tempfile::tempdir().unwrap();
+    let tmp = crate::common::tempdir();
     let cap = capture(tmp.path(), "cap", "png");
     let r = Recorder::default();
     let loaded = lightprobe::pipeline::load_capture(&cap, &r).unwrap();
@@ -651,7 +632,7 @@ fn loading_a_capture_reports_progress_in_frames() {
 /// for a writer that never comes.
 #[test]
 fn a_pipe_named_as_the_imu_log_is_refused_not_waited_on() {
-    let tmp = tempfile::tempdir().unwrap();
+    let tmp = crate::common::tempdir();
     let cap = capture(tmp.path(), "cap", "png");
     std::fs::remove_file(cap.join("imu.csv")).unwrap();
     let made = Command::new("mkfifo").arg(cap.join("imu.csv")).status();
@@ -673,7 +654,11 @@ fn a_pipe_named_as_the_imu_log_is_refused_not_waited_on() {
         std::thread::sleep(Duration::from_millis(20));
     }
     let out = child.wait_with_output().unwrap();
-    let line = one_error(&out, "pipe");
+    let line = one_error_of(
+        out.status.code(),
+        &String::from_utf8_lossy(&out.stderr),
+        "pipe",
+    );
     assert!(
         line.contains("imu.csv: not a regular file (a pipe)"),
         "{line}"
@@ -687,7 +672,7 @@ fn a_pipe_named_as_the_imu_log_is_refused_not_waited_on() {
 /// to 300 digits, above the error).
 #[test]
 fn warnings_are_not_printed_above_an_error() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = crate::common::tempdir();
     let good = capture(dir.path(), "cap", "png");
     let log = std::fs::read_to_string(good.join("imu.csv")).unwrap();
     let first: f64 = log
@@ -700,8 +685,8 @@ fn warnings_are_not_printed_above_an_error() {
         v["frames"][0]["t"] = serde_json::json!(first - 1e-300 - 0.001)
     });
     let out = merge(&early, &[]);
-    let err = String::from_utf8_lossy(&out.stderr).into_owned();
-    assert!(out.status.success(), "{err}");
+    let err = out.stderr;
+    assert!(out.code == Some(0), "{err}");
     let warnings: Vec<&str> = err.lines().filter(|l| l.starts_with("warning: ")).collect();
     assert_eq!(warnings.len(), 1, "{err}");
     assert!(warnings[0].contains("before the first"), "{err}");

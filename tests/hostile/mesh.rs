@@ -4,12 +4,15 @@
 //! memory limit and a timeout, and must give exit 1 and one line on stderr
 //! that names the file (or, where the input is legal, render).
 
+use super::{run_bounded, Bounds};
+use crate::common::RENDER;
 use lightprobe::envmap::{EnvMap, Grid};
 use lightprobe::io::{write_map, WriteOptions};
 use serde_json::{json, Value};
+use std::ffi::OsString;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
-use std::time::{Duration, Instant};
+use std::process::Command;
+use std::time::Duration;
 
 /// The address space a run may use. A render of these tiny scenes needs a
 /// few hundred MiB of it (mostly thread stacks and allocator arenas); a
@@ -32,7 +35,7 @@ struct Scene {
 
 impl Scene {
     fn new() -> Scene {
-        let dir = tempfile::tempdir().unwrap();
+        let dir = crate::common::tempdir();
         let map = EnvMap::constant(Grid::equirect(8), [0.5; 3]);
         let irr = dir.path().join("irr.exr");
         let refl = dir.path().join("refl.exr");
@@ -73,49 +76,39 @@ impl Scene {
     /// memory limit and the timeout, with backtraces asked for (so that
     /// a panic would show one).
     fn render_to(&self, mesh: &Path, out: &Path, extra: &[&std::ffi::OsStr]) -> Run {
-        let stderr_path = self.path().join("stderr.txt");
-        let mut child = Command::new("sh")
-            .arg("-c")
-            .arg(format!(
-                "ulimit -v {ADDRESS_SPACE_KIB} && exec \"$0\" \"$@\""
-            ))
-            .arg(env!("CARGO_BIN_EXE_render"))
-            .arg("--mesh")
-            .arg(mesh)
-            .arg("--irradiance")
-            .arg(&self.irr)
-            .arg("--reflection")
-            .arg(&self.refl)
-            .arg("--background")
-            .arg(&self.bg)
-            .arg("-o")
-            .arg(out)
-            .args(["--fit", "--samples", "1", "--ao", "off", "--shadow", "off"])
-            .args(["--quiet"])
-            .args(extra)
-            .env("RUST_BACKTRACE", "1")
-            .stdin(Stdio::null())
-            .stdout(Stdio::null())
-            .stderr(std::fs::File::create(&stderr_path).unwrap())
-            .spawn()
-            .expect("sh runs");
-        let start = Instant::now();
-        let status = loop {
-            if let Some(status) = child.try_wait().unwrap() {
-                break Some(status);
-            }
-            if start.elapsed() > TIMEOUT {
-                child.kill().unwrap();
-                child.wait().unwrap();
-                break None;
-            }
-            std::thread::sleep(Duration::from_millis(20));
+        let mut args: Vec<OsString> = vec!["--mesh".into(), mesh.into()];
+        for (flag, path) in [
+            ("--irradiance", &self.irr),
+            ("--reflection", &self.refl),
+            ("--background", &self.bg),
+        ] {
+            args.extend([flag.into(), path.into()]);
+        }
+        args.extend(["-o".into(), out.into()]);
+        for a in [
+            "--fit",
+            "--samples",
+            "1",
+            "--ao",
+            "off",
+            "--shadow",
+            "off",
+            "--quiet",
+        ] {
+            args.push(a.into());
+        }
+        args.extend(extra.iter().map(|&a| a.to_owned()));
+        let scratch = crate::common::tempdir();
+        let bounds = Bounds {
+            address_space_kib: ADDRESS_SPACE_KIB,
+            timeout: TIMEOUT,
         };
+        let ran = run_bounded(RENDER, &args, scratch.path(), &bounds);
         Run {
             mesh: mesh.display().to_string(),
-            code: status.and_then(|s| s.code()),
-            timed_out: status.is_none(),
-            stderr: std::fs::read_to_string(&stderr_path).unwrap_or_default(),
+            code: ran.code,
+            timed_out: ran.timed_out,
+            stderr: ran.stderr,
             wrote: out.exists(),
         }
     }

@@ -3,26 +3,11 @@
 //! symlink and through `..`, is a one-line usage error (exit 2) naming both
 //! paths, and the input keeps its bytes.
 
+use crate::common::{run, s, COMPARE, MERGE, PREFILTER, RENDER, SIMULATE};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
-const MERGE: &str = env!("CARGO_BIN_EXE_capture-merge");
-const SIMULATE: &str = env!("CARGO_BIN_EXE_capture-simulate");
-const PREFILTER: &str = env!("CARGO_BIN_EXE_prefilter");
-const COMPARE: &str = env!("CARGO_BIN_EXE_compare");
-const RENDER: &str = env!("CARGO_BIN_EXE_render");
 const PROBE: &str = "samples/venice_sunset_1k.hdr";
-
-fn run(bin: &str, args: &[&str]) -> Output {
-    Command::new(bin)
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
 
 /// The run refused: exit 2, one line naming the output and the input, and
 /// `input` unchanged.
@@ -69,7 +54,7 @@ fn capture(dir: &Path) -> PathBuf {
 
 #[test]
 fn capture_merge_refuses_outputs_that_name_its_inputs() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = crate::common::tempdir();
     let cap = capture(dir.path());
     let map = dir.path().join("m.exr");
     let response = cap.join("response_truth.json");
@@ -150,7 +135,7 @@ fn capture_merge_refuses_outputs_that_name_its_inputs() {
 
 #[test]
 fn capture_calibrate_refuses_an_output_that_names_its_inputs() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = crate::common::tempdir();
     let cap = capture(dir.path());
     let bracket = dir.path().join("bracket");
     std::fs::create_dir(&bracket).unwrap();
@@ -172,7 +157,7 @@ fn capture_calibrate_refuses_an_output_that_names_its_inputs() {
 
 #[test]
 fn capture_simulate_refuses_a_capture_that_would_replace_its_probe_or_curve() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = crate::common::tempdir();
     let cap = capture(dir.path());
     // The probe is the capture's first frame (a PNG probe is read as sRGB).
     let frame = cap.join("frames/0000.png");
@@ -220,7 +205,7 @@ fn capture_simulate_refuses_a_capture_that_would_replace_its_probe_or_curve() {
 
 #[test]
 fn prefilter_refuses_outputs_that_name_its_input() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = crate::common::tempdir();
     // An EXR probe: --brdf-lut writes .exr or .png.
     let probe = dir.path().join("probe.exr");
     std::fs::copy("tests/data/park.exr", &probe).unwrap();
@@ -276,7 +261,7 @@ fn prefilter_refuses_outputs_that_name_its_input() {
 
 #[test]
 fn compare_study_refuses_a_folder_that_would_replace_a_probe() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = crate::common::tempdir();
     let out_dir = dir.path().join("study");
     std::fs::create_dir(&out_dir).unwrap();
     // A PNG probe named as the study's contact sheet.
@@ -302,7 +287,7 @@ fn compare_study_refuses_a_folder_that_would_replace_a_probe() {
 
 #[test]
 fn render_refuses_outputs_that_name_its_inputs() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = crate::common::tempdir();
     let maps = dir.path().join("maps");
     let out = run(
         PREFILTER,
