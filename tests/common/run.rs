@@ -14,7 +14,7 @@ pub const SIMULATE: &str = env!("CARGO_BIN_EXE_capture-simulate");
 
 /// Runs `bin args` to its end and returns its exit status, stdout and
 /// stderr.
-pub fn run<A: AsRef<OsStr>>(bin: &str, args: impl IntoIterator<Item = A>) -> Output {
+pub fn run<A: AsRef<OsStr>>(bin: &str, args: &[A]) -> Output {
     Command::new(bin)
         .args(args)
         .output()
@@ -22,7 +22,7 @@ pub fn run<A: AsRef<OsStr>>(bin: &str, args: impl IntoIterator<Item = A>) -> Out
 }
 
 /// [`run`] in the working directory `cwd`.
-pub fn run_in<A: AsRef<OsStr>>(bin: &str, cwd: &Path, args: impl IntoIterator<Item = A>) -> Output {
+pub fn run_in<A: AsRef<OsStr>>(bin: &str, cwd: &Path, args: &[A]) -> Output {
     Command::new(bin)
         .current_dir(cwd)
         .args(args)

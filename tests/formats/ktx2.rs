@@ -241,7 +241,7 @@ fn a_mip_chain_has_the_documented_levels_and_matches_the_exr_of_each_map() {
     assert_eq!(irradiance, want);
 
     // compare pairs the chain level by level.
-    let run = crate::common::run(crate::common::COMPARE, [s(&out), s(&out), "--json"]);
+    let run = crate::common::run(crate::common::COMPARE, &[s(&out), s(&out), "--json"]);
     assert!(
         run.status.success(),
         "{}",

@@ -59,7 +59,7 @@ fn capture(dir: &Path, name: &str, format: &str) -> PathBuf {
     let cap = dir.join(name);
     let out = run(
         SIMULATE,
-        [
+        &[
             PROBE,
             "-o",
             s(&cap),
@@ -467,7 +467,7 @@ fn capture_paths_stay_inside_the_folder_unless_allowed() {
     });
     let out = merge(&cap, &[]);
     assert!(out.code == Some(0), "{}", out.stderr);
-    let help = run(MERGE, ["--help"]);
+    let help = run(MERGE, &["--help"]);
     let help = String::from_utf8_lossy(&help.stdout);
     assert!(help.contains("--allow-outside-paths"), "{help}");
 }

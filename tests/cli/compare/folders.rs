@@ -11,7 +11,7 @@ use std::path::Path;
 pub(super) fn prefilter(input: &Path, out: &Path, method: &str, shininess: &str) {
     let run = crate::common::run(
         crate::common::PREFILTER,
-        [
+        &[
             s(input),
             "-o",
             s(out),
@@ -378,7 +378,7 @@ fn folders_with_brdf_tables_compare_their_maps_and_say_so() {
         let lut = out.join("lut.exr");
         let run = crate::common::run(
             crate::common::PREFILTER,
-            [
+            &[
                 s(&probe),
                 "-o",
                 s(&out),

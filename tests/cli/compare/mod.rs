@@ -240,7 +240,7 @@ fn compare_warns_about_cube_maps_of_the_old_rule() {
         ]);
     }
     let compare = |a: &Path, b: &Path| {
-        let run = crate::common::run(COMPARE, [s(a), s(b), "--json"]);
+        let run = crate::common::run(COMPARE, &[s(a), s(b), "--json"]);
         assert!(run.status.success());
         String::from_utf8_lossy(&run.stderr).into_owned()
     };

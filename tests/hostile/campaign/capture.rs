@@ -42,7 +42,7 @@ fn capture_mutants_merge_or_fail_in_one_line() {
     let probe = in_repo("samples/venice_sunset_1k.hdr");
     let out = crate::common::run(
         SIMULATE,
-        [
+        &[
             s(&probe),
             "-o",
             s(&made),
