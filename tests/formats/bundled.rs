@@ -3,7 +3,6 @@
 
 use crate::common::read_probe;
 use lightprobe::envmap::Grid;
-use std::path::Path;
 
 #[test]
 fn the_bundled_probes_read_as_their_readme_says() {
@@ -15,7 +14,7 @@ fn the_bundled_probes_read_as_their_readme_says() {
     // -1876; tests/data/README.md says "down to -3.9e3", which this file
     // does not reach), the sun's peak (6512, methods::mipmap's
     // measurement), and inputs left untouched.
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let root = crate::common::in_repo("");
     for (file, grid, lowest) in [
         (
             "samples/venice_sunset_1k.hdr",

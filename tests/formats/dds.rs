@@ -6,7 +6,6 @@ use super::{check_faces, direction_chain, disk_world_dir, texel_format};
 use glam::DVec3;
 use lightprobe::envmap::EnvMap;
 use lightprobe::io::{read_levels, read_map, write_levels, ReadOptions};
-use std::path::Path;
 
 #[test]
 fn dds_faces_levels_and_header_as_the_ddsfile_crate_reads_them() {
@@ -59,7 +58,7 @@ fn dds_faces_levels_and_header_as_the_ddsfile_crate_reads_them() {
 /// face rule is the probe turned 90 degrees about +Y (median 1.1 %).
 #[test]
 fn cmft_dds_reads_as_the_probe_turned_about_y() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let root = crate::common::in_repo("");
     let path = root.join("tests/data/venice_cmft_cube64.dds");
     let levels = read_levels(&path, &ReadOptions::default()).unwrap();
     let sides: Vec<usize> = levels.iter().map(|l| l.grid().side()).collect();

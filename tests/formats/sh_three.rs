@@ -141,7 +141,7 @@ fn lambert_gain(l: usize) -> f64 {
 #[test]
 fn three_js_irradiance_of_the_bundled_probe_is_pi_times_ours() {
     let tmp = crate::common::tempdir();
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let root = crate::common::in_repo("");
     let probe = root.join("samples/venice_sunset_1k.hdr");
     let out = tmp.path().join("out");
     prefilter(&[

@@ -564,7 +564,7 @@ fn files_past_the_size_and_line_limits_are_refused_before_reading() {
 fn every_file_of_the_hostile_mesh_corpus_is_a_one_line_error() {
     // tests/data/hostile/mesh/: past failures kept as files (see the
     // README there); each one, whatever it is, must be refused cleanly.
-    let corpus = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/hostile/mesh");
+    let corpus = crate::common::in_repo("tests/data/hostile/mesh");
     let scene = Scene::new();
     let mut files: Vec<PathBuf> = std::fs::read_dir(&corpus)
         .unwrap()

@@ -194,8 +194,7 @@ fn accurate_matches_the_f64_twin_on_the_full_size_bundled_probe() {
     // sample of output texels (a prime stride through each grid) so that
     // the test stays a few seconds; the bound is the README's
     // `1e-6 + 3e-7 s` ([`kernel_tolerance`]).
-    let path =
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("samples/venice_sunset_1k.hdr");
+    let path = crate::common::in_repo("samples/venice_sunset_1k.hdr");
     let probe = lightprobe::io::read_map(&path, &lightprobe::io::ReadOptions::default())
         .expect("the bundled probe reads");
     assert_eq!(probe.grid(), Grid::equirect(512));

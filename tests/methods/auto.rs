@@ -10,7 +10,6 @@ use lightprobe::io::{read_map, Manifest, ReadOptions};
 use lightprobe::prefilter::{
     expected_sh_error, prefilter, Lobe, Method, NoProgress, Options, Prepared, ShWindow,
 };
-use std::path::Path;
 
 /// cmft's chain ladder (Phong `s + 1`, gloss scale 8, bias 1), level 0
 /// first.
@@ -41,10 +40,7 @@ fn an_auto_chain_holds_its_target_on_fewer_bands() {
         .unwrap();
     point.texels_mut()[sun] = [100.0, 60.0, 30.0];
     let sunset = resample(
-        &read(Path::new(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/tests/data/sunset.exr"
-        ))),
+        &read(&crate::common::in_repo("tests/data/sunset.exr")),
         grid,
     );
     let outputs: Vec<(Lobe, Grid)> = CMFT_SHININESS

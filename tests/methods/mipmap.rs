@@ -14,7 +14,6 @@ use lightprobe::prefilter::{
 };
 use lightprobe::sphere::{Face, FaceCoord};
 use std::f64::consts::PI;
-use std::path::Path;
 use std::sync::atomic::{AtomicU64, Ordering};
 
 pub(crate) fn mipmap_options() -> Options {
@@ -545,7 +544,7 @@ fn error_against_the_accurate_method_on_a_real_probe() {
     // the pyramid shows, in either direction, and the tables are then
     // measured again), and on the clipped probe that every reflection map
     // is well closer than the turned map.
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("samples/venice_sunset_1k.hdr");
+    let path = crate::common::in_repo("samples/venice_sunset_1k.hdr");
     let probe = read_map(&path, &ReadOptions::default()).expect("the bundled probe reads");
     let full = error_table(&probe, "venice_sunset_1k");
     let mut clipped = probe.clone();

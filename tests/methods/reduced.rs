@@ -5,13 +5,12 @@
 
 use crate::common::{prefilter, stderr};
 use lightprobe::io::Manifest;
-use std::path::Path;
 
 #[test]
 fn reduced_records_its_level_and_what_it_measured() {
     let tmp = crate::common::tempdir();
     let out = tmp.path().join("out");
-    let sample = Path::new(env!("CARGO_MANIFEST_DIR")).join("samples/venice_sunset_1k.hdr");
+    let sample = crate::common::in_repo("samples/venice_sunset_1k.hdr");
     let run = prefilter(&[
         sample.to_str().unwrap(),
         "-o",

@@ -443,7 +443,7 @@ fn thirty_five_bands_match_accurate_up_to_s_100() {
 
 /// A bundled probe (`samples/` or `tests/data/`) box-filtered to 256 x 128.
 fn bundled_256(relative: &str) -> EnvMap {
-    let full = read(&Path::new(env!("CARGO_MANIFEST_DIR")).join(relative));
+    let full = read(&crate::common::in_repo(relative));
     resample(&full, Grid::equirect(128))
 }
 

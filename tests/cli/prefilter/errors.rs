@@ -237,7 +237,7 @@ fn missing_and_empty_files() {
 #[test]
 fn truncated_files() {
     let tmp = crate::common::tempdir();
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let root = crate::common::in_repo("");
     for (source, name) in [
         ("samples/venice_sunset_1k.hdr", "cut.hdr"),
         ("tests/data/sunset.exr", "cut.exr"),
@@ -359,7 +359,7 @@ fn nan_pixels_are_an_error_unless_sanitized() {
 
 #[test]
 fn negative_values_warn_with_their_count() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let root = crate::common::in_repo("");
     let tmp = crate::common::tempdir();
     let out = tmp.path().join("out");
     let input = root.join("tests/data/park.exr");

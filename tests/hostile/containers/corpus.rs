@@ -41,7 +41,7 @@ fn files_the_library_and_cmft_write_still_read() {
             }
         }
     }
-    let cmft = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/venice_cmft_cube64.dds");
+    let cmft = crate::common::in_repo("tests/data/venice_cmft_cube64.dds");
     assert_eq!(
         read_levels(&cmft, &ReadOptions::default()).unwrap().len(),
         7
@@ -211,7 +211,7 @@ fn assert_one_line_failure(run: &std::process::Output, input: &Path) {
 
 #[test]
 fn every_file_of_the_hostile_cube_corpus_is_a_one_line_error() {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join(CORPUS);
+    let dir = crate::common::in_repo(CORPUS);
     let corpus = corpus();
     if std::env::var_os("REPLACE").is_some() {
         std::fs::create_dir_all(&dir).unwrap();
@@ -445,8 +445,7 @@ fn sweep(
             let verdict = verdict.or_else(|| (took > PER_MUTANT).then(|| format!("took {took:?}")));
             if let Some(why) = verdict {
                 failures.push(format!("{label}: {why}"));
-                let keep =
-                    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/output/hostile_containers");
+                let keep = crate::common::in_repo("tests/output/hostile_containers");
                 std::fs::create_dir_all(&keep).unwrap();
                 std::fs::write(keep.join(path.file_name().unwrap()), &bytes).unwrap();
             } else if k % FOR_THE_BINARY == 0 {

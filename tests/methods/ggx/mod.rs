@@ -45,7 +45,7 @@ fn integrate(f: impl Fn(f64) -> f64, lo: f64, hi: f64, n: usize) -> f64 {
 }
 
 fn probe(name: &str) -> EnvMap {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(name);
+    let path = crate::common::in_repo(name);
     lightprobe::io::read_map(&path, &lightprobe::io::ReadOptions::default())
         .expect("the bundled probe reads")
 }
