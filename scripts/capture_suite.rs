@@ -456,7 +456,7 @@ fn ln_lum(c: [f64; 3]) -> f64 {
     lum(c).max(1e-30).ln()
 }
 
-/// The map error (as `map_error` in tests/capture/mod.rs): merged
+/// The map error (as `map_error` in tests/accuracy/capture/mod.rs): merged
 /// map and probe (`probe_low`, already box-downsampled) at 256 x 128; over
 /// the texels whose every full-resolution texel the coverage PNG shows
 /// seen (red channel non-zero) and whose probe luminance is positive, one

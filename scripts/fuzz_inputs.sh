@@ -6,7 +6,7 @@
 # address-space limit and a timeout and held to the rules of a bad input:
 # exit 0, 1 or 2; when not 0, one line on stderr starting `error: `; no
 # `panicked`; no timeout; peak RSS under the bound. It is the test
-# `hostile::campaign` (tests/hostile/campaign.rs, where the mutator, the
+# `hostile::campaign` (tests/hostile/campaign/, where the mutator, the
 # bounds and the formats are), which `cargo test` runs with a few hundred
 # mutants per format; mutant k of a format is the same at any count.
 #
