@@ -3,6 +3,9 @@
 //! The library is the product; the binaries in `src/bin/` only parse
 //! arguments, call it, show progress and map errors to exit codes.
 //!
+//! - [`numeric`]: the ground floor's maths: bit-exact elementary functions,
+//!   fast approximations, Gauss-Legendre quadrature.
+//! - [`progress`]: the one progress callback of long runs.
 //! - [`sphere`]: directions, the equirect and cube grids, exact solid angles.
 //! - [`envmap`]: the linear-RGB map types, bilinear lookups, resampling.
 //! - [`io`]: reading and writing maps (`.hdr`, `.exr`, `.png`, `.jpg`),
@@ -25,7 +28,9 @@ pub mod compare;
 pub mod envmap;
 pub mod io;
 pub mod mesh;
+pub mod numeric;
 pub mod pipeline;
 pub mod prefilter;
+pub mod progress;
 pub mod render;
 pub mod sphere;

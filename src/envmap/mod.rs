@@ -8,6 +8,7 @@
 //! across a face edge into the neighbouring face.
 
 mod hygiene;
+pub mod metric;
 mod pyramid;
 mod resample;
 mod texel_table;

@@ -24,7 +24,7 @@ pub fn angle_weighted(positions: &[Vec3], triangles: &[[u32; 3]]) -> Vec<Vec3> {
             // atan2(|a x b|, a.b): the angle without acos's clamping,
             // from the renderer's libm-free atan2 (the same bits on every
             // machine).
-            let angle = crate::render::math::atan2(a.cross(b).length(), a.dot(b));
+            let angle = crate::numeric::exact::atan2(a.cross(b).length(), a.dot(b));
             if angle.is_finite() {
                 sum[t[k] as usize] += unit * angle;
             }

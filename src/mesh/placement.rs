@@ -51,7 +51,7 @@ pub enum Placement {
 /// bits on every machine.
 fn rotation(deg: Vec3) -> Mat3 {
     let sc = |d: f32| {
-        let (s, c) = crate::render::math::sin_cos(f64::from(d).to_radians());
+        let (s, c) = crate::numeric::exact::sin_cos(f64::from(d).to_radians());
         (s as f32, c as f32)
     };
     let ((sx, cx), (sy, cy), (sz, cz)) = (sc(deg.x), sc(deg.y), sc(deg.z));

@@ -141,18 +141,9 @@ impl Stats {
     }
 }
 
-/// Told how far a run has got; called from worker threads.
-pub trait Progress: Sync {
-    /// `rows` more output rows are done (of [`Grid::rows`]).
-    fn advance(&self, rows: u64);
-}
-
-/// A [`Progress`] that ignores everything.
-pub struct NoProgress;
-
-impl Progress for NoProgress {
-    fn advance(&self, _rows: u64) {}
-}
+/// The library's progress callback (at its old path here): a run calls
+/// [`Progress::advance`] with output rows done (of [`Grid::rows`]).
+pub use crate::progress::{NoProgress, Progress};
 
 /// A prefiltered map and what it cost.
 #[derive(Clone, Debug)]

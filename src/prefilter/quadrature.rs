@@ -11,6 +11,8 @@
 //! [`CONVERGED`] (absolute, on quantities of order one), so the result is
 //! the integral to about that, not a fixed rule's guess.
 
+use crate::numeric::quadrature::GaussLegendre;
+
 /// Points of the Gauss-Legendre rule on each sub-panel.
 const POINTS: usize = 16;
 /// Widest panel in `t`: Legendre polynomials up to degree 100 have about
@@ -22,35 +24,16 @@ pub(crate) const CONVERGED: f64 = 1e-13;
 /// Most refinements (each doubles the panels).
 const MAX_REFINEMENTS: usize = 8;
 
-/// Nodes and weights of the `n`-point Gauss-Legendre rule on `[-1, 1]`:
-/// the roots of `P_n` by Newton's method from Tricomi's estimate, weights
-/// `2 / ((1 - x^2) P_n'(x)^2)`.
+/// Nodes and weights of the `n`-point Gauss-Legendre rule on `[-1, 1]`
+/// (the library's one rule, [`GaussLegendre`]) as pairs, from the node
+/// nearest 1 down: the order the panel sums and the DFG table have always
+/// added them in (for the sizes used here, 8 to 64 points, the pairs are
+/// bit for bit those of the Newton iteration this file had before the
+/// rule moved to the ground floor).
 pub(crate) fn gauss_legendre(n: usize) -> Vec<(f64, f64)> {
-    use std::f64::consts::PI;
-    (0..n)
-        .map(|i| {
-            let mut x = (PI * (i as f64 + 0.75) / (n as f64 + 0.5)).cos();
-            let mut derivative = 0.0;
-            for _ in 0..100 {
-                // P_n(x) and P_{n-1}(x) by the three-term recurrence.
-                let (mut p0, mut p1) = (1.0, x);
-                for k in 2..=n {
-                    let p2 = ((2 * k - 1) as f64 * x * p1 - (k - 1) as f64 * p0) / k as f64;
-                    p0 = p1;
-                    p1 = p2;
-                }
-                let pn = if n == 0 { 1.0 } else { p1 };
-                let pn1 = if n <= 1 { 1.0 } else { p0 };
-                derivative = n as f64 * (x * pn - pn1) / (x * x - 1.0);
-                let step = pn / derivative;
-                x -= step;
-                if step.abs() < 1e-16 {
-                    break;
-                }
-            }
-            (x, 2.0 / ((1.0 - x * x) * derivative * derivative))
-        })
-        .collect()
+    let rule = GaussLegendre::new(n);
+    let pairs = rule.nodes().iter().zip(rule.weights());
+    pairs.rev().map(|(&x, &w)| (x, w)).collect()
 }
 
 /// The panels in `t = 1 - c` for a lobe of width `tau`, each split into

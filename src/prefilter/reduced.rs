@@ -52,7 +52,7 @@
 
 use super::accurate::{self, Source};
 use super::{Bounds, Lobe, NoProgress, Progress, Stats};
-use crate::compare::compare_maps;
+use crate::envmap::metric::compare_maps;
 use crate::envmap::{EnvMap, Grid};
 use std::f64::consts::FRAC_PI_2;
 

@@ -85,7 +85,7 @@ impl Camera {
         }
         let right = side.normalize();
         let up = right.cross(forward);
-        let focal = (height as f64 / 2.0) / super::math::tan(fov_deg.to_radians() / 2.0);
+        let focal = (height as f64 / 2.0) / crate::numeric::exact::tan(fov_deg.to_radians() / 2.0);
         Ok(Camera {
             eye,
             forward,

@@ -13,13 +13,13 @@
 //! gives back the photo's byte.
 //!
 //! The 8-bit sRGB code of a display value is chosen here, with the
-//! libm-free curve of [`super::math`], and the value is replaced by the
+//! libm-free curve of [`crate::numeric::exact`], and the value is replaced by the
 //! linear value at the centre of that code ([`Srgb8`]): the PNG encoder's
 //! own curve (which calls the platform's `pow`) lands within `1e-5` of a
 //! code there, never near a rounding boundary, so the PNG's bytes do not
 //! depend on the machine's libm.
 
-use super::math;
+use crate::numeric::exact as math;
 use crate::envmap::Rgb;
 
 /// The linear value of each 8-bit sRGB code, and the code of a value.

@@ -26,7 +26,9 @@ pub mod bvh;
 pub mod camera;
 pub mod composite;
 pub mod lookup;
-pub mod math;
+/// The bit-exact elementary functions, at their old path: they live in
+/// [`crate::numeric::exact`], below the mesh, which uses them too.
+pub use crate::numeric::exact as math;
 pub mod occlusion;
 pub mod raster;
 pub mod sampling;
@@ -104,15 +106,10 @@ pub struct Scene<'a> {
     pub tonemap: ToneMap,
 }
 
-/// Progress of a frame, stage by stage.
-pub trait Progress: Sync {
-    /// A stage of `total` steps starts.
-    fn stage(&self, name: &str, total: u64);
-    /// `steps` more are done.
-    fn advance(&self, steps: u64);
-    /// The stage is over.
-    fn finish(&self);
-}
+/// Progress of a frame, stage by stage (the library's one progress
+/// callback, at its old path here): each stage is announced with
+/// [`Progress::stage`] and closed with [`Progress::finish`].
+pub use crate::progress::Progress;
 
 /// Counts and wall-clock seconds of a frame.
 #[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
@@ -312,7 +309,7 @@ fn tile(
     let (tw, th) = (TILE.min(cam.width - x0), TILE.min(cam.height - y0));
     let buffer = raster::rasterize_tile(tris, list, scene.samples, (x0, y0, tw, th));
     let n = scene.samples.count();
-    let exposure = math::exp2(f64::from(scene.exposure_ev)) as f32;
+    let exposure = crate::numeric::exact::exp2(f64::from(scene.exposure_ev)) as f32;
     let mut display = Vec::with_capacity(tw * th);
     let mut linear = Vec::with_capacity(tw * th);
     let mut covered = 0;

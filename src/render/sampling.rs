@@ -13,7 +13,8 @@
 //! dOmega_t` (luminance times the cosine to +Y, times the exact solid
 //! angle: the ground plane's irradiance integrand).
 
-use super::{lookup, math};
+use crate::numeric::exact as math;
+use crate::sphere::equirect_exact;
 use crate::envmap::{EnvMap, Grid, Rgb};
 use glam::DVec3;
 
@@ -105,11 +106,11 @@ impl EnvSampler {
         let mut dirs = Vec::with_capacity(texels.len());
         for (t, w) in weights.iter_mut().enumerate() {
             let (i, j) = (t % width, t / width);
-            let d = lookup::equirect_texel_dir(i, j, width, height);
+            let d = equirect_exact::equirect_texel_dir(i, j, width, height);
             dirs.push(d);
             let lum = luminance(texels[t]);
             if lum.is_finite() && lum > 0.0 && d.y > 0.0 {
-                *w = lum * d.y * lookup::equirect_row_solid_angle(j, width, height);
+                *w = lum * d.y * equirect_exact::equirect_row_solid_angle(j, width, height);
             }
         }
         let mut rows = vec![0.0; height + 1];

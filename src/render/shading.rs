@@ -10,7 +10,8 @@
 //! seen from +Y, looking down): what the turned environment shows in the
 //! world direction `d` is what the map holds at `Ry(-a) d`.
 
-use super::{lookup, math};
+use super::lookup;
+use crate::numeric::exact as math;
 use crate::envmap::{EnvMap, Rgb};
 use glam::{DMat3, DVec3};
 

@@ -50,6 +50,49 @@ pub fn equirect_row_solid_angle(j: usize, width: usize, height: usize) -> f64 {
     2.0 * PI / width as f64 * (top - bottom)
 }
 
+/// The same grid with the trigonometry of [`crate::numeric::exact`], whose
+/// bits do not depend on the machine: what the renderer computes with, so
+/// that its images are byte-identical everywhere.
+///
+/// The formulas are the convention above; their forms are the renderer's
+/// own (`theta = pi (j + 0.5) / H` in one step; `v` from `atan2` of the
+/// unnormalised direction, not `acos` of the normalised one), so they
+/// differ from the functions above in the last bits only
+/// (`the_exact_grid_is_the_grid` bounds it).
+pub mod exact {
+    use crate::numeric::exact as math;
+    use glam::DVec3;
+    use std::f64::consts::PI;
+
+    /// `(u, v)` of a direction `d` (need not be unit, not zero):
+    /// `u = 0.5 + atan2(d.z, d.x) / (2 pi)`, `v = atan2(sqrt(x^2 + z^2), y)
+    /// / pi`.
+    pub fn equirect_dir_to_uv(d: DVec3) -> (f64, f64) {
+        let u = 0.5 + math::atan2(d.z, d.x) / (2.0 * PI);
+        let v = math::atan2((d.x * d.x + d.z * d.z).sqrt(), d.y) / PI;
+        (u, v)
+    }
+
+    /// The unit direction of the centre of texel `(i, j)` of a `W x H`
+    /// map: `theta = pi (j + 0.5) / H`, `phi = 2 pi ((i + 0.5) / W -
+    /// 0.5)`.
+    pub fn equirect_texel_dir(i: usize, j: usize, width: usize, height: usize) -> DVec3 {
+        let theta = PI * (j as f64 + 0.5) / height as f64;
+        let phi = 2.0 * PI * ((i as f64 + 0.5) / width as f64 - 0.5);
+        let (st, ct) = math::sin_cos(theta);
+        let (sp, cp) = math::sin_cos(phi);
+        DVec3::new(st * cp, ct, st * sp)
+    }
+
+    /// The exact solid angle of a texel of row `j`:
+    /// `(2 pi / W) (cos(pi j / H) - cos(pi (j + 1) / H))`.
+    pub fn equirect_row_solid_angle(j: usize, width: usize, height: usize) -> f64 {
+        let h = height as f64;
+        2.0 * PI / width as f64
+            * (math::cos(PI * j as f64 / h) - math::cos(PI * (j as f64 + 1.0) / h))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -76,6 +119,27 @@ mod tests {
         assert!(close(equirect_uv_to_dir(0.0, 0.5), -DVec3::X));
         assert!(close(equirect_uv_to_dir(0.3, 0.0), DVec3::Y));
         assert!(close(equirect_uv_to_dir(0.3, 1.0), -DVec3::Y));
+    }
+
+    #[test]
+    fn the_exact_grid_is_the_grid() {
+        // Texel centres, solid angles and (u, v) as the libm functions
+        // have them, to rounding, poles and seam included.
+        for (w, h) in [(16, 8), (6, 3), (512, 256)] {
+            for j in 0..h {
+                let dw = exact::equirect_row_solid_angle(j, w, h);
+                assert!((dw - equirect_row_solid_angle(j, w, h)).abs() < 1e-15);
+                for i in 0..w {
+                    let d = exact::equirect_texel_dir(i, j, w, h);
+                    assert!((d - equirect_texel_dir(i, j, w, h)).length() < 1e-15);
+                    let (u, v) = exact::equirect_dir_to_uv(3.0 * d);
+                    let (u0, v0) = equirect_dir_to_uv(d);
+                    assert!((u - u0).abs() < 1e-15 && (v - v0).abs() < 1e-15, "{d:?}");
+                }
+            }
+        }
+        assert_eq!(exact::equirect_dir_to_uv(DVec3::Y), (0.5, 0.0));
+        assert_eq!(exact::equirect_dir_to_uv(DVec3::NEG_Y).1, 1.0);
     }
 
     #[test]

@@ -10,12 +10,16 @@
 //! [`sh`] is the real spherical-harmonic basis: index, sign convention,
 //! recurrences (a public module, so that its documentation of the sign
 //! convention is part of the API).
+//!
+//! [`equirect_exact`] is the equirect grid again with the machine-independent
+//! trigonometry of [`crate::numeric::exact`], for the renderer.
 
 mod cube;
 mod equirect;
 pub mod sh;
 
 pub(crate) use cube::texel_centre;
+pub use equirect::exact as equirect_exact;
 pub use cube::{cube_texel_solid_angle, face_texel_dir, Face, FaceCoord};
 pub use equirect::{
     equirect_dir_to_uv, equirect_row_solid_angle, equirect_texel_dir, equirect_uv_to_dir,

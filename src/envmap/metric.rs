@@ -18,8 +18,12 @@
 //!
 //! The candidate is looked up bilinearly at the reference's texel centres
 //! when the grids differ.
+//!
+//! It sits with the map types, below both users: `compare` reports it,
+//! and the prefilter's reduced method checks a level against the accurate
+//! map with it (a check that must measure exactly what `compare` would).
 
-use crate::envmap::EnvMap;
+use super::EnvMap;
 
 /// Rec. 709 luminance weights of R, G, B.
 pub const LUMINANCE_WEIGHTS: [f64; 3] = [0.2126, 0.7152, 0.0722];
