@@ -19,8 +19,8 @@
 //! code there, never near a rounding boundary, so the PNG's bytes do not
 //! depend on the machine's libm.
 
-use crate::numeric::exact as math;
 use crate::envmap::Rgb;
+use crate::numeric::exact as math;
 
 /// The linear value of each 8-bit sRGB code, and the code of a value.
 #[derive(Clone, Debug)]

@@ -13,9 +13,9 @@
 //! dOmega_t` (luminance times the cosine to +Y, times the exact solid
 //! angle: the ground plane's irradiance integrand).
 
+use crate::envmap::{EnvMap, Grid, Rgb};
 use crate::numeric::exact as math;
 use crate::sphere::equirect_exact;
-use crate::envmap::{EnvMap, Grid, Rgb};
 use glam::DVec3;
 
 /// Van der Corput's radical inverse in base 2, in `[0, 1)`.

@@ -11,8 +11,8 @@
 //! world direction `d` is what the map holds at `Ry(-a) d`.
 
 use super::lookup;
-use crate::numeric::exact as math;
 use crate::envmap::{EnvMap, Rgb};
+use crate::numeric::exact as math;
 use glam::{DMat3, DVec3};
 
 /// `k_e`, `k_d`, `k_s` (RGB).

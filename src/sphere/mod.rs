@@ -19,8 +19,8 @@ mod equirect;
 pub mod sh;
 
 pub(crate) use cube::texel_centre;
-pub use equirect::exact as equirect_exact;
 pub use cube::{cube_texel_solid_angle, face_texel_dir, Face, FaceCoord};
+pub use equirect::exact as equirect_exact;
 pub use equirect::{
     equirect_dir_to_uv, equirect_row_solid_angle, equirect_texel_dir, equirect_uv_to_dir,
 };

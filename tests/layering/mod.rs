@@ -316,7 +316,11 @@ fn check(
                     let allowed =
                         b < a || (a == b && same_floor.contains(&(from.as_str(), &*r.target)));
                     if !allowed {
-                        let how = if a == b { "on its own floor" } else { "higher up" };
+                        let how = if a == b {
+                            "on its own floor"
+                        } else {
+                            "higher up"
+                        };
                         problems.push(format!(
                             "{}:{}: `{from}` (floor {a}) refers to `{}` (floor {b}, {how}); \
                              move the shared code below both, or change the layer table \
@@ -350,7 +354,11 @@ fn check(
         let mut message = format!("a cycle between top-level modules: {}", cycle.join(" -> "));
         for pair in cycle.windows(2) {
             let r = &edges[&pair[0]][&pair[1]];
-            let _ = write!(message, "\n  {}:{}: {} -> {}", r.file, r.line, pair[0], pair[1]);
+            let _ = write!(
+                message,
+                "\n  {}:{}: {} -> {}",
+                r.file, r.line, pair[0], pair[1]
+            );
         }
         problems.push(message);
     }
@@ -467,7 +475,10 @@ fn an_upward_reference_fails_with_its_file_and_line() {
             "src/middle/mod.rs",
             "use crate::ground::f;\n\nfn g() {\n    crate::top::h();\n}\n",
         ),
-        file("src/top.rs", "use crate::{middle, ground::f};\npub fn h() {}\n"),
+        file(
+            "src/top.rs",
+            "use crate::{middle, ground::f};\npub fn h() {}\n",
+        ),
     ];
     let problems = check(&files, TOY_LAYERS, &[]).unwrap_err();
     assert_eq!(problems.len(), 2, "{problems:#?}");
@@ -489,7 +500,10 @@ fn a_cycle_fails_even_where_the_table_allows_both_edges() {
     let both = [("ground", "beside"), ("beside", "ground")];
     let problems = check(&files, TOY_LAYERS, &both).unwrap_err();
     assert_eq!(problems.len(), 1, "{problems:#?}");
-    assert!(problems[0].contains("beside -> ground -> beside"), "{problems:#?}");
+    assert!(
+        problems[0].contains("beside -> ground -> beside"),
+        "{problems:#?}"
+    );
     assert!(problems[0].contains("src/beside.rs:4: beside -> ground"));
     assert!(problems[0].contains("src/ground/a.rs:1: ground -> beside"));
     // One way only, and listed: fine.
@@ -521,7 +535,10 @@ fn comments_strings_and_unplaced_modules() {
     let edges = check(&files, TOY_LAYERS, &[]).unwrap();
     assert!(edges["ground"].is_empty(), "{edges:?}");
     // A reference to, and a module of, a name the table lacks.
-    let files = [file("src/attic/mod.rs", "use crate::ground;\nuse crate::cellar::x;\n")];
+    let files = [file(
+        "src/attic/mod.rs",
+        "use crate::ground;\nuse crate::cellar::x;\n",
+    )];
     let problems = check(&files, TOY_LAYERS, &[]).unwrap_err();
     assert_eq!(problems.len(), 2, "{problems:#?}");
     assert!(problems[0].starts_with("src/attic/mod.rs:2: `attic` refers to `cellar`"));

@@ -53,9 +53,9 @@ mod downsample;
 mod level;
 
 use super::{equirect_dir_to_uv, EnvMap, Grid, Rgb};
+use crate::sphere::{Face, FaceCoord};
 use downsample::{downsample, next_side};
 use glam::DVec3;
-use crate::sphere::{Face, FaceCoord};
 use level::{cube_coords, equirect_coords, lerp, read_chunk, Level, Lookup, CHUNK};
 
 /// A map and its box-filtered levels, finest first, each with a border

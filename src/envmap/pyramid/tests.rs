@@ -1,3 +1,7 @@
+//! Unit tests of the pyramid: its grids, the odd-side covers and their
+//! weights, lookups against plain lookups on every level, across every
+//! cube edge and corner, and levels of sides in octaves.
+
 use super::downsample::{face_area, Cover};
 use super::*;
 use std::f64::consts::PI;
@@ -22,9 +26,8 @@ use crate::sphere::{cube_texel_solid_angle, equirect_row_solid_angle};
 
 #[test]
 fn sides_halve_then_jump_to_a_power_of_two() {
-    let sides = |n: usize| -> Vec<usize> {
-        std::iter::successors(Some(n), |&n| next_side(n)).collect()
-    };
+    let sides =
+        |n: usize| -> Vec<usize> { std::iter::successors(Some(n), |&n| next_side(n)).collect() };
     assert_eq!(sides(8), [8, 4, 2, 1]);
     assert_eq!(sides(1), [1]);
     assert_eq!(sides(48), [48, 24, 12, 6, 3, 2, 1]);
