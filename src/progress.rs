@@ -13,7 +13,7 @@
 //!   order across threads: an implementation sums what it is told and
 //!   never feeds anything back into a result.
 //! - A run that has one stage, known to its caller (a prefilter output of
-//!   [`Grid::rows`](crate::envmap::Grid::rows) rows, a DFG table), only
+//!   `Grid::rows` rows, a DFG table), only
 //!   calls [`Progress::advance`]; the renderer announces each stage with
 //!   [`Progress::stage`] and closes it with [`Progress::finish`], which
 //!   do nothing unless implemented.

@@ -134,7 +134,11 @@ mod tests {
                     assert!((d - equirect_texel_dir(i, j, w, h)).length() < 1e-15);
                     let (u, v) = exact::equirect_dir_to_uv(3.0 * d);
                     let (u0, v0) = equirect_dir_to_uv(d);
-                    assert!((u - u0).abs() < 1e-15 && (v - v0).abs() < 1e-15, "{d:?}");
+                    // `acos` of the normalised `y` loses digits near the
+                    // poles (its slope is `1 / sin theta`); atan2 does not.
+                    let sin_theta = (d.x * d.x + d.z * d.z).sqrt();
+                    assert!((u - u0).abs() < 1e-15, "{d:?}: u {u} vs {u0}");
+                    assert!((v - v0).abs() < 1e-15 / sin_theta, "{d:?}: v {v} vs {v0}");
                 }
             }
         }
