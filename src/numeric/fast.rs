@@ -30,7 +30,7 @@ const ATAN_POLY: [f64; 10] = [
     0.999_999_980_560_363_8,
 ];
 
-/// `atan2(y, x)` to 9e-10 rad, by octant reduction to [`ATAN_POLY`]
+/// `atan2(y, x)` to 9e-10 rad, by octant reduction to `ATAN_POLY`
 /// (0 at the origin). The library's took a quarter of the mipmap
 /// benchmark's samples, locating cube texels in an equirect pyramid
 /// (`envmap::pyramid`). The

@@ -168,7 +168,7 @@ impl Pyramid {
     /// `levels[k]`, each texel centre located once for all of them (the
     /// same values, bit for bit, as one level at a time).
     ///
-    /// The row goes in chunks of [`CHUNK`] texels: their centres are
+    /// The row goes in chunks of `CHUNK` texels: their centres are
     /// located into a buffer on the stack, then each level is read for the
     /// whole chunk in a loop of its own, which keeps the lookup inlined and
     /// the level's texels in cache.

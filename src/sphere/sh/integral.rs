@@ -87,7 +87,7 @@ impl ShPolarIntegral {
 
     /// The integrals over `[theta0, theta1]` (`theta1 - theta0` at most the
     /// height given to [`ShPolarIntegral::new`]) into `out` at
-    /// [`sh_polar_index`]; `scratch` holds [`sh_polar_count`] values.
+    /// [`sh_polar_index`](super::sh_polar_index); `scratch` holds [`sh_polar_count`] values.
     pub fn integrate(&self, theta0: f64, theta1: f64, scratch: &mut [f64], out: &mut [f64]) {
         debug_assert!(theta1 - theta0 <= self.height * (1.0 + 1e-12));
         let count = sh_polar_count(self.polar.bands());
