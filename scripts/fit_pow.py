@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Derives the polynomial coefficients of the accurate kernel's log2 and exp2
-(src/prefilter/kernel.rs) and of the pyramid's atan (src/envmap/pyramid.rs):
+(src/prefilter/kernel.rs) and of the pyramid's atan (src/numeric/fast.rs):
 near-minimax fits by Lawson's iteratively reweighted least squares on a
 dense Chebyshev grid, checked against mpmath (log2 and exp2 in f32 Horner
 arithmetic). Run: python3 scripts/fit_pow.py

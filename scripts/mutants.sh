@@ -5,7 +5,7 @@
 # time, rebuilds and runs the tests; a mutant the tests let through
 # ("missed") is code that no test checks.
 #
-#   scripts/mutants.sh src/compare/metrics.rs [FILE...]
+#   scripts/mutants.sh src/envmap/metric.rs [FILE...]
 #
 # Environment:
 #   MUTANTS_FILTER  test-name filters passed to the test binaries (e.g.
@@ -20,7 +20,7 @@
 # optimisation (the f64 twins and full-size probes are unusable in debug)
 # with incremental builds and no debug info, which makes each mutant's
 # rebuild cheaper (measured on this 2-core machine: a mutant of
-# src/compare/metrics.rs rebuilds in 3 to 15 s, against 84 s with the
+# src/envmap/metric.rs rebuilds in 3 to 15 s, against 84 s with the
 # release profile, whose builds are not incremental). Each run first
 # builds and tests the unmutated tree (its baseline) in a copy that starts
 # from target/ (--copy-target): 4.5 to 9 minutes here, less once

@@ -10,8 +10,9 @@
 //! seen from +Y, looking down): what the turned environment shows in the
 //! world direction `d` is what the map holds at `Ry(-a) d`.
 
-use super::{lookup, math};
+use super::lookup;
 use crate::envmap::{EnvMap, Rgb};
+use crate::numeric::exact as math;
 use glam::{DMat3, DVec3};
 
 /// `k_e`, `k_d`, `k_s` (RGB).

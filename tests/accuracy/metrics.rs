@@ -1,4 +1,4 @@
-//! `compare`'s metrics (THEORY section 8, `src/compare/metrics.rs`) against
+//! `compare`'s metrics (THEORY section 8, `src/envmap/metric.rs`) against
 //! values worked out on paper for tiny coloured maps: every metric, every
 //! channel, the luminance row, the PSNR definitions and the `max_rel`
 //! floor. Grey constant maps cannot tell channels or luminance weights

@@ -4,7 +4,7 @@
 //! environment, exposure and a tone map), compared byte for byte with the
 //! committed reference, which any machine and thread count must
 //! reproduce (the renderer computes with its own libm-free functions,
-//! `src/render/math.rs`).
+//! `src/numeric/exact.rs`).
 //!
 //! On a mismatch the render, the reference and a difference image (16 x
 //! the absolute byte difference) go to `tests/output/render_golden/`.
