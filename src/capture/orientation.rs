@@ -335,11 +335,7 @@ mod tests {
         let n = 4400;
         let times: Vec<f64> = (0..n).map(|i| i as f64 / 100.0).collect();
         let quats: Vec<DQuat> = (0..n)
-            .map(|_| {
-                DQuat::from_scaled_axis(
-                    DVec3::new(rng.normal(), rng.normal(), rng.normal()) * sigma,
-                )
-            })
+            .map(|_| DQuat::from_scaled_axis(rng.normal3() * sigma))
             .collect();
         let log = ImuLog::new(times.clone(), quats);
         let (mut raw, mut smooth) = (0.0, 0.0);

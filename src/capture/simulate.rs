@@ -165,6 +165,11 @@ impl Rng {
         (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
     }
 
+    /// Three independent standard normals, drawn x, then y, then z.
+    pub fn normal3(&mut self) -> DVec3 {
+        DVec3::new(self.normal(), self.normal(), self.normal())
+    }
+
     /// A uniformly random unit vector.
     pub fn unit(&mut self) -> DVec3 {
         let z = 2.0 * self.uniform() - 1.0;
@@ -368,7 +373,7 @@ pub fn simulate(probe: &EnvMap, opts: &SimOptions) -> SimCapture {
         .map(|i| {
             let t = i as f64 / IMU_RATE_HZ;
             let truth = true_orientation(&opts.path, t, hold);
-            let n = DVec3::new(rng.normal(), rng.normal(), rng.normal()) * sigma;
+            let n = rng.normal3() * sigma;
             let noise = DQuat::from_scaled_axis(n);
             let drift =
                 DQuat::from_axis_angle(drift_axis, opts.imu_drift_deg.to_radians() * t / end);
