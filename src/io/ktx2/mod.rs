@@ -1,0 +1,118 @@
+//! KTX 2.0 (`.ktx2`) cube maps with their levels (Khronos KTX 2.0
+//! specification).
+//!
+//! # Writing
+//! - `vkFormat` `VK_FORMAT_R32G32B32A32_SFLOAT` (109, type size 4), or
+//!   `VK_FORMAT_R16G16B16A16_SFLOAT` (97, type size 2) for half floats,
+//!   or `VK_FORMAT_E5B9G9R9_UFLOAT_PACK32` (123, type size 4, six samples:
+//!   each channel's mantissa and the shared exponent);
+//!   `faceCount` 6, `layerCount` 0, `pixelDepth` 0, no supercompression.
+//! - A basic data format descriptor (version 1.3): colour model RGBSDA,
+//!   BT.709 primaries, linear transfer, one plane of 16 (or 8) bytes, four
+//!   float signed samples R, G, B, A with the bounds -1.0 and 1.0 that the
+//!   Khronos tools write for float formats.
+//! - Key-value data, sorted by key: `KTXwriter` naming the tool and
+//!   version, then the caller's keys (`lightprobe.levels`: what each level
+//!   holds).
+//! - Levels in the file from the smallest to the largest, each at an
+//!   offset that is a multiple of the texel size (16 or 8, which is also a
+//!   multiple of 4); within a level the six faces in order, each face's
+//!   rows top first (the default orientation, `rd`). Faces follow
+//!   [`container`](super::container)'s rules.
+//!
+//! # Reading
+//! Cube maps (`faceCount` 6, `layerCount` 0 or 1, no depth) in any of the
+//! three formats above and without supercompression; anything else is
+//! [`IoError::Unsupported`] naming what was found. Every field is checked
+//! before a texel is decoded, as the KTX 2.0 specification's rules say,
+//! and a file that breaks one is [`IoError::Decode`] naming the field, the
+//! value and what was expected:
+//! - the header: `typeSize` that of `vkFormat`; square faces of at least
+//!   1 x 1, `pixelDepth` 0; `levelCount` at most `floor(log2 N) + 1` (0
+//!   meaning one level); `supercompressionScheme` 0;
+//! - the index: the descriptor right after the level index, as long as
+//!   `vkFormat`'s; the key-value data right after it (offset 0 when there
+//!   is none); no global data;
+//! - the level index: each level as long as six faces of its side,
+//!   compressed and not, smallest first in the file at the next multiple
+//!   of the texel size, the padding zero, and the file ending where level
+//!   0 does (shorter is [`IoError::Truncated`]);
+//! - the data format descriptor: every field of the basic block the
+//!   Khronos Data Format specification defines for `vkFormat` (vendor,
+//!   type, version 1.3, block size, colour model RGBSDA, linear transfer,
+//!   a 1x1x1x1 block, `bytesPlane`s, and each sample's bit offset and
+//!   length, channel, qualifiers, position and bounds), except that the
+//!   primaries may be BT.709 or unspecified (others are read unconverted,
+//!   so they are unsupported) and alpha may be premultiplied;
+//! - the key-value data: entries that fill `kvdByteLength`, keys UTF-8,
+//!   NUL-terminated, without a byte order mark, sorted and unique, zero
+//!   padding; `KTXorientation` `rd` and a `KTXswizzle` that keeps R, G, B
+//!   in place; no key of another texture type, no unknown `KTX` key.
+//!
+//!
+//! Sizes are checked against [`Limits`] and the file read no further than
+//! the index announces before anything is allocated.
+//!
+//! The parts, one file each: [`write`] (the file's layout), [`read`] (the
+//! header, the index and the levels), [`dfd`] (the data format
+//! descriptor, written and checked) and [`kvd`] (the key-value data,
+//! written and checked).
+//!
+//! [`IoError::Unsupported`]: super::IoError::Unsupported
+//! [`IoError::Decode`]: super::IoError::Decode
+//! [`IoError::Truncated`]: super::IoError::Truncated
+//! [`Limits`]: super::Limits
+
+mod dfd;
+mod kvd;
+mod read;
+mod write;
+
+pub(crate) use read::read;
+pub(crate) use write::encode;
+
+use super::container::TexelFormat;
+
+const IDENTIFIER: [u8; 12] = [
+    0xAB, b'K', b'T', b'X', b' ', b'2', b'0', 0xBB, b'\r', b'\n', 0x1A, b'\n',
+];
+const VK_R16G16B16A16_SFLOAT: u32 = 97;
+const VK_R32G32B32A32_SFLOAT: u32 = 109;
+const VK_E5B9G9R9_UFLOAT_PACK32: u32 = 123;
+/// Identifier, the nine header words and the index.
+const HEADER_BYTES: usize = 80;
+const LEVEL_INDEX_ENTRY: usize = 24;
+
+fn vk_format(format: TexelFormat) -> u32 {
+    match format {
+        TexelFormat::Rgba32F => VK_R32G32B32A32_SFLOAT,
+        TexelFormat::Rgba16F => VK_R16G16B16A16_SFLOAT,
+        TexelFormat::Rgb9e5 => VK_E5B9G9R9_UFLOAT_PACK32,
+    }
+}
+
+/// The type size of the header: a float's bytes, or the packed word's.
+fn type_size(format: TexelFormat) -> u32 {
+    match format {
+        TexelFormat::Rgba32F => 4,
+        TexelFormat::Rgba16F => 2,
+        TexelFormat::Rgb9e5 => 4,
+    }
+}
+
+fn vk_format_name(format: TexelFormat) -> &'static str {
+    match format {
+        TexelFormat::Rgba32F => "R32G32B32A32_SFLOAT",
+        TexelFormat::Rgba16F => "R16G16B16A16_SFLOAT",
+        TexelFormat::Rgb9e5 => "E5B9G9R9_UFLOAT_PACK32",
+    }
+}
+
+/// `vkFormat` as messages name it: its number and its name.
+fn vk_label(format: TexelFormat) -> String {
+    format!(
+        "vkFormat {} ({})",
+        vk_format(format),
+        vk_format_name(format)
+    )
+}

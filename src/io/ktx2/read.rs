@@ -1,0 +1,293 @@
+//! Reading a KTX2 cube map: the header and the index checked field by
+//! field, then the levels.
+//!
+//! Rules:
+//! - The header: `typeSize` that of `vkFormat`; `faceCount` 6,
+//!   `layerCount` 0 or 1; square faces of at least 1 x 1, `pixelDepth`
+//!   0; `levelCount` at most `floor(log2 N) + 1` (0 meaning one level);
+//!   `supercompressionScheme` 0. Another texture type, layer count or
+//!   scheme is unsupported, a value no file may hold is a decode error.
+//! - The index: the descriptor right after the level index, as long as
+//!   `vkFormat`'s; the key-value data right after it (offset 0 when there
+//!   is none); no global data.
+//! - The level index: each level as long as six faces of its side,
+//!   compressed and not, smallest first in the file at the next multiple
+//!   of the texel size, the padding zero, and the file ending where level
+//!   0 does (shorter is truncated).
+//! - Sizes are checked against [`Limits`] before the index is read, and
+//!   the file is read no further than the index announces.
+
+use super::dfd::{check_descriptor, descriptor};
+use super::kvd::check_key_values;
+use super::{
+    type_size, vk_label, HEADER_BYTES, IDENTIFIER, LEVEL_INDEX_ENTRY, VK_E5B9G9R9_UFLOAT_PACK32,
+    VK_R16G16B16A16_SFLOAT, VK_R32G32B32A32_SFLOAT,
+};
+use crate::envmap::EnvMap;
+use crate::io::container::{
+    check_limits, checked_face_bytes, decode_level, level_side, max_levels, too_large, Bytes,
+    Source, TexelFormat,
+};
+use crate::io::{IoError, Limits};
+use std::path::Path;
+
+/// Byte offsets of the header words (after the 12-byte identifier).
+const AT_VK_FORMAT: usize = 12;
+const AT_INDEX: usize = 48;
+
+/// What the header and index announce, once checked.
+struct Layout {
+    format: TexelFormat,
+    side: usize,
+    /// Where each level's bytes lie (largest first), and the file's end.
+    levels: Vec<(usize, usize)>,
+    end: usize,
+    dfd: (usize, usize),
+    kvd: (usize, usize),
+}
+
+/// Checks the header words and the index (module rules) and returns the
+/// layout they announce; the file is read as far as the level index.
+fn check_header(source: &mut Source, path: &Path, limits: &Limits) -> Result<Layout, IoError> {
+    let b = Bytes {
+        path,
+        data: source.fill(HEADER_BYTES)?,
+    };
+    let (format, n, count) = check_words(&b)?;
+    check_limits(path, n, limits)?;
+    let index_end = HEADER_BYTES + LEVEL_INDEX_ENTRY * count;
+    let b = Bytes {
+        path,
+        data: source.fill(index_end)?,
+    };
+    let (dfd, kvd) = check_index(&b, format, count)?;
+    let (levels, end) = check_level_index(&b, format, n, count, dfd.0 + dfd.1 + kvd.1)?;
+    Ok(Layout {
+        format,
+        side: n,
+        levels,
+        end,
+        dfd,
+        kvd,
+    })
+}
+
+/// The identifier and the nine header words: the texel format, the face
+/// side and the level count.
+fn check_words(b: &Bytes) -> Result<(TexelFormat, usize, usize), IoError> {
+    let path = b.path;
+    if b.slice(0, 12, "the identifier")? != IDENTIFIER {
+        return Err(IoError::decode(path, "no KTX 2.0 identifier"));
+    }
+    let corrupt = |detail: String| Err(IoError::decode(path, detail));
+    let unsupported = |detail: String| Err(IoError::unsupported(path, detail));
+    let word = |k: usize| b.u32(AT_VK_FORMAT + 4 * k, "the header");
+    let format = match word(0)? {
+        VK_R32G32B32A32_SFLOAT => TexelFormat::Rgba32F,
+        VK_R16G16B16A16_SFLOAT => TexelFormat::Rgba16F,
+        VK_E5B9G9R9_UFLOAT_PACK32 => TexelFormat::Rgb9e5,
+        other => {
+            return unsupported(format!(
+                "vkFormat {other} (only 109, R32G32B32A32_SFLOAT, 97, R16G16B16A16_SFLOAT, and 123, E5B9G9R9_UFLOAT_PACK32, are read)"
+            ))
+        }
+    };
+    let vk = vk_label(format);
+    let type_size_found = word(1)?;
+    if type_size_found != type_size(format) {
+        return corrupt(format!(
+            "typeSize {type_size_found} ({vk} has typeSize {})",
+            type_size(format)
+        ));
+    }
+    let (width, height, depth) = (word(2)?, word(3)?, word(4)?);
+    let (layers, faces, level_count, scheme) = (word(5)?, word(6)?, word(7)?, word(8)?);
+    match faces {
+        6 => {}
+        1 => return unsupported("faceCount 1: a 2D texture or array, not a cube map".to_string()),
+        other => return corrupt(format!("faceCount {other} (6 for a cube map, 1 otherwise)")),
+    }
+    if layers > 1 {
+        return unsupported(format!(
+            "layerCount {layers}: an array of {layers} cube maps (one is read)"
+        ));
+    }
+    if width == 0 {
+        return corrupt("pixelWidth 0: a cube face has at least one texel".to_string());
+    }
+    if height != width {
+        return corrupt(format!(
+            "pixelWidth {width} and pixelHeight {height} differ (cube faces are square)"
+        ));
+    }
+    if depth != 0 {
+        return corrupt(format!("pixelDepth {depth} (a cube map has pixelDepth 0)"));
+    }
+    match scheme {
+        0 => {}
+        1..=3 => {
+            let name = ["BasisLZ", "Zstandard", "ZLIB"][scheme as usize - 1];
+            return unsupported(format!(
+                "supercompressionScheme {scheme} ({name}); only uncompressed levels (0) are read"
+            ));
+        }
+        0x1_0000..=0x1_FFFF => {
+            return unsupported(format!(
+                "supercompressionScheme 0x{scheme:x}, a vendor scheme; only uncompressed levels (0) are read"
+            ))
+        }
+        other => return corrupt(format!("supercompressionScheme {other} is reserved")),
+    }
+    let n = width as usize;
+    // levelCount 0: the base level only, the others for a loader to make.
+    let count = (level_count as usize).max(1);
+    if count > max_levels(n) {
+        return corrupt(format!(
+            "levelCount {level_count} for faces of {n}x{n} (at most {}: the levels end at 1x1)",
+            max_levels(n)
+        ));
+    }
+    Ok((format, n, count))
+}
+
+/// The descriptor's and the key-value data's offsets and lengths: the
+/// descriptor right after the level index of `count` levels, the
+/// key-value data right after it, no global data.
+#[allow(clippy::type_complexity)]
+fn check_index(
+    b: &Bytes,
+    format: TexelFormat,
+    count: usize,
+) -> Result<((usize, usize), (usize, usize)), IoError> {
+    let path = b.path;
+    let corrupt = |detail: String| Err(IoError::decode(path, detail));
+    let vk = vk_label(format);
+    let index_end = HEADER_BYTES + LEVEL_INDEX_ENTRY * count;
+    let index = |k: usize| b.u32(AT_INDEX + 4 * k, "the index");
+    let (dfd_offset, dfd_len) = (index(0)? as usize, index(1)? as usize);
+    let (kvd_offset, kvd_len) = (index(2)? as usize, index(3)? as usize);
+    let sgd_offset = b.u64(AT_INDEX + 16, "the index")?;
+    let sgd_len = b.u64(AT_INDEX + 24, "the index")?;
+    if dfd_offset != index_end {
+        return corrupt(format!(
+            "dfdByteOffset {dfd_offset} (the descriptor follows the level index of {count} levels, at {index_end})"
+        ));
+    }
+    let dfd_want = descriptor(format).len();
+    if dfd_len != dfd_want {
+        return corrupt(format!(
+            "dfdByteLength {dfd_len} (the descriptor of {vk} has {dfd_want} bytes)"
+        ));
+    }
+    let dfd_end = dfd_offset + dfd_len;
+    if kvd_len == 0 && kvd_offset != 0 {
+        return corrupt(format!(
+            "kvdByteOffset {kvd_offset} with kvdByteLength 0 (expected 0)"
+        ));
+    }
+    if kvd_len != 0 && kvd_offset != dfd_end {
+        return corrupt(format!(
+            "kvdByteOffset {kvd_offset} (the key-value data follows the descriptor, at {dfd_end})"
+        ));
+    }
+    if sgd_offset != 0 || sgd_len != 0 {
+        return corrupt(format!(
+            "sgdByteOffset {sgd_offset}, sgdByteLength {sgd_len} (no supercompression has no global data: expected 0, 0)"
+        ));
+    }
+
+    Ok(((dfd_offset, dfd_len), (kvd_offset, kvd_len)))
+}
+
+/// Where each level of six faces of side `n` lies (largest first), and
+/// the file's end, as the level index must say: smallest level first in
+/// the file from `kvd_end`, the end of the key-value data, each at the
+/// next multiple of lcm(texel size, 4) (the texel size for these
+/// formats).
+fn check_level_index(
+    b: &Bytes,
+    format: TexelFormat,
+    n: usize,
+    count: usize,
+    kvd_end: usize,
+) -> Result<(Vec<(usize, usize)>, usize), IoError> {
+    let path = b.path;
+    let corrupt = |detail: String| Err(IoError::decode(path, detail));
+    let align = format.bytes();
+    let data_start = kvd_end.next_multiple_of(align);
+    let what = format!("six faces of {n}x{n} in {count} levels");
+    let mut levels = vec![(0usize, 0usize); count];
+    let mut at = data_start;
+    for m in (0..count).rev() {
+        let len = checked_face_bytes(n, m, format)
+            .and_then(|f| f.checked_mul(6))
+            .ok_or_else(|| too_large(path, &what))?;
+        at = at.next_multiple_of(align);
+        levels[m] = (at, len);
+        at = at.checked_add(len).ok_or_else(|| too_large(path, &what))?;
+    }
+    for (m, &(offset, len)) in levels.iter().enumerate() {
+        let entry = HEADER_BYTES + LEVEL_INDEX_ENTRY * m;
+        let side = level_side(n, m);
+        let found = [
+            b.u64(entry, "the level index")?,
+            b.u64(entry + 8, "the level index")?,
+            b.u64(entry + 16, "the level index")?,
+        ];
+        for (name, value) in [
+            ("byteLength", found[1]),
+            ("uncompressedByteLength", found[2]),
+        ] {
+            if value != len as u64 {
+                return corrupt(format!(
+                    "level {m} {name} {value} (six {side}x{side} faces of {align}-byte texels are {len} bytes)"
+                ));
+            }
+        }
+        if found[0] != offset as u64 {
+            return corrupt(format!(
+                "level {m} byteOffset {} (expected {offset}: levels lie smallest first from the end of the key-value data at {kvd_end}, each at a multiple of {align})",
+                found[0]
+            ));
+        }
+    }
+    Ok((levels, at))
+}
+
+/// Every level of the cube map in the KTX2 file `path`, largest first.
+pub(crate) fn read(path: &Path, limits: &Limits) -> Result<Vec<EnvMap>, IoError> {
+    let mut source = Source::open(path)?;
+    let layout = check_header(&mut source, path, limits)?;
+    let (n, format) = (layout.side, layout.format);
+    let data = source.exactly(
+        layout.end,
+        &format!(
+            "the header and six faces of {n}x{n} in {} levels",
+            layout.levels.len()
+        ),
+    )?;
+    let (dfd_at, dfd_len) = layout.dfd;
+    check_descriptor(path, format, &data[dfd_at..dfd_at + dfd_len])?;
+    let (kvd_at, kvd_len) = layout.kvd;
+    check_key_values(path, format, &data[kvd_at..kvd_at + kvd_len])?;
+    // mipPadding: zero bytes before each level, from the end of the
+    // key-value data (which is the descriptor's end when there is none).
+    let mut padding_from = dfd_at + dfd_len + kvd_len;
+    for &(offset, len) in layout.levels.iter().rev() {
+        if let Some(k) = (padding_from..offset).find(|&k| data[k] != 0) {
+            return Err(IoError::decode(
+                path,
+                format!("mipPadding byte {} at offset {k} (padding is 0)", data[k]),
+            ));
+        }
+        padding_from = offset + len;
+    }
+    layout
+        .levels
+        .iter()
+        .enumerate()
+        .map(|(m, &(offset, len))| {
+            decode_level(path, level_side(n, m), &data[offset..offset + len], format)
+        })
+        .collect()
+}
