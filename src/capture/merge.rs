@@ -424,6 +424,23 @@ fn pull_push(values: Vec<[f64; 3]>, weights: Vec<f64>, w: usize, h: usize) -> Ve
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::capture::simulate::Curve;
+
+    /// Merges `frames`, each `(frame, ln t)` seen by `cam` at the
+    /// identity orientation, through the gamma-2.2 curve without a clip
+    /// margin, onto a map `width` texels around.
+    fn merge_still(cam: &Camera, frames: &[(&Frame, f64)], width: usize, fill: Fill) -> Merged {
+        let placed: Vec<Placed> = frames
+            .iter()
+            .map(|&(frame, ln_t)| Placed {
+                frame,
+                q: DQuat::IDENTITY,
+                ln_t,
+            })
+            .collect();
+        let response = Curve::Gamma22.inverse_response();
+        merge(&placed, cam, &response, &Clip::EXACT, width, fill, &|_| {})
+    }
 
     /// A flat grey frame of code 128 at exposure t merges to exactly
     /// `exp(g(128) - ln t) = 1 / t` wherever it is seen, and the seen solid
@@ -432,26 +449,8 @@ mod tests {
     #[test]
     fn flat_frame_merges_to_one_over_t_and_its_solid_angle() {
         let cam = Camera::from_hfov(64, 48, 90.0);
-        let frame = Frame {
-            width: 64,
-            height: 48,
-            codes: vec![128; 64 * 48 * 3],
-        };
-        let response = super::super::simulate::Curve::Gamma22.inverse_response();
-        let placed = [Placed {
-            frame: &frame,
-            q: DQuat::IDENTITY,
-            ln_t: 0.25f64.ln(),
-        }];
-        let m = merge(
-            &placed,
-            &cam,
-            &response,
-            &Clip::EXACT,
-            256,
-            Fill::None,
-            &|_| {},
-        );
+        let frame = Frame::grey(64, 48, |_, _| 128);
+        let m = merge_still(&cam, &[(&frame, 0.25f64.ln())], 256, Fill::None);
         for (t, s) in m.map.texels().iter().zip(&m.state) {
             if *s == TexelState::Seen {
                 assert!((t[0] - 4.0).abs() < 1e-5, "{t:?}");
@@ -472,33 +471,9 @@ mod tests {
     #[test]
     fn clipped_everywhere_is_a_lower_bound() {
         let cam = Camera::from_hfov(16, 16, 60.0);
-        let white = Frame {
-            width: 16,
-            height: 16,
-            codes: vec![255; 16 * 16 * 3],
-        };
-        let response = super::super::simulate::Curve::Gamma22.inverse_response();
-        let placed = [
-            Placed {
-                frame: &white,
-                q: DQuat::IDENTITY,
-                ln_t: 0.0,
-            },
-            Placed {
-                frame: &white,
-                q: DQuat::IDENTITY,
-                ln_t: -3.0,
-            },
-        ];
-        let m = merge(
-            &placed,
-            &cam,
-            &response,
-            &Clip::EXACT,
-            64,
-            Fill::Blur,
-            &|_| {},
-        );
+        let white = Frame::grey(16, 16, |_, _| 255);
+        let m = merge_still(&cam, &[(&white, 0.0), (&white, -3.0)], 64, Fill::Blur);
+        let response = Curve::Gamma22.inverse_response();
         let want = (response.ln(255, 0) + 3.0).exp() as f32;
         let k = m
             .state
@@ -519,37 +494,12 @@ mod tests {
     #[test]
     fn a_bound_above_the_estimate_wins() {
         let cam = Camera::from_hfov(16, 16, 60.0);
-        let long = Frame {
-            width: 16,
-            height: 16,
-            codes: vec![250; 16 * 16 * 3],
-        };
+        let long = Frame::grey(16, 16, |_, _| 250);
         let short = Frame {
             codes: vec![255; 16 * 16 * 3],
             ..long.clone()
         };
-        let response = super::super::simulate::Curve::Gamma22.inverse_response();
-        let placed = [
-            Placed {
-                frame: &long,
-                q: DQuat::IDENTITY,
-                ln_t: 0.0,
-            },
-            Placed {
-                frame: &short,
-                q: DQuat::IDENTITY,
-                ln_t: -3.0,
-            },
-        ];
-        let m = merge(
-            &placed,
-            &cam,
-            &response,
-            &Clip::EXACT,
-            64,
-            Fill::None,
-            &|_| {},
-        );
+        let m = merge_still(&cam, &[(&long, 0.0), (&short, -3.0)], 64, Fill::None);
         let want = (2.2 * (254.75f64 / 128.0).ln() + 3.0).exp();
         let mut seen = 0;
         for (t, s) in m.map.texels().iter().zip(&m.state) {
@@ -577,32 +527,8 @@ mod tests {
     #[test]
     fn a_frame_is_clipped_where_its_clipped_taps_carry_half_the_weight() {
         let cam = Camera::from_hfov(16, 16, 60.0);
-        let mut codes = Vec::new();
-        for _ in 0..16 {
-            for x in 0..16 {
-                codes.extend_from_slice(&[if x < 8 { 255 } else { 100 }; 3]);
-            }
-        }
-        let frame = Frame {
-            width: 16,
-            height: 16,
-            codes,
-        };
-        let response = super::super::simulate::Curve::Gamma22.inverse_response();
-        let placed = [Placed {
-            frame: &frame,
-            q: DQuat::IDENTITY,
-            ln_t: 0.0,
-        }];
-        let m = merge(
-            &placed,
-            &cam,
-            &response,
-            &Clip::EXACT,
-            512,
-            Fill::None,
-            &|_| {},
-        );
+        let frame = Frame::grey(16, 16, |x, _| if x < 8 { 255 } else { 100 });
+        let m = merge_still(&cam, &[(&frame, 0.0)], 512, Fill::None);
         let bound = (2.2 * (254.75f64 / 128.0).ln()).exp();
         let plain = (2.2 * (100.0f64 / 128.0).ln()).exp();
         let (mut left, mut right) = (0, 0);

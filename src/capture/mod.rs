@@ -54,3 +54,26 @@ impl Frame {
         [self.codes[k], self.codes[k + 1], self.codes[k + 2]]
     }
 }
+
+#[cfg(test)]
+impl Frame {
+    /// A grey frame for tests: pixel `(x, y)` holds `f(x, y)` in all three
+    /// channels, rows top first.
+    pub(crate) fn grey(
+        width: usize,
+        height: usize,
+        mut f: impl FnMut(usize, usize) -> u8,
+    ) -> Frame {
+        let mut codes = Vec::with_capacity(3 * width * height);
+        for y in 0..height {
+            for x in 0..width {
+                codes.extend_from_slice(&[f(x, y); 3]);
+            }
+        }
+        Frame {
+            width,
+            height,
+            codes,
+        }
+    }
+}

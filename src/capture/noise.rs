@@ -74,30 +74,15 @@ mod tests {
     use super::*;
     use crate::capture::simulate::Rng;
 
-    fn frame(w: usize, h: usize, f: impl FnMut(usize, usize) -> u8) -> Frame {
-        let mut f = f;
-        let mut codes = Vec::with_capacity(3 * w * h);
-        for y in 0..h {
-            for x in 0..w {
-                codes.extend_from_slice(&[f(x, y); 3]);
-            }
-        }
-        Frame {
-            width: w,
-            height: h,
-            codes,
-        }
-    }
-
     /// A plane (even a steep one) measures 0; Gaussian noise of 4 codes
     /// on a plane measures 4 within 5 % (200 x 200 pixels; the median's
     /// spread is far smaller, rounding to codes adds 1/12 in variance).
     #[test]
     fn planes_measure_zero_and_noise_its_sigma() {
-        let plane = frame(64, 48, |x, y| (10 + 2 * x + y) as u8);
+        let plane = Frame::grey(64, 48, |x, y| (10 + 2 * x + y) as u8);
         assert_eq!(noise_sigma(&plane, 1, |_| true), 0.0);
         let mut rng = Rng::new(3);
-        let noisy = frame(200, 200, |x, y| {
+        let noisy = Frame::grey(200, 200, |x, y| {
             let v = 60.0 + 0.3 * x as f64 + 0.2 * y as f64 + 4.0 * rng.normal();
             v.round().clamp(0.0, 255.0) as u8
         });

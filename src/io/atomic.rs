@@ -143,17 +143,20 @@ fn sync_parent_dir(target: &Path) {
     }
 }
 
+/// The names of the temporaries [`write_atomic`] left in `dir` (none,
+/// when every write committed or cleaned up), for tests.
+#[cfg(test)]
+pub(super) fn leftovers(dir: &Path) -> Vec<String> {
+    std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".tmp"))
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn leftovers(dir: &Path) -> Vec<String> {
-        std::fs::read_dir(dir)
-            .unwrap()
-            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-            .filter(|n| n.ends_with(".tmp"))
-            .collect()
-    }
 
     #[test]
     fn writes_the_bytes_and_leaves_no_temporary() {

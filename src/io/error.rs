@@ -177,6 +177,16 @@ impl IoError {
         }
     }
 
+    /// The size a [`IoError::Limits`] names, `(width, height)`; `None`
+    /// for any other error. For tests.
+    #[cfg(test)]
+    pub(crate) fn limits_size(&self) -> Option<(usize, usize)> {
+        match self {
+            IoError::Limits { width, height, .. } => Some((*width, *height)),
+            _ => None,
+        }
+    }
+
     pub(crate) fn decode(path: &Path, detail: impl Into<String>) -> IoError {
         IoError::Decode {
             path: path.to_path_buf(),

@@ -342,6 +342,19 @@ pub(crate) fn cube_from_faces(paths: &[PathBuf; 6], faces: Vec<Raster>) -> Resul
     map_from(&paths[0], Grid::Cube { size: n }, mirrored_in_x(n, &texels))
 }
 
+/// The horizontal cross as CONVENTIONS section 3 draws it, for tests:
+/// per disk face, the memory face its cell holds mirrored in x (+X and -X
+/// trade places) and the cell's column and row.
+#[cfg(test)]
+pub(super) const CROSS_CELLS: [(Face, Face, usize, usize); 6] = [
+    (Face::PosY, Face::PosY, 1, 0),
+    (Face::NegX, Face::PosX, 0, 1),
+    (Face::PosZ, Face::PosZ, 1, 1),
+    (Face::PosX, Face::NegX, 2, 1),
+    (Face::NegZ, Face::NegZ, 3, 1),
+    (Face::NegY, Face::NegY, 1, 2),
+];
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -547,15 +560,7 @@ mod tests {
             .map(|t| [(t / (n * n)) as f32, (t % n) as f32, ((t / n) % n) as f32])
             .collect();
         let cross = arranged_from_cube(Layout::Cross, n, &texels);
-        let diagram = [
-            (Face::PosY, Face::PosY, 1, 0),
-            (Face::NegX, Face::PosX, 0, 1),
-            (Face::PosZ, Face::PosZ, 1, 1),
-            (Face::PosX, Face::NegX, 2, 1),
-            (Face::NegZ, Face::NegZ, 3, 1),
-            (Face::NegY, Face::NegY, 1, 2),
-        ];
-        for (face, from, col, row) in diagram {
+        for (face, from, col, row) in CROSS_CELLS {
             for j in 0..n {
                 for i in 0..n {
                     let got = cross.texels[(row * n + j) * 4 * n + col * n + i];

@@ -573,16 +573,6 @@ mod tests {
             ..Limits::default()
         };
         let e = read_file("t.png", &good, &small).unwrap_err();
-        assert!(
-            matches!(
-                e,
-                IoError::Limits {
-                    width: 40,
-                    height: 20,
-                    ..
-                }
-            ),
-            "{e}"
-        );
+        assert_eq!(e.limits_size(), Some((40, 20)), "{e}");
     }
 }

@@ -251,6 +251,7 @@ pub(crate) fn encode(
 mod tests {
     use super::*;
     use crate::envmap::Rgb;
+    use exr::image::write::layers::WritableLayers;
     use exr::prelude::{ImageAttributes, IntegerBounds};
     use std::io::Cursor;
 
@@ -265,6 +266,13 @@ mod tests {
         let path = dir.path().join("t.exr");
         std::fs::write(&path, bytes).unwrap();
         read(&path, &Limits::default())
+    }
+
+    /// Writes the `exr` crate's `image` to memory and reads it with [`read`].
+    fn read_back<'i, L: WritableLayers<'i>>(image: &'i Image<L>) -> Result<Raster, IoError> {
+        let mut c = Cursor::new(Vec::new());
+        image.write().to_buffered(&mut c).unwrap();
+        read_bytes(c.get_ref())
     }
 
     fn test_texels(n: usize) -> Vec<Rgb> {
@@ -350,9 +358,7 @@ mod tests {
                 encoding,
                 channels,
             ));
-            let mut c = Cursor::new(Vec::new());
-            image.write().to_buffered(&mut c).unwrap();
-            let back = read_bytes(c.get_ref()).unwrap();
+            let back = read_back(&image).unwrap();
             assert_eq!((back.width, back.height), (w, h), "{compression:?}");
             if lossless {
                 assert_eq!(back.texels, exact, "{compression:?} {blocks:?}");
@@ -380,9 +386,7 @@ mod tests {
             texels[p.y() * 3 + p.x()].into()
         });
         let image = Image::from_layer(Layer::new((3, 2), attributes, ENCODING, channels));
-        let mut c = Cursor::new(Vec::new());
-        image.write().to_buffered(&mut c).unwrap();
-        let back = read_bytes(c.get_ref()).unwrap();
+        let back = read_back(&image).unwrap();
         assert_eq!((back.width, back.height), (3, 2));
         assert_eq!(back.texels, texels);
     }
@@ -394,9 +398,7 @@ mod tests {
             .with_channel("A")
             .with_pixel_fn(|_: Vec2<usize>| (1.0f32, 0.5f32));
         let image = Image::from_channels((4, 4), channels);
-        let mut c = Cursor::new(Vec::new());
-        image.write().to_buffered(&mut c).unwrap();
-        let e = read_bytes(c.get_ref()).unwrap_err();
+        let e = read_back(&image).unwrap_err();
         assert!(matches!(e, IoError::Unsupported { .. }), "{e}");
         let s = e.to_string();
         assert!(
@@ -411,9 +413,7 @@ mod tests {
             .with_channel("Y")
             .with_pixel_fn(|p: Vec2<usize>| (p.x() as f32,));
         let image = Image::from_channels((3, 1), channels);
-        let mut c = Cursor::new(Vec::new());
-        image.write().to_buffered(&mut c).unwrap();
-        let back = read_bytes(c.get_ref()).unwrap();
+        let back = read_back(&image).unwrap();
         assert_eq!(back.texels, vec![[0.0; 3], [1.0; 3], [2.0; 3]]);
     }
 
@@ -436,9 +436,7 @@ mod tests {
         let image = Image::empty(ImageAttributes::new(IntegerBounds::from_dimensions((2, 2))))
             .with_layer(depth)
             .with_layer(colour);
-        let mut c = Cursor::new(Vec::new());
-        image.write().to_buffered(&mut c).unwrap();
-        let back = read_bytes(c.get_ref()).unwrap();
+        let back = read_back(&image).unwrap();
         assert_eq!(back.texels, vec![[1.0, 2.0, 3.0]; 4]);
     }
 
@@ -458,9 +456,7 @@ mod tests {
             .with_channel("Z")
             .with_pixel_fn(|_: Vec2<usize>| (0.25f32, 0.5f32, 0.75f32, 7.0f32));
         let image = Image::from_channels((2, 1), channels);
-        let mut c = Cursor::new(Vec::new());
-        image.write().to_buffered(&mut c).unwrap();
-        let back = read_bytes(c.get_ref()).unwrap();
+        let back = read_back(&image).unwrap();
         assert_eq!(back.texels, vec![[0.25, 0.5, 0.75]; 2]);
     }
 
@@ -508,16 +504,6 @@ mod tests {
             ..Limits::default()
         };
         let e = read(&path, &small).unwrap_err();
-        assert!(
-            matches!(
-                e,
-                IoError::Limits {
-                    width: 40,
-                    height: 20,
-                    ..
-                }
-            ),
-            "{e}"
-        );
+        assert_eq!(e.limits_size(), Some((40, 20)), "{e}");
     }
 }

@@ -1,9 +1,10 @@
 //! Tests of the whole read/write path: layouts through real files, atomic
 //! writes of the tools' outputs, and the shared probe collection.
 
+use super::atomic::leftovers;
+use super::layout::CROSS_CELLS;
 use super::*;
 use crate::envmap::Rgb;
-use crate::sphere::Face;
 
 /// A cube map whose texel (i, j) of face k holds (k + 1, i, j + 0.5):
 /// every texel distinct, so any misplacement shows.
@@ -15,14 +16,6 @@ fn marked_cube(n: usize) -> EnvMap {
         })
         .collect();
     EnvMap::new(Grid::Cube { size: n }, texels).unwrap()
-}
-
-fn leftover_temporaries(dir: &Path) -> Vec<String> {
-    std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .filter(|n| n.ends_with(".tmp"))
-        .collect()
 }
 
 fn equirect(width: usize, f: impl Fn(usize) -> Rgb) -> EnvMap {
@@ -50,15 +43,7 @@ fn a_cube_written_as_a_cross_reads_back_identical() {
     // (n - 2, 2) of the face named second (+X and -X trade places).
     let raw = read_raster(&path, Format::Exr, &Limits::default()).unwrap();
     assert_eq!((raw.width, raw.height), (4 * n, 3 * n));
-    let cells = [
-        (Face::PosX, Face::NegX, 2, 1),
-        (Face::NegX, Face::PosX, 0, 1),
-        (Face::PosY, Face::PosY, 1, 0),
-        (Face::NegY, Face::NegY, 1, 2),
-        (Face::PosZ, Face::PosZ, 1, 1),
-        (Face::NegZ, Face::NegZ, 3, 1),
-    ];
-    for (face, from, col, row) in cells {
+    for (face, from, col, row) in CROSS_CELLS {
         let (i, j) = (1, 2);
         let got = raw.texels[(row * n + j) * 4 * n + col * n + i];
         let want = [from.index() as f32 + 1.0, (n - 1 - i) as f32, 2.5];
@@ -110,7 +95,7 @@ fn faces_round_trip_through_six_files() {
         ]
     );
     assert!(!base.exists());
-    assert!(leftover_temporaries(dir.path()).is_empty());
+    assert!(leftovers(dir.path()).is_empty());
     // Face 3 (-Y) is the file with suffix _ny, mirrored in x: its texel
     // (0, 0) is memory texel (3, 0) of -Y; _px holds memory -X.
     let ny = read_raster(&written[3], Format::Exr, &Limits::default()).unwrap();
@@ -296,7 +281,7 @@ fn formats_round_trip_through_write_map_and_read_map() {
     let png = dir.path().join("m.png");
     write_map(&coded, &png, &WriteOptions::default()).unwrap();
     assert_eq!(read_map(&png, &ReadOptions::default()).unwrap(), coded);
-    assert!(leftover_temporaries(dir.path()).is_empty());
+    assert!(leftovers(dir.path()).is_empty());
 }
 
 #[test]
@@ -372,7 +357,7 @@ fn a_face_that_cannot_be_renamed_leaves_no_temporaries() {
     let e = write_map(&marked_cube(2), &base, &opts).unwrap_err();
     assert!(matches!(e, IoError::Write { .. }), "{e}");
     assert_eq!(e.path(), blocker);
-    assert!(leftover_temporaries(dir.path()).is_empty());
+    assert!(leftovers(dir.path()).is_empty());
     assert_eq!(std::fs::read(blocker.join("keep")).unwrap(), b"k");
 }
 

@@ -260,20 +260,6 @@ mod tests {
     use super::*;
     use crate::capture::simulate::Curve;
 
-    fn frame(w: usize, h: usize, f: impl Fn(usize, usize) -> u8) -> Frame {
-        let mut codes = Vec::with_capacity(3 * w * h);
-        for y in 0..h {
-            for x in 0..w {
-                codes.extend_from_slice(&[f(x, y); 3]);
-            }
-        }
-        Frame {
-            width: w,
-            height: h,
-            codes,
-        }
-    }
-
     /// A flat frame and a linear ramp have no corner (the ramp's tensor has
     /// rank one: its smaller eigenvalue is 0 on paper); one bright square
     /// on a dark ground has exactly four, one inside each of its corners.
@@ -287,15 +273,15 @@ mod tests {
     #[test]
     fn corners_of_a_square_and_none_of_a_ramp() {
         let response = Curve::Gamma22.inverse_response();
-        let flat = frame(64, 48, |_, _| 100);
+        let flat = Frame::grey(64, 48, |_, _| 100);
         assert!(Prepared::new(&flat, &response, &Clip::EXACT, 0.0)
             .corners
             .is_empty());
-        let ramp = frame(64, 48, |x, y| (20 + x + 2 * y) as u8);
+        let ramp = Frame::grey(64, 48, |x, y| (20 + x + 2 * y) as u8);
         assert!(Prepared::new(&ramp, &response, &Clip::EXACT, 0.0)
             .corners
             .is_empty());
-        let square = frame(64, 48, |x, y| {
+        let square = Frame::grey(64, 48, |x, y| {
             if (20..40).contains(&x) && (14..34).contains(&y) {
                 200
             } else {
@@ -313,7 +299,7 @@ mod tests {
     #[test]
     fn unusable_codes_make_no_corners() {
         let response = Curve::Gamma22.inverse_response();
-        let clipped = frame(64, 48, |x, y| {
+        let clipped = Frame::grey(64, 48, |x, y| {
             if (20..40).contains(&x) && (14..34).contains(&y) {
                 255
             } else {

@@ -191,10 +191,7 @@ fn huge_resolution_lines_fail_on_limits_before_allocating() {
         ("-Y 60000 +X 60000", 60000, 60000),
     ] {
         let e = dec(&header(line)).unwrap_err();
-        match e {
-            IoError::Limits { width, height, .. } => assert_eq!((width, height), (w, h)),
-            e => panic!("{e}"),
-        }
+        assert_eq!(e.limits_size(), Some((w, h)), "{e}");
     }
     let e = dec(&header("-Y 100000 +X 200000")).unwrap_err();
     assert_eq!(
