@@ -25,6 +25,7 @@
 
 use super::{IoError, Limits, Raster, View};
 use exr::error::Error as ExrError;
+use exr::image::read::layers::ReadFirstValidLayer;
 use exr::meta::header::Header;
 use exr::prelude::{
     f16, Blocks, Compression, Encoding, Image, Layer, LayerAttributes, LineOrder, ReadChannels,
@@ -161,8 +162,8 @@ fn decode(reader: impl BufRead + Seek, channels: &Channels) -> Result<Raster, Ex
     let reading = exr::prelude::read()
         .no_deep_data()
         .largest_resolution_level();
-    let raster = match channels {
-        Channels::Rgb([r, g, b]) => {
+    match channels {
+        Channels::Rgb([r, g, b]) => first_layer(
             reading
                 .specific_channels()
                 .required(r.as_str())
@@ -171,33 +172,37 @@ fn decode(reader: impl BufRead + Seek, channels: &Channels) -> Result<Raster, Ex
                 .collect_pixels(
                     |size, _| create(size),
                     |raster, pos, (r, g, b): (f32, f32, f32)| set(raster, pos, [r, g, b]),
-                )
-                .first_valid_layer()
-                .all_attributes()
-                .non_parallel()
-                .from_buffered(reader)?
-                .layer_data
-                .channel_data
-                .pixels
-        }
-        Channels::Grey(y) => {
+                ),
+            reader,
+        ),
+        Channels::Grey(y) => first_layer(
             reading
                 .specific_channels()
                 .required(y.as_str())
                 .collect_pixels(
                     |size, _| create(size),
                     |raster, pos, (y,): (f32,)| set(raster, pos, [y; 3]),
-                )
-                .first_valid_layer()
-                .all_attributes()
-                .non_parallel()
-                .from_buffered(reader)?
-                .layer_data
-                .channel_data
-                .pixels
-        }
-    };
-    Ok(raster)
+                ),
+            reader,
+        ),
+    }
+}
+
+/// The pixels that `channels` collect from the first layer that has
+/// them, read on the calling thread ([`decode`]).
+fn first_layer<C, P>(channels: C, reader: impl BufRead + Seek) -> Result<Raster, ExrError>
+where
+    C: for<'s> ReadChannels<'s>,
+    for<'s> ReadFirstValidLayer<C>: ReadLayers<'s, Layers = Layer<SpecificChannels<Raster, P>>>,
+{
+    Ok(channels
+        .first_valid_layer()
+        .all_attributes()
+        .non_parallel()
+        .from_buffered(reader)?
+        .layer_data
+        .channel_data
+        .pixels)
 }
 
 fn map_err(path: &Path, e: ExrError) -> IoError {

@@ -35,6 +35,9 @@ use std::path::Path;
 const AT_VK_FORMAT: usize = 12;
 const AT_INDEX: usize = 48;
 
+/// Where a part of the file lies: its byte offset and length.
+type Span = (usize, usize);
+
 /// What the header and index announce, once checked.
 struct Layout {
     format: TexelFormat,
@@ -42,8 +45,8 @@ struct Layout {
     /// Where each level's bytes lie (largest first), and the file's end.
     levels: Vec<(usize, usize)>,
     end: usize,
-    dfd: (usize, usize),
-    kvd: (usize, usize),
+    dfd: Span,
+    kvd: Span,
 }
 
 /// Checks the header words and the index (module rules) and returns the
@@ -153,12 +156,7 @@ fn check_words(b: &Bytes) -> Result<(TexelFormat, usize, usize), IoError> {
 /// The descriptor's and the key-value data's offsets and lengths: the
 /// descriptor right after the level index of `count` levels, the
 /// key-value data right after it, no global data.
-#[allow(clippy::type_complexity)]
-fn check_index(
-    b: &Bytes,
-    format: TexelFormat,
-    count: usize,
-) -> Result<((usize, usize), (usize, usize)), IoError> {
+fn check_index(b: &Bytes, format: TexelFormat, count: usize) -> Result<(Span, Span), IoError> {
     let path = b.path;
     let corrupt = |detail: String| Err(IoError::decode(path, detail));
     let vk = vk_label(format);
