@@ -63,3 +63,30 @@ pub(crate) fn quietly<T>(f: impl FnOnce() -> T) -> Result<T, String> {
         said.chars().take(MAX_MESSAGE_CHARS).collect()
     })
 }
+
+/// For the guard's tests: runs the test `name` of this test binary again
+/// as a child process, with `env` set (the child's cue to make a guarded
+/// decoder panic and print the error as a line `RESULT <error>`) and
+/// backtraces asked for, checks that it passed and printed no panic, and
+/// returns its one `RESULT` line's error.
+#[cfg(test)]
+pub(crate) fn child_result(name: &str, env: &str) -> String {
+    let child = std::process::Command::new(std::env::current_exe().unwrap())
+        .args([name, "--exact", "--nocapture", "--test-threads=1"])
+        .env(env, "1")
+        .env("RUST_BACKTRACE", "1")
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&child.stderr);
+    assert!(child.status.success(), "{stderr}");
+    assert!(
+        !stderr.contains("panicked") && !stderr.contains("backtrace"),
+        "{stderr}"
+    );
+    let result: Vec<&str> = stderr
+        .lines()
+        .filter_map(|l| l.strip_prefix("RESULT "))
+        .collect();
+    assert_eq!(result.len(), 1, "{stderr}");
+    result[0].to_string()
+}

@@ -624,26 +624,9 @@ fn a_panic_in_a_map_decoder_is_one_line_and_prints_nothing() {
         eprintln!("RESULT {}", e.unwrap_err());
         return;
     }
-    let child = std::process::Command::new(std::env::current_exe().unwrap())
-        .args([name, "--exact", "--nocapture", "--test-threads=1"])
-        .env(CHILD, "1")
-        .env("RUST_BACKTRACE", "1")
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&child.stderr);
-    assert!(child.status.success(), "{stderr}");
+    let result = guard::child_result(name, CHILD);
     assert!(
-        !stderr.contains("panicked") && !stderr.contains("backtrace"),
-        "{stderr}"
-    );
-    let result: Vec<&str> = stderr
-        .lines()
-        .filter(|l| l.starts_with("RESULT "))
-        .collect();
-    assert_eq!(result.len(), 1, "{stderr}");
-    assert!(
-        result[0].starts_with("RESULT x.exr: corrupt: the decoder failed")
-            && result[0].contains("bad chunk"),
-        "{stderr}"
+        result.starts_with("x.exr: corrupt: the decoder failed") && result.contains("bad chunk"),
+        "{result}"
     );
 }
