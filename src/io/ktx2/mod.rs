@@ -49,7 +49,6 @@
 //!   padding; `KTXorientation` `rd` and a `KTXswizzle` that keeps R, G, B
 //!   in place; no key of another texture type, no unknown `KTX` key.
 //!
-//!
 //! Sizes are checked against [`Limits`] and the file read no further than
 //! the index announces before anything is allocated.
 //!
