@@ -25,6 +25,7 @@
 
 use super::{IoError, Limits, Raster, View};
 use exr::error::Error as ExrError;
+use exr::image::read::layers::ReadFirstValidLayer;
 use exr::meta::header::Header;
 use exr::prelude::{
     f16, Blocks, Compression, Encoding, Image, Layer, LayerAttributes, LineOrder, ReadChannels,
@@ -161,8 +162,8 @@ fn decode(reader: impl BufRead + Seek, channels: &Channels) -> Result<Raster, Ex
     let reading = exr::prelude::read()
         .no_deep_data()
         .largest_resolution_level();
-    let raster = match channels {
-        Channels::Rgb([r, g, b]) => {
+    match channels {
+        Channels::Rgb([r, g, b]) => first_layer(
             reading
                 .specific_channels()
                 .required(r.as_str())
@@ -171,33 +172,37 @@ fn decode(reader: impl BufRead + Seek, channels: &Channels) -> Result<Raster, Ex
                 .collect_pixels(
                     |size, _| create(size),
                     |raster, pos, (r, g, b): (f32, f32, f32)| set(raster, pos, [r, g, b]),
-                )
-                .first_valid_layer()
-                .all_attributes()
-                .non_parallel()
-                .from_buffered(reader)?
-                .layer_data
-                .channel_data
-                .pixels
-        }
-        Channels::Grey(y) => {
+                ),
+            reader,
+        ),
+        Channels::Grey(y) => first_layer(
             reading
                 .specific_channels()
                 .required(y.as_str())
                 .collect_pixels(
                     |size, _| create(size),
                     |raster, pos, (y,): (f32,)| set(raster, pos, [y; 3]),
-                )
-                .first_valid_layer()
-                .all_attributes()
-                .non_parallel()
-                .from_buffered(reader)?
-                .layer_data
-                .channel_data
-                .pixels
-        }
-    };
-    Ok(raster)
+                ),
+            reader,
+        ),
+    }
+}
+
+/// The pixels that `channels` collect from the first layer that has
+/// them, read on the calling thread ([`decode`]).
+fn first_layer<C, P>(channels: C, reader: impl BufRead + Seek) -> Result<Raster, ExrError>
+where
+    C: for<'s> ReadChannels<'s>,
+    for<'s> ReadFirstValidLayer<C>: ReadLayers<'s, Layers = Layer<SpecificChannels<Raster, P>>>,
+{
+    Ok(channels
+        .first_valid_layer()
+        .all_attributes()
+        .non_parallel()
+        .from_buffered(reader)?
+        .layer_data
+        .channel_data
+        .pixels)
 }
 
 fn map_err(path: &Path, e: ExrError) -> IoError {
@@ -251,6 +256,7 @@ pub(crate) fn encode(
 mod tests {
     use super::*;
     use crate::envmap::Rgb;
+    use exr::image::write::layers::WritableLayers;
     use exr::prelude::{ImageAttributes, IntegerBounds};
     use std::io::Cursor;
 
@@ -265,6 +271,13 @@ mod tests {
         let path = dir.path().join("t.exr");
         std::fs::write(&path, bytes).unwrap();
         read(&path, &Limits::default())
+    }
+
+    /// Writes the `exr` crate's `image` to memory and reads it with [`read`].
+    fn read_back<'i, L: WritableLayers<'i>>(image: &'i Image<L>) -> Result<Raster, IoError> {
+        let mut c = Cursor::new(Vec::new());
+        image.write().to_buffered(&mut c).unwrap();
+        read_bytes(c.get_ref())
     }
 
     fn test_texels(n: usize) -> Vec<Rgb> {
@@ -350,9 +363,7 @@ mod tests {
                 encoding,
                 channels,
             ));
-            let mut c = Cursor::new(Vec::new());
-            image.write().to_buffered(&mut c).unwrap();
-            let back = read_bytes(c.get_ref()).unwrap();
+            let back = read_back(&image).unwrap();
             assert_eq!((back.width, back.height), (w, h), "{compression:?}");
             if lossless {
                 assert_eq!(back.texels, exact, "{compression:?} {blocks:?}");
@@ -380,9 +391,7 @@ mod tests {
             texels[p.y() * 3 + p.x()].into()
         });
         let image = Image::from_layer(Layer::new((3, 2), attributes, ENCODING, channels));
-        let mut c = Cursor::new(Vec::new());
-        image.write().to_buffered(&mut c).unwrap();
-        let back = read_bytes(c.get_ref()).unwrap();
+        let back = read_back(&image).unwrap();
         assert_eq!((back.width, back.height), (3, 2));
         assert_eq!(back.texels, texels);
     }
@@ -394,9 +403,7 @@ mod tests {
             .with_channel("A")
             .with_pixel_fn(|_: Vec2<usize>| (1.0f32, 0.5f32));
         let image = Image::from_channels((4, 4), channels);
-        let mut c = Cursor::new(Vec::new());
-        image.write().to_buffered(&mut c).unwrap();
-        let e = read_bytes(c.get_ref()).unwrap_err();
+        let e = read_back(&image).unwrap_err();
         assert!(matches!(e, IoError::Unsupported { .. }), "{e}");
         let s = e.to_string();
         assert!(
@@ -411,9 +418,7 @@ mod tests {
             .with_channel("Y")
             .with_pixel_fn(|p: Vec2<usize>| (p.x() as f32,));
         let image = Image::from_channels((3, 1), channels);
-        let mut c = Cursor::new(Vec::new());
-        image.write().to_buffered(&mut c).unwrap();
-        let back = read_bytes(c.get_ref()).unwrap();
+        let back = read_back(&image).unwrap();
         assert_eq!(back.texels, vec![[0.0; 3], [1.0; 3], [2.0; 3]]);
     }
 
@@ -436,9 +441,7 @@ mod tests {
         let image = Image::empty(ImageAttributes::new(IntegerBounds::from_dimensions((2, 2))))
             .with_layer(depth)
             .with_layer(colour);
-        let mut c = Cursor::new(Vec::new());
-        image.write().to_buffered(&mut c).unwrap();
-        let back = read_bytes(c.get_ref()).unwrap();
+        let back = read_back(&image).unwrap();
         assert_eq!(back.texels, vec![[1.0, 2.0, 3.0]; 4]);
     }
 
@@ -458,9 +461,7 @@ mod tests {
             .with_channel("Z")
             .with_pixel_fn(|_: Vec2<usize>| (0.25f32, 0.5f32, 0.75f32, 7.0f32));
         let image = Image::from_channels((2, 1), channels);
-        let mut c = Cursor::new(Vec::new());
-        image.write().to_buffered(&mut c).unwrap();
-        let back = read_bytes(c.get_ref()).unwrap();
+        let back = read_back(&image).unwrap();
         assert_eq!(back.texels, vec![[0.25, 0.5, 0.75]; 2]);
     }
 
@@ -508,16 +509,6 @@ mod tests {
             ..Limits::default()
         };
         let e = read(&path, &small).unwrap_err();
-        assert!(
-            matches!(
-                e,
-                IoError::Limits {
-                    width: 40,
-                    height: 20,
-                    ..
-                }
-            ),
-            "{e}"
-        );
+        assert_eq!(e.limits_size(), Some((40, 20)), "{e}");
     }
 }
