@@ -10,6 +10,7 @@ mod cube_rule;
 mod geometry;
 mod ggx;
 mod hostile;
+mod man_pages;
 mod metrics;
 mod mipmap_method;
 mod prefilter_accuracy;

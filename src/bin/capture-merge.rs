@@ -24,7 +24,6 @@ use std::process::ExitCode;
 /// prove, and one clipped in every frame is flagged saturated.
 #[derive(Parser, Debug)]
 #[command(
-    version,
     about = "Merge LDR camera frames, their exposure times and an IMU orientation log into a full-sphere HDR environment map (capture-merge calibrate recovers a camera response from a bracket)",
     args_conflicts_with_subcommands = true,
     subcommand_negates_reqs = true,
@@ -90,13 +89,11 @@ struct Args {
     #[arg(long)]
     allow_outside_paths: bool,
 
-    /// Worker threads [default: one per core]. Output bytes do not depend on it.
-    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u16).range(1..))]
-    threads: Option<u16>,
+    #[command(flatten)]
+    threads: cli::Threads,
 
-    /// No progress bars or summary line.
-    #[arg(short, long)]
-    quiet: bool,
+    #[command(flatten)]
+    quiet: cli::Quiet,
 
     /// Print the report JSON on stdout.
     #[arg(long)]
@@ -138,9 +135,8 @@ struct CalibrateArgs {
     #[arg(long, value_name = "PX", default_value_t = 0)]
     crop: usize,
 
-    /// No summary line.
-    #[arg(short, long)]
-    quiet: bool,
+    #[command(flatten)]
+    quiet: cli::Quiet,
 
     /// Print response.json on stdout.
     #[arg(long)]
@@ -175,7 +171,7 @@ fn parse_lambda(text: &str) -> Result<f64, String> {
 }
 
 fn calibrate(args: &CalibrateArgs) -> ExitCode {
-    let reporter = cli::Reporter::new(args.quiet);
+    let reporter = cli::Reporter::new(args.quiet.quiet);
     let job = CalibrateJob {
         bracket: args.bracket.clone(),
         output: args.output.clone(),
@@ -186,7 +182,7 @@ fn calibrate(args: &CalibrateArgs) -> ExitCode {
         Ok((cal, doc)) => {
             if args.json {
                 println!("{doc}");
-            } else if !args.quiet {
+            } else if !args.quiet.quiet {
                 eprintln!(
                     "{}: inverse response from {} sample pixels ({} masked as border)",
                     args.output.display(),
@@ -202,23 +198,15 @@ fn calibrate(args: &CalibrateArgs) -> ExitCode {
 }
 
 fn main() -> ExitCode {
-    let args = Args::try_parse().unwrap_or_else(|e| cli::exit_usage(e));
+    let (args, _) = cli::parse::<Args>();
     if let Some(Command::Calibrate(c)) = &args.command {
         return calibrate(c);
     }
     let (Some(capture), Some(output)) = (args.capture.clone(), args.output.clone()) else {
-        cli::exit_usage(clap::Error::raw(
-            clap::error::ErrorKind::MissingRequiredArgument,
-            "give CAPTURE_DIR and -o OUT.exr, or the calibrate subcommand\n",
-        ))
+        cli::exit_usage("give CAPTURE_DIR and -o OUT.exr, or the calibrate subcommand")
     };
-    if let Some(n) = args.threads {
-        if let Err(e) = rayon::ThreadPoolBuilder::new()
-            .num_threads(n.into())
-            .build_global()
-        {
-            return cli::fail(&e);
-        }
+    if let Err(code) = args.threads.install() {
+        return code;
     }
     let job = MergeJob {
         capture,
@@ -242,12 +230,12 @@ fn main() -> ExitCode {
             OutsidePaths::Refuse
         },
     };
-    let reporter = cli::Reporter::new(args.quiet);
+    let reporter = cli::Reporter::new(args.quiet.quiet);
     match run_merge(&job, &reporter) {
         Ok(outcome) => {
             if args.json {
                 println!("{}", outcome.report);
-            } else if !args.quiet {
+            } else if !args.quiet.quiet {
                 eprintln!(
                     "{}: {} x {}, coverage {:.1} %, saturated {:.2} %",
                     job.output.display(),

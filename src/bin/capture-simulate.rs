@@ -19,7 +19,6 @@ use std::process::ExitCode;
 /// response_truth.json (the curve's inverse response) beside it.
 #[derive(Parser, Debug)]
 #[command(
-    version,
     about = "Render a realistic capture set (frames, exposures, a noisy IMU log) from a known HDR probe, with its ground truth, for capture-merge",
     after_help = "Exit status: 0 ok, 1 error, 2 usage error."
 )]
@@ -85,9 +84,11 @@ struct Args {
     #[arg(long, value_name = "S", default_value_t = 1)]
     seed: u64,
 
-    /// No progress bars or summary line.
-    #[arg(short, long)]
-    quiet: bool,
+    #[command(flatten)]
+    threads: cli::Threads,
+
+    #[command(flatten)]
+    quiet: cli::Quiet,
 
     /// Print truth.json on stdout.
     #[arg(long)]
@@ -158,7 +159,10 @@ fn parse_nonneg(text: &str) -> Result<f64, String> {
 }
 
 fn main() -> ExitCode {
-    let args = Args::try_parse().unwrap_or_else(|e| cli::exit_usage(e));
+    let (args, _) = cli::parse::<Args>();
+    if let Err(code) = args.threads.install() {
+        return code;
+    }
     let (w, h) = args.frame_size;
     let camera = Camera::from_hfov(w, h, args.hfov_deg);
     let curve = match args.response.as_str() {
@@ -198,12 +202,12 @@ fn main() -> ExitCode {
         response_file: (!matches!(args.response.as_str(), "gamma2.2" | "scurve"))
             .then(|| PathBuf::from(&args.response)),
     };
-    let reporter = cli::Reporter::new(args.quiet);
+    let reporter = cli::Reporter::new(args.quiet.quiet);
     match run_simulate(&job, &reporter) {
         Ok(truth) => {
             if args.json {
                 println!("{truth}");
-            } else if !args.quiet {
+            } else if !args.quiet.quiet {
                 eprintln!(
                     "{}: {} frames from {} orientations",
                     args.out_dir.display(),

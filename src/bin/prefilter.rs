@@ -1,532 +1,38 @@
 //! `prefilter`: an HDR environment map in, an irradiance map and Phong
 //! reflection maps out (see the README and `prefilter --help`).
+//!
+//! Parsing in two levels: clap and the parsers of `prefilter_args` check
+//! each value; the library's [`PrefilterRequest::validate`] checks the
+//! combinations, and this file names each of its errors by the flags.
 
 mod cli;
-#[path = "cli/lobe.rs"]
-mod lobe;
+mod prefilter_args;
 
-use clap::parser::ValueSource;
-use clap::{CommandFactory, FromArgMatches, Parser, ValueEnum};
-use lightprobe::io::{Format, Layout};
+use lightprobe::io::Layout;
 use lightprobe::pipeline::{
-    run_prefilter, BrdfLut, JobError, JobReport, MipChain, PrefilterJob, RoughnessLadder, Shininess,
+    run_prefilter, BrdfLut, ChainRequest, Gloss, InvalidJob, JobError, JobReport, LobeParam,
+    PrefilterJob, PrefilterRequest, Texels,
 };
-use lightprobe::prefilter::{
-    Bounds, Method, Options, ShOptions, ShWindow, DEFAULT_BOUNDS_TOLERANCE, DEFAULT_MAX_ERROR,
-    DFG_DEFAULT_SIZE,
-};
-use lobe::LobeArg;
-use std::path::PathBuf;
+use lightprobe::prefilter::{Bounds, Method, Options, ShOptions};
+use prefilter_args::{Args, ShExportArg};
 use std::process::ExitCode;
 
-/// Most SH bands accepted (10000 coefficients).
-const MAX_SH_BANDS: i64 = 100;
-
-/// Largest output side accepted (an equirect map of 32768 x 16384).
-const MAX_SIZE: usize = 16384;
-
-/// Largest --brdf-lut-size accepted (1024 x 1024 takes about a minute
-/// per core).
-const MAX_LUT_SIZE: usize = 1024;
-
-/// Side of a --mip-chain's level 0 without --size (cmft's and the glTF
-/// IBL sampler's usual 256).
-const DEFAULT_CHAIN_SIZE: usize = 256;
-
-/// Prefilter an HDR environment map into an irradiance map and Phong
-/// reflection maps (CONVENTIONS.md section 4), written with a
-/// manifest.json into OUTDIR.
-#[derive(Parser, Debug)]
-#[command(
-    version,
-    about = "Prefilter an HDR environment map into an irradiance map and Phong reflection maps, \
-             written with a manifest.json into OUTDIR",
-    long_about = None
-)]
-struct Args {
-    /// The environment map: .hdr, .exr, .png or .jpg (2:1 equirect, 4:3 or
-    /// 3:4 cross, 6:1 or 1:6 strip, detected; or see --input-layout), or a
-    /// float .ktx2 or .dds cube map.
-    input: PathBuf,
-
-    /// Output folder (created if missing; files in it are replaced only
-    /// once every output is written).
-    #[arg(short = 'o', long = "output", value_name = "OUTDIR")]
-    out_dir: PathBuf,
-
-    /// Prefilter method: accurate sums every input texel with its exact
-    /// solid angle; mipmap reads a box-filtered pyramid at the level the
-    /// shininess picks (fast, inaccurate); sh projects onto spherical harmonics (--sh-bands) and
-    /// convolves with the lobe's exact kernel; reduced runs accurate's sums
-    /// on the coarsest level of the input's pyramid whose error, measured
-    /// against accurate on a check lattice, is within --max-error
-    /// (accurate where none is); auto picks, per output, the fastest method
-    /// expected within --max-error.
-    #[arg(long, value_enum, default_value_t = MethodArg::Accurate)]
-    method: MethodArg,
-
-    /// SH bands B (l < B, B^2 coefficients) for --method sh; for --method
-    /// auto the most it may use (each SH output takes the fewest within
-    /// --max-error, and the projection no more than they need).
-    #[arg(long, value_name = "B", default_value_t = 35, value_parser = clap::value_parser!(u16).range(1..=MAX_SH_BANDS))]
-    sh_bands: u16,
-
-    /// SH ringing control: none, hann, lanczos, sloan or sloan:GAMMA
-    /// (applied only to lobes whose truncation error on --sh-bands bands
-    /// exceeds 1 %, under auto too; the manifest says when).
-    #[arg(long, value_name = "WINDOW", default_value = "none")]
-    sh_window: ShWindow,
-
-    /// Also write the input's SH coefficients (--sh-bands bands; real basis
-    /// without the Condon-Shortley phase, i = l(l+1)+m) to FILE.json.
-    #[arg(long, value_name = "FILE.json")]
-    sh_coefficients: Option<PathBuf>,
-
-    /// Also write the input's 3-band irradiance light probe for an engine
-    /// into OUTDIR: three writes sh_three.json, loaded by three.js as new
-    /// SphericalHarmonics3().fromArray(data.coefficients) (its
-    /// getIrradianceAt(n) is pi times our irradiance map at n).
-    #[arg(long, value_name = "ENGINE")]
-    sh_export: Option<ShExportArg>,
-
-    /// Error target of --method auto and reduced: relative RMSE against
-    /// accurate (0.01 = 1 %).
-    // Hyphen values let `-1` reach parse_max_error and its message instead
-    // of clap's "unexpected argument"; clap's own negative-number test
-    // would still refuse `-1e-3`. One value per flag, so a flag after it
-    // is still a flag.
-    #[arg(long, value_name = "E", default_value_t = DEFAULT_MAX_ERROR, value_parser = parse_max_error, allow_hyphen_values = true)]
-    max_error: f64,
-
-    /// Phong shininess of each reflection map, comma-separated; any real
-    /// number > 0. The file name keeps the number as typed
-    /// (reflection_s2.5.exr), so one number typed two ways (10, 1e1) is an
-    /// error.
-    // Hyphen values: see --max-error (clap's number test also refuses
-    // `-3,10`).
-    #[arg(long, value_delimiter = ',', value_parser = parse_shininess, default_value = "10,80,320", allow_hyphen_values = true)]
-    shininess: Vec<Shininess>,
-
-    /// Lobe of the reflection maps: phong (normalised Phong, --shininess)
-    /// or ggx (the split-sum GGX prefiltered radiance of PBR engines,
-    /// --roughness).
-    #[arg(long, value_enum, default_value_t = LobeArg::Phong)]
-    lobe: LobeArg,
-
-    /// With --lobe ggx: the perceptual roughness of each reflection map
-    /// (alpha = roughness^2, as glTF, Filament and three.js), comma-
-    /// separated, each in [0, 1]; 0 is the input resampled. Files are
-    /// named as typed (reflection_r0.25.exr). With --mip-chain: one value
-    /// per level, smallest first [default there: --roughness-ladder].
-    // Hyphen values: see --max-error.
-    #[arg(long, value_delimiter = ',', value_parser = lobe::parse_roughness, default_value = "0.25,0.5,1", allow_hyphen_values = true)]
-    roughness: Vec<Shininess>,
-
-    /// Do not write the irradiance map.
-    #[arg(long)]
-    no_irradiance: bool,
-
-    /// Output side N for every map: equirect maps are 2N x N, cube faces N x N.
-    /// Default: 32 for irradiance; for a reflection map the smallest power
-    /// of two whose texels are at most half the lobe's half-width, never
-    /// finer than the input.
-    #[arg(long, value_parser = parse_size, value_name = "N")]
-    size: Option<usize>,
-
-    /// Layout of the written maps: equirect (the default), cross (horizontal
-    /// 4N x 3N), vcross (3N x 4N, -Z below -Y turned 180 degrees, as cmft),
-    /// hstrip (6N x N), vstrip (N x 6N), or faces (six files _px _nx _py
-    /// _ny _pz _nz); --format ktx2 and dds write one cube file and take no
-    /// --layout. Cube files, read
-    /// and written, follow the left-handed face rule of cmft, three.js and
-    /// GL: _px holds the world's -X side.
-    #[arg(long, value_enum)]
-    layout: Option<LayoutArg>,
-
-    /// Layout of the input, when it cannot be detected from the aspect
-    /// (faces: INPUT is name.ext or one of name_px.ext ... name_nz.ext).
-    #[arg(long, value_enum)]
-    input_layout: Option<LayoutArg>,
-
-    /// File format of the written maps: exr, hdr, or a GPU cube container
-    /// (ktx2: VK_FORMAT_R32G32B32A32_SFLOAT; dds: DX10 header,
-    /// DXGI_FORMAT_R32G32B32A32_FLOAT; both R16G16B16A16 with --half).
-    #[arg(long, value_enum, default_value_t = FormatArg::Exr)]
-    format: FormatArg,
-
-    /// Write half floats instead of float32 (exr, ktx2, dds).
-    #[arg(long)]
-    half: bool,
-
-    /// KTX2 texels as VK_FORMAT_E5B9G9R9_UFLOAT_PACK32 (4 bytes, a shared
-    /// exponent; negative values are stored as 0, with a warning).
-    #[arg(long, conflicts_with = "half")]
-    rgb9e5: bool,
-
-    /// Write the reflection maps as one ktx2 or dds cube map whose level m
-    /// (side --size / 2^m, default size 256) holds shininess s_m:
-    /// cmft's ladder s_m = 2^(gloss_scale (1 - m/(M-1)) + gloss_bias), or a
-    /// typed --shininess list of --mip-count values, largest first. With
-    /// --lobe ggx, level m holds roughness m/(M-1) (level 0 the input
-    /// resampled) by default, or --roughness-ladder's, or a typed --roughness
-    /// list. The irradiance map is its
-    /// own cube file beside it.
-    #[arg(long)]
-    mip_chain: bool,
-
-    /// --mip-chain --lobe ggx: which roughness level m of M holds, the
-    /// inverse of the engine's level-from-roughness (t = m / (M - 1)):
-    /// linear r = t (Khronos glTF IBL sampler lib/source/lib.cpp, glTF
-    /// Sample Viewer, Bevy environment_map.wgsl); filament r = 1 -
-    /// sqrt(1 - t) (Filament shaders/src/light_indirect.fs
-    /// perceptualRoughnessToLod, lod = (M-1) r (2 - r)); unity r = (1.7 -
-    /// sqrt(2.89 - 2.8 t)) / 1.4 (Unity SRP core ImageBasedLighting.hlsl
-    /// PerceptualRoughnessToMipmapLevel, lod = 6 r (1.7 - 0.7 r): exact
-    /// with 7 levels). The manifest's roughness_ladder names it.
-    #[arg(long, value_name = "NAME", value_parser = parse_ladder)]
-    roughness_ladder: Option<RoughnessLadder>,
-
-    /// Also write the split-sum DFG table of GGX (height-correlated Smith
-    /// visibility) to FILE: red the scale and green the bias of F0 (specular
-    /// = F0 * R + G), blue 0, alpha 1; column i at n.v = (i + 0.5) / W, row
-    /// j (top row first) at perceptual roughness (j + 0.5) / H. .exr
-    /// (float32 RGBA) or .png (16-bit RGBA, linear codes, no sRGB curve).
-    /// Inside OUTDIR it is written with the maps and listed in the
-    /// manifest (kind brdf_lut); it does not depend on the input or the
-    /// lobe.
-    #[arg(long, value_name = "FILE", value_parser = parse_lut_path)]
-    brdf_lut: Option<PathBuf>,
-
-    /// Side N of the --brdf-lut table (N x N), 1 to 1024.
-    #[arg(long, value_name = "N", default_value_t = DFG_DEFAULT_SIZE, requires = "brdf_lut", value_parser = parse_lut_size)]
-    brdf_lut_size: usize,
-
-    /// Levels of --mip-chain [default: down to 4x4, 7 from 256].
-    #[arg(long, value_name = "M", value_parser = clap::value_parser!(u16).range(1..=32), requires = "mip_chain")]
-    mip_count: Option<u16>,
-
-    /// cmft's gloss scale of the --mip-chain ladder.
-    #[arg(long, value_name = "G", default_value_t = 10.0, requires = "mip_chain", allow_hyphen_values = true, value_parser = parse_finite)]
-    gloss_scale: f64,
-
-    /// cmft's gloss bias of the --mip-chain ladder.
-    #[arg(long, value_name = "B", default_value_t = 1.0, requires = "mip_chain", allow_hyphen_values = true, value_parser = parse_finite)]
-    gloss_bias: f64,
-
-    /// --mip-chain: level 0 is the input resampled, unfiltered (cmft's
-    /// --excludeBase).
-    #[arg(long, requires = "mip_chain")]
-    exclude_base: bool,
-
-    /// Skip input texels whose lobe weight is below EPS (0 < EPS < 1; for
-    /// --lobe ggx, whose tails are long, the share of the lobe's mass left
-    /// outside its cone); results differ from --no-bounds by at most about
-    /// 2 EPS max(L).
-    // Hyphen values: see --max-error.
-    #[arg(long, value_name = "EPS", value_parser = parse_tolerance, default_value_t = DEFAULT_BOUNDS_TOLERANCE, allow_hyphen_values = true)]
-    bounds_tolerance: f64,
-
-    /// Sum over every input texel (no bounds optimisation).
-    #[arg(long, conflicts_with = "bounds_tolerance")]
-    no_bounds: bool,
-
-    /// Replace NaN, infinite and negative input values by 0 (otherwise NaN
-    /// and infinity are an error and negative values a warning).
-    #[arg(long)]
-    sanitize: bool,
-
-    /// Also write a tone-mapped PNG preview beside every map.
-    #[arg(long)]
-    preview: bool,
-
-    /// Worker threads [default: one per core]. Output bytes do not depend on it.
-    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u16).range(1..))]
-    threads: Option<u16>,
-
-    /// No progress bars and no summary lines.
-    #[arg(short, long)]
-    quiet: bool,
-
-    /// Print the manifest as JSON on stdout.
-    #[arg(long)]
-    json: bool,
-}
-
-#[derive(Clone, Copy, Debug, ValueEnum)]
-enum MethodArg {
-    Accurate,
-    Mipmap,
-    Sh,
-    Reduced,
-    Auto,
-}
-
-#[derive(Clone, Copy, Debug, ValueEnum)]
-enum ShExportArg {
-    Three,
-}
-
-#[derive(Clone, Copy, Debug, ValueEnum)]
-enum LayoutArg {
-    Equirect,
-    Cross,
-    Vcross,
-    Hstrip,
-    Vstrip,
-    Faces,
-}
-
-#[derive(Clone, Copy, Debug, ValueEnum)]
-enum FormatArg {
-    Exr,
-    Hdr,
-    Ktx2,
-    Dds,
-}
-
-impl From<LayoutArg> for Layout {
-    fn from(arg: LayoutArg) -> Layout {
-        match arg {
-            LayoutArg::Equirect => Layout::Equirect,
-            LayoutArg::Cross => Layout::Cross,
-            LayoutArg::Vcross => Layout::VCross,
-            LayoutArg::Hstrip => Layout::HStrip,
-            LayoutArg::Vstrip => Layout::VStrip,
-            LayoutArg::Faces => Layout::Faces,
-        }
-    }
-}
-
-fn parse_shininess(text: &str) -> Result<Shininess, String> {
-    let text = text.trim();
-    let value: f64 = text
-        .parse()
-        .map_err(|_| format!("{text:?} is not a number"))?;
-    // `1e400` parses as infinity: saying it is not above 0 would puzzle.
-    if !value.is_finite() {
-        return Err(format!("{text} is not a finite shininess"));
-    }
-    if value <= 0.0 {
-        return Err(format!("{text} is not a shininess above 0"));
-    }
-    Ok(Shininess {
-        value,
-        text: text.to_string(),
-    })
-}
-
-fn parse_ladder(text: &str) -> Result<RoughnessLadder, String> {
-    text.parse().map_err(|e| format!("{e}"))
-}
-
-fn parse_lut_path(text: &str) -> Result<PathBuf, String> {
-    let path = PathBuf::from(text);
-    let ext = path
-        .extension()
-        .map(|e| e.to_string_lossy().to_ascii_lowercase());
-    match ext.as_deref() {
-        Some("exr" | "png") => Ok(path),
-        _ => Err(format!("{text:?}: the table is written as .exr or .png")),
-    }
-}
-
-fn parse_lut_size(text: &str) -> Result<usize, String> {
-    match text.parse::<usize>() {
-        Ok(n) if (1..=MAX_LUT_SIZE).contains(&n) => Ok(n),
-        _ => Err(format!(
-            "{text:?} is not a table side from 1 to {MAX_LUT_SIZE}"
-        )),
-    }
-}
-
-fn parse_finite(text: &str) -> Result<f64, String> {
-    match text.parse::<f64>() {
-        Ok(v) if v.is_finite() => Ok(v),
-        _ => Err(format!("{text:?} is not a finite number")),
-    }
-}
-
-fn parse_size(text: &str) -> Result<usize, String> {
-    match text.parse::<usize>() {
-        Ok(n) if (1..=MAX_SIZE).contains(&n) => Ok(n),
-        _ => Err(format!("{text:?} is not a size from 1 to {MAX_SIZE}")),
-    }
-}
-
-fn parse_max_error(text: &str) -> Result<f64, String> {
-    match text.parse::<f64>() {
-        Ok(e) if !e.is_finite() => Err(format!("{text:?} is not a finite error target")),
-        Ok(e) if e > 0.0 => Ok(e),
-        _ => Err(format!("{text:?} is not an error target above 0")),
-    }
-}
-
-fn parse_tolerance(text: &str) -> Result<f64, String> {
-    match text.parse::<f64>() {
-        Ok(eps) if !eps.is_finite() => Err(format!("{text:?} is not a finite tolerance")),
-        Ok(eps) if eps > 0.0 && eps < 1.0 => Ok(eps),
-        _ => Err(format!("{text:?} is not a tolerance between 0 and 1")),
-    }
-}
-
-/// Which list flags the user typed (their defaults do not apply to
-/// --mip-chain, and each belongs to one lobe).
+/// Which flags the user typed (their defaults do not apply to
+/// --mip-chain, and each list belongs to one lobe).
 struct Typed {
     shininess: bool,
     roughness: bool,
     gloss: bool,
 }
 
-/// Second level of argument checking: combinations clap cannot express.
-fn job_from(args: Args, typed: Typed) -> Result<PrefilterJob, clap::Error> {
-    use clap::error::ErrorKind;
-    let usage =
-        |message: &str| clap::Error::raw(ErrorKind::ArgumentConflict, format!("{message}\n"));
-    let shininess_typed = typed.shininess;
-    let ggx = args.lobe == LobeArg::Ggx;
-    lobe::check_typed(args.lobe, typed.shininess, typed.roughness)?;
-    if ggx && typed.gloss {
-        return Err(usage(
-            "--gloss-scale and --gloss-bias make cmft's Phong ladder; --lobe ggx takes --roughness",
-        ));
-    }
-    if args.roughness_ladder.is_some() && !(ggx && args.mip_chain) {
-        return Err(usage(
-            "--roughness-ladder applies to --mip-chain --lobe ggx",
-        ));
-    }
-    if args.roughness_ladder.is_some() && typed.roughness {
-        return Err(usage(
-            "--roughness-ladder and a typed --roughness list both set the chain's levels; give one",
-        ));
-    }
-    if args.no_irradiance && args.shininess.is_empty() && !ggx && args.brdf_lut.is_none() {
-        return Err(usage("nothing to do: --no-irradiance and no --shininess"));
-    }
-    let format = match args.format {
-        FormatArg::Exr => Format::Exr,
-        FormatArg::Hdr => Format::Hdr,
-        FormatArg::Ktx2 => Format::Ktx2,
-        FormatArg::Dds => Format::Dds,
-    };
-    if args.half && format == Format::Hdr {
-        return Err(usage("--half needs --format exr, ktx2 or dds"));
-    }
-    if args.rgb9e5 && format != Format::Ktx2 {
-        return Err(usage("--rgb9e5 needs --format ktx2"));
-    }
-    let layout = match (format.is_container(), args.layout) {
-        (true, None) => Layout::Cube,
-        (true, Some(layout)) => {
-            return Err(usage(&format!(
-                "--format {} writes one cube file: --layout {} does not apply",
-                format.extension(),
-                Layout::from(layout).name()
-            )))
-        }
-        (false, layout) => layout.map_or(Layout::Equirect, Layout::from),
-    };
-    if args.mip_chain && !format.is_container() {
-        return Err(usage("--mip-chain needs --format ktx2 or dds"));
-    }
-    let mip_chain = if args.mip_chain {
-        let size = args.size.unwrap_or(DEFAULT_CHAIN_SIZE);
-        let count = args
-            .mip_count
-            .map_or_else(|| MipChain::default_count(size), usize::from);
-        let (roughness, ladder) = match (ggx, typed.roughness) {
-            (false, _) => (Vec::new(), None),
-            (true, true) => {
-                let list: Vec<f64> = args.roughness.iter().map(|r| r.value).collect();
-                if list.len() != count {
-                    return Err(usage(&format!(
-                        "--mip-chain: --roughness has {} values but the chain has {count} levels (--mip-count)",
-                        list.len()
-                    )));
-                }
-                if list.windows(2).any(|w| w[1] < w[0]) {
-                    return Err(usage(
-                        "--mip-chain: --roughness lists one value per level, smallest first",
-                    ));
-                }
-                (list, Some("typed: --roughness".to_string()))
-            }
-            (true, false) => {
-                let ladder = args.roughness_ladder.unwrap_or(RoughnessLadder::Linear);
-                (ladder.levels(count), Some(ladder.describe().to_string()))
-            }
-        };
-        let shininess = if ggx {
-            Vec::new()
-        } else if shininess_typed {
-            let typed: Vec<f64> = args.shininess.iter().map(|s| s.value).collect();
-            if typed.len() != count {
-                return Err(usage(&format!(
-                    "--mip-chain: --shininess has {} values but the chain has {count} levels (--mip-count)",
-                    typed.len()
-                )));
-            }
-            if typed.windows(2).any(|w| w[1] > w[0]) {
-                return Err(usage(
-                    "--mip-chain: --shininess lists one value per level, largest first",
-                ));
-            }
-            typed
-        } else {
-            MipChain::gloss_ladder(count, args.gloss_scale, args.gloss_bias)
-        };
-        Some(MipChain {
-            size,
-            shininess,
-            roughness,
-            ladder,
-            exclude_base: args.exclude_base,
-        })
-    } else {
-        None
-    };
-    // The same text twice is one output, merged silently. The same number
-    // typed two ways (10, 10.0, 1e1) would write identical maps under
-    // different names, and a folder comparison pairs outputs by value, so
-    // only one of them would be compared: refuse it.
-    let mut shininess: Vec<Shininess> = Vec::new();
-    let mut roughness: Vec<Shininess> = Vec::new();
-    for r in if ggx { args.roughness } else { Vec::new() } {
-        match roughness.iter().find(|seen| seen.value == r.value) {
-            Some(seen) if seen.text == r.text => {}
-            Some(seen) => {
-                return Err(usage(&format!(
-                    "--roughness: {} and {} are the same roughness",
-                    seen.text, r.text
-                )))
-            }
-            None => roughness.push(r),
-        }
-    }
-    for s in if ggx { Vec::new() } else { args.shininess } {
-        match shininess.iter().find(|seen| seen.value == s.value) {
-            Some(seen) if seen.text == s.text => {}
-            Some(seen) => {
-                return Err(usage(&format!(
-                    "--shininess: {} and {} are the same shininess",
-                    seen.text, s.text
-                )))
-            }
-            None => shininess.push(s),
-        }
-    }
-    Ok(PrefilterJob {
+/// The library's request: the flags as given, not yet checked together.
+fn request(args: Args, typed: Typed, threads: usize) -> PrefilterRequest {
+    PrefilterRequest {
         input: args.input,
         input_layout: args.input_layout.map(Layout::from),
         out_dir: args.out_dir,
         options: Options {
-            method: match args.method {
-                MethodArg::Accurate => Method::Accurate,
-                MethodArg::Mipmap => Method::Mipmap,
-                MethodArg::Sh => Method::Sh,
-                MethodArg::Reduced => Method::Reduced,
-                MethodArg::Auto => Method::Auto,
-            },
+            method: args.method,
             sh: ShOptions {
                 bands: args.sh_bands.into(),
                 window: args.sh_window,
@@ -539,35 +45,91 @@ fn job_from(args: Args, typed: Typed) -> Result<PrefilterJob, clap::Error> {
             },
         },
         irradiance: !args.no_irradiance,
-        shininess,
-        roughness,
+        lobe: args.lobe,
+        shininess: typed.shininess.then_some(args.shininess),
+        roughness: typed.roughness.then_some(args.roughness),
+        roughness_ladder: args.roughness_ladder,
         size: args.size,
-        layout,
-        format,
-        half: args.half,
-        rgb9e5: args.rgb9e5,
+        layout: args.layout.map(Layout::from),
+        format: args.format.into(),
+        texels: match (args.half, args.rgb9e5) {
+            (true, _) => Texels::Half,
+            (false, true) => Texels::Rgb9e5,
+            (false, false) => Texels::Float,
+        },
+        mip_chain: args.mip_chain.then_some(ChainRequest {
+            count: args.mip_count.map(usize::from),
+            gloss: typed.gloss.then_some(Gloss {
+                scale: args.gloss_scale,
+                bias: args.gloss_bias,
+            }),
+            exclude_base: args.exclude_base,
+        }),
         sanitize: args.sanitize,
         preview: args.preview,
-        threads: args
-            .threads
-            .map_or_else(rayon::current_num_threads, usize::from),
+        threads,
         sh_coefficients: args.sh_coefficients,
-        mip_chain,
         sh_three: matches!(args.sh_export, Some(ShExportArg::Three)),
         brdf_lut: args.brdf_lut.map(|path| BrdfLut {
             path,
             size: args.brdf_lut_size,
         }),
-    })
+    }
+}
+
+/// The library's error in the flags' words.
+fn flag_message(error: &InvalidJob) -> String {
+    let flag = |param: &LobeParam| param.name();
+    match error {
+        InvalidJob::ShininessForGgx => {
+            "--shininess applies to --lobe phong; --lobe ggx takes --roughness".into()
+        }
+        InvalidJob::RoughnessForPhong => "--roughness applies to --lobe ggx".into(),
+        InvalidJob::GlossForGgx => "--gloss-scale and --gloss-bias make cmft's Phong ladder; \
+                                    --lobe ggx takes --roughness"
+            .into(),
+        InvalidJob::LadderOutsideGgxChain => {
+            "--roughness-ladder applies to --mip-chain --lobe ggx".into()
+        }
+        InvalidJob::LadderAndRoughness => "--roughness-ladder and a typed --roughness list both \
+                                           set the chain's levels; give one"
+            .into(),
+        InvalidJob::NothingToDo => "nothing to do: --no-irradiance and no --shininess".into(),
+        InvalidJob::HalfInHdr => "--half needs --format exr, ktx2 or dds".into(),
+        InvalidJob::Rgb9e5OutsideKtx2 => "--rgb9e5 needs --format ktx2".into(),
+        InvalidJob::LayoutOfContainer { format, layout } => format!(
+            "--format {} writes one cube file: --layout {} does not apply",
+            format.extension(),
+            layout.name()
+        ),
+        InvalidJob::ChainOutsideContainer => "--mip-chain needs --format ktx2 or dds".into(),
+        InvalidJob::ChainLength {
+            param,
+            values,
+            levels,
+        } => format!(
+            "--mip-chain: --{} has {values} values but the chain has {levels} levels (--mip-count)",
+            flag(param)
+        ),
+        InvalidJob::ChainOrder { param } => format!(
+            "--mip-chain: --{} lists one value per level, {} first",
+            flag(param),
+            lightprobe::pipeline::chain_order(*param)
+        ),
+        InvalidJob::SameValue {
+            param,
+            first,
+            second,
+        } => format!(
+            "--{}: {first} and {second} are the same {}",
+            flag(param),
+            param.name()
+        ),
+    }
 }
 
 fn main() -> ExitCode {
-    // Args::parse in two steps, to keep the matches: only they tell a
-    // typed flag from its default.
-    let mut matches = Args::command()
-        .try_get_matches()
-        .unwrap_or_else(|e| cli::exit_usage(e));
-    let given = |id: &str| matches.value_source(id) == Some(ValueSource::CommandLine);
+    let (args, given) = cli::parse::<Args>();
     // Flags the chosen method never reads, with the methods that read
     // them: a user who typed one would otherwise believe it took effect.
     let method_flags: Vec<(&str, &[Method])> = [
@@ -599,18 +161,14 @@ fn main() -> ExitCode {
         roughness: given("roughness"),
         gloss: given("gloss_scale") || given("gloss_bias"),
     };
-    let args = Args::from_arg_matches_mut(&mut matches)
-        .unwrap_or_else(|e| cli::exit_usage(e.format(&mut Args::command())));
-    let (quiet, json, threads) = (args.quiet, args.json, args.threads);
-    let job = job_from(args, typed).unwrap_or_else(|e| cli::exit_usage(e));
-    if let Some(n) = threads {
-        if let Err(e) = rayon::ThreadPoolBuilder::new()
-            .num_threads(n.into())
-            .build_global()
-        {
-            return cli::fail(&e);
-        }
-    }
+    let (quiet, json, threads) = (args.quiet.quiet, args.json, args.threads);
+    let threads = match threads.install() {
+        Ok(n) => n,
+        Err(code) => return code,
+    };
+    let job: PrefilterJob = request(args, typed, threads)
+        .validate()
+        .unwrap_or_else(|e| cli::exit_usage(flag_message(&e)));
     let reporter = cli::Reporter::new(quiet);
     let method = job.options.method;
     for (flag, methods) in method_flags {

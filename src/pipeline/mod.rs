@@ -7,10 +7,12 @@
 
 mod capture_job;
 mod compare_job;
-mod prefilter_job;
+mod prefilter;
 mod render_job;
+mod report;
 mod roughness_ladder;
 mod staging;
+mod values;
 
 pub use capture_job::{
     load_capture, load_capture_with, read_response_file, run_calibrate, run_merge, run_simulate,
@@ -20,10 +22,14 @@ pub use capture_job::{
 pub use compare_job::{
     check_gates, compare_dirs, compare_files, run_study, CompareError, Exceeded, Gates, StudyJob,
 };
-pub use prefilter_job::{
-    run_prefilter, BrdfLut, JobError, JobReport, MipChain, PrefilterJob, Shininess,
+pub use prefilter::{
+    chain_order, check_lobe_lists, run_prefilter, BrdfLut, ChainLadder, ChainRequest, Gloss,
+    InvalidJob, JobError, LobeKind, LobeParam, MipChain, PrefilterJob, PrefilterRequest,
+    Reflections, Texels, Typed, TypedError, DEFAULT_CHAIN_SIZE, DEFAULT_GLOSS, DEFAULT_ROUGHNESS,
+    DEFAULT_SHININESS,
 };
 pub use render_job::{rgb, run_render, MapSource, MapUsed, RenderError, RenderJob, RenderSummary};
+pub use report::JobReport;
 pub use roughness_ladder::{ParseLadderError, RoughnessLadder};
 
 /// The count of NaN or infinite texels of `map` and where the first one is

@@ -1,0 +1,342 @@
+//! `prefilter`'s command line: its flags, their help and the range
+//! checks of their values (the first level of checking; the library's
+//! [`PrefilterRequest::validate`](lightprobe::pipeline::PrefilterRequest::validate)
+//! is the second).
+
+use crate::cli;
+use clap::{Parser, ValueEnum};
+use lightprobe::io::{Format, Layout};
+use lightprobe::pipeline::{
+    LobeKind, RoughnessLadder, Typed, DEFAULT_GLOSS, DEFAULT_ROUGHNESS, DEFAULT_SHININESS,
+};
+use lightprobe::prefilter::{
+    Method, ShWindow, DEFAULT_BOUNDS_TOLERANCE, DEFAULT_MAX_ERROR, DFG_DEFAULT_SIZE,
+};
+use std::path::PathBuf;
+
+/// Most SH bands accepted (10000 coefficients).
+const MAX_SH_BANDS: i64 = 100;
+
+/// Largest output side accepted (an equirect map of 32768 x 16384).
+const MAX_SIZE: usize = 16384;
+
+/// Largest --brdf-lut-size accepted (1024 x 1024 takes about a minute
+/// per core).
+const MAX_LUT_SIZE: usize = 1024;
+
+/// Prefilter an HDR environment map into an irradiance map and Phong
+/// reflection maps (CONVENTIONS.md section 4), written with a
+/// manifest.json into OUTDIR.
+#[derive(Parser, Debug)]
+#[command(
+    about = "Prefilter an HDR environment map into an irradiance map and Phong reflection maps, \
+             written with a manifest.json into OUTDIR",
+    long_about = None
+)]
+pub struct Args {
+    /// The environment map: .hdr, .exr, .png or .jpg (2:1 equirect, 4:3 or
+    /// 3:4 cross, 6:1 or 1:6 strip, detected; or see --input-layout), or a
+    /// float .ktx2 or .dds cube map.
+    pub input: PathBuf,
+
+    /// Output folder (created if missing; files in it are replaced only
+    /// once every output is written).
+    #[arg(short = 'o', long = "output", value_name = "OUTDIR")]
+    pub out_dir: PathBuf,
+
+    /// Prefilter method: accurate sums every input texel with its exact
+    /// solid angle; mipmap reads a box-filtered pyramid at the level the
+    /// shininess picks (fast, inaccurate); sh projects onto spherical harmonics (--sh-bands) and
+    /// convolves with the lobe's exact kernel; reduced runs accurate's sums
+    /// on the coarsest level of the input's pyramid whose error, measured
+    /// against accurate on a check lattice, is within --max-error
+    /// (accurate where none is); auto picks, per output, the fastest method
+    /// expected within --max-error.
+    #[arg(long, value_enum, default_value_t = Method::Accurate)]
+    pub method: Method,
+
+    /// SH bands B (l < B, B^2 coefficients) for --method sh; for --method
+    /// auto the most it may use (each SH output takes the fewest within
+    /// --max-error, and the projection no more than they need).
+    #[arg(long, value_name = "B", default_value_t = 35, value_parser = clap::value_parser!(u16).range(1..=MAX_SH_BANDS))]
+    pub sh_bands: u16,
+
+    /// SH ringing control: none, hann, lanczos, sloan or sloan:GAMMA
+    /// (applied only to lobes whose truncation error on --sh-bands bands
+    /// exceeds 1 %, under auto too; the manifest says when).
+    #[arg(long, value_name = "WINDOW", default_value = "none")]
+    pub sh_window: ShWindow,
+
+    /// Also write the input's SH coefficients (--sh-bands bands; real basis
+    /// without the Condon-Shortley phase, i = l(l+1)+m) to FILE.json.
+    #[arg(long, value_name = "FILE.json")]
+    pub sh_coefficients: Option<PathBuf>,
+
+    /// Also write the input's 3-band irradiance light probe for an engine
+    /// into OUTDIR: three writes sh_three.json, loaded by three.js as new
+    /// SphericalHarmonics3().fromArray(data.coefficients) (its
+    /// getIrradianceAt(n) is pi times our irradiance map at n).
+    #[arg(long, value_name = "ENGINE")]
+    pub sh_export: Option<ShExportArg>,
+
+    /// Error target of --method auto and reduced: relative RMSE against
+    /// accurate (0.01 = 1 %).
+    // Hyphen values let `-1` reach parse_max_error and its message instead
+    // of clap's "unexpected argument"; clap's own negative-number test
+    // would still refuse `-1e-3`. One value per flag, so a flag after it
+    // is still a flag.
+    #[arg(long, value_name = "E", default_value_t = DEFAULT_MAX_ERROR, value_parser = parse_max_error, allow_hyphen_values = true)]
+    pub max_error: f64,
+
+    /// Phong shininess of each reflection map, comma-separated; any real
+    /// number > 0. The file name keeps the number as typed
+    /// (reflection_s2.5.exr), so one number typed two ways (10, 1e1) is an
+    /// error.
+    // Hyphen values: see --max-error (clap's number test also refuses
+    // `-3,10`).
+    #[arg(long, value_delimiter = ',', value_parser = Typed::shininess, default_value = DEFAULT_SHININESS, allow_hyphen_values = true)]
+    pub shininess: Vec<Typed>,
+
+    /// Lobe of the reflection maps: phong (normalised Phong, --shininess)
+    /// or ggx (the split-sum GGX prefiltered radiance of PBR engines,
+    /// --roughness).
+    #[arg(long, value_enum, default_value_t = LobeKind::Phong)]
+    pub lobe: LobeKind,
+
+    /// With --lobe ggx: the perceptual roughness of each reflection map
+    /// (alpha = roughness^2, as glTF, Filament and three.js), comma-
+    /// separated, each in [0, 1]; 0 is the input resampled. Files are
+    /// named as typed (reflection_r0.25.exr). With --mip-chain: one value
+    /// per level, smallest first [default there: --roughness-ladder].
+    // Hyphen values: see --max-error.
+    #[arg(long, value_delimiter = ',', value_parser = Typed::roughness, default_value = DEFAULT_ROUGHNESS, allow_hyphen_values = true)]
+    pub roughness: Vec<Typed>,
+
+    /// Do not write the irradiance map.
+    #[arg(long)]
+    pub no_irradiance: bool,
+
+    /// Output side N for every map: equirect maps are 2N x N, cube faces N x N.
+    /// Default: 32 for irradiance; for a reflection map the smallest power
+    /// of two whose texels are at most half the lobe's half-width, never
+    /// finer than the input.
+    #[arg(long, value_parser = parse_size, value_name = "N")]
+    pub size: Option<usize>,
+
+    /// Layout of the written maps: equirect (the default), cross (horizontal
+    /// 4N x 3N), vcross (3N x 4N, -Z below -Y turned 180 degrees, as cmft),
+    /// hstrip (6N x N), vstrip (N x 6N), or faces (six files _px _nx _py
+    /// _ny _pz _nz); --format ktx2 and dds write one cube file and take no
+    /// --layout. Cube files, read
+    /// and written, follow the left-handed face rule of cmft, three.js and
+    /// GL: _px holds the world's -X side.
+    #[arg(long, value_enum)]
+    pub layout: Option<LayoutArg>,
+
+    /// Layout of the input, when it cannot be detected from the aspect
+    /// (faces: INPUT is name.ext or one of name_px.ext ... name_nz.ext).
+    #[arg(long, value_enum)]
+    pub input_layout: Option<LayoutArg>,
+
+    /// File format of the written maps: exr, hdr, or a GPU cube container
+    /// (ktx2: VK_FORMAT_R32G32B32A32_SFLOAT; dds: DX10 header,
+    /// DXGI_FORMAT_R32G32B32A32_FLOAT; both R16G16B16A16 with --half).
+    #[arg(long, value_enum, default_value_t = FormatArg::Exr)]
+    pub format: FormatArg,
+
+    /// Write half floats instead of float32 (exr, ktx2, dds).
+    #[arg(long)]
+    pub half: bool,
+
+    /// KTX2 texels as VK_FORMAT_E5B9G9R9_UFLOAT_PACK32 (4 bytes, a shared
+    /// exponent; negative values are stored as 0, with a warning).
+    #[arg(long, conflicts_with = "half")]
+    pub rgb9e5: bool,
+
+    /// Write the reflection maps as one ktx2 or dds cube map whose level m
+    /// (side --size / 2^m, default size 256) holds shininess s_m:
+    /// cmft's ladder s_m = 2^(gloss_scale (1 - m/(M-1)) + gloss_bias), or a
+    /// typed --shininess list of --mip-count values, largest first. With
+    /// --lobe ggx, level m holds roughness m/(M-1) (level 0 the input
+    /// resampled) by default, or --roughness-ladder's, or a typed --roughness
+    /// list. The irradiance map is its
+    /// own cube file beside it.
+    #[arg(long)]
+    pub mip_chain: bool,
+
+    /// --mip-chain --lobe ggx: which roughness level m of M holds, the
+    /// inverse of the engine's level-from-roughness (t = m / (M - 1)):
+    /// linear r = t (Khronos glTF IBL sampler lib/source/lib.cpp, glTF
+    /// Sample Viewer, Bevy environment_map.wgsl); filament r = 1 -
+    /// sqrt(1 - t) (Filament shaders/src/light_indirect.fs
+    /// perceptualRoughnessToLod, lod = (M-1) r (2 - r)); unity r = (1.7 -
+    /// sqrt(2.89 - 2.8 t)) / 1.4 (Unity SRP core ImageBasedLighting.hlsl
+    /// PerceptualRoughnessToMipmapLevel, lod = 6 r (1.7 - 0.7 r): exact
+    /// with 7 levels). The manifest's roughness_ladder names it.
+    #[arg(long, value_name = "NAME", value_parser = parse_ladder)]
+    pub roughness_ladder: Option<RoughnessLadder>,
+
+    /// Also write the split-sum DFG table of GGX (height-correlated Smith
+    /// visibility) to FILE: red the scale and green the bias of F0 (specular
+    /// = F0 * R + G), blue 0, alpha 1; column i at n.v = (i + 0.5) / W, row
+    /// j (top row first) at perceptual roughness (j + 0.5) / H. .exr
+    /// (float32 RGBA) or .png (16-bit RGBA, linear codes, no sRGB curve).
+    /// Inside OUTDIR it is written with the maps and listed in the
+    /// manifest (kind brdf_lut); it does not depend on the input or the
+    /// lobe.
+    #[arg(long, value_name = "FILE", value_parser = parse_lut_path)]
+    pub brdf_lut: Option<PathBuf>,
+
+    /// Side N of the --brdf-lut table (N x N), 1 to 1024.
+    #[arg(long, value_name = "N", default_value_t = DFG_DEFAULT_SIZE, requires = "brdf_lut", value_parser = parse_lut_size)]
+    pub brdf_lut_size: usize,
+
+    /// Levels of --mip-chain [default: down to 4x4, 7 from 256].
+    #[arg(long, value_name = "M", value_parser = clap::value_parser!(u16).range(1..=32), requires = "mip_chain")]
+    pub mip_count: Option<u16>,
+
+    /// cmft's gloss scale of the --mip-chain ladder.
+    #[arg(long, value_name = "G", default_value_t = DEFAULT_GLOSS.scale, requires = "mip_chain", allow_hyphen_values = true, value_parser = parse_finite)]
+    pub gloss_scale: f64,
+
+    /// cmft's gloss bias of the --mip-chain ladder.
+    #[arg(long, value_name = "B", default_value_t = DEFAULT_GLOSS.bias, requires = "mip_chain", allow_hyphen_values = true, value_parser = parse_finite)]
+    pub gloss_bias: f64,
+
+    /// --mip-chain: level 0 is the input resampled, unfiltered (cmft's
+    /// --excludeBase).
+    #[arg(long, requires = "mip_chain")]
+    pub exclude_base: bool,
+
+    /// Skip input texels whose lobe weight is below EPS (0 < EPS < 1; for
+    /// --lobe ggx, whose tails are long, the share of the lobe's mass left
+    /// outside its cone); results differ from --no-bounds by at most about
+    /// 2 EPS max(L).
+    // Hyphen values: see --max-error.
+    #[arg(long, value_name = "EPS", value_parser = parse_tolerance, default_value_t = DEFAULT_BOUNDS_TOLERANCE, allow_hyphen_values = true)]
+    pub bounds_tolerance: f64,
+
+    /// Sum over every input texel (no bounds optimisation).
+    #[arg(long, conflicts_with = "bounds_tolerance")]
+    pub no_bounds: bool,
+
+    /// Replace NaN, infinite and negative input values by 0 (otherwise NaN
+    /// and infinity are an error and negative values a warning).
+    #[arg(long)]
+    pub sanitize: bool,
+
+    /// Also write a tone-mapped PNG preview beside every map.
+    #[arg(long)]
+    pub preview: bool,
+
+    #[command(flatten)]
+    pub threads: cli::Threads,
+
+    #[command(flatten)]
+    pub quiet: cli::Quiet,
+
+    /// Print the manifest as JSON on stdout.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum ShExportArg {
+    Three,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum LayoutArg {
+    Equirect,
+    Cross,
+    Vcross,
+    Hstrip,
+    Vstrip,
+    Faces,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum FormatArg {
+    Exr,
+    Hdr,
+    Ktx2,
+    Dds,
+}
+
+impl From<FormatArg> for Format {
+    fn from(arg: FormatArg) -> Format {
+        match arg {
+            FormatArg::Exr => Format::Exr,
+            FormatArg::Hdr => Format::Hdr,
+            FormatArg::Ktx2 => Format::Ktx2,
+            FormatArg::Dds => Format::Dds,
+        }
+    }
+}
+
+impl From<LayoutArg> for Layout {
+    fn from(arg: LayoutArg) -> Layout {
+        match arg {
+            LayoutArg::Equirect => Layout::Equirect,
+            LayoutArg::Cross => Layout::Cross,
+            LayoutArg::Vcross => Layout::VCross,
+            LayoutArg::Hstrip => Layout::HStrip,
+            LayoutArg::Vstrip => Layout::VStrip,
+            LayoutArg::Faces => Layout::Faces,
+        }
+    }
+}
+
+fn parse_ladder(text: &str) -> Result<RoughnessLadder, String> {
+    text.parse().map_err(|e| format!("{e}"))
+}
+
+fn parse_lut_path(text: &str) -> Result<PathBuf, String> {
+    let path = PathBuf::from(text);
+    let ext = path
+        .extension()
+        .map(|e| e.to_string_lossy().to_ascii_lowercase());
+    match ext.as_deref() {
+        Some("exr" | "png") => Ok(path),
+        _ => Err(format!("{text:?}: the table is written as .exr or .png")),
+    }
+}
+
+fn parse_lut_size(text: &str) -> Result<usize, String> {
+    match text.parse::<usize>() {
+        Ok(n) if (1..=MAX_LUT_SIZE).contains(&n) => Ok(n),
+        _ => Err(format!(
+            "{text:?} is not a table side from 1 to {MAX_LUT_SIZE}"
+        )),
+    }
+}
+
+fn parse_finite(text: &str) -> Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(v) if v.is_finite() => Ok(v),
+        _ => Err(format!("{text:?} is not a finite number")),
+    }
+}
+
+fn parse_size(text: &str) -> Result<usize, String> {
+    match text.parse::<usize>() {
+        Ok(n) if (1..=MAX_SIZE).contains(&n) => Ok(n),
+        _ => Err(format!("{text:?} is not a size from 1 to {MAX_SIZE}")),
+    }
+}
+
+fn parse_max_error(text: &str) -> Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(e) if !e.is_finite() => Err(format!("{text:?} is not a finite error target")),
+        Ok(e) if e > 0.0 => Ok(e),
+        _ => Err(format!("{text:?} is not an error target above 0")),
+    }
+}
+
+fn parse_tolerance(text: &str) -> Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(eps) if !eps.is_finite() => Err(format!("{text:?} is not a finite tolerance")),
+        Ok(eps) if eps > 0.0 && eps < 1.0 => Ok(eps),
+        _ => Err(format!("{text:?} is not a tolerance between 0 and 1")),
+    }
+}

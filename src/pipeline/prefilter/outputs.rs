@@ -1,0 +1,362 @@
+//! Filtering the outputs: each single map on its grid, each level of a
+//! chain, the BRDF table, and their manifest entries.
+
+use super::{BrdfLut, JobError, MipChain, PrefilterJob};
+use crate::envmap::{EnvMap, Grid};
+use crate::io::{self, Layout, ManifestOutput, WriteOptions};
+use crate::pipeline::staging::Staging;
+use crate::pipeline::JobReport;
+use crate::prefilter::{Bounds, Filtered, Lobe, Prepared};
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// The grid of an output: the job's size and layout, or the lobe's
+/// default.
+fn output_grid(job: &PrefilterJob, lobe: Lobe, input: Grid) -> Grid {
+    let cube = job.layout != Layout::Equirect;
+    match job.size {
+        Some(n) if cube => Grid::Cube { size: n },
+        Some(n) => Grid::equirect(n),
+        None => lobe.default_grid(cube, input),
+    }
+}
+
+/// Every `(lobe, grid)` the job filters, in order, for auto's plan: the
+/// single maps of `lobes` (or the irradiance map beside a chain) and the
+/// chain's filtered levels.
+pub(super) fn planned_outputs(
+    job: &PrefilterJob,
+    lobes: &[(Lobe, String)],
+    input: Grid,
+) -> Vec<(Lobe, Grid)> {
+    match job.reflections.chain() {
+        None => lobes
+            .iter()
+            .map(|&(lobe, _)| (lobe, single_grid(job, lobe, input)))
+            .collect(),
+        Some(chain) => job
+            .irradiance
+            .then(|| (Lobe::Irradiance, single_grid(job, Lobe::Irradiance, input)))
+            .into_iter()
+            .chain(
+                chain
+                    .ladder
+                    .lobes()
+                    .into_iter()
+                    .enumerate()
+                    .filter(|&(m, _)| !(m == 0 && chain.exclude_base))
+                    .map(|(m, lobe)| (lobe, level_grid(chain, m))),
+            )
+            .collect(),
+    }
+}
+
+/// The grid of a map written on its own: the job's size and layout, or
+/// the lobe's default; beside a chain the irradiance map's default cube.
+fn single_grid(job: &PrefilterJob, lobe: Lobe, input: Grid) -> Grid {
+    match (lobe, job.reflections.chain()) {
+        (Lobe::Irradiance, Some(_)) => Grid::Cube {
+            size: lobe.default_grid(true, input).side(),
+        },
+        _ => output_grid(job, lobe, input),
+    }
+}
+
+/// Level `m` of `chain`: a cube of side `max(1, N >> m)`.
+fn level_grid(chain: &MipChain, m: usize) -> Grid {
+    Grid::Cube {
+        size: io::level_side(chain.size, m),
+    }
+}
+
+pub(super) fn filter_one(
+    job: &PrefilterJob,
+    prepared: &Prepared,
+    lobe: Lobe,
+    name: &str,
+    staging: &Staging,
+    report: &dyn JobReport,
+) -> Result<ManifestOutput, JobError> {
+    let grid = single_grid(job, lobe, prepared.input().grid());
+    report.output_started(name, grid.rows() as u64);
+    let start = Instant::now();
+    let filtered = prepared.filter(lobe, grid, report);
+    let seconds = start.elapsed().as_secs_f64();
+    report.output_finished();
+
+    let file = format!("{name}.{}", job.format.extension());
+    warn_negatives_lost(job, &filtered.map, &file, report);
+    let write = WriteOptions {
+        layout: job.layout,
+        half: job.half(),
+        rgb9e5: job.rgb9e5(),
+        ..WriteOptions::default()
+    };
+    let written = io::write_map(&filtered.map, &staging.path(&file), &write)
+        .map_err(|e| staging.rename_error(e))?;
+    let file_names = |paths: &[PathBuf]| -> Vec<String> {
+        paths
+            .iter()
+            .map(|p| {
+                p.file_name()
+                    .map(|n| n.to_string_lossy().into_owned())
+                    .unwrap_or_default()
+            })
+            .collect()
+    };
+    let previews = if job.preview {
+        let preview = WriteOptions {
+            layout: preview_layout(job.layout),
+            ..WriteOptions::default()
+        };
+        let written = io::write_map(
+            &filtered.map,
+            &staging.path(format!("{name}.png")),
+            &preview,
+        )
+        .map_err(|e| staging.rename_error(e))?;
+        file_names(&written)
+    } else {
+        Vec::new()
+    };
+    let names = file_names(&written);
+    let n = grid.side();
+    let (width, height) = job.layout.image_size(n);
+    Ok(ManifestOutput {
+        kind: match lobe {
+            Lobe::Irradiance => "irradiance",
+            Lobe::Phong { .. } | Lobe::Ggx { .. } => "reflection",
+        }
+        .to_string(),
+        shininess: match lobe {
+            Lobe::Irradiance | Lobe::Ggx { .. } => None,
+            Lobe::Phong { shininess } => Some(shininess),
+        },
+        roughness: match lobe {
+            Lobe::Ggx { roughness } => Some(roughness),
+            _ => None,
+        },
+        path: names[0].clone(),
+        faces: (job.layout == Layout::Faces).then(|| names.clone()),
+        method: filtered.method.name().to_string(),
+        layout: job.layout.name().to_string(),
+        width,
+        height,
+        seconds,
+        bounds_tolerance: match job.options.bounds {
+            Bounds::Tolerance(eps) => Some(eps),
+            Bounds::Off => None,
+        },
+        evaluations: filtered.stats.evaluated,
+        in_cone: filtered.stats.in_cone,
+        why: filtered.why.clone(),
+        sh: sh_described(&filtered, lobe),
+        reduced: filtered.reduced.map(|r| r.describe()),
+        preview: previews.first().cloned(),
+        preview_faces: (job.layout == Layout::Faces && !previews.is_empty()).then_some(previews),
+        levels: None,
+    })
+}
+
+/// The manifest's `sh` of an SH map: the bands and window it was made
+/// with ([`Filtered::sh`]) and whether the window applied to `lobe`.
+fn sh_described(filtered: &Filtered, lobe: Lobe) -> Option<serde_json::Value> {
+    filtered.sh.map(|sh| {
+        let mut described = sh.describe();
+        described["window_applied"] = serde_json::json!(sh.window_applies(lobe));
+        described
+    })
+}
+
+/// Under `--rgb9e5`, one line for a map with negative values, which the
+/// format cannot hold (they are stored as 0).
+fn warn_negatives_lost(job: &PrefilterJob, map: &EnvMap, file: &str, report: &dyn JobReport) {
+    if !job.rgb9e5() {
+        return;
+    }
+    let negative = map
+        .texels()
+        .iter()
+        .filter(|t| t.iter().any(|&c| c < 0.0))
+        .count();
+    if negative > 0 {
+        report.warn(&format!(
+            "{}: {} negative values, stored as 0 (RGB9E5 holds no negatives)",
+            job.out_dir.join(file).display(),
+            crate::pipeline::texels(negative, ["has", "have"])
+        ));
+    }
+}
+
+/// The layout of a map's PNG preview: a container's cube is previewed as
+/// a cross.
+fn preview_layout(layout: Layout) -> Layout {
+    match layout {
+        Layout::Cube => Layout::Cross,
+        other => other,
+    }
+}
+
+/// Filters every level of `chain` from the full input, each at its own
+/// size, and writes them as one cube map, `reflection_chain.<ext>`.
+pub(super) fn filter_chain(
+    job: &PrefilterJob,
+    chain: &MipChain,
+    prepared: &Prepared,
+    staging: &Staging,
+    report: &dyn JobReport,
+) -> Result<ManifestOutput, JobError> {
+    let lobes = chain.ladder.lobes();
+    let mut maps = Vec::with_capacity(lobes.len());
+    let mut levels = Vec::with_capacity(lobes.len());
+    let (mut evaluations, mut in_cone) = (0, 0);
+    for (m, &lobe) in lobes.iter().enumerate() {
+        let grid = level_grid(chain, m);
+        let size = grid.side();
+        let start = Instant::now();
+        let roughness = match lobe {
+            Lobe::Ggx { roughness } => Some(roughness),
+            _ => None,
+        };
+        let (map, shininess, method, why, sh, reduced) =
+            if (m == 0 && chain.exclude_base) || lobe.is_delta() {
+                let map = crate::envmap::resample(prepared.input(), grid);
+                (map, None, "none".to_string(), None, None, None)
+            } else {
+                let s = match lobe {
+                    Lobe::Phong { shininess } => Some(shininess),
+                    _ => None,
+                };
+                report.output_started(&format!("reflection_chain level {m}"), grid.rows() as u64);
+                let filtered = prepared.filter(lobe, grid, report);
+                report.output_finished();
+                evaluations += filtered.stats.evaluated;
+                in_cone += filtered.stats.in_cone;
+                let method = filtered.method.name().to_string();
+                let sh = sh_described(&filtered, lobe);
+                let reduced = filtered.reduced.map(|r| r.describe());
+                (filtered.map, s, method, filtered.why, sh, reduced)
+            };
+        levels.push(io::ChainLevel {
+            level: m,
+            size,
+            shininess,
+            roughness,
+            method,
+            seconds: start.elapsed().as_secs_f64(),
+            why,
+            sh,
+            reduced,
+        });
+        maps.push(map);
+    }
+    let file = format!("reflection_chain.{}", job.format.extension());
+    // What each level holds, without the timings: the file's bytes must
+    // not depend on the run (the manifest keeps the seconds).
+    let described: Vec<serde_json::Value> = levels
+        .iter()
+        .map(|l| {
+            let mut level = serde_json::json!({"level": l.level, "size": l.size,
+                               "shininess": l.shininess, "method": l.method});
+            if let Some(r) = l.roughness {
+                level["roughness"] = serde_json::json!(r);
+            }
+            level
+        })
+        .collect();
+    let keys = [(
+        "lightprobe.levels".to_string(),
+        serde_json::to_string(&described).expect("JSON"),
+    )];
+    for map in &maps {
+        warn_negatives_lost(job, map, &file, report);
+    }
+    let texel = WriteOptions {
+        half: job.half(),
+        rgb9e5: job.rgb9e5(),
+        ..WriteOptions::default()
+    }
+    .texel_format();
+    io::write_levels(&maps, &staging.path(&file), texel, &keys)
+        .map_err(|e| staging.rename_error(e))?;
+    let methods: Vec<&str> = levels.iter().map(|l| l.method.as_str()).collect();
+    let method = if methods.iter().all(|m| *m == methods[methods.len() - 1]) {
+        methods[methods.len() - 1].to_string()
+    } else {
+        "mixed".to_string()
+    };
+    Ok(ManifestOutput {
+        kind: "reflection_chain".into(),
+        shininess: None,
+        roughness: None,
+        path: file,
+        faces: None,
+        method,
+        layout: Layout::Cube.name().into(),
+        width: chain.size,
+        height: chain.size,
+        seconds: levels.iter().map(|l| l.seconds).sum(),
+        bounds_tolerance: match job.options.bounds {
+            Bounds::Tolerance(eps) => Some(eps),
+            Bounds::Off => None,
+        },
+        evaluations,
+        in_cone,
+        why: None,
+        sh: None,
+        reduced: None,
+        preview: None,
+        preview_faces: None,
+        levels: Some(levels),
+    })
+}
+
+/// Computes the `--brdf-lut` table: its texels (scale, bias, 0, 1) and its
+/// manifest entry (`path` the plain name when `inside` the output folder,
+/// else the path as given).
+pub(super) fn brdf_table(
+    lut: &BrdfLut,
+    inside: bool,
+    report: &dyn JobReport,
+) -> (ManifestOutput, Vec<[f32; 4]>) {
+    let name = if inside {
+        lut.path
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default()
+    } else {
+        lut.path.display().to_string()
+    };
+    report.output_started("brdf_lut", lut.size as u64);
+    let start = Instant::now();
+    let table = crate::prefilter::dfg_table(lut.size, lut.size, report);
+    let seconds = start.elapsed().as_secs_f64();
+    report.output_finished();
+    let texels = table
+        .texels
+        .iter()
+        .map(|&[scale, bias]| [scale as f32, bias as f32, 0.0, 1.0])
+        .collect();
+    let output = ManifestOutput {
+        kind: "brdf_lut".into(),
+        shininess: None,
+        roughness: None,
+        path: name,
+        faces: None,
+        method: "quadrature".into(),
+        layout: "table".into(),
+        width: lut.size,
+        height: lut.size,
+        seconds,
+        bounds_tolerance: None,
+        evaluations: 0,
+        in_cone: 0,
+        why: None,
+        sh: None,
+        reduced: None,
+        preview: None,
+        preview_faces: None,
+        levels: None,
+    };
+    (output, texels)
+}

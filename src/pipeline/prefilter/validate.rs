@@ -1,0 +1,332 @@
+//! The rules a `prefilter` run must follow beyond each value's own range,
+//! checked once here for every caller: a [`PrefilterRequest`] (loose
+//! settings, as a command line gives them) becomes a [`PrefilterJob`] or
+//! the first rule it breaks, as an [`InvalidJob`]. The messages name the
+//! settings in the library's words; the `prefilter` binary names its
+//! flags instead.
+
+use super::super::RoughnessLadder;
+use super::job::{
+    BrdfLut, ChainLadder, Gloss, LobeKind, LobeParam, MipChain, PrefilterJob, Reflections, Texels,
+    Typed, DEFAULT_CHAIN_SIZE, DEFAULT_GLOSS, DEFAULT_ROUGHNESS, DEFAULT_SHININESS,
+};
+use crate::io::{Format, Layout};
+use crate::prefilter::Options;
+use std::path::PathBuf;
+
+/// A `prefilter` run as asked for: every setting, the lists as given
+/// (`None` where not given, so that the defaults apply), not yet checked
+/// against each other.
+#[derive(Clone, Debug)]
+pub struct PrefilterRequest {
+    /// The probe.
+    pub input: PathBuf,
+    /// Its layout, or `None` to detect it.
+    pub input_layout: Option<Layout>,
+    /// The output folder.
+    pub out_dir: PathBuf,
+    /// The method and its settings.
+    pub options: Options,
+    /// Whether to write the irradiance map.
+    pub irradiance: bool,
+    /// The reflection lobe.
+    pub lobe: LobeKind,
+    /// The shininess list given, or `None` for [`DEFAULT_SHININESS`].
+    pub shininess: Option<Vec<Typed>>,
+    /// The roughness list given, or `None` for [`DEFAULT_ROUGHNESS`].
+    pub roughness: Option<Vec<Typed>>,
+    /// The engine ladder of a GGX chain, if one is named.
+    pub roughness_ladder: Option<RoughnessLadder>,
+    /// Output side, or `None` for each lobe's default.
+    pub size: Option<usize>,
+    /// Layout of the written maps, or `None` for the format's.
+    pub layout: Option<Layout>,
+    /// The file format.
+    pub format: Format,
+    /// How texels are stored.
+    pub texels: Texels,
+    /// One chain of levels instead of one map per lobe.
+    pub mip_chain: Option<ChainRequest>,
+    /// See [`PrefilterJob::sanitize`].
+    pub sanitize: bool,
+    /// See [`PrefilterJob::preview`].
+    pub preview: bool,
+    /// See [`PrefilterJob::threads`].
+    pub threads: usize,
+    /// See [`PrefilterJob::sh_coefficients`].
+    pub sh_coefficients: Option<PathBuf>,
+    /// See [`PrefilterJob::sh_three`].
+    pub sh_three: bool,
+    /// See [`PrefilterJob::brdf_lut`].
+    pub brdf_lut: Option<BrdfLut>,
+}
+
+/// A chain as asked for.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ChainRequest {
+    /// Side of level 0, or `None` for [`DEFAULT_CHAIN_SIZE`] (the
+    /// request's `size` when given).
+    pub count: Option<usize>,
+    /// cmft's gloss ladder if given, or `None` for [`DEFAULT_GLOSS`].
+    pub gloss: Option<Gloss>,
+    /// Level 0 is the input resampled.
+    pub exclude_base: bool,
+}
+
+/// The first rule a [`PrefilterRequest`] breaks.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum InvalidJob {
+    /// A shininess list for the GGX lobe.
+    #[error("a shininess list is for the Phong lobe; the GGX lobe takes roughness")]
+    ShininessForGgx,
+    /// A roughness list for the Phong lobe.
+    #[error("a roughness list is for the GGX lobe")]
+    RoughnessForPhong,
+    /// cmft's gloss ladder for a GGX chain.
+    #[error("the gloss ladder makes cmft's Phong chain; a GGX chain takes roughness")]
+    GlossForGgx,
+    /// A roughness ladder outside a GGX chain.
+    #[error("a roughness ladder applies to a GGX mip chain")]
+    LadderOutsideGgxChain,
+    /// A roughness ladder and a roughness list.
+    #[error("a roughness ladder and a roughness list both set the chain's levels")]
+    LadderAndRoughness,
+    /// No irradiance map, no reflection map and no BRDF table.
+    #[error("nothing to do: no irradiance map, no reflection map, no BRDF table")]
+    NothingToDo,
+    /// Half floats in a Radiance file.
+    #[error("half floats need exr, ktx2 or dds")]
+    HalfInHdr,
+    /// RGB9E5 outside KTX2.
+    #[error("RGB9E5 texels need ktx2")]
+    Rgb9e5OutsideKtx2,
+    /// A layout for a cube container.
+    #[error("{} writes one cube file: the {} layout does not apply", format.extension(), layout.name())]
+    LayoutOfContainer {
+        /// The container.
+        format: Format,
+        /// The layout asked for.
+        layout: Layout,
+    },
+    /// A chain outside KTX2 and DDS.
+    #[error("a mip chain needs ktx2 or dds")]
+    ChainOutsideContainer,
+    /// A typed chain list of the wrong length.
+    #[error("{values} {} values for a chain of {levels} levels", param.name())]
+    ChainLength {
+        /// The list's parameter.
+        param: LobeParam,
+        /// Its length.
+        values: usize,
+        /// The chain's levels.
+        levels: usize,
+    },
+    /// A typed chain list out of order: shininess must fall, roughness
+    /// rise, level by level.
+    #[error("a chain's {} values go one per level, {} first", param.name(), chain_order(*param))]
+    ChainOrder {
+        /// The list's parameter.
+        param: LobeParam,
+    },
+    /// One number typed two ways (`10`, `1e1`): two names for one map.
+    #[error("{first} and {second} are the same {}", param.name())]
+    SameValue {
+        /// The list's parameter.
+        param: LobeParam,
+        /// The first spelling.
+        first: String,
+        /// The second.
+        second: String,
+    },
+}
+
+/// Which end of a typed chain list comes first.
+pub fn chain_order(param: LobeParam) -> &'static str {
+    match param {
+        LobeParam::Shininess => "largest",
+        LobeParam::Roughness => "smallest",
+    }
+}
+
+/// Refuses a list given for the other lobe: a shininess list with GGX, a
+/// roughness list with Phong (what `compare study` checks too).
+pub fn check_lobe_lists(
+    lobe: LobeKind,
+    shininess_given: bool,
+    roughness_given: bool,
+) -> Result<(), InvalidJob> {
+    match lobe {
+        LobeKind::Ggx if shininess_given => Err(InvalidJob::ShininessForGgx),
+        LobeKind::Phong if roughness_given => Err(InvalidJob::RoughnessForPhong),
+        _ => Ok(()),
+    }
+}
+
+/// A default list, as typed.
+fn default_list(text: &str, parse: fn(&str) -> Result<Typed, super::TypedError>) -> Vec<Typed> {
+    text.split(',')
+        .map(|t| parse(t).expect("the defaults are valid"))
+        .collect()
+}
+
+impl PrefilterRequest {
+    /// The job, or the first rule the request breaks (in a fixed order,
+    /// so that one request always gives the same error).
+    pub fn validate(self) -> Result<PrefilterJob, InvalidJob> {
+        let ggx = self.lobe == LobeKind::Ggx;
+        let shininess_given = self.shininess.is_some();
+        let roughness_given = self.roughness.is_some();
+        check_lobe_lists(self.lobe, shininess_given, roughness_given)?;
+        let gloss_given = self.mip_chain.is_some_and(|c| c.gloss.is_some());
+        if ggx && gloss_given {
+            return Err(InvalidJob::GlossForGgx);
+        }
+        if self.roughness_ladder.is_some() && !(ggx && self.mip_chain.is_some()) {
+            return Err(InvalidJob::LadderOutsideGgxChain);
+        }
+        if self.roughness_ladder.is_some() && roughness_given {
+            return Err(InvalidJob::LadderAndRoughness);
+        }
+        let shininess = self
+            .shininess
+            .unwrap_or_else(|| default_list(DEFAULT_SHININESS, Typed::shininess));
+        let roughness = self
+            .roughness
+            .unwrap_or_else(|| default_list(DEFAULT_ROUGHNESS, Typed::roughness));
+        if !self.irradiance && shininess.is_empty() && !ggx && self.brdf_lut.is_none() {
+            return Err(InvalidJob::NothingToDo);
+        }
+        let format = self.format;
+        if self.texels == Texels::Half && format == Format::Hdr {
+            return Err(InvalidJob::HalfInHdr);
+        }
+        if self.texels == Texels::Rgb9e5 && format != Format::Ktx2 {
+            return Err(InvalidJob::Rgb9e5OutsideKtx2);
+        }
+        let layout = match (format.is_container(), self.layout) {
+            (true, None) => Layout::Cube,
+            (true, Some(layout)) => return Err(InvalidJob::LayoutOfContainer { format, layout }),
+            (false, layout) => layout.unwrap_or(Layout::Equirect),
+        };
+        if self.mip_chain.is_some() && !format.is_container() {
+            return Err(InvalidJob::ChainOutsideContainer);
+        }
+        let chain = match self.mip_chain {
+            Some(request) => Some(chain(
+                request,
+                self.size,
+                self.lobe,
+                (roughness_given, &roughness),
+                (shininess_given, &shininess),
+                self.roughness_ladder,
+            )?),
+            None => None,
+        };
+        // The same text twice is one output, merged silently. The same
+        // number typed two ways (10, 10.0, 1e1) would write identical maps
+        // under different names, and a folder comparison pairs outputs by
+        // value, so only one of them would be compared: refuse it.
+        let (list, param) = match self.lobe {
+            LobeKind::Ggx => (roughness, LobeParam::Roughness),
+            LobeKind::Phong => (shininess, LobeParam::Shininess),
+        };
+        let list = unique(list, param)?;
+        let reflections = match (chain, self.lobe) {
+            (Some(chain), _) => Reflections::Chain(chain),
+            (None, LobeKind::Phong) => Reflections::Phong(list),
+            (None, LobeKind::Ggx) => Reflections::Ggx(list),
+        };
+        Ok(PrefilterJob {
+            input: self.input,
+            input_layout: self.input_layout,
+            out_dir: self.out_dir,
+            options: self.options,
+            irradiance: self.irradiance,
+            reflections,
+            size: self.size,
+            layout,
+            format,
+            texels: self.texels,
+            sanitize: self.sanitize,
+            preview: self.preview,
+            threads: self.threads,
+            sh_coefficients: self.sh_coefficients,
+            sh_three: self.sh_three,
+            brdf_lut: self.brdf_lut,
+        })
+    }
+}
+
+/// The chain of `request`: its levels from the typed list of the lobe
+/// when one was given, else from its ladder.
+fn chain(
+    request: ChainRequest,
+    size: Option<usize>,
+    lobe: LobeKind,
+    (roughness_given, roughness): (bool, &[Typed]),
+    (shininess_given, shininess): (bool, &[Typed]),
+    roughness_ladder: Option<RoughnessLadder>,
+) -> Result<MipChain, InvalidJob> {
+    let size = size.unwrap_or(DEFAULT_CHAIN_SIZE);
+    let count = request
+        .count
+        .unwrap_or_else(|| MipChain::default_count(size));
+    let typed = |list: &[Typed], param: LobeParam| {
+        let values: Vec<f64> = list.iter().map(|t| t.value).collect();
+        if values.len() != count {
+            return Err(InvalidJob::ChainLength {
+                param,
+                values: values.len(),
+                levels: count,
+            });
+        }
+        let out_of_order = |w: &[f64]| match param {
+            LobeParam::Shininess => w[1] > w[0],
+            LobeParam::Roughness => w[1] < w[0],
+        };
+        if values.windows(2).any(out_of_order) {
+            return Err(InvalidJob::ChainOrder { param });
+        }
+        Ok(values)
+    };
+    let ladder = match lobe {
+        LobeKind::Ggx if roughness_given => {
+            ChainLadder::TypedRoughness(typed(roughness, LobeParam::Roughness)?)
+        }
+        LobeKind::Ggx => ChainLadder::Roughness {
+            count,
+            ladder: roughness_ladder.unwrap_or(RoughnessLadder::Linear),
+        },
+        LobeKind::Phong if shininess_given => {
+            ChainLadder::Shininess(typed(shininess, LobeParam::Shininess)?)
+        }
+        LobeKind::Phong => ChainLadder::Gloss {
+            count,
+            gloss: request.gloss.unwrap_or(DEFAULT_GLOSS),
+        },
+    };
+    Ok(MipChain {
+        size,
+        ladder,
+        exclude_base: request.exclude_base,
+    })
+}
+
+/// `list` with each text once; one number typed two ways is an error.
+fn unique(list: Vec<Typed>, param: LobeParam) -> Result<Vec<Typed>, InvalidJob> {
+    let mut seen: Vec<Typed> = Vec::new();
+    for t in list {
+        match seen.iter().find(|s| s.value == t.value) {
+            Some(s) if s.text == t.text => {}
+            Some(s) => {
+                return Err(InvalidJob::SameValue {
+                    param,
+                    first: s.text.clone(),
+                    second: t.text,
+                })
+            }
+            None => seen.push(t),
+        }
+    }
+    Ok(seen)
+}
