@@ -5,8 +5,8 @@
 //! mapping errors to exit codes lives here, so it can be tested without a
 //! process.
 
-mod capture_job;
-mod compare_job;
+mod capture;
+mod compare;
 mod prefilter;
 mod render_job;
 mod report;
@@ -14,12 +14,12 @@ mod roughness_ladder;
 mod staging;
 mod values;
 
-pub use capture_job::{
+pub use capture::{
     load_capture, load_capture_with, read_response_file, run_calibrate, run_merge, run_simulate,
     CalibrateJob, CaptureJobError, LoadedCapture, MergeJob, MergeOutcome, Refine, ResponseSource,
     SimulateJob, COVERAGE_SATURATED, COVERAGE_SEEN, COVERAGE_UNSEEN,
 };
-pub use compare_job::{
+pub use compare::{
     check_gates, compare_dirs, compare_files, run_study, CompareError, Exceeded, Gates, StudyJob,
 };
 pub use prefilter::{

@@ -418,9 +418,13 @@ fn read_maps(job: &RenderJob, report: &dyn JobReport) -> Result<Maps, RenderErro
             refl.sort_by(|a, b| a.0.total_cmp(&b.0));
             let s = job.shininess;
             let pick = choose(&refl.iter().map(|r| r.0).collect::<Vec<_>>(), s);
-            let irradiance = read_checked(&dir.join(&irr.path), layout(&irr.layout))?;
-            let read =
-                |k: usize| read_checked(&dir.join(&refl[k].1.path), layout(&refl[k].1.layout));
+            let irradiance = read_checked(&dir.join(&irr.path), layout(irr.layout.as_str()))?;
+            let read = |k: usize| {
+                read_checked(
+                    &dir.join(&refl[k].1.path),
+                    layout(refl[k].1.layout.as_str()),
+                )
+            };
             let used = |k: usize, weight: f64| MapUsed {
                 path: dir.join(&refl[k].1.path),
                 shininess: Some(refl[k].0),

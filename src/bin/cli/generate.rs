@@ -48,23 +48,43 @@ pub fn command<A: CommandFactory>() -> Command {
 /// ([`super::exit_usage`]).
 fn matches<A: CommandFactory>() -> ArgMatches {
     let mut cmd = command::<A>();
-    let matches = cmd
-        .try_get_matches_from_mut(std::env::args_os())
-        .unwrap_or_else(|e| super::exit_usage(e));
-    if let Some(what) = matches.get_one::<String>(GENERATE) {
-        let code = match generate(cmd, what) {
-            Ok(()) => 0,
-            Err(e) => {
-                // A closed pipe (`| head`) is no error of the tool's.
-                if e.kind() != std::io::ErrorKind::BrokenPipe {
-                    eprintln!("error: cannot write to stdout: {e}");
+    let asks = std::env::args_os().skip(1).any(|a| {
+        a.to_str()
+            .is_some_and(|a| a.split('=').next() == Some("--generate"))
+    });
+    if asks {
+        // `exclusive` waives the required arguments but not a required
+        // group (render's --maps or --irradiance): parse with neither
+        // required, then render the page from the command as it is.
+        let matches = relaxed(cmd.clone())
+            .try_get_matches_from(std::env::args_os())
+            .unwrap_or_else(|e| super::exit_usage(e));
+        if let Some(what) = matches.get_one::<String>(GENERATE) {
+            let code = match generate(cmd, what) {
+                Ok(()) => 0,
+                Err(e) => {
+                    // A closed pipe (`| head`) is no error of the tool's.
+                    if e.kind() != std::io::ErrorKind::BrokenPipe {
+                        eprintln!("error: cannot write to stdout: {e}");
+                    }
+                    i32::from(super::EXIT_ERROR)
                 }
-                i32::from(super::EXIT_ERROR)
-            }
-        };
-        std::process::exit(code);
+            };
+            std::process::exit(code);
+        }
     }
-    matches
+    cmd.try_get_matches_from_mut(std::env::args_os())
+        .unwrap_or_else(|e| super::exit_usage(e))
+}
+
+/// `cmd` with no argument and no group required.
+fn relaxed(cmd: Command) -> Command {
+    let groups: Vec<clap::Id> = cmd.get_groups().map(|g| g.get_id().clone()).collect();
+    let mut cmd = cmd.mut_args(|a| a.required(false));
+    for id in groups {
+        cmd = cmd.mut_group(id, |g| g.required(false));
+    }
+    cmd
 }
 
 /// The tool's arguments, parsed from [`matches`], and whether a flag (by

@@ -1,7 +1,7 @@
 //! The run's `manifest.json` (CONVENTIONS.md section 5).
 
 use super::{ChainLadder, LobeKind, PrefilterJob, Reflections, Typed};
-use crate::envmap::{EnvMap, Grid};
+use crate::envmap::EnvMap;
 use crate::io::{self, Manifest, ManifestOutput};
 use crate::prefilter::{Bounds, Lobe};
 
@@ -85,21 +85,15 @@ pub(super) fn manifest(
     params.insert("threads".into(), json!(job.threads));
     params.insert("sh".into(), job.options.sh.describe());
     params.insert("max_error".into(), json!(job.options.max_error));
-    let input_grid = match input.grid() {
-        Grid::Equirect { width, height } => {
-            json!({"layout": "equirect", "width": width, "height": height})
-        }
-        Grid::Cube { size } => json!({"layout": "cube", "size": size}),
-    };
     Manifest {
         tool: "prefilter".into(),
         version: env!("CARGO_PKG_VERSION").into(),
         input: job.input.display().to_string(),
         method: job.options.method.name().into(),
-        params,
+        params: params.into(),
         cube_rule: Some(io::CUBE_RULE.into()),
         sh_export: job.sh_three.then(|| super::SH_THREE_FILE.to_string()),
-        input_grid,
+        input_grid: Some(input.grid().into()),
         outputs,
     }
 }

@@ -127,7 +127,7 @@ pub(super) fn filter_one(
             Lobe::Irradiance => "irradiance",
             Lobe::Phong { .. } | Lobe::Ggx { .. } => "reflection",
         }
-        .to_string(),
+        .into(),
         shininess: match lobe {
             Lobe::Irradiance | Lobe::Ggx { .. } => None,
             Lobe::Phong { shininess } => Some(shininess),
@@ -139,7 +139,7 @@ pub(super) fn filter_one(
         path: names[0].clone(),
         faces: (job.layout == Layout::Faces).then(|| names.clone()),
         method: filtered.method.name().to_string(),
-        layout: job.layout.name().to_string(),
+        layout: job.layout.into(),
         width,
         height,
         seconds,
@@ -292,7 +292,7 @@ pub(super) fn filter_chain(
         path: file,
         faces: None,
         method,
-        layout: Layout::Cube.name().into(),
+        layout: Layout::Cube.into(),
         width: chain.size,
         height: chain.size,
         seconds: levels.iter().map(|l| l.seconds).sum(),

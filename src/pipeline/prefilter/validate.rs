@@ -330,3 +330,155 @@ fn unique(list: Vec<Typed>, param: LobeParam) -> Result<Vec<Typed>, InvalidJob> 
     }
     Ok(seen)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::prefilter::Lobe;
+
+    fn request() -> PrefilterRequest {
+        PrefilterRequest {
+            input: "in.hdr".into(),
+            input_layout: None,
+            out_dir: "out".into(),
+            options: Options::default(),
+            irradiance: true,
+            lobe: LobeKind::Phong,
+            shininess: None,
+            roughness: None,
+            roughness_ladder: None,
+            size: None,
+            layout: None,
+            format: Format::Exr,
+            texels: Texels::Float,
+            mip_chain: None,
+            sanitize: false,
+            preview: false,
+            threads: 1,
+            sh_coefficients: None,
+            sh_three: false,
+            brdf_lut: None,
+        }
+    }
+
+    fn typed(
+        texts: &[&str],
+        parse: fn(&str) -> Result<Typed, super::super::TypedError>,
+    ) -> Vec<Typed> {
+        texts.iter().map(|t| parse(t).unwrap()).collect()
+    }
+
+    #[test]
+    fn defaults_are_the_phong_maps_10_80_320_in_equirect_exr() {
+        let job = request().validate().unwrap();
+        let names: Vec<String> = job.reflections.maps().into_iter().map(|(_, n)| n).collect();
+        assert_eq!(
+            names,
+            ["reflection_s10", "reflection_s80", "reflection_s320"]
+        );
+        assert_eq!((job.layout, job.texels), (Layout::Equirect, Texels::Float));
+    }
+
+    #[test]
+    fn each_rule_gives_its_own_error() {
+        let ggx_with_shininess = PrefilterRequest {
+            lobe: LobeKind::Ggx,
+            shininess: Some(typed(&["10"], Typed::shininess)),
+            ..request()
+        };
+        assert_eq!(
+            ggx_with_shininess.validate().unwrap_err(),
+            InvalidJob::ShininessForGgx
+        );
+        let two_spellings = PrefilterRequest {
+            shininess: Some(typed(&["10", "1e1"], Typed::shininess)),
+            ..request()
+        };
+        assert_eq!(
+            two_spellings.validate().unwrap_err(),
+            InvalidJob::SameValue {
+                param: LobeParam::Shininess,
+                first: "10".into(),
+                second: "1e1".into()
+            }
+        );
+        let cross_ktx2 = PrefilterRequest {
+            format: Format::Ktx2,
+            layout: Some(Layout::Cross),
+            ..request()
+        };
+        assert_eq!(
+            cross_ktx2.validate().unwrap_err(),
+            InvalidJob::LayoutOfContainer {
+                format: Format::Ktx2,
+                layout: Layout::Cross
+            }
+        );
+        let chain = ChainRequest {
+            count: Some(3),
+            gloss: None,
+            exclude_base: false,
+        };
+        let short_list = PrefilterRequest {
+            format: Format::Dds,
+            mip_chain: Some(chain),
+            shininess: Some(typed(&["100", "10"], Typed::shininess)),
+            ..request()
+        };
+        assert_eq!(
+            short_list.validate().unwrap_err(),
+            InvalidJob::ChainLength {
+                param: LobeParam::Shininess,
+                values: 2,
+                levels: 3
+            }
+        );
+        let rising = PrefilterRequest {
+            format: Format::Dds,
+            mip_chain: Some(chain),
+            shininess: Some(typed(&["1", "10", "100"], Typed::shininess)),
+            ..request()
+        };
+        assert_eq!(
+            rising.validate().unwrap_err(),
+            InvalidJob::ChainOrder {
+                param: LobeParam::Shininess
+            }
+        );
+        // No message of the library names a flag.
+        for e in [
+            InvalidJob::ShininessForGgx,
+            InvalidJob::LadderAndRoughness,
+            InvalidJob::NothingToDo,
+            InvalidJob::ChainOrder {
+                param: LobeParam::Roughness,
+            },
+        ] {
+            assert!(!e.to_string().contains("--"), "{e}");
+        }
+    }
+
+    #[test]
+    fn a_ggx_chain_without_a_list_takes_the_linear_ladder() {
+        let job = PrefilterRequest {
+            lobe: LobeKind::Ggx,
+            format: Format::Ktx2,
+            size: Some(16),
+            mip_chain: Some(ChainRequest {
+                count: None,
+                gloss: None,
+                exclude_base: false,
+            }),
+            ..request()
+        }
+        .validate()
+        .unwrap();
+        let chain = job.reflections.chain().unwrap();
+        // Down to 4x4 from 16: three levels, roughness 0, 1/2, 1.
+        assert_eq!(
+            chain.ladder.lobes(),
+            [0.0, 0.5, 1.0].map(|roughness| Lobe::Ggx { roughness })
+        );
+        assert_eq!(job.layout, Layout::Cube);
+    }
+}

@@ -2,9 +2,27 @@
 //! (CONVENTIONS.md section 5). Paths are relative to the folder. Keys may be
 //! added over time; the ones of the convention are never removed or
 //! renamed.
+//!
+//! The manifest is the serialisation of typed values: the kind and layout
+//! of each output, the run's method and lobe are enums ([`values`]), the
+//! run's settings and the input's grid structs ([`params`]), in the key
+//! order manifests have always had, so that a manifest written before
+//! them reads, and one written now has the same bytes. A run-time key of
+//! the whole run (the SIMD level that ran, say) goes into [`Manifest`] as
+//! an `Option` field with `skip_serializing_if`, after `cube_rule`.
 
-use serde::{Deserialize, Serialize, Serializer};
+mod params;
+mod values;
+
+// Named outside `io` once `io` re-exports them (a line of its own
+// `pub use manifest::...`); until then they are built from the names and
+// grids the writers have (`From<&str>`, `From<Layout>`, `From<Grid>`).
+use params::{InputGrid, Params};
+use values::{OutputKind, OutputLayout, RunMethod};
+
+use serde::{Deserialize, Deserializer, Serialize};
 use std::path::Path;
+use values::whole_as_integer;
 
 /// The whole manifest.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -16,9 +34,9 @@ pub struct Manifest {
     /// The input file, as given.
     pub input: String,
     /// The method asked for.
-    pub method: String,
+    pub method: RunMethod,
     /// The settings of the run.
-    pub params: serde_json::Map<String, serde_json::Value>,
+    pub params: Params,
     /// The face rule of the folder's cube files, [`super::CUBE_RULE`];
     /// `None` in manifests written before the rule, whose cube files are
     /// mirrored in x against it.
@@ -27,9 +45,10 @@ pub struct Manifest {
     /// `--sh-export three`: the three.js light-probe file in the folder.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sh_export: Option<String>,
-    /// The input map's grid: `{"layout": "equirect", "width": .., "height": ..}`.
-    #[serde(default)]
-    pub input_grid: serde_json::Value,
+    /// The input map's grid; `null` in manifests written before it (or
+    /// with one this version does not read).
+    #[serde(default, deserialize_with = "lenient_grid")]
+    pub input_grid: Option<InputGrid>,
     /// One entry per output map.
     pub outputs: Vec<ManifestOutput>,
 }
@@ -37,8 +56,8 @@ pub struct Manifest {
 /// One output map.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ManifestOutput {
-    /// `"irradiance"`, `"reflection"` or `"reflection_chain"`.
-    pub kind: String,
+    /// What the output is.
+    pub kind: OutputKind,
     /// The shininess of a reflection map, `null` for irradiance; whole
     /// numbers are written without a fraction (`80`, `2.5`).
     #[serde(serialize_with = "whole_as_integer")]
@@ -54,8 +73,8 @@ pub struct ManifestOutput {
     pub faces: Option<Vec<String>>,
     /// The method that made it.
     pub method: String,
-    /// `"equirect"`, `"cross"` or `"faces"`.
-    pub layout: String,
+    /// How the file lays its texels out.
+    pub layout: OutputLayout,
     /// Width of the written image (an equirect map, a cross, a face).
     pub width: usize,
     /// Height of the written image.
@@ -144,12 +163,11 @@ impl ManifestOutput {
     }
 }
 
-fn whole_as_integer<S: Serializer>(value: &Option<f64>, serializer: S) -> Result<S::Ok, S::Error> {
-    match value {
-        Some(v) if v.fract() == 0.0 && v.abs() < 9.0e15 => serializer.serialize_i64(*v as i64),
-        Some(v) => serializer.serialize_f64(*v),
-        None => serializer.serialize_none(),
-    }
+/// The input grid, or `None` for one this version does not read (the
+/// manifest still reads: folder comparison needs only the outputs).
+fn lenient_grid<'de, D: Deserializer<'de>>(d: D) -> Result<Option<InputGrid>, D::Error> {
+    let value = serde_json::Value::deserialize(d)?;
+    Ok(serde_json::from_value(value).ok())
 }
 
 impl Manifest {
@@ -174,42 +192,4 @@ impl Manifest {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn shininess_is_written_as_typed_numbers() {
-        let out = |s: Option<f64>| ManifestOutput {
-            kind: "reflection".into(),
-            shininess: s,
-            roughness: None,
-            path: "reflection_s80.exr".into(),
-            faces: None,
-            method: "accurate".into(),
-            layout: "equirect".into(),
-            width: 128,
-            height: 64,
-            seconds: 0.5,
-            bounds_tolerance: Some(1e-5),
-            evaluations: 10,
-            in_cone: 9,
-            why: None,
-            sh: None,
-            reduced: None,
-            preview: None,
-            preview_faces: None,
-            levels: None,
-        };
-        let text = |s| serde_json::to_string(&out(s)).unwrap();
-        assert!(
-            text(Some(80.0)).contains("\"shininess\":80,"),
-            "{}",
-            text(Some(80.0))
-        );
-        assert!(text(Some(2.5)).contains("\"shininess\":2.5,"));
-        assert!(text(None).contains("\"shininess\":null,"));
-        assert!(!text(None).contains("faces"));
-        let back: ManifestOutput = serde_json::from_str(&text(Some(80.0))).unwrap();
-        assert_eq!(back, out(Some(80.0)));
-    }
-}
+mod tests;

@@ -1,0 +1,217 @@
+//! A capture folder read and checked before anything is written: the
+//! frames, their sizes and exposures, the IMU log and each frame's place
+//! in it, the response.
+
+use super::*;
+
+/// A capture set read and checked.
+pub struct LoadedCapture {
+    /// The camera.
+    pub camera: Camera,
+    /// Frame paths as listed (relative).
+    pub files: Vec<String>,
+    /// Frames.
+    pub frames: Vec<Frame>,
+    /// `ln` of exposure x gain.
+    pub ln_t: Vec<f64>,
+    /// IMU orientation at each frame: the slerp of the two samples around
+    /// its time, as CONVENTIONS section 6 defines it. Placement without
+    /// refinement uses it, a frame refinement cannot match keeps it, and
+    /// the report gives it as `q_imu`.
+    pub q_imu: Vec<DQuat>,
+    /// The same, smoothed around the frame's time
+    /// ([`ImuLog::smoothed_at`]): refinement's IMU terms, where the raw
+    /// log's white noise would otherwise pass into the world frame of every
+    /// matched set.
+    pub q_prior: Vec<DQuat>,
+    /// The log samples each `q_prior` averages, with their weights
+    /// ([`ImuLog::smoothed_weights`]).
+    pub prior_weights: Vec<Vec<(usize, f64)>>,
+    /// Each frame's time in seconds since the IMU log's first sample: the
+    /// origin of refinement's drift model, where the IMU's world is the
+    /// log's, so that a clock that starts at a phone's uptime or the Unix
+    /// epoch changes nothing.
+    pub times: Vec<f64>,
+    /// The response named by the capture, if any.
+    pub response: Option<PathBuf>,
+    /// Every file the capture set names, as joined to its folder:
+    /// `capture.json`, the log, the frames and the response.
+    pub files_read: Vec<PathBuf>,
+    /// Which codes are clipped, measured from the frames.
+    pub clip: ClipMeasure,
+    /// Per frame and channel, the sensor noise in codes, measured on the
+    /// frame when first asked for ([`LoadedCapture::noise`]).
+    noise: std::sync::OnceLock<Vec<[f64; 3]>>,
+}
+
+impl LoadedCapture {
+    /// Per frame and channel, the sensor noise in codes
+    /// ([`crate::capture::noise`]): measured on first use, since a merge
+    /// with a known response and no refinement never needs it.
+    pub fn noise(&self) -> &[[f64; 3]] {
+        self.noise.get_or_init(|| {
+            use rayon::prelude::*;
+            self.frames
+                .par_iter()
+                .map(|f| frame_noise(f, &self.clip.clip))
+                .collect()
+        })
+    }
+}
+
+/// Reads and checks a capture set (CONVENTIONS section 6), its files
+/// inside its folder ([`OutsidePaths::Refuse`]); warnings go to `report`.
+pub fn load_capture(dir: &Path, report: &dyn JobReport) -> Result<LoadedCapture, CaptureJobError> {
+    load_capture_with(dir, OutsidePaths::Refuse, report)
+}
+
+/// [`load_capture`] with files outside the folder refused or allowed as
+/// `outside` says. Every step is linear in the frames (each frame is
+/// read, checked and placed once, by a binary search in the log), with
+/// a progress stage counting them.
+pub fn load_capture_with(
+    dir: &Path,
+    outside: OutsidePaths,
+    report: &dyn JobReport,
+) -> Result<LoadedCapture, CaptureJobError> {
+    let json_path = dir.join("capture.json");
+    let text = read_text(
+        &json_path,
+        CAPTURE_JSON_MAX_BYTES,
+        "a capture.json of up to 100,000 frames",
+    )?;
+    let spec = parse_capture_json(&json_path, &text)?;
+    drop(text);
+    let inside = |key: &str, file: &str| resolve_in_folder(dir, &json_path, key, file, outside);
+    let imu_path = inside("imu", &spec.imu)?;
+    let frame_paths: Vec<PathBuf> = spec
+        .frames
+        .iter()
+        .enumerate()
+        .map(|(k, f)| inside(&format!("frames[{k}].file"), &f.file))
+        .collect::<Result<_, _>>()?;
+    let response = spec
+        .response
+        .as_deref()
+        .map(|r| inside("response", r))
+        .transpose()?;
+    let imu_text = read_text(&imu_path, IMU_MAX_BYTES, "an IMU log of an hour at 1 kHz")?;
+    let (log, warnings): (ImuLog, _) = parse_imu_csv(&imu_path, &imu_text)?;
+    drop(imu_text);
+    for w in warnings {
+        report.warn(&w);
+    }
+    let mut frames = Vec::with_capacity(spec.frames.len());
+    let mut times = Vec::new();
+    let mut isos = Vec::new();
+    let mut q_imu = Vec::new();
+    let mut q_prior = Vec::new();
+    let mut prior_weights = Vec::new();
+    report.stage_started("load", spec.frames.len() as u64, "frames");
+    let camera_size = (spec.camera.width, spec.camera.height);
+    for (fs, path) in spec.frames.iter().zip(&frame_paths) {
+        let path = path.clone();
+        // The size from the header, before decoding: a frame that claims
+        // 16384 x 16384 costs nothing.
+        let frame = read_frame(&path, Some(camera_size), |w, h| {
+            format!(
+                "{w}x{h} differs from the camera's {}x{} in {}",
+                camera_size.0,
+                camera_size.1,
+                json_path.display()
+            )
+        })?;
+        let exif = if fs.exposure_s.is_none() || fs.iso.is_none() {
+            Some(io::read_exif_exposure(&path))
+        } else {
+            None
+        };
+        let t = fs
+            .exposure_s
+            .or(exif.and_then(|e| e.exposure_s))
+            .ok_or_else(|| {
+                frame_err(
+                    &path,
+                    format!(
+                        "no exposure time: no exposure_s in {} and no ExposureTime in the EXIF",
+                        json_path.display()
+                    ),
+                )
+            })?;
+        let in_log = |e| frame_err(&path, format!("{e} in {}", imu_path.display()));
+        let (q, snapped) = log.at_frame(fs.t).map_err(in_log)?;
+        if let Some(s) = snapped {
+            report.warn(&format!(
+                "{}: frame time {} s is {:.4} s {} IMU sample in {} (within one sample interval, {:.4} s): it takes that sample's orientation",
+                path.display(),
+                short_seconds(fs.t),
+                s.by,
+                match s.end {
+                    LogEnd::First => "before the first",
+                    LogEnd::Last => "after the last",
+                },
+                imu_path.display(),
+                s.interval
+            ));
+        }
+        let at = snapped.map_or(fs.t, |s| s.time);
+        q_prior.push(log.smoothed_at(at, SMOOTH_HALF_S).map_err(in_log)?);
+        prior_weights.push(log.smoothed_weights(at, SMOOTH_HALF_S).map_err(in_log)?);
+        times.push(t);
+        isos.push(fs.iso.or(exif.and_then(|e| e.iso)));
+        q_imu.push(q);
+        frames.push(frame);
+        report.advance(1);
+    }
+    report.output_finished();
+    // ISO is a gain relative to the first frame's, when every frame has one.
+    let gains: Vec<f64> = match isos.iter().copied().collect::<Option<Vec<f64>>>() {
+        Some(v) => v.iter().map(|iso| iso / v[0]).collect(),
+        None => {
+            if isos.iter().any(Option::is_some) {
+                report.warn(&format!(
+                    "{}: only some frames have an ISO; ISO is ignored",
+                    json_path.display()
+                ));
+            }
+            vec![1.0; frames.len()]
+        }
+    };
+    let ln_t = times
+        .iter()
+        .zip(&gains)
+        .map(|(t, g)| (t * g).ln())
+        .collect();
+    let clip = Clip::measure(&frames.iter().collect::<Vec<_>>());
+    let files_read = [json_path.clone(), imu_path.clone()]
+        .into_iter()
+        .chain(frame_paths)
+        .chain(response.clone())
+        .collect();
+    Ok(LoadedCapture {
+        camera: spec.camera,
+        files: spec.frames.iter().map(|f| f.file.clone()).collect(),
+        frames,
+        ln_t,
+        q_imu,
+        q_prior,
+        prior_weights,
+        times: spec.frames.iter().map(|f| f.t - log.times()[0]).collect(),
+        response,
+        files_read,
+        clip,
+        noise: std::sync::OnceLock::new(),
+    })
+}
+
+/// A time for a message: to the microsecond, trailing zeros dropped
+/// (`-0.005`, never 300 digits of `-1e-300`).
+fn short_seconds(t: f64) -> String {
+    let s = format!("{t:.6}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    if s == "-0" {
+        "0".to_string()
+    } else {
+        s.to_string()
+    }
+}

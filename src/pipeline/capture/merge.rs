@@ -1,0 +1,351 @@
+//! `capture-merge`: a loaded capture to a map, its coverage PNG and its
+//! report, staged and committed together.
+
+use super::*;
+
+/// Where a merge's response comes from.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ResponseSource {
+    /// A file (`--response` or `capture.json`'s `response`).
+    File(PathBuf),
+    /// Recovered from the capture.
+    Capture,
+}
+
+/// `capture-merge CAPTURE_DIR -o OUT`.
+#[derive(Clone, Debug)]
+pub struct MergeJob {
+    /// The capture folder.
+    pub capture: PathBuf,
+    /// The map (`.exr` or `.hdr`).
+    pub output: PathBuf,
+    /// Output width (height is half).
+    pub width: usize,
+    /// `--response`, overriding `capture.json`.
+    pub response: Option<PathBuf>,
+    /// How unseen texels are filled.
+    pub fill: Fill,
+    /// Coverage PNG.
+    pub coverage: Option<PathBuf>,
+    /// Report JSON.
+    pub report: Option<PathBuf>,
+    /// Whether to refine the IMU orientations by feature matching.
+    pub refine: Refine,
+    /// Whether `capture.json` may name files outside the capture's folder.
+    pub outside_paths: OutsidePaths,
+}
+
+/// Orientation refinement.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Refine {
+    /// Features matched against the running merge, Kabsch in RANSAC.
+    Features,
+    /// The IMU orientations as they are.
+    None,
+}
+
+/// What a merge produced.
+pub struct MergeOutcome {
+    /// The merged map and texel states.
+    pub merged: Merged,
+    /// The report (as written with `--report`).
+    pub report: Value,
+}
+
+pub(super) fn quat_json(q: DQuat) -> Value {
+    json!([q.w, q.x, q.y, q.z])
+}
+
+/// Reads a capture, merges it and writes the map, coverage and report.
+pub fn run_merge(job: &MergeJob, report: &dyn JobReport) -> Result<MergeOutcome, CaptureJobError> {
+    let started = Instant::now();
+    io::Format::from_path(&job.output)?;
+    check_output(&job.output)?;
+    for p in job.coverage.iter().chain(&job.report) {
+        check_output(p)?;
+    }
+    let targets: Vec<&Path> = std::iter::once(job.output.as_path())
+        .chain(job.coverage.as_deref())
+        .chain(job.report.as_deref())
+        .collect();
+    for (k, a) in targets.iter().enumerate() {
+        if targets[..k].contains(a) {
+            return Err(IoError::Write {
+                path: a.to_path_buf(),
+                source: std::io::Error::other("named for two outputs of the same run"),
+            }
+            .into());
+        }
+    }
+    let cap = load_capture_with(&job.capture, job.outside_paths, report)?;
+    let inputs: Vec<PathBuf> = cap
+        .files_read
+        .iter()
+        .cloned()
+        .chain(job.response.clone())
+        .collect();
+    refuse_overwrite(targets.iter().copied(), &inputs)?;
+    // Staged once the inputs are known good: a bad input leaves not even
+    // a staging folder behind.
+    let staged = StagedOutputs::new(&targets, "capture-merge")?;
+    let named = job.response.clone().or(cap.response.clone());
+    let clip = cap.clip.clip;
+    // Frames start where the IMU puts them (CONVENTIONS section 6).
+    let placed: Vec<Placed> = cap
+        .frames
+        .iter()
+        .zip(&cap.q_imu)
+        .zip(&cap.ln_t)
+        .map(|((frame, &q), &ln_t)| Placed { frame, q, ln_t })
+        .collect();
+    let (response, source, samples): (InverseResponse, ResponseSource, Option<usize>) = match named
+    {
+        Some(path) => {
+            let (r, warnings) = read_response_file(&path)?;
+            for w in warnings {
+                report.warn(&w);
+            }
+            (r, ResponseSource::File(path), None)
+        }
+        None => {
+            let rec = recover_response(&placed, &cap.camera, DEFAULT_LAMBDA, &clip, cap.noise()).ok_or_else(|| {
+                frame_err(
+                    &job.capture,
+                    "no response given and no scene point is seen at two exposures to recover one; pass --response FILE",
+                )
+            })?;
+            (rec.response, ResponseSource::Capture, Some(rec.samples))
+        }
+    };
+    let refined: Option<Refinement> = match job.refine {
+        Refine::None => None,
+        Refine::Features => {
+            report.output_started("refine", 1);
+            let input: Vec<RefineFrame> = placed
+                .iter()
+                .zip(&cap.q_prior)
+                .zip(&cap.times)
+                .zip(cap.noise())
+                .zip(&cap.prior_weights)
+                .map(|((((p, &prior), &t), noise), weights)| RefineFrame {
+                    frame: p.frame,
+                    imu: p.q,
+                    prior,
+                    t,
+                    noise: noise[1],
+                    weights,
+                })
+                .collect();
+            let r = refine(&input, &cap.camera, &response, &clip);
+            report.advance(1);
+            report.output_finished();
+            Some(r)
+        }
+    };
+    let placed: Vec<Placed> = match &refined {
+        None => placed,
+        Some(r) => placed
+            .iter()
+            .zip(&r.frames)
+            .map(|(p, r)| Placed { q: r.q, ..*p })
+            .collect(),
+    };
+    // A response recovered from the capture is recovered again once the
+    // frames are refined: recovery pairs the pixels that land on the same
+    // direction, and the IMU's placement pairs pixels degrees apart (16
+    // pixels of a 640 x 480 frame at 1.5 degrees), which bends the curve
+    // away from code 128 and casts the map (blue -3 % in
+    // scripts/pipeline.sh's capture before this pass).
+    let (response, samples) = match (&source, &refined) {
+        (ResponseSource::Capture, Some(_)) => {
+            match recover_response(&placed, &cap.camera, DEFAULT_LAMBDA, &clip, cap.noise()) {
+                Some(rec) => (rec.response, Some(rec.samples)),
+                None => (response, samples),
+            }
+        }
+        _ => (response, samples),
+    };
+    let height = job.width / 2;
+    report.output_started("merge", height as u64);
+    let merged = merge(
+        &placed,
+        &cap.camera,
+        &response,
+        &clip,
+        job.width,
+        job.fill,
+        &|n| report.advance(n),
+    );
+    report.output_finished();
+    let frames_json: Vec<Value> = cap
+        .files
+        .iter()
+        .zip(&cap.q_imu)
+        .enumerate()
+        .map(|(k, (f, &q))| match &refined {
+            None => json!({"file": f, "q_imu": quat_json(q), "q_refined": quat_json(q),
+                           "correction_deg": 0.0, "inliers": Value::Null, "refined": false}),
+            Some(r) => {
+                let r = &r.frames[k];
+                json!({"file": f, "q_imu": quat_json(q), "q_refined": quat_json(r.q),
+                       "correction_deg": angle_between_deg(q, r.q),
+                       "inliers": r.inliers, "edges": r.edges, "refined": r.linked,
+                       "rejected": r.unlinked.map(|u| u.describe())})
+            }
+        })
+        .collect();
+    if let Some(r) = &refined {
+        let alone = r.frames.iter().filter(|x| !x.linked).count();
+        if alone > 0 {
+            report.warn(&format!(
+                "{}: {alone} of {} frames matched no other frame and keep their IMU orientation{}, or follow the bracket mates they share IMU samples with (see the report's refinement)",
+                job.capture.display(),
+                r.frames.len(),
+                match r.model {
+                    Model::Drift { .. } => ", less the IMU's drift",
+                    _ => "",
+                }
+            ));
+        }
+    }
+    let mut response_doc = response_json(&response);
+    match &source {
+        ResponseSource::File(p) => response_doc["source"] = json!(p.display().to_string()),
+        ResponseSource::Capture => {
+            response_doc["source"] = json!("capture");
+            response_doc["samples"] = json!(samples);
+        }
+    }
+    let doc = json!({
+        "tool": "capture-merge",
+        "version": env!("CARGO_PKG_VERSION"),
+        "capture": job.capture.display().to_string(),
+        "output": job.output.display().to_string(),
+        "width": job.width,
+        "height": height,
+        "refine": match job.refine { Refine::Features => "features", Refine::None => "none" },
+        "refinement": refined.as_ref().map(refinement_json),
+        "clip": {"margin": cap.clip.clip.margin, "samples": cap.clip.samples},
+        "frames": frames_json,
+        "response": response_doc,
+        "coverage": merged.coverage,
+        "saturated": merged.saturated,
+        "seconds": started.elapsed().as_secs_f64(),
+    });
+    let out = &job.output;
+    io::write_map(&merged.map, &staged.path(out), &WriteOptions::default())
+        .map_err(|e| staged.rename_error(out, e))?;
+    if let Some(p) = &job.coverage {
+        io::write_frame(
+            &staged.path(p),
+            &coverage_image(&merged, job.width, job.fill),
+        )
+        .map_err(|e| staged.rename_error(p, e))?;
+    }
+    if let Some(p) = &job.report {
+        write_json(&staged.path(p), &doc).map_err(|e| staged.rename_error(p, e))?;
+    }
+    let last: Vec<&str> = job
+        .report
+        .iter()
+        .filter_map(|p| p.file_name().and_then(|n| n.to_str()))
+        .collect();
+    staged.commit(&targets, &last)?;
+    Ok(MergeOutcome {
+        merged,
+        report: doc,
+    })
+}
+
+/// The report's account of a refinement: what was done with the IMU and
+/// why, and the measured noise levels.
+fn refinement_json(r: &Refinement) -> Value {
+    let confidence = 100.0 * crate::capture::refine::solve::DRIFT_CONFIDENCE;
+    let test = |chi2: f64, redundancy: f64| {
+        format!(
+            "chi-square {chi2:.1}, against {:.1} for 3 and {redundancy:.0} degrees of freedom (3 times F's quantile, the IMU's noise being measured)",
+            crate::capture::refine::solve::drift_threshold(redundancy.max(1.0))
+        )
+    };
+    let (model, why, drift) = match r.model {
+        Model::Drift {
+            rate,
+            standard_error,
+            chi2,
+            redundancy,
+        } => (
+            "drift",
+            format!(
+                "the IMU's drift differs from zero at {confidence} % confidence ({}): removed",
+                test(chi2, redundancy)
+            ),
+            json!({"deg_per_s": [rate.x.to_degrees(), rate.y.to_degrees(), rate.z.to_degrees()],
+                   "standard_error_deg_per_s": standard_error.to_degrees(), "chi2": chi2,
+                   "redundancy": redundancy}),
+        ),
+        Model::Offset { chi2, redundancy } => (
+            "offset",
+            format!(
+                "the drift the matched frames show ({}) does not differ from zero at {confidence} % confidence: each matched set keeps the IMU's mean orientation",
+                test(chi2, redundancy)
+            ),
+            json!({"chi2": chi2, "redundancy": redundancy}),
+        ),
+        Model::None if r.edges > 0 => (
+            "none",
+            format!(
+                "{} pairs matched, but none agreed with the IMU and the other pairs: every frame keeps its IMU orientation",
+                r.edges
+            ),
+            Value::Null,
+        ),
+        Model::None => (
+            "none",
+            "no pair of frames matched: every frame keeps its IMU orientation".to_string(),
+            Value::Null,
+        ),
+    };
+    let finite = |v: f64| if v.is_finite() { json!(v) } else { Value::Null };
+    json!({
+        "model": model,
+        "why": why,
+        "drift": drift,
+        "pairs": r.pairs,
+        "edges": r.edges,
+        "edges_kept": r.kept,
+        "sets": r.sets,
+        "rounds": r.rounds,
+        "match_noise_px": finite(r.match_noise_px),
+        "imu_noise_deg": finite(r.imu_noise_deg),
+    })
+}
+
+/// Coverage colour of a texel seen by at least one frame, unclipped.
+pub const COVERAGE_SEEN: [u8; 3] = [255, 255, 255];
+/// A texel clipped in every frame that saw it: a lower bound.
+pub const COVERAGE_SATURATED: [u8; 3] = [255, 0, 0];
+/// A texel no frame saw, filled by `--fill nearest` or `blur`.
+pub const COVERAGE_FILLED: [u8; 3] = [0, 0, 255];
+/// A texel no frame saw, left 0 (`--fill none`).
+pub const COVERAGE_UNSEEN: [u8; 3] = [0, 0, 0];
+
+/// The coverage PNG: one pixel per texel, coloured by what became of it.
+/// Unseen texels are black when left 0 and blue when filled (red 0 in
+/// both, so "seen" is "red channel non-zero").
+fn coverage_image(m: &Merged, width: usize, fill: Fill) -> io::Frame8 {
+    let codes = m
+        .state
+        .iter()
+        .flat_map(|s| match (s, fill) {
+            (TexelState::Seen, _) => COVERAGE_SEEN,
+            (TexelState::Saturated, _) => COVERAGE_SATURATED,
+            (TexelState::Unseen, Fill::None) => COVERAGE_UNSEEN,
+            (TexelState::Unseen, Fill::Nearest | Fill::Blur) => COVERAGE_FILLED,
+        })
+        .collect();
+    io::Frame8 {
+        width,
+        height: width / 2,
+        codes,
+    }
+}
