@@ -5,25 +5,31 @@
 //! mapping errors to exit codes lives here, so it can be tested without a
 //! process.
 
-mod capture_job;
-mod compare_job;
-mod prefilter_job;
+mod capture;
+mod compare;
+mod prefilter;
 mod render_job;
+mod report;
 mod roughness_ladder;
 mod staging;
+mod values;
 
-pub use capture_job::{
+pub use capture::{
     load_capture, load_capture_with, read_response_file, run_calibrate, run_merge, run_simulate,
     CalibrateJob, CaptureJobError, LoadedCapture, MergeJob, MergeOutcome, Refine, ResponseSource,
     SimulateJob, COVERAGE_SATURATED, COVERAGE_SEEN, COVERAGE_UNSEEN,
 };
-pub use compare_job::{
+pub use compare::{
     check_gates, compare_dirs, compare_files, run_study, CompareError, Exceeded, Gates, StudyJob,
 };
-pub use prefilter_job::{
-    run_prefilter, BrdfLut, JobError, JobReport, MipChain, PrefilterJob, Shininess,
+pub use prefilter::{
+    chain_order, check_lobe_lists, run_prefilter, BrdfLut, ChainLadder, ChainRequest, Gloss,
+    InvalidJob, JobError, LobeKind, LobeParam, MipChain, PrefilterJob, PrefilterRequest,
+    Reflections, Texels, Typed, TypedError, DEFAULT_CHAIN_SIZE, DEFAULT_GLOSS, DEFAULT_ROUGHNESS,
+    DEFAULT_SHININESS,
 };
 pub use render_job::{rgb, run_render, MapSource, MapUsed, RenderError, RenderJob, RenderSummary};
+pub use report::JobReport;
 pub use roughness_ladder::{ParseLadderError, RoughnessLadder};
 
 /// The count of NaN or infinite texels of `map` and where the first one is

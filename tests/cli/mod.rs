@@ -5,5 +5,6 @@
 
 mod capture;
 mod compare;
+mod man_pages;
 mod prefilter;
 mod render;
