@@ -102,7 +102,10 @@ pub use frames::{
 };
 pub use image::{read_image, write_images, Image};
 pub use layout::{face_paths, faces_base};
-pub use manifest::{ChainLevel, Manifest, ManifestOutput};
+pub use manifest::{
+    BrdfLutParams, ChainLevel, ChainParams, InputGrid, LobeName, Manifest, ManifestOutput,
+    OutputKind, OutputLayout, Params, PrefilterParams, RunMethod,
+};
 pub use options::{Format, Layout, Limits, ReadOptions, WriteOptions};
 pub use table::write_table;
 

@@ -14,11 +14,8 @@
 mod params;
 mod values;
 
-// Named outside `io` once `io` re-exports them (a line of its own
-// `pub use manifest::...`); until then they are built from the names and
-// grids the writers have (`From<&str>`, `From<Layout>`, `From<Grid>`).
-use params::{InputGrid, Params};
-use values::{OutputKind, OutputLayout, RunMethod};
+pub use params::{BrdfLutParams, ChainParams, InputGrid, Params, PrefilterParams};
+pub use values::{LobeName, OutputKind, OutputLayout, RunMethod};
 
 use serde::{Deserialize, Deserializer, Serialize};
 use std::path::Path;
