@@ -15,6 +15,8 @@
 //!   smooth normals, placed in the world.
 //! - [`render`]: a software rasteriser that lights a mesh with the maps
 //!   and composites it, with its shadow, into a photograph.
+//! - [`simd`]: the instruction-set level the vector kernels run at,
+//!   detected once (`LIGHTPROBE_SIMD` forces one); no level changes a byte.
 //! - [`pipeline`]: each tool's job from a typed configuration, files in,
 //!   files out; the binaries only parse arguments and show progress.
 #![deny(unsafe_code)]
@@ -28,4 +30,5 @@ pub mod mesh;
 pub mod pipeline;
 pub mod prefilter;
 pub mod render;
+pub mod simd;
 pub mod sphere;
