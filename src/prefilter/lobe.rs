@@ -170,14 +170,17 @@ impl Lobe {
         }
     }
 
-    /// The lobe's zonal (Legendre) coefficients `rho_l`, `l < bands`, for
-    /// GGX, normalised to `rho_0 = 1` (all 1 for a delta); `None` for the
-    /// cosine powers, whose closed forms live with the SH method.
-    pub(crate) fn ggx_zonal_coefficients(&self, bands: usize) -> Option<Vec<f64>> {
+    /// The lobe's zonal (Legendre) coefficients `rho_l`, `l < bands`,
+    /// normalised to `rho_0 = 1`: filtering multiplies a map's `L_lm` by
+    /// `rho_l` (the Funk-Hecke theorem, `rho_l = 2 pi integral k(t) P_l(t)
+    /// dt`). The cosine powers in closed form, GGX by converged quadrature
+    /// (`ggx.rs`; all 1 for a delta).
+    pub(crate) fn zonal_coefficients(&self, bands: usize) -> Vec<f64> {
         match *self {
-            _ if self.is_delta() => Some(vec![1.0; bands]),
-            Lobe::Ggx { roughness } => Some(ggx::zonal_coefficients(ggx::h_of(roughness), bands)),
-            _ => None,
+            Lobe::Irradiance => clamped_cosine_kernel(bands),
+            Lobe::Phong { shininess } => phong_kernel(shininess, bands),
+            _ if self.is_delta() => vec![1.0; bands],
+            Lobe::Ggx { roughness } => ggx::zonal_coefficients(ggx::h_of(roughness), bands),
         }
     }
 
@@ -250,6 +253,46 @@ impl Lobe {
             Grid::equirect(side)
         }
     }
+}
+
+/// The clamped cosine over `pi` (Ramamoorthi and Hanrahan 2001, eq. 8 over
+/// `pi`): `rho_0 = 1`, `rho_1 = 2/3`, odd `l > 1`: 0, even `l`:
+/// `2 (-1)^(l/2 - 1) / ((l + 2)(l - 1)) l! / (2^l ((l/2)!)^2)`, with the
+/// central binomial ratio `c_l = l! / (2^l ((l/2)!)^2)` by
+/// `c_{l+2} = c_l (l + 1) / (l + 2)` so that nothing overflows.
+fn clamped_cosine_kernel(bands: usize) -> Vec<f64> {
+    let mut central = 1.0;
+    (0..bands)
+        .map(|l| match l {
+            0 => 1.0,
+            1 => 2.0 / 3.0,
+            _ if l % 2 == 1 => 0.0,
+            _ => {
+                central *= (l - 1) as f64 / l as f64;
+                let sign = if (l / 2) % 2 == 1 { 1.0 } else { -1.0 };
+                2.0 * sign / ((l + 2) as f64 * (l - 1) as f64) * central
+            }
+        })
+        .collect()
+}
+
+/// The normalised Phong lobe `((s + 1) / (2 pi)) max(0, c)^s`:
+/// `rho_0 = 1`, `rho_1 = (s + 1) / (s + 2)`,
+/// `rho_{l+2} = rho_l (s - l) / (s + l + 3)` (exact for any real `s > 0`).
+fn phong_kernel(s: f64, bands: usize) -> Vec<f64> {
+    let mut rho = Vec::with_capacity(bands);
+    for l in 0..bands {
+        let value = match l {
+            0 => 1.0,
+            1 => (s + 1.0) / (s + 2.0),
+            _ => {
+                let k = (l - 2) as f64;
+                rho[l - 2] * (s - k) / (s + k + 3.0)
+            }
+        };
+        rho.push(value);
+    }
+    rho
 }
 
 /// Default side of an irradiance map: its content is smooth to a few
@@ -391,5 +434,78 @@ mod tests {
         // f32 cosines: roughness 0.1 yes, 0.08 no (2^-24 / alpha^2 > 2^-10).
         assert!(Lobe::Ggx { roughness: 0.1 }.f32_cosines_suffice());
         assert!(!Lobe::Ggx { roughness: 0.08 }.f32_cosines_suffice());
+    }
+
+    /// Irradiance is the Phong lobe at s = 1 (THEORY section 1): the two
+    /// kernels are computed independently, one closed form, one recurrence.
+    #[test]
+    fn clamped_cosine_is_phong_at_one() {
+        let a = clamped_cosine_kernel(40);
+        let b = phong_kernel(1.0, 40);
+        for l in 0..40 {
+            assert!((a[l] - b[l]).abs() < 1e-15, "l = {l}: {} vs {}", a[l], b[l]);
+        }
+        let want = [
+            1.0,
+            2.0 / 3.0,
+            0.25,
+            0.0,
+            -1.0 / 24.0,
+            0.0,
+            1.0 / 64.0,
+            0.0,
+            -1.0 / 128.0,
+        ];
+        for (l, w) in want.iter().enumerate() {
+            assert!((a[l] - w).abs() < 1e-16, "l = {l}: {}", a[l]);
+        }
+    }
+
+    #[test]
+    fn phong_kernel_matches_theory_at_s_100() {
+        let rho = phong_kernel(100.0, 35);
+        for (l, want, tol) in [
+            (1, 0.990196, 5e-7),
+            (2, 0.970874, 5e-7),
+            (5, 0.862559, 5e-7),
+            (10, 0.581103, 5e-7),
+            (20, 0.124530, 5e-7),
+            (34, 2.528e-3, 5e-7),
+        ] {
+            assert!((rho[l] - want).abs() < tol, "rho_{l} = {}", rho[l]);
+        }
+    }
+
+    #[test]
+    fn phong_kernel_is_the_funk_hecke_integral() {
+        // rho_l = 2 pi int_0^1 ((s + 1) / (2 pi)) t^s P_l(t) dt
+        //       = (s + 1) int_0^1 t^s P_l(t) dt, by Simpson's rule on a
+        // fine grid with P_l from Bonnet's recurrence: an independent
+        // check of the recurrence for a non-integer s.
+        let s = 37.5;
+        let rho = phong_kernel(s, 12);
+        let n = 200_000;
+        for (l, &r) in rho.iter().enumerate() {
+            let f = |t: f64| t.powf(s) * legendre(l, t);
+            let h = 1.0 / n as f64;
+            let mut sum = f(0.0) + f(1.0);
+            for k in 1..n {
+                sum += f(k as f64 * h) * if k % 2 == 1 { 4.0 } else { 2.0 };
+            }
+            let integral = (s + 1.0) * sum * h / 3.0;
+            assert!((integral - r).abs() < 1e-9, "l = {l}: {integral} vs {r}");
+        }
+    }
+
+    fn legendre(l: usize, x: f64) -> f64 {
+        let (mut p0, mut p1) = (1.0, x);
+        if l == 0 {
+            return 1.0;
+        }
+        for n in 1..l {
+            let n = n as f64;
+            (p0, p1) = (p1, ((2.0 * n + 1.0) * x * p1 - n * p0) / (n + 1.0));
+        }
+        p1
     }
 }

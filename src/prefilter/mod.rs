@@ -11,13 +11,11 @@ mod auto;
 mod bounds;
 mod dfg;
 mod ggx;
-mod kernel;
 mod lobe;
 mod mipmap;
 mod quadrature;
 mod reduced;
 mod sh;
-mod sh_three;
 
 pub use auto::{
     choose, expected_sh_error, midpoint_error, plan, Choice, ShBands, ACCURATE_F64_RATE,
@@ -33,7 +31,7 @@ pub use sh::{
     sh_project, sh_truncation_error, sh_truncation_errors, ParseShWindowError, ShCoefficients,
     ShOptions, ShWindow, DEFAULT_SH_BANDS, DEFAULT_SLOAN_GAMMA, WINDOW_MIN_TRUNCATION,
 };
-pub use sh_three::{three_coefficients, three_json};
+pub use sh::{three_coefficients, three_json};
 
 use crate::envmap::{EnvMap, Grid, Pyramid};
 use std::sync::OnceLock;
