@@ -14,7 +14,10 @@
 //! reflection maps, cube and equirect).
 //!
 //! Each case runs once (they take seconds; the machine is shared and noisy,
-//! so compare figures within one run).
+//! so compare figures within one run). The header names the instruction-set
+//! level the kernels ran at; `LIGHTPROBE_SIMD=portable` (or `avx2`,
+//! `avx512`) forces one, e.g. to price the portable path: every level
+//! writes the same bytes, only the time differs.
 //!
 //! Then the mipmap method (issue: MIP-map prefilter) on the same input:
 //! the pyramid's build time, each output's lookups on a shared pyramid
@@ -57,8 +60,9 @@ fn main() {
     let input = read_map(&path, &ReadOptions::default()).expect("the bundled sample reads");
     let cube_input = resample(&input, Grid::Cube { size: 256 });
     println!(
-        "threads: {}, input: {} (1024 x 512) and its 256 cube\n",
+        "threads: {}, simd: {}, input: {} (1024 x 512) and its 256 cube\n",
         rayon::current_num_threads(),
+        lightprobe::simd::level().name(),
         path.file_name().unwrap().to_string_lossy()
     );
     println!(

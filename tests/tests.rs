@@ -17,3 +17,4 @@ mod real_probes;
 mod render;
 mod sh_method;
 mod sh_three;
+mod simd_levels;

@@ -53,7 +53,7 @@ pub enum Lobe {
 /// [`Lobe::exponent`]) down to roughness about 0.088, by its distances
 /// ([`Lobe::f32_distances_suffice`]) down to about 0.011; sharper lobes
 /// are summed in `f64`. The cosine powers keep their own rule
-/// (`accurate.rs`).
+/// (`accurate/`).
 const MAX_F32_WEIGHT_ERROR: f64 = 1.0 / 1024.0;
 
 impl Lobe {
@@ -129,7 +129,7 @@ impl Lobe {
     }
 
     /// Whether the `f32` kernel's cosines resolve the lobe: always for the
-    /// cosine powers (their rule is the peak weight, in `accurate.rs`);
+    /// cosine powers (their rule is the peak weight, in `accurate/mod.rs`);
     /// for GGX while `2^-24 / alpha^2` stays within
     /// [`MAX_F32_WEIGHT_ERROR`].
     pub(crate) fn f32_cosines_suffice(&self) -> bool {

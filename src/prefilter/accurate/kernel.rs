@@ -6,8 +6,8 @@
 //! - **Layout.** Input texels are stored as structure-of-arrays. A texel's
 //!   cosine to the lobe axis is written as `c = p a + q b + r` with
 //!   per-texel `a`, `b` and per-span constants `p`, `q`, `r` (see
-//!   `accurate/source.rs` for what they are on each layout), or as `c = p a
-//!   + q b + r z` with a third per-texel factor `z` (a tile's gathered
+//!   `accurate/source.rs` for what they are on each layout), or as
+//!   `c = p a + q b + r z` with a third per-texel factor `z` (a tile's gathered
 //!   texels, whose `(a, b, z)` is the direction), so a span streams five to
 //!   seven `f32` arrays and nothing else. With per-texel solid angles the
 //!   radiance comes already multiplied by them, so a texel's weight `k`
@@ -27,7 +27,8 @@
 //!   fused multiply-add on aarch64 and, on an x86-64 build without the
 //!   `fma` target feature, to a call of the C library's `fmaf`: exact, so
 //!   the bits are the same as the FMA paths', and slow (in software on a
-//!   CPU without FMA; see `docs/performance.md`). So every level writes
+//!   CPU without FMA; `LIGHTPROBE_SIMD=portable cargo bench --bench
+//!   prefilter -- "chain cmft accurate"` prices it). So every level writes
 //!   the same bits (`kernel/tests.rs` checks the kernels against each
 //!   other, `tests/simd_levels` the maps).
 //! - **Powers** (`power.rs`): `c^e` by repeated squaring for a whole `e`,

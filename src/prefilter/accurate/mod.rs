@@ -181,7 +181,7 @@ pub(crate) enum WeightPath {
     /// A whole exponent by repeated squaring (irradiance's linear weight
     /// too).
     Whole,
-    /// A real exponent by the narrow-cone series (`kernel.rs`).
+    /// A real exponent by the narrow-cone series (`accurate/power.rs`).
     Series,
     /// A real exponent by `exp2(e log2 c)`.
     Real,
