@@ -21,6 +21,15 @@ pub fn run<A: AsRef<OsStr>>(bin: &str, args: &[A]) -> Output {
         .expect("the binary runs")
 }
 
+/// [`run`] with the environment variables `env` set.
+pub fn run_env<A: AsRef<OsStr>>(bin: &str, env: &[(&str, &str)], args: &[A]) -> Output {
+    Command::new(bin)
+        .envs(env.iter().copied())
+        .args(args)
+        .output()
+        .expect("the binary runs")
+}
+
 /// [`run`] in the working directory `cwd`.
 pub fn run_in<A: AsRef<OsStr>>(bin: &str, cwd: &Path, args: &[A]) -> Output {
     Command::new(bin)

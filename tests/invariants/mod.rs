@@ -6,3 +6,4 @@
 mod all_or_nothing;
 mod determinism;
 mod layering;
+mod simd_levels;

@@ -104,6 +104,12 @@ pub fn parse<A: CommandFactory + FromArgMatches>() -> (A, impl Fn(&str) -> bool)
     }
     let args = A::from_arg_matches_mut(&mut matches)
         .unwrap_or_else(|e| super::exit_usage(e.format(&mut command::<A>())));
+    // LIGHTPROBE_SIMD is part of how the tool was asked to run: a level
+    // this CPU lacks, or an unknown name, is a usage error before any work.
+    if let Err(e) = lightprobe::simd::from_env() {
+        eprintln!("error: {e}");
+        std::process::exit(super::exit::EXIT_USAGE);
+    }
     (args, move |id: &str| typed.iter().any(|t| t == id))
 }
 

@@ -7,9 +7,9 @@
 //! of each output, the run's method and lobe are enums ([`values`]), the
 //! run's settings and the input's grid structs ([`params`]), in the key
 //! order manifests have always had, so that a manifest written before
-//! them reads, and one written now has the same bytes. A run-time key of
-//! the whole run (the SIMD level that ran, say) goes into [`Manifest`] as
-//! an `Option` field with `skip_serializing_if`, after `cube_rule`.
+//! them reads, and one written now has the same bytes, but for keys added
+//! since, each an `Option` field with `skip_serializing_if` (`simd`, the
+//! level that ran, after `cube_rule`).
 
 mod params;
 mod values;
@@ -39,6 +39,12 @@ pub struct Manifest {
     /// mirrored in x against it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub cube_rule: Option<String>,
+    /// The instruction-set level the vector kernels ran at
+    /// ([`crate::simd::Level::name`]): metadata, like the outputs'
+    /// `seconds`, since every level writes the same bytes; absent in
+    /// manifests written before it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub simd: Option<String>,
     /// `--sh-export three`: the three.js light-probe file in the folder.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sh_export: Option<String>,

@@ -58,6 +58,7 @@ pub(super) fn manifest(
         method: job.options.method.name().into(),
         params: Params::Prefilter(Box::new(params)),
         cube_rule: Some(io::CUBE_RULE.into()),
+        simd: Some(crate::simd::level().name().into()),
         sh_export: job.sh_three.then(|| super::SH_THREE_FILE.to_string()),
         input_grid: Some(input.grid().into()),
         outputs,
