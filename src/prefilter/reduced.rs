@@ -70,18 +70,6 @@ pub struct ReducedLevel {
     pub measured_error: f64,
 }
 
-impl ReducedLevel {
-    /// The manifest's description.
-    pub fn describe(&self) -> serde_json::Value {
-        serde_json::json!({
-            "level": self.level,
-            "input_side": self.input.side(),
-            "check_size": self.check.side(),
-            "measured_error": self.measured_error,
-        })
-    }
-}
-
 /// The lobe's width `sigma` (radians): `sqrt(2 (1 - c))` at the cut-off
 /// cosine `c` of `e^-1/2`, `1 / sqrt(s)` for Phong's `c^s`.
 pub fn lobe_width(lobe: Lobe) -> f64 {

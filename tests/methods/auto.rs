@@ -156,8 +156,8 @@ fn sh_and_auto_record_their_method_and_why() {
     // sqrt(1 - (1 + 4/3 + 5/16 + 9/576) / (8/3)) = 4.4 %, 3 miss 8.8 %.
     let why = |i: usize| manifest.outputs[i].why.as_deref().unwrap();
     let irradiance = manifest.outputs[0].sh.as_ref().unwrap();
-    assert_eq!(irradiance["bands"], 5, "{}", why(0));
-    assert_eq!(irradiance["window_applied"], false);
+    assert_eq!(irradiance.bands, 5, "{}", why(0));
+    assert!(!irradiance.window_applied);
     assert!(why(0).starts_with("sh (5 bands): "), "{}", why(0));
     assert!(
         why(0).contains("the run's own projection (9 bands)"),
@@ -169,7 +169,7 @@ fn sh_and_auto_record_their_method_and_why() {
     let fewest = (1..=9)
         .find(|&b| lightprobe::prefilter::expected_sh_error(lobe, grid, b) <= 0.05)
         .unwrap();
-    assert_eq!(manifest.outputs[1].sh.as_ref().unwrap()["bands"], fewest);
+    assert_eq!(manifest.outputs[1].sh.as_ref().unwrap().bands, fewest);
     assert!(
         why(1).starts_with(&format!("sh ({fewest} bands): ")),
         "{}",

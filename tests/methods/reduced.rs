@@ -32,11 +32,11 @@ fn reduced_records_its_level_and_what_it_measured() {
     let reduced = output.reduced.as_ref().expect("the level and the check");
     // s = 100: a check lattice of ceil((pi / 2) 10) = 16 a side; the
     // 1024 x 512 input's level j has 512 >> j rows.
-    assert_eq!(reduced["check_size"], 16);
-    let level = reduced["level"].as_u64().unwrap();
+    assert_eq!(reduced.check_size, 16);
+    let level = reduced.level;
     assert!(level >= 1);
-    assert_eq!(reduced["input_side"], 512 >> level);
-    let measured = reduced["measured_error"].as_f64().unwrap();
+    assert_eq!(reduced.input_side, 512 >> level);
+    let measured = reduced.measured_error;
     assert!(measured > 0.0 && measured <= 0.01, "{measured}");
     let why = output.why.as_deref().unwrap();
     assert!(

@@ -12,9 +12,11 @@
 //! level that ran, after `cube_rule`).
 
 mod params;
+mod provenance;
 mod values;
 
 pub use params::{BrdfLutParams, ChainParams, InputGrid, Params, PrefilterParams};
+pub use provenance::{ReducedProvenance, ShProvenance, ShSettings};
 pub use values::{LobeName, OutputKind, OutputLayout, RunMethod};
 
 use serde::{Deserialize, Deserializer, Serialize};
@@ -100,11 +102,11 @@ pub struct ManifestOutput {
     /// For SH outputs: bands (under auto the output's own, at most
     /// `--sh-bands`), window, and whether the window applied.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub sh: Option<serde_json::Value>,
+    pub sh: Option<ShProvenance>,
     /// For a reduced output: the pyramid level summed, its side, the check
     /// lattice's side and the error measured there against accurate.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub reduced: Option<serde_json::Value>,
+    pub reduced: Option<ReducedProvenance>,
     /// The tone-mapped PNG preview written beside the map (`--preview`;
     /// the first face for the faces layout).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -145,10 +147,10 @@ pub struct ChainLevel {
     /// For an SH level, as [`ManifestOutput::sh`]: its bands (under auto
     /// the level's own), window, and whether the window applied.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub sh: Option<serde_json::Value>,
+    pub sh: Option<ShProvenance>,
     /// For a reduced level, as [`ManifestOutput::reduced`].
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub reduced: Option<serde_json::Value>,
+    pub reduced: Option<ReducedProvenance>,
 }
 
 impl ManifestOutput {

@@ -60,8 +60,8 @@ pub struct PrefilterParams {
     pub roughness: Option<Vec<f64>>,
     /// Non-finite and negative input values set to 0.
     pub sanitize: bool,
-    /// The SH settings ([`crate::prefilter::ShOptions::describe`]).
-    pub sh: serde_json::Value,
+    /// The SH settings.
+    pub sh: super::ShSettings,
     /// The Phong maps' shininess, whole numbers without a fraction
     /// (empty beside a chain or with GGX).
     #[serde(serialize_with = "whole_list")]

@@ -7,8 +7,9 @@ use super::{ChainLadder, LobeKind, MipChain, PrefilterJob, Reflections, Typed};
 use crate::envmap::EnvMap;
 use crate::io::{
     self, BrdfLutParams, ChainParams, LobeName, Manifest, ManifestOutput, Params, PrefilterParams,
+    ReducedProvenance, ShProvenance, ShSettings,
 };
-use crate::prefilter::{Bounds, Lobe};
+use crate::prefilter::{Bounds, Filtered, Lobe, ReducedLevel, ShOptions, WINDOW_MIN_TRUNCATION};
 
 /// The manifest of `job` run on `input`, listing `outputs`.
 pub(super) fn manifest(
@@ -46,7 +47,7 @@ pub(super) fn manifest(
         rgb9e5: job.rgb9e5(),
         roughness: (lobe == LobeKind::Ggx).then(|| roughness.iter().map(|r| r.value).collect()),
         sanitize: job.sanitize,
-        sh: job.options.sh.describe(),
+        sh: sh_settings(&job.options.sh),
         shininess: shininess.iter().map(|s| s.value).collect(),
         size: job.size,
         threads: job.threads,
@@ -91,5 +92,56 @@ fn chain_params(chain: &MipChain) -> ChainParams {
         roughness_ladder: ladder.map(str::to_string),
         shininess: values(false),
         size: chain.size,
+    }
+}
+
+/// The run's SH settings (`params.sh`).
+fn sh_settings(sh: &ShOptions) -> ShSettings {
+    ShSettings {
+        bands: sh.bands,
+        window: sh.window.to_string(),
+        window_min_truncation: WINDOW_MIN_TRUNCATION,
+    }
+}
+
+/// How an SH output or level of `lobe` was made; `None` for other methods.
+pub(super) fn sh_provenance(filtered: &Filtered, lobe: Lobe) -> Option<ShProvenance> {
+    filtered.sh.map(|sh| ShProvenance {
+        bands: sh.bands,
+        window: sh.window.to_string(),
+        window_applied: sh.window_applies(lobe),
+        window_min_truncation: WINDOW_MIN_TRUNCATION,
+    })
+}
+
+/// How a reduced output or level was made.
+pub(super) fn reduced_provenance(level: ReducedLevel) -> ReducedProvenance {
+    ReducedProvenance {
+        check_size: level.check.side(),
+        input_side: level.input.side(),
+        level: level.level,
+        measured_error: level.measured_error,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::prefilter::ShWindow;
+
+    #[test]
+    fn sh_settings_name_the_bands_and_the_window() {
+        let twelve = sh_settings(&ShOptions {
+            bands: 12,
+            window: ShWindow::Lanczos,
+        });
+        assert_eq!((twelve.bands, twelve.window.as_str()), (12, "lanczos"));
+        let default = sh_settings(&ShOptions::default());
+        assert_eq!((default.bands, default.window.as_str()), (35, "none"));
+        // The manifest's bytes: keys in the order they have always had.
+        assert_eq!(
+            serde_json::to_string(&twelve).unwrap(),
+            r#"{"bands":12,"window":"lanczos","window_min_truncation":0.01}"#
+        );
     }
 }

@@ -6,7 +6,7 @@ use crate::envmap::{EnvMap, Grid};
 use crate::io::{self, Layout, ManifestOutput, WriteOptions};
 use crate::pipeline::staging::Staging;
 use crate::pipeline::JobReport;
-use crate::prefilter::{Bounds, Filtered, Lobe, Prepared};
+use crate::prefilter::{Bounds, Lobe, Prepared};
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -150,8 +150,8 @@ pub(super) fn filter_one(
         evaluations: filtered.stats.evaluated,
         in_cone: filtered.stats.in_cone,
         why: filtered.why.clone(),
-        sh: sh_described(&filtered, lobe),
-        reduced: filtered.reduced.map(|r| r.describe()),
+        sh: super::manifest::sh_provenance(&filtered, lobe),
+        reduced: filtered.reduced.map(super::manifest::reduced_provenance),
         preview: previews.first().cloned(),
         preview_faces: (job.layout == Layout::Faces && !previews.is_empty()).then_some(previews),
         levels: None,
@@ -160,14 +160,6 @@ pub(super) fn filter_one(
 
 /// The manifest's `sh` of an SH map: the bands and window it was made
 /// with ([`Filtered::sh`]) and whether the window applied to `lobe`.
-fn sh_described(filtered: &Filtered, lobe: Lobe) -> Option<serde_json::Value> {
-    filtered.sh.map(|sh| {
-        let mut described = sh.describe();
-        described["window_applied"] = serde_json::json!(sh.window_applies(lobe));
-        described
-    })
-}
-
 /// Under `--rgb9e5`, one line for a map with negative values, which the
 /// format cannot hold (they are stored as 0).
 fn warn_negatives_lost(job: &PrefilterJob, map: &EnvMap, file: &str, report: &dyn JobReport) {
@@ -233,8 +225,8 @@ pub(super) fn filter_chain(
                 evaluations += filtered.stats.evaluated;
                 in_cone += filtered.stats.in_cone;
                 let method = filtered.method.name().to_string();
-                let sh = sh_described(&filtered, lobe);
-                let reduced = filtered.reduced.map(|r| r.describe());
+                let sh = super::manifest::sh_provenance(&filtered, lobe);
+                let reduced = filtered.reduced.map(super::manifest::reduced_provenance);
                 (filtered.map, s, method, filtered.why, sh, reduced)
             };
         levels.push(io::ChainLevel {

@@ -99,19 +99,6 @@ fn windows_parse_and_print() {
     );
 }
 
-#[test]
-fn options_describe_themselves() {
-    let options = ShOptions {
-        bands: 12,
-        window: ShWindow::Lanczos,
-    };
-    let v = options.describe();
-    assert_eq!(v["bands"], 12);
-    assert_eq!(v["window"], "lanczos");
-    assert_eq!(ShOptions::default().describe()["bands"], 35);
-    assert_eq!(ShOptions::default().describe()["window"], "none");
-}
-
 /// Nodes per axis of the twin's texel rule: for 13 bands over a
 /// 24-row map's texel (K h = 1.7) or a 9-cube's (K h = 2.9), the
 /// Gauss-Legendre bound is below 1e-18.

@@ -13,7 +13,6 @@
 //!   its value), so the manifest's `window` reads back.
 
 use crate::prefilter::Lobe;
-use serde_json::{json, Value};
 use std::f64::consts::PI;
 use std::fmt;
 use std::str::FromStr;
@@ -154,16 +153,6 @@ impl Default for ShOptions {
 }
 
 impl ShOptions {
-    /// The settings for the manifest:
-    /// `{"bands": 35, "window": "hann", "window_min_truncation": 0.01}`.
-    pub fn describe(&self) -> Value {
-        json!({
-            "bands": self.bands,
-            "window": self.window.to_string(),
-            "window_min_truncation": WINDOW_MIN_TRUNCATION,
-        })
-    }
-
     /// Whether the window is applied to `lobe`: a window is asked for and
     /// the lobe's truncation error exceeds [`WINDOW_MIN_TRUNCATION`].
     pub fn window_applies(&self, lobe: Lobe) -> bool {
