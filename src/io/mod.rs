@@ -104,8 +104,8 @@ pub use image::{read_image, write_images, Image};
 pub use layout::{face_paths, faces_base};
 pub use manifest::{
     BrdfLutParams, ChainLevel, ChainParams, InputGrid, LobeName, Manifest, ManifestOutput,
-    OutputKind, OutputLayout, Params, PrefilterParams, ReducedProvenance, RunMethod, ShProvenance,
-    ShSettings,
+    OutputKind, OutputLayout, OutputMethod, Params, PrefilterParams, ReducedProvenance, RunMethod,
+    ShProvenance, ShSettings,
 };
 pub use options::{Format, Layout, Limits, ReadOptions, WriteOptions};
 pub use table::write_table;

@@ -76,8 +76,11 @@ fn output_bytes_do_not_depend_on_the_thread_count() {
                     runs += 1;
                     if method == "auto" {
                         let manifest = Manifest::read(&out.join("manifest.json")).unwrap();
-                        let mut used: Vec<String> =
-                            manifest.outputs.iter().map(|o| o.method.clone()).collect();
+                        let mut used: Vec<String> = manifest
+                            .outputs
+                            .iter()
+                            .map(|o| o.method.to_string())
+                            .collect();
                         used.sort();
                         used.dedup();
                         assert!(used.len() > 1, "auto used only {used:?}");

@@ -17,7 +17,7 @@ mod values;
 
 pub use params::{BrdfLutParams, ChainParams, InputGrid, Params, PrefilterParams};
 pub use provenance::{ReducedProvenance, ShProvenance, ShSettings};
-pub use values::{LobeName, OutputKind, OutputLayout, RunMethod};
+pub use values::{LobeName, OutputKind, OutputLayout, OutputMethod, RunMethod};
 
 use serde::{Deserialize, Deserializer, Serialize};
 use std::path::Path;
@@ -77,7 +77,7 @@ pub struct ManifestOutput {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub faces: Option<Vec<String>>,
     /// The method that made it.
-    pub method: String,
+    pub method: OutputMethod,
     /// How the file lays its texels out.
     pub layout: OutputLayout,
     /// Width of the written image (an equirect map, a cross, a face).
@@ -136,7 +136,7 @@ pub struct ChainLevel {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub roughness: Option<f64>,
     /// The method that made it (`"none"` for an unfiltered level 0).
-    pub method: String,
+    pub method: OutputMethod,
     /// Wall-clock seconds spent filtering it.
     pub seconds: f64,
     /// Under `--method auto`, why the method was chosen, with its error

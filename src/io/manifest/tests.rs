@@ -10,7 +10,7 @@ fn shininess_is_written_as_typed_numbers() {
         roughness: None,
         path: "reflection_s80.exr".into(),
         faces: None,
-        method: "accurate".into(),
+        method: super::OutputMethod::Accurate,
         layout: OutputLayout::Map(crate::io::Layout::Equirect),
         width: 128,
         height: 64,

@@ -160,6 +160,59 @@ impl RunMethod {
 
 by_name!(RunMethod);
 
+/// The method that made one output or one chain level.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum OutputMethod {
+    /// Every input texel with its exact solid angle.
+    Accurate,
+    /// A box-filtered pyramid.
+    Mipmap,
+    /// Spherical harmonics.
+    Sh,
+    /// Accurate's sums on a coarser level of the pyramid.
+    Reduced,
+    /// Not filtered: the input resampled (a chain's level 0 under
+    /// `exclude_base`), written `none`.
+    Unfiltered,
+    /// The BRDF table's numerical integration.
+    Quadrature,
+    /// A chain whose levels were made by more than one method.
+    Mixed,
+    /// A method this version does not know.
+    Other(String),
+}
+
+impl OutputMethod {
+    /// The manifest's name.
+    pub fn as_str(&self) -> &str {
+        match self {
+            OutputMethod::Accurate => "accurate",
+            OutputMethod::Mipmap => "mipmap",
+            OutputMethod::Sh => "sh",
+            OutputMethod::Reduced => "reduced",
+            OutputMethod::Unfiltered => "none",
+            OutputMethod::Quadrature => "quadrature",
+            OutputMethod::Mixed => "mixed",
+            OutputMethod::Other(name) => name,
+        }
+    }
+
+    fn from_name(name: &str) -> OutputMethod {
+        match name {
+            "accurate" => OutputMethod::Accurate,
+            "mipmap" => OutputMethod::Mipmap,
+            "sh" => OutputMethod::Sh,
+            "reduced" => OutputMethod::Reduced,
+            "none" => OutputMethod::Unfiltered,
+            "quadrature" => OutputMethod::Quadrature,
+            "mixed" => OutputMethod::Mixed,
+            other => OutputMethod::Other(other.into()),
+        }
+    }
+}
+
+by_name!(OutputMethod);
+
 /// The reflection lobe of a run.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]

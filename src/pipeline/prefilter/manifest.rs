@@ -6,10 +6,12 @@
 use super::{ChainLadder, LobeKind, MipChain, PrefilterJob, Reflections, Typed};
 use crate::envmap::EnvMap;
 use crate::io::{
-    self, BrdfLutParams, ChainParams, LobeName, Manifest, ManifestOutput, Params, PrefilterParams,
-    ReducedProvenance, ShProvenance, ShSettings,
+    self, BrdfLutParams, ChainParams, LobeName, Manifest, ManifestOutput, OutputMethod, Params,
+    PrefilterParams, ReducedProvenance, ShProvenance, ShSettings,
 };
-use crate::prefilter::{Bounds, Filtered, Lobe, ReducedLevel, ShOptions, WINDOW_MIN_TRUNCATION};
+use crate::prefilter::{
+    Bounds, Filtered, Lobe, Method, ReducedLevel, ShOptions, WINDOW_MIN_TRUNCATION,
+};
 
 /// The manifest of `job` run on `input`, listing `outputs`.
 pub(super) fn manifest(
@@ -92,6 +94,18 @@ fn chain_params(chain: &MipChain) -> ChainParams {
         roughness_ladder: ladder.map(str::to_string),
         shininess: values(false),
         size: chain.size,
+    }
+}
+
+/// The manifest's name of the method that made an output or a level.
+pub(super) fn output_method(method: Method) -> OutputMethod {
+    match method {
+        Method::Accurate => OutputMethod::Accurate,
+        Method::Mipmap => OutputMethod::Mipmap,
+        Method::Sh => OutputMethod::Sh,
+        Method::Reduced => OutputMethod::Reduced,
+        // Auto resolves to one of the above for every output.
+        Method::Auto => OutputMethod::Other(method.name().into()),
     }
 }
 

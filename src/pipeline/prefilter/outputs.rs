@@ -3,7 +3,7 @@
 
 use super::{BrdfLut, JobError, MipChain, PrefilterJob};
 use crate::envmap::{EnvMap, Grid};
-use crate::io::{self, Layout, ManifestOutput, WriteOptions};
+use crate::io::{self, Layout, ManifestOutput, OutputMethod, WriteOptions};
 use crate::pipeline::staging::Staging;
 use crate::pipeline::JobReport;
 use crate::prefilter::{Bounds, Lobe, Prepared};
@@ -138,7 +138,7 @@ pub(super) fn filter_one(
         },
         path: names[0].clone(),
         faces: (job.layout == Layout::Faces).then(|| names.clone()),
-        method: filtered.method.name().to_string(),
+        method: super::manifest::output_method(filtered.method),
         layout: job.layout.into(),
         width,
         height,
@@ -213,7 +213,7 @@ pub(super) fn filter_chain(
         let (map, shininess, method, why, sh, reduced) =
             if (m == 0 && chain.exclude_base) || lobe.is_delta() {
                 let map = crate::envmap::resample(prepared.input(), grid);
-                (map, None, "none".to_string(), None, None, None)
+                (map, None, OutputMethod::Unfiltered, None, None, None)
             } else {
                 let s = match lobe {
                     Lobe::Phong { shininess } => Some(shininess),
@@ -224,7 +224,7 @@ pub(super) fn filter_chain(
                 report.output_finished();
                 evaluations += filtered.stats.evaluated;
                 in_cone += filtered.stats.in_cone;
-                let method = filtered.method.name().to_string();
+                let method = super::manifest::output_method(filtered.method);
                 let sh = super::manifest::sh_provenance(&filtered, lobe);
                 let reduced = filtered.reduced.map(super::manifest::reduced_provenance);
                 (filtered.map, s, method, filtered.why, sh, reduced)
@@ -271,11 +271,11 @@ pub(super) fn filter_chain(
     .texel_format();
     io::write_levels(&maps, &staging.path(&file), texel, &keys)
         .map_err(|e| staging.rename_error(e))?;
-    let methods: Vec<&str> = levels.iter().map(|l| l.method.as_str()).collect();
-    let method = if methods.iter().all(|m| *m == methods[methods.len() - 1]) {
-        methods[methods.len() - 1].to_string()
+    let last = &levels[levels.len() - 1].method;
+    let method = if levels.iter().all(|l| l.method == *last) {
+        last.clone()
     } else {
-        "mixed".to_string()
+        OutputMethod::Mixed
     };
     Ok(ManifestOutput {
         kind: "reflection_chain".into(),
@@ -335,7 +335,7 @@ pub(super) fn brdf_table(
         roughness: None,
         path: name,
         faces: None,
-        method: "quadrature".into(),
+        method: OutputMethod::Quadrature,
         layout: "table".into(),
         width: lut.size,
         height: lut.size,
