@@ -23,7 +23,6 @@ use std::path::PathBuf;
 /// accurate one (see compare study --help).
 #[derive(Parser, Debug)]
 #[command(
-    about,
     args_conflicts_with_subcommands = true,
     subcommand_negates_reqs = true,
     after_help = EXIT_CODES

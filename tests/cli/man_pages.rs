@@ -224,3 +224,25 @@ fn version_names_the_tool_and_the_crate_version() {
         assert_eq!(line.lines().count(), 1, "{line}");
     }
 }
+
+#[test]
+fn each_page_says_what_its_own_tool_does() {
+    // The NAME line is the tool's own summary (its `--help`'s first line),
+    // not the crate's description shared by all five.
+    for (name, exe, _) in TOOLS {
+        let page = stdout_ok(exe, &["--generate", "man"]);
+        let help = stdout_ok(exe, &["--help"]);
+        let summary = help.lines().next().unwrap().trim_end_matches('.');
+        let lines: Vec<&str> = page.lines().collect();
+        let at = lines
+            .iter()
+            .position(|l| *l == ".SH NAME")
+            .expect(".SH NAME");
+        let line = lines[at + 1].replace("\\-", "-");
+        assert_eq!(line, format!("{name} - {summary}"), "{name}");
+        assert!(
+            !line.contains(env!("CARGO_PKG_DESCRIPTION")),
+            "{name}: the crate's description, not the tool's: {line}"
+        );
+    }
+}
