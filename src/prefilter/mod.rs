@@ -34,6 +34,7 @@ pub use sh::{
 pub use sh::{three_coefficients, three_json};
 
 use crate::envmap::{EnvMap, Grid, Pyramid};
+use std::fmt;
 use std::sync::OnceLock;
 
 /// How a map is prefiltered.
@@ -152,10 +153,10 @@ pub struct Filtered {
     pub stats: Stats,
     /// The method that made the map (never [`Method::Auto`]).
     pub method: Method,
-    /// Under [`Method::Auto`], why that method was chosen (followed by the
+    /// Under [`Method::Auto`], why that method was chosen (with the
     /// reduced method's own note when it ran); under [`Method::Reduced`]
     /// the level and its check, or why it declined; for a delta lobe, so.
-    pub why: Option<String>,
+    pub why: Option<Why>,
     /// For an SH map, the settings it was made with: the options' under
     /// [`Method::Sh`]; under [`Method::Auto`] the output's own bands
     /// ([`ShBands::bands`], the fewest within the target) with the
@@ -163,6 +164,45 @@ pub struct Filtered {
     pub sh: Option<ShOptions>,
     /// For a reduced map, the level it was summed from and its check.
     pub reduced: Option<ReducedLevel>,
+}
+
+/// Why an output was made the way it was: the manifest's `why`, as the
+/// parts it is made of; [`fmt::Display`] writes the manifest's words.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Why {
+    /// A delta lobe (GGX at roughness 0): the input resampled.
+    Delta,
+    /// The reduced method ran on `level`, measured within `max_error`.
+    Reduced {
+        /// The level and its check.
+        level: ReducedLevel,
+        /// The error target it was measured against.
+        max_error: f64,
+    },
+    /// The reduced method declined, for this reason; accurate ran.
+    Declined(String),
+    /// Auto's reason for its choice, then the chosen method's own note.
+    Auto {
+        /// Auto's reason ([`Choice::why`]).
+        reason: String,
+        /// The chosen method's note, when it has one (reduced's).
+        then: Option<Box<Why>>,
+    },
+}
+
+impl fmt::Display for Why {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Why::Delta => f.write_str("roughness 0: a delta lobe, the input resampled"),
+            Why::Reduced { level, max_error } => f.write_str(&level.note(*max_error)),
+            Why::Declined(reason) => write!(f, "accurate: reduced declined, {reason}"),
+            Why::Auto { reason, then: None } => f.write_str(reason),
+            Why::Auto {
+                reason,
+                then: Some(own),
+            } => write!(f, "{reason}; {own}"),
+        }
+    }
 }
 
 /// `input` filtered with `lobe` onto `grid`: one output through a fresh
@@ -282,7 +322,7 @@ impl<'a> Prepared<'a> {
                     Method::Auto => Method::Accurate,
                     method => method,
                 },
-                why: Some("roughness 0: a delta lobe, the input resampled".into()),
+                why: Some(Why::Delta),
                 sh: None,
                 reduced: None,
             };
@@ -305,12 +345,11 @@ impl<'a> Prepared<'a> {
                 };
                 // The chosen method's own note (the reduced method's
                 // measurement) follows auto's reason.
-                let why = match &filtered.why {
-                    Some(own) => format!("{}; {own}", choice.why),
-                    None => choice.why,
-                };
                 Filtered {
-                    why: Some(why),
+                    why: Some(Why::Auto {
+                        reason: choice.why,
+                        then: filtered.why.map(Box::new),
+                    }),
                     ..filtered
                 }
             }
@@ -391,12 +430,12 @@ impl<'a> Prepared<'a> {
                 map,
                 stats,
                 method: Method::Reduced,
-                why: Some(level.note(max_error)),
+                why: Some(Why::Reduced { level, max_error }),
                 sh: None,
                 reduced: Some(level),
             },
             reduced::Outcome::Declined(reason) => Filtered {
-                why: Some(format!("accurate: reduced declined, {reason}")),
+                why: Some(Why::Declined(reason)),
                 ..self.filter_by(Method::Accurate, lobe, grid, progress)
             },
         }
@@ -537,7 +576,7 @@ mod tests {
                         let threads = rayon::current_num_threads();
                         let choice = choose(input.grid(), lobe, grid, &options, 0.05, threads);
                         assert_eq!(
-                            (shared.method, shared.why),
+                            (shared.method, shared.why.map(|w| w.to_string())),
                             (choice.method, Some(choice.why))
                         );
                     } else if method == Method::Reduced {
@@ -603,7 +642,7 @@ mod tests {
             let sh = f.sh.unwrap();
             let own = sh_project(&input, projection.bands).prefix(sh.bands);
             assert_eq!(f.map, sh::filter(&own, lobe, grid, &sh, &NoProgress));
-            let why = f.why.as_deref().unwrap();
+            let why = f.why.as_ref().unwrap().to_string();
             assert!(
                 why.starts_with(&format!("sh ({} bands)", sh.bands)),
                 "{why}"

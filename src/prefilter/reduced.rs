@@ -309,7 +309,7 @@ mod tests {
         let got = Prepared::new(&input, &options).filter(lobe, grid, &NoProgress);
         assert_eq!((got.method, got.reduced), (Method::Accurate, None));
         assert_eq!(got.map, accurate.map);
-        let why = got.why.unwrap();
+        let why = got.why.unwrap().to_string();
         assert!(
             why.starts_with("accurate: reduced declined, level 1 measured "),
             "{why}"
@@ -318,6 +318,10 @@ mod tests {
         let small = Grid::Cube { size: 16 };
         let got = Prepared::new(&input, &options).filter(lobe, small, &NoProgress);
         assert_eq!(got.method, Method::Accurate);
-        assert!(got.why.unwrap().contains("no coarser than the output"));
+        assert!(got
+            .why
+            .unwrap()
+            .to_string()
+            .contains("no coarser than the output"));
     }
 }

@@ -68,7 +68,7 @@ fn an_auto_chain_holds_its_target_on_fewer_bands() {
         assert!(projection < 35, "{name}: {projection}");
         let mut on_sh = 0;
         for (f, &(lobe, out)) in filtered.iter().zip(&outputs) {
-            let why = f.why.as_deref().unwrap();
+            let why = f.why.as_ref().unwrap().to_string();
             let Some(sh) = f.sh else {
                 // Off SH: accurate, or the reduced method within the target.
                 match f.method {

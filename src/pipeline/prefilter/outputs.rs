@@ -149,7 +149,7 @@ pub(super) fn filter_one(
         },
         evaluations: filtered.stats.evaluated,
         in_cone: filtered.stats.in_cone,
-        why: filtered.why.clone(),
+        why: filtered.why.as_ref().map(ToString::to_string),
         sh: super::manifest::sh_provenance(&filtered, lobe),
         reduced: filtered.reduced.map(super::manifest::reduced_provenance),
         preview: previews.first().cloned(),
@@ -227,7 +227,8 @@ pub(super) fn filter_chain(
                 let method = super::manifest::output_method(filtered.method);
                 let sh = super::manifest::sh_provenance(&filtered, lobe);
                 let reduced = filtered.reduced.map(super::manifest::reduced_provenance);
-                (filtered.map, s, method, filtered.why, sh, reduced)
+                let why = filtered.why.as_ref().map(ToString::to_string);
+                (filtered.map, s, method, why, sh, reduced)
             };
         levels.push(io::ChainLevel {
             level: m,
