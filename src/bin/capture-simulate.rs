@@ -31,7 +31,7 @@ struct Args {
     out_dir: PathBuf,
 
     /// rings: horizontal rings at elevations spaced for 20 % overlap plus
-    /// both poles (38 orientations at the default camera); spiral: a
+    /// both poles (36 orientations at the default camera); spiral: a
     /// golden-angle spiral from pole to pole.
     #[arg(long, value_enum, default_value = "rings")]
     path: PathArg,

@@ -49,6 +49,24 @@ fn capture_simulate_writes_a_scorable_capture() {
     );
 }
 
+/// `--help` says how many orientations the default rings path has; a
+/// default capture (at the default camera's 4:3 frame and 60 degrees) has
+/// that many.
+#[test]
+fn capture_simulate_help_counts_the_default_path() {
+    let help = String::from_utf8(run(crate::common::SIMULATE, &["--help"]).stdout).unwrap();
+    let said: usize = help
+        .split(" orientations at the default camera")
+        .next()
+        .and_then(|before| before.rsplit('(').next())
+        .and_then(|n| n.trim().parse().ok())
+        .expect("--help gives the default path's count");
+    let dir = crate::common::tempdir();
+    simulate(dir.path(), PROBE, &["--frame-size", "64x48"]);
+    let truth = read_json(&dir.path().join("truth.json"));
+    assert_eq!(truth["frames"].as_array().unwrap().len(), said);
+}
+
 /// Each bad input: exit 1, one line on stderr naming the file and the
 /// fault, and no output written.
 #[test]
