@@ -46,9 +46,50 @@
 //!   put the minimum.
 //!   A stretch that reaches the end of the search says the offset is not
 //!   determined.
+//! - **The coarse search** ([`coarse`]) comes first, before any
+//!   refinement: refinement searches [`super::SEARCH_DEG`] around the
+//!   IMU's placement, and a clock 0.2 s off on a 30 degree a second sweep
+//!   places frames 6 degrees off, so the only frames whose placement
+//!   depends on the offset (those where the motion changes direction: a
+//!   steady turn fits any offset, a wrong one only turning the whole ring)
+//!   match nothing and the estimate above cannot see it. So the offsets
+//!   are walked instead: every [`COARSE_STEP_S`] within [`SEARCH_S`] of
+//!   the start (inside the log), each pair whose predicted rotation
+//!   `P_j(delta)^-1 P_i(delta)` turns by more than the search over them
+//!   (an informative pair: it leaves the search around its start's
+//!   prediction somewhere, and its frames are stamped within
+//!   [`COARSE_GAP_S`] of each other, so that the IMU's drift between them,
+//!   which no model removes here, is a small part of what they measure: a
+//!   pair across two passes of a ring 10 s apart carries up to a degree of
+//!   drift, and on one 640 x 480 sweep such pairs put the coarse offset
+//!   75 ms off; at most [`COARSE_PAIRS`], the most textured:
+//!   the smaller corner count of the two frames, ties in pair order) is
+//!   matched again wherever the prediction has moved more than half the
+//!   search since it was last matched, and keeps the rotation its best
+//!   match (most inliers) measured. The coarse offset minimises `sum_p
+//!   min(angle(R_p, P_j(delta)^-1 P_i(delta)), search)^2` over the pairs
+//!   that matched (a pair's measured rotation against its prediction,
+//!   truncated at the search so that a false match costs the same
+//!   everywhere; the least-cost run nearest the start when several tie).
+//!   Counting inliers instead was tried and missed by up to 70 ms: a
+//!   pair matches anywhere its prediction is within the search, 50 ms
+//!   either side at 30 degrees a second, so the counts are flat there.
+//!   The frames are placed at the coarse offset, refined and estimated
+//!   as above. It keeps the start when no pair is informative (nothing in
+//!   the capture depends on the offset at this scale) or none matched at
+//!   any offset.
 
-use crate::capture::orientation::{ImuLog, SMOOTH_HALF_S};
+use super::features::{outside_mask, Prepared};
+use super::matching::{candidate_pairs, match_pair};
+use super::SEARCH_DEG;
+use crate::capture::camera::Camera;
+use crate::capture::clip::Clip;
+use crate::capture::orientation::{angle_between_deg, ImuLog, SMOOTH_HALF_S};
+use crate::capture::response::InverseResponse;
+use crate::capture::Frame;
 use glam::{DQuat, DVec3};
+use rayon::prelude::*;
+use std::collections::BTreeSet;
 
 /// How far from the starting offset the search reaches, seconds.
 pub const SEARCH_S: f64 = 0.5;
@@ -61,6 +102,14 @@ pub const GRID_STEP_S: f64 = 0.001;
 pub const TURNING_DEG_S: f64 = 5.0;
 /// The window the turning rate is measured over, seconds.
 pub const TURNING_WINDOW_S: f64 = 0.1;
+
+/// The coarse search's step, seconds (module rules).
+pub const COARSE_STEP_S: f64 = 0.005;
+/// At most this many informative pairs are matched along the offsets.
+pub const COARSE_PAIRS: usize = 32;
+/// Only pairs of frames stamped at most this far apart are informative
+/// (module rules), seconds.
+pub const COARSE_GAP_S: f64 = 2.0;
 
 /// The clock offset found (module rules).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -224,9 +273,271 @@ pub fn estimate(
     })
 }
 
+/// One frame as the coarse search takes it.
+#[derive(Clone, Copy, Debug)]
+pub struct CoarseFrame<'a> {
+    /// The codes.
+    pub frame: &'a Frame,
+    /// Its stamp, seconds on the frames' clock.
+    pub stamp: f64,
+    /// Its green channel's noise, codes.
+    pub noise: f64,
+}
+
+/// What the coarse search found (module rules).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CoarseOffset {
+    /// The coarse offset, seconds (the start when nothing was measured).
+    pub offset_s: f64,
+    /// The run of least-cost offsets, seconds.
+    pub interval_s: (f64, f64),
+    /// Informative pairs matched along the offsets.
+    pub pairs: usize,
+    /// Of those, pairs that matched at some offset.
+    pub matched: usize,
+    /// RMS angle between the matched pairs' measured rotations and their
+    /// predictions at the estimate, degrees.
+    pub rms_deg: f64,
+    /// Pair matchings run.
+    pub matchings: usize,
+}
+
+/// The pairs of the capture under any of the placements `priors` (one
+/// per offset) whose predicted rotation leaves the search around its
+/// prediction at offset `reference` (the start), with that rotation at
+/// every offset (module rules).
+fn informative(
+    priors: &[Vec<DQuat>],
+    stamps: &[f64],
+    reference: usize,
+    camera: &Camera,
+) -> Vec<((usize, usize), Vec<DQuat>)> {
+    let mut pairs = BTreeSet::new();
+    for q in priors {
+        pairs.extend(candidate_pairs(q, camera));
+    }
+    pairs
+        .into_iter()
+        .filter(|&(i, j)| (stamps[i] - stamps[j]).abs() <= COARSE_GAP_S)
+        .filter_map(|(i, j)| {
+            let r: Vec<DQuat> = priors
+                .iter()
+                .map(|q| (q[j].inverse() * q[i]).normalize())
+                .collect();
+            let turn = r
+                .iter()
+                .map(|&x| angle_between_deg(x, r[reference]))
+                .fold(0.0, f64::max);
+            (turn > SEARCH_DEG).then_some(((i, j), r))
+        })
+        .collect()
+}
+
+/// The coarse clock offset (module rules), walked within [`SEARCH_S`] of
+/// `start` inside `allowed`; `None` when the grid has fewer than two
+/// offsets.
+pub fn coarse(
+    frames: &[CoarseFrame],
+    log: &ImuLog,
+    camera: &Camera,
+    response: &InverseResponse,
+    clip: &Clip,
+    start: f64,
+    allowed: (f64, f64),
+) -> Option<CoarseOffset> {
+    let steps = (SEARCH_S / COARSE_STEP_S).round() as i64;
+    let mut grid = Vec::new();
+    let mut priors = Vec::new();
+    for g in -steps..=steps {
+        let d = start + g as f64 * COARSE_STEP_S;
+        if !(allowed.0..=allowed.1).contains(&d) {
+            continue;
+        }
+        let q: Option<Vec<DQuat>> = frames.iter().map(|f| prior(log, f.stamp + d)).collect();
+        if let Some(q) = q {
+            grid.push(d);
+            priors.push(q);
+        }
+    }
+    if grid.len() < 2 {
+        return None;
+    }
+    let nothing = CoarseOffset {
+        offset_s: start,
+        interval_s: (start, start),
+        pairs: 0,
+        matched: 0,
+        rms_deg: 0.0,
+        matchings: 0,
+    };
+    let reference = (0..grid.len())
+        .min_by(|&a, &b| (grid[a] - start).abs().total_cmp(&(grid[b] - start).abs()))
+        .expect("a grid");
+    let stamps: Vec<f64> = frames.iter().map(|f| f.stamp).collect();
+    let mut pairs = informative(&priors, &stamps, reference, camera);
+    if pairs.is_empty() {
+        return Some(nothing);
+    }
+    let outside = outside_mask(camera);
+    let used: BTreeSet<usize> = pairs.iter().flat_map(|&((i, j), _)| [i, j]).collect();
+    let used: Vec<usize> = used.into_iter().collect();
+    let prepared: Vec<(usize, Prepared)> = used
+        .par_iter()
+        .map(|&k| {
+            let f = &frames[k];
+            (
+                k,
+                Prepared::new(f.frame, outside.as_deref(), response, clip, f.noise),
+            )
+        })
+        .collect();
+    let prepared_of = |k: usize| &prepared[used.binary_search(&k).expect("a used frame")].1;
+    let corners = |(i, j): (usize, usize)| {
+        prepared_of(i)
+            .corners
+            .len()
+            .min(prepared_of(j).corners.len())
+    };
+    // Most textured first; the sort is stable, so ties stay in pair order.
+    pairs.sort_by_key(|&(p, _)| std::cmp::Reverse(corners(p)));
+    pairs.truncate(COARSE_PAIRS);
+    let focal = camera.fx.max(camera.fy);
+    let search = ((SEARCH_DEG.to_radians() * focal).ceil() as usize).max(2);
+    // Per pair, the rotation its best match (most inliers) measured.
+    let walked: Vec<(Option<(DQuat, usize)>, usize)> = pairs
+        .par_iter()
+        .map(|&((i, j), ref r)| {
+            let mut best: Option<(DQuat, usize)> = None;
+            let mut last: Option<DQuat> = None;
+            let mut runs = 0;
+            for &rg in r {
+                if last.is_some_and(|tried| angle_between_deg(tried, rg) <= 0.5 * SEARCH_DEG) {
+                    continue;
+                }
+                runs += 1;
+                last = Some(rg);
+                if let Some(e) =
+                    match_pair((i, prepared_of(i)), (j, prepared_of(j)), rg, camera, search)
+                {
+                    if best.is_none_or(|(_, n)| e.matches.len() > n) {
+                        best = Some((e.rotation, e.matches.len()));
+                    }
+                }
+            }
+            (best, runs)
+        })
+        .collect();
+    let matchings = walked.iter().map(|(_, r)| r).sum();
+    let measured: Vec<(usize, DQuat)> = walked
+        .iter()
+        .enumerate()
+        .filter_map(|(p, (b, _))| b.map(|(r, _)| (p, r)))
+        .collect();
+    if measured.is_empty() {
+        return Some(CoarseOffset {
+            pairs: pairs.len(),
+            matchings,
+            ..nothing
+        });
+    }
+    let pairs = &pairs;
+    let angles = |g: usize| {
+        measured
+            .iter()
+            .map(move |&(p, r)| angle_between_deg(r, pairs[p].1[g]))
+    };
+    let cost: Vec<f64> = (0..grid.len())
+        .map(|g| angles(g).map(|a| a.min(SEARCH_DEG).powi(2)).sum())
+        .collect();
+    let best = cost.iter().copied().fold(f64::INFINITY, f64::min);
+    // The runs of least-cost offsets; the one whose middle is nearest the
+    // start (the first of two as near).
+    let mut runs: Vec<(usize, usize)> = Vec::new();
+    for (g, &c) in cost.iter().enumerate() {
+        if c == best {
+            match runs.last_mut() {
+                Some(run) if run.1 + 1 == g => run.1 = g,
+                _ => runs.push((g, g)),
+            }
+        }
+    }
+    let middle = |&(a, b): &(usize, usize)| 0.5 * (grid[a] + grid[b]);
+    let run = runs
+        .iter()
+        .min_by(|x, y| {
+            (middle(x) - start)
+                .abs()
+                .total_cmp(&(middle(y) - start).abs())
+        })
+        .expect("a least cost");
+    let at = (run.0 + run.1) / 2;
+    let rms = (angles(at).map(|a| a * a).sum::<f64>() / measured.len() as f64).sqrt();
+    Some(CoarseOffset {
+        offset_s: middle(run),
+        interval_s: (grid[run.0], grid[run.1]),
+        pairs: pairs.len(),
+        matched: measured.len(),
+        rms_deg: rms,
+        matchings,
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The coarse search's informative pairs on paper: a log turning at
+    /// 30 degrees a second about +Y until 1 s, then about +X. Frames
+    /// stamped 0.0 and 0.3 s stay inside the steady turn for every offset
+    /// within 0.5 s, so their relative rotation is `R_y(-9 deg)` at all of
+    /// them: not informative. Frames stamped 0.8 and 0.9 s are `R_y(-3
+    /// deg)` apart at offset 0 and, at offset 0.5 (both inside the turn
+    /// about +X), `R_y(-30) R_x(-3) R_y(30)` apart: 3 degrees about an
+    /// axis perpendicular to y, so 3 sqrt(2) = 4.2 degrees from the first,
+    /// beyond the 1.5 degree search. Each of the first two frames with
+    /// either of the last two is informative too (the latter crosses the
+    /// corner).
+    #[test]
+    fn informative_pairs_are_those_across_a_change_of_motion() {
+        let rate = 30f64.to_radians();
+        let truth = |t: f64| {
+            let a = rate * t.min(1.0);
+            let b = rate * (t - 1.0).max(0.0);
+            DQuat::from_rotation_x(b) * DQuat::from_rotation_y(a)
+        };
+        let times: Vec<f64> = (-100..=300).map(|i| i as f64 / 100.0).collect();
+        let log = ImuLog::new(times.clone(), times.iter().map(|&t| truth(t)).collect());
+        let stamps = [0.0, 0.3, 0.8, 0.9];
+        let grid: Vec<f64> = (-100..=100).map(|g| g as f64 * COARSE_STEP_S).collect();
+        let priors: Vec<Vec<DQuat>> = grid
+            .iter()
+            .map(|d| stamps.iter().map(|t| prior(&log, t + d).unwrap()).collect())
+            .collect();
+        let camera = Camera::from_hfov(160, 120, 60.0);
+        let found = informative(&priors, &stamps, 100, &camera);
+        let pairs: Vec<(usize, usize)> = found.iter().map(|(p, _)| *p).collect();
+        assert_eq!(pairs, vec![(0, 2), (0, 3), (1, 2), (1, 3), (2, 3)]);
+        // Frames stamped more than COARSE_GAP_S apart are never paired:
+        // with the last one's stamp read as 2.5 s, only (2, 3) keeps it.
+        let gap: Vec<(usize, usize)> = informative(&priors, &[0.0, 0.3, 0.8, 2.5], 100, &camera)
+            .iter()
+            .map(|(p, _)| *p)
+            .collect();
+        assert_eq!(gap, vec![(0, 2), (1, 2), (2, 3)]);
+        // The steady pair's rotation, for the record: R_y(-9 deg).
+        let steady = (priors[100][1].inverse() * priors[100][0]).normalize();
+        assert!(angle_between_deg(steady, DQuat::from_rotation_y((-9f64).to_radians())) < 1e-9);
+        let (_, r) = &found[4];
+        assert!(angle_between_deg(r[100], DQuat::from_rotation_y((-3f64).to_radians())) < 1e-9);
+        let far = DQuat::from_rotation_y((-30f64).to_radians())
+            * DQuat::from_rotation_x((-3f64).to_radians())
+            * DQuat::from_rotation_y(30f64.to_radians());
+        assert!(
+            angle_between_deg(r[200], far) < 1e-5,
+            "{}",
+            angle_between_deg(r[200], far)
+        );
+    }
 
     /// A log turning at a steady 30 degrees a second about +Y for 0.5 s,
     /// still for 0.5 s, then about +X for 0.5 s, sampled at 100 Hz; frames
@@ -278,5 +589,12 @@ mod tests {
         assert!(e.offset_s.abs() < 0.002, "{e:?}");
         assert!((e.interval_s.0 + 0.16).abs() < 0.002, "{e:?}");
         assert!((e.interval_s.1 - 0.16).abs() < 0.002, "{e:?}");
+        // A log that never turns fits every offset alike: the stretch
+        // reaches both ends of the search, and the offset is not
+        // determined.
+        let still_log = ImuLog::new(times.clone(), vec![truth(0.0); times.len()]);
+        let e = estimate(&still_log, &still, false, 0.0, (-1.0, 1.0)).unwrap();
+        assert!(!e.determined, "{e:?}");
+        assert_eq!(e.interval_s, (-SEARCH_S, SEARCH_S), "{e:?}");
     }
 }

@@ -2,7 +2,7 @@
 //! report, staged and committed together.
 
 use super::*;
-use crate::capture::refine::clock::{self, ClockFrame, ClockOffset};
+use crate::capture::refine::clock::{self, ClockFrame, ClockOffset, CoarseFrame, CoarseOffset};
 
 /// Where a merge's response comes from.
 #[derive(Clone, Debug, PartialEq)]
@@ -185,6 +185,7 @@ pub fn run_merge(job: &MergeJob, report: &dyn JobReport) -> Result<MergeOutcome,
         refine(&input, &cap.camera, &response, &clip, priors)
     };
     let mut clock: Option<(ClockOffset, usize)> = None;
+    let mut coarse: Option<CoarseOffset> = None;
     let refined: Option<Refinement> = match job.refine {
         Refine::None => None,
         Refine::Features => {
@@ -193,7 +194,37 @@ pub fn run_merge(job: &MergeJob, report: &dyn JobReport) -> Result<MergeOutcome,
             } else {
                 1
             };
-            report.output_started("refine", passes as u64);
+            let auto = job.time_offset == TimeOffset::Auto;
+            report.output_started("refine", (passes + usize::from(auto)) as u64);
+            if auto {
+                if let Some((log, _)) = &cap.log {
+                    let frames: Vec<CoarseFrame> = cap
+                        .frames
+                        .iter()
+                        .zip(&cap.stamps)
+                        .zip(cap.noise())
+                        .map(|((frame, &stamp), noise)| CoarseFrame {
+                            frame,
+                            stamp,
+                            noise: noise[1],
+                        })
+                        .collect();
+                    let allowed = log_allowed(log, &cap.stamps);
+                    coarse = clock::coarse(
+                        &frames,
+                        log,
+                        &cap.camera,
+                        &response,
+                        &clip,
+                        cap.time_offset_s,
+                        allowed,
+                    );
+                }
+                report.advance(1);
+                if let Some(c) = coarse.filter(|c| c.offset_s != cap.time_offset_s) {
+                    cap.place(c.offset_s)?;
+                }
+            }
             let start = cap.time_offset_s;
             let mut r = refine_placed(&cap);
             report.advance(1);
@@ -206,15 +237,7 @@ pub fn run_merge(job: &MergeJob, report: &dyn JobReport) -> Result<MergeOutcome,
                     .filter_map(|(&stamp, f)| f.set.map(|set| ClockFrame { stamp, q: f.q, set }))
                     .collect();
                 let drift = matches!(r.model, Model::Drift { .. });
-                // Offsets that keep every frame's time inside the log.
-                let (first, last) = (log.times()[0], log.times()[log.times().len() - 1]);
-                let (lo, hi) = cap
-                    .stamps
-                    .iter()
-                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &t| {
-                        (a.min(t), b.max(t))
-                    });
-                let allowed = (first - lo, last - hi);
+                let allowed = log_allowed(log, &cap.stamps);
                 let Some(e) = clock::estimate(log, &frames, drift, start, allowed) else {
                     break;
                 };
@@ -337,7 +360,7 @@ pub fn run_merge(job: &MergeJob, report: &dyn JobReport) -> Result<MergeOutcome,
         },
         "refinement": refined.as_ref().map(|r| refinement_json(r, head)),
         "time_offset_s": if head { Value::Null } else { json!(cap.time_offset_s) },
-        "time_offset": if head { Value::Null } else { time_offset_json(offset_source, clock.as_ref(), cap.time_offset_s) },
+        "time_offset": if head { Value::Null } else { time_offset_json(offset_source, coarse.as_ref(), clock.as_ref(), cap.time_offset_s) },
         "clip": {"margin": cap.clip.clip.margin, "samples": cap.clip.samples},
         "frames": frames_json,
         "response": response_doc,
@@ -370,6 +393,18 @@ pub fn run_merge(job: &MergeJob, report: &dyn JobReport) -> Result<MergeOutcome,
     })
 }
 
+/// The clock offsets that keep every frame's time (stamp plus offset)
+/// inside `log`.
+fn log_allowed(log: &ImuLog, stamps: &[f64]) -> (f64, f64) {
+    let (first, last) = (log.times()[0], log.times()[log.times().len() - 1]);
+    let (lo, hi) = stamps
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &t| {
+            (a.min(t), b.max(t))
+        });
+    (first - lo, last - hi)
+}
+
 /// Every frame where the IMU puts it (CONVENTIONS section 6), at the
 /// clock offset the capture is placed at.
 fn imu_placed(cap: &LoadedCapture) -> Vec<Placed<'_>> {
@@ -383,7 +418,33 @@ fn imu_placed(cap: &LoadedCapture) -> Vec<Placed<'_>> {
 
 /// The report's account of the clock offset: where it came from and, when
 /// estimated, how ([`crate::capture::refine::clock`]).
-fn time_offset_json(source: &str, clock: Option<&(ClockOffset, usize)>, used: f64) -> Value {
+fn time_offset_json(
+    source: &str,
+    coarse: Option<&CoarseOffset>,
+    clock: Option<&(ClockOffset, usize)>,
+    used: f64,
+) -> Value {
+    let mut v = fine_offset_json(source, clock, used);
+    if let (Some(c), Some(o)) = (coarse, v.as_object_mut()) {
+        let how = if c.pairs == 0 {
+            "no pair of frames changes its predicted rotation by more than the search across the offsets: the start is kept".to_string()
+        } else if c.matched == 0 {
+            format!("none of {} pairs whose predicted rotation depends on the offset matched at any offset: the start is kept", c.pairs)
+        } else {
+            format!("{} of {} pairs whose predicted rotation depends on the offset matched along it ({} matchings); the offset where their predictions best agree with the rotations they measured", c.matched, c.pairs, c.matchings)
+        };
+        o.insert(
+            "coarse".into(),
+            json!({"estimate_s": c.offset_s, "interval_s": [c.interval_s.0, c.interval_s.1],
+                   "pairs": c.pairs, "matched": c.matched, "residual_rms_deg": c.rms_deg,
+                   "matchings": c.matchings, "how": how}),
+        );
+    }
+    v
+}
+
+/// [`time_offset_json`] less the coarse search.
+fn fine_offset_json(source: &str, clock: Option<&(ClockOffset, usize)>, used: f64) -> Value {
     match (source, clock) {
         ("estimated", Some((e, passes))) => json!({
             "source": if e.determined { "estimated" } else { "not determined" },

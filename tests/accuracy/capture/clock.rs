@@ -118,15 +118,19 @@ fn clock_offset_errors_name_the_problem() {
 }
 
 /// `--time-offset auto` on a simulated 30 degree a second sweep whose
-/// frames are stamped 60 ms early, the suite's `sweep30-offset60ms` at
+/// frames are stamped 200 ms early, the suite's `sweep30-offset200ms` at
 /// 320 x 240 (a noisy IMU: 0.5 degrees of white noise, 3 of drift): the
-/// estimate comes within 5 ms of 60 ms and the frames end a median under
-/// 0.15 degrees from the truth, where the offset left at 0 puts them
-/// about 30 x 0.06 = 1.8 degrees back along the sweep. One frame a view
-/// at 160 x 120 with an exact IMU links none of the frames where the
-/// sweep turns from ring to ring: a steady turn fits every offset alike
-/// (a wrong one only turns the whole ring), and the report says the
-/// offset is not determined and keeps 0.
+/// estimate comes within 5 ms of 200 ms and the frames end a median
+/// under 0.15 degrees from the truth, where the offset left at 0 puts
+/// them about 30 x 0.2 = 6 degrees back along the sweep. That far off,
+/// refinement alone links none of the frames whose placement depends on
+/// the offset; the coarse search finds it first (the report says how).
+/// One frame a view at 160 x 120 with an exact IMU, stamped 50 ms early,
+/// links none of the frames where the sweep turns from ring to ring at
+/// the offset 0 (a steady turn fits every offset alike), and refinement
+/// there, trusting the exact priors, would follow them: the coarse
+/// search, matching the pairs across those turns along the offsets,
+/// brings it within 5 ms too.
 #[test]
 fn the_clock_offset_of_a_sweep_is_estimated() {
     let dir = crate::common::tempdir();
@@ -145,7 +149,7 @@ fn the_clock_offset_of_a_sweep_is_estimated() {
         e.sort_by(f64::total_cmp);
         e[e.len() / 2]
     };
-    let sweep = ["--motion", "sweep:30", "--time-offset", "0.06"];
+    let sweep = ["--motion", "sweep:30", "--time-offset", "0.2"];
     let cap = dir.path().join("bracket");
     let mut args = sweep.to_vec();
     args.extend([
@@ -167,15 +171,16 @@ fn the_clock_offset_of_a_sweep_is_estimated() {
     let (_, _, auto) = merge(&cap, "auto", &["--response", r, "--time-offset", "auto"]);
     let estimate = auto["time_offset_s"].as_f64().unwrap();
     println!(
-        "sweep stamped 60 ms early: estimated {:.1} ms; median error {:.3} deg estimated, {:.3} deg left at 0",
+        "sweep stamped 200 ms early: estimated {:.1} ms; median error {:.3} deg estimated, {:.3} deg left at 0",
         1000.0 * estimate,
         median_error(&cap, &auto),
         median_error(&cap, &left)
     );
     assert_eq!(auto["time_offset"]["source"], "estimated");
-    assert!((estimate - 0.06).abs() <= 0.005, "{estimate}");
+    assert!((estimate - 0.2).abs() <= 0.005, "{estimate}");
+    assert!(auto["time_offset"]["coarse"]["matched"].as_u64().unwrap() > 0);
     assert!(median_error(&cap, &auto) < 0.15);
-    assert!(median_error(&cap, &left) > 1.0);
+    assert!(median_error(&cap, &left) > 3.0);
     let cap = dir.path().join("single");
     let mut args = vec!["--motion", "sweep:30", "--time-offset", "0.05"];
     args.extend(["--exposure", "auto"]);
@@ -187,9 +192,10 @@ fn the_clock_offset_of_a_sweep_is_estimated() {
         &["--response", r.to_str().unwrap(), "--time-offset", "auto"],
     );
     assert_eq!(
-        auto["time_offset"]["source"], "not determined",
+        auto["time_offset"]["source"], "estimated",
         "{}",
         auto["time_offset"]
     );
-    assert_eq!(auto["time_offset_s"], 0.0);
+    let estimate = auto["time_offset_s"].as_f64().unwrap();
+    assert!((estimate - 0.05).abs() <= 0.005, "{}", auto["time_offset"]);
 }
