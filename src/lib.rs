@@ -37,3 +37,4 @@ pub mod progress;
 pub mod render;
 pub mod simd;
 pub mod sphere;
+pub mod sun;
