@@ -14,7 +14,7 @@ use lightprobe::pipeline::{
     PrefilterJob, PrefilterRequest, Texels,
 };
 use lightprobe::prefilter::{Bounds, Method, Options, ShOptions};
-use prefilter_args::{Args, ShExportArg};
+use prefilter_args::{Args, ShExportArg, SunArg};
 use std::process::ExitCode;
 
 /// Which flags the user typed (their defaults do not apply to
@@ -70,6 +70,7 @@ fn request(args: Args, typed: Typed, threads: usize) -> PrefilterRequest {
         threads,
         sh_coefficients: args.sh_coefficients,
         sh_three: matches!(args.sh_export, Some(ShExportArg::Three)),
+        sun: (args.sun == SunArg::Auto).then_some(args.sun_threshold),
         brdf_lut: args.brdf_lut.map(|path| BrdfLut {
             path,
             size: args.brdf_lut_size,
@@ -156,6 +157,9 @@ fn main() -> ExitCode {
     .filter(|&(id, _, _)| given(id) && !(id == "sh_bands" && given("sh_coefficients")))
     .map(|(_, flag, methods)| (flag, methods))
     .collect();
+    if given("sun_threshold") && args.sun == SunArg::Off {
+        cli::exit_usage("--sun-threshold applies to --sun auto".to_string());
+    }
     let typed = Typed {
         shininess: given("shininess"),
         roughness: given("roughness"),

@@ -79,6 +79,19 @@ pub struct Args {
     #[arg(long, value_name = "ENGINE")]
     pub sh_export: Option<ShExportArg>,
 
+    /// The sun as a light: auto finds the compact bright region around the
+    /// brightest texel, writes it to sun.json (with sun_gltf.json and
+    /// sun_three.json for engines) and residual.exr (the input with it
+    /// filled from the sky around it), and filters the residual; off (the
+    /// default) leaves the map as it is.
+    #[arg(long, value_name = "MODE", default_value = "off")]
+    pub sun: SunArg,
+
+    /// --sun auto's threshold: a sun texel is brighter than
+    /// sky^(1 - T) peak^T (0 the sky around it, 1 the peak).
+    #[arg(long, value_name = "T", default_value_t = lightprobe::sun::find::DEFAULT_THRESHOLD, value_parser = parse_sun_threshold)]
+    pub sun_threshold: f64,
+
     /// Error target of --method auto and reduced: relative RMSE against
     /// accurate (0.01 = 1 %).
     // Hyphen values let `-1` reach parse_max_error and its message instead
@@ -243,6 +256,22 @@ pub struct Args {
 #[derive(Clone, Copy, Debug, ValueEnum)]
 pub enum ShExportArg {
     Three,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum SunArg {
+    Auto,
+    Off,
+}
+
+/// `--sun-threshold`: a number strictly between 0 and 1.
+fn parse_sun_threshold(text: &str) -> Result<f64, String> {
+    match text.trim().parse::<f64>() {
+        Ok(t) if t > 0.0 && t < 1.0 => Ok(t),
+        _ => Err(format!(
+            "{text:?} is not a number between 0 and 1 (exclusive)"
+        )),
+    }
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]

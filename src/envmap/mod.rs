@@ -142,6 +142,66 @@ impl Grid {
         }
     }
 
+    /// The texel that direction `d` (not zero, need not be unit) falls
+    /// in: its equirect column and row, or its cube face (largest
+    /// component, ties to x, then y, then z) and face texel.
+    pub fn texel_at(&self, d: DVec3) -> usize {
+        let cell = |x: f64, n: usize| ((x * n as f64).floor().max(0.0) as usize).min(n - 1);
+        match *self {
+            Grid::Equirect { width, height } => {
+                let (u, v) = equirect_dir_to_uv(d);
+                cell(v, height) * width + cell(u.rem_euclid(1.0), width)
+            }
+            Grid::Cube { size } => {
+                let fc = FaceCoord::from_dir(d);
+                let (i, j) = (
+                    cell(0.5 * (fc.s + 1.0), size),
+                    cell(0.5 * (fc.t + 1.0), size),
+                );
+                (fc.face.index() * size + j) * size + i
+            }
+        }
+    }
+
+    /// The four texels that share an edge with texel `index` (left, right,
+    /// up, down in its row and column), across the equirect seam and poles
+    /// (a pole row's neighbour beyond the pole is the texel half a turn
+    /// round) and across cube face edges (the texel one step beyond the
+    /// edge on the face plane's extension falls in).
+    pub fn neighbours(&self, index: usize) -> [usize; 4] {
+        match *self {
+            Grid::Equirect { width, height } => {
+                let (i, j) = (index % width, index / width);
+                let at = |i: usize, j: usize| j * width + i % width;
+                let half = width / 2;
+                let up = if j == 0 {
+                    at(i + half, 0)
+                } else {
+                    at(i, j - 1)
+                };
+                let down = if j + 1 == height {
+                    at(i + half, j)
+                } else {
+                    at(i, j + 1)
+                };
+                [at(i + width - 1, j), at(i + 1, j), up, down]
+            }
+            Grid::Cube { size } => {
+                let (i, j) = (index % size, (index / size) % size);
+                let base = index - (j * size + i);
+                let step = |di: i64, dj: i64| {
+                    let (x, y) = (i as i64 + di, j as i64 + dj);
+                    if (0..size as i64).contains(&x) && (0..size as i64).contains(&y) {
+                        base + y as usize * size + x as usize
+                    } else {
+                        self.texel_at(self.texel_point_dir(index, 0.5 + di as f64, 0.5 + dj as f64))
+                    }
+                };
+                [step(-1, 0), step(1, 0), step(0, -1), step(0, 1)]
+            }
+        }
+    }
+
     /// Angular size of a texel near the middle of the grid, in radians
     /// (`pi / H` for an equirect map, `(pi / 2) / N` for a cube face).
     pub fn texel_angle(&self) -> f64 {

@@ -104,8 +104,8 @@ pub use image::{read_image, write_images, Image};
 pub use layout::{face_paths, faces_base};
 pub use manifest::{
     BrdfLutParams, ChainLevel, ChainParams, InputGrid, LobeName, Manifest, ManifestOutput,
-    OutputKind, OutputLayout, OutputMethod, Params, PrefilterParams, ReducedProvenance, RunMethod,
-    ShProvenance, ShSettings,
+    ManifestSun, OutputKind, OutputLayout, OutputMethod, Params, PrefilterParams,
+    ReducedProvenance, RunMethod, ShProvenance, ShSettings,
 };
 pub use options::{Format, Layout, Limits, ReadOptions, WriteOptions};
 pub use table::write_table;
@@ -171,6 +171,25 @@ pub fn read_map(path: &Path, opts: &ReadOptions) -> Result<EnvMap, IoError> {
         }
         arranged => layout::cube_from_arranged(arranged, path, &raster),
     }
+}
+
+/// The layout [`read_map`] reads `path` in under `opts`: [`Layout::Cube`]
+/// for a container, the faces layout for a face-named square image or
+/// when asked, else the one the image's aspect (or `opts.layout`) gives.
+/// Reads the image's size from its file again.
+pub fn input_layout(path: &Path, opts: &ReadOptions) -> Result<Layout, IoError> {
+    let format = Format::from_path(path)?;
+    if format.is_container() {
+        return Ok(Layout::Cube);
+    }
+    if opts.layout == Some(Layout::Faces) {
+        return Ok(Layout::Faces);
+    }
+    let raster = read_raster(path, format, &opts.limits)?;
+    if opts.layout.is_none() && raster.width == raster.height && layout::faces_base(path) != path {
+        return Ok(Layout::Faces);
+    }
+    layout::single_file_layout(path, raster.width, raster.height, opts.layout)
 }
 
 /// Every level of the map at `path`, largest first: a `.ktx2` or `.dds`

@@ -14,6 +14,10 @@
 //!   degrees or a negative irradiance is a one-line error naming the file
 //!   and the field.
 
+pub mod export;
+pub mod fill;
+pub mod find;
+
 use crate::io::IoError;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -56,7 +60,10 @@ pub fn luminance(c: [f64; 3]) -> f64 {
 impl Sun {
     /// The angular radius of a cap of solid angle `omega`, degrees.
     pub fn cap_radius_deg(omega: f64) -> f64 {
-        (1.0 - omega / (2.0 * std::f64::consts::PI)).clamp(-1.0, 1.0).acos().to_degrees()
+        (1.0 - omega / (2.0 * std::f64::consts::PI))
+            .clamp(-1.0, 1.0)
+            .acos()
+            .to_degrees()
     }
 
     /// The file's text (pretty JSON, one trailing newline).
@@ -98,19 +105,30 @@ impl Sun {
         let [x, y, z] = self.direction;
         let len = (x * x + y * y + z * z).sqrt();
         if (len - 1.0).abs() > 1e-3 {
-            return Err(format!("direction has length {len}, expected a unit vector"));
+            return Err(format!(
+                "direction has length {len}, expected a unit vector"
+            ));
         }
-        if !(self.angular_radius_deg > 0.0 && self.angular_radius_deg <= 90.0) {
+        if self.angular_radius_deg <= 0.0
+            || self.angular_radius_deg > 90.0
+            || self.angular_radius_deg.is_nan()
+        {
             return Err(format!(
                 "angular_radius_deg is {}, expected more than 0 and at most 90",
                 self.angular_radius_deg
             ));
         }
-        if !(self.solid_angle_sr > 0.0) {
-            return Err(format!("solid_angle_sr is {}, expected more than 0", self.solid_angle_sr));
+        if self.solid_angle_sr <= 0.0 || self.solid_angle_sr.is_nan() {
+            return Err(format!(
+                "solid_angle_sr is {}, expected more than 0",
+                self.solid_angle_sr
+            ));
         }
         if self.irradiance.iter().any(|&e| e < 0.0) {
-            return Err(format!("irradiance is {:?}, expected no negative channel", self.irradiance));
+            return Err(format!(
+                "irradiance is {:?}, expected no negative channel",
+                self.irradiance
+            ));
         }
         Ok(())
     }
@@ -155,7 +173,10 @@ mod tests {
         std::fs::write(&path, sun().to_json()).unwrap();
         assert_eq!(Sun::read(&path).unwrap(), sun());
         for (edit, says) in [
-            (r#""direction": [0.0, 0.0, 0.5]"#, "direction has length 0.5"),
+            (
+                r#""direction": [0.0, 0.0, 0.5]"#,
+                "direction has length 0.5",
+            ),
             (r#""angular_radius_deg": 0.0"#, "angular_radius_deg is 0"),
             (r#""irradiance": [1.0, -1.0, 0.0]"#, "no negative channel"),
         ] {
@@ -165,7 +186,10 @@ mod tests {
             v[key.trim_matches('"')] = new[key.trim_matches('"')].clone();
             std::fs::write(&path, v.to_string()).unwrap();
             let e = Sun::read(&path).unwrap_err().to_string();
-            assert!(e.starts_with(&path.display().to_string()) && e.contains(says), "{e}");
+            assert!(
+                e.starts_with(&path.display().to_string()) && e.contains(says),
+                "{e}"
+            );
         }
         std::fs::write(&path, "{}").unwrap();
         let e = Sun::read(&path).unwrap_err().to_string();

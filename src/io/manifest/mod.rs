@@ -50,12 +50,29 @@ pub struct Manifest {
     /// `--sh-export three`: the three.js light-probe file in the folder.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sh_export: Option<String>,
+    /// `--sun auto`: the sun taken out of the maps; absent without one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sun: Option<ManifestSun>,
+    /// Whether the maps were filtered from the input with the sun taken
+    /// out (`true` with a sun); absent without one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub maps_exclude_sun: Option<bool>,
     /// The input map's grid; `null` in manifests written before it (or
     /// with one this version does not read).
     #[serde(default, deserialize_with = "lenient_grid")]
     pub input_grid: Option<InputGrid>,
     /// One entry per output map.
     pub outputs: Vec<ManifestOutput>,
+}
+
+/// The manifest's sun: the light and the files it is written to.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ManifestSun {
+    /// The light, as `sun.json` holds it.
+    #[serde(flatten)]
+    pub light: crate::sun::Sun,
+    /// `sun.json`, `sun_gltf.json` and `sun_three.json`.
+    pub files: Vec<String>,
 }
 
 /// One output map.
@@ -181,6 +198,16 @@ impl Manifest {
         let mut text = serde_json::to_string_pretty(self).expect("a manifest always serialises");
         text.push('\n');
         text
+    }
+
+    /// The side files beside the maps: the three.js SH export and the
+    /// sun's files.
+    pub fn side_files(&self) -> impl Iterator<Item = &str> {
+        self.sh_export.as_deref().into_iter().chain(
+            self.sun
+                .iter()
+                .flat_map(|s| s.files.iter().map(String::as_str)),
+        )
     }
 
     /// Reads a manifest back.

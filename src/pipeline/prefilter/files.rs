@@ -108,12 +108,12 @@ pub(super) fn stale_outputs(
                 .outputs
                 .iter()
                 .flat_map(|o| o.files())
-                .chain(manifest.sh_export.as_deref())
+                .chain(manifest.side_files())
                 .collect();
             old.outputs
                 .iter()
                 .flat_map(|o| o.files())
-                .chain(old.sh_export.as_deref())
+                .chain(old.side_files())
                 .filter(|f| !new.contains(f) && is_plain_name(f))
                 .map(|f| job.out_dir.join(f))
                 .collect()
@@ -146,7 +146,7 @@ pub(super) fn remove_stale(
                 .outputs
                 .iter()
                 .flat_map(|o| o.files())
-                .chain(manifest.sh_export.as_deref())
+                .chain(manifest.side_files())
                 .chain(["manifest.json"])
                 .map(|f| job.out_dir.join(f)),
         )
@@ -186,6 +186,11 @@ pub(super) fn planned_files(job: &PrefilterJob) -> Vec<PathBuf> {
         .into_iter()
         .chain(reflections);
     let mut files = Vec::new();
+    if job.sun.is_some() {
+        let residual = job.out_dir.join(super::sun::RESIDUAL_FILE);
+        files.extend(io::face_paths(&residual));
+        files.push(residual);
+    }
     for name in names {
         let map = job
             .out_dir
@@ -211,6 +216,9 @@ pub(super) fn written_files(job: &PrefilterJob) -> Vec<PathBuf> {
     }
     files.extend(job.sh_coefficients.iter().cloned());
     files.extend(job.brdf_lut.iter().map(|l| l.path.clone()));
+    if job.sun.is_some() {
+        files.extend(super::sun::SUN_FILES.iter().map(|f| job.out_dir.join(f)));
+    }
     files
 }
 

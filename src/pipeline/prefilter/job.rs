@@ -358,6 +358,10 @@ pub struct PrefilterJob {
     pub sh_three: bool,
     /// Also write the split-sum DFG table.
     pub brdf_lut: Option<BrdfLut>,
+    /// `--sun auto`: take the sun out of the input at this threshold
+    /// ([`crate::sun::find`]) and filter the residual; `None` for `--sun
+    /// off`.
+    pub sun: Option<f64>,
 }
 
 impl PrefilterJob {

@@ -63,6 +63,8 @@ pub(super) fn manifest(
         cube_rule: Some(io::CUBE_RULE.into()),
         simd: Some(crate::simd::level().name().into()),
         sh_export: job.sh_three.then(|| super::SH_THREE_FILE.to_string()),
+        sun: None,
+        maps_exclude_sun: None,
         input_grid: Some(input.grid().into()),
         outputs,
     }

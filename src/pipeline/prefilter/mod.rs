@@ -6,13 +6,15 @@
 //!   first rule they break ([`InvalidJob`]);
 //! - [`run`]: reading, checking and filtering, then the commit;
 //! - `outputs`, `files`, `manifest`: each output and its entry, the files
-//!   read and written, the manifest.
+//!   read and written, the manifest;
+//! - `sun`: `--sun auto`'s light taken out and its files.
 
 mod files;
 mod job;
 mod manifest;
 mod outputs;
 mod run;
+mod sun;
 mod validate;
 
 pub use job::{
@@ -20,4 +22,5 @@ pub use job::{
     Typed, TypedError, DEFAULT_CHAIN_SIZE, DEFAULT_GLOSS, DEFAULT_ROUGHNESS, DEFAULT_SHININESS,
 };
 pub use run::{run_prefilter, JobError, SH_THREE_FILE};
+pub use sun::{RESIDUAL_FILE, SUN_FILES};
 pub use validate::{chain_order, check_lobe_lists, ChainRequest, InvalidJob, PrefilterRequest};

@@ -10,6 +10,7 @@ use super::files::{
 };
 use super::manifest::manifest;
 use super::outputs::{brdf_table, filter_chain, filter_one, planned_outputs};
+use super::sun::{take_sun, write_sun};
 use super::PrefilterJob;
 use crate::envmap::{check_radiance, describe_texel, sanitize, EnvMap};
 use crate::io::{self, IoError, Manifest, ReadOptions};
@@ -60,7 +61,10 @@ pub fn run_prefilter(job: &PrefilterJob, report: &dyn JobReport) -> Result<Manif
         written_files(job).iter().map(PathBuf::as_path),
         &input_files(job),
     )?;
-    let input = read_clean_input(job, report)?;
+    let read = read_clean_input(job, report)?;
+    let taken = job.sun.and_then(|tau| take_sun(&read, tau, job, report));
+    // With a sun, every map is filtered from the residual.
+    let input = taken.as_ref().map_or(&read, |t| &t.residual);
     let staging = Staging::new(&job.out_dir, "prefilter").map_err(|source| JobError::OutDir {
         path: job.out_dir.clone(),
         source,
@@ -74,7 +78,7 @@ pub fn run_prefilter(job: &PrefilterJob, report: &dyn JobReport) -> Result<Manif
         .into_iter()
         .chain(job.reflections.maps());
     // One pyramid, projection or set of texel arrays for all outputs.
-    let prepared = Prepared::new(&input, &job.options);
+    let prepared = Prepared::new(input, &job.options);
     let lobes: Vec<(Lobe, String)> = lobes.collect();
     if job.options.method == Method::Auto {
         if job.sh_coefficients.is_some() {
@@ -106,7 +110,8 @@ pub fn run_prefilter(job: &PrefilterJob, report: &dyn JobReport) -> Result<Manif
         }
     }
     let coefficients = job.sh_coefficients.as_ref().map(|path| {
-        let json = prepared.sh_projection().to_json();
+        let mut json = prepared.sh_projection().to_json();
+        mark_sun_excluded(&mut json, taken.is_some());
         (
             path,
             serde_json::to_string_pretty(&json).expect("JSON") + "\n",
@@ -126,9 +131,10 @@ pub fn run_prefilter(job: &PrefilterJob, report: &dyn JobReport) -> Result<Manif
         write_coefficients(at, path, text)?;
     }
     if job.sh_three {
-        let sh = crate::prefilter::sh_project(&input, 3);
-        let text =
-            serde_json::to_string_pretty(&crate::prefilter::three_json(&sh)).expect("JSON") + "\n";
+        let sh = crate::prefilter::sh_project(input, 3);
+        let mut json = crate::prefilter::three_json(&sh);
+        mark_sun_excluded(&mut json, taken.is_some());
+        let text = serde_json::to_string_pretty(&json).expect("JSON") + "\n";
         let target = job.out_dir.join(SH_THREE_FILE);
         io::write_atomic(&staging.path(SH_THREE_FILE), |w| {
             use std::io::Write;
@@ -151,7 +157,15 @@ pub fn run_prefilter(job: &PrefilterJob, report: &dyn JobReport) -> Result<Manif
         }
         None => None,
     };
-    let manifest = manifest(job, &input, outputs);
+    let mut sun = None;
+    if let Some(t) = &taken {
+        let (entry, residual) = write_sun(job, t, &staging)?;
+        outputs.push(residual);
+        sun = Some(entry);
+    }
+    let mut manifest = manifest(job, input, outputs);
+    manifest.maps_exclude_sun = sun.is_some().then_some(true);
+    manifest.sun = sun;
     let manifest_path = staging.path("manifest.json");
     io::write_atomic(&manifest_path, |w| {
         use std::io::Write;
@@ -171,6 +185,13 @@ pub fn run_prefilter(job: &PrefilterJob, report: &dyn JobReport) -> Result<Manif
     }
     remove_stale(job, &manifest, stale, report);
     Ok(manifest)
+}
+
+/// Says in an SH file that it is of the map with the sun taken out.
+fn mark_sun_excluded(json: &mut serde_json::Value, excluded: bool) {
+    if let (true, Some(o)) = (excluded, json.as_object_mut()) {
+        o.insert("maps_exclude_sun".into(), serde_json::Value::Bool(true));
+    }
 }
 
 fn read_clean_input(job: &PrefilterJob, report: &dyn JobReport) -> Result<EnvMap, JobError> {

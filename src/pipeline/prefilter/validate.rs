@@ -57,6 +57,8 @@ pub struct PrefilterRequest {
     pub sh_coefficients: Option<PathBuf>,
     /// See [`PrefilterJob::sh_three`].
     pub sh_three: bool,
+    /// See [`PrefilterJob::sun`].
+    pub sun: Option<f64>,
     /// See [`PrefilterJob::brdf_lut`].
     pub brdf_lut: Option<BrdfLut>,
 }
@@ -252,6 +254,7 @@ impl PrefilterRequest {
             threads: self.threads,
             sh_coefficients: self.sh_coefficients,
             sh_three: self.sh_three,
+            sun: self.sun,
             brdf_lut: self.brdf_lut,
         })
     }
@@ -357,6 +360,7 @@ mod tests {
             threads: 1,
             sh_coefficients: None,
             sh_three: false,
+            sun: None,
             brdf_lut: None,
         }
     }
