@@ -6,9 +6,9 @@ mod render_args;
 
 use glam::Vec3;
 use lightprobe::mesh::{Placement, Transform};
-use lightprobe::pipeline::{run_render, JobReport, MapSource, RenderError, RenderJob};
+use lightprobe::pipeline::{run_render, JobReport, MapSource, RenderError, RenderJob, SunChoice};
 use lightprobe::render::{Camera, Material, ToneMap};
-use render_args::{Args, Switch, ToneArg};
+use render_args::{Args, SunArg, Switch, ToneArg};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -90,12 +90,22 @@ fn job_from(args: Args) -> Result<RenderJob, String> {
             ToneArg::Reinhard => ToneMap::Reinhard,
             ToneArg::Aces => ToneMap::Aces,
         },
+        sun: match args.sun {
+            SunArg::Auto => SunChoice::Auto,
+            SunArg::Off => SunChoice::Off,
+            SunArg::File(p) => SunChoice::File(p),
+        },
+        sun_samples: args.sun_samples,
     })
 }
 
 fn main() -> ExitCode {
     let (args, given) = cli::parse::<Args>();
-    let shininess_ignored = given("shininess") && !given("maps");
+    // With --irradiance/--reflection the shininess still shapes a named
+    // sun's specular lobe.
+    let shininess_ignored =
+        given("shininess") && !given("maps") && !matches!(args.sun, SunArg::File(_));
+    let sun_samples_ignored = given("sun_samples") && args.sun == SunArg::Off;
     let ao_flags_ignored: Vec<&str> = [("ao_rays", "--ao-rays"), ("ao_distance", "--ao-distance")]
         .into_iter()
         .filter(|(id, _)| given(id))
@@ -120,8 +130,11 @@ fn main() -> ExitCode {
     if !quiet {
         if shininess_ignored {
             reporter.warn(
-                "--shininess only chooses maps from --maps; ignored with --irradiance/--reflection",
+                "--shininess only chooses maps from --maps (and a --sun FILE's lobe); ignored with --irradiance/--reflection",
             );
+        }
+        if sun_samples_ignored {
+            reporter.warn("--sun-samples ignored with --sun off");
         }
         if !ao_on {
             for f in &ao_flags_ignored {
@@ -146,7 +159,7 @@ fn main() -> ExitCode {
             } else if !quiet {
                 let s = &summary.frame;
                 println!(
-                    "{}: {} x {}, {} triangles, {} pixels covered, {:.2} s (ao {:.2} s, shadow {:.2} s, raster {:.2} s)",
+                    "{}: {} x {}, {} triangles, {} pixels covered, {:.2} s (ao {:.2} s, shadow {:.2} s, raster {:.2} s){}",
                     job.png.display(),
                     summary.width,
                     summary.height,
@@ -155,7 +168,12 @@ fn main() -> ExitCode {
                     s.bvh_seconds + s.ao_seconds + s.shadow_seconds + s.raster_seconds,
                     s.ao_seconds,
                     s.shadow_seconds,
-                    s.raster_seconds
+                    s.raster_seconds,
+                    if summary.sun.is_some() {
+                        format!(", sun {} rays, {:.2} CPU s", s.sun_rays, s.sun_seconds)
+                    } else {
+                        String::new()
+                    }
                 );
             }
             ExitCode::SUCCESS

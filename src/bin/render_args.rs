@@ -158,6 +158,18 @@ pub struct Args {
     #[arg(long, value_name = "N", default_value_t = 64, value_parser = clap::value_parser!(u32).range(1..=65536))]
     pub shadow_samples: u32,
 
+    /// The sun as a disc light: auto (the --maps folder's sun.json, if
+    /// any), off (ignore it), or a sun.json. With a sun the shadow's
+    /// environment defaults to the folder's residual (the probe without
+    /// its sun).
+    #[arg(long, value_name = "auto|off|FILE", default_value = "auto", value_parser = parse_sun)]
+    pub sun: SunArg,
+
+    /// The sun's shadow rays per pixel, spread over the pixel's samples
+    /// (and per ground pixel for the shadow).
+    #[arg(long, value_name = "N", default_value_t = 16, value_parser = clap::value_parser!(u32).range(1..=65536))]
+    pub sun_samples: u32,
+
     /// The object's exposure in stops (the photograph is never changed).
     #[arg(long, value_name = "EV", default_value_t = 0.0, value_parser = parse_finite, allow_hyphen_values = true)]
     pub exposure: f64,
@@ -179,6 +191,24 @@ pub type Rgb3 = [f32; 3];
 pub enum Switch {
     On,
     Off,
+}
+
+/// `--sun`'s value.
+#[derive(Clone, Debug, PartialEq)]
+pub enum SunArg {
+    Auto,
+    Off,
+    File(PathBuf),
+}
+
+/// `auto`, `off`, or a file (`./off` for a file of that name).
+fn parse_sun(text: &str) -> Result<SunArg, String> {
+    match text {
+        "auto" => Ok(SunArg::Auto),
+        "off" => Ok(SunArg::Off),
+        "" => Err("expected auto, off or a sun.json".into()),
+        file => Ok(SunArg::File(PathBuf::from(file))),
+    }
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]

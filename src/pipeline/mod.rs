@@ -28,7 +28,9 @@ pub use prefilter::{
     Reflections, Texels, Typed, TypedError, DEFAULT_CHAIN_SIZE, DEFAULT_GLOSS, DEFAULT_ROUGHNESS,
     DEFAULT_SHININESS,
 };
-pub use render_job::{rgb, run_render, MapSource, MapUsed, RenderError, RenderJob, RenderSummary};
+pub use render_job::{
+    rgb, run_render, MapSource, MapUsed, RenderError, RenderJob, RenderSummary, SunChoice, SunUsed,
+};
 pub use report::JobReport;
 pub use roughness_ladder::{ParseLadderError, RoughnessLadder};
 

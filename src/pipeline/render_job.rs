@@ -7,6 +7,13 @@
 //! linearly in `log s` (`t = (ln s - ln s0) / (ln s1 - ln s0)`); outside
 //! the range of the folder, the nearest one alone (blending two maps on
 //! one side would extrapolate). Both cases are a note on stderr.
+//!
+//! The sun (issue 25): `--sun auto` (the default) uses the maps folder's
+//! `sun.json` when there is one, `--sun FILE` names one, `--sun off`
+//! ignores it. With a sun the environment for the shadow defaults to the
+//! residual (the probe with its sun taken out: the manifest's output of
+//! kind `residual`, else `residual.exr` in the folder), never the
+//! manifest's input, which still holds the sun: it would be counted twice.
 
 use super::staging::{refuse_overwrite, Overwrite};
 use super::JobReport;
@@ -15,8 +22,9 @@ use crate::io::{self, Image, IoError, Layout, Limits, Manifest, ReadOptions};
 use crate::mesh::{self, MeshError, Placement};
 use crate::render::{
     self, background, AoSettings, Camera, CameraError, Lighting, Material, Reflection, Samples,
-    Scene, ShadowSettings, Stats, ToneMap,
+    Scene, ShadowSettings, Stats, SunSettings, ToneMap,
 };
+use crate::sun::{Sun, SUN_FILE};
 use glam::DVec3;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -35,6 +43,22 @@ pub enum MapSource {
         reflection: PathBuf,
     },
 }
+
+/// Where the sun comes from.
+#[derive(Clone, Debug, PartialEq)]
+pub enum SunChoice {
+    /// The maps folder's `sun.json`, when it has one.
+    Auto,
+    /// No sun, whatever the folder holds.
+    Off,
+    /// This `sun.json`.
+    File(PathBuf),
+}
+
+/// The residual's kind in a manifest.
+const RESIDUAL_KIND: &str = "residual";
+/// The residual's file name when the manifest does not list it.
+const RESIDUAL_FILE: &str = "residual.exr";
 
 /// One render.
 #[derive(Clone, Debug)]
@@ -85,6 +109,10 @@ pub struct RenderJob {
     pub exposure_ev: f32,
     /// The object's tone map.
     pub tonemap: ToneMap,
+    /// The sun.
+    pub sun: SunChoice,
+    /// The sun's shadow rays per pixel.
+    pub sun_samples: u32,
 }
 
 /// Why a render failed. Every message is one line naming the file.
@@ -130,6 +158,25 @@ pub struct MapUsed {
     pub weight: f64,
 }
 
+/// The sun the render used.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct SunUsed {
+    /// Its `sun.json`.
+    pub path: PathBuf,
+    /// How it was found.
+    pub choice: String,
+    /// Towards the sun, in the world (after `--env-rotate-deg`).
+    pub direction: [f64; 3],
+    /// Angular radius, degrees.
+    pub angular_radius_deg: f64,
+    /// Irradiance at normal incidence, RGB.
+    pub irradiance: [f64; 3],
+    /// The specular lobe: `centre`, or `disc RINGSxSECTORS`.
+    pub specular: String,
+    /// Shadow rays per pixel.
+    pub samples: u32,
+}
+
 /// What `--json` prints.
 #[derive(Clone, Debug, Serialize)]
 pub struct RenderSummary {
@@ -151,6 +198,9 @@ pub struct RenderSummary {
     pub env: Option<PathBuf>,
     /// How the environment was found.
     pub env_choice: Option<String>,
+    /// The sun, if any.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sun: Option<SunUsed>,
     /// Counts and per-stage seconds of the frame.
     pub frame: Stats,
     /// Seconds to read the mesh.
@@ -191,11 +241,12 @@ pub fn run_render(job: &RenderJob, report: &dyn JobReport) -> Result<RenderSumma
 
     let clock = Instant::now();
     let maps = read_maps(job, report)?;
+    let sun = read_sun(job)?;
     let photo = io::read_image(&job.background, &Limits::default())?;
     let (width, height) = output_size(job, photo.width, photo.height, &job.background)?;
     let backdrop = background::resize(&photo.pixels, (photo.width, photo.height), (width, height));
     let env = match job.shadow_samples {
-        Some(_) => Some(read_env(job, &maps, report)?),
+        Some(_) => Some(read_env(job, &maps, sun.is_some(), report)?),
         None => None,
     };
     let read_seconds = clock.elapsed().as_secs_f64();
@@ -224,9 +275,41 @@ pub fn run_render(job: &RenderJob, report: &dyn JobReport) -> Result<RenderSumma
             }),
             _ => None,
         },
+        sun: sun.as_ref().map(|(s, _, _)| SunSettings {
+            direction: s.dir(),
+            angular_radius_deg: s.angular_radius_deg,
+            irradiance: s.irradiance,
+            shininess: job.shininess,
+            samples: job.sun_samples,
+        }),
         exposure_ev: job.exposure_ev,
         tonemap: job.tonemap,
     };
+    let sun_used = sun.map(|(s, path, choice)| {
+        // The renderer's own light, for what it reports.
+        let light = render::sun_light::SunLight::new(
+            s.dir(),
+            s.angular_radius_deg,
+            s.irradiance,
+            render::shading::turn(job.env_rotate_deg),
+            job.shininess,
+            job.sun_samples,
+        );
+        SunUsed {
+            path,
+            choice,
+            direction: light.direction().to_array(),
+            angular_radius_deg: s.angular_radius_deg,
+            irradiance: s.irradiance,
+            specular: match light.lobe() {
+                render::sun_light::SunLobe::Centre => "centre".into(),
+                render::sun_light::SunLobe::Disc { rings, sectors, .. } => {
+                    format!("disc {rings}x{sectors}")
+                }
+            },
+            samples: light.samples(),
+        }
+    });
     let frame = render::render(&scene, &Stages(report));
 
     let clock = Instant::now();
@@ -260,6 +343,7 @@ pub fn run_render(job: &RenderJob, report: &dyn JobReport) -> Result<RenderSumma
         reflection_choice: maps.choice,
         env: env_path,
         env_choice,
+        sun: sun_used,
         frame: frame.stats,
         mesh_seconds,
         read_seconds,
@@ -299,6 +383,14 @@ fn check_outputs(job: &RenderJob) -> Result<(), RenderError> {
         }
     }
     inputs.extend(job.env.clone());
+    match (&job.sun, &job.maps) {
+        (SunChoice::File(p), _) => inputs.push(p.clone()),
+        (SunChoice::Auto, MapSource::Folder(dir)) => {
+            inputs.push(dir.join(SUN_FILE));
+            inputs.push(dir.join(RESIDUAL_FILE));
+        }
+        _ => {}
+    }
     let outputs = std::iter::once(job.png.as_path()).chain(job.exr.as_deref());
     refuse_overwrite(outputs, &inputs)?;
     Ok(())
@@ -343,6 +435,16 @@ struct Maps {
     choice: String,
     /// The folder's manifest (for the environment's default).
     manifest: Option<(PathBuf, Manifest)>,
+}
+
+/// The layout a manifest names, as the reader takes it.
+fn layout_of(name: &str) -> Option<Layout> {
+    match name {
+        "faces" => Some(Layout::Faces),
+        "cross" => Some(Layout::Cross),
+        "equirect" => Some(Layout::Equirect),
+        _ => None,
+    }
 }
 
 fn read_checked(path: &Path, layout: Option<Layout>) -> Result<EnvMap, RenderError> {
@@ -392,12 +494,7 @@ fn read_maps(job: &RenderJob, report: &dyn JobReport) -> Result<Maps, RenderErro
         MapSource::Folder(dir) => {
             let manifest_path = dir.join("manifest.json");
             let manifest = Manifest::read(&manifest_path)?;
-            let layout = |l: &str| match l {
-                "faces" => Some(Layout::Faces),
-                "cross" => Some(Layout::Cross),
-                "equirect" => Some(Layout::Equirect),
-                _ => None,
-            };
+            let layout = layout_of;
             let irr = manifest
                 .outputs
                 .iter()
@@ -516,15 +613,52 @@ fn choose(sorted: &[f64], s: f64) -> Choice {
     }
 }
 
+/// The sun, its file and how it was found ([`SunChoice`]).
+fn read_sun(job: &RenderJob) -> Result<Option<(Sun, PathBuf, String)>, RenderError> {
+    let (path, how) = match (&job.sun, &job.maps) {
+        (SunChoice::Off, _) => return Ok(None),
+        (SunChoice::File(p), _) => (p.clone(), "given".to_string()),
+        (SunChoice::Auto, MapSource::Folder(dir)) => {
+            let p = dir.join(SUN_FILE);
+            if !p.is_file() {
+                return Ok(None);
+            }
+            (p, "the maps folder's".to_string())
+        }
+        (SunChoice::Auto, MapSource::Files { .. }) => return Ok(None),
+    };
+    Ok(Some((Sun::read(&path)?, path, how)))
+}
+
 /// The environment for the shadow, as an equirect map, its path and how it
-/// was found.
+/// was found. With a sun, a folder's default is its residual.
 fn read_env(
     job: &RenderJob,
     maps: &Maps,
+    sun: bool,
     report: &dyn JobReport,
 ) -> Result<(EnvMap, PathBuf, String), RenderError> {
+    let mut layout = None;
     let (path, how) = match (&job.env, &maps.manifest) {
         (Some(p), _) => (p.clone(), "given".to_string()),
+        (None, Some((dir, manifest))) if sun => {
+            match manifest.outputs.iter().find(|o| o.kind == RESIDUAL_KIND) {
+                Some(o) => {
+                    layout = layout_of(o.layout.as_str());
+                    (dir.join(&o.path), "the manifest's residual".to_string())
+                }
+                None => {
+                    let p = dir.join(RESIDUAL_FILE);
+                    if !p.is_file() {
+                        return Err(input_error(
+                            &p,
+                            "with a sun the shadow's environment is the residual (the probe without its sun), and the folder has none; give it with --env",
+                        ));
+                    }
+                    (p, "the folder's residual".to_string())
+                }
+            }
+        }
         (None, Some((dir, manifest))) => {
             let typed = PathBuf::from(&manifest.input);
             let beside = dir.join(&manifest.input);
@@ -556,7 +690,7 @@ fn read_env(
             (sharpest, "the reflection map stands in".to_string())
         }
     };
-    let map = read_checked(&path, None)?;
+    let map = read_checked(&path, layout)?;
     let map = match map.grid() {
         Grid::Equirect { .. } => map,
         Grid::Cube { size } => render::lookup::to_equirect(&map, 2 * size),

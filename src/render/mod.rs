@@ -14,6 +14,13 @@
 //!    plane gets the ratio `E_with / E_without`.
 //! 5. [`composite`]: the samples over the photograph.
 //!
+//! With a sun ([`sun_light`]) the maps and the environment are those of
+//! the residual (the probe without its sun), and the sun is a disc light
+//! of its own: its diffuse and specular terms are added to every shaded
+//! sample, shadowed by rays over its disc and never by the ambient
+//! occlusion (which darkens the residual's `k_d A I(n)` only), and the
+//! ground's ratio counts it on both sides.
+//!
 //! # Determinism
 //! Tiles and vertex blocks run in parallel with rayon, but every value is
 //! computed by one task from inputs that do not depend on scheduling
@@ -34,6 +41,7 @@ pub mod raster;
 pub mod sampling;
 pub mod shading;
 pub mod shadow;
+pub mod sun_light;
 pub mod tonemap;
 
 pub use camera::{Camera, CameraError};
@@ -79,6 +87,22 @@ pub struct ShadowSettings<'a> {
     pub env: &'a EnvMap,
 }
 
+/// The sun as a disc light ([`sun_light`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SunSettings {
+    /// Unit direction towards the sun in the map's frame (the scene's
+    /// `env_rotate_deg` turns it with the maps).
+    pub direction: DVec3,
+    /// Angular radius in degrees.
+    pub angular_radius_deg: f64,
+    /// Irradiance at normal incidence, RGB.
+    pub irradiance: [f64; 3],
+    /// The material's Phong shininess (the specular lobe over the disc).
+    pub shininess: f64,
+    /// Shadow rays per pixel, spread over its samples.
+    pub samples: u32,
+}
+
 /// Everything one frame needs.
 #[derive(Clone, Debug)]
 pub struct Scene<'a> {
@@ -100,6 +124,8 @@ pub struct Scene<'a> {
     pub ao: Option<AoSettings>,
     /// The shadow on the ground, or none.
     pub shadow: Option<ShadowSettings<'a>>,
+    /// The sun, or none.
+    pub sun: Option<SunSettings>,
     /// The object's exposure in stops.
     pub exposure_ev: f32,
     /// The object's tone map.
@@ -124,6 +150,8 @@ pub struct Stats {
     pub ao_rays: u64,
     /// Shadow rays traced.
     pub shadow_rays: u64,
+    /// The sun's shadow rays traced (object and ground).
+    pub sun_rays: u64,
     /// Building the BVH.
     pub bvh_seconds: f64,
     /// Ambient occlusion.
@@ -132,6 +160,9 @@ pub struct Stats {
     pub shadow_seconds: f64,
     /// Triangle setup, rasterisation, shading and compositing.
     pub raster_seconds: f64,
+    /// Of the shadow's and the raster's time, the sun's rays and terms,
+    /// summed over threads (CPU seconds, not wall-clock).
+    pub sun_seconds: f64,
 }
 
 /// A rendered frame.
@@ -161,9 +192,19 @@ pub fn render(scene: &Scene<'_>, progress: &dyn Progress) -> Frame {
     let (centre, radius) = mesh.bounding_sphere();
     let radius = f64::from(radius).max(f64::MIN_POSITIVE);
     let clock = Instant::now();
-    let bvh = (scene.ao.is_some() || scene.shadow.is_some())
+    let bvh = (scene.ao.is_some() || scene.shadow.is_some() || scene.sun.is_some())
         .then(|| Bvh::new(&mesh.positions, &mesh.triangles));
     stats.bvh_seconds = clock.elapsed().as_secs_f64();
+    let sun = scene.sun.map(|s| {
+        sun_light::SunLight::new(
+            s.direction,
+            s.angular_radius_deg,
+            s.irradiance,
+            shading::turn(scene.env_rotate_deg),
+            s.shininess,
+            s.samples,
+        )
+    });
 
     let clock = Instant::now();
     let ao = match (&bvh, scene.ao) {
@@ -189,9 +230,11 @@ pub fn render(scene: &Scene<'_>, progress: &dyn Progress) -> Frame {
     let clock = Instant::now();
     let ratios = match (&bvh, &scene.shadow) {
         (Some(bvh), Some(s)) => {
-            let r = shadow_ratios(scene, bvh, s, radius, progress);
-            stats.shadow_rays = r.1;
-            r.0
+            let (ratios, r) = shadow_ratios(scene, bvh, s, sun.as_ref(), radius, progress);
+            stats.shadow_rays = r.env_rays;
+            stats.sun_rays += r.sun_rays;
+            stats.sun_seconds += r.sun_seconds;
+            ratios
         }
         _ => None,
     };
@@ -224,7 +267,15 @@ pub fn render(scene: &Scene<'_>, progress: &dyn Progress) -> Frame {
     let tiles_y = cam.height.div_ceil(TILE);
     let bins = raster::bin(&tris, TILE, tiles_x, tiles_y);
     progress.stage("raster", (tiles_x * tiles_y) as u64);
-    let tiles: Vec<(Vec<Rgb>, Vec<Rgb>, usize)> = (0..tiles_x * tiles_y)
+    let sun_lit = match (&bvh, &sun) {
+        (Some(bvh), Some(light)) => Some(SunLit {
+            light,
+            bvh,
+            offset: occlusion::SURFACE_OFFSET * radius as f32,
+        }),
+        _ => None,
+    };
+    let tiles: Vec<TileOut> = (0..tiles_x * tiles_y)
         .into_par_iter()
         .map(|k| {
             let out = tile(
@@ -232,6 +283,7 @@ pub fn render(scene: &Scene<'_>, progress: &dyn Progress) -> Frame {
                 &tris,
                 &bins[k],
                 ratios.as_deref(),
+                sun_lit.as_ref(),
                 k % tiles_x,
                 k / tiles_x,
             );
@@ -243,7 +295,19 @@ pub fn render(scene: &Scene<'_>, progress: &dyn Progress) -> Frame {
     let (w, h) = (cam.width, cam.height);
     let mut display = vec![[0.0; 3]; w * h];
     let mut linear = vec![[0.0; 3]; w * h];
-    for (k, (d, l, covered)) in tiles.into_iter().enumerate() {
+    for (
+        k,
+        TileOut {
+            display: d,
+            linear: l,
+            covered,
+            sun_rays,
+            sun_seconds,
+        },
+    ) in tiles.into_iter().enumerate()
+    {
+        stats.sun_rays += sun_rays;
+        stats.sun_seconds += sun_seconds;
         let (x0, y0) = ((k % tiles_x) * TILE, (k / tiles_x) * TILE);
         let tw = TILE.min(w - x0);
         for (j, (drow, lrow)) in d.chunks_exact(tw).zip(l.chunks_exact(tw)).enumerate() {
@@ -269,56 +333,89 @@ pub fn render(scene: &Scene<'_>, progress: &dyn Progress) -> Frame {
 
 /// The shadow ratio of every pixel whose centre ray meets the ground
 /// (1 elsewhere), and the rays traced; `None` when the environment's upper
-/// half is black (nothing to shadow).
+/// half is black and there is no sun (nothing to shadow).
 fn shadow_ratios(
     scene: &Scene<'_>,
     bvh: &Bvh,
     s: &ShadowSettings<'_>,
+    sun: Option<&sun_light::SunLight>,
     radius: f64,
     progress: &dyn Progress,
-) -> (Option<Vec<[f32; 3]>>, u64) {
-    let Some(sampler) = sampling::EnvSampler::new(s.env) else {
-        return (None, 0);
+) -> (Option<Vec<[f32; 3]>>, shadow::RatioStats) {
+    let sampler = sampling::EnvSampler::new(s.env);
+    let to_world = shading::turn(scene.env_rotate_deg);
+    let lift = PLANE_LIFT * radius;
+    let catcher = match (&sampler, sun) {
+        (None, None) => return (None, shadow::RatioStats::default()),
+        (Some(sampler), _) => {
+            shadow::Catcher::new(bvh, sampler, to_world, s.ground_y, s.samples, lift)
+        }
+        (None, Some(_)) => shadow::Catcher::without_environment(bvh, s.ground_y, lift),
     };
-    let catcher = shadow::Catcher::new(
-        bvh,
-        &sampler,
-        shading::turn(scene.env_rotate_deg),
-        s.ground_y,
-        s.samples,
-        PLANE_LIFT * radius,
-    );
+    let catcher = match sun {
+        Some(sun) => catcher.with_sun(sun),
+        None => catcher,
+    };
     progress.stage("shadow", scene.camera.height as u64);
-    let (ratios, rays) = shadow::ratios(&scene.camera, &catcher, &|n| progress.advance(n));
+    let (ratios, stats) =
+        shadow::ratios_measured(&scene.camera, &catcher, &|n| progress.advance(n));
     progress.finish();
-    (Some(ratios), rays)
+    (Some(ratios), stats)
 }
 
-/// One tile: its display and linear pixels (row-major, the tile's width)
-/// and its count of covered pixels.
+/// The sun, the mesh that shadows it and the offset of its rays' origins
+/// along the normal.
+struct SunLit<'a> {
+    light: &'a sun_light::SunLight,
+    bvh: &'a Bvh,
+    offset: f32,
+}
+
+/// What a tile hands back.
+struct TileOut {
+    /// Display pixels, row-major, the tile's width.
+    display: Vec<Rgb>,
+    /// Linear pixels.
+    linear: Vec<Rgb>,
+    /// Pixels that see the object.
+    covered: usize,
+    /// The sun's rays traced.
+    sun_rays: u64,
+    /// Seconds spent on the sun.
+    sun_seconds: f64,
+}
+
+/// One tile: its pixels, its count of covered pixels and its sun's work.
 fn tile(
     scene: &Scene<'_>,
     tris: &[ScreenTri],
     list: &[u32],
     ratios: Option<&[[f32; 3]]>,
+    sun: Option<&SunLit<'_>>,
     tx: usize,
     ty: usize,
-) -> (Vec<Rgb>, Vec<Rgb>, usize) {
+) -> TileOut {
     let cam = &scene.camera;
     let (x0, y0) = (tx * TILE, ty * TILE);
     let (tw, th) = (TILE.min(cam.width - x0), TILE.min(cam.height - y0));
     let buffer = raster::rasterize_tile(tris, list, scene.samples, (x0, y0, tw, th));
     let n = scene.samples.count();
     let exposure = crate::numeric::exact::exp2(f64::from(scene.exposure_ev)) as f32;
-    let mut display = Vec::with_capacity(tw * th);
-    let mut linear = Vec::with_capacity(tw * th);
-    let mut covered = 0;
+    let mut out = TileOut {
+        display: Vec::with_capacity(tw * th),
+        linear: Vec::with_capacity(tw * th),
+        covered: 0,
+        sun_rays: 0,
+        sun_seconds: 0.0,
+    };
     for j in 0..th {
         for i in 0..tw {
+            let at = (y0 + j) * cam.width + x0 + i;
             let mut px = PixelSamples::default();
-            for hit in buffer.hits[(j * tw + i) * n..(j * tw + i + 1) * n]
+            for (sample, hit) in buffer.hits[(j * tw + i) * n..(j * tw + i + 1) * n]
                 .iter()
-                .flatten()
+                .enumerate()
+                .filter_map(|(k, h)| h.as_ref().map(|h| (k, h)))
             {
                 let tri = &tris[hit.tri as usize];
                 let a = tri.attributes(hit.b);
@@ -328,7 +425,16 @@ fn tile(
                     normal = -normal;
                 }
                 let v = (cam.eye - pos).normalize_or(-cam.forward);
-                let l = shading::shade(&scene.material, scene.lighting, normal, v, a[6] as f32);
+                let mut l = shading::shade(&scene.material, scene.lighting, normal, v, a[6] as f32);
+                if let Some(sun) = sun {
+                    let clock = Instant::now();
+                    let (add, rays) = sun_term(scene, sun, pos, normal, v, at as u64, sample, n);
+                    for (lc, add) in l.iter_mut().zip(add) {
+                        *lc += add;
+                    }
+                    out.sun_rays += u64::from(rays);
+                    out.sun_seconds += clock.elapsed().as_secs_f64();
+                }
                 for (c, &lc) in l.iter().enumerate() {
                     let e = lc * exposure;
                     px.linear[c] += e;
@@ -336,13 +442,52 @@ fn tile(
                 }
                 px.covered += 1;
             }
-            let at = (y0 + j) * cam.width + x0 + i;
             let ratio = ratios.map_or([1.0; 3], |r| r[at]);
             let (d, l) = composite::pixel(&px, n as u32, scene.background[at], ratio);
-            covered += usize::from(px.covered > 0);
-            display.push(d);
-            linear.push(l);
+            out.covered += usize::from(px.covered > 0);
+            out.display.push(d);
+            out.linear.push(l);
         }
     }
-    (display, linear, covered)
+    out
+}
+
+/// The sun's diffuse and specular terms at a shaded sample (raster sample
+/// `sample` of `n` of the pixel `key`), shadowed by its rays
+/// ([`sun_light`]), and the rays traced. A sample the sun lights by
+/// neither term traces none.
+#[allow(clippy::too_many_arguments)]
+fn sun_term(
+    scene: &Scene<'_>,
+    sun: &SunLit<'_>,
+    pos: DVec3,
+    normal: DVec3,
+    v: DVec3,
+    key: u64,
+    sample: usize,
+    n: usize,
+) -> ([f32; 3], u32) {
+    let m = &scene.material;
+    let r = 2.0 * normal.dot(v) * normal - v;
+    let diffuse = sun.light.diffuse(normal);
+    let specular = if m.ks.iter().any(|&k| k != 0.0) {
+        sun.light.specular(r)
+    } else {
+        [0.0; 3]
+    };
+    let lit: [f64; 3] =
+        std::array::from_fn(|c| f64::from(m.kd[c]) * diffuse[c] + f64::from(m.ks[c]) * specular[c]);
+    if lit.iter().all(|&c| c == 0.0) {
+        return ([0.0; 3], 0);
+    }
+    let origin = (pos.as_vec3()) + normal.as_vec3() * sun.offset;
+    let (open, rays) = sun.light.visible(
+        sun.bvh,
+        origin,
+        sun.light.pattern(key),
+        sample as u32,
+        n as u32,
+    );
+    let vis = f64::from(open) / f64::from(rays);
+    (lit.map(|c| (c * vis) as f32), rays)
 }

@@ -1,10 +1,12 @@
 //! The `render` tool's picture, measured against results derived on paper
 //! (CONVENTIONS sections 4 and 7, THEORY 7b) rather than against the
 //! renderer's own helpers; the shadow and coverage rules in `raster.rs`,
-//! the regression render in `golden.rs`.
+//! the regression render in `golden.rs`, the sun as a disc light in
+//! `sun.rs`.
 
 mod golden;
 mod raster;
+mod sun;
 
 use crate::common::scene::{constant_maps, write_env, write_png, write_sphere};
 use crate::common::{accurate, render, s as path, stderr};

@@ -1,9 +1,11 @@
 //! The `render` binary as a user runs it: bad inputs are one-line errors
 //! naming the file and write nothing, bad arguments are usage errors; how
-//! it chooses its maps and its environment in `maps.rs`. The picture
+//! it chooses its maps and its environment in `maps.rs`, its sun in
+//! `sun.rs`. The picture
 //! itself is checked in `accuracy/render/`.
 
 mod maps;
+mod sun;
 
 use crate::common::scene::{constant_maps, write_png};
 use crate::common::{assert_usage_error, render, s as path, stderr};
