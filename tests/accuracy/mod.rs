@@ -8,3 +8,4 @@ mod capture;
 mod metrics;
 mod render;
 mod sphere;
+mod sun;

@@ -22,5 +22,4 @@ pub use job::{
     Typed, TypedError, DEFAULT_CHAIN_SIZE, DEFAULT_GLOSS, DEFAULT_ROUGHNESS, DEFAULT_SHININESS,
 };
 pub use run::{run_prefilter, JobError, SH_THREE_FILE};
-pub use sun::{RESIDUAL_FILE, SUN_FILES};
 pub use validate::{chain_order, check_lobe_lists, ChainRequest, InvalidJob, PrefilterRequest};

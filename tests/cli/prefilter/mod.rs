@@ -5,6 +5,7 @@
 
 mod errors;
 mod ggx;
+mod sun;
 
 use crate::common::{files_in, prefilter, small_probe, stderr};
 use lightprobe::envmap::Grid;
