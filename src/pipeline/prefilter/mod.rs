@@ -6,13 +6,15 @@
 //!   first rule they break ([`InvalidJob`]);
 //! - [`run`]: reading, checking and filtering, then the commit;
 //! - `outputs`, `files`, `manifest`: each output and its entry, the files
-//!   read and written, the manifest.
+//!   read and written, the manifest;
+//! - `sun`: `--sun auto`'s light taken out and its files.
 
 mod files;
 mod job;
 mod manifest;
 mod outputs;
 mod run;
+mod sun;
 mod validate;
 
 pub use job::{
