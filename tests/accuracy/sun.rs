@@ -145,12 +145,11 @@ fn a_disc_sun_is_found_measured_and_taken_out_exactly() {
             dir_err <= (0.05f64).max(0.1 * texel_deg),
             "{name}: direction {dir_err} deg off"
         );
-        for c in 0..3 {
-            let paper = LS[c] * omega;
+        for (c, (e, l)) in sun.irradiance.iter().zip(LS).enumerate() {
+            let paper = l * omega;
             assert!(
-                (sun.irradiance[c] / paper - 1.0).abs() <= 0.005,
-                "{name}: E[{c}] {} against {paper}",
-                sun.irradiance[c]
+                (e / paper - 1.0).abs() <= 0.005,
+                "{name}: E[{c}] {e} against {paper}"
             );
         }
         let r_err = (sun.angular_radius_deg - radius).abs();
