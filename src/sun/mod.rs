@@ -171,7 +171,22 @@ mod tests {
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join("sun.json");
         std::fs::write(&path, sun().to_json()).unwrap();
-        assert_eq!(Sun::read(&path).unwrap(), sun());
+        // serde_json's default parser reads a float back within an ulp
+        // (its exact round trip is the `float_roundtrip` feature).
+        let back = Sun::read(&path).unwrap();
+        let close = |a: &[f64], b: &[f64]| {
+            a.iter()
+                .zip(b)
+                .all(|(x, y)| (x - y).abs() <= 1e-15 * y.abs())
+        };
+        assert!(close(&back.radiance, &sun().radiance), "{back:?}");
+        assert_eq!(
+            Sun {
+                radiance: sun().radiance,
+                ..back
+            },
+            sun()
+        );
         for (edit, says) in [
             (
                 r#""direction": [0.0, 0.0, 0.5]"#,
