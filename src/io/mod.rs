@@ -93,6 +93,7 @@ mod manifest;
 mod openexr;
 mod options;
 mod raster;
+pub mod sun;
 mod table;
 
 pub use atomic::write_atomic;

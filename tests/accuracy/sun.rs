@@ -278,3 +278,53 @@ fn the_real_probes_suns_are_found_and_only_theirs() {
         }
     }
 }
+
+/// The split is consistent: the irradiance map of the residual plus the
+/// sun's `E max(n . l, 0) / pi` (the map holds irradiance over pi, as
+/// CONVENTIONS' irradiance maps do) is the probe's own irradiance map,
+/// within 0.5 % relative RMSE (solid-angle weighted, as `compare`
+/// computes it): on the bundled probe (a sun on the horizon) and on a
+/// synthetic one with a high 1-degree sun. The point light stands for a
+/// disc of half a degree or one: `cos` over it varies by under 1e-4.
+#[test]
+fn the_residual_s_irradiance_plus_the_sun_is_the_probe_s() {
+    use lightprobe::prefilter::{Bounds, Lobe};
+    let synthetic = probe(
+        Grid::equirect(128),
+        DVec3::new(0.2, 0.9, 0.3).normalize(),
+        1.0,
+    );
+    let bundled = crate::common::read_probe("samples/venice_sunset_1k.hdr");
+    for (name, map) in [
+        ("synthetic, high sun", synthetic),
+        ("venice_sunset_1k", bundled),
+    ] {
+        let region = find::find(&map, find::DEFAULT_THRESHOLD).unwrap();
+        let removed = fill::remove(&map, &region);
+        let grid = Grid::equirect(16);
+        let full = crate::common::accurate(&map, Lobe::Irradiance, grid, Bounds::Off);
+        let residual =
+            crate::common::accurate(&removed.residual, Lobe::Irradiance, grid, Bounds::Off);
+        let (l, e) = (removed.sun.dir(), removed.sun.irradiance);
+        let split: Vec<[f32; 3]> = (0..grid.len())
+            .map(|k| {
+                let c = grid.texel_dir(k).dot(l).max(0.0) / std::f64::consts::PI;
+                std::array::from_fn(|ch| (residual.texels()[k][ch] as f64 + e[ch] * c) as f32)
+            })
+            .collect();
+        let split = EnvMap::new(grid, split).unwrap();
+        let m = lightprobe::envmap::metric::compare_maps(&full, &split);
+        println!(
+            "{name}: split irradiance rel RMSE {:.2e}",
+            m.pooled.rel_rmse
+        );
+        assert!(m.pooled.rel_rmse < 0.005, "{name}: {}", m.pooled.rel_rmse);
+        // Without the sun's term it would be off by the sun's share.
+        let m = lightprobe::envmap::metric::compare_maps(&full, &residual);
+        assert!(
+            m.pooled.rel_rmse > 0.02,
+            "{name}: the sun carries {}",
+            m.pooled.rel_rmse
+        );
+    }
+}

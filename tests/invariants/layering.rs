@@ -36,7 +36,7 @@ const LAYERS: &[&[&str]] = &[
     // Files in and out.
     &["io"],
     // The algorithms and the mesh.
-    &["mesh", "compare", "prefilter", "capture"],
+    &["mesh", "compare", "prefilter", "capture", "sun"],
     // The renderer lights a mesh with prefiltered maps.
     &["render"],
     // Each tool's job, files in, files out.

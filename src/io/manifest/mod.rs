@@ -70,7 +70,7 @@ pub struct Manifest {
 pub struct ManifestSun {
     /// The light, as `sun.json` holds it.
     #[serde(flatten)]
-    pub light: crate::sun::Sun,
+    pub light: super::sun::Sun,
     /// `sun.json`, `sun_gltf.json` and `sun_three.json`.
     pub files: Vec<String>,
 }

@@ -53,9 +53,13 @@ fn folder(dir: &Path, list_residual: bool) -> PathBuf {
     if list_residual {
         outputs.push(output("residual", None, "residual.exr", 32));
     }
+    // The manifest's sun as prefilter writes it: the light and its files.
+    let mut sun_entry = serde_json::to_value(sun()).unwrap();
+    sun_entry["files"] = serde_json::json!(["sun.json"]);
     let manifest = serde_json::json!({
         "tool": "prefilter", "version": "0.1.0", "input": "nowhere_with_the_sun.hdr",
-        "method": "accurate", "params": {}, "outputs": outputs, "sun": "sun.json"
+        "method": "accurate", "params": {}, "outputs": outputs,
+        "sun": sun_entry, "maps_exclude_sun": true
     });
     std::fs::write(maps.join("manifest.json"), manifest.to_string()).unwrap();
     std::fs::write(maps.join("sun.json"), sun().to_json()).unwrap();
