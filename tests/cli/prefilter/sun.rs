@@ -84,6 +84,25 @@ fn sun_auto_writes_the_light_the_residual_and_says_so_in_the_manifest() {
         .collect();
     let q = glam::DQuat::from_xyzw(r[0], r[1], r[2], r[3]);
     assert!((q * glam::DVec3::NEG_Z + sun.dir()).length() < 1e-9);
+    // And as the gltf crate reads it (its KHR_lights_punctual feature): a
+    // complete document, one directional light on the scene's one node.
+    let doc = gltf::Gltf::from_slice(&std::fs::read(out.join("sun_gltf.json")).unwrap()).unwrap();
+    let lights: Vec<_> = doc.lights().expect("the extension's lights").collect();
+    assert_eq!(lights.len(), 1);
+    assert!(matches!(
+        lights[0].kind(),
+        gltf::khr_lights_punctual::Kind::Directional
+    ));
+    let scene = doc.default_scene().expect("a default scene");
+    let node = scene.nodes().next().expect("one node");
+    assert_eq!(node.light().expect("the node's light").index(), 0);
+    let (_, rotation, _) = node.transform().decomposed();
+    let q = glam::Quat::from_array(rotation).as_dquat();
+    assert!((q * glam::DVec3::NEG_Z + sun.dir()).length() < 1e-6);
+    for c in 0..3 {
+        let e = (lights[0].color()[c] * lights[0].intensity()) as f64;
+        assert!((e / sun.irradiance[c] - 1.0).abs() < 1e-6);
+    }
 }
 
 #[test]
