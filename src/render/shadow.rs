@@ -244,12 +244,9 @@ mod tests {
     use crate::envmap::{EnvMap, Grid};
     use crate::render::bvh::Bvh;
 
-    #[test]
-    fn a_roof_over_half_a_constant_sky_halves_nothing_but_blocks_its_share() {
-        // A huge roof y = 1 over x < 0 (half plane) seen from the origin of
-        // the plane y = 0 under a constant sky: it hides the directions
-        // with l.x < 0, half the cosine weight, so the ratio is 1/2 (on
-        // paper; the estimate has 256 samples).
+    /// A huge roof at `y = 1` over the half plane `x < 0`: its corners and
+    /// the BVH of its two triangles.
+    fn half_roof() -> (Vec<glam::Vec3>, Bvh) {
         let big = 1e4;
         let positions = vec![
             glam::Vec3::new(-big, 1.0, -big),
@@ -258,6 +255,16 @@ mod tests {
             glam::Vec3::new(-big, 1.0, big),
         ];
         let bvh = Bvh::new(&positions, &[[0, 1, 2], [0, 2, 3]]);
+        (positions, bvh)
+    }
+
+    #[test]
+    fn a_roof_over_half_a_constant_sky_halves_nothing_but_blocks_its_share() {
+        // A huge roof y = 1 over x < 0 (half plane) seen from the origin of
+        // the plane y = 0 under a constant sky: it hides the directions
+        // with l.x < 0, half the cosine weight, so the ratio is 1/2 (on
+        // paper; the estimate has 256 samples).
+        let (positions, bvh) = half_roof();
         let sky = EnvMap::constant(Grid::equirect(64), [1.0; 3]);
         let sampler = EnvSampler::new(&sky).unwrap();
         let catcher = Catcher::new(&bvh, &sampler, DMat3::IDENTITY, 0.0, 256, 1e-6);
@@ -278,14 +285,7 @@ mod tests {
         // A sun straight up: the origin (under the roof's edge, the disc
         // half hidden) sees half its disc, far under the roof none and
         // far outside all of it, so the ratio is V itself: 1/2, 0, 1.
-        let big = 1e4;
-        let positions = vec![
-            glam::Vec3::new(-big, 1.0, -big),
-            glam::Vec3::new(0.0, 1.0, -big),
-            glam::Vec3::new(0.0, 1.0, big),
-            glam::Vec3::new(-big, 1.0, big),
-        ];
-        let bvh = Bvh::new(&positions, &[[0, 1, 2], [0, 2, 3]]);
+        let (_, bvh) = half_roof();
         let up = SunLight::new(DVec3::Y, 2.0, [5.0; 3], DMat3::IDENTITY, 80.0, 256);
         let catcher = Catcher::without_environment(&bvh, 0.0, 1e-6).with_sun(&up);
         let r = catcher.ratio(DVec3::ZERO, 9);

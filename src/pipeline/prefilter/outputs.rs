@@ -94,16 +94,6 @@ pub(super) fn filter_one(
     };
     let written = io::write_map(&filtered.map, &staging.path(&file), &write)
         .map_err(|e| staging.rename_error(e))?;
-    let file_names = |paths: &[PathBuf]| -> Vec<String> {
-        paths
-            .iter()
-            .map(|p| {
-                p.file_name()
-                    .map(|n| n.to_string_lossy().into_owned())
-                    .unwrap_or_default()
-            })
-            .collect()
-    };
     let previews = if job.preview {
         let preview = WriteOptions {
             layout: preview_layout(job.layout),
@@ -352,4 +342,16 @@ pub(super) fn brdf_table(
         levels: None,
     };
     (output, texels)
+}
+
+/// The plain names of the files `paths` (as the manifest lists them).
+pub(super) fn file_names(paths: &[PathBuf]) -> Vec<String> {
+    paths
+        .iter()
+        .map(|p| {
+            p.file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default()
+        })
+        .collect()
 }

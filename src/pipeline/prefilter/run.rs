@@ -17,7 +17,7 @@ use crate::io::{self, IoError, Manifest, ReadOptions};
 use crate::pipeline::staging::{refuse_overwrite, Overwrite, Staging};
 use crate::pipeline::JobReport;
 use crate::prefilter::{Lobe, Method, Prepared};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// The file `--sh-export three` writes in the output folder.
 pub const SH_THREE_FILE: &str = "sh_three.json";
@@ -117,33 +117,19 @@ pub fn run_prefilter(job: &PrefilterJob, report: &dyn JobReport) -> Result<Manif
             serde_json::to_string_pretty(&json).expect("JSON") + "\n",
         )
     });
-    let write_coefficients = |at: &PathBuf, path: &PathBuf, text: &str| {
-        io::write_atomic(at, |w| {
-            use std::io::Write;
-            w.write_all(text.as_bytes())
-                .map_err(|source| IoError::Write {
-                    path: path.clone(),
-                    source,
-                })
-        })
-    };
     if let (Some((path, text)), Some(at)) = (&coefficients, &staged_coefficients) {
-        write_coefficients(at, path, text)?;
+        write_text(at, path, text)?;
     }
     if job.sh_three {
         let sh = crate::prefilter::sh_project(input, 3);
         let mut json = crate::prefilter::three_json(&sh);
         mark_sun_excluded(&mut json, taken.is_some());
         let text = serde_json::to_string_pretty(&json).expect("JSON") + "\n";
-        let target = job.out_dir.join(SH_THREE_FILE);
-        io::write_atomic(&staging.path(SH_THREE_FILE), |w| {
-            use std::io::Write;
-            w.write_all(text.as_bytes())
-                .map_err(|source| IoError::Write {
-                    path: target.clone(),
-                    source,
-                })
-        })?;
+        write_text(
+            &staging.path(SH_THREE_FILE),
+            &job.out_dir.join(SH_THREE_FILE),
+            &text,
+        )?;
     }
     let lut = match &job.brdf_lut {
         Some(lut) => {
@@ -167,24 +153,34 @@ pub fn run_prefilter(job: &PrefilterJob, report: &dyn JobReport) -> Result<Manif
     manifest.maps_exclude_sun = sun.is_some().then_some(true);
     manifest.sun = sun;
     let manifest_path = staging.path("manifest.json");
-    io::write_atomic(&manifest_path, |w| {
-        use std::io::Write;
-        w.write_all(manifest.to_json().as_bytes())
-            .map_err(|source| IoError::Write {
-                path: job.out_dir.join("manifest.json"),
-                source,
-            })
-    })?;
+    write_text(
+        &manifest_path,
+        &job.out_dir.join("manifest.json"),
+        &manifest.to_json(),
+    )?;
     let stale = stale_outputs(job, &manifest, report);
     staging.commit(&["manifest.json"])?;
     if let (Some((path, text)), None) = (&coefficients, &staged_coefficients) {
-        write_coefficients(path, path, text)?;
+        write_text(path, path, text)?;
     }
     if let (Some(lut), Some(texels), None) = (&job.brdf_lut, &lut, &staged_lut) {
         io::write_table(&lut.path, lut.size, lut.size, texels)?;
     }
     remove_stale(job, &manifest, stale, report);
     Ok(manifest)
+}
+
+/// Writes `text` atomically at `at` (a staged path, or the target
+/// itself), an error naming `target`.
+pub(super) fn write_text(at: &Path, target: &Path, text: &str) -> Result<(), IoError> {
+    io::write_atomic(at, |w| {
+        use std::io::Write;
+        w.write_all(text.as_bytes())
+            .map_err(|source| IoError::Write {
+                path: target.to_path_buf(),
+                source,
+            })
+    })
 }
 
 /// Says in an SH file that it is of the map with the sun taken out.

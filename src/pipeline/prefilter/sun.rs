@@ -93,15 +93,7 @@ pub(super) fn write_sun(
         (export::THREE_FILE, text(&export::three_json(&taken.sun))),
     ];
     for (name, body) in &files {
-        let target = job.out_dir.join(name);
-        io::write_atomic(&staging.path(name), |w| {
-            use std::io::Write;
-            w.write_all(body.as_bytes())
-                .map_err(|source| io::IoError::Write {
-                    path: target.clone(),
-                    source,
-                })
-        })?;
+        super::run::write_text(&staging.path(name), &job.out_dir.join(name), body)?;
     }
     let layout = residual_layout(job)?;
     let write = WriteOptions {
@@ -110,14 +102,7 @@ pub(super) fn write_sun(
     };
     let written = io::write_map(&taken.residual, &staging.path(RESIDUAL_FILE), &write)
         .map_err(|e| staging.rename_error(e))?;
-    let names: Vec<String> = written
-        .iter()
-        .map(|p| {
-            p.file_name()
-                .map(|n| n.to_string_lossy().into_owned())
-                .unwrap_or_default()
-        })
-        .collect();
+    let names = super::outputs::file_names(&written);
     let (width, height) = layout.image_size(taken.residual.grid().side());
     let output = ManifestOutput {
         kind: "residual".into(),
