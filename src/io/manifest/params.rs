@@ -34,6 +34,11 @@ pub struct PrefilterParams {
     /// The `--brdf-lut` table, when one is written.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub brdf_lut: Option<BrdfLutParams>,
+    /// The texel encoding of KTX2 and DDS maps (`--encode`: `f32`,
+    /// `f16`, `rgb9e5`, `r11g11b10`); absent for EXR and HDR maps, whose
+    /// texels `half` describes, and in manifests written before it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub encode: Option<String>,
     /// The maps' file format.
     #[serde(with = "format_name")]
     pub format: Format,

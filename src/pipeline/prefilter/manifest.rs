@@ -6,8 +6,8 @@
 use super::{ChainLadder, LobeKind, MipChain, PrefilterJob, Reflections, Typed};
 use crate::envmap::EnvMap;
 use crate::io::{
-    self, BrdfLutParams, ChainParams, LobeName, Manifest, ManifestOutput, OutputMethod, Params,
-    PrefilterParams, ReducedProvenance, ShProvenance, ShSettings,
+    self, BrdfLutParams, ChainParams, Format, LobeName, Manifest, ManifestOutput, OutputMethod,
+    Params, PrefilterParams, ReducedProvenance, ShProvenance, ShSettings,
 };
 use crate::prefilter::{
     Bounds, Filtered, Lobe, Method, ReducedLevel, ShOptions, WINDOW_MIN_TRUNCATION,
@@ -35,6 +35,8 @@ pub(super) fn manifest(
             .brdf_lut
             .as_ref()
             .map(|lut| BrdfLutParams::new(lut.path.display().to_string(), lut.size)),
+        encode: matches!(job.format, Format::Ktx2 | Format::Dds)
+            .then(|| job.texels.name().to_string()),
         format: job.format,
         half: job.half(),
         irradiance: job.irradiance,

@@ -84,9 +84,22 @@ fn the_aliases_write_the_bytes_of_their_encodings() {
             "ktx2",
         ),
     ];
+    // What each pair's manifest records as the encoding: the container
+    // files name it, EXR's is `half` alone.
+    let recorded = [Some("f16"), None, Some("rgb9e5"), Some("f32")];
     for (k, (alias, encode, ext)) in pairs.into_iter().enumerate() {
         let a = run(&format!("alias{k}"), alias);
         let b = run(&format!("encode{k}"), encode);
+        for dir in [&a, &b] {
+            let manifest: serde_json::Value =
+                serde_json::from_slice(&std::fs::read(dir.join("manifest.json")).unwrap()).unwrap();
+            let params = &manifest["params"];
+            assert_eq!(params["encode"].as_str(), recorded[k], "{alias:?}");
+            assert_eq!(
+                params["half"].as_bool(),
+                Some(recorded[k] == Some("f16") || k == 1)
+            );
+        }
         for file in ["irradiance", "reflection_s10"] {
             let name = format!("{file}.{ext}");
             assert_eq!(
