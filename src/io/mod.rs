@@ -83,6 +83,7 @@ mod dds;
 mod error;
 mod exif;
 mod frames;
+pub mod gltf_ibl;
 pub(crate) mod guard;
 mod hdr;
 mod image;

@@ -10,6 +10,7 @@ mod dds;
 mod encodings;
 mod exif;
 mod exif_phone;
+mod gltf_ibl;
 mod ktx2;
 mod sh_engines;
 mod sh_three;
