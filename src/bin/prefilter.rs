@@ -71,6 +71,7 @@ fn request(args: Args, typed: Typed, texels: Texels, threads: usize) -> Prefilte
             .map(|engine| match engine {
                 ShExportArg::Three => lightprobe::prefilter::ShEngine::Three,
                 ShExportArg::Filament => lightprobe::prefilter::ShEngine::Filament,
+                ShExportArg::Babylon => lightprobe::prefilter::ShEngine::Babylon,
                 ShExportArg::Unity => lightprobe::prefilter::ShEngine::Unity,
             })
             .collect(),

@@ -77,7 +77,9 @@ pub struct Args {
     /// three.js as new SphericalHarmonics3().fromArray(data.coefficients)
     /// (its getIrradianceAt(n) is pi times our irradiance map at n);
     /// filament writes sh_filament.json (cmgen's pre-scaled sh.txt, for
-    /// IndirectLight::Builder::irradiance(3, sh)); unity writes
+    /// IndirectLight::Builder::irradiance(3, sh)); babylon writes
+    /// sh_babylon.json (the SphericalPolynomial of a .env manifest, x
+    /// negated); unity writes
     /// sh_unity.json (the 27 floats of SphericalHarmonicsL2, x negated).
     #[arg(long, value_name = "ENGINE[,ENGINE...]", value_delimiter = ',')]
     pub sh_export: Vec<ShExportArg>,
@@ -269,6 +271,7 @@ pub struct Args {
 pub enum ShExportArg {
     Three,
     Filament,
+    Babylon,
     Unity,
 }
 

@@ -28,6 +28,10 @@ pub use lobe::Lobe;
 pub use mipmap::{mipmap_level, prefilter_lobes_with_pyramid, prefilter_with_pyramid};
 pub use reduced::{check_grid, check_is_coarser, lobe_width, ReducedLevel};
 pub use sh::{
+    babylon_harmonics, babylon_irradiance_json, babylon_json, babylon_polynomial,
+    babylon_polynomial_from_harmonics, BABYLON_POLYNOMIAL_TERMS,
+};
+pub use sh::{
     filament_coefficients, filament_json, three_coefficients, three_json, unity_coefficients,
     unity_json, ShEngine,
 };

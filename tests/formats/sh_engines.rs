@@ -1,8 +1,9 @@
-//! `--sh-export three,filament,unity`: each engine's file, put through
+//! `--sh-export three,filament,babylon,unity`: each engine's file, put through
 //! that engine's own reconstruction (written out below from its source or
 //! documentation, not from ours), gives the engine's irradiance of a known
 //! 3-band field on a set of normals, in the engine's axes (issue 26's
-//! table: three.js and Filament `(x, y, z)`, Unity `(-x, y, z)`); the same
+//! table: three.js and Filament `(x, y, z)`, Babylon.js and Unity `(-x, y,
+//! z)`); the same
 //! file flipped in x or in y does not.
 //!
 //! The reference is the field's irradiance as the map stores it: the map
@@ -98,9 +99,59 @@ fn unity_irradiance(sh: &[[f64; 3]; 9], n: DVec3) -> [f64; 3] {
     })
 }
 
+/// Babylon.js's default PBR irradiance from the `.env` form of its
+/// `SphericalPolynomial` (x, y, z, xx, yy, zz, yz, zx, xy): the PBR
+/// material's `SPHERICAL_HARMONICS` path (on by default,
+/// `PBRBRDFConfiguration.DEFAULT_USE_SPHERICAL_HARMONICS`) takes
+/// `polynomial.preScaledHarmonics`, that is `SphericalHarmonics
+/// .FromPolynomial` (its six-digit constants, then times pi), then
+/// `preScaleForRendering` (times `SH3ylmBasisConstants`), summed by
+/// `computeEnvironmentIrradiance` in `harmonicsFunctions.fx`
+/// (BabylonJS/Babylon.js, `packages/dev/core/src/Maths/sphericalPolynomial.pure.ts`
+/// and `Shaders/ShadersInclude/harmonicsFunctions.fx`): `I(n)`, Babylon's
+/// "Lambertian radiance".
+fn babylon_irradiance(p: &[[f64; 3]; 9], n: DVec3) -> [f64; 3] {
+    let basis_constants = [
+        (1.0 / (4.0 * PI)).sqrt(),
+        -(3.0 / (4.0 * PI)).sqrt(),
+        (3.0 / (4.0 * PI)).sqrt(),
+        -(3.0 / (4.0 * PI)).sqrt(),
+        (15.0 / (4.0 * PI)).sqrt(),
+        -(15.0 / (4.0 * PI)).sqrt(),
+        (5.0 / (16.0 * PI)).sqrt(),
+        -(15.0 / (4.0 * PI)).sqrt(),
+        (15.0 / (16.0 * PI)).sqrt(),
+    ];
+    let (nx, ny, nz) = (n.x, n.y, n.z);
+    std::array::from_fn(|ch| {
+        let [x, y, z, xx, yy, zz, yz, zx, xy] = std::array::from_fn::<f64, 9, _>(|i| p[i][ch]);
+        // FromPolynomial, l00 .. l22, with its four sign flips.
+        let l = [
+            xx * 0.376127 + yy * 0.376127 + zz * 0.376126,
+            -(y * 0.977204),
+            z * 0.977204,
+            -(x * 0.977204),
+            xy * 1.16538,
+            -(yz * 1.16538),
+            zz * 1.34567 - xx * 0.672834 - yy * 0.672834,
+            -(zx * 1.16538),
+            xx * 1.16538 - yy * 1.16538,
+        ];
+        let s: [f64; 9] = std::array::from_fn(|i| l[i] * PI * basis_constants[i]);
+        s[0] + s[1] * ny
+            + s[2] * nz
+            + s[3] * nx
+            + s[4] * (ny * nx)
+            + s[5] * (ny * nz)
+            + s[6] * (3.0 * nz * nz - 1.0)
+            + s[7] * (nz * nx)
+            + s[8] * (nx * nx - ny * ny)
+    })
+}
+
 /// The test's field: a different polynomial of degree 2 per channel,
 /// every term present (so that flips in x and in y change it), positive.
-fn field(d: DVec3) -> [f32; 3] {
+pub(super) fn field(d: DVec3) -> [f32; 3] {
     let (x, y, z) = (d.x, d.y, d.z);
     [
         2.0 + 0.6 * x - 0.4 * y + 0.3 * z + 0.5 * x * y - 0.3 * y * z + 0.4 * z * x + 0.3 * x * x
@@ -247,23 +298,36 @@ fn each_engines_reconstruction_of_its_file_is_its_irradiance() {
         "--size",
         "4",
         "--sh-export",
-        "unity,filament,three",
+        "unity,babylon,filament,three",
         "-q",
     ]);
     let reference = Reference::new(&map);
-    // In all three engines' orders (the same order), the terms odd in x
-    // are x, xy, zx (3, 4, 7) and those odd in y are y, xy, yz (1, 4, 5).
-    let (odd_x, odd_y) = ([3, 4, 7], [1, 4, 5]);
+    // In the SH engines' order (the same for three), the terms odd in x
+    // are x, xy, zx (3, 4, 7) and those odd in y are y, xy, yz (1, 4, 5);
+    // in Babylon's polynomial (x, y, z, xx, yy, zz, yz, zx, xy) they are
+    // x, zx, xy (0, 7, 8) and y, yz, xy (1, 6, 8).
+    let sh_odd = ([3, 4, 7], [1, 4, 5]);
+    let polynomial_odd = ([0, 7, 8], [1, 6, 8]);
     let same = DVec3::ONE;
-    let unity_axes = DVec3::new(-1.0, 1.0, 1.0);
-    // (file, coefficients, the engine's sum, its axes, its irradiance over I)
-    let engines: [(&str, Coefficients, Engine, DVec3, f64); 3] = [
+    let minus_x = DVec3::new(-1.0, 1.0, 1.0);
+    // (file, coefficients, the engine's sum, its axes, its irradiance over
+    // I, the terms odd in x and in y)
+    type Row = (
+        &'static str,
+        Coefficients,
+        Engine,
+        DVec3,
+        f64,
+        ([usize; 3], [usize; 3]),
+    );
+    let engines: [Row; 4] = [
         (
             "three",
             triples(&numbers(&out, "sh_three.json")),
             three_irradiance,
             same,
             PI,
+            sh_odd,
         ),
         (
             "filament",
@@ -271,25 +335,36 @@ fn each_engines_reconstruction_of_its_file_is_its_irradiance() {
             filament_irradiance,
             same,
             1.0,
+            sh_odd,
+        ),
+        (
+            "babylon",
+            triples(&numbers(&out, "sh_babylon.json")),
+            babylon_irradiance,
+            minus_x,
+            1.0,
+            polynomial_odd,
         ),
         (
             "unity",
             unity_triples(&numbers(&out, "sh_unity.json")),
             unity_irradiance,
-            unity_axes,
+            minus_x,
             1.0,
+            sh_odd,
         ),
     ];
     // Every engine measured before any assertion, so that a failure shows
     // them all.
     let mut failures = Vec::new();
-    for (name, c, engine, axes, scale) in engines {
+    for (name, c, engine, axes, scale, (odd_x, odd_y)) in engines {
         let err = worst_error(&reference, &c, engine, axes, scale);
         let x = worst_error(&reference, &flipped(&c, odd_x), engine, axes, scale);
         let y = worst_error(&reference, &flipped(&c, odd_y), engine, axes, scale);
         eprintln!("{name}: worst relative error {err:.2e}; x-flipped {x:.2e}, y-flipped {y:.2e}");
         // three.js's constants have 6 digits (0.886227 for sqrt(pi) / 2,
-        // relative 1.8e-7); the others are exact.
+        // relative 1.8e-7), as have Babylon's FromPolynomial's (0.376127
+        // for 1 / (3 sqrt(pi) / 2), 1.6e-6); the others are exact.
         if err >= 1e-5 {
             failures.push(format!("{name}: error {err:e}"));
         }
@@ -299,14 +374,19 @@ fn each_engines_reconstruction_of_its_file_is_its_irradiance() {
     }
     assert!(failures.is_empty(), "{failures:?}");
     // The manifest lists every export (three.js's first, as the engines
-    // are ordered), and a run without them removes all three as stale.
+    // are ordered), and a run without them removes all four as stale.
     let manifest = Manifest::read(&out.join("manifest.json")).unwrap();
     let listed: Vec<&str> = manifest.sh_export.as_ref().map_or(Vec::new(), |e| {
         e.names().iter().map(String::as_str).collect()
     });
     assert_eq!(
         listed,
-        ["sh_three.json", "sh_filament.json", "sh_unity.json"]
+        [
+            "sh_three.json",
+            "sh_filament.json",
+            "sh_babylon.json",
+            "sh_unity.json"
+        ]
     );
     run_prefilter_ok(&[
         s(&input),

@@ -387,7 +387,7 @@ pub struct PrefilterJob {
     /// of bands, to this file.
     pub sh_coefficients: Option<PathBuf>,
     /// Also write each engine's 3-band irradiance probe (`sh_three.json`,
-    /// `sh_filament.json`, `sh_unity.json`) into the output folder: no
+    /// `sh_filament.json`, `sh_babylon.json`, `sh_unity.json`) into the output folder: no
     /// engine twice, in [`ShEngine::ALL`]'s order.
     pub sh_exports: Vec<ShEngine>,
     /// Also write the split-sum DFG table.

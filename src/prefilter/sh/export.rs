@@ -3,10 +3,10 @@
 //!
 //! Rules: the names parse as the CLI spells them; every engine's file is
 //! made from one projection of the input on 3 bands; the canonical order
-//! (three, filament, unity) is the order the files are written and
+//! (three, filament, babylon, unity) is the order the files are written and
 //! listed in.
 
-use super::{filament, three, unity, ShCoefficients};
+use super::{babylon, filament, three, unity, ShCoefficients};
 use serde_json::Value;
 
 /// An engine `--sh-export` writes a light probe for.
@@ -16,19 +16,28 @@ pub enum ShEngine {
     Three,
     /// Filament `IndirectLight::Builder::irradiance(3, sh)`: `sh_filament.json`.
     Filament,
+    /// Babylon.js `SphericalPolynomial` (the `.env` manifest's
+    /// irradiance): `sh_babylon.json`.
+    Babylon,
     /// Unity `SphericalHarmonicsL2`: `sh_unity.json`.
     Unity,
 }
 
 impl ShEngine {
     /// Every engine, in the canonical order.
-    pub const ALL: [ShEngine; 3] = [ShEngine::Three, ShEngine::Filament, ShEngine::Unity];
+    pub const ALL: [ShEngine; 4] = [
+        ShEngine::Three,
+        ShEngine::Filament,
+        ShEngine::Babylon,
+        ShEngine::Unity,
+    ];
 
     /// The name the CLI takes.
     pub fn name(self) -> &'static str {
         match self {
             ShEngine::Three => "three",
             ShEngine::Filament => "filament",
+            ShEngine::Babylon => "babylon",
             ShEngine::Unity => "unity",
         }
     }
@@ -38,6 +47,7 @@ impl ShEngine {
         match self {
             ShEngine::Three => "sh_three.json",
             ShEngine::Filament => "sh_filament.json",
+            ShEngine::Babylon => "sh_babylon.json",
             ShEngine::Unity => "sh_unity.json",
         }
     }
@@ -47,6 +57,7 @@ impl ShEngine {
         match self {
             ShEngine::Three => three::three_json(sh),
             ShEngine::Filament => filament::filament_json(sh),
+            ShEngine::Babylon => babylon::babylon_json(sh),
             ShEngine::Unity => unity::unity_json(sh),
         }
     }

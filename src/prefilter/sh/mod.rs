@@ -92,11 +92,12 @@
 //! map's quadrature and its vectorised sums; `reconstruct.rs` the series on
 //! an output grid; `tables.rs` what projection and reconstruction share
 //! (the per-column and per-row tables, the polar recurrence); `three.rs`
-//! the three.js export, `filament.rs` and `unity.rs` the Filament and
-//! Unity exports, `export.rs` the list of engines `--sh-export` names.
+//! the three.js export, `filament.rs`, `babylon.rs` and `unity.rs` the
+//! Filament, Babylon.js and Unity exports, `export.rs` the list of engines `--sh-export` names.
 //! The lobes' zonal kernels `rho_l` live with the
 //! lobes ([`Lobe::zonal_coefficients`]).
 
+mod babylon;
 mod coefficients;
 mod export;
 mod filament;
@@ -108,6 +109,10 @@ mod three;
 mod unity;
 mod window;
 
+pub use babylon::{
+    babylon_harmonics, babylon_irradiance_json, babylon_json, babylon_polynomial,
+    babylon_polynomial_from_harmonics, BABYLON_POLYNOMIAL_TERMS,
+};
 pub use coefficients::ShCoefficients;
 pub use export::ShEngine;
 pub use filament::{filament_coefficients, filament_json};
