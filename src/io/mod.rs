@@ -94,6 +94,7 @@ mod openexr;
 mod options;
 pub mod r11g11b10;
 mod raster;
+pub mod rgbd;
 pub mod sun;
 mod table;
 
