@@ -12,6 +12,7 @@ mod exif;
 mod exif_phone;
 mod gltf_ibl;
 mod ktx2;
+mod sh_babylon;
 mod sh_engines;
 mod sh_three;
 
