@@ -80,6 +80,7 @@ fn request(args: Args, typed: Typed, texels: Texels, threads: usize) -> Prefilte
             path,
             size: args.brdf_lut_size,
         }),
+        gltf_ibl: args.gltf_ibl,
     }
 }
 
@@ -147,6 +148,16 @@ fn flag_message(error: &InvalidJob, encode: &str) -> String {
             flag(param),
             lightprobe::pipeline::chain_order(*param)
         ),
+        InvalidJob::GltfWithoutGgxChain => "--gltf-ibl needs --mip-chain --lobe ggx".into(),
+        InvalidJob::GltfAndLadder => "--gltf-ibl fixes the chain's levels by Babylon's glTF \
+                                      loader; --roughness-ladder and --roughness do not apply"
+            .into(),
+        InvalidJob::GltfSize { size } => {
+            format!("--gltf-ibl: the cube's side (--size) is a power of two, not {size}")
+        }
+        InvalidJob::GltfName { name } => {
+            format!("--gltf-ibl takes a plain file name ending in .gltf (written into OUTDIR), not {name:?}")
+        }
         InvalidJob::SameValue {
             param,
             first,

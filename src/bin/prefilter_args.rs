@@ -203,6 +203,17 @@ pub struct Args {
     #[arg(long, value_name = "NAME", value_parser = parse_ladder)]
     pub roughness_ladder: Option<RoughnessLadder>,
 
+    /// --mip-chain --lobe ggx: also write NAME (a .gltf file name) into
+    /// OUTDIR, a glTF 2.0 document with the chain as one
+    /// EXT_lights_image_based light: every face of every level an RGBD PNG
+    /// beside it (STEM_M_px.png ... STEM_M_nz.png), the irradiance as
+    /// Babylon's spherical harmonics. The chain's levels then follow
+    /// Babylon's glTF loader (level m of M holds alpha = 2^(m/s) / N, s =
+    /// (M - 1) / log2 N, level 0 unfiltered), so no --roughness-ladder or
+    /// --roughness list; N a power of two.
+    #[arg(long, value_name = "NAME")]
+    pub gltf_ibl: Option<String>,
+
     /// Also write the split-sum DFG table of GGX (height-correlated Smith
     /// visibility) to FILE: red the scale and green the bias of F0 (specular
     /// = F0 * R + G), blue 0, alpha 1; column i at n.v = (i + 0.5) / W, row

@@ -31,8 +31,71 @@
 //!   and the values written are those Babylon's loader expects (the
 //!   caller's business; docs/engines.md).
 
+use super::layout;
+use super::rgbd::{rgbd_png, RgbdLoss};
+use crate::envmap::{EnvMap, Grid};
 use serde::Serialize;
 use std::fmt;
+use std::path::Path;
+
+/// The faces' names in a file name, in the order `+X, -X, +Y, -Y, +Z,
+/// -Z` (as the faces layout names them).
+pub const FACE_NAMES: [&str; 6] = ["px", "nx", "py", "ny", "pz", "nz"];
+
+/// Whether `name` can name a document: a plain file name (no folder)
+/// ending in `.gltf` (any case), with a stem.
+pub fn is_document_name(name: &str) -> bool {
+    let path = Path::new(name);
+    let mut parts = path.components();
+    let plain = matches!(
+        (parts.next(), parts.next()),
+        (Some(std::path::Component::Normal(_)), None)
+    );
+    let gltf = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("gltf"));
+    let stem = path.file_stem().is_some_and(|s| !s.is_empty());
+    plain && gltf && stem
+}
+
+/// The face images of a document named `name` with `levels` levels:
+/// `STEM_M_FACE.png` beside it (`ibl_0_px.png`, ...), level by level.
+pub fn face_image_names(name: &str, levels: usize) -> Vec<[String; 6]> {
+    let stem = Path::new(name)
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    (0..levels)
+        .map(|m| std::array::from_fn(|k| format!("{stem}_{m}_{}.png", FACE_NAMES[k])))
+        .collect()
+}
+
+/// The six RGBD PNG images (`+X, -X, +Y, -Y, +Z, -Z`) of a cube `level`
+/// as Babylon's loader uploads them: each face under the cube files'
+/// face rule (CONVENTIONS section 3), its **bottom row first**. The
+/// glTF loader hands the images to `RawCubeTexture.updateRGBDAsync`,
+/// which is the `.env` reader's upload (`_UpdateRGBDAsync` in
+/// `Misc/environmentTextureTools`), so the faces are laid out as a
+/// `.env` file's ([`super::babylon_env`]). Also returns what RGBD could
+/// not hold.
+pub fn rgbd_faces(level: &EnvMap) -> Result<([Vec<u8>; 6], RgbdLoss), GltfIblError> {
+    let Grid::Cube { size: n } = level.grid() else {
+        return Err(GltfIblError::NotACube);
+    };
+    let disk = layout::mirrored_in_x(n, level.texels());
+    let faces = std::array::from_fn(|k| {
+        let face = layout::face_view(n, &disk, k);
+        let bottom_first: Vec<[f32; 3]> = face
+            .texels
+            .chunks_exact(n)
+            .rev()
+            .flatten()
+            .copied()
+            .collect();
+        rgbd_png(n, n, &bottom_first)
+    });
+    Ok((faces, RgbdLoss::of(level.texels())))
+}
 
 /// The extension's name, as glTF spells it.
 pub const EXTENSION: &str = "EXT_lights_image_based";
@@ -62,6 +125,8 @@ pub enum GltfIblError {
     NotFinite(String),
     /// The light has no level.
     NoLevels,
+    /// A level that is not a cube map.
+    NotACube,
 }
 
 impl fmt::Display for GltfIblError {
@@ -69,6 +134,7 @@ impl fmt::Display for GltfIblError {
         match self {
             GltfIblError::NotFinite(what) => write!(f, "{what} is not finite"),
             GltfIblError::NoLevels => write!(f, "the light has no specular level"),
+            GltfIblError::NotACube => write!(f, "a specular level is not a cube map"),
         }
     }
 }

@@ -108,7 +108,7 @@ pub use image::{read_image, write_images, Image};
 pub use layout::{face_paths, faces_base};
 pub use manifest::{
     BrdfLutParams, ChainLevel, ChainParams, InputGrid, LobeName, Manifest, ManifestOutput,
-    ManifestSun, OutputKind, OutputLayout, OutputMethod, Params, PrefilterParams,
+    ManifestGltfIbl, ManifestSun, OutputKind, OutputLayout, OutputMethod, Params, PrefilterParams,
     ReducedProvenance, RunMethod, ShExportFiles, ShProvenance, ShSettings,
 };
 pub use options::{ExrCompression, Format, Layout, Limits, ReadOptions, WriteOptions};

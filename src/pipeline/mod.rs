@@ -32,7 +32,9 @@ pub use render_job::{
     rgb, run_render, MapSource, MapUsed, RenderError, RenderJob, RenderSummary, SunChoice, SunUsed,
 };
 pub use report::JobReport;
-pub use roughness_ladder::{ParseLadderError, RoughnessLadder};
+pub use roughness_ladder::{
+    babylon_lod_roughness, gltf_lod_scale, ParseLadderError, RoughnessLadder,
+};
 
 /// The count of NaN or infinite texels of `map` and where the first one is
 /// (`column 3, row 7`), or `None` when every texel is finite: what every

@@ -103,6 +103,41 @@ impl fmt::Display for RoughnessLadder {
     }
 }
 
+/// The GGX roughness level `level` of a chain holds under Babylon.js's
+/// level rule, for level 0 of side `size` and the shader's lod scale `s`
+/// (`lodGenerationScale`).
+///
+/// Babylon's PBR shader samples level `lod = s log2(size alphaG)`
+/// (`getLodFromAlphaG` in `Shaders/ShadersInclude/pbrIBLFunctions.fx`,
+/// scaled by `vReflectionMicrosurfaceInfos.y` in
+/// `pbrBlockReflection.fx`), `alphaG = r^2 + 0.0005`
+/// (`convertRoughnessToAverageSlope`); its own prefilter
+/// (`HDRFiltering`) fills level `m >= 1` with GGX at `alphaG = 2^(m / s)
+/// / size` and leaves level 0 unfiltered. So level 0 holds roughness 0
+/// and level `m >= 1` roughness `sqrt(2^(m / s) / size)`, at most 1 (the
+/// shader asks for no more). The `.env` file's scale is 0.8; glTF
+/// `EXT_lights_image_based`'s is `(N - 1) / log2(size)` for `N` levels
+/// (Babylon's glTF loader), which puts roughness 1 on the last level.
+pub fn babylon_lod_roughness(level: usize, size: usize, lod_scale: f64) -> f64 {
+    if level == 0 || lod_scale <= 0.0 {
+        return 0.0;
+    }
+    let alpha = (level as f64 / lod_scale).exp2() / size.max(1) as f64;
+    alpha.sqrt().min(1.0)
+}
+
+/// glTF `EXT_lights_image_based`'s lod scale for `levels` levels from
+/// level 0 of side `size`, as Babylon's loader computes it:
+/// `(levels - 1) / log2(size)` (0 for a side of 1).
+pub fn gltf_lod_scale(levels: usize, size: usize) -> f64 {
+    let log2 = (size.max(1) as f64).log2();
+    if log2 > 0.0 {
+        levels.saturating_sub(1) as f64 / log2
+    } else {
+        0.0
+    }
+}
+
 /// An unknown `--roughness-ladder` name.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 #[error("{0:?} is not a roughness ladder (linear, filament or unity)")]
@@ -122,6 +157,30 @@ impl FromStr for RoughnessLadder {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn babylons_rule_on_paper() {
+        // glTF, 7 levels from 256: s = 6 / 8, level m holds alphaG =
+        // 256^(m / 6 - 1): level 3 at 2^-4 (r = 1/4), level 6 at 1.
+        let s = gltf_lod_scale(7, 256);
+        assert_eq!(s, 0.75);
+        assert_eq!(babylon_lod_roughness(0, 256, s), 0.0);
+        assert!((babylon_lod_roughness(3, 256, s) - 0.25).abs() < 1e-15);
+        assert!((babylon_lod_roughness(6, 256, s) - 1.0).abs() < 1e-15);
+        // Level 1: 2^(-20/3 / 2) = 2^(-10/3).
+        let want = 2f64.powf(-10.0 / 3.0);
+        assert!((babylon_lod_roughness(1, 256, s) - want).abs() < 1e-15);
+        // .env, scale 0.8, side 256: level 4 at 2^(5 - 8), capped at 1
+        // from level 7 (2^(8.75 - 8) > 1).
+        assert!((babylon_lod_roughness(4, 256, 0.8) - 0.125f64.sqrt()).abs() < 1e-15);
+        assert_eq!(babylon_lod_roughness(7, 256, 0.8), 1.0);
+        // Babylon's shader level of each roughness is the level again.
+        for m in 1..7 {
+            let r = babylon_lod_roughness(m, 256, s);
+            let lod = s * (256.0 * r * r).log2();
+            assert!((lod - m as f64).abs() < 1e-12, "{m}: {lod}");
+        }
+    }
 
     #[test]
     fn each_ladder_inverts_its_engines_level_function() {

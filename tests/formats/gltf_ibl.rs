@@ -17,7 +17,7 @@ fn schema_dir() -> std::path::PathBuf {
 }
 
 /// Every vendored schema, registered under [`BASE`].
-fn registry() -> jsonschema::Registry<'static> {
+pub(crate) fn registry() -> jsonschema::Registry<'static> {
     let mut registry = jsonschema::Registry::new();
     let mut names: Vec<_> = std::fs::read_dir(schema_dir())
         .unwrap()
@@ -50,7 +50,7 @@ fn schema_errors(registry: &jsonschema::Registry, name: &str, instance: &Value) 
 
 /// Every schema the document must meet: the core one on the whole, the
 /// extension's on the root extension and on the scene's.
-fn all_errors(registry: &jsonschema::Registry, doc: &Value) -> Vec<String> {
+pub(crate) fn all_errors(registry: &jsonschema::Registry, doc: &Value) -> Vec<String> {
     let mut errors = schema_errors(registry, "glTF.schema.json", doc);
     errors.extend(schema_errors(
         registry,

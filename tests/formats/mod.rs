@@ -10,7 +10,7 @@ mod dds;
 mod encodings;
 mod exif;
 mod exif_phone;
-mod gltf_ibl;
+pub(crate) mod gltf_ibl;
 mod ktx2;
 mod sh_babylon;
 mod sh_engines;

@@ -50,6 +50,10 @@ pub struct Manifest {
     /// `--sh-export`: the engines' SH files in the folder.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sh_export: Option<ShExportFiles>,
+    /// `--gltf-ibl`: the glTF document and its face images in the
+    /// folder; absent without one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gltf_ibl: Option<ManifestGltfIbl>,
     /// `--sun auto`: the sun taken out of the maps; absent without one.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sun: Option<ManifestSun>,
@@ -63,6 +67,15 @@ pub struct Manifest {
     pub input_grid: Option<InputGrid>,
     /// One entry per output map.
     pub outputs: Vec<ManifestOutput>,
+}
+
+/// The manifest's glTF image-based light: the document and its images.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ManifestGltfIbl {
+    /// The `.gltf` document's file name.
+    pub document: String,
+    /// Its RGBD face images, level by level, `+X, -X, +Y, -Y, +Z, -Z`.
+    pub images: Vec<String>,
 }
 
 /// The manifest's sun: the light and the files it is written to.
@@ -231,12 +244,15 @@ impl Manifest {
         text
     }
 
-    /// The side files beside the maps: the SH exports and the sun's
-    /// files.
+    /// The side files beside the maps: the SH exports, the glTF light's
+    /// files and the sun's files.
     pub fn side_files(&self) -> impl Iterator<Item = &str> {
         self.sh_export
             .iter()
             .flat_map(|e| e.names().iter().map(String::as_str))
+            .chain(self.gltf_ibl.iter().flat_map(|g| {
+                std::iter::once(g.document.as_str()).chain(g.images.iter().map(String::as_str))
+            }))
             .chain(
                 self.sun
                     .iter()

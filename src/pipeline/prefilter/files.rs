@@ -186,6 +186,14 @@ pub(super) fn planned_files(job: &PrefilterJob) -> Vec<PathBuf> {
         .into_iter()
         .chain(reflections);
     let mut files = Vec::new();
+    if let Some(name) = &job.gltf_ibl {
+        files.push(job.out_dir.join(name));
+        files.extend(
+            super::manifest::gltf_images(job, name)
+                .into_iter()
+                .map(|f| job.out_dir.join(f)),
+        );
+    }
     if job.sun.is_some() {
         let residual = job.out_dir.join(super::sun::RESIDUAL_FILE);
         files.extend(io::face_paths(&residual));

@@ -218,6 +218,17 @@ pub enum ChainLadder {
     /// GGX levels of a typed roughness list, one per level, smallest
     /// first.
     TypedRoughness(Vec<f64>),
+    /// GGX levels on Babylon.js's rule for a shader lod scale
+    /// ([`crate::pipeline::babylon_lod_roughness`]): what glTF
+    /// `EXT_lights_image_based` files hold (`--gltf-ibl`).
+    BabylonLod {
+        /// Levels.
+        count: usize,
+        /// Side of level 0.
+        size: usize,
+        /// The shader's `lodGenerationScale`.
+        lod_scale: f64,
+    },
 }
 
 impl ChainLadder {
@@ -243,6 +254,15 @@ impl ChainLadder {
                 .iter()
                 .map(|&roughness| Lobe::Ggx { roughness })
                 .collect(),
+            ChainLadder::BabylonLod {
+                count,
+                size,
+                lod_scale,
+            } => (0..*count)
+                .map(|m| Lobe::Ggx {
+                    roughness: crate::pipeline::babylon_lod_roughness(m, *size, *lod_scale),
+                })
+                .collect(),
         }
     }
 
@@ -250,7 +270,9 @@ impl ChainLadder {
     pub fn kind(&self) -> LobeKind {
         match self {
             ChainLadder::Gloss { .. } | ChainLadder::Shininess(_) => LobeKind::Phong,
-            ChainLadder::Roughness { .. } | ChainLadder::TypedRoughness(_) => LobeKind::Ggx,
+            ChainLadder::Roughness { .. }
+            | ChainLadder::TypedRoughness(_)
+            | ChainLadder::BabylonLod { .. } => LobeKind::Ggx,
         }
     }
 }
@@ -390,6 +412,11 @@ pub struct PrefilterJob {
     /// `sh_filament.json`, `sh_babylon.json`, `sh_unity.json`) into the output folder: no
     /// engine twice, in [`ShEngine::ALL`]'s order.
     pub sh_exports: Vec<ShEngine>,
+    /// Also write a glTF `EXT_lights_image_based` document of this name
+    /// (a plain `.gltf` name) into the output folder, with its RGBD face
+    /// images beside it ([`crate::io::gltf_ibl`]); the chain's levels are
+    /// then on Babylon's glTF rule ([`ChainLadder::BabylonLod`]).
+    pub gltf_ibl: Option<String>,
     /// Also write the split-sum DFG table.
     pub brdf_lut: Option<BrdfLut>,
     /// `--sun auto`: take the sun out of the input at this threshold

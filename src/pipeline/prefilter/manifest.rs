@@ -70,11 +70,24 @@ pub(super) fn manifest(
                 .map(|e| e.file_name().to_string())
                 .collect(),
         ),
+        gltf_ibl: job.gltf_ibl.as_ref().map(|name| io::ManifestGltfIbl {
+            document: name.clone(),
+            images: gltf_images(job, name),
+        }),
         sun: None,
         maps_exclude_sun: None,
         input_grid: Some(input.grid().into()),
         outputs,
     }
+}
+
+/// The face images of the `--gltf-ibl` document `name`, level by level.
+pub(super) fn gltf_images(job: &PrefilterJob, name: &str) -> Vec<String> {
+    let levels = job.reflections.chain().map_or(0, |c| c.ladder.lobes().len());
+    io::gltf_ibl::face_image_names(name, levels)
+        .into_iter()
+        .flatten()
+        .collect()
 }
 
 /// A chain's entry: its levels' lobes and the ladder that chose them.
@@ -91,16 +104,19 @@ fn chain_params(chain: &MipChain) -> ChainParams {
             .collect()
     };
     let ladder = match chain.ladder {
-        ChainLadder::Roughness { ladder, .. } => Some(ladder.describe()),
+        ChainLadder::Roughness { ladder, .. } => Some(ladder.describe().to_string()),
         // The manifest's words since the first GGX chain.
-        ChainLadder::TypedRoughness(_) => Some("typed: --roughness"),
+        ChainLadder::TypedRoughness(_) => Some("typed: --roughness".to_string()),
+        ChainLadder::BabylonLod { lod_scale, .. } => Some(format!(
+            "babylon: m = s log2(N alpha), s = {lod_scale}, alpha = r^2, level 0 unfiltered"
+        )),
         ChainLadder::Gloss { .. } | ChainLadder::Shininess(_) => None,
     };
     ChainParams {
         exclude_base: chain.exclude_base,
         levels: lobes.len(),
-        roughness: ladder.map(|_| values(true)),
-        roughness_ladder: ladder.map(str::to_string),
+        roughness: ladder.as_ref().map(|_| values(true)),
+        roughness_ladder: ladder,
         shininess: values(false),
         size: chain.size,
     }

@@ -7,9 +7,11 @@
 //! - [`run`]: reading, checking and filtering, then the commit;
 //! - `outputs`, `files`, `manifest`: each output and its entry, the files
 //!   read and written, the manifest;
-//! - `sun`: `--sun auto`'s light taken out and its files.
+//! - `sun`: `--sun auto`'s light taken out and its files;
+//! - `gltf`: `--gltf-ibl`'s document and face images.
 
 mod files;
+mod gltf;
 mod job;
 mod manifest;
 mod outputs;

@@ -271,6 +271,9 @@ pub(super) fn filter_chain(
     let texel = job.texels.texel_format();
     io::write_levels(&maps, &staging.path(&file), texel, &keys)
         .map_err(|e| staging.rename_error(e))?;
+    if let Some(name) = &job.gltf_ibl {
+        super::gltf::write_gltf_ibl(job, name, &maps, prepared.input(), staging, report)?;
+    }
     let last = &levels[levels.len() - 1].method;
     let method = if levels.iter().all(|l| l.method == *last) {
         last.clone()

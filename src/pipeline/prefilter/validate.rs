@@ -10,7 +10,7 @@ use super::job::{
     BrdfLut, ChainLadder, Gloss, LobeKind, LobeParam, MipChain, PrefilterJob, Reflections, Texels,
     Typed, DEFAULT_CHAIN_SIZE, DEFAULT_GLOSS, DEFAULT_ROUGHNESS, DEFAULT_SHININESS,
 };
-use crate::io::{Format, Layout};
+use crate::io::{self, Format, Layout};
 use crate::prefilter::{Options, ShEngine};
 use std::path::PathBuf;
 
@@ -61,6 +61,8 @@ pub struct PrefilterRequest {
     pub sun: Option<f64>,
     /// See [`PrefilterJob::brdf_lut`].
     pub brdf_lut: Option<BrdfLut>,
+    /// See [`PrefilterJob::gltf_ibl`].
+    pub gltf_ibl: Option<String>,
 }
 
 /// A chain as asked for.
@@ -133,6 +135,25 @@ pub enum InvalidJob {
         /// The list's parameter.
         param: LobeParam,
     },
+    /// `--gltf-ibl` without a GGX chain.
+    #[error("a glTF image-based light needs a GGX mip chain")]
+    GltfWithoutGgxChain,
+    /// `--gltf-ibl` with a ladder or typed list: Babylon's glTF rule
+    /// fixes the levels.
+    #[error("a glTF image-based light fixes the chain's roughness by Babylon's glTF rule")]
+    GltfAndLadder,
+    /// `--gltf-ibl` with a level 0 that is not a power of two.
+    #[error("a glTF image-based light's cube side is a power of two, not {size}")]
+    GltfSize {
+        /// The chain's side.
+        size: usize,
+    },
+    /// `--gltf-ibl` with a name that is not a plain `.gltf` file name.
+    #[error("a glTF image-based light is named by a plain .gltf file name, not {name:?}")]
+    GltfName {
+        /// The name given.
+        name: String,
+    },
     /// One number typed two ways (`10`, `1e1`): two names for one map.
     #[error("{first} and {second} are the same {}", param.name())]
     SameValue {
@@ -192,6 +213,17 @@ impl PrefilterRequest {
         if self.roughness_ladder.is_some() && roughness_given {
             return Err(InvalidJob::LadderAndRoughness);
         }
+        if let Some(name) = &self.gltf_ibl {
+            if !(ggx && self.mip_chain.is_some()) {
+                return Err(InvalidJob::GltfWithoutGgxChain);
+            }
+            if self.roughness_ladder.is_some() || roughness_given {
+                return Err(InvalidJob::GltfAndLadder);
+            }
+            if !io::gltf_ibl::is_document_name(name) {
+                return Err(InvalidJob::GltfName { name: name.clone() });
+            }
+        }
         let shininess = self
             .shininess
             .unwrap_or_else(|| default_list(DEFAULT_SHININESS, Typed::shininess));
@@ -228,6 +260,10 @@ impl PrefilterRequest {
                 self.roughness_ladder,
             )?),
             None => None,
+        };
+        let chain = match (chain, &self.gltf_ibl) {
+            (Some(chain), Some(_)) => Some(gltf_chain(chain)?),
+            (chain, _) => chain,
         };
         // The same text twice is one output, merged silently. The same
         // number typed two ways (10, 10.0, 1e1) would write identical maps
@@ -266,6 +302,7 @@ impl PrefilterRequest {
             },
             sun: self.sun,
             brdf_lut: self.brdf_lut,
+            gltf_ibl: self.gltf_ibl,
         })
     }
 }
@@ -325,6 +362,24 @@ fn chain(
     })
 }
 
+/// `chain` with its levels on Babylon's glTF rule (`--gltf-ibl`): the
+/// lod scale Babylon's loader derives from the level count and side.
+fn gltf_chain(chain: MipChain) -> Result<MipChain, InvalidJob> {
+    let size = chain.size;
+    if !size.is_power_of_two() {
+        return Err(InvalidJob::GltfSize { size });
+    }
+    let count = chain.ladder.lobes().len();
+    Ok(MipChain {
+        ladder: ChainLadder::BabylonLod {
+            count,
+            size,
+            lod_scale: crate::pipeline::gltf_lod_scale(count, size),
+        },
+        ..chain
+    })
+}
+
 /// `list` with each text once; one number typed two ways is an error.
 fn unique(list: Vec<Typed>, param: LobeParam) -> Result<Vec<Typed>, InvalidJob> {
     let mut seen: Vec<Typed> = Vec::new();
@@ -372,6 +427,7 @@ mod tests {
             sh_exports: Vec::new(),
             sun: None,
             brdf_lut: None,
+            gltf_ibl: None,
         }
     }
 

@@ -6,6 +6,7 @@
 mod encode;
 mod errors;
 mod ggx;
+mod gltf_ibl;
 mod sun;
 
 use crate::common::{files_in, prefilter, small_probe, stderr};
