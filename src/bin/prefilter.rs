@@ -134,6 +134,11 @@ fn flag_message(error: &InvalidJob, encode: &str) -> String {
             layout.name()
         ),
         InvalidJob::ChainOutsideContainer => "--mip-chain needs --format ktx2 or dds".into(),
+        InvalidJob::EnvNeedsGgxChain => "--format env needs --lobe ggx --mip-chain".into(),
+        InvalidJob::EnvFixes { setting } => env_fixes(setting, encode),
+        InvalidJob::EnvSize { size } => {
+            format!("--format env needs a --size that is a power of two, not {size}")
+        }
         InvalidJob::ChainLength {
             param,
             values,
@@ -157,6 +162,21 @@ fn flag_message(error: &InvalidJob, encode: &str) -> String {
             param.name()
         ),
     }
+}
+
+/// What `--format env` fixes itself, in the flags' words.
+fn env_fixes(setting: &str, encode: &str) -> String {
+    let flag = match setting {
+        "texel encoding" => {
+            return format!(
+                "--format env fixes its own encoding (RGBD PNG): {encode} does not apply"
+            )
+        }
+        "level count" => "--mip-count (its levels go down to 1 x 1)",
+        "roughness ladder" => "--roughness-ladder (its levels follow Babylon's rule)",
+        _ => "a --roughness list (its levels follow Babylon's rule)",
+    };
+    format!("--format env fixes its own levels: {flag} does not apply")
 }
 
 fn main() -> ExitCode {
@@ -196,6 +216,11 @@ fn main() -> ExitCode {
         gloss: given("gloss_scale") || given("gloss_bias"),
     };
     let (texels, encode) = encoding(&args).unwrap_or_else(|e| cli::exit_usage(e));
+    if args.format == prefilter_args::FormatArg::Env
+        && (args.encode.is_some() || args.half || args.rgb9e5)
+    {
+        cli::exit_usage(env_fixes("texel encoding", &encode));
+    }
     let (quiet, json, threads) = (args.quiet.quiet, args.json, args.threads);
     let threads = match threads.install() {
         Ok(n) => n,

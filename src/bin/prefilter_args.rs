@@ -157,7 +157,9 @@ pub struct Args {
     pub input_layout: Option<LayoutArg>,
 
     /// File format of the written maps: exr, hdr, or a GPU cube container
-    /// (ktx2, dds; their texels as --encode says).
+    /// (ktx2, dds; their texels as --encode says), or env: Babylon.js's
+    /// .env (with --lobe ggx --mip-chain; RGBD PNG levels down to 1 x 1
+    /// on Babylon's roughness rule, the irradiance as its polynomial).
     #[arg(long, value_enum, default_value_t = FormatArg::Exr)]
     pub format: FormatArg,
 
@@ -321,12 +323,13 @@ pub enum LayoutArg {
     Faces,
 }
 
-#[derive(Clone, Copy, Debug, ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum FormatArg {
     Exr,
     Hdr,
     Ktx2,
     Dds,
+    Env,
 }
 
 impl From<FormatArg> for Format {
@@ -336,6 +339,7 @@ impl From<FormatArg> for Format {
             FormatArg::Hdr => Format::Hdr,
             FormatArg::Ktx2 => Format::Ktx2,
             FormatArg::Dds => Format::Dds,
+            FormatArg::Env => Format::Env,
         }
     }
 }

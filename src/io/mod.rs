@@ -11,6 +11,7 @@
 //! | `.exr` | first layer with `R, G, B` (else `Y` as grey); half, float, uint; every compression `exr` decodes | RGB, float32 or half, ZIP (PIZ on request: `WriteOptions::exr_compression`) |
 //! | `.png` | 8/16-bit sRGB, grey or colour, alpha ignored | 8-bit sRGB preview, `2^exposure_ev`, clamped |
 //! | `.jpg` `.jpeg` | 8-bit sRGB | refused |
+//! | `.env` | refused | Babylon.js's `.env` (version 2): a cube chain down to 1 x 1 as RGBD PNGs and the irradiance polynomial, by [`write_env`] only (`babylon_env.rs`, `rgbd.rs`) |
 //!
 //! Data tables that are not maps (the BRDF table) are written by
 //! [`write_table`], linear, as `.exr` or 16-bit `.png` (`table.rs`).
@@ -78,6 +79,7 @@
 //! starts with the file's path.
 
 mod atomic;
+mod babylon_env;
 mod container;
 mod dds;
 mod error;
@@ -99,6 +101,10 @@ pub mod sun;
 mod table;
 
 pub use atomic::write_atomic;
+pub use babylon_env::{
+    env_level_count, env_level_roughness, write_env, ENV_LOD_GENERATION_SCALE, ENV_MAGIC,
+    ENV_VERSION,
+};
 pub use container::{level_side, RangeLoss, TexelFormat};
 pub use error::IoError;
 pub use exif::{read_exif, upright, upright_dims, FrameExif};
@@ -338,6 +344,7 @@ fn read_raster(path: &Path, format: Format, limits: &Limits) -> Result<Raster, I
         Format::Exr => openexr::read(path, limits),
         Format::Png => ldr::read(path, ldr::Ldr::Png, limits),
         Format::Jpeg => ldr::read(path, ldr::Ldr::Jpeg, limits),
+        Format::Env => Err(IoError::unsupported(path, "reading Babylon.js .env files")),
         Format::Ktx2 | Format::Dds => unreachable!("containers are read as levels"),
     }
 }
@@ -355,6 +362,10 @@ fn encode(
         Format::Exr => openexr::encode(w, img, opts.half, opts.exr_compression, path),
         Format::Png => ldr::encode_png(w, img, opts.exposure_ev, path),
         Format::Jpeg => Err(IoError::unsupported(path, "writing JPEG")),
+        Format::Env => Err(IoError::unsupported(
+            path,
+            "a .env file holds a whole chain of levels and its irradiance (write_env)",
+        )),
         Format::Ktx2 | Format::Dds => unreachable!("containers are written as levels"),
     }
 }

@@ -74,7 +74,7 @@ impl Layout {
 }
 
 /// File format, chosen by the extension (case-insensitive): .hdr .exr .png
-/// .jpg/.jpeg .ktx2 .dds
+/// .jpg/.jpeg .ktx2 .dds .env
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Format {
     /// Radiance RGBE (`.hdr`), read and written.
@@ -90,6 +90,9 @@ pub enum Format {
     /// DirectDraw Surface (`.dds`) float cube map with its levels, read
     /// and written.
     Dds,
+    /// Babylon.js's `.env` (version 2): a cube chain of RGBD PNGs and an
+    /// irradiance polynomial, written only.
+    Env,
 }
 
 impl Format {
@@ -104,6 +107,7 @@ impl Format {
             Some("jpg" | "jpeg") => Some(Format::Jpeg),
             Some("ktx2") => Some(Format::Ktx2),
             Some("dds") => Some(Format::Dds),
+            Some("env") => Some(Format::Env),
             _ => None,
         };
         format.ok_or_else(|| IoError::Extension {
@@ -119,7 +123,7 @@ impl Format {
     }
 
     /// The usual extension, without the dot: `hdr`, `exr`, `png`, `jpg`,
-    /// `ktx2`, `dds` (fit for [`Path::with_extension`]).
+    /// `ktx2`, `dds`, `env` (fit for [`Path::with_extension`]).
     pub fn extension(self) -> &'static str {
         match self {
             Format::Hdr => "hdr",
@@ -128,6 +132,7 @@ impl Format {
             Format::Jpeg => "jpg",
             Format::Ktx2 => "ktx2",
             Format::Dds => "dds",
+            Format::Env => "env",
         }
     }
 }

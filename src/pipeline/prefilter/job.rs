@@ -218,6 +218,12 @@ pub enum ChainLadder {
     /// GGX levels of a typed roughness list, one per level, smallest
     /// first.
     TypedRoughness(Vec<f64>),
+    /// GGX levels of a Babylon.js `.env` file, down to 1 x 1, on
+    /// Babylon's rule ([`crate::io::env_level_roughness`]).
+    Babylon {
+        /// Levels: `log2 N + 1`.
+        count: usize,
+    },
 }
 
 impl ChainLadder {
@@ -243,6 +249,11 @@ impl ChainLadder {
                 .iter()
                 .map(|&roughness| Lobe::Ggx { roughness })
                 .collect(),
+            ChainLadder::Babylon { count } => (0..*count)
+                .map(|m| Lobe::Ggx {
+                    roughness: crate::io::env_level_roughness(m, *count),
+                })
+                .collect(),
         }
     }
 
@@ -250,7 +261,9 @@ impl ChainLadder {
     pub fn kind(&self) -> LobeKind {
         match self {
             ChainLadder::Gloss { .. } | ChainLadder::Shininess(_) => LobeKind::Phong,
-            ChainLadder::Roughness { .. } | ChainLadder::TypedRoughness(_) => LobeKind::Ggx,
+            ChainLadder::Roughness { .. }
+            | ChainLadder::TypedRoughness(_)
+            | ChainLadder::Babylon { .. } => LobeKind::Ggx,
         }
     }
 }

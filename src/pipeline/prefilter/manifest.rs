@@ -94,6 +94,9 @@ fn chain_params(chain: &MipChain) -> ChainParams {
         ChainLadder::Roughness { ladder, .. } => Some(ladder.describe()),
         // The manifest's words since the first GGX chain.
         ChainLadder::TypedRoughness(_) => Some("typed: --roughness"),
+        ChainLadder::Babylon { .. } => Some(
+            "babylon: level m holds alphaG = 2^(m / 0.8) / N, roughness = min(1, sqrt(alphaG)); level 0 roughness 0",
+        ),
         ChainLadder::Gloss { .. } | ChainLadder::Shininess(_) => None,
     };
     ChainParams {

@@ -250,27 +250,17 @@ pub(super) fn filter_chain(
         maps.push(map);
     }
     let file = format!("reflection_chain.{}", job.format.extension());
-    // What each level holds, without the timings: the file's bytes must
-    // not depend on the run (the manifest keeps the seconds).
-    let described: Vec<serde_json::Value> = levels
-        .iter()
-        .map(|l| {
-            let mut level = serde_json::json!({"level": l.level, "size": l.size,
-                               "shininess": l.shininess, "method": l.method});
-            if let Some(r) = l.roughness {
-                level["roughness"] = serde_json::json!(r);
-            }
-            level
-        })
-        .collect();
-    let keys = [(
-        "lightprobe.levels".to_string(),
-        serde_json::to_string(&described).expect("JSON"),
-    )];
-    warn_range_lost(job, &maps, &file, report);
-    let texel = job.texels.texel_format();
-    io::write_levels(&maps, &staging.path(&file), texel, &keys)
-        .map_err(|e| staging.rename_error(e))?;
+    if job.format == io::Format::Env {
+        // Babylon's .env: the levels as RGBD PNGs and the input's
+        // irradiance as Babylon's polynomial.
+        let sh = crate::prefilter::sh_project(prepared.input(), 3);
+        let polynomial = crate::prefilter::babylon_polynomial(&sh);
+        let loss = io::write_env(&maps, &polynomial, &staging.path(&file))
+            .map_err(|e| staging.rename_error(e))?;
+        warn_rgbd_lost(loss, &job.out_dir.join(&file), report);
+    } else {
+        write_container_chain(job, &levels, &maps, &file, staging, report)?;
+    }
     let last = &levels[levels.len() - 1].method;
     let method = if levels.iter().all(|l| l.method == *last) {
         last.clone()
@@ -301,6 +291,61 @@ pub(super) fn filter_chain(
         preview_faces: None,
         levels: Some(levels),
     })
+}
+
+/// Writes a KTX2 or DDS chain, `file`, with what each level holds in a
+/// KTX2 file's key-value data.
+fn write_container_chain(
+    job: &PrefilterJob,
+    levels: &[io::ChainLevel],
+    maps: &[EnvMap],
+    file: &str,
+    staging: &Staging,
+    report: &dyn JobReport,
+) -> Result<(), JobError> {
+    // What each level holds, without the timings: the file's bytes must
+    // not depend on the run (the manifest keeps the seconds).
+    let described: Vec<serde_json::Value> = levels
+        .iter()
+        .map(|l| {
+            let mut level = serde_json::json!({"level": l.level, "size": l.size,
+                               "shininess": l.shininess, "method": l.method});
+            if let Some(r) = l.roughness {
+                level["roughness"] = serde_json::json!(r);
+            }
+            level
+        })
+        .collect();
+    let keys = [(
+        "lightprobe.levels".to_string(),
+        serde_json::to_string(&described).expect("JSON"),
+    )];
+    warn_range_lost(job, maps, file, report);
+    let texel = job.texels.texel_format();
+    io::write_levels(maps, &staging.path(file), texel, &keys)
+        .map_err(|e| staging.rename_error(e))?;
+    Ok(())
+}
+
+/// One line for the channel values a `.env` file's RGBD cannot hold:
+/// negative or NaN (stored as 0) and above 255 (clamped), with the
+/// largest.
+fn warn_rgbd_lost(loss: io::rgbd::RgbdLoss, path: &std::path::Path, report: &dyn JobReport) {
+    if loss.zeroed > 0 {
+        report.warn(&format!(
+            "{}: {} negative or NaN channel values, stored as 0 (RGBD holds no negatives)",
+            path.display(),
+            loss.zeroed
+        ));
+    }
+    if loss.clamped > 0 {
+        report.warn(&format!(
+            "{}: {} channel values above RGBD's maximum (255), clamped; the largest is {}",
+            path.display(),
+            loss.clamped,
+            loss.largest
+        ));
+    }
 }
 
 /// Computes the `--brdf-lut` table: its texels (scale, bias, 0, 1) and its

@@ -90,6 +90,22 @@ pub enum InvalidJob {
     /// A roughness ladder outside a GGX chain.
     #[error("a roughness ladder applies to a GGX mip chain")]
     LadderOutsideGgxChain,
+    /// A `.env` file without a GGX chain.
+    #[error("a .env file holds a GGX mip chain")]
+    EnvNeedsGgxChain,
+    /// A setting a `.env` file fixes itself.
+    #[error("a .env file fixes its own {setting}")]
+    EnvFixes {
+        /// What was set: the texel encoding, the level count, the
+        /// roughness ladder or the roughness levels.
+        setting: &'static str,
+    },
+    /// A `.env` cube whose side is no power of two.
+    #[error("a .env cube's side is a power of two, not {size}")]
+    EnvSize {
+        /// The side asked for.
+        size: usize,
+    },
     /// A roughness ladder and a roughness list.
     #[error("a roughness ladder and a roughness list both set the chain's levels")]
     LadderAndRoughness,
@@ -182,6 +198,9 @@ impl PrefilterRequest {
         let shininess_given = self.shininess.is_some();
         let roughness_given = self.roughness.is_some();
         check_lobe_lists(self.lobe, shininess_given, roughness_given)?;
+        if self.format == Format::Env {
+            check_env(&self)?;
+        }
         let gloss_given = self.mip_chain.is_some_and(|c| c.gloss.is_some());
         if ggx && gloss_given {
             return Err(InvalidJob::GlossForGgx);
@@ -210,15 +229,26 @@ impl PrefilterRequest {
                 texels: self.texels,
             });
         }
-        let layout = match (format.is_container(), self.layout) {
+        let cube_file = format.is_container() || format == Format::Env;
+        let layout = match (cube_file, self.layout) {
             (true, None) => Layout::Cube,
             (true, Some(layout)) => return Err(InvalidJob::LayoutOfContainer { format, layout }),
             (false, layout) => layout.unwrap_or(Layout::Equirect),
         };
-        if self.mip_chain.is_some() && !format.is_container() {
+        if self.mip_chain.is_some() && !cube_file {
             return Err(InvalidJob::ChainOutsideContainer);
         }
         let chain = match self.mip_chain {
+            Some(request) if format == Format::Env => {
+                let size = self.size.unwrap_or(DEFAULT_CHAIN_SIZE);
+                Some(MipChain {
+                    size,
+                    ladder: ChainLadder::Babylon {
+                        count: crate::io::env_level_count(size),
+                    },
+                    exclude_base: request.exclude_base,
+                })
+            }
             Some(request) => Some(chain(
                 request,
                 self.size,
@@ -248,7 +278,8 @@ impl PrefilterRequest {
             input_layout: self.input_layout,
             out_dir: self.out_dir,
             options: self.options,
-            irradiance: self.irradiance,
+            // A .env file carries the irradiance as its polynomial.
+            irradiance: self.irradiance && format != Format::Env,
             reflections,
             size: self.size,
             layout,
@@ -268,6 +299,28 @@ impl PrefilterRequest {
             brdf_lut: self.brdf_lut,
         })
     }
+}
+
+/// The rules of `--format env`: a GGX chain whose encoding, levels and
+/// ladder the file fixes, on a cube whose side is a power of two.
+fn check_env(request: &PrefilterRequest) -> Result<(), InvalidJob> {
+    let Some(chain) = request.mip_chain.filter(|_| request.lobe == LobeKind::Ggx) else {
+        return Err(InvalidJob::EnvNeedsGgxChain);
+    };
+    let fixed = [
+        (request.texels != Texels::Float, "texel encoding"),
+        (chain.count.is_some(), "level count"),
+        (request.roughness_ladder.is_some(), "roughness ladder"),
+        (request.roughness.is_some(), "roughness levels"),
+    ];
+    if let Some(&(_, setting)) = fixed.iter().find(|(set, _)| *set) {
+        return Err(InvalidJob::EnvFixes { setting });
+    }
+    let size = request.size.unwrap_or(DEFAULT_CHAIN_SIZE);
+    if !size.is_power_of_two() {
+        return Err(InvalidJob::EnvSize { size });
+    }
+    Ok(())
 }
 
 /// The chain of `request`: its levels from the typed list of the lobe

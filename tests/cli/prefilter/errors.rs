@@ -455,3 +455,51 @@ fn mip_chain_and_container_usage_errors() {
         assert!(!out.exists(), "{extra:?} wrote something");
     }
 }
+
+#[test]
+fn env_usage_errors() {
+    let tmp = crate::common::tempdir();
+    let probe = crate::common::write_small_probe(tmp.path(), 16, 2.0, 0.0);
+    let out = tmp.path().join("out");
+    let p = probe.to_str().unwrap();
+    let o = out.to_str().unwrap();
+    let chain = ["--format", "env", "--lobe", "ggx", "--mip-chain"];
+    let with = |extra: &[&'static str]| -> Vec<&'static str> {
+        chain.iter().copied().chain(extra.iter().copied()).collect()
+    };
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        (
+            vec!["--format", "env"],
+            "--format env needs --lobe ggx --mip-chain",
+        ),
+        (
+            vec!["--format", "env", "--lobe", "ggx"],
+            "--format env needs --lobe ggx --mip-chain",
+        ),
+        (
+            vec!["--format", "env", "--mip-chain"],
+            "--format env needs --lobe ggx --mip-chain",
+        ),
+        (with(&["--encode", "f16"]), "--encode f16 does not apply"),
+        // Even the default encoding, typed: the file fixes it.
+        (with(&["--encode", "f32"]), "--encode f32 does not apply"),
+        (with(&["--half"]), "--half does not apply"),
+        (with(&["--mip-count", "3"]), "--mip-count"),
+        (
+            with(&["--roughness-ladder", "filament"]),
+            "--roughness-ladder",
+        ),
+        (with(&["--roughness", "0,0.5,1"]), "a --roughness list"),
+        (with(&["--size", "24"]), "power of two, not 24"),
+        (
+            with(&["--layout", "faces"]),
+            "--layout faces does not apply",
+        ),
+    ];
+    for (extra, message) in cases {
+        let mut args = vec![p, "-o", o];
+        args.extend_from_slice(&extra);
+        crate::common::assert_usage_error(&prefilter(&args), message);
+        assert!(!out.exists(), "{extra:?} wrote something");
+    }
+}
