@@ -126,7 +126,7 @@ pub fn write_env(
                 format!("level {m} of a .env chain of side {size} is a cube of side {n}"),
             ));
         }
-        loss = loss.add(RgbdLoss::of(level.texels()));
+        loss = loss.combined(RgbdLoss::of(level.texels()));
         let disk = layout::mirrored_in_x(n, level.texels());
         for k in 0..6 {
             let face = layout::face_view(n, &disk, k);

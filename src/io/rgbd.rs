@@ -109,7 +109,7 @@ impl RgbdLoss {
     }
 
     /// Both losses together.
-    pub fn add(self, other: RgbdLoss) -> RgbdLoss {
+    pub fn combined(self, other: RgbdLoss) -> RgbdLoss {
         RgbdLoss {
             zeroed: self.zeroed + other.zeroed,
             clamped: self.clamped + other.clamped,
