@@ -135,6 +135,11 @@ fn flag_message(error: &InvalidJob, encode: &str) -> String {
             layout.name()
         ),
         InvalidJob::ChainOutsideContainer => "--mip-chain needs --format ktx2 or dds".into(),
+        InvalidJob::EnvNeedsGgxChain => "--format env needs --lobe ggx --mip-chain".into(),
+        InvalidJob::EnvFixes { setting } => env_fixes(setting, encode),
+        InvalidJob::EnvSize { size } => {
+            format!("--format env needs a --size that is a power of two, not {size}")
+        }
         InvalidJob::ChainLength {
             param,
             values,
@@ -152,6 +157,9 @@ fn flag_message(error: &InvalidJob, encode: &str) -> String {
         InvalidJob::GltfAndLadder => "--gltf-ibl fixes the chain's levels by Babylon's glTF \
                                       loader; --roughness-ladder and --roughness do not apply"
             .into(),
+        InvalidJob::GltfWithEnv => "--gltf-ibl and --format env hold different levels \
+                                    (Babylon's glTF and .env rules); write them in two runs"
+            .into(),
         InvalidJob::GltfSize { size } => {
             format!("--gltf-ibl: the cube's side (--size) is a power of two, not {size}")
         }
@@ -168,6 +176,21 @@ fn flag_message(error: &InvalidJob, encode: &str) -> String {
             param.name()
         ),
     }
+}
+
+/// What `--format env` fixes itself, in the flags' words.
+fn env_fixes(setting: &str, encode: &str) -> String {
+    let flag = match setting {
+        "texel encoding" => {
+            return format!(
+                "--format env fixes its own encoding (RGBD PNG): {encode} does not apply"
+            )
+        }
+        "level count" => "--mip-count (its levels go down to 1 x 1)",
+        "roughness ladder" => "--roughness-ladder (its levels follow Babylon's rule)",
+        _ => "a --roughness list (its levels follow Babylon's rule)",
+    };
+    format!("--format env fixes its own levels: {flag} does not apply")
 }
 
 fn main() -> ExitCode {
@@ -207,6 +230,11 @@ fn main() -> ExitCode {
         gloss: given("gloss_scale") || given("gloss_bias"),
     };
     let (texels, encode) = encoding(&args).unwrap_or_else(|e| cli::exit_usage(e));
+    if args.format == prefilter_args::FormatArg::Env
+        && (args.encode.is_some() || args.half || args.rgb9e5)
+    {
+        cli::exit_usage(env_fixes("texel encoding", &encode));
+    }
     let (quiet, json, threads) = (args.quiet.quiet, args.json, args.threads);
     let threads = match threads.install() {
         Ok(n) => n,

@@ -31,8 +31,7 @@
 //!   and the values written are those Babylon's loader expects (the
 //!   caller's business; docs/engines.md).
 
-use super::layout;
-use super::rgbd::{rgbd_png, RgbdLoss};
+use super::rgbd::RgbdLoss;
 use crate::envmap::{EnvMap, Grid};
 use serde::Serialize;
 use std::fmt;
@@ -71,30 +70,16 @@ pub fn face_image_names(name: &str, levels: usize) -> Vec<[String; 6]> {
 }
 
 /// The six RGBD PNG images (`+X, -X, +Y, -Y, +Z, -Z`) of a cube `level`
-/// as Babylon's loader uploads them: each face under the cube files'
-/// face rule (CONVENTIONS section 3), its **bottom row first**. The
-/// glTF loader hands the images to `RawCubeTexture.updateRGBDAsync`,
-/// which is the `.env` reader's upload (`_UpdateRGBDAsync` in
-/// `Misc/environmentTextureTools`), so the faces are laid out as a
-/// `.env` file's ([`super::babylon_env`]). Also returns what RGBD could
-/// not hold.
+/// as Babylon's loader uploads them ([`super::babylon_faces`]: the
+/// `.env` file's faces), and what RGBD could not hold.
 pub fn rgbd_faces(level: &EnvMap) -> Result<([Vec<u8>; 6], RgbdLoss), GltfIblError> {
     let Grid::Cube { size: n } = level.grid() else {
         return Err(GltfIblError::NotACube);
     };
-    let disk = layout::mirrored_in_x(n, level.texels());
-    let faces = std::array::from_fn(|k| {
-        let face = layout::face_view(n, &disk, k);
-        let bottom_first: Vec<[f32; 3]> = face
-            .texels
-            .chunks_exact(n)
-            .rev()
-            .flatten()
-            .copied()
-            .collect();
-        rgbd_png(n, n, &bottom_first)
-    });
-    Ok((faces, RgbdLoss::of(level.texels())))
+    Ok((
+        super::babylon_faces(n, level.texels()),
+        RgbdLoss::of(level.texels()),
+    ))
 }
 
 /// The extension's name, as glTF spells it.

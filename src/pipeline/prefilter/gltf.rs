@@ -41,7 +41,7 @@ pub(super) fn write_gltf_ibl(
     let mut loss = RgbdLoss::default();
     for (level, files) in levels.iter().zip(&names) {
         let (faces, lost) = rgbd_faces(level).map_err(failed)?;
-        loss = loss.add(lost);
+        loss = loss.combined(lost);
         for (file, png) in files.iter().zip(&faces) {
             let at = staging.path(file);
             io::write_atomic(&at, |w| {
@@ -65,25 +65,6 @@ pub(super) fn write_gltf_ibl(
     };
     let text = gltf_ibl_document(&ibl).map_err(failed)?;
     super::run::write_text(&staging.path(name), &document, &text)?;
-    warn_rgbd_lost(loss, &document, report);
+    super::outputs::warn_rgbd_lost(loss, &document, report);
     Ok(())
-}
-
-/// One line for each kind of value the faces' RGBD could not hold.
-fn warn_rgbd_lost(loss: RgbdLoss, path: &Path, report: &dyn JobReport) {
-    if loss.zeroed > 0 {
-        report.warn(&format!(
-            "{}: {} negative or NaN channel values, stored as 0 (RGBD holds no negatives)",
-            path.display(),
-            loss.zeroed
-        ));
-    }
-    if loss.clamped > 0 {
-        report.warn(&format!(
-            "{}: {} channel values above RGBD's maximum (255), clamped; the largest is {}",
-            path.display(),
-            loss.clamped,
-            loss.largest
-        ));
-    }
 }

@@ -83,7 +83,10 @@ pub(super) fn manifest(
 
 /// The face images of the `--gltf-ibl` document `name`, level by level.
 pub(super) fn gltf_images(job: &PrefilterJob, name: &str) -> Vec<String> {
-    let levels = job.reflections.chain().map_or(0, |c| c.ladder.lobes().len());
+    let levels = job
+        .reflections
+        .chain()
+        .map_or(0, |c| c.ladder.lobes().len());
     io::gltf_ibl::face_image_names(name, levels)
         .into_iter()
         .flatten()
@@ -108,7 +111,7 @@ fn chain_params(chain: &MipChain) -> ChainParams {
         // The manifest's words since the first GGX chain.
         ChainLadder::TypedRoughness(_) => Some("typed: --roughness".to_string()),
         ChainLadder::BabylonLod { lod_scale, .. } => Some(format!(
-            "babylon: m = s log2(N alpha), s = {lod_scale}, alpha = r^2, level 0 unfiltered"
+            "babylon: level m holds alphaG = 2^(m / {lod_scale}) / N, roughness = min(1, sqrt(alphaG)); level 0 roughness 0"
         )),
         ChainLadder::Gloss { .. } | ChainLadder::Shininess(_) => None,
     };

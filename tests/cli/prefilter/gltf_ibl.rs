@@ -16,8 +16,8 @@ use std::path::Path;
 /// x y + 0.4 (z^2 - 1/3)` in red, half of it plus 1 in green, 1.5 in
 /// blue.
 fn field(d: DVec3) -> [f64; 3] {
-    let r = 2.0 + 0.5 * d.x - 0.3 * d.y + 0.8 * d.z + 0.6 * d.x * d.y
-        + 0.4 * (d.z * d.z - 1.0 / 3.0);
+    let r =
+        2.0 + 0.5 * d.x - 0.3 * d.y + 0.8 * d.z + 0.6 * d.x * d.y + 0.4 * (d.z * d.z - 1.0 / 3.0);
     [r, 0.5 * r + 1.0, 1.5]
 }
 
@@ -34,7 +34,10 @@ fn irradiance(n: DVec3) -> [f64; 3] {
 /// CONVENTIONS section 2: the direction of texel `(i, j)` of a `2h x h`
 /// map.
 fn equirect_dir(i: usize, j: usize, h: usize) -> DVec3 {
-    let (u, v) = ((i as f64 + 0.5) / (2 * h) as f64, (j as f64 + 0.5) / h as f64);
+    let (u, v) = (
+        (i as f64 + 0.5) / (2 * h) as f64,
+        (j as f64 + 0.5) / h as f64,
+    );
     let (theta, phi) = (PI * v, 2.0 * PI * (u - 0.5));
     DVec3::new(
         theta.sin() * phi.cos(),
@@ -241,7 +244,12 @@ fn the_light_holds_babylons_levels_faces_and_irradiance() {
         let flipped = babylon_shading(&c, 1.0, n);
         for ch in 0..3 {
             let error = (got[ch] - want[ch]).abs() / want[ch];
-            assert!(error < 1e-4, "n {n}: channel {ch} {} against {}", got[ch], want[ch]);
+            assert!(
+                error < 1e-4,
+                "n {n}: channel {ch} {} against {}",
+                got[ch],
+                want[ch]
+            );
             unmapped_error = unmapped_error.max((flipped[ch] - want[ch]).abs() / want[ch]);
         }
     }
@@ -274,7 +282,11 @@ fn gltf_flags_that_do_not_fit_are_one_line_usage_errors() {
             "--gltf-ibl needs --mip-chain --lobe ggx",
         ),
         (
-            [&chain[..], &["--roughness-ladder", "filament", "--gltf-ibl", "a.gltf"]].concat(),
+            [
+                &chain[..],
+                &["--roughness-ladder", "filament", "--gltf-ibl", "a.gltf"],
+            ]
+            .concat(),
             "--roughness-ladder and --roughness do not apply",
         ),
         (
