@@ -53,6 +53,7 @@ fn request(args: Args, typed: Typed, texels: Texels, threads: usize) -> Prefilte
         layout: args.layout.map(Layout::from),
         format: args.format.into(),
         texels,
+        zstd: args.zstd,
         mip_chain: args.mip_chain.then_some(ChainRequest {
             count: args.mip_count.map(usize::from),
             gloss: typed.gloss.then_some(Gloss {
@@ -127,6 +128,7 @@ fn flag_message(error: &InvalidJob, encode: &str) -> String {
         InvalidJob::PackedOutsideContainer { .. } => {
             format!("{encode} needs --format ktx2 or dds")
         }
+        InvalidJob::ZstdOutsideKtx2 => "--zstd needs --format ktx2".into(),
         InvalidJob::LayoutOfContainer { format, layout } => format!(
             "--format {} writes one cube file: --layout {} does not apply",
             format.extension(),

@@ -5,7 +5,7 @@
 
 use crate::cli;
 use clap::{Parser, ValueEnum};
-use lightprobe::io::{Format, Layout};
+use lightprobe::io::{Format, Layout, ZstdLevel};
 use lightprobe::pipeline::{
     LobeKind, RoughnessLadder, Texels, Typed, DEFAULT_GLOSS, DEFAULT_ROUGHNESS, DEFAULT_SHININESS,
 };
@@ -169,6 +169,16 @@ pub struct Args {
     /// each with a warning [default: f32].
     #[arg(long, value_enum, value_name = "E")]
     pub encode: Option<EncodeArg>,
+
+    /// --format ktx2: supercompress each level with Zstandard at LEVEL, 1
+    /// (fastest) to 22 (smallest), as KTX-Software's ktx create --zstd
+    /// (supercompressionScheme 2: one frame per level, the texels as
+    /// --encode says once inflated). Lossless; every KTX2 reader that
+    /// implements the specification's Zstandard scheme reads it.
+    // Hyphen values: see --max-error (a negative level reaches the
+    // parser's message).
+    #[arg(long, value_name = "LEVEL", value_parser = parse_zstd, allow_hyphen_values = true)]
+    pub zstd: Option<ZstdLevel>,
 
     /// Same as --encode f16.
     #[arg(long)]
@@ -347,6 +357,15 @@ impl From<LayoutArg> for Layout {
             LayoutArg::Vstrip => Layout::VStrip,
             LayoutArg::Faces => Layout::Faces,
         }
+    }
+}
+
+fn parse_zstd(text: &str) -> Result<ZstdLevel, String> {
+    match text.trim().parse::<i64>() {
+        Ok(level) => ZstdLevel::new(level).map_err(|e| e.to_string()),
+        Err(_) => Err(format!(
+            "{text:?} is not a Zstandard level (a whole number from 1 to 22)"
+        )),
     }
 }
 

@@ -103,6 +103,7 @@ pub use error::IoError;
 pub use exif::{read_exif, upright, upright_dims, FrameExif};
 pub use frames::{open_frame, read_frame, write_frame, Frame8, FrameFile};
 pub use image::{read_image, write_images, Image};
+pub use ktx2::{ZstdLevel, ZstdLevelError};
 pub use layout::{face_paths, faces_base};
 pub use manifest::{
     BrdfLutParams, ChainLevel, ChainParams, InputGrid, LobeName, Manifest, ManifestOutput,
@@ -223,9 +224,31 @@ pub fn write_levels(
     texel: TexelFormat,
     keys: &[(String, String)],
 ) -> Result<PathBuf, IoError> {
+    let opts = WriteOptions {
+        layout: Layout::Cube,
+        encoding: Some(texel),
+        ..WriteOptions::default()
+    };
+    write_levels_with(levels, path, &opts, keys)
+}
+
+/// [`write_levels`] with the container's options of `opts`: its texels
+/// ([`WriteOptions::texel_format`]) and, for KTX2, its Zstandard level
+/// ([`WriteOptions::zstd`]; a `.dds` file refuses one). The layout,
+/// exposure and EXR compression do not apply to a chain.
+pub fn write_levels_with(
+    levels: &[EnvMap],
+    path: &Path,
+    opts: &WriteOptions,
+    keys: &[(String, String)],
+) -> Result<PathBuf, IoError> {
     let format = Format::from_path(path)?;
+    check_zstd(path, format, opts)?;
+    let texel = opts.texel_format();
     match format {
-        Format::Ktx2 => write_atomic(path, |w| ktx2::encode(w, path, levels, texel, keys))?,
+        Format::Ktx2 => write_atomic(path, |w| {
+            ktx2::encode(w, path, levels, texel, opts.zstd, keys)
+        })?,
         Format::Dds => write_atomic(path, |w| dds::encode(w, path, levels, texel))?,
         _ => {
             return Err(IoError::unsupported(
@@ -235,6 +258,21 @@ pub fn write_levels(
         }
     }
     Ok(path.to_path_buf())
+}
+
+/// Zstandard supercompression is KTX2's: any other format refuses a
+/// level.
+fn check_zstd(path: &Path, format: Format, opts: &WriteOptions) -> Result<(), IoError> {
+    match opts.zstd {
+        Some(level) if format != Format::Ktx2 => Err(IoError::unsupported(
+            path,
+            format!(
+                "Zstandard supercompression (level {level}) is a KTX2 scheme; a .{} file has none",
+                format.extension()
+            ),
+        )),
+        _ => Ok(()),
+    }
 }
 
 /// Writes `map` in `layout`, returns the paths written (one file, or six for Faces).
@@ -252,6 +290,7 @@ pub fn write_map(map: &EnvMap, path: &Path, opts: &WriteOptions) -> Result<Vec<P
             "writing JPEG (write .exr or .hdr, or .png for a preview)",
         ));
     }
+    check_zstd(path, format, opts)?;
     if format.is_container() != (opts.layout == Layout::Cube) {
         let why = if format.is_container() {
             format!(
@@ -267,7 +306,7 @@ pub fn write_map(map: &EnvMap, path: &Path, opts: &WriteOptions) -> Result<Vec<P
     match opts.layout {
         Layout::Cube => {
             let map = as_cube(map);
-            write_levels(std::slice::from_ref(&*map), path, opts.texel_format(), &[])?;
+            write_levels_with(std::slice::from_ref(&*map), path, opts, &[])?;
             Ok(vec![path.to_path_buf()])
         }
         Layout::Equirect => {

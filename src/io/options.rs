@@ -203,6 +203,10 @@ pub struct WriteOptions {
     pub exposure_ev: f32,
     /// EXR only: how the scan lines are compressed (both lossless).
     pub exr_compression: ExrCompression,
+    /// KTX2 only: each level a Zstandard frame at this level
+    /// (`supercompressionScheme` 2); `None` writes the levels
+    /// uncompressed. Any other format refuses it.
+    pub zstd: Option<super::ZstdLevel>,
 }
 
 /// How an EXR's scan lines are compressed; both are lossless and read by
@@ -240,6 +244,7 @@ impl Default for WriteOptions {
             encoding: None,
             exposure_ev: 0.0,
             exr_compression: ExrCompression::Zip,
+            zstd: None,
         }
     }
 }

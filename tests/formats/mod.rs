@@ -11,6 +11,7 @@ mod encodings;
 mod exif;
 mod exif_phone;
 mod ktx2;
+mod ktx2_zstd;
 mod sh_engines;
 mod sh_three;
 

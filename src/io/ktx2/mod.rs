@@ -8,7 +8,8 @@
 //!   each channel's mantissa and the shared exponent), or
 //!   `VK_FORMAT_B10G11R11_UFLOAT_PACK32` (122, type size 4, three
 //!   unsigned float samples R, G, B at bits 0, 11 and 22);
-//!   `faceCount` 6, `layerCount` 0, `pixelDepth` 0, no supercompression.
+//!   `faceCount` 6, `layerCount` 0, `pixelDepth` 0; no supercompression,
+//!   or Zstandard (below).
 //! - A basic data format descriptor (version 1.3): colour model RGBSDA,
 //!   BT.709 primaries, linear transfer, one plane of the texel's bytes;
 //!   for the two float formats four float signed samples R, G, B, A with
@@ -23,23 +24,55 @@
 //!   rows top first (the default orientation, `rd`). Faces follow
 //!   [`container`](super::container)'s rules.
 //!
+//! # Zstandard supercompression
+//! `supercompressionScheme` 2, as the KTX 2.0 specification defines it
+//! (its "supercompressionScheme", "Scheme Notes", "Level Index" and
+//! "mipPadding" sections) and KTX-Software's `ktx create --zstd` and
+//! glTF-Transform (through KTX-Software, and ktx-parse's writer) lay it
+//! out:
+//! - each level compressed on its own, as one Zstandard frame of the
+//!   level's uncompressed bytes (the six faces, without `mipPadding`):
+//!   `vkFormat`, `typeSize` and the data format descriptor stay those of
+//!   the uncompressed texels;
+//! - the level index: `byteLength` the frame's size,
+//!   `uncompressedByteLength` the six faces' size (which must be a
+//!   multiple of 6, `faceCount` times `max(1, layerCount)`);
+//! - the levels' required alignment is 1 when `supercompressionScheme`
+//!   is not 0: no `mipPadding`, the smallest level right after the
+//!   key-value data and each larger one right after the one before, the
+//!   file ending where level 0 does;
+//! - no supercompression global data: `sgdByteOffset` and
+//!   `sgdByteLength` 0;
+//! - `KTXwriterScParams` `--zstd LEVEL`, as `ktx create` writes it.
+//!
+//! The frames' parameters (level 1 to 22, one thread, no dictionary, the
+//! content size in the header, a checksum) are [`zstd`]'s rules.
+//!
 //! # Reading
 //! Cube maps (`faceCount` 6, `layerCount` 0 or 1, no depth) in any of the
-//! four formats above and without supercompression; anything else is
+//! four formats above, uncompressed or Zstandard-supercompressed; another
+//! scheme (1 BasisLZ, 3 ZLIB, a vendor's) or anything else is
 //! [`IoError::Unsupported`] naming what was found. Every field is checked
 //! before a texel is decoded, as the KTX 2.0 specification's rules say,
 //! and a file that breaks one is [`IoError::Decode`] naming the field, the
 //! value and what was expected:
 //! - the header: `typeSize` that of `vkFormat`; square faces of at least
 //!   1 x 1, `pixelDepth` 0; `levelCount` at most `floor(log2 N) + 1` (0
-//!   meaning one level); `supercompressionScheme` 0;
+//!   meaning one level); `supercompressionScheme` 0 or 2;
 //! - the index: the descriptor right after the level index, as long as
 //!   `vkFormat`'s; the key-value data right after it (offset 0 when there
 //!   is none); no global data;
-//! - the level index: each level as long as six faces of its side,
-//!   compressed and not, smallest first in the file at the next multiple
-//!   of the texel size, the padding zero, and the file ending where level
-//!   0 does (shorter is [`IoError::Truncated`]);
+//! - the level index: each level's `uncompressedByteLength` that of six
+//!   faces of its side, checked before anything is allocated; without
+//!   supercompression `byteLength` the same, smallest first in the file
+//!   at the next multiple of the texel size, the padding zero; with
+//!   Zstandard `byteLength` at least 1, smallest first and packed as
+//!   above; the file ending where level 0 does (shorter is
+//!   [`IoError::Truncated`]);
+//! - Zstandard levels: each decompressed into at most its
+//!   `uncompressedByteLength` and filling it exactly, the checksum
+//!   verified; a frame that fails is [`IoError::Decode`] naming the
+//!   level;
 //! - the data format descriptor: every field of the basic block the
 //!   Khronos Data Format specification defines for `vkFormat` (vendor,
 //!   type, version 1.3, block size, colour model RGBSDA, linear transfer,
@@ -57,8 +90,8 @@
 //!
 //! The parts, one file each: [`write`] (the file's layout), [`read`] (the
 //! header, the index and the levels), [`dfd`] (the data format
-//! descriptor, written and checked) and [`kvd`] (the key-value data,
-//! written and checked).
+//! descriptor, written and checked), [`kvd`] (the key-value data,
+//! written and checked) and [`zstd`] (the levels' Zstandard frames).
 //!
 //! [`IoError::Unsupported`]: super::IoError::Unsupported
 //! [`IoError::Decode`]: super::IoError::Decode
@@ -69,9 +102,11 @@ mod dfd;
 mod kvd;
 mod read;
 mod write;
+mod zstd;
 
 pub(crate) use read::read;
 pub(crate) use write::encode;
+pub use zstd::{ZstdLevel, ZstdLevelError};
 
 use super::container::TexelFormat;
 
@@ -85,6 +120,8 @@ const VK_B10G11R11_UFLOAT_PACK32: u32 = 122;
 /// Identifier, the nine header words and the index.
 const HEADER_BYTES: usize = 80;
 const LEVEL_INDEX_ENTRY: usize = 24;
+/// `supercompressionScheme` of Zstandard.
+const ZSTD_SCHEME: u32 = 2;
 
 fn vk_format(format: TexelFormat) -> u32 {
     match format {

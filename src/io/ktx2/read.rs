@@ -5,23 +5,32 @@
 //! - The header: `typeSize` that of `vkFormat`; `faceCount` 6,
 //!   `layerCount` 0 or 1; square faces of at least 1 x 1, `pixelDepth`
 //!   0; `levelCount` at most `floor(log2 N) + 1` (0 meaning one level);
-//!   `supercompressionScheme` 0. Another texture type, layer count or
-//!   scheme is unsupported, a value no file may hold is a decode error.
+//!   `supercompressionScheme` 0 or 2 (Zstandard). Another texture type,
+//!   layer count or scheme is unsupported, a value no file may hold is a
+//!   decode error.
 //! - The index: the descriptor right after the level index, as long as
 //!   `vkFormat`'s; the key-value data right after it (offset 0 when there
 //!   is none); no global data.
-//! - The level index: each level as long as six faces of its side,
-//!   compressed and not, smallest first in the file at the next multiple
-//!   of the texel size, the padding zero, and the file ending where level
-//!   0 does (shorter is truncated).
+//! - The level index: each level's `uncompressedByteLength` that of six
+//!   faces of its side (checked first, before anything is allocated).
+//!   Uncompressed, `byteLength` the same, smallest first in the file at
+//!   the next multiple of the texel size, the padding zero. Zstandard,
+//!   `byteLength` at least 1, smallest first from the end of the
+//!   key-value data, each level right after the one before (required
+//!   alignment 1, no padding). The file ends where level 0 does (shorter
+//!   is truncated).
+//! - Zstandard levels are decompressed by [`super::zstd`]'s rules into
+//!   exactly their `uncompressedByteLength`, then decoded as the
+//!   uncompressed ones.
 //! - Sizes are checked against [`Limits`] before the index is read, and
 //!   the file is read no further than the index announces.
 
 use super::dfd::{check_descriptor, descriptor};
 use super::kvd::check_key_values;
+use super::zstd::decompress;
 use super::{
     type_size, vk_label, HEADER_BYTES, IDENTIFIER, LEVEL_INDEX_ENTRY, VK_B10G11R11_UFLOAT_PACK32,
-    VK_E5B9G9R9_UFLOAT_PACK32, VK_R16G16B16A16_SFLOAT, VK_R32G32B32A32_SFLOAT,
+    VK_E5B9G9R9_UFLOAT_PACK32, VK_R16G16B16A16_SFLOAT, VK_R32G32B32A32_SFLOAT, ZSTD_SCHEME,
 };
 use crate::envmap::EnvMap;
 use crate::io::container::{
@@ -42,7 +51,10 @@ type Span = (usize, usize);
 struct Layout {
     format: TexelFormat,
     side: usize,
-    /// Where each level's bytes lie (largest first), and the file's end.
+    /// Whether the levels are Zstandard frames (scheme 2).
+    zstd: bool,
+    /// Where each level's stored bytes lie (largest first), and the
+    /// file's end.
     levels: Vec<(usize, usize)>,
     end: usize,
     dfd: Span,
@@ -56,7 +68,7 @@ fn check_header(source: &mut Source, path: &Path, limits: &Limits) -> Result<Lay
         path,
         data: source.fill(HEADER_BYTES)?,
     };
-    let (format, n, count) = check_words(&b)?;
+    let (format, n, count, zstd) = check_words(&b)?;
     check_limits(path, n, limits)?;
     let index_end = HEADER_BYTES + LEVEL_INDEX_ENTRY * count;
     let b = Bytes {
@@ -64,10 +76,11 @@ fn check_header(source: &mut Source, path: &Path, limits: &Limits) -> Result<Lay
         data: source.fill(index_end)?,
     };
     let (dfd, kvd) = check_index(&b, format, count)?;
-    let (levels, end) = check_level_index(&b, format, n, count, dfd.0 + dfd.1 + kvd.1)?;
+    let (levels, end) = check_level_index(&b, format, (n, count), zstd, dfd.0 + dfd.1 + kvd.1)?;
     Ok(Layout {
         format,
         side: n,
+        zstd,
         levels,
         end,
         dfd,
@@ -76,8 +89,8 @@ fn check_header(source: &mut Source, path: &Path, limits: &Limits) -> Result<Lay
 }
 
 /// The identifier and the nine header words: the texel format, the face
-/// side and the level count.
-fn check_words(b: &Bytes) -> Result<(TexelFormat, usize, usize), IoError> {
+/// side, the level count and whether the levels are Zstandard frames.
+fn check_words(b: &Bytes) -> Result<(TexelFormat, usize, usize, bool), IoError> {
     let path = b.path;
     if b.slice(0, 12, "the identifier")? != IDENTIFIER {
         return Err(IoError::decode(path, "no KTX 2.0 identifier"));
@@ -127,21 +140,23 @@ fn check_words(b: &Bytes) -> Result<(TexelFormat, usize, usize), IoError> {
     if depth != 0 {
         return corrupt(format!("pixelDepth {depth} (a cube map has pixelDepth 0)"));
     }
-    match scheme {
-        0 => {}
-        1..=3 => {
-            let name = ["BasisLZ", "Zstandard", "ZLIB"][scheme as usize - 1];
+    let read_schemes = "only 0, none, and 2, Zstandard, are read";
+    let zstd = match scheme {
+        0 => false,
+        ZSTD_SCHEME => true,
+        1 | 3 => {
+            let name = if scheme == 1 { "BasisLZ" } else { "ZLIB" };
             return unsupported(format!(
-                "supercompressionScheme {scheme} ({name}); only uncompressed levels (0) are read"
+                "supercompressionScheme {scheme} ({name}) is not read ({read_schemes})"
             ));
         }
         0x1_0000..=0x1_FFFF => {
             return unsupported(format!(
-                "supercompressionScheme 0x{scheme:x}, a vendor scheme; only uncompressed levels (0) are read"
+                "supercompressionScheme 0x{scheme:x}, a vendor scheme, is not read ({read_schemes})"
             ))
         }
         other => return corrupt(format!("supercompressionScheme {other} is reserved")),
-    }
+    };
     let n = width as usize;
     // levelCount 0: the base level only, the others for a loader to make.
     let count = (level_count as usize).max(1);
@@ -151,7 +166,7 @@ fn check_words(b: &Bytes) -> Result<(TexelFormat, usize, usize), IoError> {
             max_levels(n)
         ));
     }
-    Ok((format, n, count))
+    Ok((format, n, count, zstd))
 }
 
 /// The descriptor's and the key-value data's offsets and lengths: the
@@ -200,55 +215,70 @@ fn check_index(b: &Bytes, format: TexelFormat, count: usize) -> Result<(Span, Sp
 
 /// Where each level of six faces of side `n` lies (largest first), and
 /// the file's end, as the level index must say: smallest level first in
-/// the file from `kvd_end`, the end of the key-value data, each at the
-/// next multiple of lcm(texel size, 4) (the texel size for these
-/// formats).
+/// the file from `kvd_end`, the end of the key-value data; uncompressed
+/// each at the next multiple of lcm(texel size, 4) (the texel size for
+/// these formats) and as long as its six faces, Zstandard (`zstd`) each
+/// right after the one before and as long as its frame (at least 1
+/// byte). Every `uncompressedByteLength` is that of the six faces.
 fn check_level_index(
     b: &Bytes,
     format: TexelFormat,
-    n: usize,
-    count: usize,
+    (n, count): (usize, usize),
+    zstd: bool,
     kvd_end: usize,
 ) -> Result<(Vec<(usize, usize)>, usize), IoError> {
     let path = b.path;
     let corrupt = |detail: String| Err(IoError::decode(path, detail));
-    let align = format.bytes();
-    let data_start = kvd_end.next_multiple_of(align);
+    let align = if zstd { 1 } else { format.bytes() };
     let what = format!("six faces of {n}x{n} in {count} levels");
     let mut levels = vec![(0usize, 0usize); count];
-    let mut at = data_start;
+    let mut at = kvd_end;
     for m in (0..count).rev() {
         let len = checked_face_bytes(n, m, format)
             .and_then(|f| f.checked_mul(6))
             .ok_or_else(|| too_large(path, &what))?;
-        at = at.next_multiple_of(align);
-        levels[m] = (at, len);
-        at = at.checked_add(len).ok_or_else(|| too_large(path, &what))?;
-    }
-    for (m, &(offset, len)) in levels.iter().enumerate() {
         let entry = HEADER_BYTES + LEVEL_INDEX_ENTRY * m;
         let side = level_side(n, m);
-        let found = [
-            b.u64(entry, "the level index")?,
-            b.u64(entry + 8, "the level index")?,
-            b.u64(entry + 16, "the level index")?,
-        ];
-        for (name, value) in [
-            ("byteLength", found[1]),
-            ("uncompressedByteLength", found[2]),
-        ] {
+        let size = format.bytes();
+        let [offset, stored, uncompressed] =
+            [0, 8, 16].map(|k| b.u64(entry + k, "the level index"));
+        let (offset, stored, uncompressed) = (offset?, stored?, uncompressed?);
+        let names: &[(&str, u64)] = if zstd {
+            &[("uncompressedByteLength", uncompressed)]
+        } else {
+            &[
+                ("byteLength", stored),
+                ("uncompressedByteLength", uncompressed),
+            ]
+        };
+        for &(name, value) in names {
             if value != len as u64 {
                 return corrupt(format!(
-                    "level {m} {name} {value} (six {side}x{side} faces of {align}-byte texels are {len} bytes)"
+                    "level {m} {name} {value} (six {side}x{side} faces of {size}-byte texels are {len} bytes)"
                 ));
             }
         }
-        if found[0] != offset as u64 {
+        if zstd && stored == 0 {
             return corrupt(format!(
-                "level {m} byteOffset {} (expected {offset}: levels lie smallest first from the end of the key-value data at {kvd_end}, each at a multiple of {align})",
-                found[0]
+                "level {m} byteLength 0 (a Zstandard frame has at least one byte)"
             ));
         }
+        at = at.next_multiple_of(align);
+        if offset != at as u64 {
+            let rule = if zstd {
+                format!("Zstandard levels lie smallest first from the end of the key-value data at {kvd_end}, each right after the one before")
+            } else {
+                format!("levels lie smallest first from the end of the key-value data at {kvd_end}, each at a multiple of {align}")
+            };
+            return corrupt(format!(
+                "level {m} byteOffset {offset} (expected {at}: {rule})"
+            ));
+        }
+        let stored = usize::try_from(stored).map_err(|_| too_large(path, &what))?;
+        levels[m] = (at, stored);
+        at = at
+            .checked_add(stored)
+            .ok_or_else(|| too_large(path, &what))?;
     }
     Ok((levels, at))
 }
@@ -258,10 +288,15 @@ pub(crate) fn read(path: &Path, limits: &Limits) -> Result<Vec<EnvMap>, IoError>
     let mut source = Source::open(path)?;
     let layout = check_header(&mut source, path, limits)?;
     let (n, format) = (layout.side, layout.format);
+    let stored = if layout.zstd {
+        "the Zstandard frames of"
+    } else {
+        "six faces of"
+    };
     let data = source.exactly(
         layout.end,
         &format!(
-            "the header and six faces of {n}x{n} in {} levels",
+            "the header and {stored} {n}x{n} in {} levels",
             layout.levels.len()
         ),
     )?;
@@ -286,7 +321,15 @@ pub(crate) fn read(path: &Path, limits: &Limits) -> Result<Vec<EnvMap>, IoError>
         .iter()
         .enumerate()
         .map(|(m, &(offset, len))| {
-            decode_level(path, level_side(n, m), &data[offset..offset + len], format)
+            let side = level_side(n, m);
+            let stored = &data[offset..offset + len];
+            if !layout.zstd {
+                return decode_level(path, side, stored, format);
+            }
+            let what = format!("six {side}x{side} faces of {}-byte texels", format.bytes());
+            let want = 6 * checked_face_bytes(n, m, format).expect("checked by the level index");
+            let bytes = decompress(path, m, stored, want, &what)?;
+            decode_level(path, side, &bytes, format)
         })
         .collect()
 }

@@ -75,6 +75,10 @@ pub struct PrefilterParams {
     pub size: Option<usize>,
     /// Worker threads (metadata: the bytes do not depend on it).
     pub threads: usize,
+    /// The Zstandard level of KTX2 supercompression (`--zstd`), when one
+    /// was given; absent otherwise, and in manifests written before it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub zstd: Option<u8>,
 }
 
 /// The `--brdf-lut` table's entry in `params`.

@@ -6,7 +6,7 @@
 //! the loose settings a command line gives.
 
 use super::super::RoughnessLadder;
-use crate::io::{Format, Layout, TexelFormat};
+use crate::io::{Format, Layout, TexelFormat, ZstdLevel};
 use crate::prefilter::{Lobe, Options, ShEngine};
 use std::path::PathBuf;
 
@@ -376,6 +376,9 @@ pub struct PrefilterJob {
     pub format: Format,
     /// How texels are stored.
     pub texels: Texels,
+    /// KTX2 only: every file's levels Zstandard frames at this level
+    /// (`supercompressionScheme` 2), or `None` for uncompressed levels.
+    pub zstd: Option<ZstdLevel>,
     /// Replace NaN, infinite and negative input values by 0 instead of
     /// refusing (NaN, infinite) or warning (negative).
     pub sanitize: bool,

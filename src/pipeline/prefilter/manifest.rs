@@ -55,6 +55,7 @@ pub(super) fn manifest(
         shininess: shininess.iter().map(|s| s.value).collect(),
         size: job.size,
         threads: job.threads,
+        zstd: job.zstd.map(|level| level.get()),
     };
     Manifest {
         tool: "prefilter".into(),

@@ -90,6 +90,7 @@ pub(super) fn filter_one(
         layout: job.layout,
         half: job.half(),
         encoding: job.format.is_container().then(|| job.texels.texel_format()),
+        zstd: job.zstd,
         ..WriteOptions::default()
     };
     let written = io::write_map(&filtered.map, &staging.path(&file), &write)
@@ -268,8 +269,13 @@ pub(super) fn filter_chain(
         serde_json::to_string(&described).expect("JSON"),
     )];
     warn_range_lost(job, &maps, &file, report);
-    let texel = job.texels.texel_format();
-    io::write_levels(&maps, &staging.path(&file), texel, &keys)
+    let write = WriteOptions {
+        layout: Layout::Cube,
+        encoding: Some(job.texels.texel_format()),
+        zstd: job.zstd,
+        ..WriteOptions::default()
+    };
+    io::write_levels_with(&maps, &staging.path(&file), &write, &keys)
         .map_err(|e| staging.rename_error(e))?;
     let last = &levels[levels.len() - 1].method;
     let method = if levels.iter().all(|l| l.method == *last) {

@@ -10,7 +10,7 @@ use super::job::{
     BrdfLut, ChainLadder, Gloss, LobeKind, LobeParam, MipChain, PrefilterJob, Reflections, Texels,
     Typed, DEFAULT_CHAIN_SIZE, DEFAULT_GLOSS, DEFAULT_ROUGHNESS, DEFAULT_SHININESS,
 };
-use crate::io::{Format, Layout};
+use crate::io::{Format, Layout, ZstdLevel};
 use crate::prefilter::{Options, ShEngine};
 use std::path::PathBuf;
 
@@ -45,6 +45,8 @@ pub struct PrefilterRequest {
     pub format: Format,
     /// How texels are stored.
     pub texels: Texels,
+    /// See [`PrefilterJob::zstd`].
+    pub zstd: Option<ZstdLevel>,
     /// One chain of levels instead of one map per lobe.
     pub mip_chain: Option<ChainRequest>,
     /// See [`PrefilterJob::sanitize`].
@@ -105,6 +107,9 @@ pub enum InvalidJob {
         /// The encoding asked for.
         texels: Texels,
     },
+    /// Zstandard supercompression outside KTX2.
+    #[error("Zstandard supercompression needs ktx2")]
+    ZstdOutsideKtx2,
     /// A layout for a cube container.
     #[error("{} writes one cube file: the {} layout does not apply", format.extension(), layout.name())]
     LayoutOfContainer {
@@ -210,6 +215,9 @@ impl PrefilterRequest {
                 texels: self.texels,
             });
         }
+        if self.zstd.is_some() && format != Format::Ktx2 {
+            return Err(InvalidJob::ZstdOutsideKtx2);
+        }
         let layout = match (format.is_container(), self.layout) {
             (true, None) => Layout::Cube,
             (true, Some(layout)) => return Err(InvalidJob::LayoutOfContainer { format, layout }),
@@ -254,6 +262,7 @@ impl PrefilterRequest {
             layout,
             format,
             texels: self.texels,
+            zstd: self.zstd,
             sanitize: self.sanitize,
             preview: self.preview,
             threads: self.threads,
@@ -364,6 +373,7 @@ mod tests {
             layout: None,
             format: Format::Exr,
             texels: Texels::Float,
+            zstd: None,
             mip_chain: None,
             sanitize: false,
             preview: false,

@@ -52,6 +52,42 @@ fn encodings_that_do_not_fit_are_one_line_usage_errors() {
 }
 
 #[test]
+fn zstd_outside_ktx2_or_outside_1_to_22_is_a_one_line_usage_error() {
+    let tmp = crate::common::tempdir();
+    let input = small_probe(tmp.path());
+    let out = tmp.path().join("out");
+    let range = "is not a Zstandard level from 1 to 22";
+    let cases: [(&[&str], &str); 8] = [
+        (&["--zstd", "19"], "--zstd needs --format ktx2"),
+        (
+            &["--format", "dds", "--zstd", "19"],
+            "--zstd needs --format ktx2",
+        ),
+        (
+            &["--format", "hdr", "--zstd", "1"],
+            "--zstd needs --format ktx2",
+        ),
+        (
+            &["--format", "ktx2", "--zstd", "0"],
+            "0 is not a Zstandard level",
+        ),
+        (&["--format", "ktx2", "--zstd", "23"], range),
+        (&["--format", "ktx2", "--zstd", "-3"], range),
+        (
+            &["--format", "ktx2", "--zstd", "high"],
+            "is not a Zstandard level",
+        ),
+        (&["--format", "ktx2", "--zstd"], "--zstd"),
+    ];
+    for (extra, message) in cases {
+        let mut args = vec![s(&input), "-o", s(&out)];
+        args.extend_from_slice(extra);
+        assert_usage_error(&prefilter(&args), message);
+        assert!(!out.exists(), "{extra:?} wrote something");
+    }
+}
+
+#[test]
 fn the_aliases_write_the_bytes_of_their_encodings() {
     let tmp = crate::common::tempdir();
     let input = small_probe(tmp.path());

@@ -389,11 +389,9 @@ fn ktx2_header_index_and_levels_are_checked() {
             vec![(KTX_SCHEME, 1)],
             "supercompressionScheme 1 (BasisLZ)",
         ),
-        (
-            "zstd",
-            vec![(KTX_SCHEME, 2)],
-            "supercompressionScheme 2 (Zstandard)",
-        ),
+        // Scheme 2 is read: uncompressed levels called Zstandard are not
+        // frames (or not packed as Zstandard levels are).
+        ("zstd", vec![(KTX_SCHEME, 2)], "Zstandard"),
         (
             "zlib",
             vec![(KTX_SCHEME, 3)],
