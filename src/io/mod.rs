@@ -281,7 +281,8 @@ fn check_zstd(path: &Path, format: Format, opts: &WriteOptions) -> Result<(), Io
 /// [`Layout::Faces`], `path` is the base of [`face_paths`]. The map is
 /// resampled when its grid does not match the layout (see the module
 /// documentation). `opts.half` only affects EXR, `opts.exposure_ev` only
-/// PNG.
+/// PNG; `opts.zstd` supercompresses a KTX2 file's levels and any other
+/// format refuses it.
 pub fn write_map(map: &EnvMap, path: &Path, opts: &WriteOptions) -> Result<Vec<PathBuf>, IoError> {
     let format = Format::from_path(path)?;
     if format == Format::Jpeg {
