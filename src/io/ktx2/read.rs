@@ -34,8 +34,8 @@ use super::{
 };
 use crate::envmap::EnvMap;
 use crate::io::container::{
-    check_limits, checked_face_bytes, decode_level, level_side, max_levels, too_large, Bytes,
-    Source, TexelFormat,
+    check_limits, checked_face_bytes, decode_level, level_bytes, level_side, max_levels, too_large,
+    Bytes, Source, TexelFormat,
 };
 use crate::io::{IoError, Limits};
 use std::path::Path;
@@ -327,8 +327,9 @@ pub(crate) fn read(path: &Path, limits: &Limits) -> Result<Vec<EnvMap>, IoError>
                 return decode_level(path, side, stored, format);
             }
             let what = format!("six {side}x{side} faces of {}-byte texels", format.bytes());
-            let want = 6 * checked_face_bytes(n, m, format).expect("checked by the level index");
-            let bytes = decompress(path, m, stored, want, &what)?;
+            // The six faces' size, which the level index was checked
+            // against (and so fits usize).
+            let bytes = decompress(path, m, stored, level_bytes(n, m, format), &what)?;
             decode_level(path, side, &bytes, format)
         })
         .collect()
