@@ -10,7 +10,7 @@ use super::job::{
     BrdfLut, ChainLadder, Gloss, LobeKind, LobeParam, MipChain, PrefilterJob, Reflections, Texels,
     Typed, DEFAULT_CHAIN_SIZE, DEFAULT_GLOSS, DEFAULT_ROUGHNESS, DEFAULT_SHININESS,
 };
-use crate::io::{self, Format, Layout};
+use crate::io::{self, Format, Layout, ZstdLevel};
 use crate::prefilter::{Options, ShEngine};
 use std::path::PathBuf;
 
@@ -45,6 +45,8 @@ pub struct PrefilterRequest {
     pub format: Format,
     /// How texels are stored.
     pub texels: Texels,
+    /// See [`PrefilterJob::zstd`].
+    pub zstd: Option<ZstdLevel>,
     /// One chain of levels instead of one map per lobe.
     pub mip_chain: Option<ChainRequest>,
     /// See [`PrefilterJob::sanitize`].
@@ -123,6 +125,9 @@ pub enum InvalidJob {
         /// The encoding asked for.
         texels: Texels,
     },
+    /// Zstandard supercompression outside KTX2.
+    #[error("Zstandard supercompression needs ktx2")]
+    ZstdOutsideKtx2,
     /// A layout for a cube container.
     #[error("{} writes one cube file: the {} layout does not apply", format.extension(), layout.name())]
     LayoutOfContainer {
@@ -267,6 +272,9 @@ impl PrefilterRequest {
                 texels: self.texels,
             });
         }
+        if self.zstd.is_some() && format != Format::Ktx2 {
+            return Err(InvalidJob::ZstdOutsideKtx2);
+        }
         let cube_file = format.is_container() || format == Format::Env;
         let layout = match (cube_file, self.layout) {
             (true, None) => Layout::Cube,
@@ -329,6 +337,7 @@ impl PrefilterRequest {
             layout,
             format,
             texels: self.texels,
+            zstd: self.zstd,
             sanitize: self.sanitize,
             preview: self.preview,
             threads: self.threads,
@@ -480,6 +489,7 @@ mod tests {
             layout: None,
             format: Format::Exr,
             texels: Texels::Float,
+            zstd: None,
             mip_chain: None,
             sanitize: false,
             preview: false,
