@@ -83,10 +83,23 @@ fn request(args: Args, typed: Typed, texels: Texels, threads: usize) -> Prefilte
 }
 
 /// The texel encoding `--encode` and its aliases `--half` and `--rgb9e5`
-/// give (f32 when none is given), and the flag that gave it, for
-/// messages; an alias that names another encoding than `--encode` is a
-/// usage error.
+/// give (f32 when none is given), BC6H at `--bc6h-quality`, and the flag
+/// that gave it, for messages; an alias that names another encoding than
+/// `--encode`, or `--bc6h-quality` without `--encode bc6h`, is a usage
+/// error.
 fn encoding(args: &Args) -> Result<(Texels, String), String> {
+    let (texels, flag) = chosen_encoding(args)?;
+    match (texels, args.bc6h_quality) {
+        (Texels::Bc6h(_), Some(quality)) => Ok((Texels::Bc6h(quality.into()), flag)),
+        (_, Some(_)) => Err(format!(
+            "--bc6h-quality applies to --encode bc6h, not {flag}"
+        )),
+        (_, None) => Ok((texels, flag)),
+    }
+}
+
+/// [`encoding`] before `--bc6h-quality`.
+fn chosen_encoding(args: &Args) -> Result<(Texels, String), String> {
     let alias = match (args.half, args.rgb9e5) {
         (true, _) => Some((Texels::Half, "--half")),
         (false, true) => Some((Texels::Rgb9e5, "--rgb9e5")),

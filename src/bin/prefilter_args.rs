@@ -5,7 +5,7 @@
 
 use crate::cli;
 use clap::{Parser, ValueEnum};
-use lightprobe::io::{Format, Layout};
+use lightprobe::io::{Bc6hQuality, Format, Layout};
 use lightprobe::pipeline::{
     LobeKind, RoughnessLadder, Texels, Typed, DEFAULT_GLOSS, DEFAULT_ROUGHNESS, DEFAULT_SHININESS,
 };
@@ -162,13 +162,21 @@ pub struct Args {
     /// Texel encoding of ktx2 and dds files: f32 (KTX2
     /// R32G32B32A32_SFLOAT, DXGI R32G32B32A32_FLOAT), f16 (R16G16B16A16
     /// half floats; also EXR), rgb9e5 (E5B9G9R9_UFLOAT_PACK32 /
-    /// R9G9B9E5_SHAREDEXP, 4 bytes, a shared exponent) or r11g11b10
+    /// R9G9B9E5_SHAREDEXP, 4 bytes, a shared exponent), r11g11b10
     /// (B10G11R11_UFLOAT_PACK32 / R11G11B10_FLOAT, 4 bytes, correctly
-    /// rounded). The packed two store negatives as 0 and clamp values
-    /// above their maxima (rgb9e5 65408; r11g11b10 65024, 65024, 64512),
-    /// each with a warning [default: f32].
+    /// rounded) or bc6h (BC6H_UFLOAT_BLOCK / BC6H_UF16, 1 byte a texel in
+    /// 4x4 blocks, lossy, see --bc6h-quality). The last three store
+    /// negatives as 0 and clamp values above their maxima (rgb9e5 65408;
+    /// r11g11b10 65024, 65024, 64512; bc6h 65504), each with a warning
+    /// [default: f32].
     #[arg(long, value_enum, value_name = "E")]
     pub encode: Option<EncodeArg>,
+
+    /// With --encode bc6h: how hard the encoder searches, fast, normal or
+    /// slow (docs/prefilter.md gives each one's error and time)
+    /// [default: normal].
+    #[arg(long, value_enum, value_name = "Q")]
+    pub bc6h_quality: Option<Bc6hQualityArg>,
 
     /// Same as --encode f16.
     #[arg(long)]
@@ -295,15 +303,36 @@ pub enum EncodeArg {
     F16,
     Rgb9e5,
     R11g11b10,
+    Bc6h,
 }
 
 impl From<EncodeArg> for Texels {
+    /// The encoding, BC6H at its default quality.
     fn from(arg: EncodeArg) -> Texels {
         match arg {
             EncodeArg::F32 => Texels::Float,
             EncodeArg::F16 => Texels::Half,
             EncodeArg::Rgb9e5 => Texels::Rgb9e5,
             EncodeArg::R11g11b10 => Texels::R11g11b10,
+            EncodeArg::Bc6h => Texels::Bc6h(Bc6hQuality::default()),
+        }
+    }
+}
+
+/// `--bc6h-quality`'s values.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum Bc6hQualityArg {
+    Fast,
+    Normal,
+    Slow,
+}
+
+impl From<Bc6hQualityArg> for Bc6hQuality {
+    fn from(arg: Bc6hQualityArg) -> Bc6hQuality {
+        match arg {
+            Bc6hQualityArg::Fast => Bc6hQuality::Fast,
+            Bc6hQualityArg::Normal => Bc6hQuality::Normal,
+            Bc6hQualityArg::Slow => Bc6hQuality::Slow,
         }
     }
 }

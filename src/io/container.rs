@@ -17,14 +17,18 @@
 //!   (`E5B9G9R9`, Vulkan's packing rule: values clamped to `[0, 65408]`,
 //!   NaN to 0) or as three small unsigned floats (`B10G11R11`,
 //!   [`super::r11g11b10`]'s rules: correctly rounded, clamped to 65024,
-//!   65024 and 64512, negatives and NaN to 0). Both containers hold every
-//!   encoding. Reading takes RGB and ignores alpha.
+//!   65024 and 64512, negatives and NaN to 0); or BC6H unsigned blocks
+//!   of 4 x 4 texels ([`super::bc6h`]'s rules: half floats from 0 to
+//!   65504, a face's last column and row repeated to fill its blocks).
+//!   Both containers hold every encoding. Reading takes RGB and ignores
+//!   alpha.
 //! - Reading trusts nothing: every header field is checked against the
 //!   others and against the file's length before texel memory is
 //!   allocated, and the file is read in steps ([`Source`]), never past
 //!   the length its header announces, so a device or a huge file named
 //!   as a cube map costs no more than the header allows.
 
+use super::bc6h::{self, Bc6hQuality};
 use super::layout::mirrored_in_x;
 use super::r11g11b10::{r11g11b10_from_rgb, rgb_from_r11g11b10};
 use super::{IoError, Limits};
@@ -49,6 +53,10 @@ pub enum TexelFormat {
     /// exponent, 6-bit mantissa) in bits 0-10, G in 11-21, B (5-bit
     /// mantissa) in 22-31 ([`super::r11g11b10`]); no negatives.
     R11g11b10,
+    /// BC6H unsigned: 16-byte blocks of 4 x 4 texels ([`super::bc6h`]),
+    /// half floats from 0 to 65504, encoded at this quality (a file does
+    /// not record it: a reader says [`Bc6hQuality::Normal`]).
+    Bc6h(Bc6hQuality),
 }
 
 /// What a packed encoding cannot hold in a map: channel values stored as
@@ -98,24 +106,34 @@ pub fn rgb_from_rgb9e5(word: u32) -> [f32; 3] {
 }
 
 impl TexelFormat {
-    /// Bytes of one texel.
+    /// Bytes of one texel block: one texel, or for BC6H a block of 4 x 4
+    /// texels (16 bytes).
     pub fn bytes(self) -> usize {
         match self {
             TexelFormat::Rgba32F => 16,
             TexelFormat::Rgba16F => 8,
             TexelFormat::Rgb9e5 | TexelFormat::R11g11b10 => 4,
+            TexelFormat::Bc6h(_) => bc6h::BLOCK_BYTES,
         }
     }
 
+    /// Whether texels are stored in blocks of 4 x 4 (BC6H) rather than
+    /// one by one.
+    pub fn is_block_compressed(self) -> bool {
+        matches!(self, TexelFormat::Bc6h(_))
+    }
+
     /// What storing `texels` in this encoding loses to its range: for
-    /// `Rgb9e5` and `R11g11b10`, each channel value that is negative or
-    /// NaN (stored as 0) and each above the channel's maximum (65408;
-    /// 65024, 65024, 64512), infinity included; nothing for the floats.
+    /// `Rgb9e5`, `R11g11b10` and `Bc6h`, each channel value that is
+    /// negative or NaN (stored as 0) and each above the channel's maximum
+    /// (65408; 65024, 65024, 64512; 65504), infinity included; nothing
+    /// for the floats.
     pub fn range_loss(self, texels: &[Rgb]) -> RangeLoss {
         let max = match self {
             TexelFormat::Rgba32F | TexelFormat::Rgba16F => return RangeLoss::default(),
             TexelFormat::Rgb9e5 => [RGB9E5_MAX; 3],
             TexelFormat::R11g11b10 => super::r11g11b10::MAX,
+            TexelFormat::Bc6h(_) => [bc6h::MAX; 3],
         };
         let mut loss = RangeLoss::default();
         for t in texels {
@@ -175,10 +193,16 @@ pub(crate) fn check_chain(path: &Path, levels: &[EnvMap]) -> Result<usize, IoErr
     Ok(n)
 }
 
-/// One level's six faces as they go on disk, texel after texel.
+/// One level's six faces as they go on disk, texel after texel (block
+/// after block for BC6H).
 pub(crate) fn encode_level(level: &EnvMap, format: TexelFormat, out: &mut Vec<u8>) {
     let n = level.grid().side();
-    for texel in mirrored_in_x(n, level.texels()) {
+    let disk = mirrored_in_x(n, level.texels());
+    if let TexelFormat::Bc6h(quality) = format {
+        out.extend_from_slice(&bc6h::encode_faces(&disk, n, quality));
+        return;
+    }
+    for texel in disk {
         let [r, g, b] = texel;
         match format {
             TexelFormat::Rgba32F => {
@@ -195,18 +219,24 @@ pub(crate) fn encode_level(level: &EnvMap, format: TexelFormat, out: &mut Vec<u8
             TexelFormat::R11g11b10 => out.extend_from_slice(
                 &r11g11b10_from_rgb(texel, &mut RangeLoss::default()).to_le_bytes(),
             ),
+            TexelFormat::Bc6h(_) => unreachable!("BC6H levels are encoded in blocks above"),
         }
     }
 }
 
 /// A cube map of side `n` from the six faces' texels as found on disk
-/// (face after face, `bytes` exactly `6 n^2` texels long).
+/// (face after face, `bytes` exactly [`level_bytes`] long).
 pub(crate) fn decode_level(
     path: &Path,
     n: usize,
     bytes: &[u8],
     format: TexelFormat,
 ) -> Result<EnvMap, IoError> {
+    if format.is_block_compressed() {
+        let texels = bc6h::decode_faces(bytes, n);
+        return EnvMap::new(Grid::Cube { size: n }, mirrored_in_x(n, &texels))
+            .map_err(|e| IoError::decode(path, e.to_string()));
+    }
     let texels: Vec<Rgb> = bytes
         .chunks_exact(format.bytes())
         .map(|t| {
@@ -221,6 +251,7 @@ pub(crate) fn decode_level(
                 TexelFormat::R11g11b10 => {
                     rgb_from_r11g11b10(u32::from_le_bytes(t.try_into().unwrap()))[c]
                 }
+                TexelFormat::Bc6h(_) => unreachable!("BC6H levels are decoded in blocks above"),
             };
             [channel(0), channel(1), channel(2)]
         })
@@ -229,16 +260,19 @@ pub(crate) fn decode_level(
         .map_err(|e| IoError::decode(path, e.to_string()))
 }
 
-/// The bytes of level `m` of a chain of side `n`: `6 side^2` texels.
+/// The bytes of level `m` of a chain of side `n`: `6 side^2` texels, or
+/// for BC6H `6 ceil(side / 4)^2` blocks.
 pub(crate) fn level_bytes(n: usize, m: usize, format: TexelFormat) -> usize {
-    let side = level_side(n, m);
-    6 * side * side * format.bytes()
+    6 * checked_face_bytes(n, m, format).expect("a level held in memory")
 }
 
 /// The bytes of one face of level `m` of a chain of side `n` as a header
 /// announces it, `None` past `usize` (no file can hold it).
 pub(crate) fn checked_face_bytes(n: usize, m: usize, format: TexelFormat) -> Option<usize> {
     let side = level_side(n, m);
+    if format.is_block_compressed() {
+        return bc6h::face_bytes(side);
+    }
     side.checked_mul(side)?.checked_mul(format.bytes())
 }
 

@@ -4,17 +4,22 @@
 //! The DX10 header: `DXGI_FORMAT_R32G32B32A32_FLOAT` (2), or
 //! `R16G16B16A16_FLOAT` (10) for half floats, `R9G9B9E5_SHAREDEXP` (67)
 //! or `R11G11B10_FLOAT` (26) for the packed words (the bits of Vulkan's
-//! `E5B9G9R9` and `B10G11R11`, little endian), `TEXTURE2D` with the cube
+//! `E5B9G9R9` and `B10G11R11`, little endian), or `BC6H_UF16` (95) for
+//! BC6H blocks ([`super::bc6h`]), `TEXTURE2D` with the cube
 //! flag and an array size of 1, `caps2` with all six faces, and the data
 //! face after face (`+X, -X, +Y, -Y, +Z, -Z`), each face's levels inside
 //! it, largest first (Microsoft's "DDS file layout for cubic environment
-//! maps"). Faces follow [`super::container`]'s rules.
+//! maps"). Faces follow [`super::container`]'s rules. `dwPitchOrLinearSize`
+//! is the bytes of a row of level 0 (`DDSD_PITCH`), or for BC6H, as
+//! Microsoft's "DDS_HEADER" page asks of block-compressed formats, the
+//! bytes of a face of level 0 (`DDSD_LINEARSIZE`: `max(1, ceil(N / 4))^2`
+//! blocks of 16 bytes).
 //!
 //! # Reading
 //! A cube map (`caps2` with the six faces) of float texels: the DX10
-//! header with format 2, 10, 67 or 26, or a legacy header with the D3D9 FourCC
+//! header with format 2, 10, 67, 26 or 95 (BC6H unsigned), or a legacy header with the D3D9 FourCC
 //! codes that cmft and older tools still write, 113 (`A16B16G16R16F`) and
-//! 116 (`A32B32G32R32F`), both RGBA in memory. Anything else (block
+//! 116 (`A32B32G32R32F`), both RGBA in memory. Anything else (other block
 //! compression, 8-bit formats, 2D textures, cube arrays) is
 //! [`IoError::Unsupported`] naming what was found.
 //!
@@ -31,9 +36,11 @@
 //! - `dwMipMapCount` given by `DDSD_MIPMAPCOUNT` (0 or 1 without it), from
 //!   1 to `floor(log2 N) + 1`;
 //! - `dwPitchOrLinearSize`, when `DDSD_PITCH` or `DDSD_LINEARSIZE` gives
-//!   it, the bytes of a row or of a face of level 0;
+//!   it, the bytes of a row or of a face of level 0 (for BC6H a row of
+//!   blocks or a face's blocks);
 //! - with a FourCC, `ddspf.dwRGBBitCount` 0 or the texel's bits (the
-//!   masks are ignored: cmft writes 8-bit ones);
+//!   masks are ignored: cmft writes 8-bit ones); 0 for BC6H, whose texels
+//!   have no bit count;
 //! - the DX10 header's `resourceDimension` `TEXTURE2D`, `miscFlag`
 //!   exactly `TEXTURECUBE`, `arraySize` 1 and an alpha mode in
 //!   `miscFlags2`;
@@ -47,7 +54,7 @@ use super::container::{
     check_chain, check_limits, checked_face_bytes, decode_level, encode_level, level_bytes,
     level_side, max_levels, too_large, Bytes, Source, TexelFormat,
 };
-use super::{IoError, Limits};
+use super::{bc6h, IoError, Limits};
 use crate::envmap::EnvMap;
 use std::io::Write;
 use std::path::Path;
@@ -76,6 +83,7 @@ const DXGI_R32G32B32A32_FLOAT: u32 = 2;
 const DXGI_R16G16B16A16_FLOAT: u32 = 10;
 const DXGI_R11G11B10_FLOAT: u32 = 26;
 const DXGI_R9G9B9E5_SHAREDEXP: u32 = 67;
+const DXGI_BC6H_UF16: u32 = 95;
 const D3D9_A16B16G16R16F: u32 = 113;
 const D3D9_A32B32G32R32F: u32 = 116;
 const DIMENSION_TEXTURE2D: u32 = 3;
@@ -97,10 +105,15 @@ pub(crate) fn encode(
     let mip = if levels.len() > 1 { DDSCAPS_MIPMAP } else { 0 };
     put(u32::from_le_bytes(*MAGIC));
     put(HEADER_SIZE);
-    put(DDSD_CAPS | DDSD_HEIGHT | DDSD_WIDTH | DDSD_PITCH | DDSD_PIXELFORMAT | DDSD_MIPMAPCOUNT);
+    let (size_flag, pitch) = if format.is_block_compressed() {
+        (DDSD_LINEARSIZE, level_bytes(n, 0, format) / 6)
+    } else {
+        (DDSD_PITCH, n * format.bytes())
+    };
+    put(DDSD_CAPS | DDSD_HEIGHT | DDSD_WIDTH | size_flag | DDSD_PIXELFORMAT | DDSD_MIPMAPCOUNT);
     put(n as u32);
     put(n as u32);
-    put((n * format.bytes()) as u32);
+    put(pitch as u32);
     put(0); // depth
     put(levels.len() as u32);
     (0..11).for_each(|_| put(0));
@@ -116,6 +129,7 @@ pub(crate) fn encode(
         TexelFormat::Rgba16F => DXGI_R16G16B16A16_FLOAT,
         TexelFormat::Rgb9e5 => DXGI_R9G9B9E5_SHAREDEXP,
         TexelFormat::R11g11b10 => DXGI_R11G11B10_FLOAT,
+        TexelFormat::Bc6h(_) => DXGI_BC6H_UF16,
     });
     put(DIMENSION_TEXTURE2D);
     put(MISC_TEXTURECUBE);
@@ -185,6 +199,7 @@ fn format_name(format: TexelFormat, dx10: bool) -> &'static str {
         (TexelFormat::Rgba16F, false) => "FourCC 113 (A16B16G16R16F)",
         (TexelFormat::Rgb9e5, _) => "DXGI format 67 (R9G9B9E5_SHAREDEXP)",
         (TexelFormat::R11g11b10, _) => "DXGI format 26 (R11G11B10_FLOAT)",
+        (TexelFormat::Bc6h(_), _) => "DXGI format 95 (BC6H_UF16)",
         (_, true) => "DXGI format 2 (R32G32B32A32_FLOAT)",
         (_, false) => "FourCC 116 (A32B32G32R32F)",
     }
@@ -279,7 +294,11 @@ fn check_header(b: &Bytes, limits: &Limits) -> Result<Layout, IoError> {
     };
     // With a FourCC the bit count is unused: writers leave 0 or give the
     // texel's bits (cmft); the masks are ignored (cmft writes 8-bit ones).
-    let bits = 8 * format.bytes() as u32;
+    let bits = if format.is_block_compressed() {
+        0
+    } else {
+        8 * format.bytes() as u32
+    };
     if bit_count != 0 && bit_count != bits {
         return corrupt(format!(
             "ddspf.dwRGBBitCount {bit_count} for {} ({bits} bits a texel; expected {bits} or 0)",
@@ -363,7 +382,22 @@ fn check_header(b: &Bytes, limits: &Limits) -> Result<Layout, IoError> {
 
     // The pitch or linear size, where the flags say one is given.
     let texel = format.bytes() as u128;
-    let given = if flags & DDSD_PITCH != 0 {
+    let given = if format.is_block_compressed() {
+        let blocks = bc6h::blocks_per_side(n) as u128;
+        if flags & DDSD_PITCH != 0 {
+            Some((
+                blocks * texel,
+                format!("DDSD_PITCH (a row of {blocks} {texel}-byte blocks"),
+            ))
+        } else if flags & DDSD_LINEARSIZE != 0 {
+            Some((
+                blocks * blocks * texel,
+                format!("DDSD_LINEARSIZE (a face of level 0, {blocks}x{blocks} {texel}-byte blocks,"),
+            ))
+        } else {
+            None
+        }
+    } else if flags & DDSD_PITCH != 0 {
         Some((
             n as u128 * texel,
             format!("DDSD_PITCH (a row of {n} {texel}-byte texels"),
@@ -412,10 +446,11 @@ fn check_dx10(b: &Bytes) -> Result<TexelFormat, IoError> {
         DXGI_R16G16B16A16_FLOAT => TexelFormat::Rgba16F,
         DXGI_R9G9B9E5_SHAREDEXP => TexelFormat::Rgb9e5,
         DXGI_R11G11B10_FLOAT => TexelFormat::R11g11b10,
+        DXGI_BC6H_UF16 => TexelFormat::Bc6h(Default::default()),
         other => {
             return Err(IoError::unsupported(
                 path,
-                format!("dxgiFormat {other} (only 2, R32G32B32A32_FLOAT, 10, R16G16B16A16_FLOAT, 67, R9G9B9E5_SHAREDEXP, and 26, R11G11B10_FLOAT, are read)"),
+                format!("dxgiFormat {other} (only 2, R32G32B32A32_FLOAT, 10, R16G16B16A16_FLOAT, 67, R9G9B9E5_SHAREDEXP, 26, R11G11B10_FLOAT, and 95, BC6H_UF16, are read)"),
             ))
         }
     };

@@ -78,6 +78,7 @@
 //! starts with the file's path.
 
 mod atomic;
+pub mod bc6h;
 mod container;
 mod dds;
 mod error;
@@ -98,6 +99,7 @@ pub mod sun;
 mod table;
 
 pub use atomic::write_atomic;
+pub use bc6h::Bc6hQuality;
 pub use container::{level_side, RangeLoss, TexelFormat};
 pub use error::IoError;
 pub use exif::{read_exif, upright, upright_dims, FrameExif};

@@ -1,5 +1,5 @@
 //! The data format descriptor (Khronos Data Format specification 1.3)
-//! of the four `vkFormat`s this crate writes, and its check on reading.
+//! of the five `vkFormat`s this crate writes, and its check on reading.
 //!
 //! Rules:
 //! - Written: a basic descriptor block, colour model RGBSDA, BT.709
@@ -11,7 +11,13 @@
 //!   (11 bits), G at 11 (11 bits), B at 22 (10 bits), with the bounds 0.0
 //!   and 1.0 of unsigned float formats (the Khronos Data Format
 //!   specification's table for the format, and KTX-Software's
-//!   `createDFDPacked` with `s_UFLOAT`).
+//!   `createDFDPacked` with `s_UFLOAT`); for `BC6H_UFLOAT_BLOCK` colour
+//!   model BC6H (133), a 4x4x1x1 texel block (dimensions stored less one:
+//!   3, 3, 0, 0), 16 bytes in plane 0, and one sample of all 128 bits,
+//!   channel `KHR_DF_CHANNEL_BC6H_COLOR` (0) with the float qualifier and
+//!   not the signed one, bounds 0.0 and 1.0 (KTX-Software's
+//!   `createDFDCompressed(c_BC6H, 4, 4, 1, s_UFLOAT)`, which the `ktx2`
+//!   crate's `Basic::from_format` agrees with).
 //! - Read: every field of the basic block the specification defines for
 //!   `vkFormat` must match (vendor, type, version 1.3, block size, colour
 //!   model, transfer, texel block, `bytesPlane`s, and each sample's bit
@@ -35,6 +41,13 @@ const RGB9E5_EXPONENT_UPPER: u32 = 31;
 const KHR_DF_SAMPLE_EXPONENT: u32 = 0x20;
 const KHR_DF_VERSION_1_3: u32 = 2;
 const KHR_DF_MODEL_RGBSDA: u32 = 1;
+const KHR_DF_MODEL_BC6H: u32 = 133;
+/// `KHR_DF_CHANNEL_BC6H_COLOR`, BC6H's one channel.
+const KHR_DF_CHANNEL_BC6H_COLOR: u32 = 0;
+/// A BC6H block: 4 x 4 x 1 x 1 texels (each dimension stored less one),
+/// all 128 bits one sample.
+const BC6H_BLOCK_DIMENSIONS: u32 = 3 | (3 << 8);
+const BC6H_SAMPLE_BITS: u32 = 128;
 const KHR_DF_PRIMARIES_BT709: u32 = 1;
 const KHR_DF_TRANSFER_LINEAR: u32 = 1;
 const KHR_DF_SAMPLE_FLOAT_SIGNED: u32 = 0x80 | 0x40;
@@ -93,6 +106,13 @@ pub(super) fn descriptor(format: TexelFormat) -> Vec<u8> {
                 ]
             })
             .collect(),
+        TexelFormat::Bc6h(_) => vec![[
+            0,
+            BC6H_SAMPLE_BITS,
+            KHR_DF_CHANNEL_BC6H_COLOR | KHR_DF_SAMPLE_FLOAT,
+            FLOAT_ZERO,
+            FLOAT_ONE,
+        ]],
         TexelFormat::R11g11b10 => (0..3)
             .map(|c| {
                 [
@@ -120,12 +140,16 @@ pub(super) fn descriptor(format: TexelFormat) -> Vec<u8> {
         }
     };
     let block_size = 24 + 16 * samples.len() as u32;
+    let (model, block) = match format {
+        TexelFormat::Bc6h(_) => (KHR_DF_MODEL_BC6H, BC6H_BLOCK_DIMENSIONS),
+        _ => (KHR_DF_MODEL_RGBSDA, 0), // a 1x1x1x1 texel block
+    };
     let mut words = vec![
         4 + block_size,
         0, // vendor Khronos, descriptor type basic
         KHR_DF_VERSION_1_3 | (block_size << 16),
-        KHR_DF_MODEL_RGBSDA | (KHR_DF_PRIMARIES_BT709 << 8) | (KHR_DF_TRANSFER_LINEAR << 16),
-        0, // a 1x1x1x1 texel block
+        model | (KHR_DF_PRIMARIES_BT709 << 8) | (KHR_DF_TRANSFER_LINEAR << 16),
+        block,
         format.bytes() as u32,
         0,
     ];
@@ -191,9 +215,15 @@ pub(super) fn check_descriptor(
     }
     let (model, primaries) = (byte(f(3), 0), byte(f(3), 1));
     let (transfer, flags) = (byte(f(3), 2), byte(f(3), 3));
-    if model != KHR_DF_MODEL_RGBSDA {
+    let want_model = byte(word(&want, 3), 0);
+    if model != want_model {
+        let name = if want_model == KHR_DF_MODEL_BC6H {
+            "BC6H"
+        } else {
+            "RGBSDA"
+        };
         return corrupt(format!(
-            "descriptor colorModel {model} (expected {KHR_DF_MODEL_RGBSDA}, RGBSDA, for {vk})"
+            "descriptor colorModel {model} (expected {want_model}, {name}, for {vk})"
         ));
     }
     if primaries > KHR_DF_PRIMARIES_MAX {
@@ -234,7 +264,7 @@ fn check_layout(path: &Path, vk: &str, found: &[u8], want: &[u8]) -> Result<(), 
         let (got, exp) = (byte(f(4), k), byte(e(4), k));
         if got != exp {
             return corrupt(format!(
-                "descriptor texelBlockDimension{k} {got} (expected {exp}: one texel a block)"
+                "descriptor texelBlockDimension{k} {got} (expected {exp}, the block's texels less one, for {vk})"
             ));
         }
     }

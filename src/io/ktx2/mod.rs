@@ -7,25 +7,30 @@
 //!   or `VK_FORMAT_E5B9G9R9_UFLOAT_PACK32` (123, type size 4, six samples:
 //!   each channel's mantissa and the shared exponent), or
 //!   `VK_FORMAT_B10G11R11_UFLOAT_PACK32` (122, type size 4, three
-//!   unsigned float samples R, G, B at bits 0, 11 and 22);
+//!   unsigned float samples R, G, B at bits 0, 11 and 22), or
+//!   `VK_FORMAT_BC6H_UFLOAT_BLOCK` (143, type size 1, 16-byte blocks of
+//!   4 x 4 texels, [`bc6h`](super::bc6h)'s rules);
 //!   `faceCount` 6, `layerCount` 0, `pixelDepth` 0, no supercompression.
 //! - A basic data format descriptor (version 1.3): colour model RGBSDA,
 //!   BT.709 primaries, linear transfer, one plane of the texel's bytes;
 //!   for the two float formats four float signed samples R, G, B, A with
 //!   the bounds -1.0 and 1.0 that the Khronos tools write for float
-//!   formats, for `B10G11R11` three float unsigned ones with 0.0 and 1.0.
+//!   formats, for `B10G11R11` three float unsigned ones with 0.0 and 1.0;
+//!   for BC6H colour model BC6H, a 4x4 block of 16 bytes and one float
+//!   unsigned sample of all 128 bits, bounds 0.0 and 1.0.
 //! - Key-value data, sorted by key: `KTXwriter` naming the tool and
 //!   version, then the caller's keys (`lightprobe.levels`: what each level
 //!   holds).
 //! - Levels in the file from the smallest to the largest, each at an
-//!   offset that is a multiple of the texel size (16 or 8, which is also a
-//!   multiple of 4); within a level the six faces in order, each face's
+//!   offset that is a multiple of the texel size (16, 8 or 4; a BC6H
+//!   block's 16; each also a multiple of 4); within a level the six faces
+//!   in order (BC6H: each face's blocks row-major), each face's
 //!   rows top first (the default orientation, `rd`). Faces follow
 //!   [`container`](super::container)'s rules.
 //!
 //! # Reading
 //! Cube maps (`faceCount` 6, `layerCount` 0 or 1, no depth) in any of the
-//! four formats above and without supercompression; anything else is
+//! five formats above and without supercompression; anything else is
 //! [`IoError::Unsupported`] naming what was found. Every field is checked
 //! before a texel is decoded, as the KTX 2.0 specification's rules say,
 //! and a file that breaks one is [`IoError::Decode`] naming the field, the
@@ -42,8 +47,8 @@
 //!   0 does (shorter is [`IoError::Truncated`]);
 //! - the data format descriptor: every field of the basic block the
 //!   Khronos Data Format specification defines for `vkFormat` (vendor,
-//!   type, version 1.3, block size, colour model RGBSDA, linear transfer,
-//!   a 1x1x1x1 block, `bytesPlane`s, and each sample's bit offset and
+//!   type, version 1.3, block size, colour model RGBSDA (BC6H for BC6H),
+//!   linear transfer, a 1x1x1x1 block (4x4x1x1 for BC6H), `bytesPlane`s, and each sample's bit offset and
 //!   length, channel, qualifiers, position and bounds), except that the
 //!   primaries may be BT.709 or unspecified (others are read unconverted,
 //!   so they are unsupported) and alpha may be premultiplied;
@@ -82,6 +87,7 @@ const VK_R16G16B16A16_SFLOAT: u32 = 97;
 const VK_R32G32B32A32_SFLOAT: u32 = 109;
 const VK_E5B9G9R9_UFLOAT_PACK32: u32 = 123;
 const VK_B10G11R11_UFLOAT_PACK32: u32 = 122;
+const VK_BC6H_UFLOAT_BLOCK: u32 = 143;
 /// Identifier, the nine header words and the index.
 const HEADER_BYTES: usize = 80;
 const LEVEL_INDEX_ENTRY: usize = 24;
@@ -92,15 +98,18 @@ fn vk_format(format: TexelFormat) -> u32 {
         TexelFormat::Rgba16F => VK_R16G16B16A16_SFLOAT,
         TexelFormat::Rgb9e5 => VK_E5B9G9R9_UFLOAT_PACK32,
         TexelFormat::R11g11b10 => VK_B10G11R11_UFLOAT_PACK32,
+        TexelFormat::Bc6h(_) => VK_BC6H_UFLOAT_BLOCK,
     }
 }
 
-/// The type size of the header: a float's bytes, or the packed word's.
+/// The type size of the header: a float's bytes, or the packed word's;
+/// 1 for a block-compressed format (the KTX 2.0 specification).
 fn type_size(format: TexelFormat) -> u32 {
     match format {
         TexelFormat::Rgba32F => 4,
         TexelFormat::Rgba16F => 2,
         TexelFormat::Rgb9e5 | TexelFormat::R11g11b10 => 4,
+        TexelFormat::Bc6h(_) => 1,
     }
 }
 
@@ -110,6 +119,7 @@ fn vk_format_name(format: TexelFormat) -> &'static str {
         TexelFormat::Rgba16F => "R16G16B16A16_SFLOAT",
         TexelFormat::Rgb9e5 => "E5B9G9R9_UFLOAT_PACK32",
         TexelFormat::R11g11b10 => "B10G11R11_UFLOAT_PACK32",
+        TexelFormat::Bc6h(_) => "BC6H_UFLOAT_BLOCK",
     }
 }
 

@@ -21,7 +21,8 @@ use super::dfd::{check_descriptor, descriptor};
 use super::kvd::check_key_values;
 use super::{
     type_size, vk_label, HEADER_BYTES, IDENTIFIER, LEVEL_INDEX_ENTRY, VK_B10G11R11_UFLOAT_PACK32,
-    VK_E5B9G9R9_UFLOAT_PACK32, VK_R16G16B16A16_SFLOAT, VK_R32G32B32A32_SFLOAT,
+    VK_BC6H_UFLOAT_BLOCK, VK_E5B9G9R9_UFLOAT_PACK32, VK_R16G16B16A16_SFLOAT,
+    VK_R32G32B32A32_SFLOAT,
 };
 use crate::envmap::EnvMap;
 use crate::io::container::{
@@ -90,9 +91,10 @@ fn check_words(b: &Bytes) -> Result<(TexelFormat, usize, usize), IoError> {
         VK_R16G16B16A16_SFLOAT => TexelFormat::Rgba16F,
         VK_E5B9G9R9_UFLOAT_PACK32 => TexelFormat::Rgb9e5,
         VK_B10G11R11_UFLOAT_PACK32 => TexelFormat::R11g11b10,
+        VK_BC6H_UFLOAT_BLOCK => TexelFormat::Bc6h(Default::default()),
         other => {
             return unsupported(format!(
-                "vkFormat {other} (only 109, R32G32B32A32_SFLOAT, 97, R16G16B16A16_SFLOAT, 123, E5B9G9R9_UFLOAT_PACK32, and 122, B10G11R11_UFLOAT_PACK32, are read)"
+                "vkFormat {other} (only 109, R32G32B32A32_SFLOAT, 97, R16G16B16A16_SFLOAT, 123, E5B9G9R9_UFLOAT_PACK32, 122, B10G11R11_UFLOAT_PACK32, and 143, BC6H_UFLOAT_BLOCK, are read)"
             ))
         }
     };
@@ -213,6 +215,11 @@ fn check_level_index(
     let path = b.path;
     let corrupt = |detail: String| Err(IoError::decode(path, detail));
     let align = format.bytes();
+    let unit = if format.is_block_compressed() {
+        "block"
+    } else {
+        "texel"
+    };
     let data_start = kvd_end.next_multiple_of(align);
     let what = format!("six faces of {n}x{n} in {count} levels");
     let mut levels = vec![(0usize, 0usize); count];
@@ -239,7 +246,7 @@ fn check_level_index(
         ] {
             if value != len as u64 {
                 return corrupt(format!(
-                    "level {m} {name} {value} (six {side}x{side} faces of {align}-byte texels are {len} bytes)"
+                    "level {m} {name} {value} (six {side}x{side} faces of {align}-byte {unit}s are {len} bytes)"
                 ));
             }
         }

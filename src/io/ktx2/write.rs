@@ -1,15 +1,15 @@
 //! Writing a KTX2 cube map.
 //!
 //! Rules:
-//! - `vkFormat` 109, 97, 123 or 122 with its type size; `faceCount` 6,
+//! - `vkFormat` 109, 97, 123, 122 or 143 with its type size; `faceCount` 6,
 //!   `layerCount` 0, `pixelDepth` 0, no supercompression and no global
 //!   data.
 //! - The index in the order the specification's file layout gives: the
 //!   level index, the data format descriptor ([`super::dfd`]), the
 //!   key-value data ([`super::kvd`]).
 //! - Levels in the file from the smallest to the largest, each at an
-//!   offset that is a multiple of the texel size (16, 8 or 4, which is
-//!   also a multiple of 4), zero padding between; within a level the six
+//!   offset that is a multiple of the texel size (16, 8 or 4; BC6H's
+//!   16-byte block; each also a multiple of 4), zero padding between; within a level the six
 //!   faces in order ([`container`](crate::io::container)'s rules).
 
 use super::dfd::descriptor;

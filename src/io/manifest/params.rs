@@ -29,13 +29,17 @@ impl Default for Params {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PrefilterParams {
+    /// The BC6H encoder's quality (`--bc6h-quality`: `fast`, `normal`,
+    /// `slow`), present only when `encode` is `bc6h`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bc6h_quality: Option<String>,
     /// The bounds tolerance, `null` when bounds are off.
     pub bounds_tolerance: Option<f64>,
     /// The `--brdf-lut` table, when one is written.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub brdf_lut: Option<BrdfLutParams>,
     /// The texel encoding of KTX2 and DDS maps (`--encode`: `f32`,
-    /// `f16`, `rgb9e5`, `r11g11b10`); absent for EXR and HDR maps, whose
+    /// `f16`, `rgb9e5`, `r11g11b10`, `bc6h`); absent for EXR and HDR maps, whose
     /// texels `half` describes, and in manifests written before it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub encode: Option<String>,

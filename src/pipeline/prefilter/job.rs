@@ -1,12 +1,13 @@
 //! The `prefilter` job: what one run writes, in types that hold only
 //! valid runs. A reflection set is Phong or GGX, never both; a chain is a
 //! ladder of lobes whose kind (cmft's gloss ladder, a named roughness
-//! ladder, a typed list) is an enum; float32, half floats, RGB9E5 and
-//! R11G11B10 are one choice of texels. [`super::PrefilterRequest::validate`] builds one from
+//! ladder, a typed list) is an enum; float32, half floats, RGB9E5,
+//! R11G11B10 and BC6H (with its encoder's quality) are one choice of
+//! texels. [`super::PrefilterRequest::validate`] builds one from
 //! the loose settings a command line gives.
 
 use super::super::RoughnessLadder;
-use crate::io::{Format, Layout, TexelFormat};
+use crate::io::{Bc6hQuality, Format, Layout, TexelFormat};
 use crate::prefilter::{Lobe, Options, ShEngine};
 use std::path::PathBuf;
 
@@ -309,6 +310,9 @@ pub enum Texels {
     /// negatives become 0 and values above the maxima are clamped, each
     /// with a warning.
     R11g11b10,
+    /// BC6H unsigned blocks (KTX2, DDS) at an encoder quality; negatives
+    /// become 0 and values above 65504 are clamped, each with a warning.
+    Bc6h(Bc6hQuality),
 }
 
 impl Texels {
@@ -319,23 +323,25 @@ impl Texels {
             Texels::Half => TexelFormat::Rgba16F,
             Texels::Rgb9e5 => TexelFormat::Rgb9e5,
             Texels::R11g11b10 => TexelFormat::R11g11b10,
+            Texels::Bc6h(quality) => TexelFormat::Bc6h(quality),
         }
     }
 
-    /// Whether the encoding packs RGB into one word, which only KTX2 and
-    /// DDS hold.
+    /// Whether the encoding packs RGB into one word or a BC6H block,
+    /// which only KTX2 and DDS hold (and which hold no negatives).
     pub fn is_packed(self) -> bool {
-        matches!(self, Texels::Rgb9e5 | Texels::R11g11b10)
+        matches!(self, Texels::Rgb9e5 | Texels::R11g11b10 | Texels::Bc6h(_))
     }
 
     /// The encoding's name on the command line and in messages: `f32`,
-    /// `f16`, `rgb9e5`, `r11g11b10`.
+    /// `f16`, `rgb9e5`, `r11g11b10`, `bc6h`.
     pub fn name(self) -> &'static str {
         match self {
             Texels::Float => "f32",
             Texels::Half => "f16",
             Texels::Rgb9e5 => "rgb9e5",
             Texels::R11g11b10 => "r11g11b10",
+            Texels::Bc6h(_) => "bc6h",
         }
     }
 }

@@ -3,7 +3,7 @@
 //! order and the number forms are theirs, so a manifest written now has
 //! the bytes one written before the types had.
 
-use super::{ChainLadder, LobeKind, MipChain, PrefilterJob, Reflections, Typed};
+use super::{ChainLadder, LobeKind, MipChain, PrefilterJob, Reflections, Texels, Typed};
 use crate::envmap::EnvMap;
 use crate::io::{
     self, BrdfLutParams, ChainParams, Format, LobeName, Manifest, ManifestOutput, OutputMethod,
@@ -27,6 +27,10 @@ pub(super) fn manifest(
     };
     let lobe = job.reflections.kind();
     let params = PrefilterParams {
+        bc6h_quality: match (job.format.is_container(), job.texels) {
+            (true, Texels::Bc6h(quality)) => Some(quality.name().to_string()),
+            _ => None,
+        },
         bounds_tolerance: match job.options.bounds {
             Bounds::Tolerance(eps) => Some(eps),
             Bounds::Off => None,

@@ -150,7 +150,7 @@ pub(super) fn filter_one(
 
 /// The manifest's `sh` of an SH map: the bands and window it was made
 /// with ([`Filtered::sh`]) and whether the window applied to `lobe`.
-/// Under a packed encoding (`--encode rgb9e5` or `r11g11b10`), one line
+/// Under a packed encoding (`--encode rgb9e5`, `r11g11b10` or `bc6h`), one line
 /// per file for the channel values it cannot hold and stores as 0
 /// (negative or NaN), and one for those above its maxima, clamped, with
 /// the largest ([`crate::io::TexelFormat::range_loss`]), over every map
@@ -169,6 +169,7 @@ fn warn_range_lost(job: &PrefilterJob, maps: &[EnvMap], file: &str, report: &dyn
     }
     let (name, maxima) = match job.texels {
         Texels::Rgb9e5 => ("RGB9E5", "65408"),
+        Texels::Bc6h(_) => ("BC6H", "65504"),
         _ => ("R11G11B10", "65024 for R and G, 64512 for B"),
     };
     let path = job.out_dir.join(file);
