@@ -38,9 +38,15 @@
 //! `/proc/self/task/*/schedstat`, steadier than wall time on a shared
 //! machine). `-- chain` runs only them (and skips the SH tables); `--
 //! "chain cmft accurate"` and the like one chain and method.
+//!
+//! Then BC6H (`--encode bc6h`, issue 26): the GGX chain above (256, 7
+//! levels, by auto) encoded into a KTX2 file at each `--bc6h-quality`,
+//! wall and CPU seconds of the encode (the target: under 1 CPU second at
+//! normal), and each level's relative RMSE against float32 once read
+//! back (pooled RGB, f64). `-- bc6h` runs only them.
 
 use lightprobe::envmap::{resample, EnvMap, Grid, Pyramid};
-use lightprobe::io::{read_map, ReadOptions};
+use lightprobe::io::{read_levels, read_map, write_levels, Bc6hQuality, ReadOptions, TexelFormat};
 use lightprobe::pipeline::{MipChain, RoughnessLadder};
 use lightprobe::prefilter::{
     prefilter, prefilter_lobes_with_pyramid, prefilter_with_pyramid, sh_project, Bounds, Lobe,
@@ -137,6 +143,68 @@ fn main() {
     if filter.as_ref().is_none_or(|f| f.contains("chain")) {
         chain_cases(&input, &cube_input, filter.as_deref());
     }
+    if filter.as_ref().is_none_or(|f| f.contains("bc6h")) {
+        bc6h_cases(&input);
+    }
+}
+
+/// The default GGX chain (256, 7 levels, roughness m / 6, by auto) in
+/// BC6H at each quality: the encode's seconds and CPU seconds, and each
+/// level's relative RMSE once decoded, against float32.
+fn bc6h_cases(input: &EnvMap) {
+    let options = Options {
+        method: Method::Auto,
+        ..Options::default()
+    };
+    let prepared = Prepared::new(input, &options);
+    let levels: Vec<(Lobe, Grid)> = RoughnessLadder::Linear
+        .levels(7)
+        .into_iter()
+        .enumerate()
+        .map(|(m, roughness)| (Lobe::Ggx { roughness }, Grid::Cube { size: 256 >> m }))
+        .collect();
+    prepared.plan(&levels);
+    let chain: Vec<EnvMap> = levels
+        .iter()
+        .map(|&(lobe, grid)| {
+            if lobe.is_delta() {
+                resample(input, grid)
+            } else {
+                prepared.filter(lobe, grid, &NoProgress).map
+            }
+        })
+        .collect();
+    let dir = std::env::temp_dir().join(format!("lightprobe_bench_bc6h_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("a temporary folder");
+    println!("\n| BC6H of the GGX chain (256, 7 levels) | seconds | CPU seconds | relative RMSE per level, 0 to 6 |");
+    println!("|---|---:|---:|---|");
+    for quality in Bc6hQuality::ALL {
+        let path = dir.join(format!("{}.ktx2", quality.name()));
+        let (start, cpu_start) = (Instant::now(), cpu_seconds());
+        write_levels(&chain, &path, TexelFormat::Bc6h(quality), &[]).expect("the chain writes");
+        let (seconds, cpu) = (start.elapsed().as_secs_f64(), cpu_seconds() - cpu_start);
+        let back = read_levels(&path, &ReadOptions::default()).expect("the chain reads");
+        let errors: Vec<String> = chain
+            .iter()
+            .zip(&back)
+            .map(|(a, b)| {
+                let (mut err, mut sum) = (0.0f64, 0.0f64);
+                for (x, y) in a.texels().iter().zip(b.texels()) {
+                    for c in 0..3 {
+                        err += (x[c] as f64 - y[c] as f64).powi(2);
+                        sum += (x[c] as f64).powi(2);
+                    }
+                }
+                format!("{:.3} %", 100.0 * (err / sum).sqrt())
+            })
+            .collect();
+        println!(
+            "| {} | {seconds:.3} | {cpu:.3} | {} |",
+            quality.name(),
+            errors.join(", ")
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// One `--mip-chain` job: its name, short name, input and one lobe per

@@ -65,22 +65,29 @@ pub const BLOCK_BYTES: usize = 16;
 const HALF_MANTISSA_BITS: u32 = 10;
 
 /// How hard the BC6H encoder searches (`--bc6h-quality`), as
-/// `block_compression`'s settings (Intel's ISPC Texture Compressor's
-/// profiles): `fast` is its `very_fast` (one-region modes and the best
-/// partition of a quick estimate), `normal` its `basic` (both region
-/// counts, the 4 best of 32 partitions refined), `slow` its `slow` (10
-/// partitions, the slow mode search). Measured on the default GGX chain
-/// of `samples/venice_sunset_1k.hdr` (256, 7 levels; docs/prefilter.md,
-/// "Texel encodings"): `normal` is within a few percent of `slow`'s error
-/// at a fraction of its time, and `fast` is for previews.
+/// `block_compression`'s five settings (Intel's ISPC Texture
+/// Compressor's BC6H profiles): `fast` is its `very_fast`, `normal` its
+/// `fast`, `slow` its `slow`.
+///
+/// Why: measured on the default GGX chain of
+/// `samples/venice_sunset_1k.hdr` (256, 7 levels, one thread; relative
+/// RMSE of levels 0 to 6 against float32, docs/prefilter.md "Texel
+/// encodings"), `very_fast` takes 0.06 CPU s (11.7, 1.65, 1.58, 1.57,
+/// 2.32, 4.22, 7.73 %); `fast` 0.66 s (10.40, 1.57, 1.02, 1.09, 1.60,
+/// 2.86, 5.68 %); `basic` 1.47 s and within 0.04 points of `fast` on
+/// every level; `slow` 5.9 s (10.40, 1.52, 1.01, 1.08, 1.58, 2.72,
+/// 5.42 %); `very_slow` 9.8 s for 0.06 points more on one level. So
+/// `normal` is the knee of that curve, under the 1 CPU second the chain
+/// may take, `slow` the best error short of `very_slow`'s doubled time
+/// for nothing, and `fast` a tenth of `normal`'s time for previews.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
 pub enum Bc6hQuality {
-    /// `very_fast`: a quick search.
+    /// `very_fast`: a quick search, for previews.
     Fast,
-    /// `basic`: the default.
+    /// `fast`: the default.
     #[default]
     Normal,
-    /// `slow`: a wider search.
+    /// `slow`: a wide search of modes and partitions.
     Slow,
 }
 
@@ -100,7 +107,7 @@ impl Bc6hQuality {
     fn settings(self) -> BC6HSettings {
         match self {
             Bc6hQuality::Fast => BC6HSettings::very_fast(),
-            Bc6hQuality::Normal => BC6HSettings::basic(),
+            Bc6hQuality::Normal => BC6HSettings::fast(),
             Bc6hQuality::Slow => BC6HSettings::slow(),
         }
     }

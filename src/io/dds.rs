@@ -392,7 +392,9 @@ fn check_header(b: &Bytes, limits: &Limits) -> Result<Layout, IoError> {
         } else if flags & DDSD_LINEARSIZE != 0 {
             Some((
                 blocks * blocks * texel,
-                format!("DDSD_LINEARSIZE (a face of level 0, {blocks}x{blocks} {texel}-byte blocks,"),
+                format!(
+                    "DDSD_LINEARSIZE (a face of level 0, {blocks}x{blocks} {texel}-byte blocks,"
+                ),
             ))
         } else {
             None

@@ -222,6 +222,7 @@ fn decode_texel(format: TexelFormat, t: &[u8]) -> [f64; 3] {
                 twin_value(w >> 22, 5),
             ]
         }
+        TexelFormat::Bc6h(_) => unreachable!("BC6H blocks are read in bc6h.rs"),
     }
 }
 
@@ -249,6 +250,7 @@ fn check_level(format: TexelFormat, faces: &[&[u8]], side: usize, m: usize) {
                             let mb = [6, 6, 5][c];
                             got[c] == twin_value(twin_nearest(want32, mb), mb)
                         }
+                        TexelFormat::Bc6h(_) => unreachable!("BC6H blocks are read in bc6h.rs"),
                     };
                     assert!(
                         ok,
@@ -377,6 +379,7 @@ fn every_encoding_round_trips_through_dds_with_its_dx10_format() {
             TexelFormat::Rgba16F => ddsfile::DxgiFormat::R16G16B16A16_Float,
             TexelFormat::Rgb9e5 => ddsfile::DxgiFormat::R9G9B9E5_SharedExp,
             TexelFormat::R11g11b10 => ddsfile::DxgiFormat::R11G11B10_Float,
+            TexelFormat::Bc6h(_) => ddsfile::DxgiFormat::BC6H_UF16,
         };
         assert_eq!(dds.get_dxgi_format(), Some(want));
         assert_eq!(dds.get_num_mipmap_levels(), count as u32);

@@ -4,6 +4,7 @@
 //! files), so that a reader and a writer wrong in the same way cannot pass.
 //! The helpers below are the KTX2 and DDS files' common ground.
 
+mod bc6h;
 mod bundled;
 mod cube_layouts;
 mod dds;

@@ -1,6 +1,7 @@
-//! `--encode f32|f16|rgb9e5|r11g11b10` and its aliases `--half` and
-//! `--rgb9e5`: the usage errors, the aliases' bytes, the range warnings of
-//! R11G11B10 counted here from the float32 run's own file, and `compare`
+//! `--encode f32|f16|rgb9e5|r11g11b10|bc6h` and its aliases `--half` and
+//! `--rgb9e5`, and `--bc6h-quality`: the usage errors, the aliases' bytes,
+//! the range warnings of R11G11B10 and BC6H counted here from the float32
+//! run's own file, the manifest's record of the quality, and `compare`
 //! reading an encoding back against float32.
 
 use crate::common::{
@@ -8,14 +9,14 @@ use crate::common::{
     write_small_probe,
 };
 use lightprobe::envmap::{EnvMap, Grid};
-use lightprobe::io::{read_levels, write_levels, write_map, ReadOptions, TexelFormat};
+use lightprobe::io::{read_levels, write_levels, write_map, Bc6hQuality, ReadOptions, TexelFormat};
 
 #[test]
 fn encodings_that_do_not_fit_are_one_line_usage_errors() {
     let tmp = crate::common::tempdir();
     let input = small_probe(tmp.path());
     let out = tmp.path().join("out");
-    let cases: [(&[&str], &str); 8] = [
+    let cases: [(&[&str], &str); 13] = [
         (
             &["--format", "exr", "--encode", "r11g11b10"],
             "--encode r11g11b10 needs --format ktx2 or dds",
@@ -40,7 +41,41 @@ fn encodings_that_do_not_fit_are_one_line_usage_errors() {
             &["--format", "dds", "--rgb9e5", "--encode", "f32"],
             "--rgb9e5 is --encode rgb9e5, which contradicts --encode f32",
         ),
-        (&["--format", "ktx2", "--encode", "bc6h"], "bc6h"),
+        (
+            &["--format", "exr", "--encode", "bc6h"],
+            "--encode bc6h needs --format ktx2 or dds",
+        ),
+        (
+            &[
+                "--format",
+                "hdr",
+                "--encode",
+                "bc6h",
+                "--bc6h-quality",
+                "slow",
+            ],
+            "--encode bc6h needs --format ktx2 or dds",
+        ),
+        (
+            &["--format", "ktx2", "--bc6h-quality", "slow"],
+            "--bc6h-quality applies to --encode bc6h, not --encode f32",
+        ),
+        (
+            &["--format", "dds", "--rgb9e5", "--bc6h-quality", "fast"],
+            "--bc6h-quality applies to --encode bc6h, not --rgb9e5",
+        ),
+        (
+            &[
+                "--format",
+                "ktx2",
+                "--encode",
+                "bc6h",
+                "--bc6h-quality",
+                "best",
+            ],
+            "best",
+        ),
+        (&["--format", "ktx2", "--encode", "bc7"], "bc7"),
         (&["--format", "ktx2", "--half", "--rgb9e5"], "--half"),
     ];
     for (extra, message) in cases {
@@ -114,9 +149,9 @@ fn the_aliases_write_the_bytes_of_their_encodings() {
 }
 
 /// The count of channel values the float32 file holds below 0 (or NaN)
-/// and above R11G11B10's maxima, and the largest of the latter.
-fn out_of_range(levels: &[EnvMap]) -> (usize, usize, f32) {
-    let max = [65024.0f32, 65024.0, 64512.0];
+/// and above the maxima `max` (R11G11B10's 65024, 65024, 64512; BC6H's
+/// 65504), and the largest of the latter.
+fn out_of_range(levels: &[EnvMap], max: [f32; 3]) -> (usize, usize, f32) {
     let (mut neg, mut over, mut largest) = (0, 0, 0.0f32);
     for level in levels {
         for t in level.texels() {
@@ -134,7 +169,7 @@ fn out_of_range(levels: &[EnvMap]) -> (usize, usize, f32) {
 }
 
 #[test]
-fn r11g11b10_warns_once_per_file_of_clamped_and_negative_values() {
+fn r11g11b10_and_bc6h_warn_once_per_file_of_clamped_and_negative_values() {
     let tmp = crate::common::tempdir();
     // A sun of 1e6 over a sky of about 1: the sharp lobe's peak is far
     // above 65024.
@@ -164,57 +199,98 @@ fn r11g11b10_warns_once_per_file_of_clamped_and_negative_values() {
             ][..],
         ),
     ] {
-        let f32_dir = tmp.path().join("f32");
-        let r11_dir = tmp.path().join("r11");
-        let base = [s(input), "--format", "ktx2"];
-        let mut a: Vec<&str> = base.to_vec();
-        a.extend_from_slice(&["-o", s(&f32_dir)]);
-        a.extend_from_slice(extra);
-        run_prefilter_ok(&a);
-        let mut b: Vec<&str> = base.to_vec();
-        b.extend_from_slice(&["-o", s(&r11_dir), "--encode", "r11g11b10"]);
-        b.extend_from_slice(extra);
-        let run = prefilter(&b);
-        assert!(run.status.success(), "{}", stderr(&run));
-        let err = stderr(&run);
-        let files: Vec<String> = files_in(&f32_dir)
-            .into_iter()
-            .filter(|f| f.ends_with(".ktx2"))
-            .collect();
-        assert_eq!(files.len(), 1, "{files:?}");
-        let levels = read_levels(&f32_dir.join(&files[0]), &ReadOptions::default()).unwrap();
-        let (neg, over, largest) = out_of_range(&levels);
-        assert!(neg > 0 || over > 0, "{extra:?}: the case tests nothing");
-        let clamp_lines: Vec<&str> = err.lines().filter(|l| l.contains("clamped")).collect();
-        let neg_lines: Vec<&str> = err.lines().filter(|l| l.contains("stored as 0")).collect();
-        if over > 0 {
-            assert_eq!(clamp_lines.len(), 1, "{err}");
-            let line = clamp_lines[0];
-            assert!(line.contains(&files[0]), "{line}");
-            assert!(
-                line.contains(&format!(" {over} channel values above R11G11B10's maximum")),
-                "{line} (expected {over})"
-            );
-            assert!(
-                line.ends_with(&format!("the largest is {largest}")),
-                "{line}"
-            );
-        } else {
-            assert!(clamp_lines.is_empty(), "{err}");
+        for (encode, name, max) in [
+            ("r11g11b10", "R11G11B10", [65024.0f32, 65024.0, 64512.0]),
+            ("bc6h", "BC6H", [65504.0; 3]),
+        ] {
+            let f32_dir = tmp.path().join("f32");
+            let r11_dir = tmp.path().join("r11");
+            let base = [s(input), "--format", "ktx2"];
+            let mut a: Vec<&str> = base.to_vec();
+            a.extend_from_slice(&["-o", s(&f32_dir)]);
+            a.extend_from_slice(extra);
+            run_prefilter_ok(&a);
+            let mut b: Vec<&str> = base.to_vec();
+            b.extend_from_slice(&["-o", s(&r11_dir), "--encode", encode]);
+            b.extend_from_slice(extra);
+            let run = prefilter(&b);
+            assert!(run.status.success(), "{}", stderr(&run));
+            let err = stderr(&run);
+            let files: Vec<String> = files_in(&f32_dir)
+                .into_iter()
+                .filter(|f| f.ends_with(".ktx2"))
+                .collect();
+            assert_eq!(files.len(), 1, "{files:?}");
+            let levels = read_levels(&f32_dir.join(&files[0]), &ReadOptions::default()).unwrap();
+            let (neg, over, largest) = out_of_range(&levels, max);
+            assert!(neg > 0 || over > 0, "{extra:?}: the case tests nothing");
+            let clamp_lines: Vec<&str> = err.lines().filter(|l| l.contains("clamped")).collect();
+            let neg_lines: Vec<&str> = err.lines().filter(|l| l.contains("stored as 0")).collect();
+            if over > 0 {
+                assert_eq!(clamp_lines.len(), 1, "{err}");
+                let line = clamp_lines[0];
+                assert!(line.contains(&files[0]), "{line}");
+                assert!(
+                    line.contains(&format!(" {over} channel values above {name}'s maximum")),
+                    "{line} (expected {over})"
+                );
+                assert!(
+                    line.ends_with(&format!("the largest is {largest}")),
+                    "{line}"
+                );
+            } else {
+                assert!(clamp_lines.is_empty(), "{err}");
+            }
+            if neg > 0 {
+                assert_eq!(neg_lines.len(), 1, "{err}");
+                assert!(
+                    neg_lines[0].contains(&format!(" {neg} negative or NaN channel values")),
+                    "{} (expected {neg})",
+                    neg_lines[0]
+                );
+            } else {
+                assert!(neg_lines.is_empty(), "{err}");
+            }
+            std::fs::remove_dir_all(&f32_dir).unwrap();
+            std::fs::remove_dir_all(&r11_dir).unwrap();
         }
-        if neg > 0 {
-            assert_eq!(neg_lines.len(), 1, "{err}");
-            assert!(
-                neg_lines[0].contains(&format!(" {neg} negative or NaN channel values")),
-                "{} (expected {neg})",
-                neg_lines[0]
-            );
-        } else {
-            assert!(neg_lines.is_empty(), "{err}");
-        }
-        std::fs::remove_dir_all(&f32_dir).unwrap();
-        std::fs::remove_dir_all(&r11_dir).unwrap();
     }
+}
+
+#[test]
+fn the_manifest_records_the_bc6h_quality_only_for_bc6h() {
+    let tmp = crate::common::tempdir();
+    let input = small_probe(tmp.path());
+    let cases: [(&[&str], Option<&str>); 4] = [
+        (&["--encode", "bc6h"], Some("normal")),
+        (
+            &["--encode", "bc6h", "--bc6h-quality", "slow"],
+            Some("slow"),
+        ),
+        (
+            &["--encode", "bc6h", "--bc6h-quality", "fast"],
+            Some("fast"),
+        ),
+        (&["--encode", "r11g11b10"], None),
+    ];
+    let mut written = Vec::new();
+    for (k, (extra, quality)) in cases.into_iter().enumerate() {
+        let out = tmp.path().join(format!("out{k}"));
+        let mut args = vec![s(&input), "-o", s(&out), "--format", "dds"];
+        args.extend_from_slice(&["--shininess", "10", "--size", "8"]);
+        args.extend_from_slice(extra);
+        run_prefilter_ok(&args);
+        let manifest: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(out.join("manifest.json")).unwrap()).unwrap();
+        assert_eq!(
+            manifest["params"]["bc6h_quality"].as_str(),
+            quality,
+            "{extra:?}"
+        );
+        written.push(std::fs::read(out.join("reflection_s10.dds")).unwrap());
+    }
+    // Each quality is its own search: fast differs from normal here.
+    assert_ne!(written[0], written[2]);
 }
 
 #[test]
@@ -222,7 +298,8 @@ fn compare_reads_every_encoding_back_and_reports_its_error() {
     let tmp = crate::common::tempdir();
     // Values from 1 to 3.25 (a direction chain): R11G11B10 rounds each to
     // within 2^-7 (R, G) or 2^-6 (B) of itself, f16 to 2^-11 (the bound 2^-10 leaves room for compare dividing by the mean), RGB9E5's
-    // step 2^-7 at these exponents to within 2^-8 / 1.
+    // step 2^-7 at these exponents to within 2^-8 / 1; BC6H, lossy, within
+    // 1 % on so gentle a map (tests/formats/bc6h.rs bounds its error).
     let chain: Vec<EnvMap> = (0..3)
         .map(|m| {
             EnvMap::from_fn(Grid::Cube { size: 8 >> m }, |d| {
@@ -242,6 +319,7 @@ fn compare_reads_every_encoding_back_and_reports_its_error() {
             (TexelFormat::Rgba16F, 2f64.powi(-10)),
             (TexelFormat::Rgb9e5, 2f64.powi(-8)),
             (TexelFormat::R11g11b10, 2f64.powi(-6)),
+            (TexelFormat::Bc6h(Bc6hQuality::Normal), 0.01),
         ] {
             let candidate = tmp.path().join(format!("{format:?}.{ext}"));
             write_levels(&chain, &candidate, format, &[]).unwrap();
