@@ -178,19 +178,10 @@ mod tests {
     use super::*;
 
     #[test]
-    fn levels_hold_babylons_roughness() {
-        // 256: 9 levels; level m holds alpha = 2^(1.25 m) / 256.
-        let r = |m| crate::pipeline::babylon_lod_roughness(m, 256, ENV_LOD_GENERATION_SCALE);
+    fn a_file_holds_every_level_down_to_1x1() {
+        // 256: 9 levels (their roughness: pipeline::babylon_lod_roughness).
         assert_eq!(env_level_count(256), 9);
         assert_eq!(env_level_count(1), 1);
-        assert_eq!(r(0), 0.0);
-        // m = 4: 2^5 / 256 = 1/8, roughness sqrt(1/8) = 0.35355.
-        assert!((r(4) - 0.125f64.sqrt()).abs() < 1e-15);
-        // m = 6: 2^7.5 / 256 = 0.70711, roughness 0.84090.
-        assert!((r(6) - 0.5f64.sqrt().sqrt()).abs() < 1e-15);
-        // m = 7 and 8 would be alpha 1.68 and 4: roughness 1.
-        assert_eq!(r(7), 1.0);
-        assert_eq!(r(8), 1.0);
     }
 
     #[test]

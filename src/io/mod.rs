@@ -80,6 +80,7 @@
 
 mod atomic;
 mod babylon_env;
+pub mod bc6h;
 mod container;
 mod dds;
 mod error;
@@ -105,6 +106,7 @@ pub use atomic::write_atomic;
 pub use babylon_env::{
     babylon_faces, env_level_count, write_env, ENV_LOD_GENERATION_SCALE, ENV_MAGIC, ENV_VERSION,
 };
+pub use bc6h::Bc6hQuality;
 pub use container::{level_side, RangeLoss, TexelFormat};
 pub use error::IoError;
 pub use exif::{read_exif, upright, upright_dims, FrameExif};

@@ -173,7 +173,11 @@ mod tests {
         // .env, scale 0.8, side 256: level 4 at 2^(5 - 8), capped at 1
         // from level 7 (2^(8.75 - 8) > 1).
         assert!((babylon_lod_roughness(4, 256, 0.8) - 0.125f64.sqrt()).abs() < 1e-15);
+        // Level 6: 2^7.5 / 256 = 0.70711, roughness 0.84090; 7 and 8
+        // would be alpha 1.68 and 4.
+        assert!((babylon_lod_roughness(6, 256, 0.8) - 0.5f64.sqrt().sqrt()).abs() < 1e-15);
         assert_eq!(babylon_lod_roughness(7, 256, 0.8), 1.0);
+        assert_eq!(babylon_lod_roughness(8, 256, 0.8), 1.0);
         // Babylon's shader level of each roughness is the level again.
         for m in 1..7 {
             let r = babylon_lod_roughness(m, 256, s);

@@ -5,6 +5,7 @@
 //! The helpers below are the KTX2 and DDS files' common ground.
 
 mod babylon_env;
+mod bc6h;
 mod bundled;
 mod cube_layouts;
 mod dds;

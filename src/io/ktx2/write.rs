@@ -1,7 +1,7 @@
 //! Writing a KTX2 cube map.
 //!
 //! Rules:
-//! - `vkFormat` 109, 97, 123 or 122 with its type size; `faceCount` 6,
+//! - `vkFormat` 109, 97, 123, 122 or 143 with its type size; `faceCount` 6,
 //!   `layerCount` 0, `pixelDepth` 0, no global data;
 //!   `supercompressionScheme` 0, or 2 (Zstandard) when a level is given.
 //! - The index in the order the specification's file layout gives: the
@@ -10,7 +10,7 @@
 //! - Levels in the file from the smallest to the largest; within a level
 //!   the six faces in order ([`container`](crate::io::container)'s
 //!   rules). Uncompressed, each at an offset that is a multiple of the
-//!   texel size (16, 8 or 4, which is also a multiple of 4), zero padding
+//!   texel size (16, 8 or 4; BC6H's 16-byte block; each also a multiple of 4), zero padding
 //!   between, `byteLength` and `uncompressedByteLength` both the level's
 //!   size.
 //! - Zstandard: each level one frame ([`super::zstd`]), `byteLength` the
