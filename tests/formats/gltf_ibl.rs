@@ -97,7 +97,8 @@ fn the_validator_rejects_what_the_schemas_forbid() {
     // vendored schemas, and the validator names it.
     let registry = registry();
     let good: Value = serde_json::from_str(&gltf_ibl_document(&light(2)).unwrap()).unwrap();
-    let cases: [(&str, fn(&mut Value)); 6] = [
+    type Break = fn(&mut Value);
+    let cases: [(&str, Break); 6] = [
         ("no asset version", |d| {
             d["asset"].as_object_mut().unwrap().remove("version");
         }),
@@ -134,7 +135,7 @@ fn the_validator_rejects_what_the_schemas_forbid() {
     // schema bounds each component to [-1, 1], nothing more.
     let mut doc = good.clone();
     doc["extensions"]["EXT_lights_image_based"]["lights"][0]["rotation"] =
-        serde_json::json!([0.0, -0.7071067811865476, 0.0, 0.7071067811865476]);
+        serde_json::json!([0.0, -0.6, 0.0, 0.8]);
     let errors = all_errors(&registry, &doc);
     assert!(errors.is_empty(), "{errors:#?}");
 }
