@@ -4,11 +4,11 @@
 mod cli;
 mod compare_args;
 
-use compare_args::{Args, Command, OutputArgs, StudyArgs};
+use compare_args::{Args, Command, OutputArgs, StudyAction, StudyArgs};
 use lightprobe::compare::Report;
 use lightprobe::pipeline::{
-    check_gates, check_lobe_lists, compare_dirs, compare_files, run_study, CompareError, Gates,
-    InvalidJob, JobReport, LobeKind, StudyJob,
+    check_gates, check_lobe_lists, compare_dirs, compare_files, merge_study, replot, run_study,
+    CompareError, Gates, InvalidJob, JobReport, LobeKind, MergeError, StudyJob,
 };
 use lightprobe::prefilter::{Lobe, Method, ShOptions, ShWindow};
 use std::path::Path;
@@ -53,7 +53,7 @@ fn study_lobes(args: &StudyArgs) -> Vec<Lobe> {
     unique
 }
 
-fn study_job(args: &StudyArgs, threads: usize) -> StudyJob {
+fn study_job(args: &StudyArgs, out_dir: &Path, threads: usize) -> StudyJob {
     let mut methods: Vec<Method> = Vec::new();
     for m in &args.methods {
         if !methods.contains(m) {
@@ -62,7 +62,7 @@ fn study_job(args: &StudyArgs, threads: usize) -> StudyJob {
     }
     StudyJob {
         inputs: args.inputs.clone(),
-        out_dir: args.out_dir.clone(),
+        out_dir: out_dir.to_path_buf(),
         methods,
         lobes: study_lobes(args),
         size: args.size,
@@ -73,15 +73,33 @@ fn study_job(args: &StudyArgs, threads: usize) -> StudyJob {
         repeat: args.repeat.into(),
         threads,
         command: std::env::args().collect::<Vec<_>>().join(" "),
+        shard: args.shard,
     }
 }
 
 fn study(args: &StudyArgs) -> ExitCode {
+    match &args.action {
+        Some(StudyAction::Plot { dir }) => {
+            return match replot(dir) {
+                Ok(_) => ExitCode::SUCCESS,
+                Err(e) => cli::fail(&e),
+            }
+        }
+        Some(StudyAction::Merge {
+            dirs,
+            out_dir,
+            quiet,
+        }) => return merge(dirs, out_dir, quiet.quiet),
+        None => {}
+    }
+    let Some(out_dir) = &args.out_dir else {
+        cli::exit_usage("compare study needs -o DIR")
+    };
     let threads = match args.threads.install() {
         Ok(n) => n,
         Err(code) => return code,
     };
-    let job = study_job(args, threads);
+    let job = study_job(args, out_dir, threads);
     let reporter = cli::Reporter::new(args.output.quiet.quiet);
     match run_study(&job, &reporter) {
         Ok(report) => {
@@ -99,6 +117,25 @@ fn study(args: &StudyArgs) -> ExitCode {
             finish(&report, &args.output, &reporter)
         }
         Err(CompareError::Overwrite(o)) => cli::fail_usage(&o),
+        Err(e) => cli::fail(&e),
+    }
+}
+
+/// `compare study merge`: the study's table on stdout unless `quiet`, the
+/// warnings on stderr.
+fn merge(dirs: &[std::path::PathBuf], out_dir: &Path, quiet: bool) -> ExitCode {
+    let reporter = cli::Reporter::new(quiet);
+    match merge_study(dirs, out_dir) {
+        Ok(merged) => {
+            for w in &merged.report.warnings {
+                reporter.warn(w);
+            }
+            if !quiet {
+                print!("{}", merged.report.to_study_markdown());
+            }
+            ExitCode::SUCCESS
+        }
+        Err(e @ (MergeError::Overwrite(_) | MergeError::NoShards)) => cli::fail_usage(&e),
         Err(e) => cli::fail(&e),
     }
 }

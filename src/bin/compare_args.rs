@@ -3,6 +3,7 @@
 
 use crate::cli;
 use clap::{Args as ClapArgs, Parser, Subcommand};
+use lightprobe::compare::Shard;
 use lightprobe::pipeline::{LobeKind, Typed};
 use lightprobe::prefilter::Method;
 use std::path::PathBuf;
@@ -61,23 +62,69 @@ pub enum Command {
     /// DIR/errors, a false-colour PNG of each method's relative error
     /// (0.01 % to 100 %, log scale, legend below) and contact_sheet.png
     /// (rows = methods, columns = shininess or roughness, each cell the
-    /// tone-mapped map); the Markdown table is also printed.
-    #[command(after_help = EXIT_CODES)]
+    /// tone-mapped map), and report.html, a self-contained page with the
+    /// error and time plots (also in DIR/plots as SVG), the crossovers,
+    /// the images and the table; the Markdown table is also printed.
+    /// --shard K/N runs a K-th of the study for compare study merge.
+    #[command(
+        after_help = EXIT_CODES,
+        args_conflicts_with_subcommands = true,
+        subcommand_negates_reqs = true
+    )]
     Study(StudyArgs),
+}
+
+#[derive(Subcommand, Debug)]
+pub enum StudyAction {
+    /// Re-draw DIR/report.md, DIR/report.html and DIR/plots from
+    /// DIR/report.json (version 1 or 2) without running anything.
+    #[command(after_help = EXIT_CODES)]
+    Plot {
+        /// A study's output folder.
+        dir: PathBuf,
+    },
+    /// Merge the partial reports of a study's shards (compare study
+    /// --shard K/N, each in its own folder) into one study in DIR, as one
+    /// run would have written it. Refuses shards of different studies,
+    /// a shard given twice and a missing shard; warns when the shards ran
+    /// on different machines.
+    #[command(after_help = EXIT_CODES)]
+    Merge {
+        /// The shards' output folders, each with its partial report.json.
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+
+        /// Output folder of the merged study (created if missing).
+        #[arg(short = 'o', long = "output", value_name = "DIR")]
+        out_dir: PathBuf,
+
+        #[command(flatten)]
+        quiet: cli::Quiet,
+    },
 }
 
 #[derive(ClapArgs, Debug)]
 // --threads as in every tool, but its count shows in report.md.
 #[command(mut_arg("threads", |a| a.help("Worker threads [default: one per core]; recorded in report.md")))]
 pub struct StudyArgs {
+    #[command(subcommand)]
+    pub action: Option<StudyAction>,
+
     /// The probes (.hdr, .exr, .png, .jpg; equirect 2:1 or cross 4:3).
     #[arg(required = true)]
     pub inputs: Vec<PathBuf>,
 
-    /// Output folder for report.md, report.csv and report.json (created if
-    /// missing).
-    #[arg(short = 'o', long = "output", value_name = "DIR")]
-    pub out_dir: PathBuf,
+    /// Output folder for report.md, report.csv, report.json and
+    /// report.html (created if missing).
+    #[arg(short = 'o', long = "output", value_name = "DIR", required = true)]
+    pub out_dir: Option<PathBuf>,
+
+    /// Run only the K-th of N shards of the study's (probe, shininess or
+    /// roughness) cases, each with accurate and every method, split to
+    /// balance expected time; writes a partial report.json (with the
+    /// study's hash), errors/ and cells/ for compare study merge.
+    #[arg(long, value_name = "K/N", value_parser = parse_shard)]
+    pub shard: Option<Shard>,
 
     /// Methods compared with accurate, comma-separated (accurate adds its
     /// own row: error 0, speed-up 1).
@@ -136,6 +183,15 @@ fn parse_shininess(text: &str) -> Result<f64, String> {
         Ok(s) if !s.is_finite() => Err(format!("{text:?} is not a finite shininess")),
         Ok(s) if s > 0.0 => Ok(s),
         _ => Err(format!("{text:?} is not a shininess above 0")),
+    }
+}
+
+fn parse_shard(text: &str) -> Result<Shard, String> {
+    let bad = || format!("{text:?} is not a shard K/N (whole numbers, 1 <= K <= N)");
+    let (k, n) = text.split_once('/').ok_or_else(bad)?;
+    match (k.trim().parse::<usize>(), n.trim().parse::<usize>()) {
+        (Ok(index), Ok(count)) if index >= 1 && index <= count => Ok(Shard { index, count }),
+        _ => Err(bad()),
     }
 }
 

@@ -29,6 +29,56 @@ const PAD: usize = 6;
 /// The contact sheet of `rows` (a label and one map per column, in the
 /// order of `columns`). Missing maps leave their cell blank.
 pub fn contact_sheet(columns: &[String], rows: &[(String, Vec<EnvMap>)]) -> Image {
+    let scales: Vec<f64> = (0..columns.len())
+        .map(|j| column_scale(rows.first().and_then(|(_, maps)| maps.get(j))))
+        .collect();
+    let rows: Vec<(String, Vec<Option<Image>>)> = rows
+        .iter()
+        .map(|(label, maps)| {
+            let cells = maps
+                .iter()
+                .zip(&scales)
+                .map(|(map, &scale)| Some(cell(map, scale)))
+                .collect();
+            (label.clone(), cells)
+        })
+        .collect();
+    contact_sheet_of_cells(columns, &rows)
+}
+
+/// The cells of one column: each map of `maps` tone-mapped at the
+/// exposure the first one (the reference) sets, `2 CELL x CELL` pixels
+/// each. A column's cells depend on that column's maps alone, so shards
+/// of a study make them where the maps are ([`contact_sheet_of_cells`]
+/// lays them out).
+pub fn sheet_cells(maps: &[EnvMap]) -> Vec<Image> {
+    let scale = column_scale(maps.first());
+    maps.iter().map(|map| cell(map, scale)).collect()
+}
+
+/// The exposure of a column whose reference is `reference`.
+fn column_scale(reference: Option<&EnvMap>) -> f64 {
+    reference.map_or(1.0, |m| EXPOSURE_MEAN / mean(m).max(f64::MIN_POSITIVE))
+}
+
+/// `map` looked up on the cell's grid and shown at `scale`.
+fn cell(map: &EnvMap, scale: f64) -> Image {
+    let cell = EnvMap::from_fn(Grid::equirect(CELL), |d| map.sample(d));
+    Image {
+        width: 2 * CELL,
+        height: CELL,
+        pixels: cell
+            .texels()
+            .iter()
+            .map(|texel| texel.map(|v| display(v as f64 * scale)))
+            .collect(),
+    }
+}
+
+/// The contact sheet of `rows` of cells made by [`sheet_cells`] (a label
+/// and one cell per column, in the order of `columns`). Missing cells, or
+/// cells of another size, are left blank.
+pub fn contact_sheet_of_cells(columns: &[String], rows: &[(String, Vec<Option<Image>>)]) -> Image {
     let label_h = GLYPH_H * GLYPH_SCALE;
     let text_w = |t: &str| t.chars().count() * (GLYPH_W + 1) * GLYPH_SCALE;
     let left = rows.iter().map(|(l, _)| text_w(l)).max().unwrap_or(0) + 2 * PAD;
@@ -44,24 +94,20 @@ pub fn contact_sheet(columns: &[String], rows: &[(String, Vec<EnvMap>)]) -> Imag
     for (j, title) in columns.iter().enumerate() {
         draw_text(&mut image, title, left + j * (cell_w + PAD), PAD);
     }
-    let grid = Grid::equirect(CELL);
-    let scales: Vec<f64> = (0..columns.len())
-        .map(|j| {
-            rows.first()
-                .and_then(|(_, maps)| maps.get(j))
-                .map_or(1.0, |m| EXPOSURE_MEAN / mean(m).max(f64::MIN_POSITIVE))
-        })
-        .collect();
-    for (i, (label, maps)) in rows.iter().enumerate() {
+    for (i, (label, cells)) in rows.iter().enumerate() {
         let y0 = top + i * (cell_h + PAD);
         draw_text(&mut image, label, PAD, y0 + (cell_h - label_h) / 2);
-        for (j, map) in maps.iter().enumerate().take(columns.len()) {
+        for (j, cell) in cells.iter().enumerate().take(columns.len()) {
+            let Some(cell) = cell
+                .as_ref()
+                .filter(|c| (c.width, c.height) == (cell_w, cell_h))
+            else {
+                continue;
+            };
             let x0 = left + j * (cell_w + PAD);
-            let cell = EnvMap::from_fn(grid, |d| map.sample(d));
-            for (t, texel) in cell.texels().iter().enumerate() {
+            for (t, pixel) in cell.pixels.iter().enumerate() {
                 let (x, y) = (t % cell_w, t / cell_w);
-                image.pixels[(y0 + y) * width + x0 + x] =
-                    texel.map(|v| display(v as f64 * scales[j]));
+                image.pixels[(y0 + y) * width + x0 + x] = *pixel;
             }
         }
     }

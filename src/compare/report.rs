@@ -16,7 +16,7 @@
 //! table with a GGX row adds a `lobe` column and shows the roughness in
 //! the parameter column (CSV: a `roughness` column beside `shininess`).
 
-use super::{Comparison, Metrics};
+use super::{Comparison, Metrics, StudyInfo};
 use serde::{Deserialize, Serialize};
 
 /// Version of the JSON document; bumped only when a key changes meaning.
@@ -62,6 +62,10 @@ pub struct Row {
     /// Study rows: the accurate method's seconds over the candidate's.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub speedup: Option<f64>,
+    /// Study rows (report version 2): every timed run's seconds, in the
+    /// order they ran; `seconds` is their median.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seconds_runs: Option<Vec<f64>>,
     /// Study rows: the false-colour error image, relative to the study's
     /// folder (none for the accurate method against itself).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -86,6 +90,7 @@ impl Row {
             method: None,
             seconds: None,
             speedup: None,
+            seconds_runs: None,
             error_image: None,
         }
     }
@@ -207,6 +212,9 @@ pub struct Report {
     /// maps paired across the face rule of CONVENTIONS section 3).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub warnings: Vec<String>,
+    /// A study's own record (version 2): the study, its shard, its runs.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub study: Option<StudyInfo>,
 }
 
 impl Report {
@@ -217,6 +225,7 @@ impl Report {
             rows,
             unmatched,
             warnings: Vec::new(),
+            study: None,
         }
     }
 
@@ -338,6 +347,18 @@ impl Report {
     /// accurate method, one line per row; with GGX rows, the lobe and
     /// `roughness` in place of `s`.
     pub fn to_study_markdown(&self) -> String {
+        let (head, rows) = self.study_table();
+        let mut text = markdown_line(head.iter().cloned());
+        text += &markdown_line(head.iter().map(|_| "---".to_string()));
+        for cells in rows {
+            text += &markdown_line(cells.into_iter());
+        }
+        text
+    }
+
+    /// The study table's header and cells, as [`Report::to_study_markdown`]
+    /// shows them (the report page's table is made of the same cells).
+    pub fn study_table(&self) -> (Vec<String>, Vec<Vec<String>>) {
         let ggx = ggx_parameter_head(&self.rows);
         let mut head = vec!["probe", "method"];
         match ggx {
@@ -351,16 +372,16 @@ impl Report {
             "seconds",
             "speed-up",
         ]);
-        let mut text = markdown_line(head.iter().map(|h| h.to_string()));
-        text += &markdown_line(head.iter().map(|_| "---".to_string()));
-        for row in &self.rows {
-            let mut cells = vec![opt_text(&row.probe), opt_text(&row.method)];
-            if ggx.is_some() {
-                cells.push(opt_text(&row.lobe));
-            }
-            cells.push(row.parameter_cell());
-            text += &markdown_line(
-                cells.into_iter().chain([
+        let rows = self
+            .rows
+            .iter()
+            .map(|row| {
+                let mut cells = vec![opt_text(&row.probe), opt_text(&row.method)];
+                if ggx.is_some() {
+                    cells.push(opt_text(&row.lobe));
+                }
+                cells.push(row.parameter_cell());
+                cells.extend([
                     short(row.pooled.rel_rmse),
                     short(row.pooled.max_rel),
                     row.pooled
@@ -368,10 +389,11 @@ impl Report {
                         .map_or("inf".into(), |p| format!("{p:.1}")),
                     row.seconds.map_or("-".into(), short),
                     row.speedup.map_or("-".into(), |x| format!("{x:.1}x")),
-                ]),
-            );
-        }
-        text
+                ]);
+                cells
+            })
+            .collect();
+        (head.into_iter().map(String::from).collect(), rows)
     }
 }
 

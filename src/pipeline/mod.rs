@@ -20,7 +20,8 @@ pub use capture::{
     SimulateJob, TimeOffset, COVERAGE_SATURATED, COVERAGE_SEEN, COVERAGE_UNSEEN,
 };
 pub use compare::{
-    check_gates, compare_dirs, compare_files, run_study, CompareError, Exceeded, Gates, StudyJob,
+    check_gates, compare_dirs, compare_files, merge_study, replot, run_study, CompareError,
+    Exceeded, Gates, MergeError, Merged, StudyJob,
 };
 pub use prefilter::{
     chain_order, check_lobe_lists, run_prefilter, BrdfLut, ChainLadder, ChainRequest, Gloss,

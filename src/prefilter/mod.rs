@@ -18,8 +18,8 @@ mod reduced;
 mod sh;
 
 pub use auto::{
-    choose, expected_sh_error, midpoint_error, plan, Choice, ShBands, ACCURATE_F64_RATE,
-    ACCURATE_GGX_RATE, ACCURATE_RATE, ACCURATE_REAL_RATE, MIPMAP_MEASURED_WORST,
+    accurate_expected_seconds, choose, expected_sh_error, midpoint_error, plan, Choice, ShBands,
+    ACCURATE_F64_RATE, ACCURATE_GGX_RATE, ACCURATE_RATE, ACCURATE_REAL_RATE, MIPMAP_MEASURED_WORST,
     SH_CUBE_PROJECT_RATE, SH_PROJECT_RATE, SH_RECONSTRUCT_RATE,
 };
 pub use dfg::{dfg, dfg_table, DfgTable, DFG_DEFAULT_SIZE, DFG_STATED_ERROR};

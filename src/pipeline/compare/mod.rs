@@ -22,15 +22,28 @@
 //!   rows are 0 error and their seconds time the resampling
 //!   and a contact sheet per probe ([`crate::compare::contact_sheet`]:
 //!   `contact_sheet.png` for one probe, `contact_sheet_<probe stem>.png`
-//!   for several).
+//!   for several), the report page `report.html` and its plots in
+//!   `plots/` ([`crate::compare::study_page`]); `report.json` is version 2
+//!   ([`crate::compare::StudyInfo`]).
+//! - [`replot`]: `compare study plot DIR`, the page, `report.md` and the
+//!   plots re-drawn from `report.json` (version 1 or 2).
+//! - With a shard, [`run_study`] runs that shard's cases only
+//!   (`shard.rs`: the split and the study hash) and [`merge_study`] puts
+//!   the shards together (`merge.rs`).
 
 mod gates;
+mod machine;
+mod merge;
+mod pages;
+mod shard;
 mod study;
 
 pub use gates::{check_gates, Exceeded, Gates};
+pub use merge::{merge_study, MergeError, Merged};
+pub use pages::replot;
 pub use study::{run_study, StudyJob};
 
-use crate::compare::{compare_maps, contact_sheet, error_image, Image, Report, Row, Unmatched};
+use crate::compare::{compare_maps, error_image, Image, Report, Row, Unmatched};
 use crate::envmap::{EnvMap, Grid};
 use crate::io::{self, ChainLevel, IoError, Manifest, ManifestOutput, ReadOptions};
 use crate::pipeline::staging::{refuse_overwrite, Overwrite, Staging};
@@ -88,6 +101,14 @@ pub enum CompareError {
         path: PathBuf,
         /// What the system said.
         source: std::io::Error,
+    },
+    /// A study report that cannot be read or is not a study's.
+    #[error("{}: {reason}", path.display())]
+    BadReport {
+        /// The report.
+        path: PathBuf,
+        /// What is wrong with it.
+        reason: String,
     },
     /// Two folders without a single output in common.
     #[error("{} and {}: no output of one folder has a kind and shininess or roughness found in the other", reference.display(), candidate.display())]

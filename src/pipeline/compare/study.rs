@@ -1,8 +1,15 @@
 //! `compare study`: every method against the accurate one, timed in
-//! process, written as reports, error images and contact sheets (the
-//! module rules of [`super`]).
+//! process, written as reports, error images, contact sheets and the
+//! report page (the module rules of [`super`]); with `shard`, only that
+//! shard's cases, as a partial report for `compare study merge`
+//! ([`super::shard`]).
 
+use super::pages::{drawn_files, write_text, PLOTS_DIR};
+use super::shard::{case_costs, lobe_kind, lobe_parameter, output_grid, shard_cases, study_hash};
 use super::*;
+use crate::compare::{
+    contact_sheet_of_cells, sheet_cells, Case, Run, Shard, StudyInfo, STUDY_REPORT_VERSION,
+};
 
 /// Everything one `compare study` run needs.
 #[derive(Clone, Debug)]
@@ -29,6 +36,8 @@ pub struct StudyJob {
     pub threads: usize,
     /// The command line, recorded in the report's header.
     pub command: String,
+    /// Run only this shard's cases and write a partial report.
+    pub shard: Option<Shard>,
 }
 
 /// Runs the study and writes its reports; returns the report.
@@ -37,6 +46,12 @@ pub struct StudyJob {
 /// written into a staging folder that is moved into place only once the
 /// last report is written (the reports last), so a study that fails leaves
 /// its output folder as it was.
+///
+/// A whole study writes `report.json`, `report.md`, `report.csv`,
+/// `report.html`, `plots/`, `errors/` and the contact sheets. A shard
+/// writes `report.json` (partial), `errors/` for its cases and, in
+/// `cells/`, its cases' contact sheet cells (`<probe stem>_<method>_s80.png`,
+/// accurate included) from which the merge lays out the sheets.
 pub fn run_study(job: &StudyJob, report: &dyn JobReport) -> Result<Report, CompareError> {
     refuse_overwrite(study_files(job).iter().map(PathBuf::as_path), &job.inputs)?;
     let inputs = job
@@ -54,69 +69,151 @@ pub fn run_study(job: &StudyJob, report: &dyn JobReport) -> Result<Report, Compa
             }
         })
         .collect::<Result<Vec<EnvMap>, CompareError>>()?;
+    let hash = study_hash(job)?;
+    let cases: Vec<Case> = match job.shard {
+        Some(shard) => {
+            let grids: Vec<Grid> = inputs.iter().map(EnvMap::grid).collect();
+            shard_cases(&case_costs(job, &grids), job.lobes.len(), shard)
+        }
+        None => all_cases(job.inputs.len(), job.lobes.len()),
+    };
     let staging = Staging::new(&job.out_dir, "compare").map_err(|source| CompareError::OutDir {
         path: job.out_dir.clone(),
         source,
     })?;
     staging.folder(ERRORS_DIR)?;
-    let mut rows = Vec::new();
-    for (index, input) in inputs.iter().enumerate() {
-        // Contact sheet rows: accurate first, then the methods in order.
-        let mut sheet_rows: Vec<(Method, Vec<EnvMap>)> = Vec::new();
-        let probe = Probe {
+    if job.shard.is_some() {
+        staging.folder(CELLS_DIR)?;
+    } else {
+        staging.folder(PLOTS_DIR)?;
+    }
+    let probes: Vec<Probe> = (0..job.inputs.len())
+        .map(|index| Probe {
             name: job.inputs[index].display().to_string(),
             stem: image_stem(&job.inputs, index),
-        };
-        for &lobe in &job.lobes {
-            let (new_rows, maps) = study_one(job, input, &probe, lobe, &staging, report)?;
-            rows.extend(new_rows);
-            for (method, map) in maps {
-                match sheet_rows.iter_mut().find(|(m, _)| *m == method) {
-                    Some((_, row)) => row.push(map),
-                    None => sheet_rows.push((method, vec![map])),
-                }
-            }
-        }
-        let sheet = contact_sheet(
-            &job.lobes
-                .iter()
-                .map(|&lobe| lobe_label(lobe, "="))
-                .collect::<Vec<_>>(),
-            &sheet_rows
-                .into_iter()
-                .map(|(m, maps)| (m.name().to_string(), maps))
-                .collect::<Vec<_>>(),
-        );
-        let name = if job.inputs.len() == 1 {
-            "contact_sheet.png".to_string()
-        } else {
-            format!("contact_sheet_{}.png", probe.stem)
-        };
-        write_png(&sheet, &staging.path(name)).map_err(|e| staging.rename_error(e))?;
-    }
-    let result = Report::new(rows, Vec::new());
-    for (name, text) in [
-        ("report.md", study_markdown(job, &result)),
-        ("report.csv", result.to_csv()),
-        ("report.json", result.to_json()),
-    ] {
-        let path = staging.path(name);
-        io::write_atomic(&path, |w| {
-            use std::io::Write;
-            w.write_all(text.as_bytes())
-                .map_err(|source| IoError::Write {
-                    path: path.clone(),
-                    source,
-                })
         })
-        .map_err(|e| staging.rename_error(e))?;
+        .collect();
+    let mut rows = Vec::new();
+    // Per probe, per method (accurate first), the cell of each lobe.
+    let mut sheets: Vec<SheetRows> = vec![Vec::new(); probes.len()];
+    for case in &cases {
+        let probe = &probes[case.probe];
+        let lobe = job.lobes[case.parameter];
+        let (new_rows, maps) = study_one(job, &inputs[case.probe], probe, lobe, &staging, report)?;
+        rows.extend(new_rows);
+        let cells = sheet_cells(&maps.iter().map(|(_, m)| m.clone()).collect::<Vec<_>>());
+        for ((method, _), cell) in maps.iter().zip(cells) {
+            if job.shard.is_some() {
+                let name = cell_name(&probe.stem, *method, lobe);
+                write_png(&cell, &staging.path(&name)).map_err(|e| staging.rename_error(e))?;
+            }
+            let sheet = &mut sheets[case.probe];
+            let row = match sheet.iter().position(|(m, _)| m == method.name()) {
+                Some(i) => i,
+                None => {
+                    sheet.push((method.name().to_string(), vec![None; job.lobes.len()]));
+                    sheet.len() - 1
+                }
+            };
+            sheet[row].1[case.parameter] = Some(cell);
+        }
     }
-    staging.commit(&["report.md", "report.csv", "report.json"])?;
+    let mut result = Report::new(rows, Vec::new());
+    result.version = STUDY_REPORT_VERSION;
+    result.study = Some(StudyInfo {
+        tool_version: env!("CARGO_PKG_VERSION").into(),
+        hash,
+        probes: probes.iter().map(|p| p.name.clone()).collect(),
+        methods: job.methods.iter().map(|m| m.name().to_string()).collect(),
+        lobe: lobe_kind(&job.lobes).into(),
+        parameters: job.lobes.iter().map(|&l| lobe_parameter(l)).collect(),
+        size: job.size,
+        sh_bands: job.sh.bands,
+        repeat: job.repeat.max(1),
+        shard: job.shard,
+        cases: if job.shard.is_some() {
+            cases.clone()
+        } else {
+            Vec::new()
+        },
+        runs: vec![Run {
+            shard: job.shard,
+            command: job.command.clone(),
+            machine: super::machine::this_machine(job.threads),
+        }],
+    });
+    if job.shard.is_some() {
+        write_text(&staging.path("report.json"), &result.to_json())
+            .map_err(|e| staging.rename_error(e))?;
+        staging.commit(&["report.json"])?;
+        return Ok(result);
+    }
+    let columns = lobe_columns(&job.lobes);
+    for (probe, sheet) in probes.iter().zip(&sheets) {
+        let image = contact_sheet_of_cells(&columns, sheet);
+        let name = sheet_name(probes.len(), &probe.stem);
+        write_png(&image, &staging.path(name)).map_err(|e| staging.rename_error(e))?;
+    }
+    write_whole(&staging, &result)?;
+    staging.commit(&LAST)?;
     Ok(result)
 }
 
+/// The files a whole study's folder gets last, in this order: a folder
+/// whose `report.json` is new has all the others.
+pub(super) const LAST: [&str; 4] = ["report.html", "report.md", "report.csv", "report.json"];
+
+/// Writes a whole study's reports into `staging`: report.csv,
+/// report.json and everything drawn from the report.
+pub(super) fn write_whole(staging: &Staging, result: &Report) -> Result<(), CompareError> {
+    let mut files = drawn_files(result);
+    files.push(("report.csv".into(), result.to_csv()));
+    files.push(("report.json".into(), result.to_json()));
+    for (name, text) in files {
+        write_text(&staging.path(&name), &text).map_err(|e| staging.rename_error(e))?;
+    }
+    Ok(())
+}
+
+/// A probe's contact sheet rows: method name and a cell per lobe.
+pub(super) type SheetRows = Vec<(String, Vec<Option<Image>>)>;
+
+/// Every case of a study of `probes` probes and `parameters` lobes, in
+/// study order.
+pub(super) fn all_cases(probes: usize, parameters: usize) -> Vec<Case> {
+    (0..probes)
+        .flat_map(|probe| (0..parameters).map(move |parameter| Case { probe, parameter }))
+        .collect()
+}
+
+/// The contact sheet's column titles.
+pub(super) fn lobe_columns(lobes: &[Lobe]) -> Vec<String> {
+    lobes.iter().map(|&lobe| lobe_label(lobe, "=")).collect()
+}
+
+/// Where a shard's contact sheet cells go, inside its folder.
+pub(super) const CELLS_DIR: &str = "cells";
+
+/// A contact sheet cell's file, relative to a shard's folder.
+pub(super) fn cell_name(stem: &str, method: Method, lobe: Lobe) -> String {
+    format!(
+        "{CELLS_DIR}/{stem}_{}_{}.png",
+        method.name(),
+        lobe_label(lobe, "")
+    )
+}
+
+/// The contact sheet of the probe of stem `stem`, one of `probes`.
+pub(super) fn sheet_name(probes: usize, stem: &str) -> String {
+    if probes == 1 {
+        "contact_sheet.png".to_string()
+    } else {
+        format!("contact_sheet_{stem}.png")
+    }
+}
+
 /// Where the error images go, inside the study's folder.
-const ERRORS_DIR: &str = "errors";
+pub(super) const ERRORS_DIR: &str = "errors";
 
 /// A probe as the report names it, and the stem of its image files.
 struct Probe {
@@ -126,7 +223,7 @@ struct Probe {
 
 /// The file stem of input `index`, prefixed by its position when another
 /// input has the same stem (so that their images do not collide).
-fn image_stem(inputs: &[PathBuf], index: usize) -> String {
+pub(super) fn image_stem(inputs: &[PathBuf], index: usize) -> String {
     let stem = |p: &PathBuf| {
         p.file_stem()
             .map(|s| s.to_string_lossy().into_owned())
@@ -141,7 +238,7 @@ fn image_stem(inputs: &[PathBuf], index: usize) -> String {
 }
 
 /// Writes `image` as an 8-bit RGB PNG.
-fn write_png(image: &Image, path: &Path) -> Result<(), IoError> {
+pub(super) fn write_png(image: &Image, path: &Path) -> Result<(), IoError> {
     use image::ImageEncoder;
     let bytes: Vec<u8> = image.pixels.iter().flatten().copied().collect();
     io::write_atomic(path, |w| {
@@ -165,7 +262,7 @@ type StudyOutput = (Vec<Row>, Vec<(Method, EnvMap)>);
 
 /// A lobe's parameter as the study names it: `s80` / `r0.25` in file
 /// names (`sep` empty), `s=80` / `r=0.25` in labels (`sep` `=`).
-fn lobe_label(lobe: Lobe, sep: &str) -> String {
+pub(super) fn lobe_label(lobe: Lobe, sep: &str) -> String {
     match lobe {
         Lobe::Irradiance => "irradiance".into(),
         Lobe::Phong { shininess } => format!("s{sep}{shininess}"),
@@ -185,17 +282,14 @@ fn study_one(
 ) -> Result<StudyOutput, CompareError> {
     let probe_stem = &probe.stem;
     let probe = probe.name.as_str();
-    let grid = match job.size {
-        Some(n) => Grid::equirect(n),
-        None => lobe.default_grid(false, input.grid()),
-    };
-    let (reference, accurate_seconds) =
+    let grid = output_grid(job, lobe, input.grid());
+    let (reference, accurate_seconds, accurate_runs) =
         timed(job, input, lobe, grid, Method::Accurate, probe, report);
     let mut rows = Vec::new();
     let mut maps = vec![(Method::Accurate, reference.clone())];
     for &method in &job.methods {
-        let (map, seconds) = if method == Method::Accurate {
-            (reference.clone(), accurate_seconds)
+        let (map, seconds, runs) = if method == Method::Accurate {
+            (reference.clone(), accurate_seconds, accurate_runs.clone())
         } else {
             timed(job, input, lobe, grid, method, probe, report)
         };
@@ -218,6 +312,7 @@ fn study_one(
         row.probe = Some(probe.to_string());
         row.method = Some(method.name().to_string());
         row.seconds = Some(seconds);
+        row.seconds_runs = Some(runs);
         row.speedup = (seconds > 0.0).then(|| accurate_seconds / seconds);
         if method != Method::Accurate {
             let name = format!(
@@ -235,7 +330,8 @@ fn study_one(
     Ok((rows, maps))
 }
 
-/// The map of `method` and the median seconds of `job.repeat` runs.
+/// The map of `method`, the median seconds of `job.repeat` runs and
+/// each run's seconds in the order they ran.
 fn timed(
     job: &StudyJob,
     input: &EnvMap,
@@ -244,7 +340,7 @@ fn timed(
     method: Method,
     probe: &str,
     report: &dyn JobReport,
-) -> (EnvMap, f64) {
+) -> (EnvMap, f64, Vec<f64>) {
     let options = Options {
         method,
         sh: job.sh,
@@ -262,83 +358,41 @@ fn timed(
         map = Some(filtered.map);
     }
     report.output_finished();
+    let runs = seconds.clone();
     seconds.sort_by(f64::total_cmp);
     let median = if repeat % 2 == 1 {
         seconds[repeat / 2]
     } else {
         0.5 * (seconds[repeat / 2 - 1] + seconds[repeat / 2])
     };
-    (map.expect("at least one run"), median)
+    (map.expect("at least one run"), median, runs)
 }
 
-/// Every file a study writes: the three reports, a contact sheet per probe
-/// and an error image per probe, method (but accurate) and lobe.
+/// Every file a study writes: the reports, the plots, a contact sheet
+/// per probe and an error image per probe, method (but accurate) and
+/// lobe; a shard may write any case's error image and cell, and its
+/// report.json.
 fn study_files(job: &StudyJob) -> Vec<PathBuf> {
     let out = &job.out_dir;
-    let mut files: Vec<PathBuf> = ["report.md", "report.csv", "report.json"]
-        .iter()
-        .map(|n| out.join(n))
-        .collect();
+    let mut files: Vec<PathBuf> = LAST.iter().map(|n| out.join(n)).collect();
     for index in 0..job.inputs.len() {
         let stem = image_stem(&job.inputs, index);
-        files.push(out.join(if job.inputs.len() == 1 {
-            "contact_sheet.png".to_string()
-        } else {
-            format!("contact_sheet_{stem}.png")
-        }));
-        for method in job.methods.iter().filter(|&&m| m != Method::Accurate) {
+        files.push(out.join(sheet_name(job.inputs.len(), &stem)));
+        files.push(out.join(format!("{PLOTS_DIR}/{stem}_error.svg")));
+        files.push(out.join(format!("{PLOTS_DIR}/{stem}_time.svg")));
+        for &lobe in &job.lobes {
+            files.push(out.join(cell_name(&stem, Method::Accurate, lobe)));
+        }
+        for &method in job.methods.iter().filter(|&&m| m != Method::Accurate) {
             for &lobe in &job.lobes {
                 files.push(out.join(format!(
                     "{ERRORS_DIR}/{stem}_{}_{}.png",
                     method.name(),
                     lobe_label(lobe, "")
                 )));
+                files.push(out.join(cell_name(&stem, method, lobe)));
             }
         }
     }
     files
-}
-
-/// `report.md`: a header with the command and the machine, then the table.
-fn study_markdown(job: &StudyJob, report: &Report) -> String {
-    format!(
-        "# Prefilter study\n\n\
-         - command: `{}`\n\
-         - machine: {} worker threads, {} {}\n\
-         - seconds: median of {} run(s) of the filtering alone (no file I/O; \
-         mipmap builds its pyramid and sh projects in every run); speed-up: accurate seconds / method seconds\n\
-         - errors: against the accurate method (bounds tolerance {:e}), RGB pooled, \
-         solid-angle weighted; max relative error with a floor of {} x the mean; \
-         PSNR on Reinhard v / (1 + v)\n\
-         - SH: {} bands\n\
-         - lobe: {}\n\n{}",
-        job.command,
-        job.threads,
-        std::env::consts::OS,
-        std::env::consts::ARCH,
-        job.repeat.max(1),
-        crate::prefilter::DEFAULT_BOUNDS_TOLERANCE,
-        crate::compare::MAX_REL_FLOOR,
-        job.sh.bands,
-        lobes_line(&job.lobes),
-        report.to_study_markdown()
-    )
-}
-
-/// The header's description of the study's lobes.
-fn lobes_line(lobes: &[Lobe]) -> String {
-    let mut names = Vec::new();
-    if lobes.iter().any(|l| matches!(l, Lobe::Phong { .. })) {
-        names.push("phong (normalised Phong, column s: the shininess)");
-    }
-    if lobes.iter().any(|l| matches!(l, Lobe::Ggx { .. })) {
-        names.push(
-            "ggx (split-sum GGX, column roughness: the perceptual roughness, alpha = roughness^2; \
-             roughness 0 is a delta, which every method returns as the input resampled)",
-        );
-    }
-    if lobes.iter().any(|l| matches!(l, Lobe::Irradiance)) {
-        names.push("irradiance");
-    }
-    names.join("; ")
 }

@@ -158,5 +158,17 @@ pub fn plan(
     plan::plan(input, outputs, options, max_error, threads, projection_made)
 }
 
+/// The accurate method's expected thread-seconds for one output of `lobe`
+/// on `output` from an input on `input` (the expected time above): what
+/// `compare study --shard` balances its shards by.
+pub fn accurate_expected_seconds(
+    input: Grid,
+    lobe: Lobe,
+    output: Grid,
+    bounds: super::Bounds,
+) -> f64 {
+    cost::accurate_seconds(input, lobe, output, bounds)
+}
+
 #[cfg(test)]
 mod tests;

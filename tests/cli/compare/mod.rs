@@ -3,6 +3,8 @@
 //! the old rule. Folders in `folders.rs`, `compare study` in `study.rs`.
 
 mod folders;
+mod page;
+mod shards;
 mod study;
 
 use crate::common::{

@@ -28,7 +28,7 @@ fn study_writes_the_three_reports_and_gates() {
     let printed = json_report(&run);
     let text = std::fs::read_to_string(out.join("report.json")).unwrap();
     let report: Report = serde_json::from_str(&text).unwrap();
-    assert_eq!(report.version, 1);
+    assert_eq!(report.version, 2);
     assert_eq!(report.rows.len(), printed.rows.len());
     // Default methods mipmap, sh, accurate, for s = 1 and 10.
     let rows: Vec<(&str, f64)> = report
