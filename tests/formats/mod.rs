@@ -15,7 +15,7 @@ mod exif_phone;
 pub(crate) mod gltf_ibl;
 mod ktx2;
 mod ktx2_zstd;
-mod sh_babylon;
+pub(crate) mod sh_babylon;
 mod sh_engines;
 mod sh_three;
 

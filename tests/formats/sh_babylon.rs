@@ -41,9 +41,10 @@ const FILE_FACES: [[[f64; 3]; 3]; 6] = [
 /// `MAX_HDRI_VALUE`: Babylon clamps each channel to `[0, 4096]`.
 const MAX_HDRI_VALUE: f64 = 4096.0;
 
-/// `SH3ylmBasisConstants` times `SH3ylmBasisTrigonometricTerms`, l00 to l22.
-fn basis(d: DVec3) -> [f64; 9] {
-    let k = [
+/// `SH3ylmBasisConstants` (Babylon's `Maths/sphericalPolynomial.pure.ts`),
+/// l00 to l22.
+pub(crate) fn basis_constants() -> [f64; 9] {
+    [
         (1.0 / (4.0 * PI)).sqrt(),
         -(3.0 / (4.0 * PI)).sqrt(),
         (3.0 / (4.0 * PI)).sqrt(),
@@ -53,7 +54,12 @@ fn basis(d: DVec3) -> [f64; 9] {
         (5.0 / (16.0 * PI)).sqrt(),
         -(15.0 / (4.0 * PI)).sqrt(),
         (15.0 / (16.0 * PI)).sqrt(),
-    ];
+    ]
+}
+
+/// `SH3ylmBasisConstants` times `SH3ylmBasisTrigonometricTerms`, l00 to l22.
+pub(crate) fn basis(d: DVec3) -> [f64; 9] {
+    let k = basis_constants();
     let (x, y, z) = (d.x, d.y, d.z);
     let t = [
         1.0,

@@ -111,17 +111,7 @@ fn unity_irradiance(sh: &[[f64; 3]; 9], n: DVec3) -> [f64; 3] {
 /// and `Shaders/ShadersInclude/harmonicsFunctions.fx`): `I(n)`, Babylon's
 /// "Lambertian radiance".
 fn babylon_irradiance(p: &[[f64; 3]; 9], n: DVec3) -> [f64; 3] {
-    let basis_constants = [
-        (1.0 / (4.0 * PI)).sqrt(),
-        -(3.0 / (4.0 * PI)).sqrt(),
-        (3.0 / (4.0 * PI)).sqrt(),
-        -(3.0 / (4.0 * PI)).sqrt(),
-        (15.0 / (4.0 * PI)).sqrt(),
-        -(15.0 / (4.0 * PI)).sqrt(),
-        (5.0 / (16.0 * PI)).sqrt(),
-        -(15.0 / (4.0 * PI)).sqrt(),
-        (15.0 / (16.0 * PI)).sqrt(),
-    ];
+    let basis_constants = super::sh_babylon::basis_constants();
     let (nx, ny, nz) = (n.x, n.y, n.z);
     std::array::from_fn(|ch| {
         let [x, y, z, xx, yy, zz, yz, zx, xy] = std::array::from_fn::<f64, 9, _>(|i| p[i][ch]);

@@ -56,35 +56,6 @@ fn json(path: &Path) -> Value {
     serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap()
 }
 
-/// `SH3ylmBasisConstants` times `SH3ylmBasisTrigonometricTerms`
-/// (Babylon's `Maths/sphericalPolynomial.pure.ts`), `l00` to `l22`.
-fn babylon_basis(d: DVec3) -> [f64; 9] {
-    let k = [
-        (1.0 / (4.0 * PI)).sqrt(),
-        -(3.0 / (4.0 * PI)).sqrt(),
-        (3.0 / (4.0 * PI)).sqrt(),
-        -(3.0 / (4.0 * PI)).sqrt(),
-        (15.0 / (4.0 * PI)).sqrt(),
-        -(15.0 / (4.0 * PI)).sqrt(),
-        (5.0 / (16.0 * PI)).sqrt(),
-        -(15.0 / (4.0 * PI)).sqrt(),
-        (15.0 / (16.0 * PI)).sqrt(),
-    ];
-    let (x, y, z) = (d.x, d.y, d.z);
-    let t = [
-        1.0,
-        y,
-        z,
-        x,
-        x * y,
-        y * z,
-        3.0 * z * z - 1.0,
-        x * z,
-        x * x - y * y,
-    ];
-    std::array::from_fn(|i| k[i] * t[i])
-}
-
 /// What Babylon shades a white Lambertian surface of normal `b` (its
 /// axes) with, from a light's `irradianceCoefficients` and `intensity`:
 /// its glTF loader scales the harmonics by the intensity and by `1 / pi`
@@ -92,7 +63,7 @@ fn babylon_basis(d: DVec3) -> [f64; 9] {
 /// sums them against the basis (`FromHarmonics` then `FromPolynomial`
 /// hand the same harmonics back, to Babylon's six digits).
 fn babylon_shading(coefficients: &[[f64; 3]; 9], intensity: f64, b: DVec3) -> [f64; 3] {
-    let y = babylon_basis(b);
+    let y = crate::formats::sh_babylon::basis(b);
     std::array::from_fn(|c| {
         (0..9)
             .map(|i| coefficients[i][c] * intensity / PI * y[i])
