@@ -9,7 +9,8 @@
 #   prep     accurate's per-input tables, built once per input and level:
 #            directions, solid angles, row bounds (accurate::source::Source::of)
 #   filter   everything else under prefilter:: (the kernels, tiling, bounds)
-#   sun      --sun auto's detection and fill (sun::)
+#   sun      --sun auto: finding the sun, the fill, and writing residual.exr
+#            and the light files (sun::, pipeline::prefilter::sun)
 #   write    encoding and writing outputs and the manifest (io::write_map,
 #            io::atomic, the EXR/KTX2/DDS encoders, miniz/zstd)
 #   other    start-up, thread pool, page faults, and samples whose stack
@@ -18,7 +19,7 @@
 # A sample counts for the first stage in that order (read before filter, so
 # a reader's own helpers are not counted as filtering), which makes the
 # stages add up to 100 %. Percentages are of CPU samples, so they are CPU
-# time on all threads; at 2000 Hz a one-second job gives ~2000 samples and a
+# time on all threads; at 4000 Hz a one-second job gives ~4000 samples and a
 # stage's share is good to about half a percent.
 #
 # Usage: scripts/profile_prefilter.sh [BIN_DIR] [-- PREFILTER ARGS...]
@@ -47,7 +48,7 @@ if [[ -z $bin ]]; then
 fi
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
-if ! perf record -q -F 2000 --call-graph dwarf,32768 -o "$work/perf.data" \
+if ! perf record -q -F 4000 --call-graph dwarf,32768 -o "$work/perf.data" \
     "$bin/prefilter" samples/venice_sunset_1k.hdr -o "$work/out" --quiet "${extra[@]}" \
     2> "$work/perf.err"; then
     echo "skipped: perf record failed ($(head -1 "$work/perf.err"))"
@@ -60,8 +61,8 @@ stages = [
     ("read", r"lightprobe::io::read_map|lightprobe::io::hdr::|lightprobe::io::openexr::decode|lightprobe::io::ldr|lightprobe::io::ktx2::read|lightprobe::io::dds::read"),
     ("hygiene", r"lightprobe::envmap::hygiene"),
     ("pyramid", r"lightprobe::envmap::pyramid"),
-    ("sun", r"lightprobe::sun::"),
-    ("write", r"lightprobe::io::write|lightprobe::io::atomic|lightprobe::io::openexr::encode|lightprobe::io::ktx2|lightprobe::io::dds|lightprobe::io::manifest|miniz_oxide|zstd"),
+    ("sun", r"lightprobe::sun::|lightprobe::pipeline::prefilter::sun::"),
+    ("write", r"lightprobe::io::write|lightprobe::io::atomic|lightprobe::io::openexr::encode|lightprobe::io::ktx2|lightprobe::io::dds|lightprobe::io::manifest|miniz_oxide|zstd|exr::"),
     ("prep", r"lightprobe::prefilter::accurate::source::(Source::of|\{impl#\d+\}::of)"),
     ("filter", r"lightprobe::prefilter::"),
 ]
@@ -89,7 +90,7 @@ for line in open(sys.argv[1], errors="replace"):
     else:
         frames.append(line.strip())
 flush()
-print(f"`{sys.argv[2].strip()}`: {total} samples (~{total / 2000:.2f} CPU s)\n")
+print(f"`{sys.argv[2].strip()}`: {total} samples (~{total / 4000:.2f} CPU s)\n")
 print("| stage | share of CPU samples |")
 print("|---|---:|")
 for name in [n for n, _ in stages] + ["other"]:

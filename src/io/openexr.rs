@@ -234,6 +234,15 @@ fn encoding(compression: ExrCompression) -> Encoding {
 }
 
 /// Writes `img` as a single-layer RGB file, `f16` when `half`.
+///
+/// Compresses on the calling thread, as [`decode`] reads: the `exr`
+/// crate's parallel writer builds a thread pool of every core for each
+/// file, whatever `--threads` says, and its start and idle spinning cost
+/// more CPU than they save on our files. The bytes are the same either way
+/// (its blocks are written in increasing order). Measured on the
+/// `--sun auto` default job's 1024x512 `residual.exr` (PIZ), one thread:
+/// the write's share of the run's CPU samples fell from about 3.7 to
+/// 2.8 %.
 pub(crate) fn encode(
     w: &mut (impl Write + Seek),
     img: View<'_>,
@@ -247,11 +256,17 @@ pub(crate) fn encode(
     let result = if half {
         let channels = SpecificChannels::rgb(move |p| texel(p).map(f16::from_f32).into());
         let layer = Layer::new(size, LayerAttributes::default(), encoding, channels);
-        Image::from_layer(layer).write().to_buffered(w)
+        Image::from_layer(layer)
+            .write()
+            .non_parallel()
+            .to_buffered(w)
     } else {
         let channels = SpecificChannels::rgb(move |p| -> (f32, f32, f32) { texel(p).into() });
         let layer = Layer::new(size, LayerAttributes::default(), encoding, channels);
-        Image::from_layer(layer).write().to_buffered(w)
+        Image::from_layer(layer)
+            .write()
+            .non_parallel()
+            .to_buffered(w)
     };
     result.map_err(|e| match e {
         ExrError::Io(e) => IoError::write(path, e),
