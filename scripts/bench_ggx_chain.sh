@@ -1,21 +1,39 @@
 #!/usr/bin/env bash
-# The GGX mip chain beside the Phong chain (issue 13): 256 cube, 7 levels,
-# from the bundled probe, by --method accurate and auto, through the
-# release binary. Prints wall-clock seconds of filtering (the manifest's
-# per-level seconds summed), so ratios within one run compare like with like.
-# Usage: scripts/bench_ggx_chain.sh   (after cargo build --release)
+# The GGX mip chain beside the Phong chain (issues 13 and 28): 256 cube,
+# 7 levels, from the bundled probe, by --method auto (and accurate with
+# --accurate), through the release binary. Each job runs RUNS times (default
+# 3), the chains alternated, and is measured in CPU seconds (user + system of
+# the whole process, /usr/bin/time), the only figure that holds on a shared
+# machine; prints every run, the medians and GGX's median over Phong's
+# (issue 28's target: at most 1.5 by auto).
+# Usage: scripts/bench_ggx_chain.sh [--accurate] [BIN]   (BIN default
+#        target/release/prefilter, after cargo build --release)
 set -euo pipefail
 cd "$(dirname "$0")/.."
-bin=target/release/prefilter
+methods=auto
+if [[ ${1:-} == --accurate ]]; then
+    methods="auto accurate"
+    shift
+fi
+bin=${1:-target/release/prefilter}
+runs=${RUNS:-3}
 probe=samples/venice_sunset_1k.hdr
 out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT
-printf '| chain | method | filtering s |\n|---|---|---:|\n'
-for lobe in phong ggx; do
-  for method in accurate auto; do
-    "$bin" "$probe" -o "$out/$lobe-$method" --mip-chain --format ktx2 --size 256 \
-      --lobe "$lobe" --method "$method" --quiet
-    seconds=$(python3 -c "import json,sys; m=json.load(open(sys.argv[1])); print('%.2f' % sum(o['seconds'] for o in m['outputs'] if o['kind']=='reflection_chain'))" "$out/$lobe-$method/manifest.json")
-    printf '| %s | %s | %s |\n' "$lobe" "$method" "$seconds"
-  done
+median() { printf '%s\n' "$@" | sort -g | awk '{a[NR] = $1} END {print a[int((NR + 1) / 2)]}'; }
+printf '| chain | method | CPU s per run | median |\n|---|---|---|---:|\n'
+for method in $methods; do
+    phong=() ggx=()
+    for _ in $(seq "$runs"); do
+        for lobe in phong ggx; do
+            cpu=$( { /usr/bin/time -f '%U %S' "$bin" "$probe" -o "$out/$lobe" --mip-chain \
+                --format ktx2 --size 256 --lobe "$lobe" --method "$method" --quiet; } 2>&1 |
+                awk 'END {print $1 + $2}')
+            if [[ $lobe == phong ]]; then phong+=("$cpu"); else ggx+=("$cpu"); fi
+        done
+    done
+    mp=$(median "${phong[@]}") mg=$(median "${ggx[@]}")
+    printf '| phong | %s | %s | %s |\n' "$method" "${phong[*]}" "$mp"
+    printf '| ggx | %s | %s | %s |\n' "$method" "${ggx[*]}" "$mg"
+    printf '| ggx / phong | %s | | %s |\n' "$method" "$(awk -v g="$mg" -v p="$mp" 'BEGIN {printf "%.2f", g / p}')"
 done

@@ -13,7 +13,7 @@
 
 use crate::envmap::{Grid, Pyramid};
 use crate::prefilter::accurate::{weight_path, WeightPath};
-use crate::prefilter::reduced::{check_grid, check_is_coarser};
+use crate::prefilter::reduced::{check_grid, check_is_coarser, Form};
 use crate::prefilter::sh::{
     cube_nodes, sh_truncation_error, sh_truncation_errors, WINDOW_MIN_TRUNCATION,
 };
@@ -70,6 +70,19 @@ pub const SH_RECONSTRUCT_RATE: f64 = 1.0e9;
 /// model, 0.76 % measured) off the method.
 pub const REDUCED_PRIOR: f64 = 1.0;
 
+/// The split form's prior error at pyramid level `j` is this times the
+/// tail's share times the level's widest texel over the near cone's
+/// radius (the tail's light moved by up to half a texel where the lobe
+/// falls as `theta^-4`, pooled over the map). Fitted on the sweep of
+/// every probe in samples/ and /work/shared/data/probes/ (GGX chains at
+/// 256 and 128, level 1, roughness 1/6 and 1/5, inputs 1024 x 512 to
+/// 256 x 128): the whole output's error at the level taken was 0.06 to
+/// 0.75 times the model (24 chains split; the 0.75 rooitou_park's hard
+/// sun at level 2, 0.31 the two sunsets at level 3), so the prior is the
+/// largest ratio seen. The GGX prior of the plain form had been
+/// optimistic (0.62 % expected, 2.1 % measured at roughness 1/6).
+pub const SPLIT_PRIOR: f64 = 0.75;
+
 /// The accurate method on a check lattice takes this many times what
 /// [`ACCURATE_RATE`] and its kin predict: its texels are about a lobe
 /// width apart, so tiles share little and a cone's spans are many and
@@ -94,10 +107,7 @@ pub fn expected_sh_error(lobe: Lobe, input: Grid, bands: usize) -> f64 {
 /// `h^2 / 24 sqrt(integral (Lap k)^2 / integral k^2)` with `h` the input's
 /// widest texel.
 pub fn midpoint_error(lobe: Lobe, input: Grid) -> f64 {
-    let h = match input {
-        Grid::Equirect { width, height } => (PI / height as f64).max(2.0 * PI / width as f64),
-        Grid::Cube { size } => 2.0 / size as f64,
-    };
+    let h = widest_texel(input);
     h * h / 24.0 * lobe.laplacian_ratio().sqrt()
 }
 
@@ -163,26 +173,61 @@ pub fn reduced_estimate(
     bounds: Bounds,
     max_error: f64,
 ) -> Option<ReducedEstimate> {
-    if !check_is_coarser(lobe, output) {
+    if !check_is_coarser(lobe, bounds, output) {
         return None;
     }
     let grids = Pyramid::level_grids(input);
-    let midpoint = midpoint_error(lobe, input);
-    let prior = |j: usize| REDUCED_PRIOR * (4f64.powi(j as i32) - 1.0) * midpoint;
+    let form = Form::of(lobe, bounds);
+    let prior = |j: usize| reduced_prior(input, lobe, form, j);
     let level = (1..grids.len())
         .take_while(|&j| prior(j) <= max_error)
         .last()?;
-    let check = check_grid(lobe);
+    let check = check_grid(lobe, bounds);
+    // One level's map on `grid`, the full input's near cone included.
+    let level_seconds = |grid: Grid, level: Grid| {
+        let far = accurate_seconds(level, lobe, grid, bounds);
+        match form {
+            Form::Plain => far,
+            Form::Split { share, .. } => {
+                let near =
+                    |from: Grid| accurate_seconds(from, lobe, grid, Bounds::Tolerance(share));
+                far + near(level) + near(input)
+            }
+        }
+    };
     let tried = (level + 1).min(grids.len() - 1);
-    let checks: f64 = std::iter::once(input)
-        .chain((1..=tried).map(|j| grids[j]))
-        .map(|grid| CHECK_COST_FACTOR * accurate_seconds(grid, lobe, check, bounds))
-        .sum();
+    let checks: f64 = CHECK_COST_FACTOR
+        * (accurate_seconds(input, lobe, check, bounds)
+            + (1..=tried)
+                .map(|j| level_seconds(check, grids[j]))
+                .sum::<f64>());
     Some(ReducedEstimate {
         level,
         error: prior(level),
-        seconds: accurate_seconds(grids[level], lobe, output, bounds) + checks,
+        seconds: level_seconds(output, grids[level]) + checks,
     })
+}
+
+/// The reduced method's prior error at pyramid level `j` of `input` in
+/// `form`: [`REDUCED_PRIOR`] `(4^j - 1)` times the midpoint term for the
+/// plain form, [`SPLIT_PRIOR`] times the tail's share times the level's
+/// texel width over the near cone's radius for the split form.
+pub(super) fn reduced_prior(input: Grid, lobe: Lobe, form: Form, j: usize) -> f64 {
+    match form {
+        Form::Plain => REDUCED_PRIOR * (4f64.powi(j as i32) - 1.0) * midpoint_error(lobe, input),
+        Form::Split { share, radius, .. } => {
+            SPLIT_PRIOR * share * widest_texel(input) * 2f64.powi(j as i32) / radius
+        }
+    }
+}
+
+/// The widest texel of a grid, radians: `pi / H` (or `2 pi / W`) on an
+/// equirect grid, `2 / N` at a cube face's centre.
+fn widest_texel(input: Grid) -> f64 {
+    match input {
+        Grid::Equirect { width, height } => (PI / height as f64).max(2.0 * PI / width as f64),
+        Grid::Cube { size } => 2.0 / size as f64,
+    }
 }
 
 /// The accurate method's expected thread-seconds for one output.

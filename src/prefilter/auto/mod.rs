@@ -70,6 +70,10 @@
 //!   coarser than the output; priced as the level's accurate sums onto
 //!   the output plus the check (the accurate method and levels 1 to `j +
 //!   1` on the lattice, at [`CHECK_COST_FACTOR`](cost::CHECK_COST_FACTOR) times the rate model).
+//!   In the split form (GGX's heavy tail, `reduced.rs`) the prior is
+//!   [`SPLIT_PRIOR`](cost::SPLIT_PRIOR) times the tail's share times the
+//!   level's texel width over the near cone's radius, fitted on a sweep
+//!   of 40 chains, and the cost adds the two near-cone sums.
 //!   Without SH, each output takes the faster of accurate and reduced.
 //!   The method then measures its error before it uses a level, so a
 //!   wrong prior costs the check, never accuracy.
