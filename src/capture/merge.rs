@@ -48,6 +48,7 @@ use super::vignetting::Vignetting;
 use super::Frame;
 use crate::envmap::{EnvMap, Grid, Rgb};
 use glam::{DQuat, DVec3};
+use std::f64::consts::PI;
 use rayon::prelude::*;
 
 /// Width of the feathering ramp, as a fraction of the frame's smaller side.
@@ -113,7 +114,7 @@ pub fn locate(camera: &Camera, q_inv: DQuat, d: DVec3, feather_px: f64) -> Optio
 /// The four pixels around image point `(x, y)` and their bilinear weights.
 pub fn bilinear_taps(camera: &Camera, x: f64, y: f64) -> [((usize, usize), f64); 4] {
     let (fx, fy) = (x - 0.5, y - 0.5);
-    let (x0, y0) = (fx.floor(), fy.floor());
+    let (x0, y0) = (floor(fx), floor(fy));
     let (ax, ay) = (fx - x0, fy - y0);
     let clamp_x = |v: f64| (v.max(0.0) as usize).min(camera.width - 1);
     let clamp_y = |v: f64| (v.max(0.0) as usize).min(camera.height - 1);
@@ -125,6 +126,28 @@ pub fn bilinear_taps(camera: &Camera, x: f64, y: f64) -> [((usize, usize), f64);
         ((xa, yb), (1.0 - ax) * ay),
         ((xb, yb), ax * ay),
     ]
+}
+
+/// `v.floor()` without libm's call (the build targets no SSE4.1 rounding
+/// instruction): the truncation, less one where it rounded up. The same
+/// value for every finite `v` of magnitude under 2^52 (image points are),
+/// and NaN and infinities go through `floor` itself. A truncation to zero
+/// from below 0 gives -1 as `floor` does; from `-0.0` it gives `-0.0`'s
+/// floor `-0.0` back, since `-0.0` is not below 0.
+fn floor(v: f64) -> f64 {
+    if v.abs() < 4_503_599_627_370_496.0 {
+        let t = v as i64 as f64;
+        if t > v {
+            t - 1.0
+        } else if t == 0.0 {
+            // Keep the sign of a zero (floor(-0.0) is -0.0).
+            v * 0.0
+        } else {
+            t
+        }
+    } else {
+        v.floor()
+    }
 }
 
 struct Prepared<'a> {
@@ -162,13 +185,23 @@ pub fn merge(
             cos_radius: corner - 1e-9,
         })
         .collect();
+    // The texel direction `(sin t cos p, cos t, sin t sin p)` of
+    // CONVENTIONS section 2, its row's and column's sines and cosines
+    // computed once (the same arguments, so the same bits as
+    // `Grid::texel_dir`).
+    let columns: Vec<(f64, f64)> = (0..width)
+        .map(|i| (2.0 * PI * ((i as f64 + 0.5) / width as f64 - 0.5)).sin_cos())
+        .collect();
     let rows: Vec<Vec<(Rgb, TexelState)>> = (0..height)
         .into_par_iter()
         .map(|j| {
-            let row = (0..width)
-                .map(|i| {
-                    let d = grid.texel_dir(j * width + i);
-                    merge_texel(&prepared, camera, vignetting, response, clip, d, feather_px)
+            let (st, ct) = (PI * ((j as f64 + 0.5) / height as f64)).sin_cos();
+            let seen_by = row_frames(&prepared, st, ct);
+            let row = columns
+                .iter()
+                .map(|&(sp, cp)| {
+                    let d = DVec3::new(st * cp, ct, st * sp);
+                    merge_texel(&seen_by, camera, vignetting, response, clip, d, feather_px)
                 })
                 .collect();
             rows_done(1);
@@ -207,8 +240,25 @@ pub fn merge(
     }
 }
 
+/// The frames, in their order, whose cone can reach the row of polar
+/// angle `t` (`st = sin t >= 0`, `ct = cos t`): on the row `axis . d = a_y
+/// ct + st (a_x cos p + a_z sin p)`, at most `a_y ct + st hypot(a_x, a_z)`,
+/// so a frame whose bound falls short of its cone (by more than
+/// [`ROW_SLACK`], many times the dot product's rounding) fails the
+/// per-texel test at every texel of the row and is left out of it.
+fn row_frames<'p, 'a>(frames: &'p [Prepared<'a>], st: f64, ct: f64) -> Vec<&'p Prepared<'a>> {
+    frames
+        .iter()
+        .filter(|f| f.axis.y * ct + st * f.axis.x.hypot(f.axis.z) + ROW_SLACK >= f.cos_radius)
+        .collect()
+}
+
+/// Slack of [`row_frames`]' bound: rounding of a three-term dot product of
+/// unit vectors is under 1e-15.
+const ROW_SLACK: f64 = 1e-12;
+
 fn merge_texel(
-    frames: &[Prepared],
+    frames: &[&Prepared],
     camera: &Camera,
     vignetting: &Vignetting,
     response: &InverseResponse,
@@ -230,7 +280,10 @@ fn merge_texel(
             continue;
         };
         let taps = bilinear_taps(camera, x, y);
-        let codes = taps.map(|((px, py), _)| f.placed.frame.pixel(px, py));
+        let codes = [0, 1, 2, 3].map(|k| {
+            let ((px, py), _) = taps[k];
+            f.placed.frame.pixel(px, py)
+        });
         let lt = f.placed.ln_t;
         let gain = vignetting.ln_gain(x, y);
         let mut plain = [0.0f64; 3];

@@ -74,9 +74,10 @@ pub struct Prepared<'a> {
     pub corners: Vec<(usize, usize)>,
     /// The green channel's noise, codes (module rules).
     pub noise: f64,
-    /// Per pixel, whether it lies outside the lens's image circle (only
-    /// for a camera with one: [`outside_mask`], shared by every frame).
-    outside: Option<&'a [bool]>,
+    /// Per pixel, row by row, its log intensity ([`Prepared::log`]): read
+    /// through `log_of` and the image circle once, so that matching, which
+    /// samples every frame many times over, reads one value a tap.
+    logs: Vec<f32>,
 }
 
 /// Per pixel of `camera`'s frames, whether it lies outside the image
@@ -108,12 +109,21 @@ impl<'a> Prepared<'a> {
                 response.ln(z, 1) as f32
             }
         });
+        let logs = (0..frame.width * frame.height)
+            .map(|k| {
+                if outside.is_some_and(|o| o[k]) {
+                    f32::NAN
+                } else {
+                    log_of[usize::from(frame.codes[3 * k + 1])]
+                }
+            })
+            .collect();
         let mut p = Prepared {
             frame,
             log_of,
             corners: Vec::new(),
             noise,
-            outside,
+            logs,
         };
         p.corners = p.find_corners();
         p
@@ -121,11 +131,7 @@ impl<'a> Prepared<'a> {
 
     /// The log intensity of pixel `(x, y)`, `NaN` where unusable.
     pub fn log(&self, x: usize, y: usize) -> f32 {
-        let k = y * self.frame.width + x;
-        if self.outside.is_some_and(|o| o[k]) {
-            return f32::NAN;
-        }
-        self.log_of[usize::from(self.frame.codes[3 * k + 1])]
+        self.logs[y * self.frame.width + x]
     }
 
     /// The bilinear log intensity at image point `(x, y)` (pixel units,
@@ -133,17 +139,24 @@ impl<'a> Prepared<'a> {
     /// tap is unusable or outside the frame.
     pub fn sample(&self, x: f64, y: f64) -> f32 {
         let (fx, fy) = (x - 0.5, y - 0.5);
-        let (x0, y0) = (fx.floor(), fy.floor());
-        if x0 < 0.0 || y0 < 0.0 {
+        // floor(v) < 0 exactly when v < 0; for v >= 0 the truncating cast
+        // is the floor (and saturates far out, which the size test below
+        // refuses), without a call to libm's floor.
+        if !(fx >= 0.0 && fy >= 0.0) {
+            // A NaN coordinate went on to NaN weights before: NaN either way.
             return f32::NAN;
         }
-        let (x0, y0) = (x0 as usize, y0 as usize);
-        if x0 + 1 >= self.frame.width || y0 + 1 >= self.frame.height {
+        let (x0, y0) = (fx as usize, fy as usize);
+        let w = self.frame.width;
+        if x0 + 1 >= w || y0 + 1 >= self.frame.height {
             return f32::NAN;
         }
         let (ax, ay) = ((fx - x0 as f64) as f32, (fy - y0 as f64) as f32);
-        let top = self.log(x0, y0) * (1.0 - ax) + self.log(x0 + 1, y0) * ax;
-        let bottom = self.log(x0, y0 + 1) * (1.0 - ax) + self.log(x0 + 1, y0 + 1) * ax;
+        let k = y0 * w + x0;
+        let (upper, lower) = (&self.logs[k..k + 2], &self.logs[k + w..k + w + 2]);
+        let (l00, l10, l01, l11) = (upper[0], upper[1], lower[0], lower[1]);
+        let top = l00 * (1.0 - ax) + l10 * ax;
+        let bottom = l01 * (1.0 - ax) + l11 * ax;
         top * (1.0 - ay) + bottom * ay
     }
 

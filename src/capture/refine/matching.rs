@@ -327,37 +327,66 @@ fn smooth(src: &[f32], wide: usize, dst: &mut [f32]) {
 /// where the window holds an unusable sample or is flat.
 fn correlate(sc: &mut Search, t: &[f64], side: usize, span: usize, n: f64) {
     let w = 2 * PATCH + 1;
-    sc.dot.iter_mut().for_each(|d| *d = 0.0);
-    // Offsets innermost, so that the inner loop runs along a grid row.
-    for r in 0..w {
-        for c in 0..w {
-            let tv = t[r * w + c] as f32;
-            for oy in 0..span {
-                let start = (oy + r) * side + c;
-                let row = &sc.grid[start..start + span];
-                let acc = &mut sc.dot[oy * span..(oy + 1) * span];
-                for (a, &g) in acc.iter_mut().zip(row) {
-                    *a += tv * g;
+    let tv: Vec<f32> = t.iter().map(|&v| v as f32).collect();
+    // Each offset's dot product sums `tv * g` over the template in row
+    // order, one product at a time (f32, no fused multiply-add): the
+    // offsets of one row of the score grid are taken [`LANES`] at a time
+    // with their sums held in registers through the whole template, in the
+    // same order of terms as one offset alone, so the same bits.
+    for oy in 0..span {
+        if span < LANES {
+            for ox in 0..span {
+                let mut acc = 0.0f32;
+                for r in 0..w {
+                    let base = (oy + r) * side + ox;
+                    for c in 0..w {
+                        acc += tv[r * w + c] * sc.grid[base + c];
+                    }
+                }
+                sc.dot[oy * span + ox] = acc;
+            }
+            continue;
+        }
+        // Blocks at 0, LANES, 2 LANES, ... and a last one ending at the
+        // row's end (overlapping the one before: an offset computed twice
+        // comes out the same both times).
+        let mut ox = 0;
+        loop {
+            let start = ox.min(span - LANES);
+            let mut acc = [0.0f32; LANES];
+            for r in 0..w {
+                let base = (oy + r) * side + start;
+                for c in 0..w {
+                    let t = tv[r * w + c];
+                    let row = &sc.grid[base + c..base + c + LANES];
+                    for (a, &g) in acc.iter_mut().zip(row) {
+                        *a += t * g;
+                    }
                 }
             }
+            sc.dot[oy * span + start..oy * span + start + LANES].copy_from_slice(&acc);
+            if start + LANES == span {
+                break;
+            }
+            ox += LANES;
         }
     }
     let stride = side + 1;
-    let rect = |x: usize, y: usize, at: &dyn Fn(usize) -> f64| {
-        at((y + w) * stride + x + w) + at(y * stride + x)
-            - at(y * stride + x + w)
-            - at((y + w) * stride + x)
-    };
     for oy in 0..span {
         for ox in 0..span {
             let k = oy * span + ox;
-            let bad = rect(ox, oy, &|i| f64::from(sc.bad[i]));
-            if bad > 0.0 {
+            // The window's corners in the summed-area tables.
+            let (a, b) = ((oy + w) * stride + ox + w, oy * stride + ox);
+            let (c, d) = (oy * stride + ox + w, (oy + w) * stride + ox);
+            // Counts, exact in either type.
+            if u64::from(sc.bad[a]) + u64::from(sc.bad[b])
+                > u64::from(sc.bad[c]) + u64::from(sc.bad[d])
+            {
                 sc.scores[k] = f64::NAN;
                 continue;
             }
-            let sb = rect(ox, oy, &|i| sc.sum[i]);
-            let var = rect(ox, oy, &|i| sc.sum2[i]) - sb * sb / n;
+            let sb = sc.sum[a] + sc.sum[b] - sc.sum[c] - sc.sum[d];
+            let var = sc.sum2[a] + sc.sum2[b] - sc.sum2[c] - sc.sum2[d] - sb * sb / n;
             // The template has zero mean, so its dot product with the
             // window needs no mean removed from the window.
             sc.scores[k] = if var > n * FLAT * FLAT {
@@ -368,6 +397,9 @@ fn correlate(sc: &mut Search, t: &[f64], side: usize, span: usize, n: f64) {
         }
     }
 }
+
+/// Offsets whose dot products [`correlate`] accumulates together.
+const LANES: usize = 8;
 
 struct Peak {
     /// Offset within the score grid, sub-pixel.
