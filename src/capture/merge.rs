@@ -48,8 +48,8 @@ use super::vignetting::Vignetting;
 use super::Frame;
 use crate::envmap::{EnvMap, Grid, Rgb};
 use glam::{DQuat, DVec3};
-use std::f64::consts::PI;
 use rayon::prelude::*;
+use std::f64::consts::PI;
 
 /// Width of the feathering ramp, as a fraction of the frame's smaller side.
 pub const FEATHER_FRACTION: f64 = 0.1;

@@ -168,6 +168,10 @@ struct Search {
     /// Template dot products per offset, `span x span`.
     dot: Vec<f32>,
     scores: Vec<f64>,
+    /// One row of the pinhole resampling ([`resample`]), `side + 2` long:
+    /// the homography's column terms, then the row's directions and image
+    /// points.
+    row: [Vec<f64>; 5],
 }
 
 /// Matches frame `i`'s corners in frame `j` under the predicted rotation
@@ -195,6 +199,7 @@ pub fn match_pair(
         bad: vec![0; (side + 1) * (side + 1)],
         dot: vec![0.0; span * span],
         scores: vec![f64::NAN; span * span],
+        row: std::array::from_fn(|_| vec![0.0; side + 2]),
     };
     let mut found = Vec::new();
     let mut t = vec![0.0f64; w * w];
@@ -269,13 +274,17 @@ fn resample(
 ) {
     let r = reach as f64 + 1.0;
     let wide = side + 2;
-    for v in 0..wide {
-        for u in 0..wide {
-            let d = warp.dir(centre.0 + u as f64 - r, centre.1 + v as f64 - r);
-            sc.wide[v * wide + u] = match warp.project(d) {
-                Some((sx, sy)) => pj.sample(sx, sy),
-                None => f32::NAN,
-            };
+    if warp.camera.lens == Lens::Pinhole {
+        pinhole_rows(sc, warp, pj, centre, r, wide);
+    } else {
+        for v in 0..wide {
+            for u in 0..wide {
+                let d = warp.dir(centre.0 + u as f64 - r, centre.1 + v as f64 - r);
+                sc.wide[v * wide + u] = match warp.project(d) {
+                    Some((sx, sy)) => pj.sample(sx, sy),
+                    None => f32::NAN,
+                };
+            }
         }
     }
     smooth(&sc.wide, wide, &mut sc.grid);
@@ -301,6 +310,57 @@ fn resample(
             sc.sum[k] = sc.sum[v * stride + u + 1] + rs;
             sc.sum2[k] = sc.sum2[v * stride + u + 1] + rs2;
             sc.bad[k] = sc.bad[v * stride + u + 1] + rb;
+        }
+    }
+}
+
+/// [`resample`]'s grid for a pinhole, row by row: the same operations as
+/// `warp.project(warp.dir(x, y))` of each point in the same order (the
+/// homography `m (x, y, 1)` as glam's product forms it, `(m_x x + m_y y)
+/// + m_z`, then the division by `-z` and the intrinsics), each done for a
+/// whole row at a time, so that the divisions and products run two to a
+/// vector instruction, with the same bits as one at a time.
+fn pinhole_rows(
+    sc: &mut Search,
+    warp: &Warp,
+    pj: &Prepared,
+    centre: (f64, f64),
+    r: f64,
+    wide: usize,
+) {
+    let (m, cam) = (warp.m, &warp.camera);
+    let [xs, dx, dy, dz, _] = &mut sc.row;
+    for (u, x) in xs.iter_mut().enumerate() {
+        *x = centre.0 + u as f64 - r;
+    }
+    for v in 0..wide {
+        let y = centre.1 + v as f64 - r;
+        let (by, bz) = (m.y_axis * y, m.z_axis * 1.0);
+        for (((x, ox), oy), oz) in xs
+            .iter()
+            .zip(dx.iter_mut())
+            .zip(dy.iter_mut())
+            .zip(dz.iter_mut())
+        {
+            let a = m.x_axis * *x;
+            *ox = (a.x + by.x) + bz.x;
+            *oy = (a.y + by.y) + bz.y;
+            *oz = (a.z + by.z) + bz.z;
+        }
+        // The image point, in place: x into dx, y into dy.
+        for ((ox, oy), &oz) in dx.iter_mut().zip(dy.iter_mut()).zip(dz.iter()) {
+            let (xn, yn) = (*ox / -oz, *oy / -oz);
+            *ox = cam.cx + cam.fx * xn;
+            *oy = cam.cy - cam.fy * yn;
+        }
+        let out = &mut sc.wide[v * wide..(v + 1) * wide];
+        for (((o, &sx), &sy), &z) in out.iter_mut().zip(dx.iter()).zip(dy.iter()).zip(dz.iter()) {
+            // Camera::project: behind the camera (z >= 0) is not seen.
+            *o = if z >= 0.0 {
+                f32::NAN
+            } else {
+                pj.sample(sx, sy)
+            };
         }
     }
 }
