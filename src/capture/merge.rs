@@ -659,6 +659,93 @@ mod tests {
         assert!(left > 10 && right > 10, "{left} {right}");
     }
 
+    /// The floor without libm is `f64::floor`, bit for bit, through zero
+    /// of either sign, integers, halves, values just below integers and
+    /// past 2^52.
+    #[test]
+    fn floor_is_the_floor() {
+        let mut values = vec![0.0, -0.0, 1e-300, -1e-300, 4.5e15, -4.5e15, 1e300, -1e300];
+        for k in -2000i32..2000 {
+            let v = f64::from(k) * 0.25;
+            values.extend([v, v.next_down(), v.next_up(), v + 0.1, v - 0.1]);
+        }
+        for v in values {
+            assert_eq!(floor(v).to_bits(), v.floor().to_bits(), "{v:e}");
+        }
+        assert!(floor(f64::NAN).is_nan());
+        assert_eq!(floor(f64::NEG_INFINITY), f64::NEG_INFINITY);
+    }
+
+    /// Which texels a frame sees, against a twin written from CONVENTIONS
+    /// without the merge's culling: texel `(i, j)` of a `W x W/2` map looks
+    /// along `(sin t cos p, cos t, sin t sin p)`, `t = pi (j + 0.5) / H`, `p
+    /// = 2 pi ((i + 0.5) / W - 0.5)`; turned into the camera by `q^-1`, in
+    /// front of it (`z < 0`), it lands at `(cx + f x / -z, cy - f y / -z)`,
+    /// seen when inside the frame. Frames look at the horizon, up, down and
+    /// across the seam at `p = pi`; texels within 1e-6 pixels of a frame's
+    /// border are left out of the comparison (rounding decides them).
+    #[test]
+    fn seen_texels_are_the_frames_footprints() {
+        let cam = Camera::from_hfov(40, 30, 70.0);
+        let frame = Frame::grey(40, 30, |_, _| 128);
+        let qs = [
+            DQuat::IDENTITY,
+            DQuat::from_rotation_x(1.45),
+            DQuat::from_rotation_x(-1.5) * DQuat::from_rotation_z(0.3),
+            DQuat::from_rotation_y(-std::f64::consts::FRAC_PI_2) * DQuat::from_rotation_x(0.4),
+            DQuat::from_rotation_y(2.0) * DQuat::from_rotation_x(-0.7),
+        ];
+        let placed: Vec<Placed> = qs
+            .iter()
+            .map(|&q| Placed {
+                frame: &frame,
+                q,
+                ln_t: 0.0,
+            })
+            .collect();
+        let response = Curve::Gamma22.inverse_response();
+        let width = 360;
+        let m = merge(
+            &placed,
+            &cam,
+            &Vignetting::None,
+            &response,
+            &Clip::EXACT,
+            width,
+            Fill::None,
+            &|_| {},
+        );
+        let height = width / 2;
+        let (mut seen, mut compared) = (0, 0);
+        for j in 0..height {
+            for i in 0..width {
+                let t = std::f64::consts::PI * (j as f64 + 0.5) / height as f64;
+                let p = 2.0 * std::f64::consts::PI * ((i as f64 + 0.5) / width as f64 - 0.5);
+                let d = DVec3::new(t.sin() * p.cos(), t.cos(), t.sin() * p.sin());
+                let mut sees = false;
+                let mut near_edge = false;
+                for q in &qs {
+                    let c = q.inverse() * d;
+                    if c.z >= 0.0 {
+                        continue;
+                    }
+                    let (x, y) = (cam.cx + cam.fx * c.x / -c.z, cam.cy - cam.fy * c.y / -c.z);
+                    let b = x.min(40.0 - x).min(y).min(30.0 - y);
+                    near_edge |= b.abs() < 1e-6;
+                    sees |= b > 0.0;
+                }
+                if near_edge {
+                    continue;
+                }
+                compared += 1;
+                let got = m.state[j * width + i] != TexelState::Unseen;
+                assert_eq!(got, sees, "texel ({i}, {j})");
+                seen += usize::from(sees);
+            }
+        }
+        assert!(seen > 1000 && compared > width * height - 50, "{seen} {compared}");
+    }
+
     #[test]
     fn fills_reach_every_texel() {
         let (w, h) = (16, 8);

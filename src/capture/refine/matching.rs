@@ -174,6 +174,22 @@ struct Search {
     row: [Vec<f64>; 5],
 }
 
+impl Search {
+    /// Scratch for a grid of side `side` and `span x span` offsets.
+    fn new(side: usize, span: usize) -> Search {
+        Search {
+            wide: vec![0.0; (side + 2) * (side + 2)],
+            grid: vec![0.0; side * side],
+            sum: vec![0.0; (side + 1) * (side + 1)],
+            sum2: vec![0.0; (side + 1) * (side + 1)],
+            bad: vec![0; (side + 1) * (side + 1)],
+            dot: vec![0.0; span * span],
+            scores: vec![f64::NAN; span * span],
+            row: std::array::from_fn(|_| vec![0.0; side + 2]),
+        }
+    }
+}
+
 /// Matches frame `i`'s corners in frame `j` under the predicted rotation
 /// `r_ij` (camera `i` to camera `j`), searching `search` pixels around each
 /// prediction; the edge, or `None` with fewer than [`MIN_INLIERS`].
@@ -191,16 +207,7 @@ pub fn match_pair(
     let n = (w * w) as f64;
     let warp = Warp::new(r_ij, camera);
     let inside = |x: f64, y: f64, m: f64| camera.border_distance(x, y) >= m;
-    let mut sc = Search {
-        wide: vec![0.0; (side + 2) * (side + 2)],
-        grid: vec![0.0; side * side],
-        sum: vec![0.0; (side + 1) * (side + 1)],
-        sum2: vec![0.0; (side + 1) * (side + 1)],
-        bad: vec![0; (side + 1) * (side + 1)],
-        dot: vec![0.0; span * span],
-        scores: vec![f64::NAN; span * span],
-        row: std::array::from_fn(|_| vec![0.0; side + 2]),
-    };
+    let mut sc = Search::new(side, span);
     let mut found = Vec::new();
     let mut t = vec![0.0f64; w * w];
     let mut raw = vec![0.0f32; (w + 2) * (w + 2)];
@@ -664,7 +671,120 @@ pub fn rotation_from_two(a: [DVec3; 2], b: [DVec3; 2]) -> Option<DQuat> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::capture::clip::Clip;
     use crate::capture::orientation::angle_between_deg;
+    use crate::capture::simulate::Curve;
+    use crate::capture::Frame;
+
+    /// The pinhole fast path of the resampling against a twin written from
+    /// CONVENTIONS: image point `(x, y)` of camera `i` looks along `((x -
+    /// cx) / fx, -(y - cy) / fy, -1)`, turned by `R` into camera `j`, which
+    /// sees it at `(cx + fx X / -Z, cy - fy Y / -Z)`; its value is the
+    /// bilinear mean of the green codes' `g(z)` around that point (pixel
+    /// centres at `+0.5`). Every one of the `(side + 2)^2` samples agrees
+    /// to f32 rounding, for two rotations and two search sizes.
+    #[test]
+    fn pinhole_resampling_is_the_projection_and_bilinear_read() {
+        let cam = Camera::from_hfov(96, 72, 60.0);
+        let frame = Frame::grey(96, 72, |x, y| {
+            (60.0 + 50.0 * ((x as f64) * 0.37).sin() + 40.0 * ((y as f64) * 0.23).cos()) as u8
+        });
+        let response = Curve::Gamma22.inverse_response();
+        let pj = Prepared::new(&frame, None, &response, &Clip::EXACT, 0.0);
+        let g = |px: usize, py: usize| response.ln(frame.pixel(px, py)[1], 1);
+        for (r_ij, search) in [
+            (DQuat::from_rotation_y(0.05) * DQuat::from_rotation_x(-0.02), 3),
+            (DQuat::from_rotation_z(0.1) * DQuat::from_rotation_y(-0.03), 9),
+        ] {
+            let side = 2 * (PATCH + search) + 1;
+            let mut sc = Search::new(side, 2 * search + 1);
+            let warp = Warp::new(r_ij, &cam);
+            let centre = (47.5, 35.5);
+            resample(&mut sc, &warp, &pj, centre, side, PATCH + search);
+            let reach = (PATCH + search) as f64 + 1.0;
+            let wide = side + 2;
+            let mut compared = 0;
+            for v in 0..wide {
+                for u in 0..wide {
+                    let (x, y) = (centre.0 + u as f64 - reach, centre.1 + v as f64 - reach);
+                    let a = DVec3::new((x - cam.cx) / cam.fx, -(y - cam.cy) / cam.fy, -1.0);
+                    let d = r_ij * a;
+                    let (sx, sy) = (cam.cx + cam.fx * d.x / -d.z, cam.cy - cam.fy * d.y / -d.z);
+                    let (fx, fy) = (sx - 0.5, sy - 0.5);
+                    let (x0, y0) = (fx.floor() as usize, fy.floor() as usize);
+                    let (ax, ay) = (fx - fx.floor(), fy - fy.floor());
+                    let want = (1.0 - ay) * ((1.0 - ax) * g(x0, y0) + ax * g(x0 + 1, y0))
+                        + ay * ((1.0 - ax) * g(x0, y0 + 1) + ax * g(x0 + 1, y0 + 1));
+                    let got = f64::from(sc.wide[v * wide + u]);
+                    assert!((got - want).abs() < 1e-5, "({u}, {v}): {got} vs {want}");
+                    compared += 1;
+                }
+            }
+            assert_eq!(compared, wide * wide);
+        }
+    }
+
+    /// The correlation's blocked dot products against the plain NCC
+    /// written out in f64 (`sum t g / sqrt(sum g^2 - (sum g)^2 / n)` over
+    /// each window, the template of zero mean and unit norm), for a search
+    /// narrower than a block and one whose last block overlaps the one
+    /// before; a window holding an unusable sample is `NaN`.
+    #[test]
+    fn blocked_correlation_is_the_plain_ncc() {
+        let w = 2 * PATCH + 1;
+        let n = (w * w) as f64;
+        for search in [2usize, 12] {
+            let (side, span) = (2 * (PATCH + search) + 1, 2 * search + 1);
+            let mut sc = Search::new(side, span);
+            let value = |u: usize, v: usize| {
+                ((u * 7 + v * 13) % 17) as f32 * 0.1 + ((u * v) % 5) as f32 * 0.03
+            };
+            sc.grid = (0..side * side).map(|k| value(k % side, k / side)).collect();
+            // One unusable sample (grid 0, counted bad) near a corner.
+            let hole = (1, side - 2);
+            sc.grid[hole.1 * side + hole.0] = 0.0;
+            let stride = side + 1;
+            for v in 0..side {
+                for u in 0..side {
+                    let k = (v + 1) * stride + u + 1;
+                    let g = f64::from(sc.grid[v * side + u]);
+                    let isbad = u32::from((u, v) == hole);
+                    sc.sum[k] = sc.sum[k - 1] + sc.sum[k - stride] - sc.sum[k - stride - 1] + g;
+                    sc.sum2[k] =
+                        sc.sum2[k - 1] + sc.sum2[k - stride] - sc.sum2[k - stride - 1] + g * g;
+                    sc.bad[k] = sc.bad[k - 1] + sc.bad[k - stride] - sc.bad[k - stride - 1] + isbad;
+                }
+            }
+            let mut t: Vec<f64> = (0..w * w).map(|k| ((k * 31) % 11) as f64 - 5.0).collect();
+            let mean = t.iter().sum::<f64>() / n;
+            t.iter_mut().for_each(|v| *v -= mean);
+            let norm = t.iter().map(|v| v * v).sum::<f64>().sqrt();
+            t.iter_mut().for_each(|v| *v /= norm);
+            correlate(&mut sc, &t, side, span, n);
+            let t32: Vec<f64> = t.iter().map(|&v| f64::from(v as f32)).collect();
+            for oy in 0..span {
+                for ox in 0..span {
+                    let got = sc.scores[oy * span + ox];
+                    let holed = (ox..ox + w).contains(&hole.0) && (oy..oy + w).contains(&hole.1);
+                    if holed {
+                        assert!(got.is_nan(), "({ox}, {oy})");
+                        continue;
+                    }
+                    let (mut dot, mut s1, mut s2) = (0.0, 0.0, 0.0);
+                    for r in 0..w {
+                        for c in 0..w {
+                            let g = f64::from(sc.grid[(oy + r) * side + ox + c]);
+                            dot += t32[r * w + c] * g;
+                            s1 += g;
+                            s2 += g * g;
+                        }
+                    }
+                    let want = dot / (s2 - s1 * s1 / n).sqrt();
+                    assert!((got - want).abs() < 1e-5, "({ox}, {oy}): {got} vs {want}");
+                }
+            }
+        }
+    }
 
     /// Bearings turned by a known rotation come back from Kabsch exactly,
     /// and from two of them.
