@@ -323,8 +323,8 @@ fn resample(
 
 /// [`resample`]'s grid for a pinhole, row by row: the same operations as
 /// `warp.project(warp.dir(x, y))` of each point in the same order (the
-/// homography `m (x, y, 1)` as glam's product forms it, `(m_x x + m_y y)
-/// + m_z`, then the division by `-z` and the intrinsics), each done for a
+/// homography `m (x, y, 1)` as glam's product forms it, `(m_x x + m_y y) +
+/// m_z`, then the division by `-z` and the intrinsics), each done for a
 /// whole row at a time, so that the divisions and products run two to a
 /// vector instruction, with the same bits as one at a time.
 fn pinhole_rows(
