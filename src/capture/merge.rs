@@ -743,7 +743,10 @@ mod tests {
                 seen += usize::from(sees);
             }
         }
-        assert!(seen > 1000 && compared > width * height - 50, "{seen} {compared}");
+        assert!(
+            seen > 1000 && compared > width * height - 50,
+            "{seen} {compared}"
+        );
     }
 
     #[test]

@@ -693,8 +693,14 @@ mod tests {
         let pj = Prepared::new(&frame, None, &response, &Clip::EXACT, 0.0);
         let g = |px: usize, py: usize| response.ln(frame.pixel(px, py)[1], 1);
         for (r_ij, search) in [
-            (DQuat::from_rotation_y(0.05) * DQuat::from_rotation_x(-0.02), 3),
-            (DQuat::from_rotation_z(0.1) * DQuat::from_rotation_y(-0.03), 9),
+            (
+                DQuat::from_rotation_y(0.05) * DQuat::from_rotation_x(-0.02),
+                3,
+            ),
+            (
+                DQuat::from_rotation_z(0.1) * DQuat::from_rotation_y(-0.03),
+                9,
+            ),
         ] {
             let side = 2 * (PATCH + search) + 1;
             let mut sc = Search::new(side, 2 * search + 1);
@@ -739,7 +745,9 @@ mod tests {
             let value = |u: usize, v: usize| {
                 ((u * 7 + v * 13) % 17) as f32 * 0.1 + ((u * v) % 5) as f32 * 0.03
             };
-            sc.grid = (0..side * side).map(|k| value(k % side, k / side)).collect();
+            sc.grid = (0..side * side)
+                .map(|k| value(k % side, k / side))
+                .collect();
             // One unusable sample (grid 0, counted bad) near a corner.
             let hole = (1, side - 2);
             sc.grid[hole.1 * side + hole.0] = 0.0;
