@@ -687,7 +687,7 @@ mod tests {
     fn pinhole_resampling_is_the_projection_and_bilinear_read() {
         let cam = Camera::from_hfov(96, 72, 60.0);
         let frame = Frame::grey(96, 72, |x, y| {
-            (60.0 + 50.0 * ((x as f64) * 0.37).sin() + 40.0 * ((y as f64) * 0.23).cos()) as u8
+            (128.0 + 50.0 * ((x as f64) * 0.37).sin() + 40.0 * ((y as f64) * 0.23).cos()) as u8
         });
         let response = Curve::Gamma22.inverse_response();
         let pj = Prepared::new(&frame, None, &response, &Clip::EXACT, 0.0);
