@@ -168,6 +168,26 @@ struct Search {
     /// Template dot products per offset, `span x span`.
     dot: Vec<f32>,
     scores: Vec<f64>,
+    /// One row of the pinhole resampling ([`resample`]), `side + 2` long:
+    /// the homography's column terms, then the row's directions and image
+    /// points.
+    row: [Vec<f64>; 5],
+}
+
+impl Search {
+    /// Scratch for a grid of side `side` and `span x span` offsets.
+    fn new(side: usize, span: usize) -> Search {
+        Search {
+            wide: vec![0.0; (side + 2) * (side + 2)],
+            grid: vec![0.0; side * side],
+            sum: vec![0.0; (side + 1) * (side + 1)],
+            sum2: vec![0.0; (side + 1) * (side + 1)],
+            bad: vec![0; (side + 1) * (side + 1)],
+            dot: vec![0.0; span * span],
+            scores: vec![f64::NAN; span * span],
+            row: std::array::from_fn(|_| vec![0.0; side + 2]),
+        }
+    }
 }
 
 /// Matches frame `i`'s corners in frame `j` under the predicted rotation
@@ -187,15 +207,7 @@ pub fn match_pair(
     let n = (w * w) as f64;
     let warp = Warp::new(r_ij, camera);
     let inside = |x: f64, y: f64, m: f64| camera.border_distance(x, y) >= m;
-    let mut sc = Search {
-        wide: vec![0.0; (side + 2) * (side + 2)],
-        grid: vec![0.0; side * side],
-        sum: vec![0.0; (side + 1) * (side + 1)],
-        sum2: vec![0.0; (side + 1) * (side + 1)],
-        bad: vec![0; (side + 1) * (side + 1)],
-        dot: vec![0.0; span * span],
-        scores: vec![f64::NAN; span * span],
-    };
+    let mut sc = Search::new(side, span);
     let mut found = Vec::new();
     let mut t = vec![0.0f64; w * w];
     let mut raw = vec![0.0f32; (w + 2) * (w + 2)];
@@ -269,13 +281,17 @@ fn resample(
 ) {
     let r = reach as f64 + 1.0;
     let wide = side + 2;
-    for v in 0..wide {
-        for u in 0..wide {
-            let d = warp.dir(centre.0 + u as f64 - r, centre.1 + v as f64 - r);
-            sc.wide[v * wide + u] = match warp.project(d) {
-                Some((sx, sy)) => pj.sample(sx, sy),
-                None => f32::NAN,
-            };
+    if warp.camera.lens == Lens::Pinhole {
+        pinhole_rows(sc, warp, pj, centre, r, wide);
+    } else {
+        for v in 0..wide {
+            for u in 0..wide {
+                let d = warp.dir(centre.0 + u as f64 - r, centre.1 + v as f64 - r);
+                sc.wide[v * wide + u] = match warp.project(d) {
+                    Some((sx, sy)) => pj.sample(sx, sy),
+                    None => f32::NAN,
+                };
+            }
         }
     }
     smooth(&sc.wide, wide, &mut sc.grid);
@@ -305,6 +321,57 @@ fn resample(
     }
 }
 
+/// [`resample`]'s grid for a pinhole, row by row: the same operations as
+/// `warp.project(warp.dir(x, y))` of each point in the same order (the
+/// homography `m (x, y, 1)` as glam's product forms it, `(m_x x + m_y y) +
+/// m_z`, then the division by `-z` and the intrinsics), each done for a
+/// whole row at a time, so that the divisions and products run two to a
+/// vector instruction, with the same bits as one at a time.
+fn pinhole_rows(
+    sc: &mut Search,
+    warp: &Warp,
+    pj: &Prepared,
+    centre: (f64, f64),
+    r: f64,
+    wide: usize,
+) {
+    let (m, cam) = (warp.m, &warp.camera);
+    let [xs, dx, dy, dz, _] = &mut sc.row;
+    for (u, x) in xs.iter_mut().enumerate() {
+        *x = centre.0 + u as f64 - r;
+    }
+    for v in 0..wide {
+        let y = centre.1 + v as f64 - r;
+        let (by, bz) = (m.y_axis * y, m.z_axis * 1.0);
+        for (((x, ox), oy), oz) in xs
+            .iter()
+            .zip(dx.iter_mut())
+            .zip(dy.iter_mut())
+            .zip(dz.iter_mut())
+        {
+            let a = m.x_axis * *x;
+            *ox = (a.x + by.x) + bz.x;
+            *oy = (a.y + by.y) + bz.y;
+            *oz = (a.z + by.z) + bz.z;
+        }
+        // The image point, in place: x into dx, y into dy.
+        for ((ox, oy), &oz) in dx.iter_mut().zip(dy.iter_mut()).zip(dz.iter()) {
+            let (xn, yn) = (*ox / -oz, *oy / -oz);
+            *ox = cam.cx + cam.fx * xn;
+            *oy = cam.cy - cam.fy * yn;
+        }
+        let out = &mut sc.wide[v * wide..(v + 1) * wide];
+        for (((o, &sx), &sy), &z) in out.iter_mut().zip(dx.iter()).zip(dy.iter()).zip(dz.iter()) {
+            // Camera::project: behind the camera (z >= 0) is not seen.
+            *o = if z >= 0.0 {
+                f32::NAN
+            } else {
+                pj.sample(sx, sy)
+            };
+        }
+    }
+}
+
 /// The 3 x 3 binomial `[1 2 1]^T [1 2 1] / 16` of a square grid of side
 /// `wide` into one of side `wide - 2` (`NaN` where a tap is).
 fn smooth(src: &[f32], wide: usize, dst: &mut [f32]) {
@@ -327,37 +394,66 @@ fn smooth(src: &[f32], wide: usize, dst: &mut [f32]) {
 /// where the window holds an unusable sample or is flat.
 fn correlate(sc: &mut Search, t: &[f64], side: usize, span: usize, n: f64) {
     let w = 2 * PATCH + 1;
-    sc.dot.iter_mut().for_each(|d| *d = 0.0);
-    // Offsets innermost, so that the inner loop runs along a grid row.
-    for r in 0..w {
-        for c in 0..w {
-            let tv = t[r * w + c] as f32;
-            for oy in 0..span {
-                let start = (oy + r) * side + c;
-                let row = &sc.grid[start..start + span];
-                let acc = &mut sc.dot[oy * span..(oy + 1) * span];
-                for (a, &g) in acc.iter_mut().zip(row) {
-                    *a += tv * g;
+    let tv: Vec<f32> = t.iter().map(|&v| v as f32).collect();
+    // Each offset's dot product sums `tv * g` over the template in row
+    // order, one product at a time (f32, no fused multiply-add): the
+    // offsets of one row of the score grid are taken [`LANES`] at a time
+    // with their sums held in registers through the whole template, in the
+    // same order of terms as one offset alone, so the same bits.
+    for oy in 0..span {
+        if span < LANES {
+            for ox in 0..span {
+                let mut acc = 0.0f32;
+                for r in 0..w {
+                    let base = (oy + r) * side + ox;
+                    for c in 0..w {
+                        acc += tv[r * w + c] * sc.grid[base + c];
+                    }
+                }
+                sc.dot[oy * span + ox] = acc;
+            }
+            continue;
+        }
+        // Blocks at 0, LANES, 2 LANES, ... and a last one ending at the
+        // row's end (overlapping the one before: an offset computed twice
+        // comes out the same both times).
+        let mut ox = 0;
+        loop {
+            let start = ox.min(span - LANES);
+            let mut acc = [0.0f32; LANES];
+            for r in 0..w {
+                let base = (oy + r) * side + start;
+                for c in 0..w {
+                    let t = tv[r * w + c];
+                    let row = &sc.grid[base + c..base + c + LANES];
+                    for (a, &g) in acc.iter_mut().zip(row) {
+                        *a += t * g;
+                    }
                 }
             }
+            sc.dot[oy * span + start..oy * span + start + LANES].copy_from_slice(&acc);
+            if start + LANES == span {
+                break;
+            }
+            ox += LANES;
         }
     }
     let stride = side + 1;
-    let rect = |x: usize, y: usize, at: &dyn Fn(usize) -> f64| {
-        at((y + w) * stride + x + w) + at(y * stride + x)
-            - at(y * stride + x + w)
-            - at((y + w) * stride + x)
-    };
     for oy in 0..span {
         for ox in 0..span {
             let k = oy * span + ox;
-            let bad = rect(ox, oy, &|i| f64::from(sc.bad[i]));
-            if bad > 0.0 {
+            // The window's corners in the summed-area tables.
+            let (a, b) = ((oy + w) * stride + ox + w, oy * stride + ox);
+            let (c, d) = (oy * stride + ox + w, (oy + w) * stride + ox);
+            // Counts, exact in either type.
+            if u64::from(sc.bad[a]) + u64::from(sc.bad[b])
+                > u64::from(sc.bad[c]) + u64::from(sc.bad[d])
+            {
                 sc.scores[k] = f64::NAN;
                 continue;
             }
-            let sb = rect(ox, oy, &|i| sc.sum[i]);
-            let var = rect(ox, oy, &|i| sc.sum2[i]) - sb * sb / n;
+            let sb = sc.sum[a] + sc.sum[b] - sc.sum[c] - sc.sum[d];
+            let var = sc.sum2[a] + sc.sum2[b] - sc.sum2[c] - sc.sum2[d] - sb * sb / n;
             // The template has zero mean, so its dot product with the
             // window needs no mean removed from the window.
             sc.scores[k] = if var > n * FLAT * FLAT {
@@ -368,6 +464,9 @@ fn correlate(sc: &mut Search, t: &[f64], side: usize, span: usize, n: f64) {
         }
     }
 }
+
+/// Offsets whose dot products [`correlate`] accumulates together.
+const LANES: usize = 8;
 
 struct Peak {
     /// Offset within the score grid, sub-pixel.
@@ -572,7 +671,128 @@ pub fn rotation_from_two(a: [DVec3; 2], b: [DVec3; 2]) -> Option<DQuat> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::capture::clip::Clip;
     use crate::capture::orientation::angle_between_deg;
+    use crate::capture::simulate::Curve;
+    use crate::capture::Frame;
+
+    /// The pinhole fast path of the resampling against a twin written from
+    /// CONVENTIONS: image point `(x, y)` of camera `i` looks along `((x -
+    /// cx) / fx, -(y - cy) / fy, -1)`, turned by `R` into camera `j`, which
+    /// sees it at `(cx + fx X / -Z, cy - fy Y / -Z)`; its value is the
+    /// bilinear mean of the green codes' `g(z)` around that point (pixel
+    /// centres at `+0.5`). Every one of the `(side + 2)^2` samples agrees
+    /// to f32 rounding, for two rotations and two search sizes.
+    #[test]
+    fn pinhole_resampling_is_the_projection_and_bilinear_read() {
+        let cam = Camera::from_hfov(96, 72, 60.0);
+        let frame = Frame::grey(96, 72, |x, y| {
+            (128.0 + 50.0 * ((x as f64) * 0.37).sin() + 40.0 * ((y as f64) * 0.23).cos()) as u8
+        });
+        let response = Curve::Gamma22.inverse_response();
+        let pj = Prepared::new(&frame, None, &response, &Clip::EXACT, 0.0);
+        let g = |px: usize, py: usize| response.ln(frame.pixel(px, py)[1], 1);
+        for (r_ij, search) in [
+            (
+                DQuat::from_rotation_y(0.05) * DQuat::from_rotation_x(-0.02),
+                3,
+            ),
+            (
+                DQuat::from_rotation_z(0.1) * DQuat::from_rotation_y(-0.03),
+                9,
+            ),
+        ] {
+            let side = 2 * (PATCH + search) + 1;
+            let mut sc = Search::new(side, 2 * search + 1);
+            let warp = Warp::new(r_ij, &cam);
+            let centre = (47.5, 35.5);
+            resample(&mut sc, &warp, &pj, centre, side, PATCH + search);
+            let reach = (PATCH + search) as f64 + 1.0;
+            let wide = side + 2;
+            let mut compared = 0;
+            for v in 0..wide {
+                for u in 0..wide {
+                    let (x, y) = (centre.0 + u as f64 - reach, centre.1 + v as f64 - reach);
+                    let a = DVec3::new((x - cam.cx) / cam.fx, -(y - cam.cy) / cam.fy, -1.0);
+                    let d = r_ij * a;
+                    let (sx, sy) = (cam.cx + cam.fx * d.x / -d.z, cam.cy - cam.fy * d.y / -d.z);
+                    let (fx, fy) = (sx - 0.5, sy - 0.5);
+                    let (x0, y0) = (fx.floor() as usize, fy.floor() as usize);
+                    let (ax, ay) = (fx - fx.floor(), fy - fy.floor());
+                    let want = (1.0 - ay) * ((1.0 - ax) * g(x0, y0) + ax * g(x0 + 1, y0))
+                        + ay * ((1.0 - ax) * g(x0, y0 + 1) + ax * g(x0 + 1, y0 + 1));
+                    let got = f64::from(sc.wide[v * wide + u]);
+                    assert!((got - want).abs() < 1e-5, "({u}, {v}): {got} vs {want}");
+                    compared += 1;
+                }
+            }
+            assert_eq!(compared, wide * wide);
+        }
+    }
+
+    /// The correlation's blocked dot products against the plain NCC
+    /// written out in f64 (`sum t g / sqrt(sum g^2 - (sum g)^2 / n)` over
+    /// each window, the template of zero mean and unit norm), for a search
+    /// narrower than a block and one whose last block overlaps the one
+    /// before; a window holding an unusable sample is `NaN`.
+    #[test]
+    fn blocked_correlation_is_the_plain_ncc() {
+        let w = 2 * PATCH + 1;
+        let n = (w * w) as f64;
+        for search in [2usize, 12] {
+            let (side, span) = (2 * (PATCH + search) + 1, 2 * search + 1);
+            let mut sc = Search::new(side, span);
+            let value = |u: usize, v: usize| {
+                ((u * 7 + v * 13) % 17) as f32 * 0.1 + ((u * v) % 5) as f32 * 0.03
+            };
+            sc.grid = (0..side * side)
+                .map(|k| value(k % side, k / side))
+                .collect();
+            // One unusable sample (grid 0, counted bad) near a corner.
+            let hole = (1, side - 2);
+            sc.grid[hole.1 * side + hole.0] = 0.0;
+            let stride = side + 1;
+            for v in 0..side {
+                for u in 0..side {
+                    let k = (v + 1) * stride + u + 1;
+                    let g = f64::from(sc.grid[v * side + u]);
+                    let isbad = u32::from((u, v) == hole);
+                    sc.sum[k] = sc.sum[k - 1] + sc.sum[k - stride] - sc.sum[k - stride - 1] + g;
+                    sc.sum2[k] =
+                        sc.sum2[k - 1] + sc.sum2[k - stride] - sc.sum2[k - stride - 1] + g * g;
+                    sc.bad[k] = sc.bad[k - 1] + sc.bad[k - stride] - sc.bad[k - stride - 1] + isbad;
+                }
+            }
+            let mut t: Vec<f64> = (0..w * w).map(|k| ((k * 31) % 11) as f64 - 5.0).collect();
+            let mean = t.iter().sum::<f64>() / n;
+            t.iter_mut().for_each(|v| *v -= mean);
+            let norm = t.iter().map(|v| v * v).sum::<f64>().sqrt();
+            t.iter_mut().for_each(|v| *v /= norm);
+            correlate(&mut sc, &t, side, span, n);
+            let t32: Vec<f64> = t.iter().map(|&v| f64::from(v as f32)).collect();
+            for oy in 0..span {
+                for ox in 0..span {
+                    let got = sc.scores[oy * span + ox];
+                    let holed = (ox..ox + w).contains(&hole.0) && (oy..oy + w).contains(&hole.1);
+                    if holed {
+                        assert!(got.is_nan(), "({ox}, {oy})");
+                        continue;
+                    }
+                    let (mut dot, mut s1, mut s2) = (0.0, 0.0, 0.0);
+                    for r in 0..w {
+                        for c in 0..w {
+                            let g = f64::from(sc.grid[(oy + r) * side + ox + c]);
+                            dot += t32[r * w + c] * g;
+                            s1 += g;
+                            s2 += g * g;
+                        }
+                    }
+                    let want = dot / (s2 - s1 * s1 / n).sqrt();
+                    assert!((got - want).abs() < 1e-5, "({ox}, {oy}): {got} vs {want}");
+                }
+            }
+        }
+    }
 
     /// Bearings turned by a known rotation come back from Kabsch exactly,
     /// and from two of them.
