@@ -96,7 +96,7 @@ pub const SPLIT_CHECK_PER_RADIUS: f64 = 2.0;
 
 /// The split form's lattice figure must be within `max_error` over this:
 /// on the 40 GGX chains of the sweep (every probe of samples/ and
-/// /work/shared/data/probes/, chains at 256 and 128), the whole output's
+/// ../shared/data/probes/, chains at 256 and 128), the whole output's
 /// error at the chosen level was 0.85 to 1.82 times the lattice's (1.82
 /// and 1.81 on the two sunsets, whose sun sits on the horizon).
 pub const SPLIT_CHECK_MARGIN: f64 = 2.0;

@@ -74,7 +74,7 @@ pub const REDUCED_PRIOR: f64 = 1.0;
 /// tail's share times the level's widest texel over the near cone's
 /// radius (the tail's light moved by up to half a texel where the lobe
 /// falls as `theta^-4`, pooled over the map). Fitted on the sweep of
-/// every probe in samples/ and /work/shared/data/probes/ (GGX chains at
+/// every probe in samples/ and ../shared/data/probes/ (GGX chains at
 /// 256 and 128, level 1, roughness 1/6 and 1/5, inputs 1024 x 512 to
 /// 256 x 128): the whole output's error at the level taken was 0.06 to
 /// 0.75 times the model (24 chains split; the 0.75 rooitou_park's hard
