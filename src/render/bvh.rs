@@ -8,11 +8,22 @@
 //! node whose boxes all have zero area (no cost to compare) and every
 //! node deeper than [`SAH_DEPTH`] are split at the median centroid of
 //! their widest axis instead, so no input makes the tree deeper than
-//! `SAH_DEPTH + log2(triangles)` (under the traversal's [`STACK`]) or the
+//! `SAH_DEPTH + log2(triangles)` (under [`DEPTH`]) or the
 //! build quadratic (exponentially spaced coordinates peel one triangle
 //! per binned split). Queries ask only "is anything
 //! hit within `(t_min, t_max)`", the cheapest question: traversal stops at
-//! the first hit. Triangles are intersected with Moller and Trumbore's
+//! the first hit.
+//!
+//! Rays traverse a four-wide copy of the tree: each [`Wide`] node holds
+//! the binary nodes up to two levels below one binary node, their boxes
+//! unchanged, tested in one vector operation, the nearest entered first.
+//! The answers are those of the binary tree by a rule of the rounding: a
+//! slab test computes `(lo - o) * inv` and `(hi - o) * inv` with each
+//! step rounded, and rounding is monotone, so a box inside another gives
+//! an interval inside the other's; a box that passes has ancestors that
+//! pass, and a leaf is reached in either tree exactly when its own box
+//! passes. Folding levels changes which boxes are tested, never which
+//! leaves are reached. Triangles are intersected with Moller and Trumbore's
 //! test, double-sided. The build is sequential and the tree depends only
 //! on the mesh, so every query answers the same on any thread.
 //!
@@ -22,15 +33,18 @@
 //! faster on the shadow rays, slower to build, and on AO rays tied with or
 //! slower than `obvhs` (figures and the decision in the README).
 
-use glam::Vec3;
+use glam::{Vec3, Vec4};
 
 /// Largest leaf.
 const LEAF_SIZE: usize = 4;
 /// Centroid bins per axis for the SAH.
 const BINS: usize = 12;
-/// Deepest traversal stack: the tree is at most [`SAH_DEPTH`] plus 27
-/// levels deep for the renderer's 2^27 triangles.
-const STACK: usize = 64;
+/// Deepest tree: at most [`SAH_DEPTH`] plus 27 levels for the renderer's
+/// 2^27 triangles.
+const DEPTH: usize = 64;
+/// Deepest traversal stack: each wide node pops one entry and pushes at
+/// most four, over at most [`DEPTH`] levels.
+const STACK: usize = 3 * DEPTH + 1;
 /// Below this depth nodes are split at the median (module rules).
 const SAH_DEPTH: usize = 24;
 
@@ -54,7 +68,8 @@ struct Node {
 /// The hierarchy and the triangles' corners in its leaf order.
 #[derive(Clone, Debug)]
 pub struct Bvh {
-    nodes: Vec<Node>,
+    /// The four-wide tree; the root is node 0 (none for no triangles).
+    wide: Vec<Wide>,
     /// Per triangle: corner 0, edge 1, edge 2.
     tris: Vec<[Vec3; 3]>,
 }
@@ -87,11 +102,10 @@ impl Bvh {
             .iter()
             .map(|t| t.map(|i| positions[i as usize]))
             .collect();
-        let mut order: Vec<u32> = (0..corners.len() as u32).collect();
-        let centroids: Vec<Vec3> = corners.iter().map(|c| (c[0] + c[1] + c[2]) / 3.0).collect();
-        let mut nodes = Vec::with_capacity(2 * corners.len() / LEAF_SIZE + 1);
-        if !corners.is_empty() {
-            build(&corners, &centroids, &mut order, 0, 0, &mut nodes);
+        let (nodes, order) = binary(&corners);
+        let mut wide = Vec::with_capacity(nodes.len() / 2 + 1);
+        if !nodes.is_empty() {
+            collapse(&nodes, 0, &mut wide);
         }
         let tris = order
             .iter()
@@ -100,12 +114,12 @@ impl Bvh {
                 [c[0], c[1] - c[0], c[2] - c[0]]
             })
             .collect();
-        Bvh { nodes, tris }
+        Bvh { wide, tris }
     }
 
     /// True when the ray hits a triangle at some `t` in `(t_min, t_max)`.
     pub fn occluded(&self, ray: &Ray, t_min: f32, t_max: f32) -> bool {
-        if self.nodes.is_empty() {
+        if self.wide.is_empty() {
             return false;
         }
         let safe = |d: f32| {
@@ -120,35 +134,119 @@ impl Bvh {
         let mut top = 1;
         while top > 0 {
             top -= 1;
-            let here = stack[top];
-            let node = &self.nodes[here as usize];
-            if !slab(node, ray.origin, inv, t_min, t_max) {
-                continue;
-            }
-            if node.count & INNER == 0 {
-                let first = node.index as usize;
-                for tri in &self.tris[first..first + node.count as usize] {
-                    if hit(tri, ray, t_min, t_max) {
-                        return true;
+            let node = &self.wide[stack[top] as usize];
+            let (near, pass) = slab4(node, ray.origin, inv, t_min, t_max);
+            // Leaves at once; inner lanes pushed farthest first, so that
+            // the nearest is popped first: an occluder near the origin
+            // ends the query early.
+            let mut inner = [(0.0f32, 0u32); 4];
+            let mut n = 0;
+            let mut lanes = pass;
+            while lanes != 0 {
+                let l = lanes.trailing_zeros() as usize;
+                lanes &= lanes - 1;
+                if node.count[l] == INNER {
+                    inner[n] = (near[l], node.child[l]);
+                    n += 1;
+                } else {
+                    let first = node.child[l] as usize;
+                    for tri in &self.tris[first..first + node.count[l] as usize] {
+                        if hit(tri, ray, t_min, t_max) {
+                            return true;
+                        }
                     }
                 }
-            } else if top + 2 <= STACK {
-                // The child on the ray's side of the split first (popped
-                // first): an occluder near the origin ends the query early.
-                let axis = (node.count & !INNER) as usize;
-                let (left, right) = (here + 1, node.index);
-                let (first, second) = if ray.dir[axis] >= 0.0 {
-                    (left, right)
-                } else {
-                    (right, left)
-                };
-                stack[top] = second;
-                stack[top + 1] = first;
-                top += 2;
+            }
+            let inner = &mut inner[..n];
+            for i in 1..inner.len() {
+                let mut j = i;
+                while j > 0 && inner[j - 1].0 < inner[j].0 {
+                    inner.swap(j - 1, j);
+                    j -= 1;
+                }
+            }
+            for &(_, child) in inner.iter() {
+                if top < STACK {
+                    stack[top] = child;
+                    top += 1;
+                }
             }
         }
         false
     }
+}
+
+/// Four children of a node of the wide tree, by component: lane `l`'s
+/// box is `lo[axis][l]..hi[axis][l]`, a binary node's box unchanged.
+#[derive(Clone, Copy, Debug)]
+struct Wide {
+    lo: [[f32; 4]; 3],
+    hi: [[f32; 4]; 3],
+    /// Inner lane: the child's index in the wide tree; leaf: its first
+    /// triangle.
+    child: [u32; 4],
+    /// [`INNER`] for an inner lane, a leaf's triangle count otherwise.
+    count: [u32; 4],
+    /// Bit `l`: lane `l` holds a child.
+    valid: u32,
+}
+
+/// The binary tree of `corners` (root first; none for no triangles) and
+/// the triangles' order in its leaves.
+fn binary(corners: &[[Vec3; 3]]) -> (Vec<Node>, Vec<u32>) {
+    let mut order: Vec<u32> = (0..corners.len() as u32).collect();
+    let centroids: Vec<Vec3> = corners.iter().map(|c| (c[0] + c[1] + c[2]) / 3.0).collect();
+    let mut nodes = Vec::with_capacity(2 * corners.len() / LEAF_SIZE + 1);
+    if !corners.is_empty() {
+        build(corners, &centroids, &mut order, 0, 0, &mut nodes);
+    }
+    (nodes, order)
+}
+
+/// Folds the binary subtree of `nodes[here]` into wide nodes, appending
+/// them; returns the index of the first. Its lanes start as `here` alone
+/// and the inner lane of the largest area is replaced by its two
+/// children while there are fewer than four (a leaf root stays one
+/// lane).
+fn collapse(nodes: &[Node], here: usize, wide: &mut Vec<Wide>) -> u32 {
+    let mut lanes = vec![here];
+    while lanes.len() < 4 {
+        let widest = lanes
+            .iter()
+            .enumerate()
+            .filter(|(_, &k)| nodes[k].count & INNER != 0)
+            .max_by(|(_, &a), (_, &b)| {
+                area(nodes[a].lo, nodes[a].hi).total_cmp(&area(nodes[b].lo, nodes[b].hi))
+            })
+            .map(|(i, _)| i);
+        let Some(i) = widest else { break };
+        let k = lanes.remove(i);
+        lanes.extend([k + 1, nodes[k].index as usize]);
+    }
+    let me = wide.len();
+    wide.push(Wide {
+        lo: [[0.0; 4]; 3],
+        hi: [[0.0; 4]; 3],
+        child: [0; 4],
+        count: [0; 4],
+        valid: (1 << lanes.len()) - 1,
+    });
+    for (l, &k) in lanes.iter().enumerate() {
+        let node = nodes[k];
+        let (child, count) = if node.count & INNER != 0 {
+            (collapse(nodes, k, wide), INNER)
+        } else {
+            (node.index, node.count)
+        };
+        let w = &mut wide[me];
+        for axis in 0..3 {
+            w.lo[axis][l] = node.lo[axis];
+            w.hi[axis][l] = node.hi[axis];
+        }
+        w.child[l] = child;
+        w.count[l] = count;
+    }
+    me as u32
 }
 
 /// Builds the subtree over `order[..]` (whose triangles start at `first`
@@ -307,36 +405,24 @@ fn median_split(centroids: &[Vec3], order: &mut [u32]) -> Option<(usize, usize)>
     Some((mid, axis))
 }
 
-/// `min` and `max` without NaN handling (no NaN reaches them: see
-/// [`TINY_DIR`]), which the compiler turns into single instructions.
-fn lo(a: f32, b: f32) -> f32 {
-    if a < b {
-        a
-    } else {
-        b
+/// The slab test of a wide node's lanes against the ray `origin + t dir`
+/// (`inv` its direction's reciprocal), clipped to `(t_min, t_max)`: each
+/// lane's entry `t` and the mask of the lanes that pass. No NaN arises
+/// ([`TINY_DIR`] keeps `inv` finite, empty lanes are masked), and on
+/// numbers that are never NaN `Vec4`'s `min` and `max` (`a < b ? a : b`
+/// on x86, `f32::min` elsewhere) agree on every platform up to the sign
+/// of a zero, which no comparison sees.
+fn slab4(node: &Wide, origin: Vec3, inv: Vec3, t_min: f32, t_max: f32) -> ([f32; 4], u32) {
+    let mut near = Vec4::splat(t_min);
+    let mut far = Vec4::splat(t_max);
+    for axis in 0..3 {
+        let (o, i) = (Vec4::splat(origin[axis]), Vec4::splat(inv[axis]));
+        let t0 = (Vec4::from_array(node.lo[axis]) - o) * i;
+        let t1 = (Vec4::from_array(node.hi[axis]) - o) * i;
+        near = t0.min(t1).max(near);
+        far = t0.max(t1).min(far);
     }
-}
-
-fn hi(a: f32, b: f32) -> f32 {
-    if a > b {
-        a
-    } else {
-        b
-    }
-}
-
-fn slab(node: &Node, origin: Vec3, inv: Vec3, t_min: f32, t_max: f32) -> bool {
-    let t0 = (node.lo - origin) * inv;
-    let t1 = (node.hi - origin) * inv;
-    let near = hi(
-        hi(lo(t0.x, t1.x), lo(t0.y, t1.y)),
-        hi(lo(t0.z, t1.z), t_min),
-    );
-    let far = lo(
-        lo(hi(t0.x, t1.x), hi(t0.y, t1.y)),
-        lo(hi(t0.z, t1.z), t_max),
-    );
-    near <= far
+    (near.to_array(), near.cmple(far).bitmask() & node.valid)
 }
 
 /// Moller-Trumbore, both sides, on a triangle given as corner 0, edge 1
@@ -411,14 +497,129 @@ mod tests {
         assert!(hits > 100 && hits < 1900, "{hits}");
     }
 
-    /// The depth of the tree below node `k`.
-    fn depth(bvh: &Bvh, k: usize) -> usize {
-        let node = &bvh.nodes[k];
+    /// The depth of the binary tree below node `k`.
+    fn depth(nodes: &[Node], k: usize) -> usize {
+        let node = &nodes[k];
         if node.count & INNER == 0 {
             1
         } else {
-            1 + depth(bvh, k + 1).max(depth(bvh, node.index as usize))
+            1 + depth(nodes, k + 1).max(depth(nodes, node.index as usize))
         }
+    }
+
+    /// The binary tree's own traversal, the slower twin of the wide one:
+    /// every node's box tested alone, with the slab test written out
+    /// (`(lo - o) * inv`, `(hi - o) * inv` per axis, rounded per step).
+    fn binary_occluded(nodes: &[Node], tris: &[[Vec3; 3]], ray: &Ray, t_max: f32) -> bool {
+        let inv = Vec3::new(
+            1.0 / if ray.dir.x.abs() < TINY_DIR {
+                TINY_DIR.copysign(ray.dir.x)
+            } else {
+                ray.dir.x
+            },
+            1.0 / if ray.dir.y.abs() < TINY_DIR {
+                TINY_DIR.copysign(ray.dir.y)
+            } else {
+                ray.dir.y
+            },
+            1.0 / if ray.dir.z.abs() < TINY_DIR {
+                TINY_DIR.copysign(ray.dir.z)
+            } else {
+                ray.dir.z
+            },
+        );
+        let passes = |node: &Node| {
+            let (mut near, mut far) = (0.0f32, t_max);
+            for a in 0..3 {
+                let t0 = (node.lo[a] - ray.origin[a]) * inv[a];
+                let t1 = (node.hi[a] - ray.origin[a]) * inv[a];
+                near = near.max(t0.min(t1));
+                far = far.min(t0.max(t1));
+            }
+            near <= far
+        };
+        let mut stack = vec![0usize];
+        while let Some(k) = stack.pop() {
+            let node = &nodes[k];
+            if !passes(node) {
+                continue;
+            }
+            if node.count & INNER == 0 {
+                let first = node.index as usize;
+                if tris[first..first + node.count as usize]
+                    .iter()
+                    .any(|t| hit(t, ray, 0.0, t_max))
+                {
+                    return true;
+                }
+            } else {
+                stack.extend([k + 1, node.index as usize]);
+            }
+        }
+        false
+    }
+
+    #[test]
+    fn the_wide_tree_answers_as_the_binary_tree_even_on_rays_aimed_at_corners_and_edges() {
+        // Rays aimed exactly at triangle corners, edge midpoints and box
+        // corners of the cloud, where the rounding of the slab test
+        // decides: the wide tree tests other boxes than the binary tree
+        // does, and must reach the same leaves (module documentation).
+        let mut state = 4242u64;
+        let mut next = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((state >> 33) as f32) / (1u64 << 31) as f32
+        };
+        let mut positions = Vec::new();
+        let mut triangles = Vec::new();
+        for t in 0..2000u32 {
+            let c = Vec3::new(next(), next(), next()) * 10.0;
+            for _ in 0..3 {
+                positions.push(c + (Vec3::new(next(), next(), next()) - 0.5) * 0.6);
+            }
+            triangles.push([3 * t, 3 * t + 1, 3 * t + 2]);
+        }
+        let bvh = Bvh::new(&positions, &triangles);
+        let corners: Vec<[Vec3; 3]> = triangles
+            .iter()
+            .map(|t| t.map(|i| positions[i as usize]))
+            .collect();
+        let (nodes, order) = binary(&corners);
+        let tris: Vec<[Vec3; 3]> = order
+            .iter()
+            .map(|&t| {
+                let c = corners[t as usize];
+                [c[0], c[1] - c[0], c[2] - c[0]]
+            })
+            .collect();
+        let mut hits = 0;
+        for k in 0..6000usize {
+            let origin = Vec3::new(next(), next(), next()) * 14.0 - 2.0;
+            let t = &corners[k % corners.len()];
+            let node = &nodes[k % nodes.len()];
+            let aim = match k % 4 {
+                0 => t[k % 3],
+                1 => (t[0] + t[1]) * 0.5,
+                2 => node.lo,
+                _ => Vec3::new(node.lo.x, node.hi.y, node.lo.z),
+            };
+            for (dir, t_max) in [
+                (aim - origin, 1.0),
+                ((aim - origin).normalize(), f32::INFINITY),
+            ] {
+                let ray = Ray { origin, dir };
+                let want = binary_occluded(&nodes, &tris, &ray, t_max);
+                assert_eq!(
+                    bvh.occluded(&ray, 0.0, t_max),
+                    want,
+                    "ray {k}: {ray:?}, t_max {t_max}"
+                );
+                hits += usize::from(want);
+            }
+        }
+        assert!(hits > 1000 && hits < 11000, "{hits}");
     }
 
     /// Coordinates that defeat binning in `f32`: a strip of 20,000 tiny
@@ -450,7 +651,11 @@ mod tests {
             let start = std::time::Instant::now();
             let bvh = Bvh::new(&positions, &triangles);
             let built = start.elapsed();
-            let d = depth(&bvh, 0);
+            let corners: Vec<[Vec3; 3]> = triangles
+                .iter()
+                .map(|t| t.map(|i| positions[i as usize]))
+                .collect();
+            let d = depth(&binary(&corners).0, 0);
             println!("case {case}: depth {d}, built in {built:?}");
             assert!(d <= SAH_DEPTH + 14, "case {case}: depth {d}");
             // Rays across the strip, against the slow twin.
