@@ -70,8 +70,8 @@ struct Node {
 pub struct Bvh {
     /// The four-wide tree; the root is node 0 (none for no triangles).
     wide: Vec<Wide>,
-    /// Per triangle: corner 0, edge 1, edge 2.
-    tris: Vec<[Vec3; 3]>,
+    /// The leaves' triangles, four to a [`Quad`].
+    quads: Vec<Quad>,
 }
 
 /// A ray `origin + t dir`.
@@ -103,18 +103,21 @@ impl Bvh {
             .map(|t| t.map(|i| positions[i as usize]))
             .collect();
         let (nodes, order) = binary(&corners);
-        let mut wide = Vec::with_capacity(nodes.len() / 2 + 1);
-        if !nodes.is_empty() {
-            collapse(&nodes, 0, &mut wide);
-        }
-        let tris = order
+        let tris: Vec<[Vec3; 3]> = order
             .iter()
             .map(|&t| {
                 let c = corners[t as usize];
                 [c[0], c[1] - c[0], c[2] - c[0]]
             })
             .collect();
-        Bvh { wide, tris }
+        let mut tree = Bvh {
+            wide: Vec::with_capacity(nodes.len() / 2 + 1),
+            quads: Vec::with_capacity(tris.len() / 2 + 1),
+        };
+        if !nodes.is_empty() {
+            collapse(&nodes, &tris, 0, &mut tree);
+        }
+        tree
     }
 
     /// True when the ray hits a triangle at some `t` in `(t_min, t_max)`.
@@ -150,8 +153,8 @@ impl Bvh {
                     n += 1;
                 } else {
                     let first = node.child[l] as usize;
-                    for tri in &self.tris[first..first + node.count[l] as usize] {
-                        if hit(tri, ray, t_min, t_max) {
+                    for quad in &self.quads[first..first + node.count[l] as usize] {
+                        if quad.hit(ray, t_min, t_max) {
                             return true;
                         }
                     }
@@ -183,9 +186,9 @@ struct Wide {
     lo: [[f32; 4]; 3],
     hi: [[f32; 4]; 3],
     /// Inner lane: the child's index in the wide tree; leaf: its first
-    /// triangle.
+    /// [`Quad`].
     child: [u32; 4],
-    /// [`INNER`] for an inner lane, a leaf's triangle count otherwise.
+    /// [`INNER`] for an inner lane, a leaf's count of quads otherwise.
     count: [u32; 4],
     /// Bit `l`: lane `l` holds a child.
     valid: u32,
@@ -208,7 +211,7 @@ fn binary(corners: &[[Vec3; 3]]) -> (Vec<Node>, Vec<u32>) {
 /// and the inner lane of the largest area is replaced by its two
 /// children while there are fewer than four (a leaf root stays one
 /// lane).
-fn collapse(nodes: &[Node], here: usize, wide: &mut Vec<Wide>) -> u32 {
+fn collapse(nodes: &[Node], tris: &[[Vec3; 3]], here: usize, tree: &mut Bvh) -> u32 {
     let mut lanes = vec![here];
     while lanes.len() < 4 {
         let widest = lanes
@@ -223,8 +226,8 @@ fn collapse(nodes: &[Node], here: usize, wide: &mut Vec<Wide>) -> u32 {
         let k = lanes.remove(i);
         lanes.extend([k + 1, nodes[k].index as usize]);
     }
-    let me = wide.len();
-    wide.push(Wide {
+    let me = tree.wide.len();
+    tree.wide.push(Wide {
         lo: [[0.0; 4]; 3],
         hi: [[0.0; 4]; 3],
         child: [0; 4],
@@ -234,11 +237,14 @@ fn collapse(nodes: &[Node], here: usize, wide: &mut Vec<Wide>) -> u32 {
     for (l, &k) in lanes.iter().enumerate() {
         let node = nodes[k];
         let (child, count) = if node.count & INNER != 0 {
-            (collapse(nodes, k, wide), INNER)
+            (collapse(nodes, tris, k, tree), INNER)
         } else {
-            (node.index, node.count)
+            let first = tree.quads.len();
+            let leaf = &tris[node.index as usize..][..node.count as usize];
+            tree.quads.extend(leaf.chunks(4).map(Quad::new));
+            (first as u32, (tree.quads.len() - first) as u32)
         };
-        let w = &mut wide[me];
+        let w = &mut tree.wide[me];
         for axis in 0..3 {
             w.lo[axis][l] = node.lo[axis];
             w.hi[axis][l] = node.hi[axis];
@@ -425,6 +431,70 @@ fn slab4(node: &Wide, origin: Vec3, inv: Vec3, t_min: f32, t_max: f32) -> ([f32;
     (near.to_array(), near.cmple(far).bitmask() & node.valid)
 }
 
+/// Up to four triangles of a leaf by component (corner 0, edge 1, edge
+/// 2, each `[x, y, z]` over the lanes), tested together.
+#[derive(Clone, Copy, Debug)]
+struct Quad {
+    a: [Vec4; 3],
+    e1: [Vec4; 3],
+    e2: [Vec4; 3],
+    /// Bit `l`: lane `l` holds a triangle.
+    valid: u32,
+}
+
+impl Quad {
+    fn new(tris: &[[Vec3; 3]]) -> Quad {
+        let lanes = |part: usize| {
+            std::array::from_fn(|axis| {
+                Vec4::from_array(std::array::from_fn(|l| {
+                    tris.get(l).map_or(0.0, |t| t[part][axis])
+                }))
+            })
+        };
+        Quad {
+            a: lanes(0),
+            e1: lanes(1),
+            e2: lanes(2),
+            valid: (1 << tris.len()) - 1,
+        }
+    }
+
+    /// [`hit`] for each lane: the same operations in the same order on
+    /// the same numbers (`cross` and `dot` written out as glam's `Vec3`
+    /// computes them; no fused multiply-add), and the same comparisons,
+    /// so each lane answers as `hit` does on its triangle.
+    fn hit(&self, ray: &Ray, t_min: f32, t_max: f32) -> bool {
+        type V = [Vec4; 3];
+        let cross = |a: V, b: V| -> V {
+            [
+                a[1] * b[2] - b[1] * a[2],
+                a[2] * b[0] - b[2] * a[0],
+                a[0] * b[1] - b[0] * a[1],
+            ]
+        };
+        let dot = |a: V, b: V| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+        let dir = [ray.dir.x, ray.dir.y, ray.dir.z].map(Vec4::splat);
+        let origin = [ray.origin.x, ray.origin.y, ray.origin.z].map(Vec4::splat);
+        let p = cross(dir, self.e2);
+        let det = dot(self.e1, p);
+        let inv = Vec4::ONE / det;
+        let s = [0, 1, 2].map(|axis| origin[axis] - self.a[axis]);
+        let u = dot(s, p) * inv;
+        let q = cross(s, self.e1);
+        let v = dot(dir, q) * inv;
+        let t = dot(self.e2, q) * inv;
+        let ok = det.cmpne(Vec4::ZERO)
+            & det.abs().cmplt(Vec4::INFINITY)
+            & u.cmpge(Vec4::ZERO)
+            & u.cmple(Vec4::ONE)
+            & !v.cmplt(Vec4::ZERO)
+            & !(u + v).cmpgt(Vec4::ONE)
+            & t.cmpgt(Vec4::splat(t_min))
+            & t.cmplt(Vec4::splat(t_max));
+        ok.bitmask() & self.valid != 0
+    }
+}
+
 /// Moller-Trumbore, both sides, on a triangle given as corner 0, edge 1
 /// and edge 2: true when the ray meets it at some `t` in `(t_min, t_max)`.
 pub fn hit(tri: &[Vec3; 3], ray: &Ray, t_min: f32, t_max: f32) -> bool {
@@ -495,6 +565,66 @@ mod tests {
         }
         // Both answers occur, so the comparison means something.
         assert!(hits > 100 && hits < 1900, "{hits}");
+    }
+
+    #[test]
+    fn four_triangles_at_once_answer_as_each_one_alone() {
+        // Rays aimed at corners, at points of the edges (u = 0, v = 0,
+        // u + v = 1, where the comparisons decide), inside and just
+        // outside, at triangles of every shape including slivers and
+        // degenerate ones, and quads of one to four triangles: the lane
+        // test against `hit` on each triangle, ray by ray.
+        let mut state = 99u64;
+        let mut next = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((state >> 33) as f32) / (1u64 << 31) as f32
+        };
+        let (mut hits, mut rays) = (0, 0);
+        for case in 0..4000usize {
+            let count = 1 + case % 4;
+            let tris: Vec<[Vec3; 3]> = (0..count)
+                .map(|k| {
+                    let a = Vec3::new(next(), next(), next()) * 4.0;
+                    let e1 = Vec3::new(next(), next(), next()) - 0.5;
+                    let e2 = match (case + k) % 5 {
+                        0 => e1 * 2.0, // degenerate: det = 0
+                        1 => e1 + Vec3::splat(1e-6),
+                        _ => Vec3::new(next(), next(), next()) - 0.5,
+                    };
+                    [a, e1, e2]
+                })
+                .collect();
+            let quad = Quad::new(&tris);
+            let t = tris[case % count];
+            let x = next();
+            let aim = match case % 6 {
+                0 => t[0],
+                1 => t[0] + t[1] * x,
+                2 => t[0] + t[2] * x,
+                3 => t[0] + t[1] * x + t[2] * (1.0 - x),
+                4 => t[0] + (t[1] + t[2]) * 0.3,
+                _ => t[0] + t[1] * 0.7 + t[2] * 0.31,
+            };
+            let origin = Vec3::new(next(), next(), next()) * 8.0 - 2.0;
+            for (dir, t_max) in [
+                (aim - origin, 1.0),
+                (aim - origin, 0.999_999),
+                ((aim - origin) * 0.5, f32::INFINITY),
+            ] {
+                let ray = Ray { origin, dir };
+                let want = tris.iter().any(|tri| hit(tri, &ray, 0.0, t_max));
+                assert_eq!(
+                    quad.hit(&ray, 0.0, t_max),
+                    want,
+                    "case {case}: {ray:?}, t_max {t_max}"
+                );
+                hits += usize::from(want);
+                rays += 1;
+            }
+        }
+        assert!(hits > rays / 5 && hits < rays * 4 / 5, "{hits} of {rays}");
     }
 
     /// The depth of the binary tree below node `k`.
