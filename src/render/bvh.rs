@@ -8,7 +8,7 @@
 //! node whose boxes all have zero area (no cost to compare) and every
 //! node deeper than [`SAH_DEPTH`] are split at the median centroid of
 //! their widest axis instead, so no input makes the tree deeper than
-//! `SAH_DEPTH + log2(triangles)` (under [`DEPTH`]) or the
+//! `SAH_DEPTH + log2(triangles)` or the
 //! build quadratic (exponentially spaced coordinates peel one triangle
 //! per binned split). Queries ask only "is anything
 //! hit within `(t_min, t_max)`", the cheapest question: traversal stops at
@@ -39,12 +39,10 @@ use glam::{Vec3, Vec4};
 const LEAF_SIZE: usize = 4;
 /// Centroid bins per axis for the SAH.
 const BINS: usize = 12;
-/// Deepest tree: at most [`SAH_DEPTH`] plus 27 levels for the renderer's
-/// 2^27 triangles.
-const DEPTH: usize = 64;
-/// Deepest traversal stack: each wide node pops one entry and pushes at
-/// most four, over at most [`DEPTH`] levels.
-const STACK: usize = 3 * DEPTH + 1;
+/// Entries of the traversal stack kept in registers' reach; a deeper
+/// stack (each node pops one and pushes at most four) goes on in a
+/// vector, so no subtree is ever skipped.
+const STACK: usize = 32;
 /// Below this depth nodes are split at the median (module rules).
 const SAH_DEPTH: usize = 24;
 
@@ -135,9 +133,19 @@ impl Bvh {
         let inv = Vec3::new(safe(ray.dir.x), safe(ray.dir.y), safe(ray.dir.z)).recip();
         let mut stack = [0u32; STACK];
         let mut top = 1;
-        while top > 0 {
-            top -= 1;
-            let node = &self.wide[stack[top] as usize];
+        let mut spill = Vec::new();
+        loop {
+            // The newest entry: the spill holds only entries pushed while
+            // the array was full.
+            let here = match spill.pop() {
+                Some(here) => here,
+                None if top > 0 => {
+                    top -= 1;
+                    stack[top]
+                }
+                None => break,
+            };
+            let node = &self.wide[here as usize];
             let (near, pass) = slab4(node, ray.origin, inv, t_min, t_max);
             // Leaves at once; inner lanes pushed farthest first, so that
             // the nearest is popped first: an occluder near the origin
@@ -172,6 +180,8 @@ impl Bvh {
                 if top < STACK {
                     stack[top] = child;
                     top += 1;
+                } else {
+                    spill.push(child);
                 }
             }
         }
@@ -625,6 +635,63 @@ mod tests {
             }
         }
         assert!(hits > rays / 5 && hits < rays * 4 / 5, "{hits} of {rays}");
+    }
+
+    #[test]
+    fn a_ray_through_every_box_finds_the_one_triangle_it_meets() {
+        // Clusters of 40 triangles at x = 1.5^k (k < 60), each triangle
+        // inside [x, x + 1] x [0, 1] x [0, 1], and a ray along +x at
+        // y = 0.3, z = 0.6: inside every box, outside every triangle
+        // (u = -0.3 on paper). The binned SAH peels the farthest clusters
+        // one by one, so the tree is a long chain with whole clusters
+        // beside it, the traversal visits all of it, nearest first, and
+        // its stack grows past the array on the way down (three clusters
+        // a wide level). One small wall across the ray at x = 1.5^3 + 0.5,
+        // pushed deep on that way, is the only thing it can hit: a
+        // traversal that dropped what did not fit would miss it.
+        let mut positions = Vec::new();
+        let mut triangles = Vec::new();
+        fn add(positions: &mut Vec<Vec3>, triangles: &mut Vec<[u32; 3]>, c: [Vec3; 3]) {
+            let base = positions.len() as u32;
+            positions.extend(c);
+            triangles.push([base, base + 1, base + 2]);
+        }
+        for k in 0..60 {
+            for j in 0..40 {
+                let x = 1.5f32.powi(k) + j as f32 * 0.02;
+                add(
+                    &mut positions,
+                    &mut triangles,
+                    [
+                        Vec3::new(x, 0.0, 0.0),
+                        Vec3::new(x + 1.0, 1.0, 0.0),
+                        Vec3::new(x, 1.0, 1.0),
+                    ],
+                );
+            }
+        }
+        let ray = Ray {
+            origin: Vec3::new(-1.0, 0.3, 0.6),
+            dir: Vec3::X,
+        };
+        let open = Bvh::new(&positions, &triangles);
+        assert!(!open.occluded(&ray, 0.0, f32::INFINITY));
+        assert!(!brute(&positions, &triangles, &ray, f32::INFINITY));
+        let w = 1.5f32.powi(3) + 0.5;
+        add(
+            &mut positions,
+            &mut triangles,
+            [
+                Vec3::new(w, 0.2, 0.5),
+                Vec3::new(w, 0.4, 0.5),
+                Vec3::new(w, 0.3, 0.7),
+            ],
+        );
+        let walled = Bvh::new(&positions, &triangles);
+        assert!(brute(&positions, &triangles, &ray, f32::INFINITY));
+        assert!(walled.occluded(&ray, 0.0, f32::INFINITY));
+        // The wall is w + 1 away; nothing before it.
+        assert!(!walled.occluded(&ray, 0.0, w + 0.99));
     }
 
     /// The depth of the binary tree below node `k`.
