@@ -190,18 +190,19 @@ impl Bvh {
 }
 
 /// Four children of a node of the wide tree, by component: lane `l`'s
-/// box is `lo[axis][l]..hi[axis][l]`, a binary node's box unchanged.
+/// box is `lo[axis][l]..hi[axis][l]`, a binary node's box unchanged. An
+/// empty lane is a leaf of no quads (its box, zero, may pass; it holds
+/// nothing to hit). 128 bytes, two cache lines.
 #[derive(Clone, Copy, Debug)]
+#[repr(align(64))]
 struct Wide {
-    lo: [[f32; 4]; 3],
-    hi: [[f32; 4]; 3],
+    lo: [Vec4; 3],
+    hi: [Vec4; 3],
     /// Inner lane: the child's index in the wide tree; leaf: its first
     /// [`Quad`].
     child: [u32; 4],
     /// [`INNER`] for an inner lane, a leaf's count of quads otherwise.
     count: [u32; 4],
-    /// Bit `l`: lane `l` holds a child.
-    valid: u32,
 }
 
 /// The binary tree of `corners` (root first; none for no triangles) and
@@ -238,11 +239,10 @@ fn collapse(nodes: &[Node], tris: &[[Vec3; 3]], here: usize, tree: &mut Bvh) -> 
     }
     let me = tree.wide.len();
     tree.wide.push(Wide {
-        lo: [[0.0; 4]; 3],
-        hi: [[0.0; 4]; 3],
+        lo: [Vec4::ZERO; 3],
+        hi: [Vec4::ZERO; 3],
         child: [0; 4],
         count: [0; 4],
-        valid: (1 << lanes.len()) - 1,
     });
     for (l, &k) in lanes.iter().enumerate() {
         let node = nodes[k];
@@ -424,7 +424,7 @@ fn median_split(centroids: &[Vec3], order: &mut [u32]) -> Option<(usize, usize)>
 /// The slab test of a wide node's lanes against the ray `origin + t dir`
 /// (`inv` its direction's reciprocal), clipped to `(t_min, t_max)`: each
 /// lane's entry `t` and the mask of the lanes that pass. No NaN arises
-/// ([`TINY_DIR`] keeps `inv` finite, empty lanes are masked), and on
+/// ([`TINY_DIR`] keeps `inv` finite), and on
 /// numbers that are never NaN `Vec4`'s `min` and `max` (`a < b ? a : b`
 /// on x86, `f32::min` elsewhere) agree on every platform up to the sign
 /// of a zero, which no comparison sees.
@@ -433,23 +433,22 @@ fn slab4(node: &Wide, origin: Vec3, inv: Vec3, t_min: f32, t_max: f32) -> ([f32;
     let mut far = Vec4::splat(t_max);
     for axis in 0..3 {
         let (o, i) = (Vec4::splat(origin[axis]), Vec4::splat(inv[axis]));
-        let t0 = (Vec4::from_array(node.lo[axis]) - o) * i;
-        let t1 = (Vec4::from_array(node.hi[axis]) - o) * i;
+        let t0 = (node.lo[axis] - o) * i;
+        let t1 = (node.hi[axis] - o) * i;
         near = t0.min(t1).max(near);
         far = t0.max(t1).min(far);
     }
-    (near.to_array(), near.cmple(far).bitmask() & node.valid)
+    (near.to_array(), near.cmple(far).bitmask())
 }
 
 /// Up to four triangles of a leaf by component (corner 0, edge 1, edge
-/// 2, each `[x, y, z]` over the lanes), tested together.
+/// 2, each `[x, y, z]` over the lanes), tested together. An empty lane is
+/// all zeros, whose determinant is 0 (or NaN): never hit.
 #[derive(Clone, Copy, Debug)]
 struct Quad {
     a: [Vec4; 3],
     e1: [Vec4; 3],
     e2: [Vec4; 3],
-    /// Bit `l`: lane `l` holds a triangle.
-    valid: u32,
 }
 
 impl Quad {
@@ -465,7 +464,6 @@ impl Quad {
             a: lanes(0),
             e1: lanes(1),
             e2: lanes(2),
-            valid: (1 << tris.len()) - 1,
         }
     }
 
@@ -501,7 +499,7 @@ impl Quad {
             & !(u + v).cmpgt(Vec4::ONE)
             & t.cmpgt(Vec4::splat(t_min))
             & t.cmplt(Vec4::splat(t_max));
-        ok.bitmask() & self.valid != 0
+        ok.any()
     }
 }
 
