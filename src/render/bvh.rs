@@ -24,14 +24,17 @@
 //! pass, and a leaf is reached in either tree exactly when its own box
 //! passes. Folding levels changes which boxes are tested, never which
 //! leaves are reached. Triangles are intersected with Moller and Trumbore's
-//! test, double-sided. The build is sequential and the tree depends only
+//! test, double-sided, a leaf's four at a time ([`Quad`]: each lane with
+//! [`hit`]'s operations in its order, so each answers as `hit` does). The
+//! traversal stack never drops an entry (past its array it spills into a
+//! vector). The build is sequential and the tree depends only
 //! on the mesh, so every query answers the same on any thread.
 //!
 //! The renderer asks its geometry one thing, through [`Occluder`]; this
 //! hierarchy is the implementation it uses. `cargo bench --bench bvh`
 //! measures it against the maintained crates on the dragon's own rays:
-//! faster on the shadow rays, slower to build, and on AO rays tied with or
-//! slower than `obvhs` (figures and the decision in the README).
+//! faster on both ray sets, slower to build (figures in
+//! `docs/performance.md`).
 
 use glam::{Vec3, Vec4};
 
