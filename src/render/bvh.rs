@@ -134,6 +134,7 @@ impl Bvh {
             }
         };
         let inv = Vec3::new(safe(ray.dir.x), safe(ray.dir.y), safe(ray.dir.z)).recip();
+        // The stack starts holding the root, wide node 0.
         let mut stack = [0u32; STACK];
         let mut top = 1;
         let mut spill = Vec::new();
