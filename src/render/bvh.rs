@@ -99,18 +99,9 @@ impl Occluder for Bvh {
 impl Bvh {
     /// The hierarchy of `triangles` over `positions`.
     pub fn new(positions: &[Vec3], triangles: &[[u32; 3]]) -> Bvh {
-        let corners: Vec<[Vec3; 3]> = triangles
-            .iter()
-            .map(|t| t.map(|i| positions[i as usize]))
-            .collect();
+        let corners = corners_of(positions, triangles);
         let (nodes, order) = binary(&corners);
-        let tris: Vec<[Vec3; 3]> = order
-            .iter()
-            .map(|&t| {
-                let c = corners[t as usize];
-                [c[0], c[1] - c[0], c[2] - c[0]]
-            })
-            .collect();
+        let tris = in_leaf_order(&corners, &order);
         let mut tree = Bvh {
             wide: Vec::with_capacity(nodes.len() / 2 + 1),
             quads: Vec::with_capacity(tris.len() / 2 + 1),
@@ -207,6 +198,25 @@ struct Wide {
     child: [u32; 4],
     /// [`INNER`] for an inner lane, a leaf's count of quads otherwise.
     count: [u32; 4],
+}
+
+/// Each triangle's three corners.
+fn corners_of(positions: &[Vec3], triangles: &[[u32; 3]]) -> Vec<[Vec3; 3]> {
+    triangles
+        .iter()
+        .map(|t| t.map(|i| positions[i as usize]))
+        .collect()
+}
+
+/// The triangles in `order` as corner 0, edge 1, edge 2.
+fn in_leaf_order(corners: &[[Vec3; 3]], order: &[u32]) -> Vec<[Vec3; 3]> {
+    order
+        .iter()
+        .map(|&t| {
+            let c = corners[t as usize];
+            [c[0], c[1] - c[0], c[2] - c[0]]
+        })
+        .collect()
 }
 
 /// The binary tree of `corners` (root first; none for no triangles) and
@@ -535,6 +545,31 @@ pub fn hit(tri: &[Vec3; 3], ray: &Ray, t_min: f32, t_max: f32) -> bool {
 mod tests {
     use super::*;
 
+    /// A fixed linear congruential sequence in `[0, 1)`.
+    fn lcg(mut state: u64) -> impl FnMut() -> f32 {
+        move || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((state >> 33) as f32) / (1u64 << 31) as f32
+        }
+    }
+
+    /// `n` random triangles of corners within `size / 2` of centres in
+    /// `[0, 10)^3`.
+    fn cloud(next: &mut impl FnMut() -> f32, n: u32, size: f32) -> (Vec<Vec3>, Vec<[u32; 3]>) {
+        let mut positions = Vec::new();
+        let mut triangles = Vec::new();
+        for t in 0..n {
+            let c = Vec3::new(next(), next(), next()) * 10.0;
+            for _ in 0..3 {
+                positions.push(c + (Vec3::new(next(), next(), next()) - 0.5) * size);
+            }
+            triangles.push([3 * t, 3 * t + 1, 3 * t + 2]);
+        }
+        (positions, triangles)
+    }
+
     /// The slow twin: every triangle tested.
     fn brute(positions: &[Vec3], triangles: &[[u32; 3]], ray: &Ray, t_max: f32) -> bool {
         triangles.iter().any(|t| {
@@ -547,22 +582,8 @@ mod tests {
     fn the_tree_answers_as_testing_every_triangle_does() {
         // A cloud of small random triangles (a fixed linear congruential
         // sequence), and random rays through it.
-        let mut state = 12345u64;
-        let mut next = || {
-            state = state
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((state >> 33) as f32) / (1u64 << 31) as f32
-        };
-        let mut positions = Vec::new();
-        let mut triangles = Vec::new();
-        for t in 0..500u32 {
-            let c = Vec3::new(next(), next(), next()) * 10.0;
-            for _ in 0..3 {
-                positions.push(c + Vec3::new(next(), next(), next()) - 0.5);
-            }
-            triangles.push([3 * t, 3 * t + 1, 3 * t + 2]);
-        }
+        let mut next = lcg(12345);
+        let (positions, triangles) = cloud(&mut next, 500, 1.0);
         let bvh = Bvh::new(&positions, &triangles);
         let mut hits = 0;
         for _ in 0..2000 {
@@ -586,13 +607,7 @@ mod tests {
         // outside, at triangles of every shape including slivers and
         // degenerate ones, and quads of one to four triangles: the lane
         // test against `hit` on each triangle, ray by ray.
-        let mut state = 99u64;
-        let mut next = || {
-            state = state
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((state >> 33) as f32) / (1u64 << 31) as f32
-        };
+        let mut next = lcg(99);
         let (mut hits, mut rays) = (0, 0);
         for case in 0..4000usize {
             let count = 1 + case % 4;
@@ -764,35 +779,12 @@ mod tests {
         // corners of the cloud, where the rounding of the slab test
         // decides: the wide tree tests other boxes than the binary tree
         // does, and must reach the same leaves (module documentation).
-        let mut state = 4242u64;
-        let mut next = || {
-            state = state
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((state >> 33) as f32) / (1u64 << 31) as f32
-        };
-        let mut positions = Vec::new();
-        let mut triangles = Vec::new();
-        for t in 0..2000u32 {
-            let c = Vec3::new(next(), next(), next()) * 10.0;
-            for _ in 0..3 {
-                positions.push(c + (Vec3::new(next(), next(), next()) - 0.5) * 0.6);
-            }
-            triangles.push([3 * t, 3 * t + 1, 3 * t + 2]);
-        }
+        let mut next = lcg(4242);
+        let (positions, triangles) = cloud(&mut next, 2000, 0.6);
         let bvh = Bvh::new(&positions, &triangles);
-        let corners: Vec<[Vec3; 3]> = triangles
-            .iter()
-            .map(|t| t.map(|i| positions[i as usize]))
-            .collect();
+        let corners = corners_of(&positions, &triangles);
         let (nodes, order) = binary(&corners);
-        let tris: Vec<[Vec3; 3]> = order
-            .iter()
-            .map(|&t| {
-                let c = corners[t as usize];
-                [c[0], c[1] - c[0], c[2] - c[0]]
-            })
-            .collect();
+        let tris = in_leaf_order(&corners, &order);
         let mut hits = 0;
         for k in 0..6000usize {
             let origin = Vec3::new(next(), next(), next()) * 14.0 - 2.0;
@@ -850,11 +842,7 @@ mod tests {
             let start = std::time::Instant::now();
             let bvh = Bvh::new(&positions, &triangles);
             let built = start.elapsed();
-            let corners: Vec<[Vec3; 3]> = triangles
-                .iter()
-                .map(|t| t.map(|i| positions[i as usize]))
-                .collect();
-            let d = depth(&binary(&corners).0, 0);
+            let d = depth(&binary(&corners_of(&positions, &triangles)).0, 0);
             println!("case {case}: depth {d}, built in {built:?}");
             assert!(d <= SAH_DEPTH + 14, "case {case}: depth {d}");
             // Rays across the strip, against the slow twin.
