@@ -49,8 +49,8 @@ const STACK: usize = 32;
 /// Below this depth nodes are split at the median (module rules).
 const SAH_DEPTH: usize = 24;
 
-/// Marks an inner node in [`Node::count`]; the low bits hold its split
-/// axis.
+/// Marks an inner node in [`Node::count`] and an inner lane in
+/// [`Wide::count`].
 const INNER: u32 = 1 << 31;
 /// Direction components smaller than this are replaced by it (signed), so
 /// that the slab test never computes `0 * inf`.
@@ -62,7 +62,7 @@ struct Node {
     hi: Vec3,
     /// Leaf: first triangle; inner: index of the right child.
     index: u32,
-    /// Leaf: triangle count (> 0); inner: [`INNER`] | split axis.
+    /// Leaf: triangle count (> 0); inner: [`INNER`].
     count: u32,
 }
 
@@ -308,7 +308,7 @@ fn build(
     } else {
         median_split(centroids, order)
     };
-    let Some((split, axis)) = split else {
+    let Some(split) = split else {
         return;
     };
     let (left, right) = order.split_at_mut(split);
@@ -316,7 +316,7 @@ fn build(
     let right_index = nodes.len() as u32;
     build(corners, centroids, right, first + split, depth + 1, nodes);
     nodes[me].index = right_index;
-    nodes[me].count = INNER | axis as u32;
+    nodes[me].count = INNER;
 }
 
 /// An empty box, the identity of [`grow`].
@@ -334,13 +334,9 @@ fn union(a: (Vec3, Vec3), b: (Vec3, Vec3)) -> (Vec3, Vec3) {
 }
 
 /// Partitions `order` by the best binned SAH plane and returns the size of
-/// the left part and the axis, or `None` when a leaf is cheaper (or
-/// centroids coincide).
-fn sah_split(
-    corners: &[[Vec3; 3]],
-    centroids: &[Vec3],
-    order: &mut [u32],
-) -> Option<(usize, usize)> {
+/// the left part, or `None` when a leaf is cheaper (or centroids
+/// coincide).
+fn sah_split(corners: &[[Vec3; 3]], centroids: &[Vec3], order: &mut [u32]) -> Option<usize> {
     let (clo, chi) = order.iter().fold(EMPTY, |(lo, hi), &t| {
         (lo.min(centroids[t as usize]), hi.max(centroids[t as usize]))
     });
@@ -405,7 +401,7 @@ fn sah_split(
             split += 1;
         }
     }
-    (split > 0 && split < order.len()).then_some((split, axis))
+    (split > 0 && split < order.len()).then_some(split)
 }
 
 /// Half a box's surface area, in `f64` (a box of denormal sides has a
@@ -418,7 +414,7 @@ fn area(lo: Vec3, hi: Vec3) -> f64 {
 /// Splits `order` in halves at the median centroid of the axis along which
 /// the centroids spread most (ties by triangle index, so the tree depends
 /// only on the mesh); `None` when they all coincide.
-fn median_split(centroids: &[Vec3], order: &mut [u32]) -> Option<(usize, usize)> {
+fn median_split(centroids: &[Vec3], order: &mut [u32]) -> Option<usize> {
     let (clo, chi) = order.iter().fold(EMPTY, |(lo, hi), &t| {
         (lo.min(centroids[t as usize]), hi.max(centroids[t as usize]))
     });
@@ -432,7 +428,7 @@ fn median_split(centroids: &[Vec3], order: &mut [u32]) -> Option<(usize, usize)>
             .total_cmp(&centroids[b as usize][axis])
             .then(a.cmp(&b))
     });
-    Some((mid, axis))
+    Some(mid)
 }
 
 /// The slab test of a wide node's lanes against the ray `origin + t dir`
