@@ -8,7 +8,7 @@
 //! | extension | read | write |
 //! |---|---|---|
 //! | `.hdr` | Radiance RGBE: flat, old- and new-style run-length; `-Y` and `+Y` | new-style run-length, `-Y H +X W` |
-//! | `.exr` | first layer with `R, G, B` (else `Y` as grey); half, float, uint; every compression `exr` decodes | RGB, float32 or half, ZIP (PIZ on request: `WriteOptions::exr_compression`) |
+//! | `.exr` | first layer with `R, G, B` (else `Y` as grey); half, float, uint; every compression `exr` decodes | RGB, float32 or half, ZIP (PIZ or RLE on request: `WriteOptions::exr_compression`) |
 //! | `.png` | 8/16-bit sRGB, grey or colour, alpha ignored | 8-bit sRGB preview, `2^exposure_ev`, clamped |
 //! | `.jpg` `.jpeg` | 8-bit sRGB | refused |
 //! | `.env` | refused | Babylon.js's `.env` (version 2): a cube chain down to 1 x 1 as RGBD PNGs and the irradiance polynomial, by [`write_env`] only (`babylon_env.rs`, `rgbd.rs`) |
@@ -119,6 +119,7 @@ pub use manifest::{
     ManifestOutput, ManifestSun, OutputKind, OutputLayout, OutputMethod, Params, PrefilterParams,
     ReducedProvenance, RunMethod, ShExportFiles, ShProvenance, ShSettings,
 };
+pub use openexr::{is_half, round_to_half};
 pub use options::{ExrCompression, Format, Layout, Limits, ReadOptions, WriteOptions};
 pub use table::write_table;
 

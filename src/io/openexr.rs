@@ -21,7 +21,10 @@
 //!
 //! Writing gives one RGB layer of `f32` (or `f16` on request: values
 //! beyond 65504 become infinite), ZIP-compressed (lossless, 16 scanlines a
-//! block), increasing line order, so the bytes depend only on the map.
+//! block; PIZ or RLE on request), increasing line order, so the bytes
+//! depend only on the map. [`is_half`] says whether a value survives
+//! `f16` exactly, so a caller can ask for halves only where they lose
+//! nothing.
 
 use super::{ExrCompression, IoError, Limits, Raster, View};
 use exr::error::Error as ExrError;
@@ -227,10 +230,42 @@ fn encoding(compression: ExrCompression) -> Encoding {
         compression: match compression {
             ExrCompression::Zip => Compression::ZIP16,
             ExrCompression::Piz => Compression::PIZ,
+            ExrCompression::Rle => Compression::RLE,
         },
         blocks: Blocks::ScanLines,
         line_order: LineOrder::Increasing,
     }
+}
+
+/// Whether `v` is exactly an `f16` (a normal or subnormal half, zero of
+/// either sign, or an infinity), so writing it as one loses nothing; NaN
+/// is not (its payload would be cut). Read off the bits: a half keeps an
+/// exponent from -24 to 15 and the top `10 - s` bits of the mantissa, `s`
+/// the places a subnormal half is shifted by.
+pub fn is_half(v: f32) -> bool {
+    let bits = v.to_bits();
+    let exponent = ((bits >> 23) & 0xff) as i32;
+    let mantissa = bits & 0x7f_ffff;
+    match exponent {
+        0 => mantissa == 0,
+        0xff => mantissa == 0,
+        _ => {
+            let e = exponent - 127;
+            // Bits below the half's last one: 13 for a normal half, more
+            // for a subnormal (its last bit is 2^-24).
+            let dropped = match e {
+                -14..=15 => 13,
+                -24..=-15 => 13 + (-14 - e),
+                _ => return false,
+            };
+            mantissa & ((1 << dropped) - 1) == 0
+        }
+    }
+}
+
+/// `v` rounded to the nearest `f16` (ties to even), as an `f32`.
+pub fn round_to_half(v: f32) -> f32 {
+    f16::from_f32(v).to_f32()
 }
 
 /// Writes `img` as a single-layer RGB file, `f16` when `half`.
@@ -240,9 +275,9 @@ fn encoding(compression: ExrCompression) -> Encoding {
 /// file, whatever `--threads` says, and its start and idle spinning cost
 /// more CPU than they save on our files. The bytes are the same either way
 /// (its blocks are written in increasing order). Measured on the
-/// `--sun auto` default job's 1024x512 `residual.exr` (PIZ), one thread:
-/// the write's share of the run's CPU samples fell from about 3.7 to
-/// 2.8 %.
+/// `--sun auto` default job's 1024x512 `residual.exr` (PIZ at the time),
+/// one thread: the write's share of the run's CPU samples fell from about
+/// 3.7 to 2.8 %.
 pub(crate) fn encode(
     w: &mut (impl Write + Seek),
     img: View<'_>,
@@ -313,6 +348,36 @@ mod tests {
                 ]
             })
             .collect()
+    }
+
+    #[test]
+    fn is_half_is_the_f16_round_trip() {
+        // The twin: a value is a half when converting it to f16 and back
+        // gives it again (the `half` crate's rounding, not our bits).
+        let twin = |v: f32| !v.is_nan() && f16::from_f32(v).to_f32().to_bits() == v.to_bits();
+        // Every half, its f32 neighbours one ulp away on both sides, and
+        // every f32 whose upper 16 bits are anything and lower 16 a few
+        // patterns: each exponent and the mantissa bits around the cut.
+        let mut values: Vec<f32> = Vec::new();
+        for h in 0..=u16::MAX {
+            let v = f16::from_bits(h).to_f32();
+            values.push(v);
+            values.push(f32::from_bits(v.to_bits().wrapping_add(1)));
+            values.push(f32::from_bits(v.to_bits().wrapping_sub(1)));
+        }
+        for hi in 0..=u16::MAX as u32 {
+            for lo in [0u32, 1, 0x1000, 0x2000, 0x4000, 0x8000, 0xe000, 0xffff] {
+                values.push(f32::from_bits(hi << 16 | lo));
+            }
+        }
+        let mut halves = 0;
+        for v in values {
+            assert_eq!(is_half(v), twin(v), "{v:e} ({:#010x})", v.to_bits());
+            halves += usize::from(is_half(v));
+        }
+        // The halves themselves (65536 less the 2046 NaNs), and those of
+        // the bit patterns, are found.
+        assert!(halves > 63_490, "{halves}");
     }
 
     #[test]

@@ -214,19 +214,26 @@ pub struct WriteOptions {
     pub zstd: Option<super::ZstdLevel>,
 }
 
-/// How an EXR's scan lines are compressed; both are lossless and read by
+/// How an EXR's scan lines are compressed; all are lossless and read by
 /// every OpenEXR reader.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum ExrCompression {
     /// Zlib over 16 lines, what OpenEXR itself writes by default: every
     /// map's.
     Zip,
-    /// Wavelet and Huffman over 32 lines: about half ZIP's CPU time to
-    /// write a map (47 against 101 ms for `venice_sunset_1k` as float32)
-    /// and smaller on it (1.22 against 1.57 MB); prefilter's
-    /// `residual.exr`, a copy of the input that only adds to the job's
-    /// time.
+    /// Wavelet and Huffman over 32 lines: the cheapest coder that
+    /// compresses float32 (`venice_sunset_1k` as float32, one thread,
+    /// medians of 9: 53 ms and 1.50 MB, against ZIP's 126 ms and 1.67
+    /// MB); prefilter's `residual.exr` when it is float32.
     Piz,
+    /// Run lengths of the bytes' differences, one line a block: the
+    /// cheapest to write, and it compresses halves (`venice_sunset_1k`
+    /// as halves: 22 ms and 2.08 MB, PIZ 37 ms and 1.05 MB, ZIP 108 ms
+    /// and 1.12 MB) but not float32, whose low bytes do not repeat (the
+    /// lines are then stored as they are: 20 ms and 6.3 MB); prefilter's
+    /// `residual.exr` when it is halves, a copy of the input that only
+    /// adds to the job's time.
+    Rle,
 }
 
 impl WriteOptions {

@@ -21,6 +21,15 @@
 //!   channel at most the input texel's (where the input dips below the
 //!   fill in one channel, nothing of that channel is taken: the light has
 //!   no negative part).
+//! - **At the input's precision**: when every input value is exactly a
+//!   half float ([`crate::io::is_half`]: a half EXR, or an RGBE `.hdr`
+//!   whose values, `(m + 0.5) 2^(e - 136)` with 9 significant bits, all
+//!   lie in the half's reach: no lit texel's brightest channel below
+//!   about 1.5e-5 or above 65504, and no `EXPOSURE` but a power of two),
+//!   each fill value is rounded to the nearest half, so the whole
+//!   residual is halves and is written as such without loss
+//!   ([`Removed::half`]). Rounding is monotone and the input's value is
+//!   a half, so the fill stays at most the input.
 //! - **The light** is what the fill took away, from the f32 values
 //!   stored: `E = sum_t (L_t - F_t) dw_t` (RGB, exact solid angles), so
 //!   residual plus light is the input's energy to rounding. Its direction
@@ -32,7 +41,9 @@
 use super::find::Region;
 use super::{luminance, Sun};
 use crate::envmap::EnvMap;
+use crate::io;
 use glam::DVec3;
+use std::collections::HashMap;
 
 /// The fill has converged when no texel moves by more than this fraction
 /// of the ring's largest value in a sweep.
@@ -49,24 +60,46 @@ pub struct Removed {
     pub sun: Sun,
     /// Sweeps the fill took.
     pub sweeps: usize,
+    /// Every residual value is exactly a half float (module rules).
+    pub half: bool,
+}
+
+/// A region texel's neighbour: another region texel (its index in the
+/// region) or a ring texel (its index in the map), held as it is.
+#[derive(Clone, Copy)]
+enum Link {
+    Region(usize),
+    Ring(usize),
 }
 
 /// Fills `region` of `map` from its ring and measures the light (module
-/// rules).
-pub fn remove(map: &EnvMap, region: &Region) -> Removed {
+/// rules). The map becomes the residual in place: nothing map-sized is
+/// allocated, whose pages alone would cost more than the fill.
+pub fn remove(map: EnvMap, region: &Region) -> Removed {
     let grid = map.grid();
-    let mut slot = vec![usize::MAX; grid.len()];
-    for (s, &k) in region.texels.iter().enumerate() {
-        slot[k] = s;
-    }
+    let slot: HashMap<usize, usize> = region
+        .texels
+        .iter()
+        .enumerate()
+        .map(|(s, &k)| (k, s))
+        .collect();
     let n = region.texels.len();
-    let neighbours: Vec<[usize; 4]> = region.texels.iter().map(|&k| grid.neighbours(k)).collect();
+    let links: Vec<[Link; 4]> = region
+        .texels
+        .iter()
+        .map(|&k| {
+            grid.neighbours(k)
+                .map(|m| slot.get(&m).map_or(Link::Ring(m), |&s| Link::Region(s)))
+        })
+        .collect();
     // The ring: neighbours outside the region, each once.
-    let mut ring: Vec<usize> = neighbours
+    let mut ring: Vec<usize> = links
         .iter()
         .flatten()
-        .copied()
-        .filter(|&m| slot[m] == usize::MAX)
+        .filter_map(|l| match *l {
+            Link::Ring(m) => Some(m),
+            Link::Region(_) => None,
+        })
         .collect();
     ring.sort_unstable();
     ring.dedup();
@@ -89,14 +122,11 @@ pub fn remove(map: &EnvMap, region: &Region) -> Removed {
         for sweep in 1..=MAX_SWEEPS {
             let mut moved = 0.0f64;
             for s in 0..n {
-                let sum: f64 = neighbours[s]
+                let sum: f64 = links[s]
                     .iter()
-                    .map(|&m| {
-                        if slot[m] == usize::MAX {
-                            input[m][c] as f64
-                        } else {
-                            v[slot[m]]
-                        }
+                    .map(|l| match *l {
+                        Link::Ring(m) => input[m][c] as f64,
+                        Link::Region(r) => v[r],
                     })
                     .sum();
                 let new = v[s] + omega * (0.25 * sum - v[s]);
@@ -112,15 +142,18 @@ pub fn remove(map: &EnvMap, region: &Region) -> Removed {
             values[s][c] = v[s];
         }
     }
-    let mut texels = input.to_vec();
+    let half = input.iter().flatten().all(|&v| io::is_half(v));
+    let precision = |v: f32| if half { io::round_to_half(v) } else { v };
+    let mut fills = Vec::with_capacity(n);
     let mut e = [0.0f64; 3];
     let mut solid = 0.0;
     let mut toward = DVec3::ZERO;
     for (s, &k) in region.texels.iter().enumerate() {
         // Never above the input, channel by channel: the light has no
         // negative part.
-        let fill: [f32; 3] = std::array::from_fn(|c| (values[s][c] as f32).min(input[k][c]));
-        texels[k] = fill;
+        let fill: [f32; 3] =
+            std::array::from_fn(|c| precision((values[s][c] as f32).min(input[k][c])));
+        fills.push(fill);
         let w = grid.texel_solid_angle(k);
         let taken: [f64; 3] = std::array::from_fn(|c| (input[k][c] as f64 - fill[c] as f64) * w);
         for c in 0..3 {
@@ -145,8 +178,15 @@ pub fn remove(map: &EnvMap, region: &Region) -> Removed {
         threshold: region.threshold,
     };
     Removed {
-        residual: EnvMap::new(grid, texels).expect("the input's grid"),
+        residual: {
+            let mut map = map;
+            for (&k, fill) in region.texels.iter().zip(fills) {
+                map.texels_mut()[k] = fill;
+            }
+            map
+        },
         sun,
         sweeps,
+        half,
     }
 }

@@ -34,7 +34,7 @@
 use super::luminance;
 use crate::envmap::{EnvMap, Grid};
 use glam::DVec3;
-use std::collections::VecDeque;
+use std::collections::{HashMap, HashSet, VecDeque};
 
 /// The sky is sampled from this far from the peak, degrees.
 pub const SKY_INNER_DEG: f64 = 10.0;
@@ -101,10 +101,12 @@ impl NoSun {
 
 /// Luminance of every texel, negatives as 0.
 pub fn luminances(map: &EnvMap) -> Vec<f64> {
-    map.texels()
-        .iter()
-        .map(|t| luminance([t[0] as f64, t[1] as f64, t[2] as f64]).max(0.0))
-        .collect()
+    map.texels().iter().map(texel_luminance).collect()
+}
+
+/// A texel's luminance, negatives as 0.
+fn texel_luminance(t: &[f32; 3]) -> f64 {
+    luminance([t[0] as f64, t[1] as f64, t[2] as f64]).max(0.0)
 }
 
 /// The solid-angle weighted median of `(value, weight)` pairs.
@@ -129,24 +131,22 @@ fn weighted_median(mut v: Vec<(f64, f64)>) -> f64 {
 /// percent of the map rather than all of it).
 fn sky_ring(
     grid: &Grid,
-    y: &[f64],
+    y: impl Fn(usize) -> f64,
     p: usize,
     d: DVec3,
     cos_in: f64,
     cos_out: f64,
 ) -> Vec<(f64, f64)> {
-    let mut seen = vec![false; grid.len()];
-    seen[p] = true;
+    let mut seen = HashSet::from([p]);
     let mut stack = vec![p];
     let mut ring = Vec::new();
     while let Some(k) = stack.pop() {
         let c = grid.texel_dir(k).dot(d);
         if c <= cos_in {
-            ring.push((y[k], grid.texel_solid_angle(k)));
+            ring.push((y(k), grid.texel_solid_angle(k)));
         }
         for n in grid.neighbours(k) {
-            if !seen[n] && grid.texel_dir(n).dot(d) >= cos_out {
-                seen[n] = true;
+            if grid.texel_dir(n).dot(d) >= cos_out && seen.insert(n) {
                 stack.push(n);
             }
         }
@@ -157,12 +157,21 @@ fn sky_ring(
 /// Finds the sun's region in `map` at threshold `tau` (module rules).
 pub fn find(map: &EnvMap, tau: f64) -> Result<Region, NoSun> {
     let grid = map.grid();
-    let y = luminances(map);
+    // Luminances where they are needed, never a map-sized table: the
+    // pages of one cost more than the whole search (docs/sun.md, "Cost").
+    let y = |k: usize| texel_luminance(&map.texels()[k]);
     let (p, peak) =
-        y.iter().enumerate().fold(
-            (0, f64::NEG_INFINITY),
-            |(k, m), (i, &v)| if v > m { (i, v) } else { (k, m) },
-        );
+        map.texels()
+            .iter()
+            .enumerate()
+            .fold((0, f64::NEG_INFINITY), |(k, m), (i, t)| {
+                let v = texel_luminance(t);
+                if v > m {
+                    (i, v)
+                } else {
+                    (k, m)
+                }
+            });
     if peak <= 0.0 || peak.is_nan() {
         return Err(NoSun::Black);
     }
@@ -171,7 +180,7 @@ pub fn find(map: &EnvMap, tau: f64) -> Result<Region, NoSun> {
         SKY_INNER_DEG.to_radians().cos(),
         SKY_OUTER_DEG.to_radians().cos(),
     );
-    let ring = sky_ring(&grid, &y, p, d, cos_in, cos_out);
+    let ring = sky_ring(&grid, y, p, d, cos_in, cos_out);
     let sky = weighted_median(ring).max(peak * MIN_SKY_FRACTION);
     let contrast = peak / sky;
     if contrast < MIN_CONTRAST {
@@ -182,10 +191,9 @@ pub fn find(map: &EnvMap, tau: f64) -> Result<Region, NoSun> {
     let cos_max = MAX_RADIUS_DEG.to_radians().cos();
     let cos_explore = (MAX_RADIUS_DEG + BRIDGE_DEG).to_radians().cos();
     let bridge = (BRIDGE_DEG.to_radians() / grid.texel_angle()).ceil() as i64;
-    // Per texel, the most dim steps a path reaching it may still take
-    // (-1: not reached).
-    let mut left = vec![-1i64; grid.len()];
-    left[p] = bridge;
+    // Per texel reached, the most dim steps a path reaching it may still
+    // take (absent: not reached, -1).
+    let mut left = HashMap::from([(p, bridge)]);
     let mut texels = vec![p];
     let mut omega = grid.texel_solid_angle(p);
     let mut queue = VecDeque::from([p]);
@@ -195,12 +203,13 @@ pub fn find(map: &EnvMap, tau: f64) -> Result<Region, NoSun> {
             if c < cos_explore {
                 continue;
             }
-            let bright = y[n] > level;
-            let l = if bright { bridge } else { left[k] - 1 };
-            if l <= left[n] {
+            let bright = y(n) > level;
+            let l = if bright { bridge } else { left[&k] - 1 };
+            let before = left.get(&n).copied().unwrap_or(-1);
+            if l <= before {
                 continue;
             }
-            if bright && left[n] < 0 {
+            if bright && before < 0 {
                 if c < cos_max {
                     return Err(NoSun::Wide { contrast });
                 }
@@ -210,7 +219,7 @@ pub fn find(map: &EnvMap, tau: f64) -> Result<Region, NoSun> {
                     return Err(NoSun::Wide { contrast });
                 }
             }
-            left[n] = l;
+            left.insert(n, l);
             queue.push_back(n);
         }
     }

@@ -129,7 +129,7 @@ fn a_disc_sun_is_found_measured_and_taken_out_exactly() {
         let map = probe(grid, s, radius);
         let region = find::find(&map, find::DEFAULT_THRESHOLD)
             .unwrap_or_else(|e| panic!("{name}: {}", e.describe()));
-        let removed = fill::remove(&map, &region);
+        let removed = fill::remove(map.clone(), &region);
         let sun = removed.sun;
         let texel_deg = grid.texel_angle().to_degrees();
         let omega = 2.0 * std::f64::consts::PI * (1.0 - radius.to_radians().cos());
@@ -228,7 +228,7 @@ fn the_real_probes_suns_are_found_and_only_theirs() {
     let check_found = |name: &str, map: &EnvMap| {
         let region = find::find(map, find::DEFAULT_THRESHOLD)
             .unwrap_or_else(|e| panic!("{name}: {}", e.describe()));
-        let removed = fill::remove(map, &region);
+        let removed = fill::remove(map.clone(), &region);
         let d = removed.sun.dir();
         let near = find::luminances(&removed.residual)
             .iter()
@@ -300,7 +300,7 @@ fn the_residual_s_irradiance_plus_the_sun_is_the_probe_s() {
         ("venice_sunset_1k", bundled),
     ] {
         let region = find::find(&map, find::DEFAULT_THRESHOLD).unwrap();
-        let removed = fill::remove(&map, &region);
+        let removed = fill::remove(map.clone(), &region);
         let grid = Grid::equirect(16);
         let full = crate::common::accurate(&map, Lobe::Irradiance, grid, Bounds::Off);
         let residual =
@@ -327,4 +327,66 @@ fn the_residual_s_irradiance_plus_the_sun_is_the_probe_s() {
             m.pooled.rel_rmse
         );
     }
+}
+
+/// The fill keeps the input's precision (`fill`'s rules): the synthetic
+/// probe rounded to halves gives a residual of halves (by the `half`
+/// crate's round trip, not the library's test), each filled value at
+/// most the input's; nudge one texel far from the sun off the halves and
+/// the residual is float32, its fill no longer rounded.
+#[test]
+fn the_fill_is_rounded_to_halves_only_when_the_input_is_halves() {
+    use exr::prelude::f16;
+    let is_half = |v: f32| f16::from_f32(v).to_f32().to_bits() == v.to_bits();
+    let s = DVec3::new(0.3, 0.8, -0.5).normalize();
+    let float = probe(Grid::equirect(128), s, 1.0);
+    let halves = EnvMap::new(
+        float.grid(),
+        float
+            .texels()
+            .iter()
+            .map(|t| t.map(|v| f16::from_f32(v).to_f32()))
+            .collect(),
+    )
+    .unwrap();
+    let region = find::find(&halves, find::DEFAULT_THRESHOLD).unwrap();
+    let removed = fill::remove(halves.clone(), &region);
+    assert!(removed.half);
+    let mut filled = 0;
+    for (k, (a, b)) in halves
+        .texels()
+        .iter()
+        .zip(removed.residual.texels())
+        .enumerate()
+    {
+        assert!(b.iter().all(|&v| is_half(v)), "texel {k}: {b:?}");
+        for c in 0..3 {
+            assert!(b[c] <= a[c], "texel {k}: {b:?} above the input's {a:?}");
+        }
+        filled += usize::from(a != b);
+    }
+    assert_eq!(filled, region.texels.len());
+    // One value that is no half, opposite the sun: the same region, its
+    // fill as the f32 harmonic solution leaves it.
+    let mut nudged = halves.clone();
+    let far = (0..nudged.grid().len())
+        .min_by(|&i, &j| {
+            let g = nudged.grid();
+            g.texel_dir(i).dot(s).total_cmp(&g.texel_dir(j).dot(s))
+        })
+        .unwrap();
+    nudged.texels_mut()[far][1] = f32::from_bits(nudged.texels()[far][1].to_bits() + 1);
+    let region = find::find(&nudged, find::DEFAULT_THRESHOLD).unwrap();
+    let removed = fill::remove(nudged, &region);
+    assert!(!removed.half);
+    let not_halves = region
+        .texels
+        .iter()
+        .filter(|&&k| !removed.residual.texels()[k].iter().all(|&v| is_half(v)))
+        .count();
+    println!(
+        "{} filled texels, {not_halves} of them not halves when the input is float32",
+        region.texels.len()
+    );
+    assert!(not_halves > region.texels.len() / 2, "{not_halves}");
 }

@@ -54,3 +54,16 @@ pub fn write_exr_rgb(
     })
     .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
 }
+
+/// The sample types of the first part's channels, in the file's order
+/// (alphabetical: B, G, R), from the headers alone.
+pub fn exr_sample_types(path: &Path) -> Vec<exr::meta::attribute::SampleType> {
+    let meta = exr::meta::MetaData::read_from_file(path, false)
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    meta.headers[0]
+        .channels
+        .list
+        .iter()
+        .map(|c| c.sample_type)
+        .collect()
+}

@@ -59,11 +59,12 @@ pub fn run_prefilter(job: &PrefilterJob, report: &dyn JobReport) -> Result<Manif
         &input_files(job),
     )?;
     let (read, layout) = read_clean_input(job, report)?;
-    let taken = job
-        .sun
-        .and_then(|tau| take_sun(&read, layout, tau, job, report));
     // With a sun, every map is filtered from the residual.
-    let input = taken.as_ref().map_or(&read, |t| &t.residual);
+    let (input, taken) = match job.sun {
+        Some(tau) => take_sun(read, layout, tau, job, report),
+        None => (read, None),
+    };
+    let input = &input;
     let staging = Staging::new(&job.out_dir, "prefilter").map_err(|source| JobError::OutDir {
         path: job.out_dir.clone(),
         source,
@@ -144,7 +145,7 @@ pub fn run_prefilter(job: &PrefilterJob, report: &dyn JobReport) -> Result<Manif
     };
     let mut sun = None;
     if let Some(t) = &taken {
-        let (entry, residual) = write_sun(job, t, &staging)?;
+        let (entry, residual) = write_sun(job, t, input, &staging)?;
         outputs.push(residual);
         sun = Some(entry);
     }

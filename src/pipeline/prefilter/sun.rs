@@ -9,11 +9,12 @@
 //!   `residual.exr` (the input with the sun filled, texel for texel: in
 //!   the input's own layout for equirect, cross and strip inputs, as six
 //!   faces for a faces input, as a horizontal cross for a KTX2 or DDS
-//!   input; float32, PIZ-compressed: lossless, and half of ZIP's CPU
-//!   time on a map, which matters for a file that only adds to the
-//!   job's), listed in the manifest (`sun` with its files,
-//!   `maps_exclude_sun: true`, and the residual as an output of kind
-//!   `residual`, method `none`).
+//!   input; at the input's precision, halves when the fill could keep
+//!   every value a half ([`crate::sun::fill`]), else float32; each with
+//!   the cheapest lossless coder that compresses it, RLE for halves and
+//!   PIZ for float32, as the file only adds to the job's time), listed
+//!   in the manifest (`sun` with its files, `maps_exclude_sun: true`,
+//!   and the residual as an output of kind `residual`, method `none`).
 
 use super::{JobError, PrefilterJob};
 use crate::envmap::EnvMap;
@@ -32,38 +33,41 @@ pub const SUN_FILES: [&str; 3] = [SUN_FILE, export::GLTF_FILE, export::THREE_FIL
 
 /// The sun taken out of the input.
 pub(super) struct Taken {
-    /// The input with the sun filled.
-    pub residual: EnvMap,
     /// The light.
     pub sun: Sun,
     /// The layout `residual.exr` is written in (module rules).
     pub residual_layout: Layout,
+    /// Every residual value is a half: `residual.exr` is written as halves.
+    pub half: bool,
     /// Seconds spent finding and removing it.
     pub seconds: f64,
 }
 
-/// Finds and removes the sun at threshold `tau` (module rules); `None`,
-/// with the reason reported, when there is none.
+/// Finds and removes the sun at threshold `tau` (module rules): the map
+/// to filter (the residual, filled in place; the input itself when there
+/// is no sun) and the sun taken, `None` with the reason reported when
+/// there is none.
 pub(super) fn take_sun(
-    input: &EnvMap,
+    input: EnvMap,
     input_layout: Layout,
     tau: f64,
     job: &PrefilterJob,
     report: &dyn JobReport,
-) -> Option<Taken> {
+) -> (EnvMap, Option<Taken>) {
     let start = Instant::now();
-    match find::find(input, tau) {
+    match find::find(&input, tau) {
         Ok(region) => {
             let removed = fill::remove(input, &region);
-            Some(Taken {
-                residual: removed.residual,
+            let taken = Taken {
                 sun: removed.sun,
+                half: removed.half,
                 residual_layout: match input_layout {
                     Layout::Cube => Layout::Cross,
                     other => other,
                 },
                 seconds: start.elapsed().as_secs_f64(),
-            })
+            };
+            (removed.residual, Some(taken))
         }
         Err(none) => {
             report.warn(&format!(
@@ -71,7 +75,7 @@ pub(super) fn take_sun(
                 job.input.display(),
                 none.describe()
             ));
-            None
+            (input, None)
         }
     }
 }
@@ -81,6 +85,7 @@ pub(super) fn take_sun(
 pub(super) fn write_sun(
     job: &PrefilterJob,
     taken: &Taken,
+    residual: &EnvMap,
     staging: &Staging,
 ) -> Result<(ManifestSun, ManifestOutput), JobError> {
     let text = |v: &serde_json::Value| serde_json::to_string_pretty(v).expect("JSON") + "\n";
@@ -95,13 +100,19 @@ pub(super) fn write_sun(
     let layout = taken.residual_layout;
     let write = WriteOptions {
         layout,
-        exr_compression: ExrCompression::Piz,
+        half: taken.half,
+        // The cheapest coder that compresses what is written.
+        exr_compression: if taken.half {
+            ExrCompression::Rle
+        } else {
+            ExrCompression::Piz
+        },
         ..WriteOptions::default()
     };
-    let written = io::write_map(&taken.residual, &staging.path(RESIDUAL_FILE), &write)
+    let written = io::write_map(residual, &staging.path(RESIDUAL_FILE), &write)
         .map_err(|e| staging.rename_error(e))?;
     let names = super::outputs::file_names(&written);
-    let (width, height) = layout.image_size(taken.residual.grid().side());
+    let (width, height) = layout.image_size(residual.grid().side());
     let output = ManifestOutput {
         kind: "residual".into(),
         shininess: None,

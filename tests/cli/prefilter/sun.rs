@@ -108,6 +108,92 @@ fn sun_auto_writes_the_light_the_residual_and_says_so_in_the_manifest() {
     }
 }
 
+/// `residual.exr` keeps the input's precision (docs/sun.md, "Files"):
+/// the bundled RGBE probe, whose every value is a half float, gives a
+/// residual of halves, every texel outside the sun the input's bit for
+/// bit, each filled one at most the input's, and `sun.json`'s `E` the
+/// energy taken to 1e-9 (so the fill was rounded to halves before `E`
+/// was measured); a float32 input of values no half holds gives a
+/// float32 residual.
+#[test]
+fn the_residual_keeps_the_input_s_precision() {
+    use crate::common::{exr_sample_types, in_repo, read_exr_rgb};
+    use exr::meta::attribute::SampleType;
+    let tmp = crate::common::tempdir();
+    let input = in_repo("samples/venice_sunset_1k.hdr");
+    let out = tmp.path().join("rgbe");
+    let run = prefilter(&[
+        input.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--sun",
+        "auto",
+        "--shininess",
+        "10",
+        "--size",
+        "8",
+        "--quiet",
+    ]);
+    assert!(run.status.success(), "{}", stderr(&run));
+    let residual_path = out.join("residual.exr");
+    assert_eq!(exr_sample_types(&residual_path), vec![SampleType::F16; 3]);
+    let sun = Sun::read(&out.join("sun.json")).unwrap();
+    let a = read_map(&input, &ReadOptions::default()).unwrap();
+    let b = read_exr_rgb(&residual_path);
+    let (w, h) = (b.width, b.height);
+    assert_eq!((w, h), (1024, 512));
+    let mut taken = [0.0f64; 3];
+    let mut changed = 0;
+    for j in 0..h {
+        // CONVENTIONS 2: the exact solid angle of row j's texels.
+        let pi = std::f64::consts::PI;
+        let dw = 2.0 * pi / w as f64
+            * ((pi * j as f64 / h as f64).cos() - (pi * (j + 1) as f64 / h as f64).cos());
+        for i in 0..w {
+            let (x, y) = (a.texels()[j * w + i], b.at(i, j));
+            if (0..3).all(|c| x[c].to_bits() == y[c].to_bits()) {
+                continue;
+            }
+            changed += 1;
+            for c in 0..3 {
+                assert!(
+                    y[c] <= x[c],
+                    "texel ({i}, {j}): {y:?} above the input's {x:?}"
+                );
+                taken[c] += (f64::from(x[c]) - f64::from(y[c])) * dw;
+            }
+        }
+    }
+    assert_eq!(changed, sun.texels);
+    for (c, (t, e)) in taken.iter().zip(sun.irradiance).enumerate() {
+        let rel = t / e - 1.0;
+        assert!(
+            rel.abs() < 1e-9,
+            "channel {c}: taken {t} against E {e} ({rel:e})"
+        );
+    }
+    // A float32 input: 1 + d.x and the like are not halves.
+    let float_input = write_small_probe(tmp.path(), 128, 0.9999, 5000.0);
+    let out = tmp.path().join("float");
+    let run = prefilter(&[
+        float_input.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--sun",
+        "auto",
+        "--shininess",
+        "10",
+        "--size",
+        "8",
+        "--quiet",
+    ]);
+    assert!(run.status.success(), "{}", stderr(&run));
+    assert_eq!(
+        exr_sample_types(&out.join("residual.exr")),
+        vec![SampleType::F32; 3]
+    );
+}
+
 #[test]
 fn a_sky_without_a_sun_is_filtered_as_with_sun_off() {
     let tmp = crate::common::tempdir();
