@@ -8,13 +8,9 @@ use crate::common::{files_in, prefilter, stderr, write_small_probe};
 use lightprobe::io::{read_map, Manifest, ReadOptions};
 use lightprobe::sun::Sun;
 
-#[test]
-fn sun_auto_writes_the_light_the_residual_and_says_so_in_the_manifest() {
-    let tmp = crate::common::tempdir();
-    // A 256 x 128 sky with a sun of 5000 over a cap of cosine 0.9999
-    // (0.81 degrees) around (0.6, 0.6, 0.5).
-    let input = write_small_probe(tmp.path(), 128, 0.9999, 5000.0);
-    let out = tmp.path().join("out");
+/// `prefilter input -o out --sun auto` with small maps (one Phong map of
+/// shininess 10, 8 texels a face); panics with its stderr if it fails.
+fn prefilter_sun(input: &std::path::Path, out: &std::path::Path) {
     let run = prefilter(&[
         input.to_str().unwrap(),
         "-o",
@@ -28,6 +24,16 @@ fn sun_auto_writes_the_light_the_residual_and_says_so_in_the_manifest() {
         "--quiet",
     ]);
     assert!(run.status.success(), "{}", stderr(&run));
+}
+
+#[test]
+fn sun_auto_writes_the_light_the_residual_and_says_so_in_the_manifest() {
+    let tmp = crate::common::tempdir();
+    // A 256 x 128 sky with a sun of 5000 over a cap of cosine 0.9999
+    // (0.81 degrees) around (0.6, 0.6, 0.5).
+    let input = write_small_probe(tmp.path(), 128, 0.9999, 5000.0);
+    let out = tmp.path().join("out");
+    prefilter_sun(&input, &out);
     let files = files_in(&out);
     for f in [
         "sun.json",
@@ -122,19 +128,7 @@ fn the_residual_keeps_the_input_s_precision() {
     let tmp = crate::common::tempdir();
     let input = in_repo("samples/venice_sunset_1k.hdr");
     let out = tmp.path().join("rgbe");
-    let run = prefilter(&[
-        input.to_str().unwrap(),
-        "-o",
-        out.to_str().unwrap(),
-        "--sun",
-        "auto",
-        "--shininess",
-        "10",
-        "--size",
-        "8",
-        "--quiet",
-    ]);
-    assert!(run.status.success(), "{}", stderr(&run));
+    prefilter_sun(&input, &out);
     let residual_path = out.join("residual.exr");
     assert_eq!(exr_sample_types(&residual_path), vec![SampleType::F16; 3]);
     let sun = Sun::read(&out.join("sun.json")).unwrap();
@@ -175,19 +169,7 @@ fn the_residual_keeps_the_input_s_precision() {
     // A float32 input: 1 + d.x and the like are not halves.
     let float_input = write_small_probe(tmp.path(), 128, 0.9999, 5000.0);
     let out = tmp.path().join("float");
-    let run = prefilter(&[
-        float_input.to_str().unwrap(),
-        "-o",
-        out.to_str().unwrap(),
-        "--sun",
-        "auto",
-        "--shininess",
-        "10",
-        "--size",
-        "8",
-        "--quiet",
-    ]);
-    assert!(run.status.success(), "{}", stderr(&run));
+    prefilter_sun(&float_input, &out);
     assert_eq!(
         exr_sample_types(&out.join("residual.exr")),
         vec![SampleType::F32; 3]
@@ -267,8 +249,7 @@ fn a_sky_without_a_sun_is_filtered_as_with_sun_off() {
 /// texels exactly (its level, `sqrt(sky peak)`, is about 70).
 mod cube_inputs {
     use crate::common::{
-        cube_disk_dir, prefilter, read_exr_rgb as read_exr, s, stderr, tempdir,
-        write_exr_rgb as write_exr, RgbImage,
+        cube_disk_dir, read_exr_rgb as read_exr, tempdir, write_exr_rgb as write_exr, RgbImage,
     };
     use glam::DVec3;
     use lightprobe::envmap::{EnvMap, Grid};
@@ -336,19 +317,7 @@ mod cube_inputs {
     /// `prefilter input -o out --sun auto`, small maps; the run's sun and
     /// its manifest as serde_json reads it.
     fn run_sun(input: &Path, out: &Path) -> (Sun, serde_json::Value) {
-        let run = prefilter(&[
-            s(input),
-            "-o",
-            s(out),
-            "--sun",
-            "auto",
-            "--shininess",
-            "10",
-            "--size",
-            "8",
-            "--quiet",
-        ]);
-        assert!(run.status.success(), "{}", stderr(&run));
+        super::prefilter_sun(input, out);
         let sun = Sun::read(&out.join("sun.json")).unwrap();
         let manifest: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).unwrap())
