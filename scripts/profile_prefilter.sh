@@ -22,14 +22,25 @@
 # time on all threads; at 4000 Hz a one-second job gives ~4000 samples and a
 # stage's share is good to about half a percent.
 #
-# Usage: scripts/profile_prefilter.sh [BIN_DIR] [-- PREFILTER ARGS...]
+# Usage: scripts/profile_prefilter.sh [--input PROBE] [BIN_DIR] [-- PREFILTER ARGS...]
 #   default job: the quick start's `prefilter samples/venice_sunset_1k.hdr -o OUT`
 #   e.g. scripts/profile_prefilter.sh target/release -- --method auto
+#   --input: another probe (a float32 residual: --input
+#   ../shared/data/probes/polyhaven_1k/rooitou_park_1k.hdr -- --sun auto)
 # Needs perf and python3; prints a reason and exits 0 without them.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 repo=$PWD
 bin=""
+probe=samples/venice_sunset_1k.hdr
+if [[ ${1:-} == "--input" ]]; then
+    if [[ $# -lt 2 || ! -f $2 ]]; then
+        echo "usage: --input needs a probe file (got '${2:-}')" >&2
+        exit 2
+    fi
+    probe=$2
+    shift 2
+fi
 if [[ $# -ge 1 && $1 != "--" ]]; then
     bin=$(cd "$1" && pwd)
     shift
@@ -49,13 +60,13 @@ fi
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 if ! perf record -q -F 4000 --call-graph dwarf,32768 -o "$work/perf.data" \
-    "$bin/prefilter" samples/venice_sunset_1k.hdr -o "$work/out" --quiet "${extra[@]}" \
+    "$bin/prefilter" "$probe" -o "$work/out" --quiet "${extra[@]}" \
     2> "$work/perf.err"; then
     echo "skipped: perf record failed ($(head -1 "$work/perf.err"))"
     exit 0
 fi
 perf script -i "$work/perf.data" -F ip,sym 2> /dev/null > "$work/stacks.txt"
-python3 - "$work/stacks.txt" "prefilter samples/venice_sunset_1k.hdr -o OUT ${extra[*]}" <<'PY'
+python3 - "$work/stacks.txt" "prefilter $probe -o OUT ${extra[*]}" <<'PY'
 import re, sys
 stages = [
     ("read", r"lightprobe::io::read_map|lightprobe::io::hdr::|lightprobe::io::openexr::decode|lightprobe::io::ldr|lightprobe::io::ktx2::read|lightprobe::io::dds::read"),
