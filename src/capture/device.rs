@@ -81,11 +81,14 @@ pub fn camera_from_z_up_log(r_log: DQuat, c: CameraToDevice) -> DQuat {
 }
 
 /// The mean rate over the samples at or before `times[0] + still_s`: the
-/// gyroscope's bias, or `None` with fewer than two samples there.
-pub fn bias(times: &[f64], rates: &[DVec3], still_s: f64) -> Option<DVec3> {
+/// gyroscope's bias, and how many samples it averages (the integrated
+/// log's errors depend on it:
+/// [`crate::capture::refine::correlation::PriorCorrelation::random_walk`]),
+/// or `None` with fewer than two samples there.
+pub fn bias(times: &[f64], rates: &[DVec3], still_s: f64) -> Option<(DVec3, usize)> {
     let end = times.first()? + still_s;
     let n = times.iter().take_while(|&&t| t <= end).count();
-    (n >= 2).then(|| rates[..n].iter().sum::<DVec3>() / n as f64)
+    (n >= 2).then(|| (rates[..n].iter().sum::<DVec3>() / n as f64, n))
 }
 
 /// The device's rotation since the first sample at every sample,
@@ -205,8 +208,10 @@ mod tests {
             cam * DVec3::NEG_Z
         );
         let still: Vec<DVec3> = vec![bias_rate; 50];
-        let b = bias(&times[..50], &still, 0.3).unwrap();
+        let (b, n) = bias(&times[..50], &still, 0.3).unwrap();
         assert!(close(b, bias_rate));
+        // The samples at 0, 0.01, ..., 0.30 s.
+        assert_eq!(n, 31);
     }
 
     /// Gravity: a device upright (up along its +y) with its rear camera

@@ -28,10 +28,38 @@
 //!   and linear in the frames.
 //! - [`PriorCorrelation::independent`] is `C = I`: each prior with the
 //!   variance `sigma^2` of its own, the model before issue 20's review.
+//! - **A log integrated from a gyroscope's rates**
+//!   ([`PriorCorrelation::random_walk`]) does not carry white noise: each
+//!   sample's rate error `n_k` is integrated into every later orientation,
+//!   a random walk `W_i = sum_{k < i} n_k` from the log's first sample
+//!   (where the start orientation fixes the world), and the reader's bias,
+//!   the mean rate of the first `m` samples ([`crate::capture::device::bias`]),
+//!   took `W_m / m` of it out of every step. Sample `i` errs by
+//!   `e_i = W_i - (i / m) W_m`, in units of one step's noise `sigma` (each
+//!   axis):
+//!   `Cov(e_i, e_j) = min(i, j) - (j / m) min(i, m) - (i / m) min(j, m) +
+//!   i j / m`, which is 0 at the end of the still interval (`i = m`, where
+//!   the bias estimate has cancelled the walk) and grows on both sides,
+//!   quadratically later (the bias estimate's error integrated). (The
+//!   trapezoid rule's steps share each sample between two, which this
+//!   leaves out: half a step's variance at each end, the walk's own
+//!   [`WALK_RIDGE`].) Two priors then have `C_kl = sum_i sum_j w_ki w_lj
+//!   Cov(e_i, e_j)`. Every frame is correlated with every other, so the
+//!   clusters are the frames in time order cut into runs of
+//!   [`MAX_CLUSTER`], as a long chain is; the correlation across a cut is
+//!   left out, so a later run counts as its own measurement of the world,
+//!   weighted by its own (larger) variance. Counted as white, a
+//!   gyroscope's priors put the world at their mean over the whole log,
+//!   off by about half the walk; modelled, the world is read where the
+//!   log is exact, at the end of its still interval. A drift the solve
+//!   fits on top ([`super::solve`]) is then a change of the bias after
+//!   the still interval, beyond the estimate's own error.
 
 /// The ridge added to a cluster's covariance, relative to its mean
 /// diagonal.
 pub const RIDGE: f64 = 1e-3;
+/// The ridge of a gyroscope's clusters, in steps' variance (module rules).
+pub const WALK_RIDGE: f64 = 0.5;
 /// The most frames a cluster holds (module rules).
 pub const MAX_CLUSTER: usize = 32;
 
@@ -95,48 +123,94 @@ impl PriorCorrelation {
             }
         }
         let mut index_of_root = vec![usize::MAX; n];
-        let mut clusters: Vec<Cluster> = Vec::new();
-        let mut of_frame = Vec::with_capacity(n);
+        let mut groups: Vec<Vec<usize>> = Vec::new();
         for k in 0..n {
             let r = find(&mut parent, k);
-            if index_of_root[r] == usize::MAX {
-                index_of_root[r] = clusters.len();
-                clusters.push(Cluster {
-                    frames: Vec::new(),
-                    cov: Vec::new(),
-                    info: Vec::new(),
-                });
+            if index_of_root[r] == usize::MAX || groups[index_of_root[r]].len() == MAX_CLUSTER {
+                // A new cluster, or the chain goes on in a new run.
+                index_of_root[r] = groups.len();
+                groups.push(Vec::new());
             }
-            let mut c = index_of_root[r];
-            if clusters[c].frames.len() == MAX_CLUSTER {
-                // The chain goes on in a new run.
-                index_of_root[r] = clusters.len();
-                clusters.push(Cluster {
-                    frames: Vec::new(),
-                    cov: Vec::new(),
-                    info: Vec::new(),
-                });
-                c = index_of_root[r];
-            }
-            of_frame.push((c, clusters[c].frames.len()));
-            clusters[c].frames.push(k);
+            groups[index_of_root[r]].push(k);
         }
-        for c in &mut clusters {
-            let m = c.frames.len();
-            c.cov = vec![0.0; m * m];
+        PriorCorrelation::of_groups(
+            n,
+            groups,
+            |k, l| shared(&weights[k], &weights[l]),
+            |mean_diag| RIDGE * mean_diag,
+        )
+    }
+
+    /// From each frame's sample weights and time, the log's samples erring
+    /// as a random walk from its first less the mean of its first `still`
+    /// steps: an orientation integrated from a gyroscope's rates, its bias
+    /// measured over `still` samples (module rules).
+    pub fn random_walk(
+        weights: &[Vec<(usize, f64)>],
+        times: &[f64],
+        still: usize,
+    ) -> PriorCorrelation {
+        let m = still.max(1) as f64;
+        let n = weights.len();
+        let mut order: Vec<usize> = (0..n).collect();
+        order.sort_by(|&a, &b| times[a].total_cmp(&times[b]).then(a.cmp(&b)));
+        let groups: Vec<Vec<usize>> = order
+            .chunks(MAX_CLUSTER)
+            .map(|run| {
+                let mut run = run.to_vec();
+                run.sort_unstable();
+                run
+            })
+            .collect();
+        PriorCorrelation::of_groups(
+            n,
+            groups,
+            |k, l| walked(&weights[k], &weights[l], m),
+            |_| WALK_RIDGE,
+        )
+    }
+
+    /// The clusters of `groups` (each one's frames increasing), `C_kl =
+    /// cov(k, l)` within each, inverted with the ridge `ridge(mean
+    /// diagonal)`.
+    fn of_groups(
+        n: usize,
+        groups: Vec<Vec<usize>>,
+        cov: impl Fn(usize, usize) -> f64,
+        ridge: impl Fn(f64) -> f64,
+    ) -> PriorCorrelation {
+        let mut of_frame = vec![(0, 0); n];
+        let mut clusters = Vec::with_capacity(groups.len());
+        for (c, frames) in groups.into_iter().enumerate() {
+            let m = frames.len();
+            for (a, &k) in frames.iter().enumerate() {
+                of_frame[k] = (c, a);
+            }
+            let mut cv = vec![0.0; m * m];
             for a in 0..m {
                 for b in 0..m {
-                    c.cov[a * m + b] = shared(&weights[c.frames[a]], &weights[c.frames[b]]);
+                    cv[a * m + b] = cov(frames[a], frames[b]);
                 }
             }
-            let mean_diag = (0..m).map(|a| c.cov[a * m + a]).sum::<f64>() / m as f64;
-            let mut ridged = c.cov.clone();
+            let mean_diag = (0..m).map(|a| cv[a * m + a]).sum::<f64>() / m as f64;
+            let mut ridged = cv.clone();
             for a in 0..m {
-                ridged[a * m + a] += RIDGE * mean_diag;
+                ridged[a * m + a] += ridge(mean_diag);
             }
-            c.info = invert_spd(&ridged, m);
+            let info = invert_spd(&ridged, m);
+            clusters.push(Cluster {
+                frames,
+                cov: cv,
+                info,
+            });
         }
         PriorCorrelation { clusters, of_frame }
+    }
+
+    /// The mean of the priors' variances `C_kk`.
+    pub fn mean_variance(&self) -> f64 {
+        let n = self.frames().max(1);
+        (0..self.frames()).map(|k| self.cov(k, k)).sum::<f64>() / n as f64
     }
 
     /// The number of frames.
@@ -177,6 +251,18 @@ impl PriorCorrelation {
 fn shared(a: &[(usize, f64)], b: &[(usize, f64)]) -> f64 {
     a.iter()
         .filter_map(|&(i, wa)| b.iter().find(|p| p.0 == i).map(|p| wa * p.1))
+        .sum()
+}
+
+/// Two weighted sums' covariance when sample `i` errs by `W_i - (i / m)
+/// W_m`, `W` a random walk of unit steps (module rules).
+fn walked(a: &[(usize, f64)], b: &[(usize, f64)], m: f64) -> f64 {
+    let c = |i: usize, j: usize| {
+        let (i, j) = (i as f64, j as f64);
+        i.min(j) - j / m * i.min(m) - i / m * j.min(m) + i * j / m
+    };
+    a.iter()
+        .map(|&(i, wa)| wa * b.iter().map(|&(j, wb)| wb * c(i, j)).sum::<f64>())
         .sum()
 }
 
@@ -247,6 +333,43 @@ mod tests {
                 "{info:?} vs {want:?}"
             );
         }
+    }
+
+    /// A random walk of unit steps less the mean of the first `m = 2`, on
+    /// paper: `c(i, j) = (i - 2)(j - 2) / 2 + min(i, j) - 2` for `i, j >=
+    /// 2`, so `c(2, j) = 0`, `c(3, 3) = 1.5`, `c(3, 4) = 2`, `c(3, 6) = 3`,
+    /// `c(4, 4) = 4`, `c(4, 6) = 6`, `c(6, 6) = 12`. Frame 0 averages
+    /// samples 2 and 6 equally, frame 1 is sample 4, frame 2 sample 3
+    /// (times out of index order): `C_00 = 0.25 c(6, 6) = 3`, `C_01 = 0.5
+    /// c(4, 6) = 3`, `C_02 = 0.5 c(3, 6) = 1.5`, `C_11 = 4`, `C_12 = 2`,
+    /// `C_22 = 1.5`. Forty frames are cut into runs by time, not by index.
+    #[test]
+    fn a_random_walk_on_paper() {
+        let w = vec![vec![(2, 0.5), (6, 0.5)], vec![(4, 1.0)], vec![(3, 1.0)]];
+        let c = PriorCorrelation::random_walk(&w, &[0.04, 0.04, 0.03], 2);
+        assert_eq!(c.clusters().count(), 1);
+        let want = [[3.0, 3.0, 1.5], [3.0, 4.0, 2.0], [1.5, 2.0, 1.5]];
+        for (k, row) in want.iter().enumerate() {
+            for (l, &v) in row.iter().enumerate() {
+                assert!(
+                    (c.cov(k, l) - v).abs() < 1e-15,
+                    "C_{k}{l} = {}",
+                    c.cov(k, l)
+                );
+            }
+        }
+        assert!((c.mean_variance() - 8.5 / 3.0).abs() < 1e-15);
+        // Times decreasing with the index: the first run is the 32 latest
+        // frames by index, 8 to 39. With `m = 1`, `c(i, j) = (i - 1)(j -
+        // 1) + min(i, j) - 1`.
+        let w: Vec<Vec<(usize, f64)>> = (0..40).map(|k| vec![(400 - k, 1.0)]).collect();
+        let t: Vec<f64> = (0..40).map(|k| 4.0 - 0.01 * k as f64).collect();
+        let c = PriorCorrelation::random_walk(&w, &t, 1);
+        assert_eq!(c.clusters().count(), 2);
+        assert_eq!(c.clusters().next().unwrap().0, (8..40).collect::<Vec<_>>());
+        assert_eq!(c.cov(8, 39), 391.0 * 360.0 + 360.0);
+        assert_eq!(c.cov(0, 39), 0.0);
+        assert_eq!(c.cov(0, 7), 399.0 * 392.0 + 392.0);
     }
 
     /// A video-rate chain of 1,000 frames 20 ms apart, each averaging the

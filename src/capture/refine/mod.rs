@@ -166,8 +166,11 @@ pub struct Refinement {
     pub rounds: usize,
     /// The match noise, pixels.
     pub match_noise_px: f64,
-    /// The IMU's noise as measured, degrees.
+    /// The IMU's noise as measured, degrees (for [`Priors::Gyroscope`],
+    /// one log step's).
     pub imu_noise_deg: f64,
+    /// Where the priors came from.
+    pub priors: Priors,
 }
 
 /// Where the frames' priors come from.
@@ -176,6 +179,16 @@ pub enum Priors {
     /// An IMU log, smoothed: the search is [`SEARCH_DEG`] wide and the
     /// solve starts from [`solve::INITIAL_IMU_NOISE`].
     Imu,
+    /// An orientation log integrated from a gyroscope's rates, its bias
+    /// the mean of its first `still_samples` rates: as [`Priors::Imu`],
+    /// but its errors a random walk from the log's start less that mean
+    /// ([`PriorCorrelation::random_walk`]), and the solve starts from the
+    /// step noise that gives the priors [`solve::INITIAL_IMU_NOISE`] on
+    /// average. The measured noise is then one step's.
+    Gyroscope {
+        /// How many samples the bias averages.
+        still_samples: usize,
+    },
     /// A panoramic head's settings, trusted to `sigma_deg` (RMS angle):
     /// the search reaches [`HEAD_SEARCH_SIGMAS`] times the pair's relative
     /// error `sqrt(2) sigma` (at least [`SEARCH_DEG`]) and the solve starts
@@ -194,7 +207,7 @@ impl Priors {
     /// The search's half-width, degrees.
     pub fn search_deg(self) -> f64 {
         match self {
-            Priors::Imu => SEARCH_DEG,
+            Priors::Imu | Priors::Gyroscope { .. } => SEARCH_DEG,
             Priors::Head { sigma_deg } => {
                 SEARCH_DEG.max(HEAD_SEARCH_SIGMAS * std::f64::consts::SQRT_2 * sigma_deg)
             }
@@ -218,11 +231,17 @@ pub fn refine(
     let priors: Vec<DQuat> = frames.iter().map(|f| f.prior).collect();
     let times: Vec<f64> = frames.iter().map(|f| f.t).collect();
     let weights: Vec<Vec<(usize, f64)>> = frames.iter().map(|f| f.weights.to_vec()).collect();
-    let corr = PriorCorrelation::from_weights(&weights);
+    let corr = match priors_from {
+        Priors::Gyroscope { still_samples } => {
+            PriorCorrelation::random_walk(&weights, &times, still_samples)
+        }
+        Priors::Imu | Priors::Head { .. } => PriorCorrelation::from_weights(&weights),
+    };
     let focal = camera.fx.max(camera.fy);
     let search = ((priors_from.search_deg().to_radians() * focal).ceil() as usize).max(2);
     let initial_noise = match priors_from {
         Priors::Imu => solve::INITIAL_IMU_NOISE,
+        Priors::Gyroscope { .. } => solve::INITIAL_IMU_NOISE / corr.mean_variance().sqrt().max(1.0),
         Priors::Head { sigma_deg } => sigma_deg.to_radians(),
     };
     let pixel_deg = (1.0 / focal).to_degrees();
@@ -324,5 +343,6 @@ pub fn refine(
         rounds,
         match_noise_px: solution.sigma_match * focal,
         imu_noise_deg: solution.sigma_imu.to_degrees(),
+        priors: priors_from,
     }
 }

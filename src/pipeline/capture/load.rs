@@ -39,6 +39,10 @@ pub struct LoadedCapture {
     pub time_offset_s: f64,
     /// The orientation log and its path (`None` for a panoramic head).
     pub log: Option<(ImuLog, PathBuf)>,
+    /// For a log integrated from a gyroscope's rates, how many samples its
+    /// bias averages: its errors are a random walk from its start less
+    /// that mean ([`crate::capture::refine::Priors::Gyroscope`]).
+    pub integrated: Option<usize>,
     /// Each frame's path, as joined to the folder.
     pub frame_paths: Vec<PathBuf>,
     /// The lens's vignetting as `capture.json` gives it: the polynomial, or
@@ -176,14 +180,15 @@ pub fn load_capture_with(
             .map(|(f, _)| f)
         })
         .transpose()?;
-    let log = match (&spec.orientation, &imu_path) {
+    let (log, integrated) = match (&spec.orientation, &imu_path) {
         (Orientation::Imu(src), Some(imu_path)) => {
             let accel = accel_path
                 .as_deref()
                 .zip(src.accelerometer.as_ref().map(|(_, f)| *f));
-            Some(read_log(src, imu_path, accel, report)?)
+            let (log, still) = read_log(src, imu_path, accel, report)?;
+            (Some(log), still)
         }
-        _ => None,
+        _ => (None, None),
     };
     let mut frames = Vec::with_capacity(spec.frames.len());
     let mut times = Vec::new();
@@ -317,6 +322,7 @@ pub fn load_capture_with(
         stamps: spec.frames.iter().map(|f| f.t).collect(),
         time_offset_s,
         log: log.zip(imu_path.clone()),
+        integrated,
         vignetting,
         flat_field,
         pose_sigma_deg,
@@ -448,13 +454,15 @@ fn focal_from_exif(
 
 /// The orientation log `src` names (at `path`, its accelerometer log at
 /// `accel`), as camera-to-world quaternions in CONVENTIONS' world
-/// ([`crate::capture::set::logs`], [`crate::capture::device`]).
+/// ([`crate::capture::set::logs`], [`crate::capture::device`]), and for a
+/// log integrated from a gyroscope's rates, how many samples its bias
+/// averages.
 fn read_log(
     src: &ImuSource,
     path: &Path,
     accel: Option<(&Path, AccelFormat)>,
     report: &dyn JobReport,
-) -> Result<ImuLog, CaptureJobError> {
+) -> Result<(ImuLog, Option<usize>), CaptureJobError> {
     let text = read_text(path, IMU_MAX_BYTES, "an IMU log of an hour at 1 kHz")?;
     let c = src.camera_to_device;
     match src.format {
@@ -463,7 +471,7 @@ fn read_log(
             for w in warnings {
                 report.warn(&w);
             }
-            Ok(log)
+            Ok((log, None))
         }
         ImuFormat::AndroidRotationVector
         | ImuFormat::AndroidGameRotationVector
@@ -480,11 +488,11 @@ fn read_log(
                 .into_iter()
                 .map(|q| device::camera_from_z_up_log(q, c))
                 .collect();
-            Ok(ImuLog::new(times, quats))
+            Ok((ImuLog::new(times, quats), None))
         }
         ImuFormat::Gyroscope => {
             let (times, rates) = parse_gyroscope_log(path, &text)?;
-            let bias = device::bias(&times, &rates, src.still_s).ok_or_else(|| {
+            let (bias, still) = device::bias(&times, &rates, src.still_s).ok_or_else(|| {
                 frame_err(
                     path,
                     format!(
@@ -530,7 +538,7 @@ fn read_log(
                 .into_iter()
                 .map(|d| (start * cr.inverse() * d * cr).normalize())
                 .collect();
-            Ok(ImuLog::new(times, quats))
+            Ok((ImuLog::new(times, quats), Some(still)))
         }
     }
 }

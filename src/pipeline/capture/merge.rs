@@ -178,9 +178,10 @@ pub fn run_merge(job: &MergeJob, report: &dyn JobReport) -> Result<MergeOutcome,
                 },
             )
             .collect();
-        let priors = match cap.pose_sigma_deg {
-            None => Priors::Imu,
-            Some(sigma_deg) => Priors::Head { sigma_deg },
+        let priors = match (cap.pose_sigma_deg, cap.integrated) {
+            (Some(sigma_deg), _) => Priors::Head { sigma_deg },
+            (None, None) => Priors::Imu,
+            (None, Some(still_samples)) => Priors::Gyroscope { still_samples },
         };
         refine(&input, &cap.camera, &response, &clip, priors)
     };
@@ -538,7 +539,11 @@ fn refinement_json(r: &Refinement, head: bool) -> Value {
         "rounds": r.rounds,
         "match_noise_px": finite(r.match_noise_px),
         "imu_noise_deg": finite(r.imu_noise_deg),
-        "prior": if head { "head poses" } else { "imu" },
+        "prior": match r.priors {
+            Priors::Imu => "imu",
+            Priors::Gyroscope { .. } => "gyroscope",
+            Priors::Head { .. } => "head poses",
+        },
     })
 }
 

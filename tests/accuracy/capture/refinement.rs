@@ -121,6 +121,40 @@ fn refinement_of_a_noisy_bracket_holds_on_every_frame() {
     assert!(err < 0.1 && err0 > err, "{err} vs {err0}");
 }
 
+/// A phone's gyroscope log (rates, with an accelerometer for the start),
+/// the noisy IMU's 0.5 taken as degrees a second of white rate noise per
+/// 100 Hz sample: integrated, a random walk less the still second's mean,
+/// which the solve models as such (`"prior": "gyroscope"`). The same
+/// targets over all frames, and since the bias is constant (the still
+/// interval's estimate is its only error, which the walk's covariance
+/// holds) no drift is left to fit. Counted as white noise, the walk's
+/// priors put the world at their mean: the refined median was 0.16
+/// degrees here, worse than the IMU's own (a finding of issue 24's
+/// suite, 0.16 to 0.21 on every probe at 320 x 240).
+#[test]
+fn refinement_of_a_noisy_gyroscope_holds_on_every_frame() {
+    let dir = crate::common::tempdir();
+    let mut args = vec![
+        "--exposure",
+        WIDE_BRACKET,
+        "--noise",
+        "0.003",
+        "--imu-format",
+        "gyroscope",
+        "--accelerometer",
+        "--frame-size",
+        "320x240",
+    ];
+    args.extend_from_slice(&NOISY_IMU);
+    simulate(dir.path(), PROBE, &args);
+    let truth = read_json(&dir.path().join("truth.json"));
+    let (_, _, report) = merge(dir.path(), "refined", &[]);
+    assert_eq!(report["refinement"]["prior"], "gyroscope");
+    assert_eq!(report["refinement"]["model"], "offset");
+    let (imu, refined, _) = assert_never_worse(&report, &truth, "gyroscope");
+    assert!(refined < imu, "refined {refined} against the IMU's {imu}");
+}
+
 /// One frame per orientation (auto exposure), no sensor noise: the same
 /// targets over all frames.
 #[test]

@@ -14,7 +14,9 @@
 //!   (each axis) and `C_c` the priors' covariance in those units. The
 //!   IMU's error is modelled as its drift, a gyroscope bias integrated
 //!   from the start of the log (0 there, which fixes the world frame: the
-//!   IMU's own at the start), plus the samples' noise. A frame no pair
+//!   IMU's own at the start), plus the samples' noise (for a log
+//!   integrated from a gyroscope's rates, their walk: [`correlation`]'s
+//!   rules give `C_c` either way). A frame no pair
 //!   matched is held by its IMU term: alone in its cluster it keeps its
 //!   IMU orientation, less the drift when there is one; with bracket mates
 //!   that matched, it follows them as far as their priors' correlation

@@ -330,3 +330,60 @@ fn contradicted_edges_are_judged_by_their_pairs_relative_noise() {
     println!("good edges left out: {good_left} of {good}");
     assert!(good_left * 100 <= good, "{good_left} of {good}");
 }
+
+/// A gyroscope's priors err as a random walk less the still interval's
+/// mean (`PriorCorrelation::random_walk`): a frame taken as the still
+/// interval ends is exact whatever the walk, since the bias estimate took
+/// exactly the walk so far out of every step. With the frames' relative
+/// orientations fixed exactly by the images, only the world is left to
+/// the IMU terms, so on paper it is the truth's, and the bias estimate's
+/// error (the ramp `(i / m) W_m`, up to 12 steps of the walk here) is no
+/// drift. Over ten walks the solve keeps the offset model and lands
+/// within 2 of the log's steps (the ridge's half step of slack at frame
+/// 0); priors counted as white put the world at the fit's intercept over
+/// the whole ring, many steps away.
+#[test]
+fn a_gyroscope_s_world_is_read_where_its_log_is_exact() {
+    // One log step's noise, radians; frame k at sample 100 (k + 1) of a
+    // 100 Hz log, the bias the mean of its first 100 samples.
+    let step = 1e-5;
+    let mut white_off = f64::INFINITY;
+    for seed in 1..=10 {
+        let mut rng = Rng::new(300 + seed);
+        let (truth, ring_times, edges) = ring(12, 0.0, &mut rng);
+        let times: Vec<f64> = ring_times.iter().map(|t| t + 1.0).collect();
+        let weights: Vec<Vec<(usize, f64)>> = (0..12).map(|k| vec![(100 * (k + 1), 1.0)]).collect();
+        // W at samples 100, 200, ...: 100 steps between frames.
+        let mut walk = DVec3::ZERO;
+        let w_at: Vec<DVec3> = (0..12)
+            .map(|_| {
+                walk += rng.normal3() * (10.0 * step);
+                walk
+            })
+            .collect();
+        let errors: Vec<DVec3> = (0..12)
+            .map(|k| w_at[k] - (k + 1) as f64 * w_at[0])
+            .collect();
+        let priors: Vec<DQuat> = truth
+            .iter()
+            .zip(&errors)
+            .map(|(q, e)| DQuat::from_scaled_axis(*e) * *q)
+            .collect();
+        let corr = PriorCorrelation::random_walk(&weights, &times, 100);
+        let s = solve(&edges, &priors, &times, FOCAL, &corr);
+        assert!(
+            matches!(s.model, Model::Offset { .. }),
+            "seed {seed}: {:?}",
+            s.model
+        );
+        for (q, t) in s.q.iter().zip(&truth) {
+            let x = (*q * t.inverse()).to_scaled_axis().length() / step;
+            assert!(x < 2.0, "seed {seed}: the world {x:.3} steps off");
+        }
+        let white = solve_independent(&edges, &priors, &times);
+        let x = (white.q[0] * truth[0].inverse()).to_scaled_axis().length() / step;
+        white_off = white_off.min(x);
+    }
+    println!("white priors: the world at least {white_off:.1} steps off");
+    assert!(white_off > 5.0, "{white_off}");
+}
