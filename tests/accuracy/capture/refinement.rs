@@ -61,6 +61,16 @@ fn assert_never_worse(report: &Value, truth: &Value, label: &str) -> (f64, f64, 
     (imu, refined, worst)
 }
 
+/// Simulates a wide-bracket capture of the probe in `dir` with the noisy
+/// IMU and `extra` arguments; its truth.json.
+fn noisy_bracket(dir: &Path, extra: &[&str]) -> Value {
+    let mut args = vec!["--exposure", WIDE_BRACKET];
+    args.extend_from_slice(extra);
+    args.extend_from_slice(&NOISY_IMU);
+    simulate(dir, PROBE, &args);
+    read_json(&dir.join("truth.json"))
+}
+
 /// A clean bracketed capture (no noise at all) with a noisy, drifting IMU
 /// and the response recovered from the capture: the case that refined 2
 /// of 108 frames and turned the rest 16-57 degrees off. Every frame is
@@ -69,10 +79,7 @@ fn assert_never_worse(report: &Value, truth: &Value, label: &str) -> (f64, f64, 
 #[test]
 fn refinement_of_a_clean_bracket_holds_on_every_frame() {
     let dir = crate::common::tempdir();
-    let mut args = vec!["--exposure", WIDE_BRACKET];
-    args.extend_from_slice(&NOISY_IMU);
-    simulate(dir.path(), PROBE, &args);
-    let truth = read_json(&dir.path().join("truth.json"));
+    let truth = noisy_bracket(dir.path(), &[]);
     let (map, cov, report) = merge(dir.path(), "refined", &["--threads", "2"]);
     assert_eq!(report["refine"], "features");
     assert_never_worse(&report, &truth, "clean bracket");
@@ -101,17 +108,7 @@ fn refinement_of_a_clean_bracket_holds_on_every_frame() {
 #[test]
 fn refinement_of_a_noisy_bracket_holds_on_every_frame() {
     let dir = crate::common::tempdir();
-    let mut args = vec![
-        "--exposure",
-        WIDE_BRACKET,
-        "--noise",
-        "0.003",
-        "--seed",
-        "3",
-    ];
-    args.extend_from_slice(&NOISY_IMU);
-    simulate(dir.path(), PROBE, &args);
-    let truth = read_json(&dir.path().join("truth.json"));
+    let truth = noisy_bracket(dir.path(), &["--noise", "0.003", "--seed", "3"]);
     let (map, cov, report) = merge(dir.path(), "refined", &[]);
     assert_never_worse(&report, &truth, "noisy bracket, seed 3");
     let (err, _) = map_error(&map, &cov, &probe());
@@ -134,20 +131,18 @@ fn refinement_of_a_noisy_bracket_holds_on_every_frame() {
 #[test]
 fn refinement_of_a_noisy_gyroscope_holds_on_every_frame() {
     let dir = crate::common::tempdir();
-    let mut args = vec![
-        "--exposure",
-        WIDE_BRACKET,
-        "--noise",
-        "0.003",
-        "--imu-format",
-        "gyroscope",
-        "--accelerometer",
-        "--frame-size",
-        "320x240",
-    ];
-    args.extend_from_slice(&NOISY_IMU);
-    simulate(dir.path(), PROBE, &args);
-    let truth = read_json(&dir.path().join("truth.json"));
+    let truth = noisy_bracket(
+        dir.path(),
+        &[
+            "--noise",
+            "0.003",
+            "--imu-format",
+            "gyroscope",
+            "--accelerometer",
+            "--frame-size",
+            "320x240",
+        ],
+    );
     let (_, _, report) = merge(dir.path(), "refined", &[]);
     assert_eq!(report["refinement"]["prior"], "gyroscope");
     assert_eq!(report["refinement"]["model"], "offset");
