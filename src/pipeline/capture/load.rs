@@ -22,7 +22,8 @@ pub struct LoadedCapture {
     /// The same, smoothed around the frame's time
     /// ([`ImuLog::smoothed_at`]): refinement's IMU terms, where the raw
     /// log's white noise would otherwise pass into the world frame of every
-    /// matched set.
+    /// matched set. A log integrated from a gyroscope's rates has no white
+    /// noise, and its priors are the slerp (see [`LoadedCapture::place`]).
     pub q_prior: Vec<DQuat>,
     /// The log samples each `q_prior` averages, with their weights
     /// ([`ImuLog::smoothed_weights`]).
@@ -357,6 +358,15 @@ impl LoadedCapture {
             Vec::with_capacity(n),
         );
         let mut warnings = Vec::new();
+        // A log integrated from rates has no white noise to average, and a
+        // window across a change of motion would bias its priors by the
+        // corner it cuts, where its walk trusts neighbouring frames to a
+        // few steps: its priors are the slerp.
+        let half = if self.integrated.is_some() {
+            0.0
+        } else {
+            SMOOTH_HALF_S
+        };
         for (stamp, path) in self.stamps.iter().zip(&self.frame_paths) {
             let t = stamp + offset_s;
             let in_log = |e| frame_err(path, format!("{e} in {}", imu_path.display()));
@@ -376,8 +386,8 @@ impl LoadedCapture {
                 ));
             }
             let at = snapped.map_or(t, |s| s.time);
-            q_prior.push(log.smoothed_at(at, SMOOTH_HALF_S).map_err(in_log)?);
-            weights.push(log.smoothed_weights(at, SMOOTH_HALF_S).map_err(in_log)?);
+            q_prior.push(log.smoothed_at(at, half).map_err(in_log)?);
+            weights.push(log.smoothed_weights(at, half).map_err(in_log)?);
             q_imu.push(q);
         }
         let t0 = log.times()[0];

@@ -215,34 +215,47 @@ fn refinement_leaves_a_capture_without_texture_where_the_imu_put_it() {
 
 /// An exact IMU, the known response, the wide bracket with sensor noise
 /// 0.004: refinement may move no frame by more than a fifth of a pixel
-/// (0.2 x 60 / 160 = 0.075 degrees at these frames).
+/// (0.2 x 60 / 160 = 0.075 degrees at these frames). The same for an
+/// exact gyroscope's rates, whose log is then the truth to 1e-4 degrees
+/// (docs/capture.md) and whose priors are that log's slerp: smoothed over
+/// 50 ms like an orientation log's, the window across each arrival at a
+/// view biased the bracket's priors by the corner it cuts, and
+/// refinement followed them, up to 0.16 degrees.
 #[test]
 fn refinement_keeps_an_exact_imu() {
-    let dir = crate::common::tempdir();
-    simulate(
-        dir.path(),
-        PROBE,
-        &["--exposure", WIDE_BRACKET, "--noise", "0.004"],
-    );
-    let truth = read_json(&dir.path().join("truth.json"));
-    let response = dir.path().join("response_truth.json");
-    let (map, cov, report) = merge(
-        dir.path(),
-        "exact",
-        &["--response", response.to_str().unwrap()],
-    );
-    let pixel = 60.0 / 160.0;
-    let moved = errors(&report, &truth)
-        .iter()
-        .map(|e| e.2)
-        .fold(0.0, f64::max);
-    let (err, _) = map_error(&map, &cov, &probe());
-    println!(
-        "exact IMU: refinement moved frames at most {:.4} px; map error {err:.4}",
-        moved / pixel
-    );
-    assert!(moved <= 0.2 * pixel, "moved {} px", moved / pixel);
-    assert!(err < 0.06, "map error {err}");
+    let gyroscope = [
+        "--imu-format",
+        "gyroscope",
+        "--imu-noise-deg",
+        "0",
+        "--imu-drift-deg",
+        "0",
+    ];
+    for (label, extra) in [("exact IMU", &[][..]), ("exact gyroscope", &gyroscope[..])] {
+        let dir = crate::common::tempdir();
+        let mut args = vec!["--exposure", WIDE_BRACKET, "--noise", "0.004"];
+        args.extend_from_slice(extra);
+        simulate(dir.path(), PROBE, &args);
+        let truth = read_json(&dir.path().join("truth.json"));
+        let response = dir.path().join("response_truth.json");
+        let (map, cov, report) = merge(
+            dir.path(),
+            "exact",
+            &["--response", response.to_str().unwrap()],
+        );
+        let pixel = 60.0 / 160.0;
+        let moved = errors(&report, &truth)
+            .iter()
+            .map(|e| e.2)
+            .fold(0.0, f64::max);
+        let (err, _) = map_error(&map, &cov, &probe());
+        println!(
+            "{label}: refinement moved frames at most {:.4} px; map error {err:.4}",
+            moved / pixel
+        );
+        assert!(moved <= 0.2 * pixel, "{label}: moved {} px", moved / pixel);
+        assert!(err < 0.06, "{label}: map error {err}");
+    }
 }
 
 /// The report accounts for what refinement did with the IMU, and for
