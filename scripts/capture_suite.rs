@@ -44,7 +44,7 @@ const GNU_TIME: &str = "/usr/bin/time";
 #[derive(Parser, Debug)]
 #[command(
     about = "Run the capture-merge measurement suite of issue 20: simulate captures of known probes, merge them, score the merges against the truth",
-    after_help = "Cases: noisy-{auto,bracket}-n{0,0.003,0.01} (IMU noise 0.5 deg, drift 3 deg, response recovered), exact-bracket-n{0,0.004} (exact IMU, merged with response_truth.json); issue 23: lens-brown-conrady (k1 0.1, k2 -0.2) and lens-vignetting (-0.3, 0, 0) on noisy-bracket-n0.003, each within 0.01 of its map error, and head6-fisheye180[-pose1] (a 180-degree fisheye on a panoramic head, 6 yaws, zenith and nadir, the wide bracket, poses exact or 1 degree off); issue 24 (on noisy-bracket-n0.003): phone-android-rotation-vector, phone-android-game-rotation-vector, phone-ios-attitude, phone-gyroscope (with an accelerometer; its IMU noise 0.5 taken as deg/s per sample), phone-gyroscope-mems (0.07 deg/s, a phone's), phone-rear-landscape-left, phone-exif6, sweep30-offset{0,30,60,200}ms (a 30 deg/s sweep whose frames are stamped that much early, the offset estimated with --time-offset auto, within 5 ms) and sweep30-offset60ms-unestimated (the same left wrong: figures, no targets).\nExit status: 0 every row passed, 1 some row failed, 2 usage error."
+    after_help = "Cases: noisy-{auto,bracket}-n{0,0.003,0.01} (IMU noise 0.5 deg, drift 3 deg, response recovered), exact-bracket-n{0,0.004} (exact IMU, merged with response_truth.json); issue 23: lens-brown-conrady (k1 0.1, k2 -0.2) and lens-vignetting (-0.3, 0, 0) on noisy-bracket-n0.003, each within 0.01 of its map error, and head6-fisheye180[-pose1] (a 180-degree fisheye on a panoramic head, 6 yaws, zenith and nadir, the wide bracket, poses exact or 1 degree off); issue 24 (on noisy-bracket-n0.003): phone-android-rotation-vector, phone-android-game-rotation-vector, phone-ios-attitude, phone-gyroscope (with an accelerometer; its IMU noise 0.5 taken as deg/s per sample), phone-gyroscope-mems (0.07 deg/s, a phone's), phone-rear-landscape-left, phone-exif6, sweep30-offset{0,30,60,200}ms (a 30 deg/s sweep whose frames are stamped that much early, the offset estimated with --time-offset auto, within 5 ms), sweep30-gyroscope-offset{0,30,60,200}ms (the same logged as gyroscope rates with an accelerometer) and sweep30-offset60ms-unestimated (the same left wrong: figures, no targets).\nExit status: 0 every row passed, 1 some row failed, 2 usage error."
 )]
 struct Args {
     /// Keep only the probes whose path contains one of these substrings.
@@ -334,6 +334,25 @@ fn all_cases() -> Vec<Case> {
                 clock: true,
             },
             &["--motion", "sweep:30", "--time-offset", &s],
+            &["--time-offset", "auto"],
+        ));
+        // The same sweep logged as a phone's gyroscope rates (with an
+        // accelerometer), the log a phone app records raw.
+        cases.push(phone(
+            &format!("sweep30-gyroscope-offset{ms}ms"),
+            Kind::Phone {
+                aligned: false,
+                clock: true,
+            },
+            &[
+                "--motion",
+                "sweep:30",
+                "--time-offset",
+                &s,
+                "--imu-format",
+                "gyroscope",
+                "--accelerometer",
+            ],
             &["--time-offset", "auto"],
         ));
     }

@@ -30,6 +30,17 @@
 //!   drift model (`tau_k` the time since the log's first sample), both
 //!   fitted in closed form for each `delta`. Nothing is linearised in
 //!   `delta`: `P_k` is the log's own orientation at the shifted time.
+//! - **A gyroscope's log** (integrated rates, refinement's
+//!   [`super::Priors::Gyroscope`]) has no white noise to smooth and errs
+//!   as a walk, strongly correlated from frame to frame (its bias
+//!   estimate's error a ramp over the whole log): `P_k` is its slerp, and
+//!   the cost is `sum_c e_c^T C_c^-1 e_c` over the clusters of the walk's
+//!   covariance ([`PriorCorrelation::random_walk`], at the starting
+//!   offset), `g_s` and `w` fitted by generalised least squares. Counted
+//!   unweighted, the walk's slow errors trade against the offset: on a
+//!   320 x 240 bracket sweep at 0.5 degrees a second of rate noise,
+//!   estimates 8 ms off. The stretch rule below is the same; the reported
+//!   RMS is of the plain residual angles.
 //! - **The search**: every [`GRID_STEP_S`] within [`SEARCH_S`] of the
 //!   starting offset that keeps every frame of the capture (linked or
 //!   not) inside the log.
@@ -79,6 +90,7 @@
 //!   the capture depends on the offset at this scale) or none matched at
 //!   any offset.
 
+use super::correlation::{invert_spd, PriorCorrelation};
 use super::features::{outside_mask, Prepared};
 use super::matching::{candidate_pairs, match_pair};
 use super::SEARCH_DEG;
@@ -150,19 +162,43 @@ fn rotvec(q: DQuat) -> DVec3 {
 }
 
 /// The log's orientation used for a frame at IMU time `t` (module
-/// rules); `None` outside the log.
-fn prior(log: &ImuLog, t: f64) -> Option<DQuat> {
-    log.smoothed_at(t, SMOOTH_HALF_S).ok()
+/// rules), smoothed over `half` seconds either side; `None` outside the
+/// log.
+fn prior(log: &ImuLog, t: f64, half: f64) -> Option<DQuat> {
+    log.smoothed_at(t, half).ok()
 }
 
-/// `C(delta)` (module rules), `None` where a frame cannot be placed.
-fn cost(log: &ImuLog, frames: &[ClockFrame], sets: usize, drift: bool, delta: f64) -> Option<f64> {
+/// How the priors' errors are weighed in the cost (module rules).
+enum Weighing {
+    /// Unweighted, the log smoothed as refinement's priors are.
+    White,
+    /// By the inverse of a gyroscope's walk covariance, the log's slerp.
+    Walk(PriorCorrelation),
+}
+
+/// `C(delta)` (module rules) and the plain sum of the squared residual
+/// angles there, `None` where a frame cannot be placed.
+fn cost(
+    log: &ImuLog,
+    frames: &[ClockFrame],
+    sets: usize,
+    drift: bool,
+    delta: f64,
+    weighing: &Weighing,
+) -> Option<(f64, f64)> {
+    let half = match weighing {
+        Weighing::White => SMOOTH_HALF_S,
+        Weighing::Walk(_) => 0.0,
+    };
     let t0 = log.times()[0];
     let mut r = Vec::with_capacity(frames.len());
     for f in frames {
-        r.push(rotvec(f.q * prior(log, f.stamp + delta)?.inverse()));
+        r.push(rotvec(f.q * prior(log, f.stamp + delta, half)?.inverse()));
     }
     let tau: Vec<f64> = frames.iter().map(|f| f.stamp + delta - t0).collect();
+    if let Weighing::Walk(corr) = weighing {
+        return Some(walk_cost(corr, frames, &r, &tau, sets, drift));
+    }
     let mut count = vec![0.0; sets];
     let mut mean_r = vec![DVec3::ZERO; sets];
     let mut mean_t = vec![0.0; sets];
@@ -192,16 +228,78 @@ fn cost(log: &ImuLog, frames: &[ClockFrame], sets: usize, drift: bool, delta: f6
     } else {
         DVec3::ZERO
     };
-    Some(
-        frames
-            .iter()
-            .enumerate()
-            .map(|(k, f)| {
-                let g = mean_r[f.set] - w * mean_t[f.set];
-                (r[k] - g - w * tau[k]).length_squared()
-            })
-            .sum(),
-    )
+    let c = frames
+        .iter()
+        .enumerate()
+        .map(|(k, f)| {
+            let g = mean_r[f.set] - w * mean_t[f.set];
+            (r[k] - g - w * tau[k]).length_squared()
+        })
+        .sum();
+    Some((c, c))
+}
+
+/// The walk's cost: `e^T C^-1 e` over each cluster of the priors'
+/// correlation (each axis alike), the sets' rotations and the drift
+/// fitted by generalised least squares; and the plain sum of squares of
+/// the same residuals.
+fn walk_cost(
+    corr: &PriorCorrelation,
+    frames: &[ClockFrame],
+    r: &[DVec3],
+    tau: &[f64],
+    sets: usize,
+    drift: bool,
+) -> (f64, f64) {
+    let p = sets + usize::from(drift);
+    let row = |k: usize| {
+        let mut x = vec![0.0; p];
+        x[frames[k].set] = 1.0;
+        if drift {
+            x[sets] = tau[k];
+        }
+        x
+    };
+    let (mut a, mut b) = (vec![0.0; p * p], vec![DVec3::ZERO; p]);
+    for (fr, info) in corr.clusters() {
+        let m = fr.len();
+        for i in 0..m {
+            let xi = row(fr[i]);
+            for j in 0..m {
+                let l = info[i * m + j];
+                let xj = row(fr[j]);
+                for u in 0..p {
+                    if xi[u] == 0.0 {
+                        continue;
+                    }
+                    for v in 0..p {
+                        a[u * p + v] += l * xi[u] * xj[v];
+                    }
+                    b[u] += r[fr[j]] * (l * xi[u]);
+                }
+            }
+        }
+    }
+    let inv = invert_spd(&a, p);
+    let theta: Vec<DVec3> = (0..p)
+        .map(|u| (0..p).map(|v| b[v] * inv[u * p + v]).sum())
+        .collect();
+    let e: Vec<DVec3> = (0..frames.len())
+        .map(|k| {
+            let x = row(k);
+            r[k] - (0..p).map(|u| theta[u] * x[u]).sum::<DVec3>()
+        })
+        .collect();
+    let mut c = 0.0;
+    for (fr, info) in corr.clusters() {
+        let m = fr.len();
+        for i in 0..m {
+            for j in 0..m {
+                c += info[i * m + j] * e[fr[i]].dot(e[fr[j]]);
+            }
+        }
+    }
+    (c, e.iter().map(|v| v.length_squared()).sum())
 }
 
 /// The clock offset that best places `frames` (module rules), searched
@@ -212,10 +310,22 @@ pub fn estimate(
     log: &ImuLog,
     frames: &[ClockFrame],
     drift: bool,
+    walk: Option<usize>,
     start: f64,
     allowed: (f64, f64),
 ) -> Option<ClockOffset> {
     let sets = frames.iter().map(|f| f.set + 1).max().unwrap_or(0);
+    let weighing = match walk {
+        None => Weighing::White,
+        Some(still) => {
+            let mut weights = Vec::with_capacity(frames.len());
+            for f in frames {
+                weights.push(log.smoothed_weights(f.stamp + start, 0.0).ok()?);
+            }
+            let times: Vec<f64> = frames.iter().map(|f| f.stamp).collect();
+            Weighing::Walk(PriorCorrelation::random_walk(&weights, &times, still))
+        }
+    };
     let used = frames.len() as f64;
     let fitted = 3.0 * sets as f64 + if drift { 3.0 } else { 0.0 } + 1.0;
     let dof = 3.0 * used - fitted;
@@ -226,7 +336,7 @@ pub fn estimate(
     let grid: Vec<(f64, f64)> = (-steps..=steps)
         .map(|j| start + j as f64 * GRID_STEP_S)
         .filter(|d| (allowed.0..=allowed.1).contains(d))
-        .filter_map(|d| cost(log, frames, sets, drift, d).map(|c| (d, c)))
+        .filter_map(|d| cost(log, frames, sets, drift, d, &weighing).map(|c| (d, c.0)))
         .collect();
     let (best, c_min) = grid
         .iter()
@@ -245,16 +355,20 @@ pub fn estimate(
     }
     let offset_s = 0.5 * (grid[a].0 + grid[b].0);
     let determined = a > 0 && b + 1 < grid.len();
-    let c_at = cost(log, frames, sets, drift, offset_s).unwrap_or(c_min);
+    let plain = |d: f64| cost(log, frames, sets, drift, d, &weighing).map(|c| c.1);
+    let c_at = plain(offset_s).unwrap_or(c_min);
     let rms = |c: f64| (c / used).sqrt().to_degrees();
-    let c_start = cost(log, frames, sets, drift, start).unwrap_or(f64::NAN);
+    let c_start = plain(start).unwrap_or(f64::NAN);
     let turning = frames
         .iter()
         .filter(|f| {
             let t = f.stamp + offset_s;
             let h = 0.5 * TURNING_WINDOW_S;
             let inside = |t: f64| t.clamp(log.times()[0], log.times()[log.times().len() - 1]);
-            match (prior(log, inside(t - h)), prior(log, inside(t + h))) {
+            match (
+                prior(log, inside(t - h), SMOOTH_HALF_S),
+                prior(log, inside(t + h), SMOOTH_HALF_S),
+            ) {
                 (Some(p), Some(q)) => {
                     crate::capture::orientation::angle_between_deg(p, q) / (2.0 * h) > TURNING_DEG_S
                 }
@@ -353,7 +467,10 @@ pub fn coarse(
         if !(allowed.0..=allowed.1).contains(&d) {
             continue;
         }
-        let q: Option<Vec<DQuat>> = frames.iter().map(|f| prior(log, f.stamp + d)).collect();
+        let q: Option<Vec<DQuat>> = frames
+            .iter()
+            .map(|f| prior(log, f.stamp + d, SMOOTH_HALF_S))
+            .collect();
         if let Some(q) = q {
             grid.push(d);
             priors.push(q);
@@ -511,7 +628,12 @@ mod tests {
         let grid: Vec<f64> = (-100..=100).map(|g| g as f64 * COARSE_STEP_S).collect();
         let priors: Vec<Vec<DQuat>> = grid
             .iter()
-            .map(|d| stamps.iter().map(|t| prior(&log, t + d).unwrap()).collect())
+            .map(|d| {
+                stamps
+                    .iter()
+                    .map(|t| prior(&log, t + d, SMOOTH_HALF_S).unwrap())
+                    .collect()
+            })
             .collect();
         let camera = Camera::from_hfov(160, 120, 60.0);
         let found = informative(&priors, &stamps, 100, &camera);
@@ -566,7 +688,7 @@ mod tests {
                 }
             })
             .collect();
-        let e = estimate(&log, &frames, false, 0.0, (-1.0, 1.0)).unwrap();
+        let e = estimate(&log, &frames, false, None, 0.0, (-1.0, 1.0)).unwrap();
         assert!((e.offset_s - 0.073).abs() < 1e-3, "{e:?}");
         assert!(e.determined);
         assert!(e.interval_s.0 <= e.offset_s && e.offset_s <= e.interval_s.1);
@@ -584,7 +706,7 @@ mod tests {
                 set: 0,
             })
             .collect();
-        let e = estimate(&log, &still, false, 0.0, (-1.0, 1.0)).unwrap();
+        let e = estimate(&log, &still, false, None, 0.0, (-1.0, 1.0)).unwrap();
         assert_eq!(e.turning, 0);
         assert!(e.offset_s.abs() < 0.002, "{e:?}");
         assert!((e.interval_s.0 + 0.16).abs() < 0.002, "{e:?}");
@@ -593,7 +715,7 @@ mod tests {
         // reaches both ends of the search, and the offset is not
         // determined.
         let still_log = ImuLog::new(times.clone(), vec![truth(0.0); times.len()]);
-        let e = estimate(&still_log, &still, false, 0.0, (-1.0, 1.0)).unwrap();
+        let e = estimate(&still_log, &still, false, None, 0.0, (-1.0, 1.0)).unwrap();
         assert!(!e.determined, "{e:?}");
         assert_eq!(e.interval_s, (-SEARCH_S, SEARCH_S), "{e:?}");
     }

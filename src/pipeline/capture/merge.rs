@@ -239,7 +239,8 @@ pub fn run_merge(job: &MergeJob, report: &dyn JobReport) -> Result<MergeOutcome,
                     .collect();
                 let drift = matches!(r.model, Model::Drift { .. });
                 let allowed = log_allowed(log, &cap.stamps);
-                let Some(e) = clock::estimate(log, &frames, drift, start, allowed) else {
+                let Some(e) = clock::estimate(log, &frames, drift, cap.integrated, start, allowed)
+                else {
                     break;
                 };
                 clock = Some((e, pass));

@@ -130,7 +130,8 @@ fn clock_offset_errors_name_the_problem() {
 /// the offset 0 (a steady turn fits every offset alike), and refinement
 /// there, trusting the exact priors, would follow them: the coarse
 /// search, matching the pairs across those turns along the offsets,
-/// brings it within 5 ms too.
+/// brings it within 5 ms too. So does a bracket sweep logged as a
+/// gyroscope's rates, 60 ms early.
 #[test]
 fn the_clock_offset_of_a_sweep_is_estimated() {
     let dir = crate::common::tempdir();
@@ -198,4 +199,36 @@ fn the_clock_offset_of_a_sweep_is_estimated() {
     );
     let estimate = auto["time_offset_s"].as_f64().unwrap();
     assert!((estimate - 0.05).abs() <= 0.005, "{}", auto["time_offset"]);
+    // The bracket sweep logged as a phone's gyroscope rates (0.5 degrees
+    // a second of rate noise per sample, 3 of drift, an accelerometer),
+    // stamped 60 ms early: the log's errors are a walk, strongly
+    // correlated from frame to frame, and the cost weighs them by its
+    // covariance. Unweighted, this one came 8.5 ms off.
+    let cap = dir.path().join("gyroscope");
+    let mut args = vec!["--motion", "sweep:30", "--time-offset", "0.06"];
+    args.extend([
+        "--exposure",
+        WIDE_BRACKET,
+        "--frame-size",
+        "320x240",
+        "--imu-noise-deg",
+        "0.5",
+        "--imu-drift-deg",
+        "3",
+        "--noise",
+        "0.003",
+        "--imu-format",
+        "gyroscope",
+        "--accelerometer",
+    ]);
+    simulate(&cap, PROBE, &args);
+    let (_, _, auto) = merge(&cap, "auto", &["--time-offset", "auto"]);
+    let estimate = auto["time_offset_s"].as_f64().unwrap();
+    println!(
+        "gyroscope sweep stamped 60 ms early: estimated {:.1} ms; median error {:.3} deg",
+        1000.0 * estimate,
+        median_error(&cap, &auto)
+    );
+    assert!((estimate - 0.06).abs() <= 0.005, "{}", auto["time_offset"]);
+    assert!(median_error(&cap, &auto) < 0.15);
 }
