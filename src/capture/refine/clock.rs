@@ -252,22 +252,25 @@ fn walk_cost(
     drift: bool,
 ) -> (f64, f64) {
     let p = sets + usize::from(drift);
-    let row = |k: usize| {
-        let mut x = vec![0.0; p];
-        x[frames[k].set] = 1.0;
-        if drift {
-            x[sets] = tau[k];
-        }
-        x
-    };
+    // Each frame's row of the design: its set's rotation, and the drift.
+    let rows: Vec<Vec<f64>> = (0..frames.len())
+        .map(|k| {
+            let mut x = vec![0.0; p];
+            x[frames[k].set] = 1.0;
+            if drift {
+                x[sets] = tau[k];
+            }
+            x
+        })
+        .collect();
     let (mut a, mut b) = (vec![0.0; p * p], vec![DVec3::ZERO; p]);
     for (fr, info) in corr.clusters() {
         let m = fr.len();
         for i in 0..m {
-            let xi = row(fr[i]);
+            let xi = &rows[fr[i]];
             for j in 0..m {
                 let l = info[i * m + j];
-                let xj = row(fr[j]);
+                let xj = &rows[fr[j]];
                 for u in 0..p {
                     if xi[u] == 0.0 {
                         continue;
@@ -285,10 +288,7 @@ fn walk_cost(
         .map(|u| (0..p).map(|v| b[v] * inv[u * p + v]).sum())
         .collect();
     let e: Vec<DVec3> = (0..frames.len())
-        .map(|k| {
-            let x = row(k);
-            r[k] - (0..p).map(|u| theta[u] * x[u]).sum::<DVec3>()
-        })
+        .map(|k| r[k] - (0..p).map(|u| theta[u] * rows[k][u]).sum::<DVec3>())
         .collect();
     let mut c = 0.0;
     for (fr, info) in corr.clusters() {
