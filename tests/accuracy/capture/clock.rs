@@ -150,10 +150,8 @@ fn the_clock_offset_of_a_sweep_is_estimated() {
         e.sort_by(f64::total_cmp);
         e[e.len() / 2]
     };
-    let sweep = ["--motion", "sweep:30", "--time-offset", "0.2"];
-    let cap = dir.path().join("bracket");
-    let mut args = sweep.to_vec();
-    args.extend([
+    // The suite's noisy bracket at 320 x 240.
+    let noisy = [
         "--exposure",
         WIDE_BRACKET,
         "--frame-size",
@@ -164,7 +162,11 @@ fn the_clock_offset_of_a_sweep_is_estimated() {
         "3",
         "--noise",
         "0.003",
-    ]);
+    ];
+    let sweep = ["--motion", "sweep:30", "--time-offset", "0.2"];
+    let cap = dir.path().join("bracket");
+    let mut args = sweep.to_vec();
+    args.extend(noisy);
     simulate(&cap, PROBE, &args);
     let r = cap.join("response_truth.json");
     let r = r.to_str().unwrap();
@@ -206,21 +208,8 @@ fn the_clock_offset_of_a_sweep_is_estimated() {
     // covariance. Unweighted, this one came 8.5 ms off.
     let cap = dir.path().join("gyroscope");
     let mut args = vec!["--motion", "sweep:30", "--time-offset", "0.06"];
-    args.extend([
-        "--exposure",
-        WIDE_BRACKET,
-        "--frame-size",
-        "320x240",
-        "--imu-noise-deg",
-        "0.5",
-        "--imu-drift-deg",
-        "3",
-        "--noise",
-        "0.003",
-        "--imu-format",
-        "gyroscope",
-        "--accelerometer",
-    ]);
+    args.extend(noisy);
+    args.extend(["--imu-format", "gyroscope", "--accelerometer"]);
     simulate(&cap, PROBE, &args);
     let (_, _, auto) = merge(&cap, "auto", &["--time-offset", "auto"]);
     let estimate = auto["time_offset_s"].as_f64().unwrap();
