@@ -360,7 +360,7 @@ pub fn run_merge(job: &MergeJob, report: &dyn JobReport) -> Result<MergeOutcome,
             (None, Vignetting::None) => "none",
             (None, _) => "polynomial",
         },
-        "refinement": refined.as_ref().map(|r| refinement_json(r, head)),
+        "refinement": refined.as_ref().map(refinement_json),
         "time_offset_s": if head { Value::Null } else { json!(cap.time_offset_s) },
         "time_offset": if head { Value::Null } else { time_offset_json(offset_source, coarse.as_ref(), clock.as_ref(), cap.time_offset_s) },
         "clip": {"margin": cap.clip.clip.margin, "samples": cap.clip.samples},
@@ -472,7 +472,8 @@ fn fine_offset_json(source: &str, clock: Option<&(ClockOffset, usize)>, used: f6
 
 /// The report's account of a refinement: what was done with the IMU and
 /// why, and the measured noise levels.
-fn refinement_json(r: &Refinement, head: bool) -> Value {
+fn refinement_json(r: &Refinement) -> Value {
+    let head = matches!(r.priors, Priors::Head { .. });
     let confidence = 100.0 * crate::capture::refine::solve::DRIFT_CONFIDENCE;
     let test = |chi2: f64, redundancy: f64| {
         format!(
