@@ -29,6 +29,24 @@
 //!   smooth gradient or a flat sky correlates as well at every offset and
 //!   fails (c). The peak is placed to a fraction of a pixel by a parabola
 //!   through it and its neighbours, along each axis.
+//! - **Centring** ([`centre`]). A parabola through a correlation peak
+//!   that falls between the samples is biased towards the nearest whole
+//!   offset ("peak locking", Westerweel 1997): the match would move with
+//!   the prediction's fraction of a pixel, the same way for every corner
+//!   of a pair, so a pair's rotation would err coherently. So frame `j`
+//!   is resampled again around the placed match, and the parabola's
+//!   vertex there (through the window's score at the match and at one
+//!   pixel each way) moves it, [`CENTRING_STEPS`] times at most, or until
+//!   a move is under [`CENTRED_PX`]: the nearer a peak is to the centre
+//!   of its samples, the less the parabola biases it. A match whose
+//!   re-centred window loses a score (an unusable or flat sample) or that
+//!   would move more than a pixel keeps the parabola's first place.
+//!   Measured on a noise-free pair 25 degrees apart, predicted off by 0 to
+//!   1.3 pixels: the pair's rotation errs by at most 0.11 pixels, against
+//!   0.28 from the first place alone (the test `centring_frees_a_pair_from_
+//!   its_prediction`). In the capture suite it took the worst refined median
+//!   of a bracketed capture over 16 probes and 3 seeds from 0.130 to
+//!   0.086 degrees (docs/capture.md).
 //! - The match is the bearing pair `(a, b)`: `a` the corner's bearing in
 //!   camera `i`, `b` the matched point's bearing in camera `j`, so that the
 //!   true orientations satisfy `q_i a = q_j b`.
@@ -53,6 +71,10 @@ pub const LOWE_RATIO: f64 = 0.8;
 /// How far (pixels, Chebyshev) the runner-up of the ratio test must lie
 /// from the best offset.
 pub const DISTINCT_PX: i64 = 2;
+/// Re-centrings of a match at most ([`centre`]).
+pub const CENTRING_STEPS: usize = 4;
+/// A re-centring that moves the match less than this (pixels) ends it.
+pub const CENTRED_PX: f64 = 1e-3;
 /// Inlier threshold in pixels.
 pub const INLIER_PX: f64 = 1.5;
 /// Fewest inliers for a pair to count.
@@ -208,6 +230,7 @@ pub fn match_pair(
     let warp = Warp::new(r_ij, camera);
     let inside = |x: f64, y: f64, m: f64| camera.border_distance(x, y) >= m;
     let mut sc = Search::new(side, span);
+    let mut near = Search::new(NEAR_SIDE, 3);
     let mut found = Vec::new();
     let mut t = vec![0.0f64; w * w];
     let mut raw = vec![0.0f32; (w + 2) * (w + 2)];
@@ -249,9 +272,9 @@ pub fn match_pair(
         let Some(m) = peak(&sc.scores, span) else {
             continue;
         };
-        let b = warp
-            .dir(xc + m.dx - s as f64, yc + m.dy - s as f64)
-            .normalize();
+        let first = (m.dx - s as f64, m.dy - s as f64);
+        let (ox, oy) = centre(&mut near, &warp, pj, &t, (xc, yc), first);
+        let b = warp.dir(xc + ox, yc + oy).normalize();
         found.push(Found {
             m: Match {
                 a: camera.point_dir(xc, yc).normalize(),
@@ -267,6 +290,63 @@ pub fn match_pair(
         matches,
         rotation,
     })
+}
+
+/// The side of [`centre`]'s window: the patch and one pixel each way.
+const NEAR_SIDE: usize = 2 * (PATCH + 1) + 1;
+
+/// The match at offset `first` (pixels of frame `i` from `corner`)
+/// re-centred (module rules): frame `j` resampled around it, the unit
+/// template `t` scored at it and one pixel each way, and the match moved
+/// to the parabolas' vertex, until it moves less than [`CENTRED_PX`]. The
+/// offset, or `first` when a window loses a score or the match would move
+/// more than a pixel from it.
+fn centre(
+    near: &mut Search,
+    warp: &Warp,
+    pj: &Prepared,
+    t: &[f64],
+    corner: (f64, f64),
+    first: (f64, f64),
+) -> (f64, f64) {
+    let n = ((2 * PATCH + 1) * (2 * PATCH + 1)) as f64;
+    // The vertex of the parabola through (-1, m), (0, c), (1, p), when it
+    // has a maximum.
+    let vertex = |m: f64, c: f64, p: f64| {
+        let den = m - 2.0 * c + p;
+        if den < 0.0 {
+            (0.5 * (m - p) / den).clamp(-1.0, 1.0)
+        } else {
+            0.0
+        }
+    };
+    let (mut ox, mut oy) = first;
+    for _ in 0..CENTRING_STEPS {
+        let at = (corner.0 + ox, corner.1 + oy);
+        resample(near, warp, pj, at, NEAR_SIDE, PATCH + 1);
+        correlate(near, t, NEAR_SIDE, 3, n);
+        let score = |x: usize, y: usize| near.scores[y * 3 + x];
+        let (c, l, r, u, d) = (
+            score(1, 1),
+            score(0, 1),
+            score(2, 1),
+            score(1, 0),
+            score(1, 2),
+        );
+        if ![c, l, r, u, d].iter().all(|v| v.is_finite()) {
+            return first;
+        }
+        let (vx, vy) = (vertex(l, c, r), vertex(u, c, d));
+        ox += vx;
+        oy += vy;
+        if vx.abs().max(vy.abs()) < CENTRED_PX {
+            break;
+        }
+    }
+    if (ox - first.0).abs().max((oy - first.1).abs()) > 1.0 {
+        return first;
+    }
+    (ox, oy)
 }
 
 /// Frame `j` read onto frame `i`'s pixel grid around `centre`, `reach`
@@ -900,5 +980,39 @@ mod pair_tests {
         let err = angle_between_deg(e.rotation, truth);
         assert!(err < 0.1 * pixel, "{err} degrees, {} pixels", err / pixel);
         assert!(e.matches.len() >= 20, "{} matches", e.matches.len());
+    }
+
+    /// The same pair predicted off by a fraction of a pixel (0 to 1.3
+    /// pixels, about the camera's y axis): re-centred, the matches leave
+    /// the pair's rotation within an eighth of a pixel of the truth
+    /// whatever the fraction. From the first parabola alone it errs by up
+    /// to 0.28 pixels, most near half a pixel (peak locking).
+    #[test]
+    fn centring_frees_a_pair_from_its_prediction() {
+        let probe = textured();
+        let cam = Camera::from_hfov(160, 120, 60.0);
+        let (qi, qj) = (look(0.0, 10.0), look(25.0, 12.0));
+        let curve = Curve::Gamma22;
+        let mut rng = Rng::new(1);
+        let frame = |q: DQuat, t: f64, rng: &mut Rng| Frame {
+            width: 160,
+            height: 120,
+            codes: expose(&render_radiance(&probe, &cam, q), t, &curve, 0.0, rng),
+        };
+        let (fi, fj) = (frame(qi, 0.12, &mut rng), frame(qj, 0.24, &mut rng));
+        let response = curve.inverse_response();
+        let pi = Prepared::new(&fi, None, &response, &Clip::EXACT, 0.0);
+        let pj = Prepared::new(&fj, None, &response, &Clip::EXACT, 0.0);
+        let truth = qj.inverse() * qi;
+        let pixel = (1.0 / cam.fx).to_degrees();
+        let worst = [0.0, 0.2, 0.4, 0.5, 0.6, 0.8, 1.3]
+            .iter()
+            .map(|&f| {
+                let off = DQuat::from_rotation_y((f * pixel).to_radians()) * truth;
+                let e = match_pair((0, &pi), (1, &pj), off, &cam, 4).expect("an edge");
+                angle_between_deg(e.rotation, truth) / pixel
+            })
+            .fold(0.0f64, f64::max);
+        assert!(worst < 0.125, "{worst} pixels");
     }
 }
