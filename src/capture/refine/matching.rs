@@ -952,27 +952,38 @@ mod pair_tests {
         })
     }
 
-    /// Two views 25 degrees apart in yaw, exposed a stop apart, noise-free:
-    /// searched from a prediction 0.5 degrees off, the pair's rotation
+    /// Two views 25 degrees apart in yaw, exposed a stop apart, noise-free,
+    /// through the gamma-2.2 curve: the camera, the two frames and the true
+    /// rotation from camera `i` to camera `j`.
+    fn two_views() -> (Camera, (Frame, Frame), DQuat) {
+        let probe = textured();
+        let cam = Camera::from_hfov(160, 120, 60.0);
+        let (qi, qj) = (look(0.0, 10.0), look(25.0, 12.0));
+        let mut rng = Rng::new(1);
+        let mut frame = |q: DQuat, t: f64| Frame {
+            width: 160,
+            height: 120,
+            codes: expose(
+                &render_radiance(&probe, &cam, q),
+                t,
+                &Curve::Gamma22,
+                0.0,
+                &mut rng,
+            ),
+        };
+        let frames = (frame(qi, 0.12), frame(qj, 0.24));
+        (cam, frames, qj.inverse() * qi)
+    }
+
+    /// The two views, searched from a prediction 0.5 degrees off, the pair's rotation
     /// comes back within a tenth of a pixel of the truth, its matches all
     /// within the inlier threshold of it.
     #[test]
     fn a_pair_gives_back_its_rotation() {
-        let probe = textured();
-        let cam = Camera::from_hfov(160, 120, 60.0);
-        let (qi, qj) = (look(0.0, 10.0), look(25.0, 12.0));
-        let curve = Curve::Gamma22;
-        let mut rng = Rng::new(1);
-        let frame = |q: DQuat, t: f64, rng: &mut Rng| Frame {
-            width: 160,
-            height: 120,
-            codes: expose(&render_radiance(&probe, &cam, q), t, &curve, 0.0, rng),
-        };
-        let (fi, fj) = (frame(qi, 0.12, &mut rng), frame(qj, 0.24, &mut rng));
-        let response = curve.inverse_response();
+        let (cam, (fi, fj), truth) = two_views();
+        let response = Curve::Gamma22.inverse_response();
         let pi = Prepared::new(&fi, None, &response, &Clip::EXACT, 0.0);
         let pj = Prepared::new(&fj, None, &response, &Clip::EXACT, 0.0);
-        let truth = qj.inverse() * qi;
         let off = DQuat::from_rotation_z(0.5f64.to_radians()) * truth;
         let search = (1.5f64.to_radians() * cam.fx).ceil() as usize;
         let e = match_pair((0, &pi), (1, &pj), off, &cam, search).expect("an edge");
@@ -989,21 +1000,10 @@ mod pair_tests {
     /// to 0.28 pixels, most near half a pixel (peak locking).
     #[test]
     fn centring_frees_a_pair_from_its_prediction() {
-        let probe = textured();
-        let cam = Camera::from_hfov(160, 120, 60.0);
-        let (qi, qj) = (look(0.0, 10.0), look(25.0, 12.0));
-        let curve = Curve::Gamma22;
-        let mut rng = Rng::new(1);
-        let frame = |q: DQuat, t: f64, rng: &mut Rng| Frame {
-            width: 160,
-            height: 120,
-            codes: expose(&render_radiance(&probe, &cam, q), t, &curve, 0.0, rng),
-        };
-        let (fi, fj) = (frame(qi, 0.12, &mut rng), frame(qj, 0.24, &mut rng));
-        let response = curve.inverse_response();
+        let (cam, (fi, fj), truth) = two_views();
+        let response = Curve::Gamma22.inverse_response();
         let pi = Prepared::new(&fi, None, &response, &Clip::EXACT, 0.0);
         let pj = Prepared::new(&fj, None, &response, &Clip::EXACT, 0.0);
-        let truth = qj.inverse() * qi;
         let pixel = (1.0 / cam.fx).to_degrees();
         let worst = [0.0, 0.2, 0.4, 0.5, 0.6, 0.8, 1.3]
             .iter()
