@@ -43,10 +43,10 @@
 //!   would move more than a pixel keeps the parabola's first place.
 //!   Measured on a noise-free pair 25 degrees apart, predicted off by 0 to
 //!   1.3 pixels: the pair's rotation errs by at most 0.11 pixels, against
-//!   0.28 from the first place alone (the test `centring_frees_a_pair_from_
-//!   its_prediction`). In the capture suite it took the worst refined median
-//!   of a bracketed capture over 16 probes and 3 seeds from 0.130 to
-//!   0.086 degrees (docs/capture.md).
+//!   0.28 from the first place alone (the test
+//!   `centring_frees_a_pair_from_its_prediction`). In the capture suite it
+//!   took the worst refined median of a bracketed capture over 16 probes
+//!   and 3 seeds from 0.130 to 0.086 degrees (docs/capture.md).
 //! - The match is the bearing pair `(a, b)`: `a` the corner's bearing in
 //!   camera `i`, `b` the matched point's bearing in camera `j`, so that the
 //!   true orientations satisfy `q_i a = q_j b`.
@@ -298,9 +298,9 @@ const NEAR_SIDE: usize = 2 * (PATCH + 1) + 1;
 /// The match at offset `first` (pixels of frame `i` from `corner`)
 /// re-centred (module rules): frame `j` resampled around it, the unit
 /// template `t` scored at it and one pixel each way, and the match moved
-/// to the parabolas' vertex, until it moves less than [`CENTRED_PX`]. The
-/// offset, or `first` when a window loses a score or the match would move
-/// more than a pixel from it.
+/// to the parabolas' vertex, [`CENTRING_STEPS`] times at most or until it
+/// moves less than [`CENTRED_PX`]. The offset, or `first` when a window
+/// loses a score or the match would move more than a pixel from it.
 fn centre(
     near: &mut Search,
     warp: &Warp,
@@ -975,9 +975,9 @@ mod pair_tests {
         (cam, frames, qj.inverse() * qi)
     }
 
-    /// The two views, searched from a prediction 0.5 degrees off, the pair's rotation
-    /// comes back within a tenth of a pixel of the truth, its matches all
-    /// within the inlier threshold of it.
+    /// The two views, searched from a prediction 0.5 degrees off: the
+    /// pair's rotation comes back within a tenth of a pixel of the truth,
+    /// its matches all within the inlier threshold of it.
     #[test]
     fn a_pair_gives_back_its_rotation() {
         let (cam, (fi, fj), truth) = two_views();
