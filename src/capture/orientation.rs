@@ -48,6 +48,20 @@ pub const MAX_GAP_S: f64 = 0.5;
 /// Half-width of the window [`ImuLog::smoothed_at`] fits, seconds.
 pub const SMOOTH_HALF_S: f64 = 0.05;
 
+/// The half-width refinement's priors are smoothed over: [`SMOOTH_HALF_S`]
+/// for a log of orientations, whose samples carry white noise; 0 (the
+/// slerp) for a log `integrated` from a gyroscope's rates, which has none
+/// to average, and where a window across a change of motion would bias the
+/// priors by the corner it cuts while its walk trusts neighbouring frames
+/// to a few steps.
+pub fn prior_half_s(integrated: bool) -> f64 {
+    if integrated {
+        0.0
+    } else {
+        SMOOTH_HALF_S
+    }
+}
+
 /// A checked IMU log: increasing times, unit quaternions.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ImuLog {

@@ -96,7 +96,7 @@ use super::matching::{candidate_pairs, match_pair};
 use super::SEARCH_DEG;
 use crate::capture::camera::Camera;
 use crate::capture::clip::Clip;
-use crate::capture::orientation::{angle_between_deg, ImuLog, SMOOTH_HALF_S};
+use crate::capture::orientation::{angle_between_deg, prior_half_s, ImuLog, SMOOTH_HALF_S};
 use crate::capture::response::InverseResponse;
 use crate::capture::Frame;
 use glam::{DQuat, DVec3};
@@ -186,10 +186,7 @@ fn cost(
     delta: f64,
     weighing: &Weighing,
 ) -> Option<(f64, f64)> {
-    let half = match weighing {
-        Weighing::White => SMOOTH_HALF_S,
-        Weighing::Walk(_) => 0.0,
-    };
+    let half = prior_half_s(matches!(weighing, Weighing::Walk(_)));
     let t0 = log.times()[0];
     let mut r = Vec::with_capacity(frames.len());
     for f in frames {

@@ -358,15 +358,7 @@ impl LoadedCapture {
             Vec::with_capacity(n),
         );
         let mut warnings = Vec::new();
-        // A log integrated from rates has no white noise to average, and a
-        // window across a change of motion would bias its priors by the
-        // corner it cuts, where its walk trusts neighbouring frames to a
-        // few steps: its priors are the slerp.
-        let half = if self.integrated.is_some() {
-            0.0
-        } else {
-            SMOOTH_HALF_S
-        };
+        let half = prior_half_s(self.integrated.is_some());
         for (stamp, path) in self.stamps.iter().zip(&self.frame_paths) {
             let t = stamp + offset_s;
             let in_log = |e| frame_err(path, format!("{e} in {}", imu_path.display()));

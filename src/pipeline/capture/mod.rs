@@ -49,7 +49,7 @@ use crate::capture::device;
 use crate::capture::merge::{merge, Fill, Merged, Placed, TexelState};
 use crate::capture::noise::frame_noise;
 use crate::capture::orientation::angle_between_deg;
-use crate::capture::orientation::{ImuLog, LogEnd, SMOOTH_HALF_S};
+use crate::capture::orientation::{prior_half_s, ImuLog, LogEnd};
 use crate::capture::recover::recover_response;
 use crate::capture::refine::{refine, Model, Priors, RefineFrame, Refinement};
 use crate::capture::response::{InverseResponse, DEFAULT_LAMBDA};
