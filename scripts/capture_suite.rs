@@ -147,9 +147,10 @@ enum Kind {
         /// vector, Core Motion's arbitrary x, a gyroscope's start), so
         /// that only the aligned figures have targets.
         aligned: bool,
-        /// Whether the merge estimates the clock offset, which must then
-        /// come within [`CLOCK_TARGET_MS`] of the truth.
-        clock: bool,
+        /// The sweep's speed, degrees a second, when the merge estimates
+        /// the clock offset, which must then come within
+        /// [`CLOCK_TARGET_MS`] of the truth.
+        clock: Option<f64>,
     },
     /// Figures without targets: what a case becomes without the step it
     /// needs (a clock offset left wrong).
@@ -158,6 +159,8 @@ enum Kind {
 
 /// How close an estimated clock offset must come to the truth, ms.
 const CLOCK_TARGET_MS: f64 = 5.0;
+/// The sweep rows' speed, degrees a second.
+const SWEEP_DEG_S: f64 = 30.0;
 
 /// How much worse a lens row's map error may be than its base's.
 const LENS_GAP: f64 = 0.01;
@@ -265,11 +268,11 @@ fn all_cases() -> Vec<Case> {
     };
     let plain = Kind::Phone {
         aligned: false,
-        clock: false,
+        clock: None,
     };
     let yawed = Kind::Phone {
         aligned: true,
-        clock: false,
+        clock: None,
     };
     cases.extend([
         phone(
@@ -325,15 +328,16 @@ fn all_cases() -> Vec<Case> {
         ),
         phone("phone-exif6", plain, &["--exif-orientation", "6"], &[]),
     ]);
+    let sweep = format!("sweep:{SWEEP_DEG_S}");
     for ms in [0, 30, 60, 200] {
         let s = format!("{}", ms as f64 / 1000.0);
         cases.push(phone(
             &format!("sweep30-offset{ms}ms"),
             Kind::Phone {
                 aligned: false,
-                clock: true,
+                clock: Some(SWEEP_DEG_S),
             },
-            &["--motion", "sweep:30", "--time-offset", &s],
+            &["--motion", &sweep, "--time-offset", &s],
             &["--time-offset", "auto"],
         ));
         // The same sweep logged as a phone's gyroscope rates (with an
@@ -342,11 +346,11 @@ fn all_cases() -> Vec<Case> {
             &format!("sweep30-gyroscope-offset{ms}ms"),
             Kind::Phone {
                 aligned: false,
-                clock: true,
+                clock: Some(SWEEP_DEG_S),
             },
             &[
                 "--motion",
-                "sweep:30",
+                &sweep,
                 "--time-offset",
                 &s,
                 "--imu-format",
@@ -359,7 +363,7 @@ fn all_cases() -> Vec<Case> {
     cases.push(phone(
         "sweep30-offset60ms-unestimated",
         Kind::Reference,
-        &["--motion", "sweep:30", "--time-offset", "0.06"],
+        &["--motion", &sweep, "--time-offset", "0.06"],
         &[],
     ));
     cases
@@ -908,11 +912,21 @@ fn missed_targets(m: &Metrics, kind: &Kind) -> Vec<Miss> {
             ideal_misses_too: false,
         })
     };
-    let refined = || {
-        check(
-            m.refined_median_deg < 0.15,
-            format!("refined median {:.3} deg >= 0.15", m.refined_median_deg),
-        )
+    // On a sweep whose clock was estimated, a miss says how far the
+    // estimate's error turns the whole capture (a steady turn's frames
+    // placed `e` seconds off all shift along the turn by its speed times
+    // `e`, which the images cannot see), beside the aligned median.
+    let refined = |sweep_deg_s: Option<f64>| {
+        let mut text = format!("refined median {:.3} deg >= 0.15", m.refined_median_deg);
+        if let Some(speed) = sweep_deg_s.filter(|_| !m.clock_error_ms.is_nan()) {
+            text.push_str(&format!(
+                " (aligned median {:.3}: the clock estimate, {:+.1} ms off, turns the sweep by about {:.3} deg)",
+                m.aligned_median_deg,
+                m.clock_error_ms,
+                speed * m.clock_error_ms.abs() / 1000.0
+            ));
+        }
+        check(m.refined_median_deg < 0.15, text)
     };
     let coverage = || {
         check(
@@ -949,7 +963,7 @@ fn missed_targets(m: &Metrics, kind: &Kind) -> Vec<Miss> {
             ),
         ],
         Kind::Noisy => vec![
-            refined(),
+            refined(None),
             check(
                 m.worse_deg <= 0.5,
                 format!("worse {:.3} deg > 0.5", m.worse_deg),
@@ -957,7 +971,7 @@ fn missed_targets(m: &Metrics, kind: &Kind) -> Vec<Miss> {
             map_miss,
         ],
         Kind::Lens { .. } => vec![
-            refined(),
+            refined(None),
             check(
                 m.worse_deg <= 0.5,
                 format!("worse {:.3} deg > 0.5", m.worse_deg),
@@ -969,9 +983,9 @@ fn missed_targets(m: &Metrics, kind: &Kind) -> Vec<Miss> {
             let mut v = if *aligned {
                 aligned_misses()
             } else {
-                vec![refined(), map_miss]
+                vec![refined(*clock), map_miss]
             };
-            if *clock {
+            if clock.is_some() {
                 v.push(check(
                     m.clock_error_ms.abs() <= CLOCK_TARGET_MS,
                     format!(
