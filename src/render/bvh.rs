@@ -73,6 +73,10 @@ pub struct Bvh {
     wide: Vec<Wide>,
     /// The leaves' triangles, four to a [`Quad`].
     quads: Vec<Quad>,
+    /// The binary root's box (every leaf a ray reaches has boxes inside
+    /// it that passed, so by the module's rounding rule a ray that fails
+    /// this box's slab test reaches none); `None` for no triangles.
+    bounds: Option<[Vec3; 2]>,
 }
 
 /// A ray `origin + t dir`.
@@ -88,11 +92,22 @@ pub struct Ray {
 pub trait Occluder: Sync {
     /// True when the ray hits the geometry at some `t` in `(t_min, t_max)`.
     fn occluded(&self, ray: &Ray, t_min: f32, t_max: f32) -> bool;
+
+    /// A box `[lo, hi]` such that a ray whose slab test misses it is
+    /// never occluded, if the geometry knows one (callers may then skip
+    /// such rays); `None` by default (every ray must be asked).
+    fn bounds(&self) -> Option<[Vec3; 2]> {
+        None
+    }
 }
 
 impl Occluder for Bvh {
     fn occluded(&self, ray: &Ray, t_min: f32, t_max: f32) -> bool {
         Bvh::occluded(self, ray, t_min, t_max)
+    }
+
+    fn bounds(&self) -> Option<[Vec3; 2]> {
+        self.bounds
     }
 }
 
@@ -105,6 +120,7 @@ impl Bvh {
         let mut tree = Bvh {
             wide: Vec::with_capacity(nodes.len() / 2 + 1),
             quads: Vec::with_capacity(tris.len() / 2 + 1),
+            bounds: nodes.first().map(|root| [root.lo, root.hi]),
         };
         if !nodes.is_empty() {
             collapse(&nodes, &tris, 0, &mut tree);

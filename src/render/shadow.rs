@@ -26,12 +26,29 @@
 //! neighbours have different ones, and the table stays in cache (drawing
 //! from the full-size 2D table per ray was three quarters of the shadow's
 //! time, in cache misses).
+//!
+//! **Culling** (issue 28). A ray that fails the slab test of the
+//! geometry's box ([`Occluder::bounds`]) hits nothing, so it is not
+//! traced. For each direction `d` of the table with `d.y` above
+//! [`MIN_RISE`] of its length, the origins on the rays' plane `y = y0`
+//! whose rays can meet the box are the box's shadow along `d`, the
+//! projection `p - d (p.y - y0) / d.y` of its part above the plane; its
+//! bounding rectangle is that of the 8 corners' projections ([`Reach`]).
+//! An origin outside the rectangle is not traced. The box is widened
+//! first, by [`BOX_MARGIN`] of its size plus its largest coordinate, and
+//! the rectangle by [`ORIGIN_MARGIN`] of the origin's largest coordinate:
+//! at least 50 times the `f32` slab test's rounding (about 2e-7 of the
+//! distances it measures), so no ray the test would pass is culled and
+//! every ratio is the same bits as with every ray traced (a test compares
+//! them). Directions nearer the horizon are always traced. On the
+//! dragon frame of `docs/performance.md` 46.7 M of the 59 M environment
+//! rays are culled.
 
 use super::bvh::{Occluder, Ray};
 use super::camera::Camera;
 use super::sampling::{hash, offsets, point, EnvSample, EnvSampler};
 use super::sun_light::SunLight;
-use glam::{DMat3, DVec3};
+use glam::{DMat3, DVec3, Vec3};
 use rayon::prelude::*;
 use std::time::Instant;
 
@@ -44,6 +61,9 @@ pub struct Catcher<'a, O: Occluder + ?Sized> {
     bvh: &'a O,
     /// `samples x PATTERNS` directions, in the world.
     table: Vec<EnvSample>,
+    /// Where each of them can start and still meet the geometry
+    /// (module documentation, "Culling").
+    reach: Vec<Reach>,
     ground_y: f64,
     samples: u32,
     lift: f64,
@@ -63,13 +83,19 @@ impl<'a, O: Occluder + ?Sized> Catcher<'a, O> {
         samples: u32,
         lift: f64,
     ) -> Catcher<'a, O> {
-        let table = (0..PATTERNS as u64)
+        let table: Vec<EnvSample> = (0..PATTERNS as u64)
             .flat_map(|o| (0..samples).map(move |k| point(k, samples, offsets(o))))
             .map(|(u, v)| sampler.sample(u, v, &map_to_world))
+            .collect();
+        let plane = origin_height(ground_y, lift);
+        let reach = table
+            .iter()
+            .map(|s| Reach::new(bvh.bounds(), plane, s.dir.as_vec3()))
             .collect();
         Catcher {
             bvh,
             table,
+            reach,
             ground_y,
             samples,
             lift,
@@ -83,6 +109,7 @@ impl<'a, O: Occluder + ?Sized> Catcher<'a, O> {
         Catcher {
             bvh,
             table: Vec::new(),
+            reach: Vec::new(),
             ground_y,
             samples: 0,
             lift,
@@ -114,17 +141,23 @@ impl<'a, O: Occluder + ?Sized> Catcher<'a, O> {
 
     /// [`Catcher::ratio`] and the seconds spent on the sun's rays.
     fn ratio_timed(&self, x: DVec3, key: u64) -> ([f32; 3], f64) {
-        let origin = DVec3::new(x.x, self.ground_y + self.lift, x.z).as_vec3();
+        let origin = Vec3::new(
+            x.x as f32,
+            origin_height(self.ground_y, self.lift),
+            x.z as f32,
+        );
         let pattern = (hash(key) % PATTERNS as u64) as usize;
         let mut with = [0.0f64; 3];
         let mut without = [0.0f64; 3];
         for k in 0..self.samples as usize {
-            let EnvSample { dir, contribution } = self.table[pattern * self.samples as usize + k];
+            let i = pattern * self.samples as usize + k;
+            let EnvSample { dir, contribution } = self.table[i];
             let ray = Ray {
                 origin,
                 dir: dir.as_vec3(),
             };
-            let visible = !self.bvh.occluded(&ray, 0.0, f32::INFINITY);
+            let visible =
+                !self.reach[i].may_hit(origin) || !self.bvh.occluded(&ray, 0.0, f32::INFINITY);
             for c in 0..3 {
                 without[c] += contribution[c];
                 if visible {
@@ -160,6 +193,94 @@ impl<'a, O: Occluder + ?Sized> Catcher<'a, O> {
             }
         });
         (ratio, clock.elapsed().as_secs_f64())
+    }
+}
+
+/// The height of the plane the shadow rays start on, as their `f32`
+/// origins hold it.
+fn origin_height(ground_y: f64, lift: f64) -> f32 {
+    (ground_y + lift) as f32
+}
+
+/// Margin around the geometry's box, relative to its size plus its
+/// largest coordinate (module documentation, "Culling").
+const BOX_MARGIN: f64 = 1e-4;
+/// Margin around a footprint, relative to the origin's largest
+/// coordinate.
+const ORIGIN_MARGIN: f64 = 1e-5;
+/// Directions whose `y` is at most this fraction of their length are
+/// not culled (their footprint is unbounded in the limit).
+const MIN_RISE: f64 = 1e-3;
+
+/// Where on the plane `y = plane` of the shadow rays' origins a ray along
+/// one direction can start and still pass the slab test of the
+/// geometry's box.
+#[derive(Clone, Copy, Debug)]
+enum Reach {
+    /// Every origin must be traced (no box, or a direction too close to
+    /// the plane's horizon).
+    Anywhere,
+    /// No origin: the box lies wholly below the plane.
+    Nowhere,
+    /// Origins whose `(x, z)` lie in the rectangle `lo..hi`, widened by
+    /// [`ORIGIN_MARGIN`].
+    Within { lo: [f64; 2], hi: [f64; 2] },
+}
+
+impl Reach {
+    /// The reach of rays along `dir` from the plane `y = plane` towards the
+    /// box `bounds`.
+    fn new(bounds: Option<[Vec3; 2]>, plane: f32, dir: Vec3) -> Reach {
+        let Some([lo, hi]) = bounds else {
+            return Reach::Anywhere;
+        };
+        let d = dir.as_dvec3();
+        // A NaN direction is traced too.
+        let rises = d.y > MIN_RISE * d.length();
+        if !rises {
+            return Reach::Anywhere;
+        }
+        let (lo, hi) = (lo.as_dvec3(), hi.as_dvec3());
+        let margin = BOX_MARGIN * ((hi - lo).max_element() + lo.abs().max(hi.abs()).max_element());
+        let (lo, hi) = (lo - margin, hi + margin);
+        let y0 = f64::from(plane);
+        // A ray rising from the plane meets only the box's part above it.
+        if hi.y < y0 {
+            return Reach::Nowhere;
+        }
+        let mut reach = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+        for x in [lo.x, hi.x] {
+            for y in [lo.y.max(y0), hi.y] {
+                for z in [lo.z, hi.z] {
+                    // The origin on the plane whose ray passes this corner.
+                    let t = (y - y0) / d.y;
+                    let o = [x - t * d.x, z - t * d.z];
+                    for (a, o) in o.into_iter().enumerate() {
+                        reach.0[a] = reach.0[a].min(o);
+                        reach.1[a] = reach.1[a].max(o);
+                    }
+                }
+            }
+        }
+        Reach::Within {
+            lo: reach.0,
+            hi: reach.1,
+        }
+    }
+
+    /// False only when a ray from `origin` (on the plane) cannot pass
+    /// the box's slab test.
+    fn may_hit(&self, origin: Vec3) -> bool {
+        match *self {
+            Reach::Anywhere => true,
+            Reach::Nowhere => false,
+            Reach::Within { lo, hi } => {
+                let o = origin.as_dvec3();
+                let m = ORIGIN_MARGIN * o.abs().max_element();
+                let (x, z) = (o.x, o.z);
+                x >= lo[0] - m && x <= hi[0] + m && z >= lo[1] - m && z <= hi[1] + m
+            }
+        }
     }
 }
 
@@ -310,5 +431,142 @@ mod tests {
         assert_eq!(with.rays(), (256, 0));
         let (a, b) = (alone.ratio(DVec3::ZERO, 3), with.ratio(DVec3::ZERO, 3));
         assert!((a[0] - b[0]).abs() < 1e-6 && a[0] < 0.6, "{a:?} {b:?}");
+    }
+    /// A ray against a box in `f64`, slab by slab, from CONVENTIONS'
+    /// geometry alone: true when `o + t d` meets `[lo, hi]` for some `t >=
+    /// 0`.
+    fn meets_slowly(lo: DVec3, hi: DVec3, o: DVec3, d: DVec3) -> bool {
+        let (mut enter, mut leave) = (0.0f64, f64::INFINITY);
+        for a in 0..3 {
+            if d[a] == 0.0 {
+                if o[a] < lo[a] || o[a] > hi[a] {
+                    return false;
+                }
+                continue;
+            }
+            let (t0, t1) = ((lo[a] - o[a]) / d[a], (hi[a] - o[a]) / d[a]);
+            enter = enter.max(t0.min(t1));
+            leave = leave.min(t0.max(t1));
+        }
+        enter <= leave
+    }
+
+    #[test]
+    fn the_reach_culls_only_rays_that_miss_the_box_and_most_that_do() {
+        // Random boxes straddling, above and below the plane, random
+        // rising directions and origins: every origin whose ray meets the
+        // box (its slab test in f64, written here) is inside the reach;
+        // of those that miss, most are culled.
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut unit = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (mut met, mut missed, mut culled) = (0, 0, 0);
+        for _ in 0..400 {
+            let c = DVec3::new(unit() * 2.0 - 1.0, unit() * 2.5 - 0.5, unit() * 2.0 - 1.0);
+            let half = DVec3::new(unit(), unit(), unit()) + 0.3;
+            let (lo, hi) = ((c - half).as_vec3(), (c + half).as_vec3());
+            let plane = 0.0f32;
+            let d = DVec3::new(unit() - 0.5, unit() * 0.9 + 0.01, unit() - 0.5)
+                .normalize()
+                .as_vec3();
+            let reach = Reach::new(Some([lo, hi]), plane, d);
+            for _ in 0..50 {
+                let o =
+                    glam::Vec3::new(unit() as f32 * 6.0 - 3.0, plane, unit() as f32 * 6.0 - 3.0);
+                let meets = meets_slowly(lo.as_dvec3(), hi.as_dvec3(), o.as_dvec3(), d.as_dvec3());
+                if meets {
+                    met += 1;
+                    assert!(reach.may_hit(o), "{lo} {hi} {d} {o}: meets, culled");
+                } else {
+                    missed += 1;
+                    culled += usize::from(!reach.may_hit(o));
+                }
+            }
+        }
+        assert!(met > 1000 && missed > 1000, "{met} {missed}");
+        // The reach is the footprint's bounding rectangle: it keeps some
+        // misses beside a tilted footprint, but culls most.
+        assert!(culled * 10 > missed * 7, "{culled} of {missed}");
+        // No box: trace everything; a box below the plane: nothing.
+        let up = glam::Vec3::Y;
+        assert!(Reach::new(None, 0.0, up).may_hit(glam::Vec3::ZERO));
+        let below = [glam::Vec3::splat(-2.0), glam::Vec3::splat(-1.0)];
+        assert!(!Reach::new(Some(below), 0.0, up).may_hit(glam::Vec3::new(-1.5, 0.0, -1.5)));
+        // Along the horizon: traced.
+        let flat = glam::Vec3::new(1.0, 1e-4, 0.0);
+        assert!(Reach::new(Some(below), 0.0, flat).may_hit(glam::Vec3::new(1e6, 0.0, 0.0)));
+    }
+
+    /// The hierarchy without its box: every ray is traced.
+    struct Unbounded<'a>(&'a Bvh);
+
+    impl Occluder for Unbounded<'_> {
+        fn occluded(&self, ray: &Ray, t_min: f32, t_max: f32) -> bool {
+            self.0.occluded(ray, t_min, t_max)
+        }
+    }
+
+    #[test]
+    fn culling_changes_no_ratio_and_skips_most_rays() {
+        // A tetrahedron above the plane y = 0 under a sky brighter towards
+        // +x, seen from above at an angle: every pixel's ratio with the
+        // rays culled by the reach equals, to the bit, its ratio with every
+        // ray traced; the shadow is there to compare (pixels darkened), and
+        // most of the plane's rays are culled.
+        let positions = vec![
+            glam::Vec3::new(-0.5, 0.3, -0.5),
+            glam::Vec3::new(0.6, 0.3, -0.4),
+            glam::Vec3::new(0.0, 0.4, 0.6),
+            glam::Vec3::new(0.1, 1.2, 0.0),
+        ];
+        let bvh = Bvh::new(&positions, &[[0, 1, 2], [0, 1, 3], [1, 2, 3], [2, 0, 3]]);
+        let grid = Grid::equirect(64);
+        let texels = (0..grid.len())
+            .map(|i| {
+                let d = grid.texel_dir(i);
+                [1.0 + d.x.max(0.0) as f32 * 4.0, 1.0, 0.5 + d.y.abs() as f32]
+            })
+            .collect();
+        let sky = EnvMap::new(grid, texels).unwrap();
+        let sampler = EnvSampler::new(&sky).unwrap();
+        let camera = Camera::look_at(
+            DVec3::new(0.0, 4.0, 5.0),
+            DVec3::ZERO,
+            DVec3::Y,
+            50.0,
+            72,
+            40,
+        )
+        .unwrap();
+        let culled = Catcher::new(&bvh, &sampler, DMat3::IDENTITY, 0.0, 32, 1e-4);
+        let every = Unbounded(&bvh);
+        let traced = Catcher::new(&every, &sampler, DMat3::IDENTITY, 0.0, 32, 1e-4);
+        let (a, stats) = ratios_measured(&camera, &culled, &|_| {});
+        let (b, _) = ratios_measured(&camera, &traced, &|_| {});
+        let bits = |v: &[[f32; 3]]| v.iter().map(|c| c.map(f32::to_bits)).collect::<Vec<_>>();
+        assert_eq!(bits(&a), bits(&b));
+        let shaded = a.iter().filter(|c| c[0] < 0.999).count();
+        assert!(shaded > 100, "{shaded} pixels in shadow");
+        assert!(stats.env_rays > 32 * 1000, "{}", stats.env_rays);
+        // The reach of each direction against a lattice of the plane's
+        // points around the tetrahedron.
+        let (mut skipped, mut rays) = (0, 0);
+        for reach in &culled.reach {
+            for i in 0..1000 {
+                let o = glam::Vec3::new(
+                    (i % 40) as f32 * 0.2 - 4.0,
+                    1e-4,
+                    (i / 40) as f32 * 0.2 - 2.5,
+                );
+                rays += 1;
+                skipped += usize::from(!reach.may_hit(o));
+            }
+        }
+        assert!(skipped * 2 > rays, "{skipped} of {rays}");
+        assert!(traced.reach.iter().all(|r| matches!(r, Reach::Anywhere)));
     }
 }
