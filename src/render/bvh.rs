@@ -93,9 +93,12 @@ pub trait Occluder: Sync {
     /// True when the ray hits the geometry at some `t` in `(t_min, t_max)`.
     fn occluded(&self, ray: &Ray, t_min: f32, t_max: f32) -> bool;
 
-    /// A box `[lo, hi]` such that a ray whose slab test misses it is
-    /// never occluded, if the geometry knows one (callers may then skip
-    /// such rays); `None` by default (every ray must be asked).
+    /// A box `[lo, hi]` holding every triangle, if the geometry knows
+    /// one, such that a ray missing it by more than `f32` rounding is
+    /// never occluded (for [`Bvh`]: its root box, which every ray that
+    /// reaches a leaf passes; the shadow's "Culling" says by how much a
+    /// ray must miss it). Callers may then skip such rays. `None` by
+    /// default: every ray must be asked.
     fn bounds(&self) -> Option<[Vec3; 2]> {
         None
     }
@@ -128,19 +131,23 @@ impl Bvh {
         tree
     }
 
+    /// Whether the ray passes the slab test of a lane of the root, over
+    /// `t >= 0`: the first step of [`Bvh::occluded`], whose answer is false
+    /// without it (for the shadow's culling tests).
+    #[cfg(test)]
+    pub(crate) fn enters_root(&self, ray: &Ray) -> bool {
+        let inv = inverse(ray.dir);
+        self.wide
+            .first()
+            .is_some_and(|root| slab4(root, ray.origin, inv, 0.0, f32::INFINITY).1 != 0)
+    }
+
     /// True when the ray hits a triangle at some `t` in `(t_min, t_max)`.
     pub fn occluded(&self, ray: &Ray, t_min: f32, t_max: f32) -> bool {
         if self.wide.is_empty() {
             return false;
         }
-        let safe = |d: f32| {
-            if d.abs() < TINY_DIR {
-                TINY_DIR.copysign(d)
-            } else {
-                d
-            }
-        };
-        let inv = Vec3::new(safe(ray.dir.x), safe(ray.dir.y), safe(ray.dir.z)).recip();
+        let inv = inverse(ray.dir);
         // The stack starts holding the root, wide node 0.
         let mut stack = [0u32; STACK];
         let mut top = 1;
@@ -198,6 +205,19 @@ impl Bvh {
         }
         false
     }
+}
+
+/// A ray direction's reciprocal for the slab test, components smaller
+/// than [`TINY_DIR`] replaced by it (signed) first.
+fn inverse(dir: Vec3) -> Vec3 {
+    let safe = |d: f32| {
+        if d.abs() < TINY_DIR {
+            TINY_DIR.copysign(d)
+        } else {
+            d
+        }
+    };
+    Vec3::new(safe(dir.x), safe(dir.y), safe(dir.z)).recip()
 }
 
 /// Four children of a node of the wide tree, by component: lane `l`'s

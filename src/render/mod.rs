@@ -148,8 +148,12 @@ pub struct Stats {
     pub pixels_covered: usize,
     /// Ambient-occlusion rays traced.
     pub ao_rays: u64,
-    /// Shadow rays traced.
+    /// The ground's shadow rays towards the environment (the culled ones
+    /// included).
     pub shadow_rays: u64,
+    /// Of those, culled: they could meet nothing and were not traced
+    /// (`shadow` module documentation, "Culling").
+    pub shadow_rays_culled: u64,
     /// The sun's shadow rays traced (object and ground).
     pub sun_rays: u64,
     /// Building the BVH.
@@ -232,6 +236,7 @@ pub fn render(scene: &Scene<'_>, progress: &dyn Progress) -> Frame {
         (Some(bvh), Some(s)) => {
             let (ratios, r) = shadow_ratios(scene, bvh, s, sun.as_ref(), radius, progress);
             stats.shadow_rays = r.env_rays;
+            stats.shadow_rays_culled = r.env_culled;
             stats.sun_rays += r.sun_rays;
             stats.sun_seconds += r.sun_seconds;
             ratios

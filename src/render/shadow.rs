@@ -36,13 +36,20 @@
 //! bounding rectangle is that of the 8 corners' projections ([`Reach`]).
 //! An origin outside the rectangle is not traced. The box is widened
 //! first, by [`BOX_MARGIN`] of its size plus its largest coordinate, and
-//! the rectangle by [`ORIGIN_MARGIN`] of the origin's largest coordinate:
-//! at least 50 times the `f32` slab test's rounding (about 2e-7 of the
-//! distances it measures), so no ray the test would pass is culled and
-//! every ratio is the same bits as with every ray traced (a test compares
-//! them). Directions nearer the horizon are always traced. On the
-//! dragon frame of `docs/performance.md` 46.7 M of the 59 M environment
-//! rays are culled.
+//! the rectangle by [`ORIGIN_MARGIN`] of the origin's largest coordinate.
+//! The slab test's error in a time along axis `a` is a few units of the
+//! `f32` rounding (6e-8) times `|b_a - o_a| / |d_a|`; widening by `m_a`
+//! moves that axis's interval by `m_a / |d_a|`, so the direction cancels,
+//! the box's margin covers its coordinates and the origin's covers the
+//! origin's (and, through the distance a grazing ray must start from,
+//! the plane's height): at least 50 times the rounding, for coordinates
+//! in `f32`'s normal range. So no ray the test would pass is culled, and
+//! every ratio is the same bits as with every ray traced. Tests compare
+//! the ratios, and search the `f32` origins just past each edge against
+//! the root's own slab test (none passes; with zero margins some do).
+//! Directions nearer the horizon are always traced. The render summary
+//! counts the culled rays (`shadow_rays_culled`): 46.7 M of the 59 M on
+//! the dragon frame of `docs/performance.md`.
 
 use super::bvh::{Occluder, Ray};
 use super::camera::Camera;
@@ -139,8 +146,9 @@ impl<'a, O: Occluder + ?Sized> Catcher<'a, O> {
         self.ratio_timed(x, key).0
     }
 
-    /// [`Catcher::ratio`] and the seconds spent on the sun's rays.
-    fn ratio_timed(&self, x: DVec3, key: u64) -> ([f32; 3], f64) {
+    /// [`Catcher::ratio`], the seconds spent on the sun's rays and the
+    /// environment rays culled (module documentation, "Culling").
+    fn ratio_timed(&self, x: DVec3, key: u64) -> ([f32; 3], f64, u32) {
         let origin = Vec3::new(
             x.x as f32,
             origin_height(self.ground_y, self.lift),
@@ -149,6 +157,7 @@ impl<'a, O: Occluder + ?Sized> Catcher<'a, O> {
         let pattern = (hash(key) % PATTERNS as u64) as usize;
         let mut with = [0.0f64; 3];
         let mut without = [0.0f64; 3];
+        let mut culled = 0;
         for k in 0..self.samples as usize {
             let i = pattern * self.samples as usize + k;
             let EnvSample { dir, contribution } = self.table[i];
@@ -156,8 +165,12 @@ impl<'a, O: Occluder + ?Sized> Catcher<'a, O> {
                 origin,
                 dir: dir.as_vec3(),
             };
-            let visible =
-                !self.reach[i].may_hit(origin) || !self.bvh.occluded(&ray, 0.0, f32::INFINITY);
+            let visible = if self.reach[i].may_hit(origin) {
+                !self.bvh.occluded(&ray, 0.0, f32::INFINITY)
+            } else {
+                culled += 1;
+                true
+            };
             for c in 0..3 {
                 without[c] += contribution[c];
                 if visible {
@@ -173,7 +186,7 @@ impl<'a, O: Occluder + ?Sized> Catcher<'a, O> {
                     1.0
                 }
             });
-            return (ratio, 0.0);
+            return (ratio, 0.0, culled);
         };
         let clock = Instant::now();
         let n = f64::from(self.samples.max(1));
@@ -192,7 +205,7 @@ impl<'a, O: Occluder + ?Sized> Catcher<'a, O> {
                 1.0
             }
         });
-        (ratio, clock.elapsed().as_secs_f64())
+        (ratio, clock.elapsed().as_secs_f64(), culled)
     }
 }
 
@@ -223,14 +236,30 @@ enum Reach {
     /// No origin: the box lies wholly below the plane.
     Nowhere,
     /// Origins whose `(x, z)` lie in the rectangle `lo..hi`, widened by
-    /// [`ORIGIN_MARGIN`].
-    Within { lo: [f64; 2], hi: [f64; 2] },
+    /// `margin` ([`ORIGIN_MARGIN`]) of the origin's largest coordinate.
+    Within {
+        lo: [f64; 2],
+        hi: [f64; 2],
+        margin: f64,
+    },
 }
 
 impl Reach {
     /// The reach of rays along `dir` from the plane `y = plane` towards the
     /// box `bounds`.
     fn new(bounds: Option<[Vec3; 2]>, plane: f32, dir: Vec3) -> Reach {
+        Reach::with_margins(bounds, plane, dir, BOX_MARGIN, ORIGIN_MARGIN)
+    }
+
+    /// [`Reach::new`] with other margins (the tests' zero margins show
+    /// that the rounding they cover is real).
+    fn with_margins(
+        bounds: Option<[Vec3; 2]>,
+        plane: f32,
+        dir: Vec3,
+        box_margin: f64,
+        origin_margin: f64,
+    ) -> Reach {
         let Some([lo, hi]) = bounds else {
             return Reach::Anywhere;
         };
@@ -241,7 +270,7 @@ impl Reach {
             return Reach::Anywhere;
         }
         let (lo, hi) = (lo.as_dvec3(), hi.as_dvec3());
-        let margin = BOX_MARGIN * ((hi - lo).max_element() + lo.abs().max(hi.abs()).max_element());
+        let margin = box_margin * ((hi - lo).max_element() + lo.abs().max(hi.abs()).max_element());
         let (lo, hi) = (lo - margin, hi + margin);
         let y0 = f64::from(plane);
         // A ray rising from the plane meets only the box's part above it.
@@ -265,6 +294,7 @@ impl Reach {
         Reach::Within {
             lo: reach.0,
             hi: reach.1,
+            margin: origin_margin,
         }
     }
 
@@ -274,9 +304,9 @@ impl Reach {
         match *self {
             Reach::Anywhere => true,
             Reach::Nowhere => false,
-            Reach::Within { lo, hi } => {
+            Reach::Within { lo, hi, margin } => {
                 let o = origin.as_dvec3();
-                let m = ORIGIN_MARGIN * o.abs().max_element();
+                let m = margin * o.abs().max_element();
                 let (x, z) = (o.x, o.z);
                 x >= lo[0] - m && x <= hi[0] + m && z >= lo[1] - m && z <= hi[1] + m
             }
@@ -287,8 +317,10 @@ impl Reach {
 /// What [`ratios`] measured.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct RatioStats {
-    /// Environment rays traced.
+    /// Environment rays cast (the culled ones included).
     pub env_rays: u64,
+    /// Of those, culled: they could meet nothing and were not traced.
+    pub env_culled: u64,
     /// The sun's rays traced.
     pub sun_rays: u64,
     /// Seconds spent on the sun's rays, summed over threads.
@@ -317,19 +349,21 @@ pub fn ratios_measured<O: Occluder + ?Sized>(
     progress: &(dyn Fn(u64) + Sync),
 ) -> (Vec<[f32; 3]>, RatioStats) {
     let (env_rays, sun_rays) = catcher.rays();
-    let rows: Vec<(Vec<[f32; 3]>, u64, f64)> = (0..camera.height)
+    let rows: Vec<(Vec<[f32; 3]>, u64, f64, u64)> = (0..camera.height)
         .into_par_iter()
         .map(|py| {
             let mut hits = 0;
             let mut seconds = 0.0;
+            let mut culled = 0;
             let row = (0..camera.width)
                 .map(|px| {
                     let d = camera.direction(px as f64 + 0.5, py as f64 + 0.5);
                     match on_plane(camera.eye, d, catcher.ground_y) {
                         Some(x) => {
                             hits += 1;
-                            let (r, s) = catcher.ratio_timed(x, (py * camera.width + px) as u64);
+                            let (r, s, c) = catcher.ratio_timed(x, (py * camera.width + px) as u64);
                             seconds += s;
+                            culled += u64::from(c);
                             r
                         }
                         None => [1.0; 3],
@@ -337,12 +371,13 @@ pub fn ratios_measured<O: Occluder + ?Sized>(
                 })
                 .collect();
             progress(1);
-            (row, hits, seconds)
+            (row, hits, seconds, culled)
         })
         .collect();
     let ground: u64 = rows.iter().map(|r| r.1).sum();
     let stats = RatioStats {
         env_rays: ground * env_rays,
+        env_culled: rows.iter().map(|r| r.3).sum(),
         sun_rays: ground * sun_rays,
         sun_seconds: rows.iter().map(|r| r.2).sum(),
     };
@@ -546,12 +581,16 @@ mod tests {
         let every = Unbounded(&bvh);
         let traced = Catcher::new(&every, &sampler, DMat3::IDENTITY, 0.0, 32, 1e-4);
         let (a, stats) = ratios_measured(&camera, &culled, &|_| {});
-        let (b, _) = ratios_measured(&camera, &traced, &|_| {});
+        let (b, every_stats) = ratios_measured(&camera, &traced, &|_| {});
         let bits = |v: &[[f32; 3]]| v.iter().map(|c| c.map(f32::to_bits)).collect::<Vec<_>>();
         assert_eq!(bits(&a), bits(&b));
         let shaded = a.iter().filter(|c| c[0] < 0.999).count();
         assert!(shaded > 100, "{shaded} pixels in shadow");
         assert!(stats.env_rays > 32 * 1000, "{}", stats.env_rays);
+        // The image pass culls most of them, and without a box none.
+        assert!(stats.env_culled * 2 > stats.env_rays, "{stats:?}");
+        assert_eq!(every_stats.env_culled, 0);
+        assert_eq!(every_stats.env_rays, stats.env_rays);
         // The reach of each direction against a lattice of the plane's
         // points around the tetrahedron.
         let (mut skipped, mut rays) = (0, 0);
@@ -568,5 +607,140 @@ mod tests {
         }
         assert!(skipped * 2 > rays, "{skipped} of {rays}");
         assert!(traced.reach.iter().all(|r| matches!(r, Reach::Anywhere)));
+    }
+
+    /// The hierarchy of the box `lo..hi` as 12 triangles.
+    fn box_mesh(lo: glam::Vec3, hi: glam::Vec3) -> Bvh {
+        let corner = |i: usize| {
+            glam::Vec3::new(
+                if i & 1 == 0 { lo.x } else { hi.x },
+                if i & 2 == 0 { lo.y } else { hi.y },
+                if i & 4 == 0 { lo.z } else { hi.z },
+            )
+        };
+        let positions: Vec<glam::Vec3> = (0..8).map(corner).collect();
+        let faces = [
+            [0, 1, 3, 2],
+            [4, 5, 7, 6],
+            [0, 1, 5, 4],
+            [2, 3, 7, 6],
+            [0, 2, 6, 4],
+            [1, 3, 7, 5],
+        ];
+        let triangles: Vec<[u32; 3]> = faces
+            .iter()
+            .flat_map(|f| [[f[0], f[1], f[2]], [f[0], f[2], f[3]]])
+            .collect();
+        Bvh::new(&positions, &triangles)
+    }
+
+    /// An `f32`'s place in the order of all `f32`s, and back.
+    fn order_key(x: f32) -> i64 {
+        let b = i64::from(x.to_bits() as i32);
+        if b < 0 {
+            i64::from(i32::MIN) - b
+        } else {
+            b
+        }
+    }
+
+    fn from_order_key(k: i64) -> f32 {
+        let b = if k < 0 { i64::from(i32::MIN) - k } else { k };
+        f32::from_bits(b as i32 as u32)
+    }
+
+    /// For random boxes, planes and directions: past each edge of the
+    /// reach's rectangle, the first `f32` origin the reach culls (found by
+    /// doubling and bisection over the `f32`s), and whether its ray passes
+    /// the slab test of a lane of the root ([`Bvh::enters_root`], the real
+    /// traversal's first step). Returns (origins tried, of those entering).
+    fn culled_yet_entering(box_margin: f64, origin_margin: f64) -> (usize, usize) {
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut unit = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (mut tried, mut entering) = (0, 0);
+        for case in 0..1500 {
+            let size = 10f64.powf(unit() * 5.0 - 2.0);
+            let offset = 10f64.powf(unit() * 6.0 - 2.0) * f64::from(u8::from(unit() < 0.7));
+            let c = DVec3::new(unit() * 2.0 - 1.0, unit() * 2.0 - 1.0, unit() * 2.0 - 1.0) * offset;
+            let half = DVec3::new(unit(), unit(), unit()) * size;
+            let (lo, hi) = ((c - half).as_vec3(), (c + half).as_vec3());
+            let bvh = box_mesh(lo, hi);
+            let bottom = f64::from(lo.y);
+            let plane = match case % 4 {
+                0 => bottom,
+                1 => bottom + 1e-4 * size,
+                2 => bottom - 10f64.powf(unit() * 5.0 - 2.0) * size,
+                _ => (bottom + f64::from(hi.y)) / 2.0,
+            } as f32;
+            let rise = match case % 3 {
+                0 => MIN_RISE * (1.0 + unit() * 0.05),
+                1 => 10f64.powf(unit() * 3.0 - 3.0),
+                _ => unit(),
+            };
+            let azimuth = unit() * std::f64::consts::TAU;
+            let flat = (1.0 - rise * rise).sqrt();
+            let d = DVec3::new(flat * azimuth.cos(), rise, flat * azimuth.sin()).as_vec3();
+            let reach = Reach::with_margins(bvh.bounds(), plane, d, box_margin, origin_margin);
+            let Reach::Within { lo: rl, hi: rh, .. } = reach else {
+                continue;
+            };
+            for edge in 0..4 {
+                let (axis, outward) = (edge / 2, if edge % 2 == 0 { -1 } else { 1 });
+                for _ in 0..3 {
+                    let across = rl[1 - axis] + (rh[1 - axis] - rl[1 - axis]) * unit();
+                    let at = |x: f32| {
+                        let mut o = [across as f32; 2];
+                        o[axis] = x;
+                        glam::Vec3::new(o[0], plane, o[1])
+                    };
+                    let start = order_key(if outward < 0 { rl[axis] } else { rh[axis] } as f32);
+                    let (mut inside, mut step) = (start, 1i64);
+                    let mut outside = start;
+                    while reach.may_hit(at(from_order_key(outside))) && step < 1 << 40 {
+                        inside = outside;
+                        outside = start + outward * step;
+                        step *= 2;
+                    }
+                    if reach.may_hit(at(from_order_key(outside))) {
+                        continue;
+                    }
+                    while (outside - inside).abs() > 1 {
+                        let mid = (inside + outside) / 2;
+                        if reach.may_hit(at(from_order_key(mid))) {
+                            inside = mid;
+                        } else {
+                            outside = mid;
+                        }
+                    }
+                    let o = at(from_order_key(outside));
+                    assert!(!reach.may_hit(o));
+                    tried += 1;
+                    entering += usize::from(bvh.enters_root(&Ray { origin: o, dir: d }));
+                }
+            }
+        }
+        (tried, entering)
+    }
+
+    #[test]
+    fn no_culled_ray_enters_the_root_and_without_margins_some_would() {
+        // Boxes of 0.01 to 1000 units up to 1e4 from the origin, planes at,
+        // just above, across and far below them, directions from the
+        // horizon limit up: no origin just past the reach's rectangle
+        // passes the root's slab test, while with both margins zero such
+        // origins do, so the margins cover rounding that happens.
+        let (tried, entering) = culled_yet_entering(BOX_MARGIN, ORIGIN_MARGIN);
+        assert!(tried > 10_000, "{tried}");
+        assert_eq!(entering, 0, "{entering} of {tried}");
+        let (tried, entering) = culled_yet_entering(0.0, 0.0);
+        assert!(
+            entering * 100 > tried,
+            "{entering} of {tried} without margins"
+        );
     }
 }
