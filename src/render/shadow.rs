@@ -467,6 +467,17 @@ mod tests {
         let (a, b) = (alone.ratio(DVec3::ZERO, 3), with.ratio(DVec3::ZERO, 3));
         assert!((a[0] - b[0]).abs() < 1e-6 && a[0] < 0.6, "{a:?} {b:?}");
     }
+    /// Uniform numbers in `[0, 1)` from a xorshift generator seeded with
+    /// `state` (non-zero).
+    fn uniform(mut state: u64) -> impl FnMut() -> f64 {
+        move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
     /// A ray against a box in `f64`, slab by slab, from CONVENTIONS'
     /// geometry alone: true when `o + t d` meets `[lo, hi]` for some `t >=
     /// 0`.
@@ -492,13 +503,7 @@ mod tests {
         // rising directions and origins: every origin whose ray meets the
         // box (its slab test in f64, written here) is inside the reach;
         // of those that miss, most are culled.
-        let mut state = 0x2545_f491_4f6c_dd1du64;
-        let mut unit = move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut unit = uniform(0x2545_f491_4f6c_dd1d);
         let (mut met, mut missed, mut culled) = (0, 0, 0);
         for _ in 0..400 {
             let c = DVec3::new(unit() * 2.0 - 1.0, unit() * 2.5 - 0.5, unit() * 2.0 - 1.0);
@@ -655,13 +660,7 @@ mod tests {
     /// the slab test of a lane of the root ([`Bvh::enters_root`], the real
     /// traversal's first step). Returns (origins tried, of those entering).
     fn culled_yet_entering(box_margin: f64, origin_margin: f64) -> (usize, usize) {
-        let mut state = 0x9e37_79b9_7f4a_7c15u64;
-        let mut unit = move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut unit = uniform(0x9e37_79b9_7f4a_7c15);
         let (mut tried, mut entering) = (0, 0);
         for case in 0..1500 {
             let size = 10f64.powf(unit() * 5.0 - 2.0);
