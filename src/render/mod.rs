@@ -154,8 +154,12 @@ pub struct Stats {
     /// Of those, culled: they could meet nothing and were not traced
     /// (`shadow` module documentation, "Culling").
     pub shadow_rays_culled: u64,
-    /// The sun's shadow rays traced (object and ground).
+    /// The sun's shadow rays (object and ground; the culled ones
+    /// included).
     pub sun_rays: u64,
+    /// Of the ground's, culled: they could meet nothing and were not
+    /// traced.
+    pub sun_rays_culled: u64,
     /// Building the BVH.
     pub bvh_seconds: f64,
     /// Ambient occlusion.
@@ -237,6 +241,7 @@ pub fn render(scene: &Scene<'_>, progress: &dyn Progress) -> Frame {
             let (ratios, r) = shadow_ratios(scene, bvh, s, sun.as_ref(), radius, progress);
             stats.shadow_rays = r.env_rays;
             stats.shadow_rays_culled = r.env_culled;
+            stats.sun_rays_culled = r.sun_culled;
             stats.sun_rays += r.sun_rays;
             stats.sun_seconds += r.sun_seconds;
             ratios

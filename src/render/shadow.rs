@@ -49,7 +49,11 @@
 //! the root's own slab test (none passes; with zero margins some do).
 //! Directions nearer the horizon are always traced. The render summary
 //! counts the culled rays (`shadow_rays_culled`): 46.7 M of the 59 M on
-//! the dragon frame of `docs/performance.md`.
+//! the dragon frame of `docs/performance.md`. A sun's rays from the
+//! plane are culled by set: outside the union of the reaches of its
+//! set's directions every ray of the set is open, and `V_sun` is
+//! `rays / rays`, exactly 1 (`sun_rays_culled`: 12.6 M of that frame's
+//! 17.1 M with the benchmark's sun).
 
 use super::bvh::{Occluder, Ray};
 use super::camera::Camera;
@@ -76,6 +80,9 @@ pub struct Catcher<'a, O: Occluder + ?Sized> {
     lift: f64,
     /// The sun and its irradiance on the plane, if any.
     sun: Option<(&'a SunLight, [f64; 3])>,
+    /// Per sample set of the sun: the union of its directions' reaches
+    /// (outside it every ray of the set is open).
+    sun_reach: Vec<Reach>,
 }
 
 impl<'a, O: Occluder + ?Sized> Catcher<'a, O> {
@@ -107,6 +114,7 @@ impl<'a, O: Occluder + ?Sized> Catcher<'a, O> {
             samples,
             lift,
             sun: None,
+            sun_reach: Vec::new(),
         }
     }
 
@@ -121,6 +129,7 @@ impl<'a, O: Occluder + ?Sized> Catcher<'a, O> {
             samples: 0,
             lift,
             sun: None,
+            sun_reach: Vec::new(),
         }
     }
 
@@ -128,6 +137,14 @@ impl<'a, O: Occluder + ?Sized> Catcher<'a, O> {
     /// documentation).
     pub fn with_sun(mut self, sun: &'a SunLight) -> Catcher<'a, O> {
         self.sun = Some((sun, sun.plane_irradiance()));
+        let plane = origin_height(self.ground_y, self.lift);
+        self.sun_reach = (0..super::sun_light::PATTERNS)
+            .map(|p| {
+                sun.set(p).iter().fold(Reach::Nowhere, |union, &d| {
+                    union.union(Reach::new(self.bvh.bounds(), plane, d))
+                })
+            })
+            .collect();
         self
     }
 
@@ -146,9 +163,10 @@ impl<'a, O: Occluder + ?Sized> Catcher<'a, O> {
         self.ratio_timed(x, key).0
     }
 
-    /// [`Catcher::ratio`], the seconds spent on the sun's rays and the
-    /// environment rays culled (module documentation, "Culling").
-    fn ratio_timed(&self, x: DVec3, key: u64) -> ([f32; 3], f64, u32) {
+    /// [`Catcher::ratio`], the seconds spent on the sun's rays, and the
+    /// environment's and the sun's rays culled (module documentation,
+    /// "Culling").
+    fn ratio_timed(&self, x: DVec3, key: u64) -> ([f32; 3], f64, [u32; 2]) {
         let origin = Vec3::new(
             x.x as f32,
             origin_height(self.ground_y, self.lift),
@@ -186,14 +204,20 @@ impl<'a, O: Occluder + ?Sized> Catcher<'a, O> {
                     1.0
                 }
             });
-            return (ratio, 0.0, culled);
+            return (ratio, 0.0, [culled, 0]);
         };
         let clock = Instant::now();
         let n = f64::from(self.samples.max(1));
-        let v = if plane.iter().any(|&c| c > 0.0) {
-            let (open, rays) = sun.visible(self.bvh, origin, sun.pattern(key), 0, 1);
+        let pattern = sun.pattern(key);
+        let mut sun_culled = 0;
+        let v = if !plane.iter().any(|&c| c > 0.0) {
+            1.0
+        } else if self.sun_reach[pattern].may_hit(origin) {
+            let (open, rays) = sun.visible(self.bvh, origin, pattern, 0, 1);
             f64::from(open) / f64::from(rays)
         } else {
+            // Every ray of the set open: `rays / rays`, exactly 1.
+            sun_culled = sun.samples();
             1.0
         };
         let ratio = std::array::from_fn(|c| {
@@ -205,7 +229,7 @@ impl<'a, O: Occluder + ?Sized> Catcher<'a, O> {
                 1.0
             }
         });
-        (ratio, clock.elapsed().as_secs_f64(), culled)
+        (ratio, clock.elapsed().as_secs_f64(), [culled, sun_culled])
     }
 }
 
@@ -298,6 +322,30 @@ impl Reach {
         }
     }
 
+    /// The smallest reach holding both.
+    fn union(self, other: Reach) -> Reach {
+        match (self, other) {
+            (Reach::Anywhere, _) | (_, Reach::Anywhere) => Reach::Anywhere,
+            (Reach::Nowhere, r) | (r, Reach::Nowhere) => r,
+            (
+                Reach::Within {
+                    lo: a,
+                    hi: b,
+                    margin,
+                },
+                Reach::Within {
+                    lo: c,
+                    hi: d,
+                    margin: m,
+                },
+            ) => Reach::Within {
+                lo: [a[0].min(c[0]), a[1].min(c[1])],
+                hi: [b[0].max(d[0]), b[1].max(d[1])],
+                margin: margin.max(m),
+            },
+        }
+    }
+
     /// False only when a ray from `origin` (on the plane) cannot pass
     /// the box's slab test.
     fn may_hit(&self, origin: Vec3) -> bool {
@@ -321,8 +369,10 @@ pub struct RatioStats {
     pub env_rays: u64,
     /// Of those, culled: they could meet nothing and were not traced.
     pub env_culled: u64,
-    /// The sun's rays traced.
+    /// The sun's rays cast (the culled ones included).
     pub sun_rays: u64,
+    /// Of those, culled (module documentation, "Culling").
+    pub sun_culled: u64,
     /// Seconds spent on the sun's rays, summed over threads.
     pub sun_seconds: f64,
 }
@@ -339,6 +389,10 @@ pub fn ratios<O: Occluder + ?Sized>(
     (ratios, stats.env_rays)
 }
 
+/// One row of [`ratios_measured`]: its ratios, its plane points, the
+/// seconds of its sun rays, and its environment and sun rays culled.
+type Row = (Vec<[f32; 3]>, u64, f64, [u64; 2]);
+
 /// The ratio of every pixel of `camera`'s image whose centre ray meets
 /// the plane (1 elsewhere), row-major, and the rays traced. Rows run in
 /// parallel; pixel `(px, py)` uses the key `py W + px`, whatever thread
@@ -349,12 +403,12 @@ pub fn ratios_measured<O: Occluder + ?Sized>(
     progress: &(dyn Fn(u64) + Sync),
 ) -> (Vec<[f32; 3]>, RatioStats) {
     let (env_rays, sun_rays) = catcher.rays();
-    let rows: Vec<(Vec<[f32; 3]>, u64, f64, u64)> = (0..camera.height)
+    let rows: Vec<Row> = (0..camera.height)
         .into_par_iter()
         .map(|py| {
             let mut hits = 0;
             let mut seconds = 0.0;
-            let mut culled = 0;
+            let mut culled = [0u64; 2];
             let row = (0..camera.width)
                 .map(|px| {
                     let d = camera.direction(px as f64 + 0.5, py as f64 + 0.5);
@@ -363,7 +417,8 @@ pub fn ratios_measured<O: Occluder + ?Sized>(
                             hits += 1;
                             let (r, s, c) = catcher.ratio_timed(x, (py * camera.width + px) as u64);
                             seconds += s;
-                            culled += u64::from(c);
+                            culled[0] += u64::from(c[0]);
+                            culled[1] += u64::from(c[1]);
                             r
                         }
                         None => [1.0; 3],
@@ -377,8 +432,9 @@ pub fn ratios_measured<O: Occluder + ?Sized>(
     let ground: u64 = rows.iter().map(|r| r.1).sum();
     let stats = RatioStats {
         env_rays: ground * env_rays,
-        env_culled: rows.iter().map(|r| r.3).sum(),
+        env_culled: rows.iter().map(|r| r.3[0]).sum(),
         sun_rays: ground * sun_rays,
+        sun_culled: rows.iter().map(|r| r.3[1]).sum(),
         sun_seconds: rows.iter().map(|r| r.2).sum(),
     };
     (rows.into_iter().flat_map(|r| r.0).collect(), stats)
@@ -539,6 +595,23 @@ mod tests {
         // Along the horizon: traced.
         let flat = glam::Vec3::new(1.0, 1e-4, 0.0);
         assert!(Reach::new(Some(below), 0.0, flat).may_hit(glam::Vec3::new(1e6, 0.0, 0.0)));
+        // A union (the sun's sets) keeps what either keeps, and only that.
+        let cube = [
+            glam::Vec3::new(-0.5, 1.0, -0.5),
+            glam::Vec3::new(0.5, 2.0, 0.5),
+        ];
+        let tilted = glam::Vec3::new(1.0, 1.0, 0.0).normalize();
+        let (a, b) = (
+            Reach::new(Some(cube), 0.0, up),
+            Reach::new(Some(cube), 0.0, tilted),
+        );
+        let both = a.union(b).union(Reach::Nowhere);
+        for x in [-2.2f32, -1.5, -1.0, 0.0, 0.4, 0.7] {
+            let o = glam::Vec3::new(x, 0.0, 0.0);
+            assert_eq!(both.may_hit(o), a.may_hit(o) || b.may_hit(o), "{x}");
+        }
+        assert!(!both.may_hit(glam::Vec3::new(0.0, 0.0, 0.7)));
+        assert!(a.union(Reach::Anywhere).may_hit(glam::Vec3::splat(1e3)));
     }
 
     /// The hierarchy without its box: every ray is traced.
@@ -612,6 +685,21 @@ mod tests {
         }
         assert!(skipped * 2 > rays, "{skipped} of {rays}");
         assert!(traced.reach.iter().all(|r| matches!(r, Reach::Anywhere)));
+        // With a sun of 2 degrees at 60 degrees up, its rays culled alike.
+        let sun = SunLight::new(
+            DVec3::new(0.3, 0.866, 0.4).normalize(),
+            2.0,
+            [5.0; 3],
+            DMat3::IDENTITY,
+            80.0,
+            16,
+        );
+        let (a, stats) = ratios_measured(&camera, &culled.with_sun(&sun), &|_| {});
+        let (b, every_stats) = ratios_measured(&camera, &traced.with_sun(&sun), &|_| {});
+        assert_eq!(bits(&a), bits(&b));
+        assert!(a.iter().filter(|c| c[0] < 0.999).count() > 100);
+        assert!(stats.sun_culled * 2 > stats.sun_rays, "{stats:?}");
+        assert_eq!(every_stats.sun_culled, 0);
     }
 
     /// The hierarchy of the box `lo..hi` as 12 triangles.

@@ -218,6 +218,11 @@ impl SunLight {
         (hash(key ^ SALT) % PATTERNS as u64) as usize
     }
 
+    /// The directions of sample set `pattern`, in the world.
+    pub fn set(&self, pattern: usize) -> &[Vec3] {
+        &self.table[pattern * self.samples as usize..][..self.samples as usize]
+    }
+
     /// Unblocked rays and rays traced from `origin` over the points of
     /// `pattern` that raster sample `j` of `m` owns (module
     /// documentation); `m = 1` traces the whole set.
@@ -229,7 +234,7 @@ impl SunLight {
         j: u32,
         m: u32,
     ) -> (u32, u32) {
-        let set = &self.table[pattern * self.samples as usize..][..self.samples as usize];
+        let set = self.set(pattern);
         let mut open = 0;
         let mut rays = 0;
         let mut trace = |k: u32| {
