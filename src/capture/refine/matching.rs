@@ -310,16 +310,6 @@ fn centre(
     first: (f64, f64),
 ) -> (f64, f64) {
     let n = ((2 * PATCH + 1) * (2 * PATCH + 1)) as f64;
-    // The vertex of the parabola through (-1, m), (0, c), (1, p), when it
-    // has a maximum.
-    let vertex = |m: f64, c: f64, p: f64| {
-        let den = m - 2.0 * c + p;
-        if den < 0.0 {
-            (0.5 * (m - p) / den).clamp(-1.0, 1.0)
-        } else {
-            0.0
-        }
-    };
     let (mut ox, mut oy) = first;
     for _ in 0..CENTRING_STEPS {
         let at = (corner.0 + ox, corner.1 + oy);
@@ -336,7 +326,7 @@ fn centre(
         if ![c, l, r, u, d].iter().all(|v| v.is_finite()) {
             return first;
         }
-        let (vx, vy) = (vertex(l, c, r), vertex(u, c, d));
+        let (vx, vy) = (vertex(l, c, r, 1.0), vertex(u, c, d, 1.0));
         ox += vx;
         oy += vy;
         if vx.abs().max(vy.abs()) < CENTRED_PX {
@@ -595,19 +585,22 @@ fn peak(scores: &[f64], span: usize) -> Option<Peak> {
     if second == f64::NEG_INFINITY || (1.0 - v) >= LOWE_RATIO * LOWE_RATIO * (1.0 - second) {
         return None;
     }
-    let vertex = |m: f64, p: f64| {
-        let den = m - 2.0 * v + p;
-        if den < 0.0 {
-            (0.5 * (m - p) / den).clamp(-0.5, 0.5)
-        } else {
-            0.0
-        }
-    };
     Some(Peak {
-        dx: bx as f64 + vertex(l, r),
-        dy: by as f64 + vertex(u, d),
+        dx: bx as f64 + vertex(l, v, r, 0.5),
+        dy: by as f64 + vertex(u, v, d, 0.5),
         ncc: v,
     })
+}
+
+/// The vertex of the parabola through `(-1, m)`, `(0, c)`, `(1, p)`,
+/// clamped to `±limit`, when it has a maximum; 0 otherwise.
+fn vertex(m: f64, c: f64, p: f64, limit: f64) -> f64 {
+    let den = m - 2.0 * c + p;
+    if den < 0.0 {
+        (0.5 * (m - p) / den).clamp(-limit, limit)
+    } else {
+        0.0
+    }
 }
 
 /// RANSAC and the least-squares refit (module rules): the rotation and
