@@ -217,6 +217,7 @@ fn trace(scene: &Scene, occ: &dyn Occluder) -> Traced {
             occ,
             &m.positions,
             &m.normals,
+            None,
             AO_RAYS,
             scene.radius,
             scene.radius,

@@ -4,7 +4,11 @@
 //!
 //! # Pipeline
 //! 1. [`occlusion`] (optional): ambient occlusion baked per vertex with
-//!    rays against a [`bvh`] of the mesh.
+//!    rays against a [`bvh`] of the mesh, at the vertices of the triangles
+//!    some sample sees only: the frame is rasterised once first, without
+//!    it, to find them (no other vertex's value reaches a pixel, and the
+//!    depth tests do not depend on it, so the bytes are those of tracing
+//!    every vertex).
 //! 2. [`raster`]: triangles projected by the [`camera`], clipped, snapped
 //!    and binned into [`TILE`]-pixel tiles; each tile is rasterised with
 //!    its own depth buffer and `m x m` samples per pixel.
@@ -146,7 +150,8 @@ pub struct Stats {
     pub screen_triangles: usize,
     /// Pixels that see the object in at least one sample.
     pub pixels_covered: usize,
-    /// Ambient-occlusion rays traced.
+    /// Ambient-occlusion rays traced: `--ao-rays` for each vertex of a
+    /// triangle that some sample sees.
     pub ao_rays: u64,
     /// The ground's shadow rays towards the environment (the culled ones
     /// included).
@@ -214,21 +219,29 @@ pub fn render(scene: &Scene<'_>, progress: &dyn Progress) -> Frame {
         )
     });
 
+    let far = cam.eye.distance(centre.as_dvec3()) + radius;
+    let near = NEAR_FRACTION * far;
+    let tiles_x = cam.width.div_ceil(TILE);
+    let tiles_y = cam.height.div_ceil(TILE);
+
     let clock = Instant::now();
     let ao = match (&bvh, scene.ao) {
         (Some(bvh), Some(s)) => {
-            progress.stage("occlusion", mesh.positions.len() as u64);
+            let needed = seen_vertices(scene, near, tiles_x, tiles_y);
+            let traced = needed.iter().filter(|&&n| n).count() as u64;
+            progress.stage("occlusion", traced);
             let ao = occlusion::per_vertex(
                 bvh,
                 &mesh.positions,
                 &mesh.normals,
+                Some(&needed),
                 s.rays,
                 s.distance,
                 radius as f32,
                 &|n| progress.advance(n),
             );
             progress.finish();
-            stats.ao_rays = mesh.positions.len() as u64 * u64::from(s.rays);
+            stats.ao_rays = traced * u64::from(s.rays);
             ao
         }
         _ => vec![1.0; mesh.positions.len()],
@@ -251,30 +264,8 @@ pub fn render(scene: &Scene<'_>, progress: &dyn Progress) -> Frame {
     stats.shadow_seconds = clock.elapsed().as_secs_f64();
 
     let clock = Instant::now();
-    let far = cam.eye.distance(centre.as_dvec3()) + radius;
-    let near = NEAR_FRACTION * far;
-    let tris: Vec<ScreenTri> = mesh
-        .triangles
-        .par_chunks(4096)
-        .map(|chunk| {
-            let mut out = Vec::with_capacity(chunk.len());
-            for t in chunk {
-                let corners = t.map(|i| {
-                    let i = i as usize;
-                    let p = mesh.positions[i].as_dvec3();
-                    let n = mesh.normals[i].as_dvec3();
-                    let attr: [f64; ATTRS] = [p.x, p.y, p.z, n.x, n.y, n.z, f64::from(ao[i])];
-                    (p, attr)
-                });
-                raster::setup(cam, near, corners, &mut out);
-            }
-            out
-        })
-        .flatten()
-        .collect();
+    let (tris, _) = screen_triangles(scene, near, &ao);
     stats.screen_triangles = tris.len();
-    let tiles_x = cam.width.div_ceil(TILE);
-    let tiles_y = cam.height.div_ceil(TILE);
     let bins = raster::bin(&tris, TILE, tiles_x, tiles_y);
     progress.stage("raster", (tiles_x * tiles_y) as u64);
     let sun_lit = match (&bvh, &sun) {
@@ -393,6 +384,71 @@ struct TileOut {
     sun_rays: u64,
     /// Seconds spent on the sun.
     sun_seconds: f64,
+}
+
+/// The mesh's triangles projected, clipped and snapped for the camera,
+/// with the ambient occlusion `ao` per vertex among their attributes, and
+/// for each the index of the mesh triangle it came from. Their geometry
+/// does not depend on `ao`.
+fn screen_triangles(scene: &Scene<'_>, near: f64, ao: &[f32]) -> (Vec<ScreenTri>, Vec<u32>) {
+    let mesh = scene.mesh;
+    let parts: Vec<(Vec<ScreenTri>, Vec<u32>)> = mesh
+        .triangles
+        .par_chunks(4096)
+        .enumerate()
+        .map(|(c, chunk)| {
+            let mut out = Vec::with_capacity(chunk.len());
+            let mut from = Vec::with_capacity(chunk.len());
+            for (k, t) in chunk.iter().enumerate() {
+                let corners = t.map(|i| {
+                    let i = i as usize;
+                    let p = mesh.positions[i].as_dvec3();
+                    let n = mesh.normals[i].as_dvec3();
+                    let attr: [f64; ATTRS] = [p.x, p.y, p.z, n.x, n.y, n.z, f64::from(ao[i])];
+                    (p, attr)
+                });
+                raster::setup(&scene.camera, near, corners, &mut out);
+                from.resize(out.len(), (c * 4096 + k) as u32);
+            }
+            (out, from)
+        })
+        .collect();
+    let mut tris = Vec::with_capacity(mesh.triangles.len());
+    let mut from = Vec::with_capacity(mesh.triangles.len());
+    for (t, f) in parts {
+        tris.extend(t);
+        from.extend(f);
+    }
+    (tris, from)
+}
+
+/// The vertices whose ambient occlusion can reach a pixel: those of the
+/// mesh triangles that some sample of the image sees. A sample is shaded
+/// with the attributes of the one triangle its depth test kept, and those
+/// are interpolated from its mesh triangle's three vertices only; the
+/// depth tests do not depend on the occlusion, so rasterising the frame
+/// once without it finds exactly the triangles the frame shows.
+fn seen_vertices(scene: &Scene<'_>, near: f64, tiles_x: usize, tiles_y: usize) -> Vec<bool> {
+    let mesh = scene.mesh;
+    let cam = &scene.camera;
+    let (tris, from) = screen_triangles(scene, near, &vec![1.0; mesh.positions.len()]);
+    let bins = raster::bin(&tris, TILE, tiles_x, tiles_y);
+    let seen: Vec<Vec<u32>> = (0..tiles_x * tiles_y)
+        .into_par_iter()
+        .map(|k| {
+            let (x0, y0) = ((k % tiles_x) * TILE, (k / tiles_x) * TILE);
+            let (tw, th) = (TILE.min(cam.width - x0), TILE.min(cam.height - y0));
+            let buffer = raster::rasterize_tile(&tris, &bins[k], scene.samples, (x0, y0, tw, th));
+            buffer.hits.iter().flatten().map(|hit| hit.tri).collect()
+        })
+        .collect();
+    let mut needed = vec![false; mesh.positions.len()];
+    for t in seen.into_iter().flatten() {
+        for v in mesh.triangles[from[t as usize] as usize] {
+            needed[v as usize] = true;
+        }
+    }
+    needed
 }
 
 /// One tile: its pixels, its count of covered pixels and its sun's work.

@@ -21,11 +21,17 @@ pub const SURFACE_OFFSET: f32 = 1e-4;
 
 /// Per-vertex visibility in `[0, 1]` (1 unoccluded) with `rays` rays each,
 /// occluders counted up to `distance`; `scale` is the mesh's bounding
-/// radius. Calls `progress(k)` after every block of `k` vertices.
+/// radius. With `needed`, only the vertices it marks are traced (the
+/// others are left at 1, for a caller that never reads them); each traced
+/// vertex gets the value it gets without `needed`, since vertex `v` draws
+/// its own directions. Calls `progress(k)` after every block of `k`
+/// vertices traced.
+#[allow(clippy::too_many_arguments)]
 pub fn per_vertex<O: Occluder + ?Sized>(
     bvh: &O,
     positions: &[Vec3],
     normals: &[Vec3],
+    needed: Option<&[bool]>,
     rays: u32,
     distance: f32,
     scale: f32,
@@ -37,11 +43,15 @@ pub fn per_vertex<O: Occluder + ?Sized>(
     out.par_chunks_mut(BLOCK)
         .enumerate()
         .for_each(|(b, chunk)| {
+            let mut traced = 0;
             for (k, a) in chunk.iter_mut().enumerate() {
                 let v = b * BLOCK + k;
-                *a = at_point(bvh, positions[v], normals[v], rays, distance, eps, v as u64);
+                if needed.is_none_or(|needed| needed[v]) {
+                    *a = at_point(bvh, positions[v], normals[v], rays, distance, eps, v as u64);
+                    traced += 1;
+                }
             }
-            progress(chunk.len() as u64);
+            progress(traced);
         });
     out
 }

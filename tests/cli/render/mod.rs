@@ -5,6 +5,7 @@
 //! itself is checked in `accuracy/render/`.
 
 mod maps;
+mod occlusion;
 mod sun;
 
 use crate::common::scene::{constant_maps, write_png};
