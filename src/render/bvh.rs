@@ -260,9 +260,11 @@ fn in_leaf_order(corners: &[[Vec3; 3]], order: &[u32]) -> Vec<[Vec3; 3]> {
 fn binary(corners: &[[Vec3; 3]]) -> (Vec<Node>, Vec<u32>) {
     let mut order: Vec<u32> = (0..corners.len() as u32).collect();
     let centroids: Vec<Vec3> = corners.iter().map(|c| (c[0] + c[1] + c[2]) / 3.0).collect();
+    let boxes: Vec<(Vec3, Vec3)> = corners.iter().map(|c| grow(EMPTY, c)).collect();
     let mut nodes = Vec::with_capacity(2 * corners.len() / LEAF_SIZE + 1);
     if !corners.is_empty() {
-        build(corners, &centroids, &mut order, 0, 0, &mut nodes);
+        let all = bounds_of(&boxes, &order);
+        build(&boxes, &centroids, &mut order, 0, 0, all, &mut nodes);
     }
     (nodes, order)
 }
@@ -316,19 +318,17 @@ fn collapse(nodes: &[Node], tris: &[[Vec3; 3]], here: usize, tree: &mut Bvh) -> 
 }
 
 /// Builds the subtree over `order[..]` (whose triangles start at `first`
-/// in leaf order), appending its nodes; returns nothing, the root is the
-/// first node appended.
+/// in leaf order, their boxes `bounds`), appending its nodes; returns
+/// nothing, the root is the first node appended.
 fn build(
-    corners: &[[Vec3; 3]],
+    boxes: &[(Vec3, Vec3)],
     centroids: &[Vec3],
     order: &mut [u32],
     first: usize,
     depth: usize,
+    (lo, hi): (Vec3, Vec3),
     nodes: &mut Vec<Node>,
 ) {
-    let (lo, hi) = order
-        .iter()
-        .fold(EMPTY, |b, &t| grow(b, &corners[t as usize]));
     let me = nodes.len();
     nodes.push(Node {
         lo,
@@ -340,20 +340,40 @@ fn build(
         return;
     }
     let split = if depth < SAH_DEPTH {
-        sah_split(corners, centroids, order)
+        sah_split(boxes, centroids, order, (lo, hi))
     } else {
-        median_split(centroids, order)
+        median_split(centroids, order).map(|split| (split, None))
     };
-    let Some(split) = split else {
+    let Some((split, sides)) = split else {
         return;
     };
     let (left, right) = order.split_at_mut(split);
-    build(corners, centroids, left, first, depth + 1, nodes);
+    let [left_box, right_box] =
+        sides.unwrap_or_else(|| [bounds_of(boxes, left), bounds_of(boxes, right)]);
+    build(boxes, centroids, left, first, depth + 1, left_box, nodes);
     let right_index = nodes.len() as u32;
-    build(corners, centroids, right, first + split, depth + 1, nodes);
+    build(
+        boxes,
+        centroids,
+        right,
+        first + split,
+        depth + 1,
+        right_box,
+        nodes,
+    );
     nodes[me].index = right_index;
     nodes[me].count = INNER;
 }
+
+/// The box of the triangles `order` (their boxes' union).
+fn bounds_of(boxes: &[(Vec3, Vec3)], order: &[u32]) -> (Vec3, Vec3) {
+    order
+        .iter()
+        .fold(EMPTY, |b, &t| union(b, boxes[t as usize]))
+}
+
+/// A box `(lo, hi)`.
+type Aabb = (Vec3, Vec3);
 
 /// An empty box, the identity of [`grow`].
 const EMPTY: (Vec3, Vec3) = (Vec3::INFINITY, Vec3::NEG_INFINITY);
@@ -369,10 +389,18 @@ fn union(a: (Vec3, Vec3), b: (Vec3, Vec3)) -> (Vec3, Vec3) {
     (a.0.min(b.0), a.1.max(b.1))
 }
 
-/// Partitions `order` by the best binned SAH plane and returns the size of
-/// the left part, or `None` when a leaf is cheaper (or centroids
-/// coincide).
-fn sah_split(corners: &[[Vec3; 3]], centroids: &[Vec3], order: &mut [u32]) -> Option<usize> {
+/// Partitions `order` (of box `all`) by the best binned SAH plane and
+/// returns the size of the left part with, when the plane came from the
+/// bins, the two parts' boxes (the unions of their bins' boxes, so the
+/// same numbers as folding each part's triangles: a minimum or maximum of
+/// the same values in any order); `None` when a leaf is cheaper (or
+/// centroids coincide).
+fn sah_split(
+    boxes: &[(Vec3, Vec3)],
+    centroids: &[Vec3],
+    order: &mut [u32],
+    all: (Vec3, Vec3),
+) -> Option<(usize, Option<[Aabb; 2]>)> {
     let (clo, chi) = order.iter().fold(EMPTY, |(lo, hi), &t| {
         (lo.min(centroids[t as usize]), hi.max(centroids[t as usize]))
     });
@@ -384,28 +412,29 @@ fn sah_split(corners: &[[Vec3; 3]], centroids: &[Vec3], order: &mut [u32]) -> Op
     };
     // (cost, axis, first bin of the right side)
     let mut best: Option<(f64, usize, usize)> = None;
+    let mut bins = [[EMPTY; BINS]; 3];
     for axis in 0..3 {
         if !extent[axis].is_finite() || extent[axis] <= 0.0 {
             continue;
         }
         let mut count = [0usize; BINS];
-        let mut boxes = [EMPTY; BINS];
+        let boxes_of = &mut bins[axis];
         for &t in order.iter() {
             let b = bin_of(t, axis);
             count[b] += 1;
-            boxes[b] = grow(boxes[b], &corners[t as usize]);
+            boxes_of[b] = union(boxes_of[b], boxes[t as usize]);
         }
         // Left sides swept left to right, right sides right to left.
         let mut left = [(0.0f64, 0usize); BINS];
         let (mut acc, mut n) = (EMPTY, 0);
         for b in 0..BINS - 1 {
-            acc = union(acc, boxes[b]);
+            acc = union(acc, boxes_of[b]);
             n += count[b];
             left[b] = (area(acc.0, acc.1), n);
         }
         let (mut acc, mut n) = (EMPTY, 0);
         for b in (1..BINS).rev() {
-            acc = union(acc, boxes[b]);
+            acc = union(acc, boxes_of[b]);
             n += count[b];
             let (left_area, left_count) = left[b - 1];
             if left_count == 0 || n == 0 {
@@ -420,11 +449,8 @@ fn sah_split(corners: &[[Vec3; 3]], centroids: &[Vec3], order: &mut [u32]) -> Op
     let (cost, axis, first_right) = best?;
     if cost == 0.0 {
         // Every box flat: the heuristic cannot tell splits apart.
-        return median_split(centroids, order);
+        return median_split(centroids, order).map(|split| (split, None));
     }
-    let all = order
-        .iter()
-        .fold(EMPTY, |b, &t| grow(b, &corners[t as usize]));
     // A leaf costs its area times its count (in the same units as the
     // split's cost, traversal taken as free): small nodes may stay leaves.
     if cost >= area(all.0, all.1) * order.len() as f64 && order.len() <= 4 * LEAF_SIZE {
@@ -437,7 +463,10 @@ fn sah_split(corners: &[[Vec3; 3]], centroids: &[Vec3], order: &mut [u32]) -> Op
             split += 1;
         }
     }
-    (split > 0 && split < order.len()).then_some(split)
+    let side =
+        |range: std::ops::Range<usize>| bins[axis][range].iter().fold(EMPTY, |a, &b| union(a, b));
+    (split > 0 && split < order.len())
+        .then(|| (split, Some([side(0..first_right), side(first_right..BINS)])))
 }
 
 /// Half a box's surface area, in `f64` (a box of denormal sides has a
