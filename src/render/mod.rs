@@ -439,7 +439,12 @@ fn seen_vertices(scene: &Scene<'_>, near: f64, tiles_x: usize, tiles_y: usize) -
             let (x0, y0) = ((k % tiles_x) * TILE, (k / tiles_x) * TILE);
             let (tw, th) = (TILE.min(cam.width - x0), TILE.min(cam.height - y0));
             let buffer = raster::rasterize_tile(&tris, &bins[k], scene.samples, (x0, y0, tw, th));
-            buffer.hits.iter().flatten().map(|hit| hit.tri).collect()
+            // Each seen triangle once: at most the tile's own list, however
+            // many samples the image has.
+            let mut seen: Vec<u32> = buffer.hits.iter().flatten().map(|hit| hit.tri).collect();
+            seen.sort_unstable();
+            seen.dedup();
+            seen
         })
         .collect();
     let mut needed = vec![false; mesh.positions.len()];
