@@ -309,8 +309,7 @@ pub fn render(scene: &Scene<'_>, progress: &dyn Progress) -> Frame {
     {
         stats.sun_rays += sun_rays;
         stats.sun_seconds += sun_seconds;
-        let (x0, y0) = ((k % tiles_x) * TILE, (k / tiles_x) * TILE);
-        let tw = TILE.min(w - x0);
+        let (x0, y0, tw, _) = tile_rect(cam, k % tiles_x, k / tiles_x);
         for (j, (drow, lrow)) in d.chunks_exact(tw).zip(l.chunks_exact(tw)).enumerate() {
             let at = (y0 + j) * w + x0;
             display[at..at + tw].copy_from_slice(drow);
@@ -436,9 +435,8 @@ fn seen_vertices(scene: &Scene<'_>, near: f64, tiles_x: usize, tiles_y: usize) -
     let seen: Vec<Vec<u32>> = (0..tiles_x * tiles_y)
         .into_par_iter()
         .map(|k| {
-            let (x0, y0) = ((k % tiles_x) * TILE, (k / tiles_x) * TILE);
-            let (tw, th) = (TILE.min(cam.width - x0), TILE.min(cam.height - y0));
-            let buffer = raster::rasterize_tile(&tris, &bins[k], scene.samples, (x0, y0, tw, th));
+            let rect = tile_rect(cam, k % tiles_x, k / tiles_x);
+            let buffer = raster::rasterize_tile(&tris, &bins[k], scene.samples, rect);
             // Each seen triangle once: at most the tile's own list, however
             // many samples the image has.
             let mut seen: Vec<u32> = buffer.hits.iter().flatten().map(|hit| hit.tri).collect();
@@ -456,6 +454,13 @@ fn seen_vertices(scene: &Scene<'_>, near: f64, tiles_x: usize, tiles_y: usize) -
     needed
 }
 
+/// Tile `(tx, ty)`'s pixels: its corner `(x0, y0)` and its width and
+/// height, [`TILE`] or less at the image's right and bottom edges.
+fn tile_rect(cam: &Camera, tx: usize, ty: usize) -> (usize, usize, usize, usize) {
+    let (x0, y0) = (tx * TILE, ty * TILE);
+    (x0, y0, TILE.min(cam.width - x0), TILE.min(cam.height - y0))
+}
+
 /// One tile: its pixels, its count of covered pixels and its sun's work.
 fn tile(
     scene: &Scene<'_>,
@@ -467,8 +472,7 @@ fn tile(
     ty: usize,
 ) -> TileOut {
     let cam = &scene.camera;
-    let (x0, y0) = (tx * TILE, ty * TILE);
-    let (tw, th) = (TILE.min(cam.width - x0), TILE.min(cam.height - y0));
+    let (x0, y0, tw, th) = tile_rect(cam, tx, ty);
     let buffer = raster::rasterize_tile(tris, list, scene.samples, (x0, y0, tw, th));
     let n = scene.samples.count();
     let exposure = crate::numeric::exact::exp2(f64::from(scene.exposure_ev)) as f32;
