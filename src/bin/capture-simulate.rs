@@ -26,13 +26,15 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 /// The flags a sweep takes and a head refuses (clap ids and names).
-const SWEEP_FLAGS: [(&str, &str); 9] = [
+const SWEEP_FLAGS: [(&str, &str); 11] = [
     ("path", "--path"),
     ("orientations", "--orientations"),
     ("imu_noise_deg", "--imu-noise-deg"),
     ("imu_drift_deg", "--imu-drift-deg"),
     ("imu_format", "--imu-format"),
     ("accelerometer", "--accelerometer"),
+    ("accelerometer_noise", "--accelerometer-noise"),
+    ("lever_arm", "--lever-arm"),
     ("camera_to_device", "--camera-to-device"),
     ("motion", "--motion"),
     ("time_offset", "--time-offset"),
@@ -65,6 +67,16 @@ fn main() -> ExitCode {
             "--accelerometer is a gyroscope log's (--imu-format gyroscope); an orientation log ({}) already knows which way is up",
             format_name(format)
         ));
+    }
+    for (id, flag) in [
+        ("accelerometer_noise", "--accelerometer-noise"),
+        ("lever_arm", "--lever-arm"),
+    ] {
+        if typed(id) && !args.accelerometer {
+            cli::exit_usage(format!(
+                "{flag} describes the accelerometer log, which only --accelerometer writes"
+            ));
+        }
     }
     if typed("camera_to_device") && format == ImuFormat::Lightprobe {
         cli::exit_usage(
@@ -139,6 +151,8 @@ fn main() -> ExitCode {
                 format,
                 camera_to_device: args.camera_to_device.rotation(),
                 accelerometer: args.accelerometer,
+                accelerometer_noise: args.accelerometer_noise,
+                lever_arm_m: args.lever_arm,
                 motion: args.motion,
                 time_offset_s: args.time_offset,
             },

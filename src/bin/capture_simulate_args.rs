@@ -151,9 +151,22 @@ pub struct Args {
     /// Also write acc.csv (t,ax,ay,az, m/s^2, Android's sign: +9.80665
     /// along the device's up axis at rest) and name it in capture.json
     /// (--imu-format gyroscope only): the device then starts still at the
-    /// first view, and the merge finds its tilt from gravity.
+    /// first view, and the merge finds its tilt from gravity (over the
+    /// still interval, and at every frame taken still).
     #[arg(long)]
     pub accelerometer: bool,
+
+    /// The accelerometer's white noise, m/s^2 per sample and axis
+    /// (--accelerometer; a phone-class sensor at 100 Hz by default).
+    #[arg(long, value_name = "M_S2", default_value_t = lightprobe::capture::simulate_phone::DEFAULT_ACCEL_NOISE, value_parser = parse_nonneg)]
+    pub accelerometer_noise: f64,
+
+    /// How far in front of the pivot the camera is turned, metres
+    /// (--accelerometer): a hand sweeps a phone about the body holding
+    /// it, so the accelerometer reads the turn's centripetal and angular
+    /// accelerations as well as gravity; 0 turns it about its own centre.
+    #[arg(long, value_name = "M", default_value_t = lightprobe::capture::simulate_phone::DEFAULT_LEVER_ARM_M, value_parser = parse_nonneg)]
+    pub lever_arm: f64,
 
     /// How the camera sits in the device (a phone's --imu-format, not
     /// lightprobe's), written to capture.json's camera_to_device: the log

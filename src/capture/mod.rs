@@ -14,7 +14,8 @@
 //!   [`vignetting`]: the darkening divided out after linearisation.
 //! - [`orientation`]: the IMU log and slerp to frame times; [`device`]:
 //!   phones' logs (Android's rotation vectors, a gyroscope) turned into
-//!   CONVENTIONS' world, `R_cam = M R_log C`.
+//!   CONVENTIONS' world, `R_cam = M R_log C`; [`gravity`]: the
+//!   accelerometer's up in each frame's camera axes.
 //! - [`merge`]: placement of every frame on the output grid and the
 //!   log-domain merge with saturation handling, fill and coverage.
 //! - [`recover`]: the response recovered from a capture itself.
@@ -31,6 +32,7 @@ pub mod calibrate;
 pub mod camera;
 pub mod clip;
 pub mod device;
+pub mod gravity;
 pub mod lens;
 pub mod merge;
 pub mod noise;

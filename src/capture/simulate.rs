@@ -658,7 +658,14 @@ pub fn simulate(probe: &EnvMap, opts: &SimOptions) -> SimCapture {
                     tl.trajectory.at(0.0),
                     phone.accelerometer,
                 ));
-                rates_log(&tl, &phone, *imu_noise_deg, *imu_drift_deg, &mut rng)
+                rates_log(
+                    &tl,
+                    &phone,
+                    *imu_noise_deg,
+                    *imu_drift_deg,
+                    &mut rng,
+                    opts.seed,
+                )
             }
             format => {
                 if super::simulate_phone::arbitrary_yaw(format) {

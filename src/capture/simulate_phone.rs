@@ -85,13 +85,33 @@
 //!   takes the camera at the log's start as the identity, so the device
 //!   starts there: camera upright looking along -Z, still, then turns to
 //!   view 0. With `--accelerometer` (`acc.csv`, `t,ax,ay,az` in m/s^2 with
-//!   Android's sign, `g = 9.80665` up in device axes, `C q^-1 (0, g, 0)`,
-//!   noiseless and sampled with the gyroscope) it starts still at view 0,
+//!   Android's sign, `g = 9.80665` up in device axes, `C q^-1 (0, g, 0)`
+//!   at rest; see **Accelerometer** below) it starts still at view 0,
 //!   and the reader's start, the tilt from gravity and the yaw that puts
 //!   the camera's view over -Z, is the truth turned by minus the view's
 //!   yaw: `truth.json`'s `log_world_yaw_deg` (0 for the rings and spiral
-//!   paths, whose view 0 has yaw 0). The device turns about its own
-//!   origin, so the accelerometer reads no other acceleration.
+//!   paths, whose view 0 has yaw 0).
+//! - **Accelerometer** (`acc.csv`, sampled with the gyroscope). It reads
+//!   the specific force in device axes, `C q^-1 (g Y + a)`, plus noise:
+//!   - `a` is the device's own acceleration. A phone swept by hand turns
+//!     about the body holding it, not about its camera: the camera sits
+//!     `lever_arm_m` in front of a fixed pivot, along its view, `p(t) =
+//!     L q(t) (-Z)` ([`DEFAULT_LEVER_ARM_M`]; 0 turns it about its own
+//!     centre). As the gyroscope's rate, each sample is the mean over its
+//!     sample period centred on it, `(p'(t + dt/2) - p'(t - dt/2)) / dt`,
+//!     the velocities by central differences [`DIFF_S`] wide. A steady
+//!     horizontal sweep at `w` then reads the centripetal `L w^2` towards
+//!     the pivot (0.08 m/s^2, half a degree of tilt, at 30 degrees a second
+//!     and 0.3 m), and a turn's angular acceleration `alpha` adds `L alpha`
+//!     across the view (about 1 m/s^2 over a default turn at a view). The
+//!     images see none of it: the probe is at infinity.
+//!   - White noise: three independent Gaussian components of standard
+//!     deviation `accelerometer_noise` m/s^2 per sample
+//!     ([`DEFAULT_ACCEL_NOISE`]), from the seed's own generator, so that
+//!     the gyroscope's draws stay those of a capture without it.
+//!   - No bias: a constant error in device axes is not simulated (a
+//!     phone's factory calibration leaves a few hundredths of a m/s^2; the
+//!     start's tilt would be off by its horizontal part over g).
 
 use super::device::{z_up_to_world, CameraToDevice};
 use super::set::logs::ImuFormat;
@@ -105,6 +125,16 @@ pub const STILL_S: f64 = 1.0;
 pub const GRAVITY: f64 = 9.80665;
 /// Seconds a view is held beyond its bracket at each end (hold motion).
 const MARGIN_S: f64 = 0.05;
+/// The accelerometer's noise per sample and axis by default, m/s^2: a
+/// phone-class MEMS accelerometer's noise density (about 150 micro-g per
+/// root hertz) over the 50 Hz bandwidth of a 100 Hz log.
+pub const DEFAULT_ACCEL_NOISE: f64 = 0.01;
+/// The camera's distance in front of the pivot a hand turns it about by
+/// default, metres (a phone held before the body, module rules).
+pub const DEFAULT_LEVER_ARM_M: f64 = 0.3;
+/// The width of the central differences that give the device's velocity,
+/// seconds (module rules).
+pub const DIFF_S: f64 = 1e-4;
 
 /// The name `capture.json` gives a log format ([`ImuFormat::ALL`]).
 pub fn format_name(format: ImuFormat) -> &'static str {
@@ -152,6 +182,10 @@ pub struct Phone {
     pub camera_to_device: CameraToDevice,
     /// Whether a gyroscope log comes with an accelerometer log.
     pub accelerometer: bool,
+    /// The accelerometer's noise per sample and axis, m/s^2.
+    pub accelerometer_noise: f64,
+    /// The camera's distance in front of the pivot it turns about, metres.
+    pub lever_arm_m: f64,
     /// The motion.
     pub motion: Motion,
     /// `time_offset_s`: a frame stamped `t` was taken at IMU time `t + S`.
@@ -166,6 +200,8 @@ impl Default for Phone {
             format: ImuFormat::Lightprobe,
             camera_to_device: CameraToDevice::RearPortrait,
             accelerometer: false,
+            accelerometer_noise: 0.0,
+            lever_arm_m: 0.0,
             motion: Motion::Hold,
             time_offset_s: 0.0,
         }
@@ -429,14 +465,38 @@ pub fn gravity_reaction(q: DQuat, c: CameraToDevice) -> DVec3 {
     c.rotation() * (q.inverse() * DVec3::Y) * GRAVITY
 }
 
+/// The noiseless accelerometer at IMU time `t` in device axes: the
+/// specific force `C q^-1 (g Y + a)` with `a` the camera's mean
+/// acceleration over the sample period, the camera `lever_arm_m` in front
+/// of the pivot (module rules).
+pub fn specific_force(
+    trajectory: &Trajectory,
+    c: CameraToDevice,
+    lever_arm_m: f64,
+    t: f64,
+) -> DVec3 {
+    let dt = 1.0 / IMU_RATE_HZ;
+    let p = |t: f64| trajectory.at(t) * DVec3::NEG_Z * lever_arm_m;
+    let v = |t: f64| (p(t + DIFF_S) - p(t - DIFF_S)) / (2.0 * DIFF_S);
+    let a = (v(t + dt / 2.0) - v(t - dt / 2.0)) / dt;
+    c.rotation() * (trajectory.at(t).inverse() * (DVec3::Y * GRAVITY + a))
+}
+
+/// The seed of the accelerometer's own generator (module rules).
+fn accelerometer_seed(seed: u64) -> u64 {
+    seed ^ 0x00ac_ce1e_7a7e
+}
+
 /// The gyroscope and accelerometer logs of a timeline (module rules):
-/// the bias axis drawn first, then each sample's noise.
+/// the bias axis drawn first, then each sample's noise; the
+/// accelerometer's noise from its own generator of `seed`.
 pub fn rates_log(
     tl: &Timeline,
     phone: &Phone,
     noise_deg: f64,
     drift_deg: f64,
     rng: &mut Rng,
+    seed: u64,
 ) -> ImuLog {
     let times = sample_times(tl.end);
     let bias = rng.unit() * (drift_deg.to_radians() / tl.end);
@@ -450,9 +510,13 @@ pub fn rates_log(
         })
         .collect();
     let accel = phone.accelerometer.then(|| {
+        let mut noise = Rng::new(accelerometer_seed(seed));
         times
             .iter()
-            .map(|&t| (t, gravity_reaction(tl.trajectory.at(t), c)))
+            .map(|&t| {
+                let f = specific_force(&tl.trajectory, c, phone.lever_arm_m, t);
+                (t, f + noise.normal3() * phone.accelerometer_noise)
+            })
             .collect()
     });
     ImuLog::Rates { gyro, accel }
@@ -621,6 +685,51 @@ mod tests {
         assert!(close(flat, DVec3::new(0.0, 0.0, g), 1e-12), "{flat}");
         let left = gravity_reaction(DQuat::IDENTITY, CameraToDevice::RearLandscapeLeft);
         assert!(close(left, DVec3::new(g, 0.0, 0.0), 1e-12), "{left}");
+    }
+
+    /// The accelerometer of a hand-held sweep, on paper: a camera 0.3 m
+    /// in front of the pivot turning steadily about +Y at 30 degrees a
+    /// second (its view horizontal) accelerates towards the pivot by `L
+    /// w^2` = 0.3 (pi/6)^2 = 0.0822 m/s^2; the specific force `g Y + a`
+    /// in camera (here device) axes is then `(0, g, L w^2)`, the pivot
+    /// being behind the camera, along its +Z. At rest before the turn
+    /// it reads `(0, g, 0)`; the same turn about the camera's own centre
+    /// (`L = 0`) reads `(0, g, 0)` throughout.
+    #[test]
+    fn accelerometer_of_a_swept_phone_on_paper() {
+        let w = 30f64.to_radians();
+        let tr = Trajectory {
+            turn_s: 0.0,
+            keys: vec![
+                Key {
+                    t: 1.0,
+                    q: DQuat::IDENTITY,
+                    hold: false,
+                },
+                Key {
+                    t: 4.0,
+                    q: DQuat::from_rotation_y(3.0 * w),
+                    hold: true,
+                },
+            ],
+        };
+        let c = CameraToDevice::RearPortrait;
+        let g = GRAVITY;
+        for t in [1.5, 2.0, 3.3] {
+            let f = specific_force(&tr, c, 0.3, t);
+            let want = DVec3::new(0.0, g, 0.3 * w * w);
+            assert!(close(f, want, 1e-6), "{t}: {f} against {want}");
+            assert!(close(
+                specific_force(&tr, c, 0.0, t),
+                DVec3::new(0.0, g, 0.0),
+                1e-9
+            ));
+        }
+        assert!(close(
+            specific_force(&tr, c, 0.3, 0.5),
+            DVec3::new(0.0, g, 0.0),
+            1e-9
+        ));
     }
 
     fn yaw(deg: f64) -> DQuat {

@@ -601,7 +601,8 @@ fn logs_of_an_arbitrary_yaw_merge_turned_by_the_recorded_yaw() {
 /// yaw of view 0, 0 on the rings path) is within 1e-4 degrees. With a
 /// drift of 3 degrees the rates are offset by one constant bias of
 /// 3 degrees over the log's length (rad/s), which the reader's still
-/// interval removes: still within 1e-4 degrees.
+/// interval removes: still within 1e-4 degrees. (The accelerometer's
+/// noise is 0 here: its default is the next test's.)
 #[test]
 fn gyroscope_logs_start_still_and_merge_to_the_truth() {
     let dir = tempdir();
@@ -633,6 +634,8 @@ fn gyroscope_logs_start_still_and_merge_to_the_truth() {
             "--imu-format",
             "gyroscope",
             "--accelerometer",
+            "--accelerometer-noise",
+            "0",
             "--camera-to-device",
             "rear-landscape-right",
             "--orientations",
@@ -942,14 +945,100 @@ fn frames_stored_with_an_exif_orientation() {
     assert_eq!(read_json(&six.join("truth.json"))["exif_orientation"], 6);
 }
 
+/// The accelerometer's defaults: white noise of 0.01 m/s^2 per sample
+/// and axis, so over the still second (the device at rest at view 0,
+/// reading a constant) the readings' spread about their mean is 0.01
+/// (pooled over the three axes, about 300 draws: within 15 %, three and
+/// a half times the estimate's own 4 %); `truth.json` records the
+/// noise and the lever arm, 0.3 m. With `--lever-arm 0` and no noise,
+/// each frame's reading (the log interpolated at its time) is gravity's
+/// reaction at its true orientation within 0.01 degrees (the device turns
+/// about its own centre; interpolating a reading that turns 0.3 degrees
+/// a sample costs a few millionths); with the default lever arm some
+/// frame's reading is more than 0.4 degrees off it (a steady level turn
+/// at 30 degrees a second reads `atan(0.3 (pi/6)^2 / g)`, 0.48 degrees,
+/// and the turns at the views more).
+#[test]
+fn accelerometer_noise_and_lever_arm() {
+    let dir = tempdir();
+    let cap = dir.path().join("acc");
+    let sweep = [
+        "--imu-format",
+        "gyroscope",
+        "--accelerometer",
+        "--orientations",
+        "5",
+        "--motion",
+        "sweep:30",
+    ];
+    simulate(&cap, PROBE, &sweep);
+    let truth = read_json(&cap.join("truth.json"));
+    assert_eq!(truth["accelerometer_noise"], 0.01);
+    assert_eq!(truth["lever_arm_m"], 0.3);
+    let (_, acc) = csv_rows(&cap.join("acc.csv"));
+    let still: Vec<&Vec<f64>> = acc.iter().filter(|r| r[0] <= 1.0).collect();
+    let n = still.len() as f64;
+    // Pooled over the three axes, each about its own mean.
+    let mut var = 0.0;
+    for axis in 1..4 {
+        let mean = still.iter().map(|r| r[axis]).sum::<f64>() / n;
+        var += still.iter().map(|r| (r[axis] - mean).powi(2)).sum::<f64>() / (3.0 * (n - 1.0));
+    }
+    assert!(
+        (var.sqrt() / 0.01 - 1.0).abs() < 0.15,
+        "{} over {n} samples",
+        var.sqrt()
+    );
+    // The angle between each frame's reading (interpolated at its stamp,
+    // the clock offset being 0) and gravity's reaction at its true
+    // orientation, C q^-1 Y (C = I), degrees.
+    let angles = |cap: &std::path::Path| -> Vec<f64> {
+        let (_, acc) = csv_rows(&cap.join("acc.csv"));
+        let json = read_json(&cap.join("capture.json"));
+        let truth = read_json(&cap.join("truth.json"));
+        let frames = json["frames"].as_array().unwrap();
+        frames
+            .iter()
+            .zip(truth["frames"].as_array().unwrap())
+            .map(|(f, t)| {
+                let at = f["t"].as_f64().unwrap();
+                let k = acc.iter().position(|r| r[0] > at).unwrap();
+                let (a, b) = (&acc[k - 1], &acc[k]);
+                let w = (at - a[0]) / (b[0] - a[0]);
+                let v = |r: &Vec<f64>| DVec3::new(r[1], r[2], r[3]);
+                let reading = v(a) * (1.0 - w) + v(b) * w;
+                let up = quat(&t["q_wxyz"]).inverse() * DVec3::Y;
+                reading.angle_between(up).to_degrees()
+            })
+            .collect()
+    };
+    let swept = angles(&cap);
+    let most = swept.iter().cloned().fold(0.0, f64::max);
+    assert!(most > 0.4, "{most}");
+    let centre = dir.path().join("centre");
+    let mut args = sweep.to_vec();
+    args.extend(["--lever-arm", "0", "--accelerometer-noise", "0"]);
+    simulate(&centre, PROBE, &args);
+    let most = angles(&centre).into_iter().fold(0.0, f64::max);
+    assert!(most < 0.01, "{most}");
+}
+
 /// (l) The phone flags that do not go together: exit 2 with one line,
 /// nothing written.
 #[test]
 fn phone_usage_errors() {
     let dir = tempdir();
     let out = dir.path().join("cap");
-    let cases: [(&[&str], &str); 9] = [
+    let cases: [(&[&str], &str); 11] = [
         (&["--accelerometer"], "--accelerometer is a gyroscope log's"),
+        (
+            &["--imu-format", "gyroscope", "--lever-arm", "0.5"],
+            "--lever-arm describes the accelerometer log, which only --accelerometer writes",
+        ),
+        (
+            &["--imu-format", "gyroscope", "--accelerometer-noise", "0"],
+            "--accelerometer-noise describes the accelerometer log",
+        ),
         (
             &["--imu-format", "ios-attitude", "--accelerometer"],
             "--accelerometer is a gyroscope log's",

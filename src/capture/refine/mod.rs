@@ -73,7 +73,7 @@ use super::response::InverseResponse;
 use super::Frame;
 use correlation::PriorCorrelation;
 use features::Prepared;
-use glam::DQuat;
+use glam::{DQuat, DVec3};
 use matching::{candidate_pairs, match_pair};
 pub use matching::{kabsch, Edge, Match};
 use rayon::prelude::*;
@@ -104,6 +104,9 @@ pub struct RefineFrame<'a> {
     /// ([`super::orientation::ImuLog::smoothed_weights`]): how its error is
     /// shared with other frames'.
     pub weights: &'a [(usize, f64)],
+    /// The world's up in its camera axes, from an accelerometer
+    /// ([`super::gravity`]): the solve's gravity term, when there is one.
+    pub up: Option<DVec3>,
 }
 
 /// The refined orientation of one frame.
@@ -171,6 +174,11 @@ pub struct Refinement {
     pub imu_noise_deg: f64,
     /// Where the priors came from.
     pub priors: Priors,
+    /// The accelerometer's noise as a measurement of up, degrees, as the
+    /// solve measured it (`None` without readings, or without an edge).
+    pub gravity_noise_deg: Option<f64>,
+    /// Frames with an accelerometer reading (the solve's gravity terms).
+    pub gravity_frames: usize,
 }
 
 /// Where the frames' priors come from.
@@ -231,6 +239,7 @@ pub fn refine(
     let priors: Vec<DQuat> = frames.iter().map(|f| f.prior).collect();
     let times: Vec<f64> = frames.iter().map(|f| f.t).collect();
     let weights: Vec<Vec<(usize, f64)>> = frames.iter().map(|f| f.weights.to_vec()).collect();
+    let ups: Vec<Option<DVec3>> = frames.iter().map(|f| f.up).collect();
     let corr = match priors_from {
         Priors::Gyroscope { still_samples } => {
             PriorCorrelation::random_walk(&weights, &times, still_samples)
@@ -285,14 +294,15 @@ pub fn refine(
         }
         let index: Vec<usize> = (0..pairs.len()).filter(|&p| found[p].is_some()).collect();
         let edges: Vec<Edge> = index.iter().filter_map(|&p| found[p].clone()).collect();
-        let solution = solve::solve_with(&edges, &priors, &times, focal, &corr, initial_noise);
+        let solution =
+            solve::solve_with(&edges, &priors, &times, focal, &corr, initial_noise, &ups);
         q = solution.q.clone();
         last = Some((index, solution));
     }
     let edges: Vec<&Edge> = found.iter().flatten().collect();
     let mut solution = match last {
         Some((_, s)) => s,
-        None => solve::solve_with(&[], &priors, &times, focal, &corr, initial_noise),
+        None => solve::solve_with(&[], &priors, &times, focal, &corr, initial_noise, &ups),
     };
     if solution.model == Model::None {
         solution.q = frames.iter().map(|f| f.imu).collect();
@@ -344,5 +354,7 @@ pub fn refine(
         match_noise_px: solution.sigma_match * focal,
         imu_noise_deg: solution.sigma_imu.to_degrees(),
         priors: priors_from,
+        gravity_noise_deg: solution.sigma_gravity.map(f64::to_degrees),
+        gravity_frames: ups.iter().flatten().count(),
     }
 }

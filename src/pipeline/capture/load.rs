@@ -44,6 +44,12 @@ pub struct LoadedCapture {
     /// bias averages: its errors are a random walk from its start less
     /// that mean ([`crate::capture::refine::Priors::Gyroscope`]).
     pub integrated: Option<usize>,
+    /// A gyroscope's accelerometer log, when `capture.json` names one.
+    pub accelerometer: Option<Accelerometer>,
+    /// Each frame's up in camera axes from the accelerometer at its IMU
+    /// time ([`Accelerometer::up_at`]), for the solve's gravity terms:
+    /// empty without an accelerometer.
+    pub ups: Vec<Option<DVec3>>,
     /// Each frame's path, as joined to the folder.
     pub frame_paths: Vec<PathBuf>,
     /// The lens's vignetting as `capture.json` gives it: the polynomial, or
@@ -186,11 +192,12 @@ pub fn load_capture_with(
             let accel = accel_path
                 .as_deref()
                 .zip(src.accelerometer.as_ref().map(|(_, f)| *f));
-            let (log, still) = read_log(src, imu_path, accel, report)?;
-            (Some(log), still)
+            let (log, still, acc) = read_log(src, imu_path, accel, report)?;
+            (Some(log), (still, acc))
         }
-        _ => (None, None),
+        _ => (None, (None, None)),
     };
+    let (integrated, accelerometer) = integrated;
     let mut frames = Vec::with_capacity(spec.frames.len());
     let mut times = Vec::new();
     let mut isos = Vec::new();
@@ -324,6 +331,8 @@ pub fn load_capture_with(
         time_offset_s,
         log: log.zip(imu_path.clone()),
         integrated,
+        accelerometer,
+        ups: Vec::new(),
         vignetting,
         flat_field,
         pose_sigma_deg,
@@ -384,6 +393,14 @@ impl LoadedCapture {
         }
         let t0 = log.times()[0];
         self.times = self.stamps.iter().map(|t| t + offset_s - t0).collect();
+        self.ups = match &self.accelerometer {
+            Some(acc) => self
+                .stamps
+                .iter()
+                .map(|t| acc.up_at(t + offset_s))
+                .collect(),
+            None => Vec::new(),
+        };
         self.q_imu = q_imu;
         self.q_prior = q_prior;
         self.prior_weights = weights;
@@ -458,13 +475,13 @@ fn focal_from_exif(
 /// `accel`), as camera-to-world quaternions in CONVENTIONS' world
 /// ([`crate::capture::set::logs`], [`crate::capture::device`]), and for a
 /// log integrated from a gyroscope's rates, how many samples its bias
-/// averages.
+/// averages and its accelerometer log.
 fn read_log(
     src: &ImuSource,
     path: &Path,
     accel: Option<(&Path, AccelFormat)>,
     report: &dyn JobReport,
-) -> Result<(ImuLog, Option<usize>), CaptureJobError> {
+) -> Result<(ImuLog, Option<usize>, Option<Accelerometer>), CaptureJobError> {
     let text = read_text(path, IMU_MAX_BYTES, "an IMU log of an hour at 1 kHz")?;
     let c = src.camera_to_device;
     match src.format {
@@ -473,7 +490,7 @@ fn read_log(
             for w in warnings {
                 report.warn(&w);
             }
-            Ok((log, None))
+            Ok((log, None, None))
         }
         ImuFormat::AndroidRotationVector
         | ImuFormat::AndroidGameRotationVector
@@ -490,7 +507,7 @@ fn read_log(
                 .into_iter()
                 .map(|q| device::camera_from_z_up_log(q, c))
                 .collect();
-            Ok((ImuLog::new(times, quats), None))
+            Ok((ImuLog::new(times, quats), None, None))
         }
         ImuFormat::Gyroscope => {
             let (times, rates) = parse_gyroscope_log(path, &text)?;
@@ -503,6 +520,7 @@ fn read_log(
                     ),
                 )
             })?;
+            let mut accelerometer = None;
             let start = match accel {
                 None => DQuat::IDENTITY,
                 Some((file, format)) => {
@@ -527,12 +545,14 @@ fn read_log(
                         .into());
                     }
                     let up = still.iter().sum::<DVec3>() / still.len() as f64;
-                    device::start_from_gravity(up, c).ok_or_else(|| {
+                    let start = device::start_from_gravity(up, c).ok_or_else(|| {
                         frame_err(
                             file,
                             "the camera looks straight up or down while still: gravity gives no horizontal view direction to start the yaw from",
                         )
-                    })?
+                    })?;
+                    accelerometer = Accelerometer::new((at, acc), c, (&times, &rates), bias);
+                    start
                 }
             };
             let cr = c.rotation();
@@ -540,7 +560,7 @@ fn read_log(
                 .into_iter()
                 .map(|d| (start * cr.inverse() * d * cr).normalize())
                 .collect();
-            Ok((ImuLog::new(times, quats), Some(still)))
+            Ok((ImuLog::new(times, quats), Some(still), accelerometer))
         }
     }
 }

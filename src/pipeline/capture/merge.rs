@@ -167,14 +167,16 @@ pub fn run_merge(job: &MergeJob, report: &dyn JobReport) -> Result<MergeOutcome,
             .zip(&cap.times)
             .zip(cap.noise())
             .zip(&cap.prior_weights)
+            .enumerate()
             .map(
-                |(((((frame, &imu), &prior), &t), noise), weights)| RefineFrame {
+                |(k, (((((frame, &imu), &prior), &t), noise), weights))| RefineFrame {
                     frame,
                     imu,
                     prior,
                     t,
                     noise: noise[1],
                     weights,
+                    up: cap.ups.get(k).copied().flatten(),
                 },
             )
             .collect();
@@ -541,6 +543,8 @@ fn refinement_json(r: &Refinement) -> Value {
         "rounds": r.rounds,
         "match_noise_px": finite(r.match_noise_px),
         "imu_noise_deg": finite(r.imu_noise_deg),
+        "gravity_frames": r.gravity_frames,
+        "gravity_noise_deg": r.gravity_noise_deg.map_or(Value::Null, finite),
         "prior": match r.priors {
             Priors::Imu => "imu",
             Priors::Gyroscope { .. } => "gyroscope",

@@ -46,6 +46,7 @@ use crate::capture::calibrate::{calibrate, Calibration};
 use crate::capture::camera::Camera;
 use crate::capture::clip::{Clip, ClipMeasure};
 use crate::capture::device;
+use crate::capture::gravity::Accelerometer;
 use crate::capture::merge::{merge, Fill, Merged, Placed, TexelState};
 use crate::capture::noise::frame_noise;
 use crate::capture::orientation::angle_between_deg;

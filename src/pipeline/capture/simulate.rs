@@ -233,6 +233,10 @@ pub fn run_simulate(job: &SimulateJob, report: &dyn JobReport) -> Result<Value, 
         truth["imu_format"] = json!(format_name(phone.format));
         truth["camera_to_device"] = camera_to_device_json(phone.camera_to_device);
         truth["accelerometer"] = json!(accelerometer);
+        if accelerometer {
+            truth["accelerometer_noise"] = json!(phone.accelerometer_noise);
+            truth["lever_arm_m"] = json!(phone.lever_arm_m);
+        }
         truth["motion"] = match phone.motion {
             Motion::Hold => json!("hold"),
             Motion::Sweep { deg_per_s, turn_s } => json!(format!("sweep:{deg_per_s}:{turn_s}")),

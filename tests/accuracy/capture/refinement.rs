@@ -118,7 +118,8 @@ fn refinement_of_a_noisy_bracket_holds_on_every_frame() {
     assert!(err < 0.1 && err0 > err, "{err} vs {err0}");
 }
 
-/// A phone's gyroscope log (rates, with an accelerometer for the start),
+/// A phone's gyroscope log (rates, with an accelerometer for the start
+/// and for each frame's tilt),
 /// the noisy IMU's 0.5 taken as degrees a second of white rate noise per
 /// 100 Hz sample: integrated, a random walk less the still second's mean,
 /// which the solve models as such (`"prior": "gyroscope"`). The same
@@ -148,6 +149,16 @@ fn refinement_of_a_noisy_gyroscope_holds_on_every_frame() {
     assert_eq!(report["refinement"]["model"], "offset");
     let (imu, refined, _) = assert_never_worse(&report, &truth, "gyroscope");
     assert!(refined < imu, "refined {refined} against the IMU's {imu}");
+    // Every frame is taken held still: each has a gravity term, whose
+    // noise is the accelerometer's, 0.01 m/s^2 an axis over g (0.058
+    // degrees), or down to 1 / sqrt 2 of it where a frame falls between
+    // two samples and the log is interpolated.
+    let frames = truth["frames"].as_array().unwrap().len();
+    assert_eq!(report["refinement"]["gravity_frames"], frames);
+    let noise = report["refinement"]["gravity_noise_deg"].as_f64().unwrap();
+    let per_axis = (0.01f64 / 9.80665).to_degrees();
+    println!("gravity noise {noise:.4} degrees against {per_axis:.4} a sample");
+    assert!(noise > 0.6 * per_axis && noise < 1.2 * per_axis, "{noise}");
 }
 
 /// One frame per orientation (auto exposure), no sensor noise: the same

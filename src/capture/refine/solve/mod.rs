@@ -8,18 +8,23 @@
 //! - **The terms** and their Gauss-Newton solve are [`system`]'s: one
 //!   image term per match of every kept edge (Huber-weighted ray
 //!   residuals), one IMU term per cluster of frames whose priors share log
-//!   samples; a frame no pair matched is held by its IMU term.
+//!   samples, and with an accelerometer one gravity term per frame (its
+//!   reading of up); a frame no pair matched is held by its IMU term (and
+//!   its gravity term).
 //! - **Noise levels from the data** ([`scale`]): the match noise
 //!   `sigma_m` is the robust scale of the match residuals, the IMU noise
-//!   `sigma_n` a variance component (Foerstner 1979). So a noisy IMU gives
-//!   way to the images, and an exact one keeps the frames where it put
-//!   them.
+//!   `sigma_n` a variance component (Foerstner 1979), the gravity noise
+//!   `sigma_g` the robust scale of the gravity residuals in matched sets.
+//!   So a noisy IMU gives way to the images, and an exact one keeps the
+//!   frames where it put them; an accelerometer shaken by the sweep gives
+//!   way to the gyroscope, and a steady one fixes every set's tilt.
 //! - **Which edges stay** ([`edges`]): edges the IMU contradicts leave
 //!   first, all at once; then edges that disagree with the solution leave
 //!   one at a time, the worst first. The solve is repeated after each.
 //! - **Rounds**: solve, drop edges (and solve again), else measure both
 //!   noise levels and solve again under them, until they move by no more
-//!   than a thousandth ([`MAX_ROUNDS`] at most). A round that drops an
+//!   than a thousandth ([`MAX_ROUNDS`] at most); the gravity noise starts
+//!   at [`INITIAL_GRAVITY_NOISE`]. A round that drops an
 //!   edge does not count.
 //! - **The drift model** is kept only when the data support it: the
 //!   estimated `w` must differ from zero by more than chance, its
@@ -45,7 +50,7 @@ use super::matching::{Edge, INLIER_PX};
 use crate::capture::stats::f_quantile;
 use edges::{contradicted_edges, disagreement, fits, matched_sets, shape};
 use glam::{DMat3, DQuat, DVec3};
-use scale::{imu_scale, match_scale, own_scale};
+use scale::{gravity_scale, imu_scale, match_scale, own_scale};
 use system::{Gauss, Info, State};
 
 /// Huber's constant, in standard deviations of each axis: a match
@@ -58,7 +63,10 @@ pub const DRIFT_CONFIDENCE: f64 = 0.999;
 /// The IMU's noise assumed before the data say otherwise, radians (a
 /// third of the search window, 1.5 degrees).
 pub const INITIAL_IMU_NOISE: f64 = 0.5 * std::f64::consts::PI / 180.0;
-/// Smallest noise either level may reach, radians (0.2 millionths of a
+/// The accelerometer's noise as a measurement of up assumed before the
+/// data say otherwise, radians (as the IMU's, [`INITIAL_IMU_NOISE`]).
+pub const INITIAL_GRAVITY_NOISE: f64 = INITIAL_IMU_NOISE;
+/// Smallest noise any level may reach, radians (0.2 millionths of a
 /// degree, far under any camera's pixel): an exact input would otherwise
 /// weigh its terms infinitely.
 const NOISE_FLOOR: f64 = 1e-6;
@@ -83,7 +91,8 @@ pub enum Model {
         redundancy: f64,
     },
     /// The drift was not significant (its chi-square given): each matched
-    /// set takes the IMU's mean orientation.
+    /// set takes the IMU's mean orientation (its tilt weighed with the
+    /// accelerometer's, when there is one).
     Offset {
         /// The drift's Mahalanobis distance squared, under the threshold.
         chi2: f64,
@@ -105,6 +114,9 @@ pub struct Solution {
     pub sigma_match: f64,
     /// IMU noise, radians.
     pub sigma_imu: f64,
+    /// The accelerometer's noise as a measurement of up, radians, when a
+    /// frame had a reading.
+    pub sigma_gravity: Option<f64>,
     /// Per edge, whether the solution kept it.
     pub kept: Vec<bool>,
     /// Per frame, the matched set it belongs to (`None` alone).
@@ -122,12 +134,14 @@ pub fn solve(
     focal: f64,
     corr: &PriorCorrelation,
 ) -> Solution {
-    solve_with(edges, priors, times, focal, corr, INITIAL_IMU_NOISE)
+    solve_with(edges, priors, times, focal, corr, INITIAL_IMU_NOISE, &[])
 }
 
 /// [`solve`] with the priors' noise starting at `initial_noise` radians
 /// (a panoramic head's stated `pose_sigma_deg`) rather than
-/// [`INITIAL_IMU_NOISE`]; the rounds measure it either way.
+/// [`INITIAL_IMU_NOISE`] (the rounds measure it either way), and each
+/// frame's up in its camera axes from an accelerometer, `ups` (empty
+/// without one): the gravity terms.
 pub fn solve_with(
     edges: &[Edge],
     priors: &[DQuat],
@@ -135,14 +149,17 @@ pub fn solve_with(
     focal: f64,
     corr: &PriorCorrelation,
     initial_noise: f64,
+    ups: &[Option<DVec3>],
 ) -> Solution {
     let n = priors.len();
+    let has_gravity = ups.iter().any(Option::is_some);
     if edges.is_empty() {
         return Solution {
             q: priors.to_vec(),
             model: Model::None,
             sigma_match: f64::NAN,
             sigma_imu: f64::NAN,
+            sigma_gravity: None,
             kept: Vec::new(),
             set: vec![None; n],
         };
@@ -160,6 +177,8 @@ pub fn solve_with(
         },
         sigma_m: own_scale(edges),
         sigma_n: initial_noise,
+        ups,
+        sigma_g: INITIAL_GRAVITY_NOISE,
         kept: vec![true; edges.len()],
         last: Info::default(),
         redundancy: 0.0,
@@ -188,6 +207,7 @@ pub fn solve_with(
         kept,
         sigma_m,
         sigma_n,
+        sigma_g,
         redundancy,
         ..
     } = search;
@@ -216,6 +236,7 @@ pub fn solve_with(
         model,
         sigma_match: sigma_m,
         sigma_imu: sigma_n,
+        sigma_gravity: has_gravity.then_some(sigma_g),
         kept,
         set: sets,
     }
@@ -235,6 +256,8 @@ struct Search<'a> {
     state: State,
     sigma_m: f64,
     sigma_n: f64,
+    ups: &'a [Option<DVec3>],
+    sigma_g: f64,
     kept: Vec<bool>,
     /// The last Gauss-Newton run's information.
     last: Info,
@@ -260,6 +283,8 @@ impl Search<'_> {
                 sigma_m: self.sigma_m,
                 sigma_n: self.sigma_n,
                 drift,
+                ups: self.ups,
+                sigma_g: self.sigma_g,
             };
             self.last = system.run(&mut self.state);
             // Edges the IMU contradicts leave, and the solve runs again.
@@ -270,6 +295,7 @@ impl Search<'_> {
                 None => (self.sigma_n, 0.0),
             };
             self.redundancy = nu;
+            let new_g = gravity_scale(&system, &self.state, &sets).unwrap_or(self.sigma_g);
             if !contradicted.is_empty() {
                 for k in contradicted {
                     self.kept[k] = false;
@@ -290,9 +316,11 @@ impl Search<'_> {
             }
             rounds += 1;
             let settled = (new_m - self.sigma_m).abs() <= 1e-3 * self.sigma_m
-                && (new_n - self.sigma_n).abs() <= 1e-3 * self.sigma_n;
+                && (new_n - self.sigma_n).abs() <= 1e-3 * self.sigma_n
+                && (new_g - self.sigma_g).abs() <= 1e-3 * self.sigma_g;
             self.sigma_m = new_m.max(NOISE_FLOOR);
             self.sigma_n = new_n.max(NOISE_FLOOR);
+            self.sigma_g = new_g.max(NOISE_FLOOR);
             if settled {
                 break;
             }

@@ -11,9 +11,20 @@
 //!   information `I_c` and `N_c = I_c + C_c^-1 / sigma_n^2` (per frame
 //!   `tr(I_k (I_k + I / sigma_n^2)^-1)` when the priors are independent),
 //!   less 3 per matched set of frames (its rotation as a whole is the
-//!   IMU's to fix) and 3 for the drift. So a noisy IMU (large residuals)
-//!   gives way to the images, and an exact one (residuals as small as the
-//!   images' own error) keeps the frames where it put them.
+//!   IMU's to fix; 1, its yaw, when gravity terms fix its tilt) and 3 for
+//!   the drift. `I_k` holds the frame's gravity term too. So a noisy IMU
+//!   (large residuals) gives way to the images, and an exact one
+//!   (residuals as small as the images' own error) keeps the frames where
+//!   it put them.
+//! - `sigma_g`, the accelerometer's noise as a measurement of up, is the
+//!   robust scale of the gravity residuals of the frames in matched sets,
+//!   as `sigma_m` is of the matches: their median over the Rayleigh
+//!   median. Within a set the images fix how the frames turn from one to
+//!   another, so what the set's readings disagree on is their own error
+//!   (the readings' noise and the device's acceleration); a frame alone
+//!   shares its residual with its IMU term and is not counted. The median
+//!   ignores the few frames read in a sharp turn, which Huber's weight
+//!   then discounts.
 
 use super::system::{Gauss, Info, State};
 use super::NOISE_FLOOR;
@@ -107,9 +118,29 @@ pub(super) fn imu_scale(
         }
     }
     let count = sets.iter().flatten().max().map_or(0, |m| m + 1);
-    redundancy -= 3.0 * count as f64;
+    let mut tilted = vec![false; count];
+    for (k, set) in sets.iter().enumerate() {
+        if let (Some(m), Some(Some(_))) = (set, g.ups.get(k)) {
+            tilted[*m] = true;
+        }
+    }
+    redundancy -= tilted
+        .iter()
+        .map(|&t| if t { 1.0 } else { 3.0 })
+        .sum::<f64>();
     if g.drift {
         redundancy -= 3.0;
     }
     (redundancy >= 1.0).then(|| ((sum / redundancy).sqrt(), redundancy))
+}
+
+/// The gravity terms' robust scale (module rules), or `None` when no
+/// frame of a matched set has one.
+pub(super) fn gravity_scale(g: &Gauss, s: &State, sets: &[Option<usize>]) -> Option<f64> {
+    let mut r: Vec<f64> = (0..g.priors.len())
+        .filter(|&k| sets[k].is_some())
+        .filter_map(|k| g.gravity_residual(s, k))
+        .map(|r| r.length())
+        .collect();
+    median(&mut r).map(|m| m / RAYLEIGH_MEDIAN)
 }

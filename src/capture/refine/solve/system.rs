@@ -21,6 +21,14 @@
 //!   IMU orientation, less the drift when there is one; with bracket mates
 //!   that matched, it follows them as far as their priors' correlation
 //!   says (the conditional mean of its prior error given theirs).
+//! - **Gravity terms**, one per frame with an accelerometer reading
+//!   ([`gravity`]): the world's up seen in the frame's camera axes, `u_k`,
+//!   turned by its orientation should be +Y, `R_k u_k - Y = 0`, with
+//!   standard deviation `sigma_g` (radians; a 2-D error across up, as a
+//!   match residual is across its bearing, whose along-up part is second
+//!   order) and Huber's weight, for the frame read in a sharp turn. They
+//!   fix each matched set's tilt, which the gyroscope's walk loses as the
+//!   capture goes on, and leave its yaw to the IMU terms.
 //! - The drift has a vague prior ([`DRIFT_PRIOR`]) so that a drift no
 //!   frame constrains leaves the system definite.
 //! - The system is solved by Gauss-Newton, its normal equations in
@@ -29,6 +37,7 @@
 //!   [`STEP_TOLERANCE`] ([`MAX_STEPS`] at most).
 //!
 //! [`HUBER_K`]: super::HUBER_K
+//! [`gravity`]: crate::capture::gravity
 //! [`correlation`]: crate::capture::refine::correlation
 //! [`skyline`]: crate::capture::refine::skyline
 
@@ -84,13 +93,18 @@ pub(super) struct Gauss<'a> {
     pub(super) sigma_m: f64,
     pub(super) sigma_n: f64,
     pub(super) drift: bool,
+    /// Per frame, the world's up in its camera axes (empty without an
+    /// accelerometer).
+    pub(super) ups: &'a [Option<DVec3>],
+    pub(super) sigma_g: f64,
 }
 
 /// What a converged Gauss-Newton run leaves for the noise levels and the
 /// drift test.
 #[derive(Default)]
 pub(super) struct Info {
-    /// Per frame, the image terms' information block.
+    /// Per frame, the information block of its terms other than the
+    /// IMU's: the image terms' and its gravity term's.
     pub(super) image: Vec<DMat3>,
     /// The drift's Mahalanobis distance squared from 0 (0 without drift).
     pub(super) drift_chi2: f64,
@@ -146,6 +160,7 @@ impl Gauss<'_> {
             let mut g = vec![0.0; unknowns];
             info.image = vec![DMat3::ZERO; n];
             self.add_images(s, &pos, &mut h, &mut g, &mut info.image);
+            self.add_gravity(s, &pos, &mut h, &mut g, &mut info.image);
             self.add_imu(s, &pos, n, &mut h, &mut g);
             if h.factor().is_err() {
                 break;
@@ -212,6 +227,39 @@ impl Gauss<'_> {
             add_block(h, pos[e.i], pos[e.j], &hij, false);
             add_vec(g, 3 * pos[e.i], gi);
             add_vec(g, 3 * pos[e.j], gj);
+        }
+    }
+
+    /// The world's up by frame `k`'s orientation, less +Y: its gravity
+    /// term's residual, when it has one.
+    pub(super) fn gravity_residual(&self, s: &State, k: usize) -> Option<DVec3> {
+        let u = self.ups.get(k).copied().flatten()?;
+        Some(s.q[k] * u - DVec3::Y)
+    }
+
+    /// The gravity terms: `r = R_k u_k - Y`, whose Jacobian in the
+    /// frame's left update is `-[R_k u_k]x`, Huber-weighted at `sigma_g`.
+    fn add_gravity(
+        &self,
+        s: &State,
+        pos: &[usize],
+        h: &mut Skyline,
+        g: &mut [f64],
+        image: &mut [DMat3],
+    ) {
+        let inv_var = 1.0 / (self.sigma_g * self.sigma_g);
+        for k in 0..self.priors.len() {
+            let Some(r) = self.gravity_residual(s, k) else {
+                continue;
+            };
+            let len = r.length() / self.sigma_g;
+            let huber = if len <= HUBER_K { 1.0 } else { HUBER_K / len };
+            let w = huber * inv_var;
+            let j = -skew(r + DVec3::Y);
+            let hk = j.transpose() * j * w;
+            image[k] += hk;
+            add_block(h, pos[k], pos[k], &hk, true);
+            add_vec(g, 3 * pos[k], j.transpose() * r * w);
         }
     }
 

@@ -387,3 +387,178 @@ fn a_gyroscope_s_world_is_read_where_its_log_is_exact() {
     println!("white priors: the world at least {white_off:.1} steps off");
     assert!(white_off > 5.0, "{white_off}");
 }
+
+/// The angle between the world's up and where frame orientation `q` puts
+/// the up that `truth` sees, degrees: `q`'s tilt error.
+fn tilt_deg(q: DQuat, truth: DQuat) -> f64 {
+    (q * (truth.inverse() * DVec3::Y))
+        .angle_between(DVec3::Y)
+        .to_degrees()
+}
+
+/// A ring of `laps` turns of 12 views, one second apart, neighbours
+/// matched with `noise` radians of error (40 matches an edge).
+fn laps_ring(laps: usize, noise: f64, rng: &mut Rng) -> (Vec<DQuat>, Vec<f64>, Vec<Edge>) {
+    let n = 12 * laps;
+    let truth: Vec<DQuat> = (0..n).map(|k| look(30.0 * (k % 12) as f64, 5.0)).collect();
+    let times: Vec<f64> = (0..n).map(|k| k as f64).collect();
+    let edges: Vec<Edge> = (0..n)
+        .map(|i| {
+            let (a_side, b_side) = (i.min((i + 1) % n), i.max((i + 1) % n));
+            let r = truth[b_side].inverse() * truth[a_side];
+            let matches = (0..40)
+                .map(|_| {
+                    let a = bearing(rng);
+                    Match {
+                        a,
+                        b: (r * a + rng.normal3() * noise).normalize(),
+                    }
+                })
+                .collect();
+            Edge {
+                i: a_side,
+                j: b_side,
+                matches,
+                rotation: r,
+            }
+        })
+        .collect();
+    (truth, times, edges)
+}
+
+/// On paper: exact matches fix the ring as a whole up to one rotation
+/// `S`; an IMU whose world is tilted 1 degree about +X and turned 2 about
+/// +Y (every prior `A q_k`, `A = R_y(2) R_x(1)`) says `S = A`, and exact
+/// readings of up say `S Y = Y`, a rotation about +Y. The IMU terms'
+/// residuals are then all `log(A S^-1)`, least for `S = R_y(2)` (the
+/// rotation about +Y nearest `A`: by a one-dimensional minimisation, 2
+/// degrees to 1e-12). So with gravity terms every frame's tilt is gone
+/// (under 1e-4 degrees) and its yaw is 2 degrees (within 1e-4); without
+/// them the ring keeps the IMU's whole degree of tilt. The
+/// accelerometer's measured noise falls to the floor.
+#[test]
+fn gravity_fixes_a_set_s_tilt_and_leaves_its_yaw() {
+    let mut rng = Rng::new(7);
+    let (truth, times, edges) = laps_ring(1, 0.0, &mut rng);
+    let a = DQuat::from_rotation_y(2f64.to_radians()) * DQuat::from_rotation_x(1f64.to_radians());
+    let priors: Vec<DQuat> = truth.iter().map(|q| a * *q).collect();
+    let corr = PriorCorrelation::independent(priors.len());
+    let ups: Vec<Option<DVec3>> = truth.iter().map(|q| Some(q.inverse() * DVec3::Y)).collect();
+    let with = solve_with(
+        &edges,
+        &priors,
+        &times,
+        FOCAL,
+        &corr,
+        INITIAL_IMU_NOISE,
+        &ups,
+    );
+    let without = solve(&edges, &priors, &times, FOCAL, &corr);
+    for ((q, w), t) in with.q.iter().zip(&without.q).zip(&truth) {
+        assert!(tilt_deg(*q, *t) < 1e-4, "tilt {}", tilt_deg(*q, *t));
+        let yaw = (*q * t.inverse()).to_scaled_axis().y.to_degrees();
+        assert!((yaw - 2.0).abs() < 1e-4, "yaw {yaw}");
+        assert!(
+            (tilt_deg(*w, *t) - 1.0).abs() < 1e-3,
+            "{}",
+            tilt_deg(*w, *t)
+        );
+    }
+    assert!(with.sigma_gravity.unwrap() < 1e-4f64.to_radians());
+    assert!(without.sigma_gravity.is_none());
+}
+
+/// The horizontal part (x and z) of the world's up as orientation `q`
+/// puts the up that `truth` sees, radians: `q`'s tilt error as a vector.
+fn tilt_vec(q: DQuat, truth: DQuat) -> glam::DVec2 {
+    let v = q * (truth.inverse() * DVec3::Y);
+    glam::DVec2::new(v.x, v.z)
+}
+
+/// Priors with 1 degree of independent noise (0.577 each axis) and
+/// readings of up with `sigma` radians of noise on each axis across up
+/// (0.3 degrees), 48 frames linked by their matches.
+/// - A reading's residual length is Rayleigh with scale `sigma`, so the
+///   solve's measured noise (their median over the Rayleigh median) is
+///   `sigma` within a quarter, on each of five seeds.
+/// - On paper the matches fix the set up to one rotation, whose tilt the
+///   two kinds of term measure independently: the readings call for the
+///   tilt `g`, minus their mean error (each `q_k u_k - Y` under the
+///   truth: a set turned by `S` reads `S (Y + e)`, which is up when `S`
+///   tilts by `-e`), with variance `sigma^2 / 48`, the priors' mean tilt error `i` with `0.577^2 / 48` each axis;
+///   least squares gives their weighted mean. The solution's mean tilt
+///   error is that within 0.02 degrees (the matches' own noise, 0.2
+///   pixels, bends the chain of frames by a few hundredths), where the
+///   priors alone (`i`) or the readings alone (`g`) are further off on
+///   some seed.
+#[test]
+fn gravity_noise_is_measured_and_weighed_against_the_imu() {
+    let sigma = 0.3f64.to_radians();
+    let sigma_n = 1f64.to_radians() / 3f64.sqrt();
+    let (mut worst, mut imu_worst, mut readings_worst) = (0.0f64, 0.0f64, 0.0f64);
+    for seed in 1..=5 {
+        let mut rng = Rng::new(100 + seed);
+        let (truth, times, edges) = laps_ring(4, 0.2 / FOCAL, &mut rng);
+        let n = truth.len() as f64;
+        let priors = perturbed(&truth, sigma_n, &mut rng);
+        let ups: Vec<Option<DVec3>> = truth
+            .iter()
+            .map(|q| {
+                let u = q.inverse() * DVec3::Y;
+                let e = rng.normal3() * sigma;
+                Some((u + (e - u * e.dot(u))).normalize())
+            })
+            .collect();
+        let corr = PriorCorrelation::independent(truth.len());
+        let s = solve_with(
+            &edges,
+            &priors,
+            &times,
+            FOCAL,
+            &corr,
+            INITIAL_IMU_NOISE,
+            &ups,
+        );
+        let measured = s.sigma_gravity.unwrap();
+        assert!(
+            (measured / sigma - 1.0).abs() < 0.25,
+            "seed {seed}: {} degrees",
+            measured.to_degrees()
+        );
+        let mean = |v: Vec<glam::DVec2>| v.iter().sum::<glam::DVec2>() / n;
+        let g = mean(
+            truth
+                .iter()
+                .zip(&ups)
+                .map(|(t, u)| {
+                    let v = *t * u.unwrap();
+                    -glam::DVec2::new(v.x, v.z)
+                })
+                .collect(),
+        );
+        let i = mean(
+            priors
+                .iter()
+                .zip(&truth)
+                .map(|(p, t)| tilt_vec(*p, *t))
+                .collect(),
+        );
+        let (wg, wi) = (1.0 / (sigma * sigma), 1.0 / (sigma_n * sigma_n));
+        let want = (g * wg + i * wi) / (wg + wi);
+        let got = mean(
+            s.q.iter()
+                .zip(&truth)
+                .map(|(q, t)| tilt_vec(*q, *t))
+                .collect(),
+        );
+        worst = worst.max((got - want).length().to_degrees());
+        imu_worst = imu_worst.max((got - i).length().to_degrees());
+        readings_worst = readings_worst.max((got - g).length().to_degrees());
+    }
+    println!("weighted mean within {worst:.4} deg; priors alone {imu_worst:.4}, readings alone {readings_worst:.4}");
+    assert!(worst < 0.02, "{worst}");
+    assert!(
+        imu_worst > 0.02 && readings_worst > 0.02,
+        "{imu_worst} {readings_worst}"
+    );
+}
