@@ -30,12 +30,10 @@
 //!   error 0.36 degrees, and the refined median 0.019 degrees without
 //!   gravity terms, 0.226 with them). So a frame has a reading only when
 //!   the gyroscope's mean rate (its bias removed) over [`STILL_HALF_S`]
-//!   either side of it is under [`STILL_RATE`], 3 degrees a second: a
-//!   camera 0.5 m from the pivot turning at that rate reads `w^2 L` =
-//!   1.4e-3 m/s^2, under a hundredth of a degree of tilt, and the
-//!   threshold leaves room for a hand's slow wander while it holds a view
-//!   (a sweep at 30 degrees a second is ten times over it). A frame taken on the move keeps its gyroscope prior alone, as
-//!   before there was a gravity term.
+//!   either side of it is under [`STILL_RATE`]: a camera 0.5 m from the
+//!   pivot turning at that rate accelerates by 1.5e-4 m/s^2, a
+//!   thousandth of a degree of tilt. A frame taken on the move keeps its
+//!   gyroscope prior alone, as before there was a gravity term.
 //! - A frame outside the log, in a gap wider than
 //!   [`super::orientation::MAX_GAP_S`], or whose reading is further than
 //!   [`MAX_DEVIATION`] of g from g in length has none.
@@ -54,8 +52,8 @@ pub const MAX_DEVIATION: f64 = 0.1;
 /// Seconds either side of a frame over which the device must be still.
 pub const STILL_HALF_S: f64 = 0.03;
 /// The gyroscope's mean rate under which the device counts as still,
-/// radians per second (3 degrees a second, module rules).
-pub const STILL_RATE: f64 = 3.0 * std::f64::consts::PI / 180.0;
+/// radians per second (1 degree a second).
+pub const STILL_RATE: f64 = std::f64::consts::PI / 180.0;
 
 /// A log sorted by time.
 fn sorted(times: &[f64]) -> bool {
@@ -194,20 +192,20 @@ mod tests {
         assert!(Accelerometer::new(twice, c, (&gyro.0, &gyro.1), DVec3::ZERO).is_none());
     }
 
-    /// Still, by hand: rates of 2.4 and 4.2 degrees a second (each plus a
-    /// bias of 5 degrees a second, removed) at samples 0.01 s apart, 2.4
+    /// Still, by hand: rates of 0.8 and 1.4 degrees a second (each plus a
+    /// bias of 5 degrees a second, removed) at samples 0.01 s apart, 0.8
     /// up to sample 9. Within 0.03 s of 0.04 and of 0.065 there are only
-    /// 2.4 samples: still. Around 0.075 (samples 5 to 10) five of 2.4 and
-    /// one of 4.2 have the mean 2.7: still, as a mean, though one sample
-    /// is over 3. Around 0.095 (samples 7 to 12) three of each have the
-    /// mean 3.3: moving, as is 0.15 (only 4.2): no reading.
+    /// 0.8 samples: still. Around 0.075 (samples 5 to 10) five of 0.8
+    /// and one of 1.4 have the mean 0.9: still, as a mean, though one
+    /// sample is over. Around 0.095 (samples 7 to 12) three of each have
+    /// the mean 1.1: moving, as is 0.15 (only 1.4): no reading.
     #[test]
     fn only_a_still_device_reads_up() {
         let deg = |d: f64| DVec3::new(0.0, 0.0, d.to_radians());
         let bias = deg(5.0);
         let times: Vec<f64> = (0..20).map(|k| k as f64 * 0.01).collect();
         let rates: Vec<DVec3> = (0..20)
-            .map(|k| bias + if k < 10 { deg(2.4) } else { deg(4.2) })
+            .map(|k| bias + if k < 10 { deg(0.8) } else { deg(1.4) })
             .collect();
         let acc = (times.clone(), vec![DVec3::Y * G; 20]);
         let log =
