@@ -32,8 +32,14 @@
 //!   the gyroscope's mean rate (its bias removed) over [`STILL_HALF_S`]
 //!   either side of it is under [`STILL_RATE`]: a camera 0.5 m from the
 //!   pivot turning at that rate accelerates by 1.5e-4 m/s^2, a
-//!   thousandth of a degree of tilt. A frame taken on the move keeps its
-//!   gyroscope prior alone, as before there was a gravity term.
+//!   thousandth of a degree of tilt. The rate alone does not bound the
+//!   angular acceleration, whose `alpha L` is the larger error, so the
+//!   threshold is kept low: a sweep stopping at its last view (200
+//!   degrees a second squared) still turns at about 3 degrees a second
+//!   on average over the window of a frame taken 0.08 s into the stop,
+//!   where `alpha L` is 0.8 m/s^2, five degrees. A frame taken on the
+//!   move keeps its gyroscope prior alone, as before there was a gravity
+//!   term.
 //! - A frame outside the log, in a gap wider than
 //!   [`super::orientation::MAX_GAP_S`], or whose reading is further than
 //!   [`MAX_DEVIATION`] of g from g in length has none.

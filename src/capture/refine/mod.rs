@@ -38,6 +38,9 @@
 //!   IMU's drift between two passes of a ring can exceed the window; the
 //!   solve, having measured the drift, predicts them better), at most
 //!   [`MAX_ROUNDS`] passes in all.
+//! - With a gyroscope's accelerometer, every frame the device was still
+//!   for also carries its reading of up ([`super::gravity`]): the solve's
+//!   gravity terms give each matched set its tilt, the IMU its yaw.
 //! - What it does with the IMU is reported ([`Model`]): its drift removed
 //!   (when the data show it beyond chance), an offset per matched set
 //!   (when they do not), or nothing (when no pair matched).
