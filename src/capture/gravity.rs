@@ -34,10 +34,11 @@
 //!   pivot turning at that rate accelerates by 1.5e-4 m/s^2, a
 //!   thousandth of a degree of tilt. The rate alone does not bound the
 //!   angular acceleration, whose `alpha L` is the larger error, so the
-//!   threshold is kept low: a sweep stopping at its last view (200
-//!   degrees a second squared) still turns at about 3 degrees a second
-//!   on average over the window of a frame taken 0.08 s into the stop,
-//!   where `alpha L` is 0.8 m/s^2, five degrees. A frame taken on the
+//!   threshold is kept low: a 30 degrees a second sweep stopping at its
+//!   last view over the simulator's 0.2 s (150 degrees a second squared)
+//!   still turns at about 3 degrees a second on average over the window
+//!   of a frame taken 0.08 s after the view, where `alpha L` at 0.3 m is
+//!   0.79 m/s^2, 4.6 degrees. A frame taken on the
 //!   move keeps its gyroscope prior alone, as before there was a gravity
 //!   term.
 //! - A frame outside the log, in a gap wider than
