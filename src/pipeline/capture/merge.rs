@@ -319,6 +319,8 @@ pub fn run_merge(job: &MergeJob, report: &dyn JobReport) -> Result<MergeOutcome,
                 json!({"file": f, "q_imu": quat_json(q), "q_refined": quat_json(r.q),
                        "correction_deg": angle_between_deg(q, r.q),
                        "inliers": r.inliers, "edges": r.edges, "refined": r.linked,
+                       "set": r.set,
+                       "gravity": cap.ups.get(k).is_some_and(Option::is_some),
                        "rejected": r.unlinked.map(|u| u.describe())})
             }
         })

@@ -155,6 +155,17 @@ fn refinement_of_a_noisy_gyroscope_holds_on_every_frame() {
     // two samples and the log is interpolated.
     let frames = truth["frames"].as_array().unwrap().len();
     assert_eq!(report["refinement"]["gravity_frames"], frames);
+    // Each frame says it had a term, and which matched set it is in: a
+    // set when linked, numbered 0 up to the report's count of sets.
+    let mut sets = 0;
+    for f in report["frames"].as_array().unwrap() {
+        assert_eq!(f["gravity"], true, "{f}");
+        assert_eq!(f["refined"].as_bool().unwrap(), !f["set"].is_null(), "{f}");
+        if let Some(s) = f["set"].as_u64() {
+            sets = sets.max(s + 1);
+        }
+    }
+    assert_eq!(report["refinement"]["sets"], sets);
     let noise = report["refinement"]["gravity_noise_deg"].as_f64().unwrap();
     let per_axis = (0.01f64 / 9.80665).to_degrees();
     println!("gravity noise {noise:.4} degrees against {per_axis:.4} a sample");
