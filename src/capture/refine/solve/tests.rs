@@ -396,36 +396,6 @@ fn tilt_deg(q: DQuat, truth: DQuat) -> f64 {
         .to_degrees()
 }
 
-/// A ring of `laps` turns of 12 views, one second apart, neighbours
-/// matched with `noise` radians of error (40 matches an edge).
-fn laps_ring(laps: usize, noise: f64, rng: &mut Rng) -> (Vec<DQuat>, Vec<f64>, Vec<Edge>) {
-    let n = 12 * laps;
-    let truth: Vec<DQuat> = (0..n).map(|k| look(30.0 * (k % 12) as f64, 5.0)).collect();
-    let times: Vec<f64> = (0..n).map(|k| k as f64).collect();
-    let edges: Vec<Edge> = (0..n)
-        .map(|i| {
-            let (a_side, b_side) = (i.min((i + 1) % n), i.max((i + 1) % n));
-            let r = truth[b_side].inverse() * truth[a_side];
-            let matches = (0..40)
-                .map(|_| {
-                    let a = bearing(rng);
-                    Match {
-                        a,
-                        b: (r * a + rng.normal3() * noise).normalize(),
-                    }
-                })
-                .collect();
-            Edge {
-                i: a_side,
-                j: b_side,
-                matches,
-                rotation: r,
-            }
-        })
-        .collect();
-    (truth, times, edges)
-}
-
 /// On paper: exact matches fix the ring as a whole up to one rotation
 /// `S`; an IMU whose world is tilted 1 degree about +X and turned 2 about
 /// +Y (every prior `A q_k`, `A = R_y(2) R_x(1)`) says `S = A`, and exact
@@ -439,7 +409,7 @@ fn laps_ring(laps: usize, noise: f64, rng: &mut Rng) -> (Vec<DQuat>, Vec<f64>, V
 #[test]
 fn gravity_fixes_a_set_s_tilt_and_leaves_its_yaw() {
     let mut rng = Rng::new(7);
-    let (truth, times, edges) = laps_ring(1, 0.0, &mut rng);
+    let (truth, times, edges) = ring(12, 0.0, &mut rng);
     let a = DQuat::from_rotation_y(2f64.to_radians()) * DQuat::from_rotation_x(1f64.to_radians());
     let priors: Vec<DQuat> = truth.iter().map(|q| a * *q).collect();
     let corr = PriorCorrelation::independent(priors.len());
@@ -498,7 +468,8 @@ fn gravity_noise_is_measured_and_weighed_against_the_imu() {
     let (mut worst, mut imu_worst, mut readings_worst) = (0.0f64, 0.0f64, 0.0f64);
     for seed in 1..=5 {
         let mut rng = Rng::new(100 + seed);
-        let (truth, times, edges) = laps_ring(4, 0.2 / FOCAL, &mut rng);
+        // Four turns of the ring: 48 frames.
+        let (truth, times, edges) = ring(48, 0.2 / FOCAL, &mut rng);
         let n = truth.len() as f64;
         let priors = perturbed(&truth, sigma_n, &mut rng);
         let ups: Vec<Option<DVec3>> = truth
