@@ -396,6 +396,17 @@ fn tilt_deg(q: DQuat, truth: DQuat) -> f64 {
         .to_degrees()
 }
 
+/// [`solve_with`] from [`INITIAL_IMU_NOISE`] with readings of up `ups`.
+fn solve_gravity(
+    edges: &[Edge],
+    priors: &[DQuat],
+    times: &[f64],
+    corr: &PriorCorrelation,
+    ups: &[Option<DVec3>],
+) -> Solution {
+    solve_with(edges, priors, times, FOCAL, corr, INITIAL_IMU_NOISE, ups)
+}
+
 /// On paper: exact matches fix the ring as a whole up to one rotation
 /// `S`; an IMU whose world is tilted 1 degree about +X and turned 2 about
 /// +Y (every prior `A q_k`, `A = R_y(2) R_x(1)`) says `S = A`, and exact
@@ -414,15 +425,7 @@ fn gravity_fixes_a_set_s_tilt_and_leaves_its_yaw() {
     let priors: Vec<DQuat> = truth.iter().map(|q| a * *q).collect();
     let corr = PriorCorrelation::independent(priors.len());
     let ups: Vec<Option<DVec3>> = truth.iter().map(|q| Some(q.inverse() * DVec3::Y)).collect();
-    let with = solve_with(
-        &edges,
-        &priors,
-        &times,
-        FOCAL,
-        &corr,
-        INITIAL_IMU_NOISE,
-        &ups,
-    );
+    let with = solve_gravity(&edges, &priors, &times, &corr, &ups);
     let without = solve(&edges, &priors, &times, FOCAL, &corr);
     for ((q, w), t) in with.q.iter().zip(&without.q).zip(&truth) {
         assert!(tilt_deg(*q, *t) < 1e-4, "tilt {}", tilt_deg(*q, *t));
@@ -481,15 +484,7 @@ fn gravity_noise_is_measured_and_weighed_against_the_imu() {
             })
             .collect();
         let corr = PriorCorrelation::independent(truth.len());
-        let s = solve_with(
-            &edges,
-            &priors,
-            &times,
-            FOCAL,
-            &corr,
-            INITIAL_IMU_NOISE,
-            &ups,
-        );
+        let s = solve_gravity(&edges, &priors, &times, &corr, &ups);
         let measured = s.sigma_gravity.unwrap();
         assert!(
             (measured / sigma - 1.0).abs() < 0.25,
