@@ -103,8 +103,12 @@
 //!     horizontal sweep at `w` then reads the centripetal `L w^2` towards
 //!     the pivot (0.08 m/s^2, half a degree of tilt, at 30 degrees a second
 //!     and 0.3 m), and a turn's angular acceleration `alpha` adds `L alpha`
-//!     across the view (about 1 m/s^2 over a default turn at a view). The
-//!     images see none of it: the probe is at infinity.
+//!     across the view (0.79 m/s^2 while a 30 degrees a second sweep
+//!     starts or stops over the default 0.2 s, less at a view it passes).
+//!     Under `Hold` the turns between views are instant, so the samples at
+//!     each corner read the velocity's jump (tens of m/s^2), none of them
+//!     at a frame or in the still interval. The images see none of it:
+//!     the probe is at infinity.
 //!   - White noise: three independent Gaussian components of standard
 //!     deviation `accelerometer_noise` m/s^2 per sample
 //!     ([`DEFAULT_ACCEL_NOISE`]), from the seed's own generator, so that
