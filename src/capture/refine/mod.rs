@@ -178,7 +178,8 @@ pub struct Refinement {
     /// Where the priors came from.
     pub priors: Priors,
     /// The accelerometer's noise as a measurement of up, degrees, as the
-    /// solve measured it (`None` without readings, or without an edge).
+    /// solve measured it (`None` when no frame of a matched set had a
+    /// reading to measure it on).
     pub gravity_noise_deg: Option<f64>,
     /// Frames with an accelerometer reading (the solve's gravity terms).
     pub gravity_frames: usize,

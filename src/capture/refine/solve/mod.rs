@@ -115,7 +115,8 @@ pub struct Solution {
     /// IMU noise, radians.
     pub sigma_imu: f64,
     /// The accelerometer's noise as a measurement of up, radians, when a
-    /// frame had a reading.
+    /// frame of a matched set had a reading to measure it on (otherwise
+    /// any gravity terms kept [`INITIAL_GRAVITY_NOISE`]).
     pub sigma_gravity: Option<f64>,
     /// Per edge, whether the solution kept it.
     pub kept: Vec<bool>,
@@ -152,7 +153,6 @@ pub fn solve_with(
     ups: &[Option<DVec3>],
 ) -> Solution {
     let n = priors.len();
-    let has_gravity = ups.iter().any(Option::is_some);
     if edges.is_empty() {
         return Solution {
             q: priors.to_vec(),
@@ -179,6 +179,7 @@ pub fn solve_with(
         sigma_n: initial_noise,
         ups,
         sigma_g: INITIAL_GRAVITY_NOISE,
+        gravity_measured: false,
         kept: vec![true; edges.len()],
         last: Info::default(),
         redundancy: 0.0,
@@ -208,6 +209,7 @@ pub fn solve_with(
         sigma_m,
         sigma_n,
         sigma_g,
+        gravity_measured,
         redundancy,
         ..
     } = search;
@@ -236,7 +238,7 @@ pub fn solve_with(
         model,
         sigma_match: sigma_m,
         sigma_imu: sigma_n,
-        sigma_gravity: has_gravity.then_some(sigma_g),
+        sigma_gravity: gravity_measured.then_some(sigma_g),
         kept,
         set: sets,
     }
@@ -258,6 +260,8 @@ struct Search<'a> {
     sigma_n: f64,
     ups: &'a [Option<DVec3>],
     sigma_g: f64,
+    /// Whether a round has measured `sigma_g`.
+    gravity_measured: bool,
     kept: Vec<bool>,
     /// The last Gauss-Newton run's information.
     last: Info,
@@ -295,7 +299,8 @@ impl Search<'_> {
                 None => (self.sigma_n, 0.0),
             };
             self.redundancy = nu;
-            let new_g = gravity_scale(&system, &self.state, &sets).unwrap_or(self.sigma_g);
+            let measured_g = gravity_scale(&system, &self.state, &sets);
+            let new_g = measured_g.unwrap_or(self.sigma_g);
             if !contradicted.is_empty() {
                 for k in contradicted {
                     self.kept[k] = false;
@@ -321,6 +326,7 @@ impl Search<'_> {
             self.sigma_m = new_m.max(NOISE_FLOOR);
             self.sigma_n = new_n.max(NOISE_FLOOR);
             self.sigma_g = new_g.max(NOISE_FLOOR);
+            self.gravity_measured |= measured_g.is_some();
             if settled {
                 break;
             }

@@ -528,3 +528,25 @@ fn gravity_noise_is_measured_and_weighed_against_the_imu() {
         "{imu_worst} {readings_worst}"
     );
 }
+
+/// The gravity noise is reported only when measured: a reading on a
+/// frame no edge links leaves nothing to measure it on (`None`, its term
+/// weighed at the assumed noise), while the same reading on a linked frame
+/// gives a measurement.
+#[test]
+fn gravity_noise_is_reported_only_when_measured() {
+    let mut rng = Rng::new(13);
+    let (mut truth, mut times, edges) = ring(12, 0.0, &mut rng);
+    truth.push(look(0.0, 80.0));
+    times.push(12.0);
+    let priors = perturbed(&truth, 0.01, &mut rng);
+    let corr = PriorCorrelation::independent(truth.len());
+    let mut ups = vec![None; truth.len()];
+    ups[12] = Some(truth[12].inverse() * DVec3::Y);
+    let alone = solve_gravity(&edges, &priors, &times, &corr, &ups);
+    assert_eq!(alone.set[12], None);
+    assert!(alone.sigma_gravity.is_none(), "{:?}", alone.sigma_gravity);
+    ups[3] = Some(truth[3].inverse() * DVec3::Y);
+    let linked = solve_gravity(&edges, &priors, &times, &corr, &ups);
+    assert!(linked.sigma_gravity.is_some());
+}
