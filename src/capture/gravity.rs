@@ -125,13 +125,15 @@ impl Accelerometer {
             return None;
         }
         let k = self.times.partition_point(|&s| s <= t);
-        let a = if k == 0 || k == self.times.len() {
-            // Exactly on the last sample, or outside.
-            let last = self.times.len().checked_sub(1)?;
-            if self.times[last] != t {
+        let n = self.times.len();
+        let a = if k == 0 {
+            return None;
+        } else if k == n {
+            // At or after the last sample: only exactly on it.
+            if self.times[n - 1] != t {
                 return None;
             }
-            self.readings[last]
+            self.readings[n - 1]
         } else {
             let (t0, t1) = (self.times[k - 1], self.times[k]);
             if t1 - t0 > MAX_GAP_S {
